@@ -1,0 +1,55 @@
+cmake_minimum_required(VERSION 3.25)
+project(hatchd VERSION 0.1.0 DESCRIPTION "LiDAR hatch localisation daemon" LANGUAGES C CXX)
+
+# Default the build type only when the caller has not chosen one (habit 15).
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+    set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+option(HATCH_BUILD_TESTS "Build the unit and integration tests" ${PROJECT_IS_TOP_LEVEL})
+option(HATCH_BUILD_BENCHMARKS "Build the Google Benchmark executables" ${PROJECT_IS_TOP_LEVEL})
+
+list(APPEND CMAKE_MODULE_PATH ${PROJECT_SOURCE_DIR}/cmake)
+include(HatchDefaults)
+
+# ---------------------------------------------------------------- dependencies
+# Debian 12 packages only (tools/install-deps.sh installs them); nothing is fetched.
+find_package(Threads REQUIRED)
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(Boost 1.74 REQUIRED)  # Asio, header-only
+find_package(spdlog REQUIRED)
+find_package(yaml-cpp REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(nlohmann_json 3.11 REQUIRED)
+find_package(PNG REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(MODBUS REQUIRED IMPORTED_TARGET libmodbus>=3.1.6)
+pkg_check_modules(PCAP REQUIRED IMPORTED_TARGET libpcap>=1.10)
+pkg_check_modules(SYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
+
+# ---------------------------------------------------------------- the rooms
+# Dependencies point one way: core <- drivers <- daemon <- tools (design.md).
+add_subdirectory(src/core)
+foreach(room m8 pt capture)
+    if(EXISTS ${PROJECT_SOURCE_DIR}/drivers/${room}/CMakeLists.txt)
+        add_subdirectory(drivers/${room})
+    endif()
+endforeach()
+if(EXISTS ${PROJECT_SOURCE_DIR}/src/daemon/CMakeLists.txt)
+    add_subdirectory(src/daemon)
+endif()
+foreach(tool hatch-sim hatch-eval hatchctl)
+    if(EXISTS ${PROJECT_SOURCE_DIR}/tools/${tool}/CMakeLists.txt)
+        add_subdirectory(tools/${tool})
+    endif()
+endforeach()
+
+# ---------------------------------------------------------------- tests
+if(HATCH_BUILD_TESTS OR HATCH_BUILD_BENCHMARKS)
+    find_package(GTest REQUIRED)
+    find_package(benchmark REQUIRED)
+    include(GoogleTest)
+    enable_testing()
+    add_subdirectory(tests)
+endif()

@@ -1,0 +1,49 @@
+# One place for the compile options every hatchd target shares (style-anchors.md, habit 15).
+include_guard(GLOBAL)
+
+option(HATCH_WERROR "Treat compiler warnings as errors" ON)
+set(HATCH_SANITIZE "" CACHE STRING "Build with -fsanitize=<list> (e.g. address,undefined or thread)")
+
+set(HATCH_WARNINGS -Wall -Wextra -Wpedantic -Wconversion -Wsign-conversion -Wshadow
+    -Wnon-virtual-dtor -Wold-style-cast -Wcast-align -Wnull-dereference -Wdouble-promotion
+    -Wformat=2 -Wimplicit-fallthrough)
+
+function(hatch_set_target_defaults target)
+    target_compile_features(${target} PUBLIC cxx_std_20)
+    set_target_properties(${target} PROPERTIES CXX_EXTENSIONS OFF POSITION_INDEPENDENT_CODE ON)
+    get_target_property(_type ${target} TYPE)
+    if(NOT _type STREQUAL "INTERFACE_LIBRARY")
+        target_compile_options(${target} PRIVATE ${HATCH_WARNINGS})
+        if(HATCH_WERROR)
+            target_compile_options(${target} PRIVATE -Werror)
+        endif()
+        if(HATCH_SANITIZE)
+            target_compile_options(${target} PRIVATE -fsanitize=${HATCH_SANITIZE}
+                                                     -fno-omit-frame-pointer)
+            target_link_options(${target} PRIVATE -fsanitize=${HATCH_SANITIZE})
+        endif()
+    endif()
+endfunction()
+
+# Tests: one GoogleTest executable per module (habit 13). Data files are found through
+# HATCH_TEST_DATA_DIR, so tests run from any working directory.
+function(hatch_add_test name)
+    cmake_parse_arguments(ARG "" "" "SOURCES;LIBS" ${ARGN})
+    add_executable(${name} ${ARG_SOURCES})
+    hatch_set_target_defaults(${name})
+    target_link_libraries(${name} PRIVATE ${ARG_LIBS} GTest::gtest GTest::gmock GTest::gtest_main)
+    target_compile_definitions(${name} PRIVATE
+        HATCH_TEST_DATA_DIR="${PROJECT_SOURCE_DIR}/tests/data"
+        HATCH_BINARY_DIR="${PROJECT_BINARY_DIR}")
+    gtest_discover_tests(${name} WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
+        PROPERTIES ENVIRONMENT "HATCH_TEST_DATA_DIR=${PROJECT_SOURCE_DIR}/tests/data"
+        DISCOVERY_TIMEOUT 60)
+endfunction()
+
+# Benchmarks: Google Benchmark executables, built but never run by ctest.
+function(hatch_add_benchmark name)
+    cmake_parse_arguments(ARG "" "" "SOURCES;LIBS" ${ARGN})
+    add_executable(${name} ${ARG_SOURCES})
+    hatch_set_target_defaults(${name})
+    target_link_libraries(${name} PRIVATE ${ARG_LIBS} benchmark::benchmark)
+endfunction()

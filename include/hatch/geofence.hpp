@@ -1,0 +1,21 @@
+// The geofence of the paper's Eq. (1), in P, with depth z positive downwards (frames.md).
+#pragma once
+
+#include <Eigen/Core>
+
+namespace hatch {
+
+struct Geofence {
+    double x_min_m = -20.0, x_max_m = 20.0;
+    double y_min_m = -15.0, y_max_m = 15.0;
+    double z_min_m = 20.0, z_max_m = 36.0;  ///< depths below the PT (h_e lower and upper bound)
+
+    /// Eq. (1): strict inequalities on every axis. NaN is never inside.
+    bool Contains(const Eigen::Vector3f& p) const {
+        return p.x() > x_min_m && p.x() < x_max_m && p.y() > y_min_m && p.y() < y_max_m &&
+               p.z() > z_min_m && p.z() < z_max_m;
+    }
+    bool Empty() const { return !(x_max_m > x_min_m && y_max_m > y_min_m && z_max_m > z_min_m); }
+};
+
+}  // namespace hatch

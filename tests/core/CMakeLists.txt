@@ -1,0 +1,1 @@
+hatch_add_test(transform_test SOURCES transform_test.cpp LIBS hatch::core)

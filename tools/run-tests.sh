@@ -1,0 +1,24 @@
+#!/usr/bin/env bash
+# The full test run: install what is missing, configure, build (-j2), run every test.
+# Fails when any test fails or when no test ran. Usage: tools/run-tests.sh [ctest args...]
+set -euo pipefail
+cd "$(dirname "$0")/.."
+BUILD_DIR=${HATCH_BUILD_DIR:-build}
+JOBS=${HATCH_JOBS:-2}
+
+tools/install-deps.sh
+cmake -S . -B "$BUILD_DIR" -G Ninja -DCMAKE_BUILD_TYPE=Release -DHATCH_BUILD_TESTS=ON \
+    -DHATCH_BUILD_BENCHMARKS=ON ${HATCH_CMAKE_ARGS:-} >/dev/null
+cmake --build "$BUILD_DIR" -j "$JOBS"
+
+log=$(mktemp)
+trap 'rm -f "$log"' EXIT
+set +e
+ctest --test-dir "$BUILD_DIR" --output-on-failure -j "$JOBS" --timeout 600 "$@" 2>&1 | tee "$log"
+rc=${PIPESTATUS[0]}
+set -e
+if grep -q "No tests were found" "$log" || ! grep -qE "tests passed|tests failed" "$log"; then
+    echo "run-tests: no test ran" >&2
+    exit 1
+fi
+exit "$rc"
