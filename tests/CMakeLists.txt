@@ -1,7 +1,13 @@
 # One folder per room; each holds <module>_test.cpp files (one executable each) and, where the
 # room has hot paths, <module>_bench.cpp files (Google Benchmark, never run by ctest).
 foreach(room core m8 pt capture daemon sim eval integration)
-    if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${room}/CMakeLists.txt)
+    set(_on TRUE)
+    if(NOT room STREQUAL "integration")
+        hatch_room_enabled(${room} _on)
+    elseif(NOT HATCH_ROOMS STREQUAL "all")
+        set(_on FALSE)
+    endif()
+    if(_on AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${room}/CMakeLists.txt)
         add_subdirectory(${room})
     endif()
 endforeach()
