@@ -1,0 +1,22 @@
+# M8 driver (issue 2). hatch_m8: the pure codec, framing, points and tracking (core only);
+# hatch_m8_net: the Asio transports.
+add_library(hatch_m8 STATIC)
+target_sources(hatch_m8 PRIVATE
+    src/codec.cpp
+    src/encoder.cpp
+    src/framer.cpp
+    src/points.cpp
+    src/tracking.cpp
+)
+target_include_directories(hatch_m8 PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(hatch_m8 PUBLIC hatch::core)
+hatch_set_target_defaults(hatch_m8)
+add_library(hatch::m8 ALIAS hatch_m8)
+
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/src/net.cpp)
+    add_library(hatch_m8_net STATIC)
+    target_sources(hatch_m8_net PRIVATE src/net.cpp)
+    target_link_libraries(hatch_m8_net PUBLIC hatch_m8 Boost::boost Threads::Threads)
+    hatch_set_target_defaults(hatch_m8_net)
+    add_library(hatch::m8_net ALIAS hatch_m8_net)
+endif()
