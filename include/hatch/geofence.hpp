@@ -12,8 +12,11 @@ struct Geofence {
 
     /// Eq. (1): strict inequalities on every axis. NaN is never inside.
     bool Contains(const Eigen::Vector3f& p) const {
-        return p.x() > x_min_m && p.x() < x_max_m && p.y() > y_min_m && p.y() < y_max_m &&
-               p.z() > z_min_m && p.z() < z_max_m;
+        const double x = static_cast<double>(p.x());
+        const double y = static_cast<double>(p.y());
+        const double z = static_cast<double>(p.z());
+        return x > x_min_m && x < x_max_m && y > y_min_m && y < y_max_m && z > z_min_m &&
+               z < z_max_m;
     }
     bool Empty() const { return !(x_max_m > x_min_m && y_max_m > y_min_m && z_max_m > z_min_m); }
 };

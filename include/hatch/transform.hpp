@@ -25,7 +25,7 @@ struct PtMount {
 /// T_P_L for one firing: one rotation and one translation, computed once per firing from the
 /// pan angle α and tilt angle β, then applied to each of that firing's points in float.
 class TransformPL {
-public:
+  public:
     TransformPL() = default;
 
     /// Composes Rz(α)·Ry(β)·R_TL and Rz(α)·(Ry(β)·t_TL + t_BT) (frames.md, "Transform").
@@ -39,7 +39,7 @@ public:
     const Eigen::Matrix3f& R_PL() const { return R_PL_; }
     const Eigen::Vector3f& t_PL() const { return t_PL_; }
 
-private:
+  private:
     Eigen::Matrix3f R_PL_ = Eigen::Matrix3f::Identity();
     Eigen::Vector3f t_PL_ = Eigen::Vector3f::Zero();
 };

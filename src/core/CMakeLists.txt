@@ -1,5 +1,9 @@
 add_library(hatch_core STATIC)
 target_sources(hatch_core PRIVATE
+    bit_grid.cpp
+    edges.cpp
+    hough.cpp
+    pipeline.cpp
     transform.cpp
 )
 target_include_directories(hatch_core PUBLIC ${PROJECT_SOURCE_DIR}/include)

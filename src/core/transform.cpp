@@ -7,9 +7,15 @@ namespace hatch {
 namespace {
 constexpr double kDegToRad = std::numbers::pi / 180.0;
 
-Eigen::Matrix3d Rx(double a) { return Eigen::AngleAxisd(a, Eigen::Vector3d::UnitX()).matrix(); }
-Eigen::Matrix3d Ry(double a) { return Eigen::AngleAxisd(a, Eigen::Vector3d::UnitY()).matrix(); }
-Eigen::Matrix3d Rz(double a) { return Eigen::AngleAxisd(a, Eigen::Vector3d::UnitZ()).matrix(); }
+Eigen::Matrix3d Rx(double a) {
+    return Eigen::AngleAxisd(a, Eigen::Vector3d::UnitX()).matrix();
+}
+Eigen::Matrix3d Ry(double a) {
+    return Eigen::AngleAxisd(a, Eigen::Vector3d::UnitY()).matrix();
+}
+Eigen::Matrix3d Rz(double a) {
+    return Eigen::AngleAxisd(a, Eigen::Vector3d::UnitZ()).matrix();
+}
 }  // namespace
 
 Eigen::Matrix3d RotationFromRpy(double roll_rad, double pitch_rad, double yaw_rad) {
@@ -20,8 +26,8 @@ PtMount PtMount::FromXyzRpy(const Eigen::Vector3d& xyz_m,
                             const Eigen::Vector3d& rpy_deg,
                             const Eigen::Vector3d& tilt_axis_offset_m) {
     PtMount m;
-    m.R_TL = RotationFromRpy(rpy_deg.x() * kDegToRad, rpy_deg.y() * kDegToRad,
-                             rpy_deg.z() * kDegToRad);
+    m.R_TL =
+        RotationFromRpy(rpy_deg.x() * kDegToRad, rpy_deg.y() * kDegToRad, rpy_deg.z() * kDegToRad);
     m.t_TL_m = xyz_m;
     m.t_BT_m = tilt_axis_offset_m;
     return m;

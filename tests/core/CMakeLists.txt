@@ -1,1 +1,8 @@
 hatch_add_test(transform_test SOURCES transform_test.cpp LIBS hatch::core)
+hatch_add_test(bit_grid_test SOURCES bit_grid_test.cpp LIBS hatch::core)
+hatch_add_test(hough_test SOURCES hough_test.cpp LIBS hatch::core)
+hatch_add_test(edges_test SOURCES edges_test.cpp LIBS hatch::core)
+hatch_add_test(pipeline_test SOURCES pipeline_test.cpp LIBS hatch::core)
+if(HATCH_BUILD_BENCHMARKS)
+    hatch_add_benchmark(pipeline_bench SOURCES pipeline_bench.cpp LIBS hatch::core)
+endif()

@@ -1,0 +1,55 @@
+// Hatch edge extraction at scan end (paper §5.3): trace each Hough peak along its image, keep
+// lines with a long enough segment, take the nearest on each side of the origin (Eq. (7)), and
+// intersect them into corners ordered per frames.md.
+#pragma once
+
+#include "hatch/bit_image.hpp"
+#include "hatch/result.hpp"
+
+#include <optional>
+#include <span>
+
+namespace hatch {
+
+/// Where the image sits in P: pixel (m, n) has its centre at origin + (m + ½, n + ½)·c.
+struct ImageFrame {
+    double origin_x_m = 0.0;
+    double origin_y_m = 0.0;
+    double cell_m = 0.05;
+};
+
+struct SegmentCheck {
+    double min_length_m = 5.0;  ///< minimum edge length for this family
+    double max_gap_m = 0.5;     ///< longest run of missing pixels a segment may bridge
+};
+
+/// Walks the line across the image one column (or row) at a time and returns the longest
+/// segment of pixels on it (within a 2-pixel band around the line) whose gaps are bounded.
+LineCandidate TraceLine(const BitImage& image,
+                        const ImageFrame& frame,
+                        Family family,
+                        const Line& line,
+                        const SegmentCheck& check);
+
+/// Among the accepted candidates of one family, a weaker line whose segment lies within
+/// `tolerance_m` of a stronger accepted line along its whole length supports the same pixels:
+/// a short wall collects votes over many θ bins (θ is only known to about c / length). It is
+/// marked a duplicate and no longer accepted, so Eq. (7) picks between distinct lines only.
+void SuppressDuplicates(std::span<LineCandidate> candidates, double tolerance_m);
+
+/// Eq. (7): among accepted candidates of one family, the largest ρ < 0 and the smallest ρ > 0.
+/// Returns the candidate indices (into `candidates`) for the negative and the positive side.
+struct NearestPair {
+    std::optional<std::size_t> negative;
+    std::optional<std::size_t> positive;
+};
+NearestPair SelectNearest(std::span<const LineCandidate> candidates, Family family);
+
+/// Intersection of two lines in (ρ, θ) form; nullopt when they are (nearly) parallel.
+std::optional<Eigen::Vector2d> Intersect(const Line& a, const Line& b);
+
+/// Corners from the four edges, ordered per frames.md: c0 nearest the P origin, then increasing
+/// atan2 about the hatch centre. nullopt when two edges do not meet.
+std::optional<std::array<Corner, 4>> CornersFromEdges(const std::array<Edge, 4>& edges);
+
+}  // namespace hatch

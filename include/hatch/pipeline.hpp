@@ -1,0 +1,107 @@
+// The hatch pipeline of one cycle (paper §5, Figure 4): every P-frame point is folded into the
+// occupancy bits G, B^x, B^y as it arrives; where a blurred pillar's run first reaches b_e / c the
+// pixel of PM^x / PM^y is set and its Hough votes are cast at once. Finish() only has to find
+// peaks, check them along the images, and pick the edges (§5.3).
+#pragma once
+
+#include "hatch/bit_grid.hpp"
+#include "hatch/bit_image.hpp"
+#include "hatch/edges.hpp"
+#include "hatch/geofence.hpp"
+#include "hatch/hough.hpp"
+#include "hatch/result.hpp"
+
+#include <Eigen/Core>
+
+#include <cstddef>
+#include <span>
+#include <vector>
+
+namespace hatch {
+
+/// Parameters of the pipeline, with the paper's values where it gives them (§5.4, §5.3, §6.2).
+struct PipelineConfig {
+    Geofence geofence;                  ///< Eq. (1); default 40 × 30 × 16 m
+    double cell_size_m = 0.05;          ///< c
+    int blur_cells = 1;                 ///< b_b: ±cells of blur along m (B^x) and n (B^y)
+    int gap_cells = 3;                  ///< b_v: empty cells a pillar run may bridge (≤ 63)
+    double wall_depth_m = 0.5;          ///< b_e: minimum vertical extent of a wall pillar
+    double hough_half_range_deg = 5.0;  ///< δ, in (0, 45)
+    double theta_step_rad = 0.002;      ///< Hough θ resolution
+    double min_edge_length_x_m = 5.0;   ///< minimum segment of a y_min / y_max edge (runs along x)
+    double min_edge_length_y_m = 5.0;   ///< minimum segment of an x_min / x_max edge (runs along y)
+    double max_edge_gap_m = 0.5;        ///< longest gap a segment may bridge along its line
+    double max_length_x_m = 40.0;       ///< upper bound of the hatch size along x (Assumption 5)
+    double max_width_y_m = 30.0;        ///< upper bound along y
+    double hough_min_fill = 0.3;        ///< candidate votes = fill · min length / c
+    int nms_theta_bins = 3;             ///< non-maximum suppression half-window in θ bins
+    int nms_rho_cells = 1;              ///< and in ρ cells
+    int max_candidates = 64;            ///< peaks checked per family at scan end
+    /// Drop accepted lines that run within (nms_rho_cells + 1) cells of a stronger one along
+    /// their whole segment (see SuppressDuplicates). false = the paper's plain nearest rule.
+    bool suppress_duplicate_lines = true;
+    std::size_t memory_budget_bytes = std::size_t{64} << 20;  ///< grids + images + accumulators
+
+    /// Throws std::invalid_argument naming the first impossible field.
+    void Validate() const;
+};
+
+class HatchPipeline {
+  public:
+    /// Validates the config and allocates every structure once (nothing is allocated per point).
+    explicit HatchPipeline(const PipelineConfig& config);
+
+    /// Starts a new cycle. Clears only the pillars the last cycle touched (or everything when
+    /// most of the grid was touched, which is then cheaper).
+    void Reset();
+
+    /// Folds P-frame points in (Eq. (4) → §5.1 bits → §5.2 runs → §5.3 votes). Points outside
+    /// the geofence, or NaN, are counted and skipped.
+    void AddPoints(std::span<const Eigen::Vector3f> points_P);
+    void AddPoint(const Eigen::Vector3f& p_P) { AddPoints({&p_P, 1}); }
+
+    /// Scan end: lines → edges → corners. The grids, images and accumulators stay readable
+    /// until the next Reset().
+    CycleResult Finish() const;
+
+    const PipelineConfig& config() const { return config_; }
+    const PillarBitGrid& occupancy() const { return g_; }
+    const PillarBitGrid& blurred_x() const { return bx_; }
+    const PillarBitGrid& blurred_y() const { return by_; }
+    const BitImage& image_x() const { return pmx_; }  ///< PM^x: candidates for y edges
+    const BitImage& image_y() const { return pmy_; }  ///< PM^y: candidates for x edges
+    const HoughAccumulator& hough_x() const { return hough_x_; }
+    const HoughAccumulator& hough_y() const { return hough_y_; }
+    ImageFrame image_frame() const;
+    const PipelineCounters& counters() const { return counters_; }
+    uint32_t run_threshold_cells() const { return run_threshold_; }
+    std::size_t memory_bytes() const;
+
+    /// Bytes the structures for this config would take (used by the budget check).
+    static std::size_t MemoryFor(const PipelineConfig& config);
+
+  private:
+    void OnNewVoxel(uint32_t m, uint32_t n, uint32_t q, std::size_t pillar);
+    void Rasterise(PillarBitGrid& grid,
+                   BitImage& image,
+                   HoughAccumulator& hough,
+                   uint64_t& pixel_counter,
+                   uint32_t m,
+                   uint32_t n,
+                   uint32_t q);
+
+    PipelineConfig config_;
+    uint32_t nx_ = 0, ny_ = 0, nz_ = 0;
+    float lo_x_ = 0, lo_y_ = 0, lo_z_ = 0, inv_c_ = 0;
+    float ext_x_ = 0, ext_y_ = 0, ext_z_ = 0;  // geofence extent in cells (float)
+    uint32_t blur_ = 0, gap_ = 0, run_threshold_ = 0;
+
+    PillarBitGrid g_, bx_, by_;
+    BitImage pmx_, pmy_;
+    HoughAccumulator hough_x_, hough_y_;
+    BitImage touched_;  // pillars of G touched this cycle
+    std::vector<uint32_t> touched_list_;
+    PipelineCounters counters_;
+};
+
+}  // namespace hatch

@@ -1,0 +1,123 @@
+#include "hatch/hough.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace hatch {
+
+namespace {
+// θ_k = θc + (k − K)·step for k = 0..2K, with K·step < δ so the window stays open (§5.3).
+uint32_t HalfBins(const HoughConfig& c) {
+    const double k = std::ceil(c.half_range_rad / c.theta_step_rad) - 1.0;
+    return static_cast<uint32_t>(std::max(0.0, k));
+}
+uint32_t RhoBins(const HoughConfig& c) {
+    return static_cast<uint32_t>(std::ceil((c.rho_max_m - c.rho_min_m) / c.rho_step_m)) + 1U;
+}
+}  // namespace
+
+HoughAccumulator::HoughAccumulator(const HoughConfig& config) : config_(config) {
+    const uint32_t half = HalfBins(config_);
+    n_theta_ = 2U * half + 1U;
+    n_rho_ = RhoBins(config_);
+    theta0_ = config_.theta_center_rad - half * config_.theta_step_rad;
+    cos_.resize(n_theta_);
+    sin_.resize(n_theta_);
+    for (uint32_t k = 0; k < n_theta_; ++k) {
+        cos_[k] = static_cast<float>(std::cos(Theta(k)));
+        sin_[k] = static_cast<float>(std::sin(Theta(k)));
+    }
+    votes_.assign(static_cast<std::size_t>(n_theta_) * n_rho_, 0);
+    config_.candidate_votes = std::max<uint32_t>(1U, config_.candidate_votes);
+    candidates_.reserve(4096);
+}
+
+std::size_t HoughAccumulator::BytesFor(const HoughConfig& config) {
+    return static_cast<std::size_t>(2U * HalfBins(config) + 1U) * RhoBins(config) *
+           sizeof(uint16_t);
+}
+
+std::size_t HoughAccumulator::memory_bytes() const {
+    return votes_.capacity() * sizeof(uint16_t) + candidates_.capacity() * sizeof(uint32_t) +
+           (cos_.capacity() + sin_.capacity()) * sizeof(float);
+}
+
+void HoughAccumulator::Vote(float x_m, float y_m) {
+    const float rho0 = static_cast<float>(config_.rho_min_m);
+    const float inv = static_cast<float>(1.0 / config_.rho_step_m);
+    const int32_t last = static_cast<int32_t>(n_rho_) - 1;
+    const uint16_t cap = std::numeric_limits<uint16_t>::max();
+    for (uint32_t k = 0; k < n_theta_; ++k) {
+        const float rho = x_m * cos_[k] + y_m * sin_[k];
+        // Round to the nearest bin; the range was sized from the geofence, the clamp only
+        // guards against rounding at its border.
+        const int32_t r =
+            std::clamp(static_cast<int32_t>(std::lround((rho - rho0) * inv)), 0, last);
+        const std::size_t cell = static_cast<std::size_t>(k) * n_rho_ + static_cast<uint32_t>(r);
+        uint16_t& v = votes_[cell];
+        if (v == cap) {
+            continue;
+        }
+        ++v;
+        if (v == config_.candidate_votes) {
+            candidates_.push_back(static_cast<uint32_t>(cell));
+        }
+    }
+    total_votes_ += n_theta_;
+}
+
+std::vector<HoughPeak> HoughAccumulator::FindPeaks(uint32_t nms_theta_bins,
+                                                   uint32_t nms_rho_bins,
+                                                   std::size_t max_peaks) const {
+    std::vector<HoughPeak> peaks;
+    for (const uint32_t cell : candidates_) {
+        const uint32_t k = cell / n_rho_;
+        const uint32_t r = cell % n_rho_;
+        const uint16_t v = votes_[cell];
+        const uint32_t k0 = k >= nms_theta_bins ? k - nms_theta_bins : 0U;
+        const uint32_t k1 = std::min(n_theta_ - 1U, k + nms_theta_bins);
+        const uint32_t r0 = r >= nms_rho_bins ? r - nms_rho_bins : 0U;
+        const uint32_t r1 = std::min(n_rho_ - 1U, r + nms_rho_bins);
+        bool is_max = true;
+        for (uint32_t kk = k0; kk <= k1 && is_max; ++kk) {
+            const uint16_t* row = &votes_[static_cast<std::size_t>(kk) * n_rho_];
+            for (uint32_t rr = r0; rr <= r1; ++rr) {
+                const std::size_t other = static_cast<std::size_t>(kk) * n_rho_ + rr;
+                // Strictly more votes beats us; on a plateau the lowest cell index wins.
+                if (row[rr] > v || (row[rr] == v && other < cell)) {
+                    is_max = false;
+                    break;
+                }
+            }
+        }
+        if (is_max) {
+            // Lines shorter than ρ-step / θ-step collect the same votes over several θ bins in
+            // one ρ row; the lowest of them won above, the middle of the plateau is the estimate.
+            uint32_t k_hi = k;
+            while (k_hi + 1U < n_theta_ &&
+                   votes_[static_cast<std::size_t>(k_hi + 1U) * n_rho_ + r] == v) {
+                ++k_hi;
+            }
+            const double theta = Theta(k) + 0.5 * (k_hi - k) * config_.theta_step_rad;
+            peaks.push_back({k, r, theta, Rho(r), v});
+        }
+    }
+    std::sort(peaks.begin(), peaks.end(), [](const HoughPeak& a, const HoughPeak& b) {
+        return a.votes != b.votes ? a.votes > b.votes
+                                  : (a.theta_index != b.theta_index ? a.theta_index < b.theta_index
+                                                                    : a.rho_index < b.rho_index);
+    });
+    if (peaks.size() > max_peaks) {
+        peaks.resize(max_peaks);
+    }
+    return peaks;
+}
+
+void HoughAccumulator::Clear() {
+    std::fill(votes_.begin(), votes_.end(), uint16_t{0});
+    candidates_.clear();
+    total_votes_ = 0;
+}
+
+}  // namespace hatch

@@ -1,0 +1,386 @@
+#include "hatch/pipeline.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+#include <sstream>
+#include <stdexcept>
+#include <string>
+
+namespace hatch {
+
+namespace {
+
+constexpr double kDegToRad = std::numbers::pi / 180.0;
+
+[[noreturn]] void Invalid(const std::string& field, const std::string& why) {
+    throw std::invalid_argument("hatch." + field + ": " + why);
+}
+
+uint32_t Cells(double extent_m, double cell_m) {
+    // Eq. (3): N = ⌈(L̄_S − L_S) / c⌉.
+    return static_cast<uint32_t>(std::ceil(extent_m / cell_m - 1e-9));
+}
+
+uint32_t CandidateVotes(double min_length_m, double fill, double cell_m) {
+    return static_cast<uint32_t>(std::max(2.0, std::floor(fill * min_length_m / cell_m)));
+}
+
+// The ρ range a family's lines can take over pixel centres inside the geofence, for every θ of
+// the window, plus one cell of margin on each side.
+HoughConfig MakeHough(const PipelineConfig& c, double theta_center_rad, double min_length_m) {
+    // ρ bins sit on the pixel centres of the axis the family measures (y for PM^x, x for PM^y),
+    // so an axis-aligned wall's row of pixels falls into one bin instead of straddling two.
+    const bool along_x = theta_center_rad != 0.0;
+    const double centre0 =
+        (along_x ? c.geofence.y_min_m : c.geofence.x_min_m) + 0.5 * c.cell_size_m;
+    HoughConfig h;
+    h.theta_center_rad = theta_center_rad;
+    h.half_range_rad = c.hough_half_range_deg * kDegToRad;
+    h.theta_step_rad = c.theta_step_rad;
+    h.rho_step_m = c.cell_size_m;
+    h.candidate_votes = CandidateVotes(min_length_m, c.hough_min_fill, c.cell_size_m);
+    const Geofence& g = c.geofence;
+    const double xs[2] = {g.x_min_m, g.x_max_m};
+    const double ys[2] = {g.y_min_m, g.y_max_m};
+    const HoughAccumulator probe(h);
+    double lo = 1e300, hi = -1e300;
+    for (uint32_t k = 0; k < probe.theta_bins(); ++k) {
+        const double t = probe.Theta(k);
+        for (double x : xs) {
+            for (double y : ys) {
+                const double rho = x * std::cos(t) + y * std::sin(t);
+                lo = std::min(lo, rho);
+                hi = std::max(hi, rho);
+            }
+        }
+    }
+    h.rho_min_m = centre0 + (std::floor((lo - centre0) / c.cell_size_m) - 1.0) * c.cell_size_m;
+    h.rho_max_m = centre0 + (std::ceil((hi - centre0) / c.cell_size_m) + 1.0) * c.cell_size_m;
+    return h;
+}
+
+}  // namespace
+
+void PipelineConfig::Validate() const {
+    if (!(cell_size_m > 0.0) || !std::isfinite(cell_size_m)) {
+        Invalid("cell_size_m", "must be > 0");
+    }
+    const Geofence& g = geofence;
+    if (g.Empty() ||
+        !std::isfinite(g.x_min_m + g.x_max_m + g.y_min_m + g.y_max_m + g.z_min_m + g.z_max_m)) {
+        Invalid("geofence", "is empty: every max must exceed its min (x_m, y_m, z_m)");
+    }
+    if (blur_cells < 0 || blur_cells > 16) {
+        Invalid("blur_cells", "must be in [0, 16]");
+    }
+    if (gap_cells < 0 || gap_cells > 63) {
+        Invalid("gap_cells", "must be in [0, 63]");
+    }
+    if (!(wall_depth_m > 0.0)) {
+        Invalid("wall_depth_m", "must be > 0");
+    }
+    if (!(hough_half_range_deg > 0.0 && hough_half_range_deg < 45.0)) {
+        Invalid("hough_half_range_deg", "δ must be in (0, 45) degrees");
+    }
+    if (!(theta_step_rad > 0.0) || theta_step_rad >= hough_half_range_deg * kDegToRad) {
+        Invalid("theta_step_rad", "must be > 0 and smaller than δ");
+    }
+    if (!(min_edge_length_x_m > 0.0)) {
+        Invalid("min_edge_length_x_m", "must be > 0");
+    }
+    if (!(min_edge_length_y_m > 0.0)) {
+        Invalid("min_edge_length_y_m", "must be > 0");
+    }
+    if (!(max_edge_gap_m >= 0.0)) {
+        Invalid("max_edge_gap_m", "must be >= 0");
+    }
+    if (!(max_length_x_m > min_edge_length_y_m * 0.0) || !(max_length_x_m > 0.0)) {
+        Invalid("max_length_x_m", "must be > 0");
+    }
+    if (!(max_width_y_m > 0.0)) {
+        Invalid("max_width_y_m", "must be > 0");
+    }
+    if (!(hough_min_fill > 0.0 && hough_min_fill <= 1.0)) {
+        Invalid("hough_min_fill", "must be in (0, 1]");
+    }
+    if (nms_theta_bins < 0 || nms_rho_cells < 0) {
+        Invalid("nms_theta_bins/nms_rho_cells", "must be >= 0");
+    }
+    if (max_candidates < 1) {
+        Invalid("max_candidates", "must be >= 1");
+    }
+    const double cells = (g.x_max_m - g.x_min_m) / cell_size_m * (g.y_max_m - g.y_min_m) /
+                         cell_size_m * (g.z_max_m - g.z_min_m) / cell_size_m;
+    if (cells > 4.0e9) {
+        Invalid("cell_size_m", "the geofence holds more than 4e9 cells at this size");
+    }
+    const std::size_t bytes = HatchPipeline::MemoryFor(*this);
+    if (bytes > memory_budget_bytes) {
+        std::ostringstream os;
+        os << "the grids for this geofence and cell size need " << (bytes >> 20)
+           << " MiB, over the budget of " << (memory_budget_bytes >> 20)
+           << " MiB (memory_budget_bytes); enlarge cell_size_m or shrink the geofence";
+        Invalid("cell_size_m", os.str());
+    }
+}
+
+std::size_t HatchPipeline::MemoryFor(const PipelineConfig& c) {
+    const Geofence& g = c.geofence;
+    const uint32_t nx = Cells(g.x_max_m - g.x_min_m, c.cell_size_m);
+    const uint32_t ny = Cells(g.y_max_m - g.y_min_m, c.cell_size_m);
+    const uint32_t nz = Cells(g.z_max_m - g.z_min_m, c.cell_size_m);
+    const std::size_t pixels = static_cast<std::size_t>(nx) * ny;
+    return 3 * PillarBitGrid::BytesFor(nx, ny, nz) + 3 * ((pixels + 63) / 64) * 8 +
+           HoughAccumulator::BytesFor(MakeHough(c, std::numbers::pi / 2, c.min_edge_length_x_m)) +
+           HoughAccumulator::BytesFor(MakeHough(c, 0.0, c.min_edge_length_y_m));
+}
+
+HatchPipeline::HatchPipeline(const PipelineConfig& config) : config_(config) {
+    config_.Validate();
+    const Geofence& g = config_.geofence;
+    const double c = config_.cell_size_m;
+    nx_ = Cells(g.x_max_m - g.x_min_m, c);
+    ny_ = Cells(g.y_max_m - g.y_min_m, c);
+    nz_ = Cells(g.z_max_m - g.z_min_m, c);
+    lo_x_ = static_cast<float>(g.x_min_m);
+    lo_y_ = static_cast<float>(g.y_min_m);
+    lo_z_ = static_cast<float>(g.z_min_m);
+    inv_c_ = static_cast<float>(1.0 / c);
+    ext_x_ = static_cast<float>((g.x_max_m - g.x_min_m) / c);
+    ext_y_ = static_cast<float>((g.y_max_m - g.y_min_m) / c);
+    ext_z_ = static_cast<float>((g.z_max_m - g.z_min_m) / c);
+    blur_ = static_cast<uint32_t>(config_.blur_cells);
+    gap_ = static_cast<uint32_t>(config_.gap_cells);
+    // Eq. (6): a pixel is set when l ≥ b_e / c.
+    run_threshold_ =
+        std::max<uint32_t>(1U, static_cast<uint32_t>(std::ceil(config_.wall_depth_m / c - 1e-9)));
+
+    g_ = PillarBitGrid(nx_, ny_, nz_);
+    bx_ = PillarBitGrid(nx_, ny_, nz_);
+    by_ = PillarBitGrid(nx_, ny_, nz_);
+    pmx_ = BitImage(nx_, ny_);
+    pmy_ = BitImage(nx_, ny_);
+    touched_ = BitImage(nx_, ny_);
+    touched_list_.reserve(static_cast<std::size_t>(nx_) * ny_ / 4);
+    hough_x_ =
+        HoughAccumulator(MakeHough(config_, std::numbers::pi / 2, config_.min_edge_length_x_m));
+    hough_y_ = HoughAccumulator(MakeHough(config_, 0.0, config_.min_edge_length_y_m));
+}
+
+std::size_t HatchPipeline::memory_bytes() const {
+    return g_.memory_bytes() + bx_.memory_bytes() + by_.memory_bytes() + pmx_.memory_bytes() +
+           pmy_.memory_bytes() + touched_.memory_bytes() +
+           touched_list_.capacity() * sizeof(uint32_t) + hough_x_.memory_bytes() +
+           hough_y_.memory_bytes();
+}
+
+ImageFrame HatchPipeline::image_frame() const {
+    return {config_.geofence.x_min_m, config_.geofence.y_min_m, config_.cell_size_m};
+}
+
+void HatchPipeline::Reset() {
+    const std::size_t pillars = static_cast<std::size_t>(nx_) * ny_;
+    if (touched_list_.size() * 2 > pillars) {
+        g_.ClearAll();
+        bx_.ClearAll();
+        by_.ClearAll();
+    } else {
+        // B^x and B^y were written up to b_b pillars away from every touched G pillar.
+        for (const uint32_t p : touched_list_) {
+            const uint32_t m = p / ny_, n = p % ny_;
+            g_.ClearPillar(p);
+            const uint32_t m0 = m >= blur_ ? m - blur_ : 0U, m1 = std::min(nx_ - 1U, m + blur_);
+            const uint32_t n0 = n >= blur_ ? n - blur_ : 0U, n1 = std::min(ny_ - 1U, n + blur_);
+            for (uint32_t j = m0; j <= m1; ++j) {
+                bx_.ClearPillar(bx_.PillarIndex(j, n));
+            }
+            for (uint32_t j = n0; j <= n1; ++j) {
+                by_.ClearPillar(by_.PillarIndex(m, j));
+            }
+        }
+    }
+    touched_list_.clear();
+    touched_.Clear();
+    pmx_.Clear();
+    pmy_.Clear();
+    hough_x_.Clear();
+    hough_y_.Clear();
+    counters_ = {};
+}
+
+void HatchPipeline::AddPoints(std::span<const Eigen::Vector3f> points_P) {
+    counters_.points_offered += points_P.size();
+    for (const Eigen::Vector3f& p : points_P) {
+        // Eq. (4): [m, n, q] = ⌊(p − L_S) / c⌋. The strict comparisons are Eq. (1); written so
+        // that NaN fails them.
+        const float fx = (p.x() - lo_x_) * inv_c_;
+        const float fy = (p.y() - lo_y_) * inv_c_;
+        const float fz = (p.z() - lo_z_) * inv_c_;
+        if (!(fx > 0.0F && fx < ext_x_ && fy > 0.0F && fy < ext_y_ && fz > 0.0F && fz < ext_z_)) {
+            ++counters_.points_outside;
+            continue;
+        }
+        const uint32_t m = std::min(static_cast<uint32_t>(fx), nx_ - 1U);
+        const uint32_t n = std::min(static_cast<uint32_t>(fy), ny_ - 1U);
+        const uint32_t q = std::min(static_cast<uint32_t>(fz), nz_ - 1U);
+        const std::size_t pillar = static_cast<std::size_t>(m) * ny_ + n;
+        // Most points of a real scan land in a voxel that is already set: one test, done.
+        if (g_.TestAndSet(pillar, q)) {
+            OnNewVoxel(m, n, q, pillar);
+        }
+    }
+}
+
+void HatchPipeline::OnNewVoxel(uint32_t m, uint32_t n, uint32_t q, std::size_t pillar) {
+    ++counters_.voxels_set;
+    if (!touched_.Test(pillar)) {
+        touched_.Set(pillar);
+        touched_list_.push_back(static_cast<uint32_t>(pillar));
+        ++counters_.pillars_touched;
+    }
+    // §5.1: B^x gets the bit at (m + j, n, q), B^y at (m, n + j), for j in [−b_b, b_b].
+    const uint32_t m0 = m >= blur_ ? m - blur_ : 0U, m1 = std::min(nx_ - 1U, m + blur_);
+    for (uint32_t j = m0; j <= m1; ++j) {
+        Rasterise(bx_, pmx_, hough_x_, counters_.pixels_x, j, n, q);
+    }
+    const uint32_t n0 = n >= blur_ ? n - blur_ : 0U, n1 = std::min(ny_ - 1U, n + blur_);
+    for (uint32_t j = n0; j <= n1; ++j) {
+        Rasterise(by_, pmy_, hough_y_, counters_.pixels_y, m, j, q);
+    }
+}
+
+void HatchPipeline::Rasterise(PillarBitGrid& grid,
+                              BitImage& image,
+                              HoughAccumulator& hough,
+                              uint64_t& pixel_counter,
+                              uint32_t m,
+                              uint32_t n,
+                              uint32_t q) {
+    const std::size_t p = grid.PillarIndex(m, n);
+    if (!grid.TestAndSet(p, q) || image.Test(p)) {
+        return;  // nothing changed, or the pixel is already 1 (runs only grow during a scan)
+    }
+    // §5.2: only the block that contains q can have grown; Eq. (6) against b_e / c.
+    if (RunThrough(grid.Pillar(p), nz_, q, gap_, run_threshold_) < run_threshold_) {
+        return;
+    }
+    image.Set(p);
+    ++pixel_counter;
+    // §5.3: the pixel votes as soon as it is set, at its centre in P.
+    const float x = lo_x_ + (static_cast<float>(m) + 0.5F) / inv_c_;
+    const float y = lo_y_ + (static_cast<float>(n) + 0.5F) / inv_c_;
+    hough.Vote(x, y);
+}
+
+CycleResult HatchPipeline::Finish() const {
+    CycleResult r;
+    r.counters = counters_;
+    if (counters_.voxels_set == 0) {
+        r.reason_code = NotFound::kNoPoints;
+        r.reason = "no points inside the geofence";
+        return r;
+    }
+
+    const ImageFrame frame = image_frame();
+    const auto nms_t = static_cast<uint32_t>(config_.nms_theta_bins);
+    const auto nms_r = static_cast<uint32_t>(config_.nms_rho_cells);
+    const auto max_peaks = static_cast<std::size_t>(config_.max_candidates);
+    const SegmentCheck check_x{config_.min_edge_length_x_m, config_.max_edge_gap_m};
+    const SegmentCheck check_y{config_.min_edge_length_y_m, config_.max_edge_gap_m};
+    auto check_family = [&](const HoughAccumulator& hough, const BitImage& image, Family family,
+                            const SegmentCheck& check) {
+        for (const HoughPeak& pk : hough.FindPeaks(nms_t, nms_r, max_peaks)) {
+            LineCandidate c = TraceLine(image, frame, family, {pk.rho_m, pk.theta_rad}, check);
+            c.votes = pk.votes;
+            r.candidates.push_back(c);
+        }
+    };
+    check_family(hough_x_, pmx_, Family::kAlongX, check_x);
+    check_family(hough_y_, pmy_, Family::kAlongY, check_y);
+    if (config_.suppress_duplicate_lines) {
+        SuppressDuplicates(r.candidates, (config_.nms_rho_cells + 1) * config_.cell_size_m);
+    }
+    for (const LineCandidate& c : r.candidates) {
+        const bool along_x = c.family == Family::kAlongX;
+        (along_x ? r.counters.candidates_x : r.counters.candidates_y) += 1U;
+        (along_x ? r.counters.accepted_x : r.counters.accepted_y) += c.accepted ? 1U : 0U;
+    }
+
+    // Eq. (7): the nearest accepted line on each side of the origin.
+    const NearestPair px = SelectNearest(r.candidates, Family::kAlongX);
+    const NearestPair py = SelectNearest(r.candidates, Family::kAlongY);
+    auto set_edge = [&](Side s, const std::optional<std::size_t>& idx) {
+        Edge& e = r.edges[static_cast<std::size_t>(s)];
+        if (idx) {
+            const LineCandidate& c = r.candidates[*idx];
+            e = {true, c.line, c.votes, c.segment_length_m};
+        }
+    };
+    set_edge(Side::kXMin, py.negative);
+    set_edge(Side::kXMax, py.positive);
+    set_edge(Side::kYMin, px.negative);
+    set_edge(Side::kYMax, px.positive);
+
+    for (Side s : {Side::kXMin, Side::kXMax, Side::kYMin, Side::kYMax}) {
+        if (r.edges[static_cast<std::size_t>(s)].valid) {
+            continue;
+        }
+        const bool along_y = s == Side::kXMin || s == Side::kXMax;
+        const Family fam = along_y ? Family::kAlongY : Family::kAlongX;
+        const bool negative = s == Side::kXMin || s == Side::kYMin;
+        std::size_t n = 0;
+        double longest = 0.0;
+        for (const LineCandidate& c : r.candidates) {
+            if (c.family == fam && (c.line.rho_m < 0.0) == negative) {
+                ++n;
+                longest = std::max(longest, c.segment_length_m);
+            }
+        }
+        std::ostringstream os;
+        os.precision(3);
+        os << "no edge found for " << SideName(s) << " (" << (along_y ? "PM^y" : "PM^x") << ": "
+           << n << " candidate line(s) on that side, longest segment " << longest << " m, "
+           << "minimum " << (along_y ? check_y.min_length_m : check_x.min_length_m) << " m)";
+        r.reason_code = NotFound::kMissingEdge;
+        r.reason = os.str();
+        return r;
+    }
+
+    const auto corners = CornersFromEdges(r.edges);
+    if (!corners) {
+        r.reason_code = NotFound::kDegenerate;
+        r.reason = "the four edges do not form a hatch outline around the origin";
+        return r;
+    }
+    r.corners = *corners;
+    // Size along x and y: the mean length of the two opposite sides of the quadrilateral.
+    auto corner_at = [&](Side a, Side b) {
+        for (const Corner& c : r.corners) {
+            if (c.a == a && c.b == b) {
+                return c.p_m;
+            }
+        }
+        return Eigen::Vector2d(0, 0);
+    };
+    const Eigen::Vector2d c00 = corner_at(Side::kXMin, Side::kYMin);
+    const Eigen::Vector2d c10 = corner_at(Side::kXMax, Side::kYMin);
+    const Eigen::Vector2d c11 = corner_at(Side::kXMax, Side::kYMax);
+    const Eigen::Vector2d c01 = corner_at(Side::kXMin, Side::kYMax);
+    r.size_m = {0.5 * ((c10 - c00).norm() + (c11 - c01).norm()),
+                0.5 * ((c01 - c00).norm() + (c11 - c10).norm())};
+    if (r.size_m.x() > config_.max_length_x_m || r.size_m.y() > config_.max_width_y_m) {
+        std::ostringstream os;
+        os.precision(4);
+        os << "hatch size " << r.size_m.x() << " × " << r.size_m.y()
+           << " m exceeds the upper bound " << config_.max_length_x_m << " × "
+           << config_.max_width_y_m << " m";
+        r.reason_code = NotFound::kSizeOutOfBounds;
+        r.reason = os.str();
+        return r;
+    }
+    r.found = true;
+    return r;
+}
+
+}  // namespace hatch

@@ -1,0 +1,83 @@
+#include "hatch/hough.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numbers>
+
+namespace hatch {
+namespace {
+
+HoughConfig AlongX() {
+    HoughConfig c;
+    c.theta_center_rad = std::numbers::pi / 2;
+    c.half_range_rad = 0.0873;
+    c.theta_step_rad = 0.002;
+    c.rho_step_m = 0.05;
+    c.rho_min_m = -10;
+    c.rho_max_m = 10;
+    c.candidate_votes = 50;
+    return c;
+}
+
+TEST(Hough, WindowIsOpenAndContainsTheAxis) {
+    const HoughAccumulator h(AlongX());
+    EXPECT_EQ(h.theta_bins() % 2, 1U);
+    const uint32_t mid = h.theta_bins() / 2;
+    EXPECT_DOUBLE_EQ(h.Theta(mid), std::numbers::pi / 2);
+    EXPECT_GT(h.Theta(0), std::numbers::pi / 2 - 0.0873);
+    EXPECT_LT(h.Theta(h.theta_bins() - 1), std::numbers::pi / 2 + 0.0873);
+    // …and is as wide as it can be: one more bin would leave it.
+    EXPECT_LE(h.Theta(0) - 0.002, std::numbers::pi / 2 - 0.0873 + 1e-12);
+}
+
+TEST(Hough, OnePixelVotesOncePerThetaAtEquationTwo) {
+    HoughAccumulator h(AlongX());
+    h.Vote(3.0F, 2.0F);
+    EXPECT_EQ(h.total_votes(), h.theta_bins());
+    for (uint32_t k = 0; k < h.theta_bins(); ++k) {
+        const double rho = 3.0 * std::cos(h.Theta(k)) + 2.0 * std::sin(h.Theta(k));
+        const auto r = static_cast<uint32_t>(std::lround((rho + 10.0) / 0.05));
+        EXPECT_EQ(h.Votes(k, r), 1U) << k;
+    }
+}
+
+TEST(Hough, LineOfPixelsPeaksAtItsRhoTheta) {
+    HoughAccumulator h(AlongX());
+    // 200 pixels on y = 2.0 + x·tan(1°): θ = 90° + 1°, ρ = 2.0·cos(1°).
+    const double a = std::numbers::pi / 180.0;
+    for (int i = 0; i < 200; ++i) {
+        const double x = -5.0 + 0.05 * i;
+        h.Vote(static_cast<float>(x), static_cast<float>(2.0 + x * std::tan(a)));
+    }
+    const auto peaks = h.FindPeaks(3, 1, 10);
+    ASSERT_FALSE(peaks.empty());
+    EXPECT_NEAR(peaks[0].theta_rad, std::numbers::pi / 2 + a, 0.002);
+    EXPECT_NEAR(peaks[0].rho_m, 2.0 * std::cos(a), 0.05);
+    EXPECT_GE(peaks[0].votes, 150U);
+    EXPECT_GT(h.candidate_count(), 0U);
+}
+
+TEST(Hough, TwoParallelLinesGiveTwoPeaksAndClearForgetsThem) {
+    HoughAccumulator h(AlongX());
+    for (int i = 0; i < 200; ++i) {
+        const auto x = static_cast<float>(-5.0 + 0.05 * i);
+        h.Vote(x, -4.0F);
+        h.Vote(x, 6.0F);
+    }
+    const auto peaks = h.FindPeaks(3, 1, 10);
+    ASSERT_GE(peaks.size(), 2U);
+    EXPECT_NEAR(std::min(peaks[0].rho_m, peaks[1].rho_m), -4.0, 0.051);
+    EXPECT_NEAR(std::max(peaks[0].rho_m, peaks[1].rho_m), 6.0, 0.051);
+    h.Clear();
+    EXPECT_TRUE(h.FindPeaks(3, 1, 10).empty());
+    EXPECT_EQ(h.total_votes(), 0U);
+}
+
+TEST(Hough, NoVotesNoPeaks) {
+    const HoughAccumulator h(AlongX());
+    EXPECT_TRUE(h.FindPeaks(3, 1, 10).empty());
+}
+
+}  // namespace
+}  // namespace hatch

@@ -1,0 +1,182 @@
+// Speed and memory of the core (issue 7): ingest rate for a realistic stream and the worst case,
+// the one-bit-per-point bound, Finish() latency percentiles, and memory per configuration.
+#include "hatch/pipeline.hpp"
+
+#include "synthetic_hatch.hpp"
+
+#include <benchmark/benchmark.h>
+
+#include <algorithm>
+#include <chrono>
+#include <random>
+#include <vector>
+
+namespace {
+
+using hatch::HatchPipeline;
+using hatch::PipelineConfig;
+
+// A scan-like stream: the paper's hatch with 2 cm noise, every surface sample repeated the way
+// successive scanlines revisit the same voxels, in sweep order (along x, as a tilt swipe).
+const std::vector<Eigen::Vector3f>& RealisticStream() {
+    static const std::vector<Eigen::Vector3f> pts = [] {
+        hatch::test::SyntheticHatch h;
+        h.yaw_rad = 0.02;
+        h.noise_m = 0.02;
+        h.spacing_m = 0.02;
+        std::vector<Eigen::Vector3f> base = h.Points(3);
+        std::sort(base.begin(), base.end(),
+                  [](const auto& a, const auto& b) { return a.x() < b.x(); });
+        return base;
+    }();
+    return pts;
+}
+
+// Every point in a new voxel: uniform over the geofence (≈ 97 % new at this count).
+const std::vector<Eigen::Vector3f>& RandomStream() {
+    static const std::vector<Eigen::Vector3f> pts = [] {
+        const PipelineConfig c;
+        std::mt19937 rng(11);
+        std::uniform_real_distribution<float> x(static_cast<float>(c.geofence.x_min_m),
+                                                static_cast<float>(c.geofence.x_max_m));
+        std::uniform_real_distribution<float> y(static_cast<float>(c.geofence.y_min_m),
+                                                static_cast<float>(c.geofence.y_max_m));
+        std::uniform_real_distribution<float> z(static_cast<float>(c.geofence.z_min_m),
+                                                static_cast<float>(c.geofence.z_max_m));
+        std::vector<Eigen::Vector3f> v(4'000'000);
+        for (auto& p : v) {
+            p = {x(rng), y(rng), z(rng)};
+        }
+        return v;
+    }();
+    return pts;
+}
+
+void Ingest(benchmark::State& state, const std::vector<Eigen::Vector3f>& pts) {
+    HatchPipeline p{PipelineConfig{}};
+    // A packet's worth of points per call, as the stamping stage hands them over.
+    constexpr std::size_t kBatch = 400;
+    for (auto _ : state) {
+        state.PauseTiming();
+        p.Reset();
+        state.ResumeTiming();
+        for (std::size_t i = 0; i < pts.size(); i += kBatch) {
+            p.AddPoints({pts.data() + i, std::min(kBatch, pts.size() - i)});
+        }
+        benchmark::DoNotOptimize(p.counters().voxels_set);
+    }
+    state.SetItemsProcessed(state.iterations() * static_cast<int64_t>(pts.size()));
+    state.counters["new_voxel_frac"] =
+        static_cast<double>(p.counters().voxels_set) / static_cast<double>(pts.size());
+    state.counters["points"] = static_cast<double>(pts.size());
+}
+
+void BM_IngestRealistic(benchmark::State& s) {
+    Ingest(s, RealisticStream());
+}
+void BM_IngestWorstCase(benchmark::State& s) {
+    Ingest(s, RandomStream());
+}
+
+// Passes over a stream three times, as a scan revisits voxels: the steady state of a scan.
+void BM_IngestRealisticRevisits(benchmark::State& state) {
+    const auto& pts = RealisticStream();
+    HatchPipeline p{PipelineConfig{}};
+    for (auto _ : state) {
+        state.PauseTiming();
+        p.Reset();
+        p.AddPoints(pts);
+        state.ResumeTiming();
+        p.AddPoints(pts);
+        p.AddPoints(pts);
+    }
+    state.SetItemsProcessed(state.iterations() * 2 * static_cast<int64_t>(pts.size()));
+}
+
+// The simplest physical bound: the same index arithmetic, then set one bit, nothing else.
+void OneBit(benchmark::State& state, const std::vector<Eigen::Vector3f>& pts) {
+    const PipelineConfig c;
+    const uint32_t nx = 800, ny = 600, nz = 320;
+    std::vector<uint64_t> bits(static_cast<std::size_t>(nx) * ny * nz / 64 + 1, 0);
+    const float lx = static_cast<float>(c.geofence.x_min_m),
+                ly = static_cast<float>(c.geofence.y_min_m),
+                lz = static_cast<float>(c.geofence.z_min_m), inv = 20.0F;
+    for (auto _ : state) {
+        for (const auto& p : pts) {
+            const auto m = static_cast<uint32_t>((p.x() - lx) * inv);
+            const auto n = static_cast<uint32_t>((p.y() - ly) * inv);
+            const auto q = static_cast<uint32_t>((p.z() - lz) * inv);
+            if (m < nx && n < ny && q < nz) {
+                const std::size_t i = (static_cast<std::size_t>(m) * ny + n) * nz + q;
+                bits[i >> 6] |= uint64_t{1} << (i & 63U);
+            }
+        }
+        benchmark::DoNotOptimize(bits.data());
+        benchmark::ClobberMemory();
+    }
+    state.SetItemsProcessed(state.iterations() * static_cast<int64_t>(pts.size()));
+}
+void BM_BoundOneBitRealistic(benchmark::State& s) {
+    OneBit(s, RealisticStream());
+}
+void BM_BoundOneBitWorstCase(benchmark::State& s) {
+    OneBit(s, RandomStream());
+}
+
+// Finish(): Google Benchmark reports the mean; the per-call times give median and p99.
+void BM_Finish(benchmark::State& state) {
+    HatchPipeline p{PipelineConfig{}};
+    p.Reset();
+    p.AddPoints(RealisticStream());
+    std::vector<double> us;
+    for (auto _ : state) {
+        const auto t0 = std::chrono::steady_clock::now();
+        hatch::CycleResult r = p.Finish();
+        const auto t1 = std::chrono::steady_clock::now();
+        benchmark::DoNotOptimize(r.found);
+        us.push_back(std::chrono::duration<double, std::micro>(t1 - t0).count());
+    }
+    std::sort(us.begin(), us.end());
+    state.counters["median_us"] = us[us.size() / 2];
+    state.counters["p99_us"] = us[std::min(us.size() - 1, us.size() * 99 / 100)];
+    state.counters["max_us"] = us.back();
+    const hatch::CycleResult r = p.Finish();
+    state.counters["found"] = r.found ? 1 : 0;
+    state.counters["candidates"] = static_cast<double>(r.candidates.size());
+    state.counters["pixels"] = static_cast<double>(r.counters.pixels_x + r.counters.pixels_y);
+}
+
+void BM_Reset(benchmark::State& state) {
+    HatchPipeline p{PipelineConfig{}};
+    for (auto _ : state) {
+        state.PauseTiming();
+        p.AddPoints(RealisticStream());
+        state.ResumeTiming();
+        p.Reset();
+    }
+}
+
+// Memory for all grids, images and accumulators: by cell size (40 × 30 × 16 m) and by geofence.
+void BM_Memory(benchmark::State& state) {
+    PipelineConfig c;
+    c.cell_size_m = static_cast<double>(state.range(0)) / 1000.0;
+    const double scale = static_cast<double>(state.range(1)) / 100.0;
+    c.geofence = {-20 * scale, 20 * scale, -15 * scale, 15 * scale, 20, 20 + 16 * scale};
+    c.memory_budget_bytes = std::size_t{1} << 34;
+    for (auto _ : state) {
+        benchmark::DoNotOptimize(HatchPipeline::MemoryFor(c));
+    }
+    state.counters["MiB"] = static_cast<double>(HatchPipeline::MemoryFor(c)) / (1 << 20);
+}
+
+}  // namespace
+
+BENCHMARK(BM_IngestRealistic)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_IngestRealisticRevisits)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_IngestWorstCase)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_BoundOneBitRealistic)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_BoundOneBitWorstCase)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Finish)->Unit(benchmark::kMicrosecond)->Iterations(300);
+BENCHMARK(BM_Reset)->Unit(benchmark::kMicrosecond)->Iterations(20);
+BENCHMARK(BM_Memory)->ArgsProduct({{25, 50, 100}, {50, 100, 150}})->Iterations(1);
+BENCHMARK_MAIN();
