@@ -20,6 +20,30 @@ class BitImage {
     bool Test(uint32_t m, uint32_t n) const { return Test(static_cast<std::size_t>(m) * ny_ + n); }
     void Set(std::size_t i) { words_[i >> 6] |= uint64_t{1} << (i & 63U); }
     void Clear() { std::fill(words_.begin(), words_.end(), uint64_t{0}); }
+
+    /// Bits [first, first + len) as one word, bit 0 = `first`; len in 1..64, inside the image.
+    uint64_t Bits(std::size_t first, uint32_t len) const {
+        const std::size_t wi = first >> 6;
+        const auto b = static_cast<uint32_t>(first & 63U);
+        uint64_t v = words_[wi] >> b;
+        if (b + len > 64U) {
+            v |= words_[wi + 1] << (64U - b);
+        }
+        return len == 64U ? v : v & ((uint64_t{1} << len) - 1U);
+    }
+
+    /// The same pixels with the two axes swapped: pixel (m, n) becomes (n, m).
+    BitImage Transposed() const {
+        BitImage t(ny_, nx_);
+        for (uint32_t m = 0; m < nx_; ++m) {
+            for (uint32_t n = 0; n < ny_; ++n) {
+                if (Test(m, n)) {
+                    t.Set(static_cast<std::size_t>(n) * nx_ + m);
+                }
+            }
+        }
+        return t;
+    }
     std::size_t memory_bytes() const { return words_.capacity() * sizeof(uint64_t); }
 
   private:

@@ -23,9 +23,12 @@ struct SegmentCheck {
     double max_gap_m = 0.5;     ///< longest run of missing pixels a segment may bridge
 };
 
-/// Walks the line across the image one column (or row) at a time and returns the longest
-/// segment of pixels on it (within a 2-pixel band around the line) whose gaps are bounded.
-LineCandidate TraceLine(const BitImage& image,
+/// Walks the line along the image and returns the longest segment of pixels on it (within the
+/// 2-pixel band whose centres bracket the line) whose gaps are bounded. `across_major` holds the
+/// image with the walk axis contiguous: pixel (across, walk) = across_major.Test(across, walk).
+/// For Family::kAlongX (walk m, across n) that is the transposed PM^x; for kAlongY (walk n,
+/// across m) PM^y as it is. Works a word (64 pixels) at a time along each row.
+LineCandidate TraceLine(const BitImage& across_major,
                         const ImageFrame& frame,
                         Family family,
                         const Line& line,

@@ -66,7 +66,11 @@ class HatchPipeline {
 
     const PipelineConfig& config() const { return config_; }
     const PillarBitGrid& occupancy() const { return g_; }
+    /// B^x pillars are stored n-major: pillar (m, n) is blurred_x().Pillar(PillarIndex(n, m)).
     const PillarBitGrid& blurred_x() const { return bx_; }
+    const uint64_t* BlurredXPillar(uint32_t m, uint32_t n) const {
+        return bx_.Pillar(bx_.PillarIndex(n, m));
+    }
     const PillarBitGrid& blurred_y() const { return by_; }
     const BitImage& image_x() const { return pmx_; }  ///< PM^x: candidates for y edges
     const BitImage& image_y() const { return pmy_; }  ///< PM^y: candidates for x edges
@@ -83,6 +87,7 @@ class HatchPipeline {
   private:
     void OnNewVoxel(uint32_t m, uint32_t n, uint32_t q, std::size_t pillar);
     void Rasterise(PillarBitGrid& grid,
+                   std::size_t grid_pillar,
                    BitImage& image,
                    HoughAccumulator& hough,
                    uint64_t& pixel_counter,
@@ -98,6 +103,7 @@ class HatchPipeline {
 
     PillarBitGrid g_, bx_, by_;
     BitImage pmx_, pmy_;
+    BitImage pmx_rows_;  // PM^x transposed (n-major) for tracing lines along x
     HoughAccumulator hough_x_, hough_y_;
     BitImage touched_;  // pillars of G touched this cycle
     std::vector<uint32_t> touched_list_;

@@ -1,6 +1,7 @@
 #include "hatch/edges.hpp"
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <vector>
 
@@ -20,7 +21,7 @@ const char* SideName(Side s) {
     return "?";
 }
 
-LineCandidate TraceLine(const BitImage& image,
+LineCandidate TraceLine(const BitImage& across_major,
                         const ImageFrame& frame,
                         Family family,
                         const Line& line,
@@ -33,19 +34,29 @@ LineCandidate TraceLine(const BitImage& image,
     const double cos_t = std::cos(line.theta_rad);
     const double sin_t = std::sin(line.theta_rad);
     const bool along_x = family == Family::kAlongX;
-    // Walk the axis the line runs along; solve Eq. (2) for the other coordinate.
-    const uint32_t steps = along_x ? image.nx() : image.ny();
-    const uint32_t across = along_x ? image.ny() : image.nx();
+    const uint32_t across = across_major.nx();
+    const uint32_t steps = across_major.ny();
     const double walk_origin = along_x ? frame.origin_x_m : frame.origin_y_m;
     const double across_origin = along_x ? frame.origin_y_m : frame.origin_x_m;
     const double denom = along_x ? sin_t : cos_t;  // |denom| ≥ cos δ > 0.7 inside the window
     const double along_coef = along_x ? cos_t : sin_t;
     const auto max_gap_cells = static_cast<uint32_t>(std::floor(check.max_gap_m / c + 1e-9));
 
+    // Eq. (2) solved for the across coordinate, in pixel units with the pixel centres at
+    // integers: af(i) = af0 + i·daf. The pixels lo = ⌊af⌋ and lo + 1 bracket the line.
+    const double af0 =
+        ((line.rho_m - (walk_origin + 0.5 * c) * along_coef) / denom - across_origin) / c - 0.5;
+    const double daf = -along_coef / denom;
     auto at = [&](uint32_t i) {
         const double w = walk_origin + (i + 0.5) * c;
         const double a = (line.rho_m - w * along_coef) / denom;
         return along_x ? Eigen::Vector2d(w, a) : Eigen::Vector2d(a, w);
+    };
+    auto row_bits = [&](int64_t row, uint32_t i, uint32_t len) -> uint64_t {
+        if (row < 0 || row >= static_cast<int64_t>(across)) {
+            return 0;
+        }
+        return across_major.Bits(static_cast<std::size_t>(row) * steps + i, len);
     };
 
     bool open = false;
@@ -60,35 +71,54 @@ LineCandidate TraceLine(const BitImage& image,
             have_best = true;
         }
     };
-
-    for (uint32_t i = 0; i < steps; ++i) {
-        const double w = walk_origin + (i + 0.5) * c;
-        const double a = (line.rho_m - w * along_coef) / denom;
-        // The two pixels whose centres bracket the line (each within one cell of it).
-        const double af = (a - across_origin) / c - 0.5;
-        if (!(af > -1.0 && af < static_cast<double>(across))) {
-            continue;
-        }
-        const auto lo = static_cast<int64_t>(std::floor(af));
-        bool hit = false;
-        for (int64_t j = lo; j <= lo + 1 && !hit; ++j) {
-            if (j < 0 || j >= static_cast<int64_t>(across)) {
-                continue;
-            }
-            const auto ju = static_cast<uint32_t>(j);
-            hit = along_x ? image.Test(i, ju) : image.Test(ju, i);
-        }
-        if (!hit) {
-            continue;
-        }
-        if (!open || i - last - 1U > max_gap_cells) {
+    // A run of hit steps [s0, s1]: continue the open segment across a bounded gap or start anew.
+    auto add_run = [&](uint32_t s0, uint32_t s1) {
+        if (!open || s0 - last - 1U > max_gap_cells) {
             close();
             open = true;
-            first = i;
+            first = s0;
             hits = 0;
         }
-        last = i;
-        ++hits;
+        last = s1;
+        hits += s1 - s0 + 1U;
+    };
+
+    uint32_t i = 0;
+    while (i < steps) {
+        // The piece of steps over which ⌊af⌋ stays the same (≥ 1/|daf| ≈ 11 steps for δ = 5°).
+        const double af = af0 + i * daf;
+        const double lo_d = std::floor(af);
+        uint32_t j = steps - 1U;
+        if (daf > 1e-12) {
+            j = static_cast<uint32_t>(std::clamp(std::ceil((lo_d + 1.0 - af0) / daf) - 1.0,
+                                                 static_cast<double>(i), static_cast<double>(j)));
+        } else if (daf < -1e-12) {
+            j = static_cast<uint32_t>(std::clamp(std::ceil((lo_d - af0) / daf) - 1.0,
+                                                 static_cast<double>(i), static_cast<double>(j)));
+        }
+        // The division above can land one step off; settle j against the per-step definition.
+        while (j > i && std::floor(af0 + j * daf) != lo_d) {
+            --j;
+        }
+        while (j + 1U < steps && std::floor(af0 + (j + 1U) * daf) == lo_d) {
+            ++j;
+        }
+        const auto lo = static_cast<int64_t>(lo_d);
+        if (lo >= -1 && lo < static_cast<int64_t>(across)) {
+            for (uint32_t base = i; base <= j; base += 64U) {
+                const uint32_t len = std::min(64U, j - base + 1U);
+                uint64_t mask = row_bits(lo, base, len) | row_bits(lo + 1, base, len);
+                while (mask != 0) {
+                    const auto b0 = static_cast<uint32_t>(std::countr_zero(mask));
+                    const uint64_t rest = ~(mask >> b0);
+                    const uint32_t run =
+                        rest == 0 ? 64U - b0 : static_cast<uint32_t>(std::countr_zero(rest));
+                    add_run(base + b0, base + b0 + run - 1U);
+                    mask = (b0 + run >= 64U) ? 0 : mask & ~((uint64_t{1} << (b0 + run)) - 1U);
+                }
+            }
+        }
+        i = j + 1U;
     }
     close();
 

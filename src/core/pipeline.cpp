@@ -131,7 +131,7 @@ std::size_t HatchPipeline::MemoryFor(const PipelineConfig& c) {
     const uint32_t ny = Cells(g.y_max_m - g.y_min_m, c.cell_size_m);
     const uint32_t nz = Cells(g.z_max_m - g.z_min_m, c.cell_size_m);
     const std::size_t pixels = static_cast<std::size_t>(nx) * ny;
-    return 3 * PillarBitGrid::BytesFor(nx, ny, nz) + 3 * ((pixels + 63) / 64) * 8 +
+    return 3 * PillarBitGrid::BytesFor(nx, ny, nz) + 4 * ((pixels + 63) / 64) * 8 +
            HoughAccumulator::BytesFor(MakeHough(c, std::numbers::pi / 2, c.min_edge_length_x_m)) +
            HoughAccumulator::BytesFor(MakeHough(c, 0.0, c.min_edge_length_y_m));
 }
@@ -157,10 +157,13 @@ HatchPipeline::HatchPipeline(const PipelineConfig& config) : config_(config) {
         std::max<uint32_t>(1U, static_cast<uint32_t>(std::ceil(config_.wall_depth_m / c - 1e-9)));
 
     g_ = PillarBitGrid(nx_, ny_, nz_);
-    bx_ = PillarBitGrid(nx_, ny_, nz_);
+    // B^x is blurred along m, so its pillars are stored n-major: (m − b_b … m + b_b, n) are
+    // neighbours in memory, as (m, n − b_b … n + b_b) are in G and B^y.
+    bx_ = PillarBitGrid(ny_, nx_, nz_);
     by_ = PillarBitGrid(nx_, ny_, nz_);
     pmx_ = BitImage(nx_, ny_);
     pmy_ = BitImage(nx_, ny_);
+    pmx_rows_ = BitImage(ny_, nx_);
     touched_ = BitImage(nx_, ny_);
     touched_list_.reserve(static_cast<std::size_t>(nx_) * ny_ / 4);
     hough_x_ =
@@ -170,7 +173,7 @@ HatchPipeline::HatchPipeline(const PipelineConfig& config) : config_(config) {
 
 std::size_t HatchPipeline::memory_bytes() const {
     return g_.memory_bytes() + bx_.memory_bytes() + by_.memory_bytes() + pmx_.memory_bytes() +
-           pmy_.memory_bytes() + touched_.memory_bytes() +
+           pmy_.memory_bytes() + pmx_rows_.memory_bytes() + touched_.memory_bytes() +
            touched_list_.capacity() * sizeof(uint32_t) + hough_x_.memory_bytes() +
            hough_y_.memory_bytes();
 }
@@ -193,7 +196,7 @@ void HatchPipeline::Reset() {
             const uint32_t m0 = m >= blur_ ? m - blur_ : 0U, m1 = std::min(nx_ - 1U, m + blur_);
             const uint32_t n0 = n >= blur_ ? n - blur_ : 0U, n1 = std::min(ny_ - 1U, n + blur_);
             for (uint32_t j = m0; j <= m1; ++j) {
-                bx_.ClearPillar(bx_.PillarIndex(j, n));
+                bx_.ClearPillar(bx_.PillarIndex(n, j));
             }
             for (uint32_t j = n0; j <= n1; ++j) {
                 by_.ClearPillar(by_.PillarIndex(m, j));
@@ -203,6 +206,7 @@ void HatchPipeline::Reset() {
     touched_list_.clear();
     touched_.Clear();
     pmx_.Clear();
+    pmx_rows_.Clear();
     pmy_.Clear();
     hough_x_.Clear();
     hough_y_.Clear();
@@ -211,23 +215,44 @@ void HatchPipeline::Reset() {
 
 void HatchPipeline::AddPoints(std::span<const Eigen::Vector3f> points_P) {
     counters_.points_offered += points_P.size();
-    for (const Eigen::Vector3f& p : points_P) {
-        // Eq. (4): [m, n, q] = ⌊(p − L_S) / c⌋. The strict comparisons are Eq. (1); written so
-        // that NaN fails them.
-        const float fx = (p.x() - lo_x_) * inv_c_;
-        const float fy = (p.y() - lo_y_) * inv_c_;
-        const float fz = (p.z() - lo_z_) * inv_c_;
-        if (!(fx > 0.0F && fx < ext_x_ && fy > 0.0F && fy < ext_y_ && fz > 0.0F && fz < ext_z_)) {
-            ++counters_.points_outside;
-            continue;
+    // Two passes over small blocks: first the voxel indices (and prefetches of the words a new
+    // voxel would touch, so cache misses overlap), then the bit updates.
+    constexpr std::size_t kBlock = 32;
+    struct Voxel {
+        uint32_t m, n, q;
+    };
+    Voxel block[kBlock];
+    for (std::size_t start = 0; start < points_P.size(); start += kBlock) {
+        const std::size_t end = std::min(points_P.size(), start + kBlock);
+        std::size_t count = 0;
+        for (std::size_t i = start; i < end; ++i) {
+            const Eigen::Vector3f& p = points_P[i];
+            // Eq. (4): [m, n, q] = ⌊(p − L_S) / c⌋. The strict comparisons are Eq. (1); written
+            // so that NaN fails them.
+            const float fx = (p.x() - lo_x_) * inv_c_;
+            const float fy = (p.y() - lo_y_) * inv_c_;
+            const float fz = (p.z() - lo_z_) * inv_c_;
+            if (!(fx > 0.0F && fx < ext_x_ && fy > 0.0F && fy < ext_y_ && fz > 0.0F &&
+                  fz < ext_z_)) {
+                ++counters_.points_outside;
+                continue;
+            }
+            const Voxel v{std::min(static_cast<uint32_t>(fx), nx_ - 1U),
+                          std::min(static_cast<uint32_t>(fy), ny_ - 1U),
+                          std::min(static_cast<uint32_t>(fz), nz_ - 1U)};
+            const std::size_t word = v.q >> 6;
+            __builtin_prefetch(g_.Pillar(g_.PillarIndex(v.m, v.n)) + word, 1);
+            __builtin_prefetch(bx_.Pillar(bx_.PillarIndex(v.n, v.m)) + word, 1);
+            __builtin_prefetch(by_.Pillar(by_.PillarIndex(v.m, v.n)) + word, 1);
+            block[count++] = v;
         }
-        const uint32_t m = std::min(static_cast<uint32_t>(fx), nx_ - 1U);
-        const uint32_t n = std::min(static_cast<uint32_t>(fy), ny_ - 1U);
-        const uint32_t q = std::min(static_cast<uint32_t>(fz), nz_ - 1U);
-        const std::size_t pillar = static_cast<std::size_t>(m) * ny_ + n;
-        // Most points of a real scan land in a voxel that is already set: one test, done.
-        if (g_.TestAndSet(pillar, q)) {
-            OnNewVoxel(m, n, q, pillar);
+        for (std::size_t i = 0; i < count; ++i) {
+            const Voxel& v = block[i];
+            const std::size_t pillar = g_.PillarIndex(v.m, v.n);
+            // Most points of a real scan land in a voxel that is already set: one test, done.
+            if (g_.TestAndSet(pillar, v.q)) {
+                OnNewVoxel(v.m, v.n, v.q, pillar);
+            }
         }
     }
 }
@@ -242,30 +267,34 @@ void HatchPipeline::OnNewVoxel(uint32_t m, uint32_t n, uint32_t q, std::size_t p
     // §5.1: B^x gets the bit at (m + j, n, q), B^y at (m, n + j), for j in [−b_b, b_b].
     const uint32_t m0 = m >= blur_ ? m - blur_ : 0U, m1 = std::min(nx_ - 1U, m + blur_);
     for (uint32_t j = m0; j <= m1; ++j) {
-        Rasterise(bx_, pmx_, hough_x_, counters_.pixels_x, j, n, q);
+        Rasterise(bx_, bx_.PillarIndex(n, j), pmx_, hough_x_, counters_.pixels_x, j, n, q);
     }
     const uint32_t n0 = n >= blur_ ? n - blur_ : 0U, n1 = std::min(ny_ - 1U, n + blur_);
     for (uint32_t j = n0; j <= n1; ++j) {
-        Rasterise(by_, pmy_, hough_y_, counters_.pixels_y, m, j, q);
+        Rasterise(by_, by_.PillarIndex(m, j), pmy_, hough_y_, counters_.pixels_y, m, j, q);
     }
 }
 
 void HatchPipeline::Rasterise(PillarBitGrid& grid,
+                              std::size_t grid_pillar,
                               BitImage& image,
                               HoughAccumulator& hough,
                               uint64_t& pixel_counter,
                               uint32_t m,
                               uint32_t n,
                               uint32_t q) {
-    const std::size_t p = grid.PillarIndex(m, n);
-    if (!grid.TestAndSet(p, q) || image.Test(p)) {
+    const std::size_t p = static_cast<std::size_t>(m) * ny_ + n;  // pixel index
+    if (!grid.TestAndSet(grid_pillar, q) || image.Test(p)) {
         return;  // nothing changed, or the pixel is already 1 (runs only grow during a scan)
     }
     // §5.2: only the block that contains q can have grown; Eq. (6) against b_e / c.
-    if (RunThrough(grid.Pillar(p), nz_, q, gap_, run_threshold_) < run_threshold_) {
+    if (RunThrough(grid.Pillar(grid_pillar), nz_, q, gap_, run_threshold_) < run_threshold_) {
         return;
     }
     image.Set(p);
+    if (&image == &pmx_) {
+        pmx_rows_.Set(static_cast<std::size_t>(n) * nx_ + m);
+    }
     ++pixel_counter;
     // §5.3: the pixel votes as soon as it is set, at its centre in P.
     const float x = lo_x_ + (static_cast<float>(m) + 0.5F) / inv_c_;
@@ -296,7 +325,7 @@ CycleResult HatchPipeline::Finish() const {
             r.candidates.push_back(c);
         }
     };
-    check_family(hough_x_, pmx_, Family::kAlongX, check_x);
+    check_family(hough_x_, pmx_rows_, Family::kAlongX, check_x);
     check_family(hough_y_, pmy_, Family::kAlongY, check_y);
     if (config_.suppress_duplicate_lines) {
         SuppressDuplicates(r.candidates, (config_.nms_rho_cells + 1) * config_.cell_size_m);

@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <numbers>
+#include <random>
 
 namespace hatch {
 namespace {
@@ -32,7 +33,7 @@ TEST(TraceLine, SegmentLengthAndEnds) {
     BitImage img(200, 200);
     SetRow(img, 150, 20, 139);  // 120 pixels = 6.0 m
     const Line l{RowY(150), std::numbers::pi / 2};
-    const LineCandidate c = TraceLine(img, kFrame, Family::kAlongX, l, {5.0, 0.5});
+    const LineCandidate c = TraceLine(img.Transposed(), kFrame, Family::kAlongX, l, {5.0, 0.5});
     EXPECT_TRUE(c.accepted);
     EXPECT_NEAR(c.segment_length_m, 6.0, 1e-9);
     EXPECT_EQ(c.segment_hits, 120U);
@@ -46,10 +47,11 @@ TEST(TraceLine, GapsAreBridgedOnlyUpToTheBound) {
     SetRow(img, 100, 0, 59);    // 3 m
     SetRow(img, 100, 66, 125);  // gap of 6 pixels = 0.3 m, then 3 m
     const Line l{RowY(100), std::numbers::pi / 2};
-    const LineCandidate wide = TraceLine(img, kFrame, Family::kAlongX, l, {5.0, 0.5});
+    const LineCandidate wide = TraceLine(img.Transposed(), kFrame, Family::kAlongX, l, {5.0, 0.5});
     EXPECT_TRUE(wide.accepted);
     EXPECT_NEAR(wide.segment_length_m, 126 * kC, 1e-9);
-    const LineCandidate narrow = TraceLine(img, kFrame, Family::kAlongX, l, {5.0, 0.25});
+    const LineCandidate narrow =
+        TraceLine(img.Transposed(), kFrame, Family::kAlongX, l, {5.0, 0.25});
     EXPECT_FALSE(narrow.accepted);
     EXPECT_NEAR(narrow.segment_length_m, 60 * kC, 1e-9);
 }
@@ -85,17 +87,69 @@ TEST(TraceLine, FollowsAYawedLineAndReportsItsTrueLength) {
                 static_cast<uint32_t>(std::floor((y - kFrame.origin_y_m) / kC)));
     }
     const Line l{1.0 * std::cos(yaw), std::numbers::pi / 2 + yaw};
-    const LineCandidate c = TraceLine(img, kFrame, Family::kAlongX, l, {5.0, 0.1});
+    const LineCandidate c = TraceLine(img.Transposed(), kFrame, Family::kAlongX, l, {5.0, 0.1});
     EXPECT_TRUE(c.accepted);
     EXPECT_NEAR(c.segment_length_m, 160 * kC / std::cos(yaw), 1e-9);
 }
 
 TEST(TraceLine, EmptyImage) {
     const BitImage img(200, 200);
-    const LineCandidate c =
-        TraceLine(img, kFrame, Family::kAlongX, {0.0, std::numbers::pi / 2}, {5.0, 0.5});
+    const LineCandidate c = TraceLine(img.Transposed(), kFrame, Family::kAlongX,
+                                      {0.0, std::numbers::pi / 2}, {5.0, 0.5});
     EXPECT_FALSE(c.accepted);
     EXPECT_EQ(c.segment_hits, 0U);
+}
+
+// The word-at-a-time tracer against the definition, one step at a time, on random images.
+TEST(TraceLine, MatchesAStepByStepWalkOnRandomImages) {
+    std::mt19937 rng(2024);
+    std::uniform_real_distribution<double> unit(0.0, 1.0);
+    for (int trial = 0; trial < 300; ++trial) {
+        const uint32_t across = 50 + static_cast<uint32_t>(unit(rng) * 150);
+        const uint32_t walk = 50 + static_cast<uint32_t>(unit(rng) * 250);
+        BitImage img(across, walk);  // across-major
+        const double density = unit(rng) * 0.5;
+        for (std::size_t i = 0; i < static_cast<std::size_t>(across) * walk; ++i) {
+            if (unit(rng) < density) {
+                img.Set(i);
+            }
+        }
+        const Family fam = unit(rng) < 0.5 ? Family::kAlongX : Family::kAlongY;
+        const double dtheta = (unit(rng) - 0.5) * 0.17;
+        const double theta = (fam == Family::kAlongX ? std::numbers::pi / 2 : 0.0) + dtheta;
+        const double rho = kFrame.origin_x_m + unit(rng) * across * kC;
+        const SegmentCheck check{1.0, unit(rng) * 0.3};
+        const LineCandidate c = TraceLine(img, kFrame, fam, {rho, theta}, check);
+
+        // Reference: every step, the two pixels bracketing the line, gaps ≤ max_gap.
+        const bool ax = fam == Family::kAlongX;
+        const double denom = ax ? std::sin(theta) : std::cos(theta);
+        const double coef = ax ? std::cos(theta) : std::sin(theta);
+        const double wo = ax ? kFrame.origin_x_m : kFrame.origin_y_m;
+        const double ao = ax ? kFrame.origin_y_m : kFrame.origin_x_m;
+        const double af0 = ((rho - (wo + 0.5 * kC) * coef) / denom - ao) / kC - 0.5;
+        const double daf = -coef / denom;
+        const auto gap = static_cast<uint32_t>(std::floor(check.max_gap_m / kC + 1e-9));
+        bool open = false;
+        uint32_t first = 0, last = 0, best = 0;
+        for (uint32_t i = 0; i < walk; ++i) {
+            const auto lo = static_cast<int64_t>(std::floor(af0 + i * daf));
+            bool hit = false;
+            for (int64_t r = lo; r <= lo + 1; ++r) {
+                hit = hit || (r >= 0 && r < across && img.Test(static_cast<uint32_t>(r), i));
+            }
+            if (!hit) {
+                continue;
+            }
+            if (!open || i - last - 1 > gap) {
+                open = true;
+                first = i;
+            }
+            last = i;
+            best = std::max(best, last - first + 1);
+        }
+        ASSERT_NEAR(c.segment_length_m, best * kC / std::abs(denom), 1e-9) << "trial " << trial;
+    }
 }
 
 TEST(SelectNearest, NearestOnEachSidePerEquationSeven) {
