@@ -18,5 +18,8 @@ if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/src/net.cpp)
     target_sources(hatch_m8_net PRIVATE src/net.cpp)
     target_link_libraries(hatch_m8_net PUBLIC hatch_m8 Boost::boost Threads::Threads)
     hatch_set_target_defaults(hatch_m8_net)
+    # Boost 1.74 Asio's scheduler, inlined here at -O3, trips GCC 12's flow-based
+    # -Wnull-dereference (not suppressible as a system-header warning).
+    target_compile_options(hatch_m8_net PRIVATE -Wno-null-dereference)
     add_library(hatch::m8_net ALIAS hatch_m8_net)
 endif()

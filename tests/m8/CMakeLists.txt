@@ -25,3 +25,6 @@ if(CMAKE_CXX_COMPILER_ID MATCHES Clang AND EXISTS ${PROJECT_SOURCE_DIR}/tests/fu
     target_link_options(m8_fuzz PRIVATE -fsanitize=fuzzer,address,undefined)
     target_link_libraries(m8_fuzz PRIVATE hatch::m8)
 endif()
+if(TARGET m8_net_test)
+    target_compile_options(m8_net_test PRIVATE -Wno-null-dereference)  # Boost 1.74 Asio, see drivers/m8
+endif()
