@@ -1,0 +1,192 @@
+// Scene YAML and validation (issue 10 "Scene"; design.md "Config": unknown keys, wrong types and
+// out-of-range values are errors that name the key and the line).
+#include <filesystem>
+#include <stdexcept>
+#include <string>
+
+#include <gtest/gtest.h>
+
+#include "hatch/sim/scene.hpp"
+#include "hatch/sim/world.hpp"
+
+namespace hatch::sim {
+namespace {
+
+/// The message of the std::invalid_argument that parsing `yaml` throws ("" if none).
+std::string ParseError(const std::string& yaml) {
+    try {
+        ParseSceneYaml(yaml, "test.yaml");
+    } catch (const std::invalid_argument& e) {
+        return e.what();
+    }
+    return "";
+}
+
+TEST(SimSceneTest, DefaultsAreValid) {
+    EXPECT_NO_THROW(Validate(Scene{}));
+    const Scene s = ParseSceneYaml("", "empty.yaml");  // empty input: every default
+    EXPECT_DOUBLE_EQ(s.hatch.length_m, 23.75);
+    EXPECT_DOUBLE_EQ(s.pt.mount_rpy_deg.y(), 90.0);  // the swipe mount of frames.md
+    EXPECT_DOUBLE_EQ(s.sensor.firing_rate_hz, 53828.0);
+    EXPECT_NEAR(s.sensor.vertical_angles_deg[0], -18.249, 1e-3);  // m8-protocol.md §3.2
+    EXPECT_NEAR(s.sensor.vertical_angles_deg[7], 3.197, 1e-3);
+}
+
+TEST(SimSceneTest, ParsesEveryGroup) {
+    const Scene s = ParseSceneYaml(R"(
+name: t
+seed: 99
+start_unix_s: 1600000000
+hatch: {length_m: 14, width_m: 2.9, centre_xy_m: [1, -0.5], yaw_deg: -2.5, depth_m: 7,
+        wall_thickness_m: 0.1, wall_depth_m: 3.5, deck_depth_m: 8, floor_depth_m: 9.5}
+surround: {depth_m: 10.5, gap_m: 0}
+cargo:
+  level_depth_m: 9
+  cell_m: 0.05
+  piles: [{centre_xy_m: [1, 0], peak_depth_m: 6.5, repose_deg: 30}]
+  craters: [{centre_xy_m: [-2, 0], radius_m: 1, depth_m: 0.4}]
+sensor: {vertical_angles_deg: [-8, -6, -4, -2, 0, 2, 4, 6], spin_rate_hz: 10, packet_type: 0x04,
+         return_id: 2, clock: free_running, drift_ppm: -25, dust_range_m: [0.5, 3]}
+pt: {mount: {xyz_m: [0.1, 0, 0], rpy_deg: [0, 90, 1]}, tilt_axis_offset_m: [0, 0, 0.2],
+     pattern: circular, sweep_from_deg: 0, sweep_to_deg: 180, speed_deg_s: 15, latency_s: 0.05}
+cycles: {count: 4, period_s: 30, motion: {step_at_cycle: 2, step_xy_m: [0.5, 0],
+         drift_xy_m_per_cycle: [0, 0.01]}}
+)");
+    EXPECT_EQ(s.name, "t");
+    EXPECT_EQ(s.seed, 99U);
+    EXPECT_DOUBLE_EQ(s.hatch.centre_xy_m.y(), -0.5);
+    EXPECT_DOUBLE_EQ(s.hatch.yaw_deg, -2.5);
+    ASSERT_EQ(s.cargo.piles.size(), 1U);
+    EXPECT_DOUBLE_EQ(s.cargo.piles[0].repose_deg, 30.0);
+    ASSERT_EQ(s.cargo.craters.size(), 1U);
+    EXPECT_DOUBLE_EQ(s.cargo.craters[0].depth_m, 0.4);
+    EXPECT_DOUBLE_EQ(s.sensor.vertical_angles_deg[7], 6.0);
+    EXPECT_EQ(s.sensor.packet_type, 4);
+    EXPECT_EQ(s.sensor.clock, ClockSource::kFreeRunning);
+    EXPECT_DOUBLE_EQ(s.sensor.drift_ppm, -25.0);
+    EXPECT_EQ(s.pt.pattern, ScanPattern::kCircular);
+    EXPECT_DOUBLE_EQ(s.pt.mount_rpy_deg.z(), 1.0);
+    EXPECT_DOUBLE_EQ(s.pt.tilt_axis_offset_m.z(), 0.2);
+    EXPECT_EQ(s.cycles.motion.step_at_cycle, 2);
+    EXPECT_DOUBLE_EQ(s.cycles.motion.drift_xy_m_per_cycle.y(), 0.01);
+    EXPECT_DOUBLE_EQ(SweepDurationS(s.pt), 12.0);
+}
+
+TEST(SimSceneTest, UnknownKeyNamesKeyAndLine) {
+    const std::string e = ParseError("seed: 1\nhatch:\n  length_m: 10\n  lenght_m: 12\n");
+    EXPECT_NE(e.find("'hatch.lenght_m'"), std::string::npos) << e;
+    EXPECT_NE(e.find("line 4"), std::string::npos) << e;
+    EXPECT_NE(e.find("unknown key"), std::string::npos) << e;
+
+    const std::string top = ParseError("seeed: 1\n");
+    EXPECT_NE(top.find("'seeed'"), std::string::npos) << top;
+    EXPECT_NE(top.find("line 1"), std::string::npos) << top;
+}
+
+TEST(SimSceneTest, UnknownKeyInsideAListItem) {
+    const std::string e = ParseError(R"(cargo:
+  piles:
+    - {centre_xy_m: [0, 0], peak_depth_m: 30}
+    - centre_xy_m: [1, 1]
+      peak_depht_m: 30
+)");
+    EXPECT_NE(e.find("'cargo.piles[1].peak_depht_m'"), std::string::npos) << e;
+    EXPECT_NE(e.find("line 5"), std::string::npos) << e;
+}
+
+TEST(SimSceneTest, WrongTypesNameKeyAndLine) {
+    std::string e = ParseError("hatch:\n  length_m: long\n");
+    EXPECT_NE(e.find("'hatch.length_m' (line 2)"), std::string::npos) << e;
+    EXPECT_NE(e.find("expected a number"), std::string::npos) << e;
+
+    e = ParseError("hatch:\n  centre_xy_m: [1]\n");
+    EXPECT_NE(e.find("'hatch.centre_xy_m' (line 2)"), std::string::npos) << e;
+
+    e = ParseError("pt:\n  pattern: zigzag\n");
+    EXPECT_NE(e.find("'pt.pattern' (line 2)"), std::string::npos) << e;
+    EXPECT_NE(e.find("swipe"), std::string::npos) << e;
+
+    e = ParseError("hatch: 3\n");
+    EXPECT_NE(e.find("'hatch' (line 1)"), std::string::npos) << e;
+    EXPECT_NE(e.find("expected a map"), std::string::npos) << e;
+
+    e = ParseError("cycles:\n  count: 1.5\n");
+    EXPECT_NE(e.find("'cycles.count' (line 2)"), std::string::npos) << e;
+}
+
+TEST(SimSceneTest, OutOfRangeNamesKeyAndLine) {
+    std::string e = ParseError("name: x\nhatch:\n  yaw_deg: 5\n");
+    EXPECT_NE(e.find("'hatch.yaw_deg' (line 3)"), std::string::npos) << e;
+    EXPECT_NE(e.find("[-3, 3]"), std::string::npos) << e;
+
+    e = ParseError("sensor:\n  dropout_probability: 1.5\n");
+    EXPECT_NE(e.find("'sensor.dropout_probability' (line 2)"), std::string::npos) << e;
+
+    e = ParseError("cargo:\n  piles:\n    - {peak_depth_m: -1}\n");
+    EXPECT_NE(e.find("'cargo.piles[0].peak_depth_m' (line 3)"), std::string::npos) << e;
+
+    e = ParseError("sensor:\n  packet_type: 2\n");
+    EXPECT_NE(e.find("'sensor.packet_type' (line 2)"), std::string::npos) << e;
+}
+
+TEST(SimSceneTest, CrossFieldRules) {
+    // An outer surface above the coaming top must leave a gap, or it buries the edge.
+    std::string e = ParseError("hatch: {depth_m: 28}\nsurround: {depth_m: 27, gap_m: 0}\n");
+    EXPECT_NE(e.find("'surround.gap_m' (line 2)"), std::string::npos) << e;
+
+    // A period shorter than sweep + return cannot be scripted.
+    e = ParseError(
+        "pt: {sweep_from_deg: -40, sweep_to_deg: 40, speed_deg_s: 8}\n"
+        "cycles: {period_s: 10}\n");
+    EXPECT_NE(e.find("'cycles.period_s' (line 2)"), std::string::npos) << e;
+
+    // Too fine a height field is refused before anything is allocated.
+    e = ParseError("cargo: {cell_m: 0.01}\nhatch: {length_m: 200, width_m: 200}\n");
+    EXPECT_NE(e.find("'cargo.cell_m' (line 1)"), std::string::npos) << e;
+
+    // A rule broken by defaults alone says so.
+    Scene s;
+    s.cycles.period_s = 1.0;
+    EXPECT_THROW(Validate(s), std::invalid_argument);
+}
+
+TEST(SimSceneTest, SyntaxErrorsGiveTheLine) {
+    const std::string e = ParseError("hatch:\n  length_m: [1, 2\n");
+    EXPECT_NE(e.find("test.yaml: YAML error at line"), std::string::npos) << e;
+}
+
+TEST(SimSceneTest, MissingFileIsARuntimeError) {
+    EXPECT_THROW(LoadSceneFile("/nonexistent/scene.yaml"), std::runtime_error);
+}
+
+// Every sample in config/scenes/ loads, and the four §4.1 scenarios are what their names say.
+TEST(SimSceneTest, SamplesLoadAndCoverTheFourScenarios) {
+    int count = 0;
+    int scenarios[5] = {0, 0, 0, 0, 0};
+    for (const auto& entry : std::filesystem::directory_iterator(HATCH_SCENES_DIR)) {
+        if (entry.path().extension() != ".yaml") {
+            continue;
+        }
+        SCOPED_TRACE(entry.path().string());
+        const Scene s = LoadSceneFile(entry.path().string());
+        ++count;
+        const World world(s);
+        const bool full = world.cargo().min_depth_m() < s.hatch.depth_m;  // h̄_i < h_e
+        const bool low_surround = s.surround.depth_m > s.hatch.depth_m;   // h_o > h_e
+        const int scenario = low_surround ? (full ? 2 : 1) : (full ? 4 : 3);
+        const std::string name = entry.path().filename().string();
+        for (int k = 1; k <= 4; ++k) {
+            if (name.find("-s" + std::to_string(k) + "-") != std::string::npos) {
+                EXPECT_EQ(scenario, k);
+                ++scenarios[k];
+            }
+        }
+    }
+    EXPECT_GE(count, 6);
+    for (int k = 1; k <= 4; ++k) {
+        EXPECT_GE(scenarios[k], 1) << "no sample for scenario " << k;
+    }
+}
+
+}  // namespace
+}  // namespace hatch::sim

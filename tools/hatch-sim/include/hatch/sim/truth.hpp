@@ -1,0 +1,62 @@
+// Ground truth per cycle (issue 10, "Outputs"): the inner top edge of the coaming as four edges
+// (ρ, θ) and four corners c0..c3 in P, named and ordered exactly as frames.md "Edges and corners"
+// says, plus the scene itself, written as truth.json.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+#include <nlohmann/json_fwd.hpp>
+
+#include "hatch/sim/scene.hpp"
+#include "hatch/sim/world.hpp"
+
+namespace hatch::sim {
+
+enum class EdgeName { kXMin, kXMax, kYMin, kYMax };
+const char* EdgeNameString(EdgeName e);  ///< "x_min", "x_max", "y_min", "y_max"
+
+/// A line ρ = x cos θ + y sin θ in P; θ near 0 for x edges, near π/2 for y edges (frames.md).
+struct EdgeTruth {
+    EdgeName name = EdgeName::kXMin;
+    double rho_m = 0.0;
+    double theta_rad = 0.0;
+    double length_m = 0.0;  ///< the edge's length between its two corners
+};
+
+struct CornerTruth {
+    Eigen::Vector2d xy_m = Eigen::Vector2d::Zero();
+    EdgeName edge_a = EdgeName::kXMin;  ///< the x edge meeting here
+    EdgeName edge_b = EdgeName::kYMin;  ///< the y edge meeting here
+};
+
+struct CycleTruth {
+    int index = 0;
+    std::int64_t scan_start_ns = 0;  ///< host clock (UNIX ns), sweep begins
+    std::int64_t scan_end_ns = 0;    ///< host clock (UNIX ns), sweep ends
+    HatchPose pose;
+    std::array<EdgeTruth, 4> edges{};      ///< x_min, x_max, y_min, y_max, in that order
+    std::array<CornerTruth, 4> corners{};  ///< c0..c3
+    Eigen::Vector2d size_m = Eigen::Vector2d::Zero();  ///< [along x, along y]
+};
+
+/// Edges and corners of the opening for one hatch pose (timing left zero).
+CycleTruth ComputeHatchTruth(const HatchConfig& hatch, const HatchPose& pose);
+
+/// frames.md ordering: c0 nearest the P origin, then increasing atan2 about `centre`.
+std::array<CornerTruth, 4> OrderCorners(const std::array<CornerTruth, 4>& corners,
+                                        const Eigen::Vector2d& centre);
+
+/// Every scene parameter, degrees and metres as in the YAML.
+nlohmann::json SceneToJson(const Scene& scene);
+/// {"scene": ..., "cycles": [...]} with times as UNIX seconds and angles in degrees.
+nlohmann::json TruthToJson(const Scene& scene, const std::vector<CycleTruth>& cycles);
+/// Writes TruthToJson to `path`. Throws std::runtime_error when the file cannot be written.
+void WriteTruthJson(const std::string& path,
+                    const Scene& scene,
+                    const std::vector<CycleTruth>& cycles);
+
+}  // namespace hatch::sim

@@ -1,0 +1,333 @@
+// Scene YAML → Scene (config/scenes/README.md). The only place that knows YAML. Every map is
+// checked for unknown keys, every value for its type, and the line of every value is kept so that
+// a validation error can point at it (design.md "Config").
+#include <fstream>
+#include <limits>
+#include <map>
+#include <set>
+#include <sstream>
+#include <string>
+
+#include <yaml-cpp/yaml.h>
+
+#include "hatch/sim/scene.hpp"
+#include "scene_error.hpp"
+
+namespace hatch::sim {
+
+namespace {
+
+using LineMap = std::map<std::string, int>;
+
+int LineOf(const YAML::Node& n) {
+    return n.Mark().line + 1;
+}  // yaml-cpp counts from 0
+
+[[noreturn]] void Fail(const std::string& source,
+                       const std::string& field,
+                       int line,
+                       const std::string& what) {
+    throw std::invalid_argument(source + ": '" + field + "' (line " + std::to_string(line) +
+                                "): " + what);
+}
+
+/// Reads one YAML map into struct fields; Finish() rejects the keys nobody asked for.
+class MapReader {
+  public:
+    MapReader(const YAML::Node& node, std::string path, const std::string& source, LineMap& lines)
+        : node_(node), path_(std::move(path)), source_(source), lines_(lines) {
+        if (node_ && !node_.IsNull() && !node_.IsMap()) {
+            Fail(source_, path_.empty() ? "<root>" : path_, LineOf(node_), "expected a map");
+        }
+    }
+
+    void Num(const char* key, double& out) {
+        if (const YAML::Node n = Take(key)) {
+            out = Scalar<double>(n, key, "a number");
+        }
+    }
+    void Int(const char* key, int& out) {
+        if (const YAML::Node n = Take(key)) {
+            const long long v = Scalar<long long>(n, key, "an integer");
+            if (v < std::numeric_limits<int>::min() || v > std::numeric_limits<int>::max()) {
+                Fail(source_, Path(key), LineOf(n), "integer out of range");
+            }
+            out = static_cast<int>(v);
+        }
+    }
+    void U64(const char* key, std::uint64_t& out) {
+        if (const YAML::Node n = Take(key)) {
+            out = Scalar<std::uint64_t>(n, key, "a non-negative integer");
+        }
+    }
+    void Str(const char* key, std::string& out) {
+        if (const YAML::Node n = Take(key)) {
+            out = Scalar<std::string>(n, key, "a string");
+        }
+    }
+    template <class E>
+    void Enum(const char* key, E& out, const std::map<std::string, E>& names) {
+        if (const YAML::Node n = Take(key)) {
+            const std::string v = Scalar<std::string>(n, key, "a string");
+            const auto it = names.find(v);
+            if (it == names.end()) {
+                std::string all;
+                for (const auto& [name, value] : names) {
+                    all += (all.empty() ? "" : ", ") + name;
+                }
+                Fail(source_, Path(key), LineOf(n),
+                     "unknown value '" + v + "' (one of: " + all + ")");
+            }
+            out = it->second;
+        }
+    }
+    template <int N>
+    void Vec(const char* key, Eigen::Matrix<double, N, 1>& out) {
+        if (const YAML::Node n = Take(key)) {
+            const std::vector<double> v = List(n, key, N);
+            for (int k = 0; k < N; ++k) {
+                out[k] = v[static_cast<std::size_t>(k)];
+            }
+        }
+    }
+    template <std::size_t N>
+    void Array(const char* key, std::array<double, N>& out) {
+        if (const YAML::Node n = Take(key)) {
+            const std::vector<double> v = List(n, key, static_cast<int>(N));
+            std::copy(v.begin(), v.end(), out.begin());
+        }
+    }
+    /// A nested map, or an undefined node when the key is absent.
+    YAML::Node Sub(const char* key) { return Take(key); }
+    std::string Path(const std::string& key) const {
+        return path_.empty() ? key : path_ + "." + key;
+    }
+    const std::string& source() const { return source_; }
+    LineMap& lines() { return lines_; }
+
+    void Finish() const {
+        if (!node_ || !node_.IsMap()) {
+            return;
+        }
+        for (auto it = node_.begin(); it != node_.end(); ++it) {
+            const std::string key = it->first.Scalar();
+            if (used_.count(key) == 0) {
+                Fail(source_, Path(key), LineOf(it->first), "unknown key");
+            }
+        }
+    }
+
+  private:
+    YAML::Node Take(const char* key) {
+        used_.insert(key);
+        if (!node_ || !node_.IsMap()) {
+            return YAML::Node(YAML::NodeType::Undefined);
+        }
+        YAML::Node n = node_[key];
+        if (n) {
+            lines_[Path(key)] = LineOf(n);
+        }
+        return n;
+    }
+    template <class T>
+    T Scalar(const YAML::Node& n, const std::string& key, const char* what) const {
+        if (!n.IsScalar()) {
+            Fail(source_, Path(key), LineOf(n), std::string("expected ") + what);
+        }
+        try {
+            return n.as<T>();
+        } catch (const YAML::Exception&) {
+            Fail(source_, Path(key), LineOf(n),
+                 std::string("expected ") + what + ", got '" + n.Scalar() + "'");
+        }
+    }
+    std::vector<double> List(const YAML::Node& n, const std::string& key, int count) const {
+        if (!n.IsSequence() || static_cast<int>(n.size()) != count) {
+            Fail(source_, Path(key), LineOf(n),
+                 "expected a list of " + std::to_string(count) + " numbers");
+        }
+        std::vector<double> v;
+        for (const YAML::Node& e : n) {
+            v.push_back(Scalar<double>(e, key, "a number"));
+        }
+        return v;
+    }
+
+    YAML::Node node_;
+    std::string path_;
+    const std::string& source_;
+    LineMap& lines_;
+    std::set<std::string> used_;
+};
+
+MapReader Child(MapReader& parent, const char* key) {
+    return MapReader(parent.Sub(key), parent.Path(key), parent.source(), parent.lines());
+}
+
+/// A list of maps (piles, craters), each read by `read`.
+template <class T, class Read>
+void ReadList(MapReader& parent, const char* key, std::vector<T>& out, Read read) {
+    const YAML::Node n = parent.Sub(key);
+    if (!n || n.IsNull()) {
+        return;
+    }
+    if (!n.IsSequence()) {
+        Fail(parent.source(), parent.Path(key), LineOf(n), "expected a list");
+    }
+    out.clear();
+    for (std::size_t i = 0; i < n.size(); ++i) {
+        MapReader r(n[i], parent.Path(key) + "[" + std::to_string(i) + "]", parent.source(),
+                    parent.lines());
+        T item;
+        read(r, item);
+        r.Finish();
+        out.push_back(item);
+    }
+}
+
+void ReadHatch(MapReader r, HatchConfig& h) {
+    r.Num("length_m", h.length_m);
+    r.Num("width_m", h.width_m);
+    r.Vec("centre_xy_m", h.centre_xy_m);
+    r.Num("yaw_deg", h.yaw_deg);
+    r.Num("depth_m", h.depth_m);
+    r.Num("wall_thickness_m", h.wall_thickness_m);
+    r.Num("wall_depth_m", h.wall_depth_m);
+    r.Num("deck_depth_m", h.deck_depth_m);
+    r.Num("floor_depth_m", h.floor_depth_m);
+    r.Finish();
+}
+
+void ReadSurround(MapReader r, SurroundConfig& o) {
+    r.Num("depth_m", o.depth_m);
+    r.Num("gap_m", o.gap_m);
+    r.Finish();
+}
+
+void ReadCargo(MapReader r, CargoConfig& c) {
+    r.Num("level_depth_m", c.level_depth_m);
+    r.Num("cell_m", c.cell_m);
+    ReadList(r, "piles", c.piles, [](MapReader& p, PileConfig& pile) {
+        p.Vec("centre_xy_m", pile.centre_xy_m);
+        p.Num("peak_depth_m", pile.peak_depth_m);
+        p.Num("repose_deg", pile.repose_deg);
+    });
+    ReadList(r, "craters", c.craters, [](MapReader& p, CraterConfig& crater) {
+        p.Vec("centre_xy_m", crater.centre_xy_m);
+        p.Num("radius_m", crater.radius_m);
+        p.Num("depth_m", crater.depth_m);
+    });
+    r.Finish();
+}
+
+void ReadSensor(MapReader r, SensorConfig& m) {
+    r.Array("vertical_angles_deg", m.vertical_angles_deg);
+    r.Num("firing_rate_hz", m.firing_rate_hz);
+    r.Num("spin_rate_hz", m.spin_rate_hz);
+    r.Int("start_position", m.start_position);
+    r.Int("packet_type", m.packet_type);
+    r.Int("body_version", m.body_version);
+    r.Int("return_id", m.return_id);
+    r.Num("range_noise_m", m.range_noise_m);
+    r.Num("dropout_probability", m.dropout_probability);
+    r.Num("dust_probability", m.dust_probability);
+    r.Vec("dust_range_m", m.dust_range_m);
+    r.Int("dust_intensity", m.dust_intensity);
+    r.Num("min_range_m", m.min_range_m);
+    r.Num("max_range_m", m.max_range_m);
+    r.Enum("clock", m.clock,
+           std::map<std::string, ClockSource>{{"gps", ClockSource::kGps},
+                                              {"free_running", ClockSource::kFreeRunning}});
+    r.Num("uptime_at_start_s", m.uptime_at_start_s);
+    r.Num("drift_ppm", m.drift_ppm);
+    r.Finish();
+}
+
+void ReadPt(MapReader r, PtConfig& p) {
+    {
+        MapReader mount = Child(r, "mount");
+        mount.Vec("xyz_m", p.mount_xyz_m);
+        mount.Vec("rpy_deg", p.mount_rpy_deg);
+        mount.Finish();
+    }
+    r.Vec("tilt_axis_offset_m", p.tilt_axis_offset_m);
+    r.Enum("pattern", p.pattern,
+           std::map<std::string, ScanPattern>{{"swipe", ScanPattern::kSwipe},
+                                              {"circular", ScanPattern::kCircular}});
+    r.Num("sweep_from_deg", p.sweep_from_deg);
+    r.Num("sweep_to_deg", p.sweep_to_deg);
+    r.Num("speed_deg_s", p.speed_deg_s);
+    r.Num("return_speed_deg_s", p.return_speed_deg_s);
+    r.Num("fixed_deg", p.fixed_deg);
+    r.Num("poll_rate_hz", p.poll_rate_hz);
+    r.Num("latency_s", p.latency_s);
+    r.Finish();
+}
+
+void ReadCycles(MapReader r, CyclesConfig& c) {
+    r.Int("count", c.count);
+    r.Num("period_s", c.period_s);
+    r.Num("lead_in_s", c.lead_in_s);
+    r.Num("lead_out_s", c.lead_out_s);
+    {
+        MapReader m = Child(r, "motion");
+        m.Int("step_at_cycle", c.motion.step_at_cycle);
+        m.Vec("step_xy_m", c.motion.step_xy_m);
+        m.Vec("drift_xy_m_per_cycle", c.motion.drift_xy_m_per_cycle);
+        m.Finish();
+    }
+    r.Finish();
+}
+
+}  // namespace
+
+Scene ParseSceneYaml(const std::string& text, const std::string& source_name) {
+    YAML::Node root;
+    try {
+        root = YAML::Load(text);
+    } catch (const YAML::Exception& e) {
+        throw std::invalid_argument(source_name + ": YAML error at line " +
+                                    std::to_string(e.mark.line + 1) + ": " + e.msg);
+    }
+    LineMap lines;
+    Scene s;
+    MapReader r(root, "", source_name, lines);
+    r.Str("name", s.name);
+    r.U64("seed", s.seed);
+    r.Num("start_unix_s", s.start_unix_s);
+    ReadHatch(Child(r, "hatch"), s.hatch);
+    ReadSurround(Child(r, "surround"), s.surround);
+    ReadCargo(Child(r, "cargo"), s.cargo);
+    ReadSensor(Child(r, "sensor"), s.sensor);
+    ReadPt(Child(r, "pt"), s.pt);
+    ReadCycles(Child(r, "cycles"), s.cycles);
+    r.Finish();
+
+    try {
+        Validate(s);
+    } catch (const SceneFieldError& e) {
+        // Point at the offending value, or at its nearest enclosing key that the file has.
+        std::string field = e.field();
+        while (!field.empty() && lines.count(field) == 0) {
+            const std::size_t cut = field.find_last_of(".[");
+            field = cut == std::string::npos ? std::string() : field.substr(0, cut);
+        }
+        const std::string where =
+            field.empty() ? " (default value)" : " (line " + std::to_string(lines[field]) + ")";
+        throw std::invalid_argument(source_name + ": '" + e.field() + "'" + where + ": " +
+                                    e.detail());
+    }
+    return s;
+}
+
+Scene LoadSceneFile(const std::string& path) {
+    std::ifstream in(path);
+    if (!in) {
+        throw std::runtime_error("cannot read scene file '" + path + "'");
+    }
+    std::ostringstream text;
+    text << in.rdbuf();
+    return ParseSceneYaml(text.str(), path);
+}
+
+}  // namespace hatch::sim
