@@ -1,0 +1,537 @@
+// PT poller (pt-modbus.md §2 "Timeouts", "Late responses", "Recovery"; §4 "Timestamping").
+#include "hatch/pt/poller.hpp"
+
+#include <modbus.h>
+#include <sys/syscall.h>
+#include <time.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cmath>
+#include <mutex>
+#include <stdexcept>
+
+#include "hatch/pt/bounded_queue.hpp"
+
+namespace hatch::pt {
+namespace {
+
+constexpr std::int64_t kNsPerS = 1'000'000'000;
+constexpr std::int64_t kSleepSliceNs = 20'000'000;  // how often long waits look at the stop flag
+
+timespec ToTimespec(std::int64_t ns) {
+    timespec ts{};
+    ts.tv_sec = static_cast<time_t>(ns / kNsPerS);
+    ts.tv_nsec = static_cast<long>(ns % kNsPerS);
+    return ts;
+}
+
+std::int64_t ThreadCpuNs() {
+    timespec ts{};
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+    return static_cast<std::int64_t>(ts.tv_sec) * kNsPerS + ts.tv_nsec;
+}
+
+bool IsException(int err) {
+    return err > MODBUS_ENOBASE && err <= EMBXGTAR;
+}
+bool IsProtocolError(int err) {
+    return err == EMBBADCRC || err == EMBBADDATA || err == EMBBADEXC || err == EMBUNKEXC ||
+           err == EMBMDATA || err == EMBBADSLAVE;
+}
+
+}  // namespace
+
+std::int64_t MonotonicNowNs() {
+    timespec ts{};
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return static_cast<std::int64_t>(ts.tv_sec) * kNsPerS + ts.tv_nsec;
+}
+
+std::string_view LinkStateName(LinkState s) {
+    switch (s) {
+        case LinkState::kDisconnected:
+            return "disconnected";
+        case LinkState::kConnected:
+            return "connected";
+        case LinkState::kStale:
+            return "stale";
+        case LinkState::kFrozen:
+            return "frozen";
+    }
+    return "?";
+}
+
+struct Poller::Impl {
+    Impl(RegisterMap m, PollerConfig c, SampleCallback s, CommandCallback cc)
+        : map(std::move(m)),
+          cfg(std::move(c)),
+          on_sample(std::move(s)),
+          on_command(std::move(cc)),
+          commands(cfg.command_queue_capacity) {
+        rtts.reserve(cfg.rtt_window);
+    }
+    ~Impl() { CloseContext(); }
+
+    void Run();
+    bool Connect();
+    void CloseContext();
+    void PollOnce();
+    void SendCommands();
+    void HandleError(int err);
+    void WaitUntil(std::int64_t deadline_ns);
+    void RecordRtt(std::int64_t rtt_ns);
+    std::int64_t MedianRtt() const { return median_rtt_ns; }
+
+    RegisterMap map;
+    PollerConfig cfg;
+    SampleCallback on_sample;
+    CommandCallback on_command;
+    BoundedQueue<PtCommand> commands;
+    std::atomic<bool> stop{false};
+
+    // Poller-thread state.
+    modbus_t* ctx = nullptr;
+    bool connected = false;
+    std::uint32_t consecutive_timeouts = 0;
+    std::uint32_t consecutive_protocol_errors = 0;
+    std::int64_t backoff_ns = 0;
+    std::int64_t next_attempt_ns = 0;
+    std::int64_t last_io_end_ns = 0;
+    std::int64_t silence_ns = 0;  // RTU t3.5
+    bool have_prev = false;
+    std::uint32_t prev_pan_raw = 0;
+    std::uint32_t prev_tilt_raw = 0;
+    double prev_heartbeat = 0.0;
+    std::uint32_t unchanged_polls = 0;
+    bool motion_expected = false;
+    std::int64_t median_rtt_ns = 0;
+    std::vector<std::int64_t> rtt_ring;
+    std::size_t rtt_next = 0;
+
+    mutable std::mutex stats_mutex;
+    PollerStats stats;               // guarded by stats_mutex
+    std::vector<std::int64_t> rtts;  // guarded by stats_mutex (copy of the window)
+    bool frozen = false;             // guarded by stats_mutex
+};
+
+Poller::Poller(RegisterMap map,
+               PollerConfig config,
+               SampleCallback on_sample,
+               CommandCallback on_command) {
+    if (!(config.poll_rate_hz > 0.0) || config.poll_rate_hz > 2000.0) {
+        throw std::invalid_argument("pt.poll_rate_hz: must be in (0, 2000]");
+    }
+    if (config.response_timeout_ns < 1'000'000 || config.response_timeout_ns > 10 * kNsPerS) {
+        throw std::invalid_argument("pt.response_timeout_ns: must be in 1 ms .. 10 s");
+    }
+    if (config.reconnect_min_ns <= 0 || config.reconnect_max_ns < config.reconnect_min_ns) {
+        throw std::invalid_argument("pt.reconnect_min_ns/reconnect_max_ns: need 0 < min <= max");
+    }
+    if (config.max_consecutive_timeouts == 0) {
+        throw std::invalid_argument("pt.max_consecutive_timeouts: must be >= 1");
+    }
+    if (config.rtt_window == 0 || config.rtt_window > 1'000'000) {
+        throw std::invalid_argument("pt.rtt_window: must be in 1..1000000");
+    }
+    if (config.link == LinkKind::kRtu) {
+        const RtuLinkConfig& r = config.rtu;
+        if (config.unit_id < 1 || config.unit_id > 247) {
+            throw std::invalid_argument("pt.unit_id: RTU needs 1..247");
+        }
+        if (r.device.empty())
+            throw std::invalid_argument("pt.rtu.device: empty");
+        if (r.baud <= 0)
+            throw std::invalid_argument("pt.rtu.baud: must be > 0");
+        if (r.parity != 'N' && r.parity != 'E' && r.parity != 'O') {
+            throw std::invalid_argument("pt.rtu.parity: must be N, E or O");
+        }
+        if (r.data_bits < 5 || r.data_bits > 8) {
+            throw std::invalid_argument("pt.rtu.data_bits: must be 5..8");
+        }
+        if (r.stop_bits != 1 && r.stop_bits != 2) {
+            throw std::invalid_argument("pt.rtu.stop_bits: must be 1 or 2");
+        }
+    } else {
+        if (config.unit_id < 0 || config.unit_id > 255) {
+            throw std::invalid_argument("pt.unit_id: TCP needs 0..255");
+        }
+        if (config.tcp.host.empty())
+            throw std::invalid_argument("pt.tcp.host: empty");
+        if (config.tcp.port < 1 || config.tcp.port > 65535) {
+            throw std::invalid_argument("pt.tcp.port: must be 1..65535");
+        }
+    }
+    impl_ = std::make_unique<Impl>(std::move(map), std::move(config), std::move(on_sample),
+                                   std::move(on_command));
+    impl_->rtt_ring.assign(impl_->cfg.rtt_window, 0);
+    if (impl_->cfg.link == LinkKind::kRtu) {
+        // t3.5 (pt-modbus.md §4): 3.5 characters, fixed at 1.75 ms above 19200 baud.
+        const RtuLinkConfig& r = impl_->cfg.rtu;
+        const int bits = 1 + r.data_bits + (r.parity == 'N' ? 0 : 1) + r.stop_bits;
+        impl_->silence_ns =
+            r.baud > 19200 ? 1'750'000 : static_cast<std::int64_t>(3.5 * bits * 1e9 / r.baud);
+    }
+}
+
+Poller::~Poller() {
+    Stop();
+}
+
+void Poller::Start() {
+    if (thread_.joinable())
+        return;
+    impl_->stop = false;
+    thread_ = std::thread([this] {
+        tid_ = static_cast<int>(syscall(SYS_gettid));
+        impl_->Run();
+    });
+}
+
+void Poller::Stop() {
+    if (!thread_.joinable())
+        return;
+    impl_->stop = true;
+    thread_.join();
+}
+
+bool Poller::Submit(PtCommand command) {
+    if (impl_->commands.TryPush(std::move(command)))
+        return true;
+    std::lock_guard<std::mutex> lock(impl_->stats_mutex);
+    ++impl_->stats.commands_dropped;
+    return false;
+}
+
+PollerStats Poller::Stats() const {
+    std::lock_guard<std::mutex> lock(impl_->stats_mutex);
+    PollerStats s = impl_->stats;
+    std::vector<std::int64_t> r = impl_->rtts;
+    if (!r.empty()) {
+        std::sort(r.begin(), r.end());
+        s.rtt_p50_ns = r[r.size() / 2];
+        s.rtt_p99_ns = r[std::min(r.size() - 1, (r.size() * 99) / 100)];
+        s.rtt_max_ns = r.back();
+    }
+    if (s.state == LinkState::kConnected) {
+        if (impl_->frozen) {
+            s.state = LinkState::kFrozen;
+        } else if (s.samples == 0 ||
+                   MonotonicNowNs() - s.last_sample_ns > impl_->cfg.stale_after_ns) {
+            s.state = LinkState::kStale;
+        }
+    }
+    return s;
+}
+
+void Poller::Impl::WaitUntil(std::int64_t deadline_ns) {
+    // Absolute-time sleep (pt-modbus.md §4: pacing with clock_nanosleep TIMER_ABSTIME), in
+    // slices so a Stop is seen promptly.
+    while (!stop) {
+        const std::int64_t now = MonotonicNowNs();
+        if (now >= deadline_ns)
+            return;
+        const timespec ts = ToTimespec(std::min(deadline_ns, now + kSleepSliceNs));
+        while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
+        }
+    }
+}
+
+void Poller::Impl::CloseContext() {
+    if (ctx != nullptr) {
+        modbus_close(ctx);
+        modbus_free(ctx);
+        ctx = nullptr;
+    }
+    connected = false;
+}
+
+bool Poller::Impl::Connect() {
+    CloseContext();
+    if (cfg.link == LinkKind::kTcp) {
+        const std::string port = std::to_string(cfg.tcp.port);
+        ctx = modbus_new_tcp_pi(cfg.tcp.host.c_str(), port.c_str());
+    } else {
+        const RtuLinkConfig& r = cfg.rtu;
+        ctx = modbus_new_rtu(r.device.c_str(), r.baud, r.parity, r.data_bits, r.stop_bits);
+    }
+    int err = errno;
+    bool ok = ctx != nullptr;
+    if (ok) {
+        const auto sec = static_cast<std::uint32_t>(cfg.response_timeout_ns / kNsPerS);
+        const auto usec = static_cast<std::uint32_t>((cfg.response_timeout_ns % kNsPerS) / 1000);
+        modbus_set_slave(ctx, cfg.unit_id);
+        modbus_set_response_timeout(ctx, sec, usec);
+        modbus_set_byte_timeout(ctx, 0, 0);  // the response timeout covers the whole reply
+        // Error recovery stays at the default NONE: LINK mode loops forever (pt-modbus.md §2).
+        ok = modbus_connect(ctx) == 0;
+        err = errno;
+        if (ok && cfg.link == LinkKind::kRtu) {
+            if (cfg.rtu.rs485 && modbus_rtu_set_serial_mode(ctx, MODBUS_RTU_RS485) != 0) {
+                err = errno;
+                ok = false;
+            } else {
+                modbus_flush(ctx);  // leftovers from an earlier session (pt-modbus.md §2)
+            }
+        }
+    }
+    std::lock_guard<std::mutex> lock(stats_mutex);
+    if (!ok) {
+        ++stats.connect_failures;
+        stats.last_errno = err;
+        stats.state = LinkState::kDisconnected;
+        if (ctx != nullptr) {
+            modbus_free(ctx);
+            ctx = nullptr;
+        }
+        return false;
+    }
+    ++stats.connects;
+    stats.state = LinkState::kConnected;
+    connected = true;
+    consecutive_timeouts = 0;
+    consecutive_protocol_errors = 0;
+    have_prev = false;
+    return true;
+}
+
+void Poller::Impl::RecordRtt(std::int64_t rtt_ns) {
+    rtt_ring[rtt_next % rtt_ring.size()] = rtt_ns;
+    ++rtt_next;
+    const std::size_t n = std::min(rtt_next, rtt_ring.size());
+    // The running median for the slow-RTT flag, refreshed every 32 polls (pt-modbus.md §4.3).
+    if (rtt_next <= 8 || rtt_next % 32 == 0) {
+        std::vector<std::int64_t> tmp(rtt_ring.begin(),
+                                      rtt_ring.begin() + static_cast<std::ptrdiff_t>(n));
+        std::nth_element(tmp.begin(), tmp.begin() + static_cast<std::ptrdiff_t>(n / 2), tmp.end());
+        median_rtt_ns = tmp[n / 2];
+        std::lock_guard<std::mutex> lock(stats_mutex);
+        rtts = std::move(tmp);
+    }
+}
+
+void Poller::Impl::HandleError(int err) {
+    bool reconnect = false;
+    {
+        std::lock_guard<std::mutex> lock(stats_mutex);
+        stats.last_errno = err;
+        if (err == ETIMEDOUT || err == EAGAIN) {
+            ++stats.timeouts;
+            reconnect = ++consecutive_timeouts >= cfg.max_consecutive_timeouts;
+        } else if (IsException(err)) {
+            // The device answered: the link is fine.
+            const auto code = static_cast<std::size_t>(err - MODBUS_ENOBASE);
+            ++stats.exceptions[code < stats.exceptions.size() ? code : 0];
+            consecutive_timeouts = 0;
+            return;
+        } else if (IsProtocolError(err)) {
+            ++stats.protocol_errors;
+            reconnect = ++consecutive_protocol_errors >= cfg.max_consecutive_timeouts;
+        } else {
+            ++stats.link_errors;
+            reconnect = true;
+        }
+    }
+    if (reconnect) {
+        CloseContext();
+        std::lock_guard<std::mutex> lock(stats_mutex);
+        stats.state = LinkState::kDisconnected;
+        return;
+    }
+    // A late reply would poison the next transaction: let it arrive, then drop it
+    // (pt-modbus.md §2 "Late responses poison the next transaction").
+    WaitUntil(MonotonicNowNs() + cfg.response_timeout_ns);
+    if (ctx != nullptr)
+        modbus_flush(ctx);
+}
+
+void Poller::Impl::SendCommands() {
+    while (connected && !stop) {
+        std::optional<PtCommand> cmd = commands.TryPop();
+        if (!cmd)
+            return;
+        motion_expected = cmd->expect_motion;
+        bool ok = true;
+        int err = 0;
+        for (const RegisterWrite& w : cmd->writes) {
+            if (w.words.empty() || w.words.size() > MODBUS_MAX_WRITE_REGISTERS)
+                continue;
+            WaitUntil(last_io_end_ns + silence_ns);
+            const int rc = modbus_write_registers(ctx, w.address, static_cast<int>(w.words.size()),
+                                                  w.words.data());
+            last_io_end_ns = MonotonicNowNs();
+            if (rc != static_cast<int>(w.words.size())) {
+                ok = false;
+                err = errno;
+                break;
+            }
+        }
+        {
+            std::lock_guard<std::mutex> lock(stats_mutex);
+            ++(ok ? stats.writes_ok : stats.writes_failed);
+        }
+        if (on_command)
+            on_command(cmd->id, ok, err);
+        if (!ok) {
+            HandleError(err);
+            return;
+        }
+    }
+}
+
+void Poller::Impl::PollOnce() {
+    std::array<std::uint16_t, MODBUS_MAX_READ_REGISTERS> regs{};
+    std::array<std::uint8_t, MODBUS_MAX_READ_BITS> bits{};
+    std::array<std::uint16_t, MODBUS_MAX_READ_BITS> bit_words{};
+    PtReading reading;
+    std::int64_t t_mid = 0;
+    std::int64_t rtt = 0;
+    bool decode_error = false;
+    for (const ReadGroup& g : map.read_plan()) {
+        WaitUntil(last_io_end_ns + silence_ns);
+        if (stop)
+            return;
+        int rc = -1;
+        const std::int64_t t0 = MonotonicNowNs();
+        switch (g.table) {
+            case Table::kHolding:
+                rc = modbus_read_registers(ctx, g.start, g.count, regs.data());
+                break;
+            case Table::kInput:
+                rc = modbus_read_input_registers(ctx, g.start, g.count, regs.data());
+                break;
+            case Table::kCoil:
+                rc = modbus_read_bits(ctx, g.start, g.count, bits.data());
+                break;
+            case Table::kDiscrete:
+                rc = modbus_read_input_bits(ctx, g.start, g.count, bits.data());
+                break;
+        }
+        const int err = errno;
+        const std::int64_t t1 = MonotonicNowNs();
+        last_io_end_ns = t1;
+        {
+            std::lock_guard<std::mutex> lock(stats_mutex);
+            ++stats.polls;
+        }
+        if (rc != g.count) {
+            HandleError(rc < 0 ? err : EMBBADDATA);
+            return;
+        }
+        std::span<const std::uint16_t> block(regs.data(), g.count);
+        if (g.table == Table::kCoil || g.table == Table::kDiscrete) {
+            for (std::size_t i = 0; i < g.count; ++i)
+                bit_words[i] = bits[i];
+            block = std::span<const std::uint16_t>(bit_words.data(), g.count);
+        }
+        if (map.Decode(g.table, g.start, block, reading) == DecodeStatus::kNonFinite) {
+            decode_error = true;
+        }
+        if (g.essential) {
+            // Stamp: the request/response midpoint; uncertainty half the RTT (pt-modbus.md §4).
+            t_mid = t0 + (t1 - t0) / 2;
+            rtt = t1 - t0;
+        }
+    }
+    consecutive_timeouts = 0;
+    consecutive_protocol_errors = 0;
+    if (decode_error || (reading.present & (kHasPan | kHasTilt)) != (kHasPan | kHasTilt)) {
+        std::lock_guard<std::mutex> lock(stats_mutex);
+        ++stats.decode_errors;
+        return;
+    }
+    RecordRtt(rtt);
+
+    PtSample s;
+    s.t_ns = t_mid;
+    s.pan_rad = reading.pan_rad;
+    s.tilt_rad = reading.tilt_rad;
+    s.uncertainty_ns = rtt / 2;
+    if (reading.moving)
+        s.flags |= kFlagMoving;
+    if (reading.in_position)
+        s.flags |= kFlagInPosition;
+    if (reading.fault)
+        s.flags |= kFlagFault;
+    const bool slow =
+        rtt > cfg.slow_rtt_floor_ns &&
+        static_cast<double>(rtt) > cfg.slow_rtt_factor * static_cast<double>(MedianRtt());
+    if (slow)
+        s.flags |= kFlagSlowRtt;
+
+    // Frozen: the device serves a cached value while it says (or we expect) it moves
+    // (pt-modbus.md §4 "Stale-data detection"). A heartbeat that stops counts the same.
+    const bool moving = (reading.present & kHasMoving) != 0 ? reading.moving : motion_expected;
+    const bool hb = (reading.present & kHasHeartbeat) != 0;
+    const bool unchanged =
+        have_prev && reading.pan_raw == prev_pan_raw && reading.tilt_raw == prev_tilt_raw;
+    const bool hb_unchanged = hb && have_prev && reading.heartbeat == prev_heartbeat;
+    if ((unchanged && moving) || hb_unchanged) {
+        ++unchanged_polls;
+    } else {
+        unchanged_polls = 0;
+    }
+    have_prev = true;
+    prev_pan_raw = reading.pan_raw;
+    prev_tilt_raw = reading.tilt_raw;
+    prev_heartbeat = reading.heartbeat;
+    const bool is_frozen = unchanged_polls >= cfg.frozen_polls;
+    if (is_frozen)
+        s.flags |= kFlagFrozen;
+    {
+        std::lock_guard<std::mutex> lock(stats_mutex);
+        ++stats.samples;
+        if (slow)
+            ++stats.slow_rtt;
+        if (is_frozen)
+            ++stats.frozen_samples;
+        frozen = is_frozen;
+        stats.last_sample_ns = s.t_ns;
+        stats.thread_cpu_ns = ThreadCpuNs();
+    }
+    if (on_sample)
+        on_sample(s, reading);
+}
+
+void Poller::Impl::Run() {
+    const auto period_ns = static_cast<std::int64_t>(std::llround(1e9 / cfg.poll_rate_hz));
+    backoff_ns = cfg.reconnect_min_ns;
+    std::int64_t next = MonotonicNowNs();
+    while (!stop) {
+        if (!connected) {
+            if (!Connect()) {
+                // Exponential backoff (pt-modbus.md §2 "Recovery"), never the library's own.
+                WaitUntil(MonotonicNowNs() + backoff_ns);
+                backoff_ns = std::min(backoff_ns * 2, cfg.reconnect_max_ns);
+                continue;
+            }
+            backoff_ns = cfg.reconnect_min_ns;
+            next = MonotonicNowNs();
+        }
+        WaitUntil(next);
+        if (stop)
+            break;
+        SendCommands();
+        if (connected)
+            PollOnce();
+        next += period_ns;
+        const std::int64_t now = MonotonicNowNs();
+        if (now > next + period_ns) {
+            // Behind by more than a period: skip ahead instead of bursting.
+            next = now;
+            std::lock_guard<std::mutex> lock(stats_mutex);
+            ++stats.overruns;
+        }
+        if (!connected) {
+            // Lost the link in this poll: the reconnect waits the first backoff.
+            WaitUntil(MonotonicNowNs() + backoff_ns);
+        }
+    }
+    CloseContext();
+    std::lock_guard<std::mutex> lock(stats_mutex);
+    stats.state = LinkState::kDisconnected;
+    stats.thread_cpu_ns = ThreadCpuNs();
+}
+
+}  // namespace hatch::pt
