@@ -1,0 +1,1 @@
+hatch_add_test(sweep_segmenter_test SOURCES sweep_segmenter_test.cpp LIBS hatch::daemon_lib)
