@@ -17,14 +17,19 @@ if(HATCH_BUILD_BENCHMARKS AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/m8_bench.cpp)
     hatch_add_benchmark(m8_bench SOURCES m8_bench.cpp LIBS hatch::m8)
 endif()
 
-# libFuzzer target for framer + codec: clang only (tests/fuzz/m8_fuzz.cpp).
+# libFuzzer target for framer + codec: clang only (tests/fuzz/m8_fuzz.cpp). The driver sources
+# are compiled into it so that libFuzzer sees their coverage.
 if(CMAKE_CXX_COMPILER_ID MATCHES Clang AND EXISTS ${PROJECT_SOURCE_DIR}/tests/fuzz/m8_fuzz.cpp)
-    add_executable(m8_fuzz ${PROJECT_SOURCE_DIR}/tests/fuzz/m8_fuzz.cpp)
+    set(_m8_src ${PROJECT_SOURCE_DIR}/drivers/m8/src)
+    add_executable(m8_fuzz ${PROJECT_SOURCE_DIR}/tests/fuzz/m8_fuzz.cpp ${_m8_src}/codec.cpp
+        ${_m8_src}/framer.cpp ${_m8_src}/points.cpp ${_m8_src}/tracking.cpp)
     hatch_set_target_defaults(m8_fuzz)
-    target_compile_options(m8_fuzz PRIVATE -fsanitize=fuzzer,address,undefined)
+    target_include_directories(m8_fuzz PRIVATE ${PROJECT_SOURCE_DIR}/drivers/m8/include)
+    target_compile_options(m8_fuzz PRIVATE -fsanitize=fuzzer,address,undefined -g)
     target_link_options(m8_fuzz PRIVATE -fsanitize=fuzzer,address,undefined)
-    target_link_libraries(m8_fuzz PRIVATE hatch::m8)
+    target_link_libraries(m8_fuzz PRIVATE hatch::core)
 endif()
+
 if(TARGET m8_net_test)
     target_compile_options(m8_net_test PRIVATE -Wno-null-dereference)  # Boost 1.74 Asio, see drivers/m8
 endif()

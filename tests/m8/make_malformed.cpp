@@ -1,6 +1,8 @@
 // Writes the malformed corpus of tests/data/m8/malformed/ (run once; the files are committed):
 //   m8_make_malformed <dir>
 // Each file is <what>__<expected reject name>.bin; codec_test checks every one of them.
+//   m8_make_malformed --fuzz-seeds <dir>
+// writes the seed corpus of tests/fuzz/m8_fuzz.cpp instead (first byte: its chunking seed).
 #include <cstdio>
 #include <fstream>
 #include <random>
@@ -23,9 +25,33 @@ void Write(const std::string& dir, const std::string& name, const Bytes& b) {
 
 }  // namespace
 
+int WriteFuzzSeeds(const std::string& dir) {
+    namespace m8 = hatch::m8;
+    std::mt19937 rng(0xF00D);
+    const Bytes a = m8::testing::Encode(m8::testing::RandomSpec(rng, m8::kTypeM8Full, 5, 0));
+    const Bytes b = m8::testing::Encode(m8::testing::RandomSpec(rng, m8::kTypeM8Reduced, 0, 1));
+    const Bytes c = m8::testing::Encode(m8::testing::RandomSpec(rng, m8::kTypeM8Full, 2, 0));
+    Bytes s{0x03};
+    s.insert(s.end(), a.begin(), a.end());
+    Write(dir, "type00_v5", s);
+    s = {0x07};
+    s.insert(s.end(), b.begin(), b.end());
+    s.insert(s.end(), b.begin(), b.end());
+    Write(dir, "type04_two", s);
+    s = {0x80, 0x11, 0x75, 0xBD, 0x7E, 0x97, 0x00};
+    s.insert(s.end(), c.begin(), c.end());
+    s.insert(s.end(), {0x75, 0xBD, 0x7E});
+    s.insert(s.end(), b.begin(), b.begin() + 600);
+    Write(dir, "garbage_mix", s);
+    return 0;
+}
+
 int main(int argc, char** argv) {
+    if (argc == 3 && std::string(argv[1]) == "--fuzz-seeds") {
+        return WriteFuzzSeeds(argv[2]);
+    }
     if (argc != 2) {
-        std::fprintf(stderr, "usage: %s DIR\n", argv[0]);
+        std::fprintf(stderr, "usage: %s DIR | --fuzz-seeds DIR\n", argv[0]);
         return 2;
     }
     const std::string dir = argv[1];
