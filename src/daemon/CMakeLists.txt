@@ -1,6 +1,10 @@
-#The daemon's own logic, as a library so the tests (and the replay tool) reuse it.
-add_library(hatch_daemon_lib STATIC) target_sources(hatch_daemon_lib PRIVATE sweep_segmenter.cpp)
-    target_include_directories(hatch_daemon_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-        target_link_libraries(hatch_daemon_lib PUBLIC hatch::core)
-            hatch_set_target_defaults(hatch_daemon_lib)
-                add_library(hatch::daemon_lib ALIAS hatch_daemon_lib)
+# The daemon's own logic, as a library so the tests (and the replay tool) reuse it.
+add_library(hatch_daemon_lib STATIC)
+target_sources(hatch_daemon_lib PRIVATE
+    cycle_json.cpp
+    sweep_segmenter.cpp
+)
+target_include_directories(hatch_daemon_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(hatch_daemon_lib PUBLIC hatch::core nlohmann_json::nlohmann_json)
+hatch_set_target_defaults(hatch_daemon_lib)
+add_library(hatch::daemon_lib ALIAS hatch_daemon_lib)

@@ -1,0 +1,35 @@
+// The cycle object of design.md ("JSON over TCP"): what the socket, `replay` on stdout and the
+// history all carry. One function builds it from the pipeline's result and the cycle's context.
+#pragma once
+
+#include "hatch/result.hpp"
+#include "hatch/transform.hpp"
+
+#include <nlohmann/json.hpp>
+
+#include <cstdint>
+#include <map>
+#include <string>
+
+namespace hatch::daemon {
+
+struct CycleContext {
+    uint64_t seq = 0;  ///< increases by one per emitted cycle, never reused
+    uint64_t scan_id = 0;
+    double scan_start_unix_s = 0.0;  ///< host clock live, capture clock in replay
+    double scan_end_unix_s = 0.0;
+    int scan_direction = 0;  ///< +1 / −1 along the scan axis
+    double t2_ms = 0.0;      ///< last firing ingested → result ready
+    TransformWP T_W_P;       ///< platform pose for corners_w
+    uint64_t points_decoded = 0;
+    uint64_t points_in_geofence = 0;
+    std::map<std::string, uint64_t> points_dropped;  ///< by reason
+    bool complete = true;                            ///< no data lost during the scan
+    std::string incomplete_reason;
+};
+
+/// {"type":"cycle", "seq", "scan", "found", "reason", "corners_p", "corners_w", "edges",
+///  "size_m", "t2_ms", "points", ...}: angles in degrees, lengths in metres.
+nlohmann::json CycleToJson(const CycleResult& result, const CycleContext& context);
+
+}  // namespace hatch::daemon
