@@ -120,8 +120,8 @@ Poller::Poller(RegisterMap map,
                PollerConfig config,
                SampleCallback on_sample,
                CommandCallback on_command) {
-    if (!(config.poll_rate_hz > 0.0) || config.poll_rate_hz > 2000.0) {
-        throw std::invalid_argument("pt.poll_rate_hz: must be in (0, 2000]");
+    if (!(config.poll_rate_hz > 0.0) || config.poll_rate_hz > 10000.0) {
+        throw std::invalid_argument("pt.poll_rate_hz: must be in (0, 10000]");
     }
     if (config.response_timeout_ns < 1'000'000 || config.response_timeout_ns > 10 * kNsPerS) {
         throw std::invalid_argument("pt.response_timeout_ns: must be in 1 ms .. 10 s");
