@@ -4,3 +4,4 @@ hatch_add_test(packet_decode_test SOURCES packet_decode_test.cpp LIBS hatch::cap
 hatch_add_test(ipv4_defrag_test SOURCES ipv4_defrag_test.cpp LIBS hatch::capture)
 hatch_add_test(tcp_reassembly_test SOURCES tcp_reassembly_test.cpp LIBS hatch::capture)
 hatch_add_test(modbus_tcp_test SOURCES modbus_tcp_test.cpp LIBS hatch::capture)
+hatch_add_test(capture_replay_test SOURCES capture_replay_test.cpp LIBS hatch::capture)
