@@ -1,0 +1,225 @@
+// The writer (capture task item 5): the TCP connection model, segmentation, fragmentation, and
+// tshark's verdict on what it writes (no malformed packets, no checksum errors).
+#include "hatch/capture/capture_writer.hpp"
+
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <array>
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+
+#include "capture_test_util.hpp"
+#include "hatch/capture/packet_decode.hpp"
+
+namespace hatch::capture {
+namespace {
+
+using test::M8Client;
+using test::M8Server;
+using test::M8Stream;
+using test::PtClient;
+using test::PtServer;
+using test::TempPath;
+
+struct Seen {
+    Ipv4Packet ip;
+    TcpSegment tcp;
+    std::vector<uint8_t> frame;
+};
+
+/// Every frame of an image decoded down to TCP (frames must be TCP over Ethernet).
+std::vector<Seen> DecodeAll(std::span<const uint8_t> image) {
+    std::vector<Seen> out;
+    CaptureFileReader r = CaptureFileReader::FromMemory(image);
+    CaptureRecord rec;
+    while (r.Next(rec) == ReadStatus::kRecord) {
+        Seen s;
+        s.frame.assign(rec.data.begin(), rec.data.end());
+        std::span<const uint8_t> net;
+        uint16_t et = 0;
+        EXPECT_EQ(DecodeLink(rec.link_type, s.frame, net, et), DecodeStatus::kOk);
+        EXPECT_EQ(DecodeIpv4(net, s.ip), DecodeStatus::kOk);
+        if (s.ip.protocol == 6) {
+            EXPECT_EQ(DecodeTcp(s.ip.payload, s.tcp), DecodeStatus::kOk);
+            EXPECT_EQ(TransportChecksum(s.ip.src_addr, s.ip.dst_addr, 6, s.ip.payload), 0);
+        }
+        out.push_back(std::move(s));
+    }
+    return out;
+}
+
+TEST(TcpStreamWriter, HandshakeSegmentationAndDelayedAcks) {
+    CaptureFileWriter w = CaptureFileWriter::InMemory();
+    TcpWriterConfig cfg;
+    cfg.client_isn = 100;
+    cfg.server_isn = 900;
+    TcpStreamWriter tcp(w, M8Client(), M8Server(), {}, cfg);
+    tcp.Open(0);
+    tcp.Send(1, M8Stream(1));
+    tcp.Close(2);
+    const auto f = DecodeAll(w.bytes());
+    // SYN, SYN-ACK, ACK; 5 data segments with 2 client ACKs after segments 2 and 4; 3 to close.
+    ASSERT_EQ(f.size(), 3u + 5u + 2u + 3u);
+    EXPECT_EQ(f[0].tcp.flags, 0x02);
+    EXPECT_EQ(f[0].tcp.seq, 100u);
+    EXPECT_EQ(f[1].tcp.flags, 0x12);
+    EXPECT_EQ(f[1].tcp.seq, 900u);
+    EXPECT_EQ(f[1].tcp.ack, 101u);
+    EXPECT_EQ(f[2].tcp.flags, 0x10);
+    EXPECT_EQ(f[2].tcp.ack, 901u);
+    const size_t sizes[] = {1448, 1448, 0, 1448, 1448, 0, 840};
+    uint32_t seq = 901;
+    for (size_t i = 0; i < 7; ++i) {
+        const Seen& s = f[3 + i];
+        EXPECT_EQ(s.tcp.payload.size(), sizes[i]) << i;
+        if (sizes[i] == 0) {
+            EXPECT_EQ(s.tcp.src_port, M8Client().port);
+            EXPECT_EQ(s.tcp.ack, seq);
+        } else {
+            EXPECT_EQ(s.tcp.src_port, 4141);
+            EXPECT_EQ(s.tcp.seq, seq);
+            seq += static_cast<uint32_t>(sizes[i]);
+        }
+    }
+    EXPECT_EQ(f[9].tcp.flags, 0x18);  // PSH on the last segment of the write
+    EXPECT_EQ(f[10].tcp.flags, 0x11);
+    EXPECT_EQ(f[10].tcp.seq, 901u + 6632u);
+    EXPECT_EQ(f[11].tcp.ack, 901u + 6633u);
+    EXPECT_EQ(tcp.server_next_seq(), 901u + 6633u);
+    // Ethernet frames are padded to the 60-byte minimum.
+    EXPECT_EQ(f[0].frame.size(), 60u);
+}
+
+TEST(WriteUdp, FragmentsAtTheMtuOnEightByteBoundaries) {
+    CaptureFileWriter w = CaptureFileWriter::InMemory();
+    WriteUdp(w, 0, M8Server(), M8Client(), M8Stream(1), 321, 1500);
+    CaptureFileReader r = CaptureFileReader::FromMemory(w.bytes());
+    CaptureRecord rec;
+    std::vector<Ipv4Packet> frags;
+    std::vector<std::vector<uint8_t>> keep;
+    while (r.Next(rec) == ReadStatus::kRecord) {
+        keep.emplace_back(rec.data.begin(), rec.data.end());
+        std::span<const uint8_t> net;
+        uint16_t et = 0;
+        ASSERT_EQ(DecodeLink(1, keep.back(), net, et), DecodeStatus::kOk);
+        Ipv4Packet p;
+        ASSERT_EQ(DecodeIpv4(net, p), DecodeStatus::kOk);
+        frags.push_back(p);
+    }
+    // 8 + 6632 bytes of UDP in 1480-byte pieces: 4 full and one of 720.
+    ASSERT_EQ(frags.size(), 5u);
+    for (size_t i = 0; i < 5; ++i) {
+        EXPECT_EQ(frags[i].id, 321);
+        EXPECT_EQ(frags[i].fragment_offset_bytes, 1480u * i);
+        EXPECT_EQ(frags[i].more_fragments, i < 4);
+        EXPECT_EQ(frags[i].payload.size(), i < 4 ? 1480u : 720u);
+    }
+    EXPECT_THROW(WriteUdp(w, 0, M8Server(), M8Client(), M8Stream(1), 1, 20), std::invalid_argument);
+}
+
+TEST(CaptureFileWriter, ClassicPcapHasOneInterfaceAndFilesAreFlushed) {
+    CaptureWriterConfig cfg;
+    cfg.format = FileFormat::kPcapMicro;
+    CaptureFileWriter mem = CaptureFileWriter::InMemory(cfg);
+    EXPECT_THROW(mem.AddInterface(LinkType::kLinuxSll), std::invalid_argument);
+    TempPath path(".pcap");
+    {
+        cfg.flush_bytes = 100;
+        CaptureFileWriter w = CaptureFileWriter::Create(path.path, cfg);
+        for (int i = 0; i < 10; ++i)
+            w.WriteFrame(i, std::vector<uint8_t>(64, static_cast<uint8_t>(i)));
+        EXPECT_EQ(w.frames_written(), 10u);
+    }
+    std::ifstream in(path.path, std::ios::binary | std::ios::ate);
+    EXPECT_EQ(static_cast<size_t>(in.tellg()), 24u + 10u * (16u + 64u));
+    EXPECT_THROW(CaptureFileWriter::Create("/nonexistent/dir/x.pcap"), std::runtime_error);
+}
+
+// ---------------------------------------------------------------- tshark's verdict
+
+bool HaveTool(const char* name) {
+    const std::string cmd = std::string("command -v ") + name + " >/dev/null 2>&1";
+    return std::system(cmd.c_str()) == 0;
+}
+
+/// Runs a shell command; returns its stdout, sets `status` to its exit status.
+std::string RunShell(const std::string& cmd, int& status) {
+    std::string out;
+    FILE* p = ::popen(cmd.c_str(), "r");
+    if (p == nullptr) {
+        status = -1;
+        return out;
+    }
+    std::array<char, 4096> buf{};
+    size_t n = 0;
+    while ((n = std::fread(buf.data(), 1, buf.size(), p)) > 0)
+        out.append(buf.data(), n);
+    status = ::pclose(p);
+    return out;
+}
+
+/// A capture with everything the writer makes: M8 over TCP (tagged), Modbus/TCP reads,
+/// exceptions and writes, fragmented UDP, a PT record.
+void WriteEverything(CaptureFileWriter& w) {
+    const int64_t t0 = 1'700'000'000'000'000'000;
+    const auto d = M8Stream(8);
+    TcpStreamWriter m8(w, M8Client(), M8Server(), {LinkType::kEthernet, {12}});
+    m8.Open(t0);
+    for (size_t k = 0; k < 8; ++k) {
+        m8.Send(t0 + static_cast<int64_t>(k + 1) * 928'000,
+                std::span<const uint8_t>(d).subspan(k * 6632, 6632));
+    }
+    m8.Close(t0 + 9 * 928'000);
+    TcpStreamWriter pt(w, PtClient(), PtServer());
+    pt.Open(t0 + 100);
+    ModbusTcpWriter mb(pt);
+    const uint16_t regs[3] = {1, 2, 3};
+    mb.Read(t0 + 1'000'000, t0 + 2'000'000, 1, 3, 0, regs);
+    mb.Read(t0 + 3'000'000, t0 + 4'000'000, 1, 4, 10, regs);
+    mb.ReadException(t0 + 5'000'000, t0 + 6'000'000, 1, 3, 999, 2, 2);
+    mb.WriteMultiple(t0 + 7'000'000, t0 + 8'000'000, 1, 0x20, regs);
+    pt.Close(t0 + 9'000'000);
+    WriteUdp(w, t0 + 10'000'000, M8Server(), M8Client(), M8Stream(1, 3), 55, 1500);
+    ModbusExchange ex;
+    ex.function_code = 3;
+    ex.quantity = 1;
+    ex.registers = {7};
+    w.WritePtRecord(ex);
+}
+
+TEST(CaptureFileWriterTshark, NoMalformedPacketsNoChecksumErrors) {
+    if (!HaveTool("tshark"))
+        GTEST_SKIP() << "tshark not installed";
+    for (FileFormat f : {FileFormat::kPcapng, FileFormat::kPcapMicro, FileFormat::kPcapNano}) {
+        TempPath path(f == FileFormat::kPcapng ? ".pcapng" : ".pcap");
+        uint64_t frames = 0;
+        {
+            CaptureWriterConfig cfg;
+            cfg.format = f;
+            CaptureFileWriter w = CaptureFileWriter::Create(path.path, cfg);
+            WriteEverything(w);
+            frames = w.frames_written();
+        }
+        const std::string base = "tshark -n -r " + path.path +
+                                 " -o tcp.check_checksum:TRUE -o ip.check_checksum:TRUE"
+                                 " -o udp.check_checksum:TRUE";
+        int status = 0;
+        const std::string bad = RunShell(
+            base + " -Y '_ws.malformed || _ws.expert.severity >= error' 2>/dev/null", status);
+        EXPECT_EQ(status, 0);
+        EXPECT_EQ(bad, "") << "tshark flagged packets in " << path.path;
+        // tshark read every frame, and dissected Modbus/TCP from our exchanges.
+        const std::string all = RunShell(base + " 2>/dev/null", status);
+        // tshark lists the PT record's custom block as a record of its own (pcapng only).
+        const uint64_t records = frames + (f == FileFormat::kPcapng ? 1 : 0);
+        EXPECT_EQ(static_cast<uint64_t>(std::count(all.begin(), all.end(), '\n')), records)
+            << all.substr(all.size() > 400 ? all.size() - 400 : 0);
+        const std::string modbus = RunShell(base + " -Y mbtcp 2>/dev/null", status);
+        EXPECT_EQ(std::count(modbus.begin(), modbus.end(), '\n'), 8);
+    }
+}
+
+}  // namespace
+}  // namespace hatch::capture
