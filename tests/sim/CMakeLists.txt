@@ -1,6 +1,7 @@
 # hatch-sim physics (issue 10): one executable per module, plus the scan-speed benchmark.
-foreach(module scene world)
+foreach(module scene world truth simulator)
     hatch_add_test(sim_${module}_test SOURCES ${module}_test.cpp LIBS hatch::sim)
 endforeach()
 target_compile_definitions(sim_scene_test PRIVATE
     HATCH_SCENES_DIR="${PROJECT_SOURCE_DIR}/config/scenes")
+hatch_add_benchmark(sim_bench SOURCES sim_bench.cpp LIBS hatch::sim)

@@ -177,6 +177,19 @@ TEST(SimWorldTest, FloorSeenUnderShortPlates) {
     EXPECT_NEAR(h.distance_m, 40.0, 1e-9);
 }
 
+TEST(SimWorldTest, GroundBeyondAShallowFloorIsTheOuterSurface) {
+    Scene s = BoxScene();
+    s.hatch.floor_depth_m = 24.0;  // a car floor above the ground (h_o = 30)
+    s.hatch.wall_depth_m = 10.0;
+    s.surround.depth_m = 30.0;
+    s.cargo.level_depth_m = 24.0;
+    const World w(s);
+    const Eigen::Vector3d ground(20.0, 0.0, 30.0);
+    const RayHit h = CastTo(w, ground);
+    EXPECT_EQ(h.surface, Surface::kSurround);
+    EXPECT_NEAR(h.distance_m, ground.norm(), 1e-9);
+}
+
 // A planar height field is reproduced exactly by the triangles, so every hit must solve the
 // plane equation: random rays from above, with a fixed seed.
 TEST(SimWorldTest, HeightFieldHitsAPlaneExactly) {

@@ -394,7 +394,14 @@ RayHit World::CastInHatch(const Eigen::Vector3d& o,
                                     : (d.y() < 0 ? (-s.half_y - o.y()) / d.y() : kInf);
         take(std::min(tx, ty), s.surface, tx < ty ? std::abs(d.x()) : std::abs(d.y()));
     }
-    take((floor_depth_m_ - o.z()) / d.z(), Surface::kFloor, d.z());
+    // The floor lies inside the outer surface's hole only (under the cargo, the plates and the
+    // gap); beyond it the outer surface is solid all the way down.
+    const double t_floor = (floor_depth_m_ - o.z()) / d.z();
+    const HoledSlab& outer = slabs_.back();
+    if (std::abs(o.x() + d.x() * t_floor) < outer.half_x &&
+        std::abs(o.y() + d.y() * t_floor) < outer.half_y) {
+        take(t_floor, Surface::kFloor, d.z());
+    }
     double t = 0.0, c = 0.0;
     if (cargo_.Cast(o, d, 0.0, best, t, c)) {
         take(t, Surface::kCargo, c);

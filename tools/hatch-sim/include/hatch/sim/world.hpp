@@ -125,7 +125,7 @@ class World {
 
     HatchConfig hatch_;
     std::vector<Box> walls_;
-    std::vector<HoledSlab> slabs_;
+    std::vector<HoledSlab> slabs_;  // deck (with a gap), then the outer surface: never empty
     double floor_depth_m_ = 0;
     HeightField cargo_;
     HatchPose pose_;
