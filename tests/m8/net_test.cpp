@@ -259,6 +259,17 @@ TEST(M8Net, TcpConnectFailuresBackOff) {
     EXPECT_NE(st.last_error, 0);
 }
 
+TEST(M8Net, RateMeterOverOneSecondWindows) {
+    RateMeter r;
+    r.Update(1'000'000'000, 100, 1);  // first call only sets the origin
+    EXPECT_EQ(r.bytes_per_s, 0.0);
+    r.Update(1'500'000'000, 600, 5);  // under a second: not yet
+    EXPECT_EQ(r.bytes_per_s, 0.0);
+    r.Update(3'000'000'000, 2100, 21);
+    EXPECT_DOUBLE_EQ(r.bytes_per_s, 1000.0);
+    EXPECT_DOUBLE_EQ(r.packets_per_s, 10.0);
+}
+
 TEST(M8Net, TcpConfigValidated) {
     asio::io_context io;
     TcpClientConfig cfg;

@@ -31,6 +31,25 @@ void RequirePositive(int v, const char* field) {
 
 }  // namespace
 
+void RateMeter::Update(int64_t now_ns, uint64_t bytes, uint64_t packets) {
+    if (t0_ns == 0) {
+        t0_ns = now_ns;
+        bytes0 = bytes;
+        packets0 = packets;
+        return;
+    }
+    const int64_t dt = now_ns - t0_ns;
+    if (dt < 1'000'000'000) {
+        return;
+    }
+    const double s = static_cast<double>(dt) * 1e-9;
+    bytes_per_s = static_cast<double>(bytes - bytes0) / s;
+    packets_per_s = static_cast<double>(packets - packets0) / s;
+    t0_ns = now_ns;
+    bytes0 = bytes;
+    packets0 = packets;
+}
+
 // ---------------------------------------------------------------- TCP
 
 std::shared_ptr<TcpClient> TcpClient::Create(asio::io_context& io,
@@ -84,6 +103,8 @@ TcpClient::~TcpClient() {
 TcpClientStatus TcpClient::status() const {
     TcpClientStatus s = status_;
     s.framer = framer_.stats();
+    s.bytes_per_s = rate_.bytes_per_s;
+    s.packets_per_s = rate_.packets_per_s;
     return s;
 }
 
@@ -211,7 +232,9 @@ void TcpClient::Watchdog() {
         if (ec || epoch != epoch_ || !running_) {
             return;
         }
-        const int64_t silent_ns = HostMonotonicNs() - status_.last_rx_host_ns;
+        const int64_t now = HostMonotonicNs();
+        rate_.Update(now, status_.bytes, status_.packets);
+        const int64_t silent_ns = now - status_.last_rx_host_ns;
         if (silent_ns > int64_t{config_.silence_timeout_ms} * 1'000'000) {
             ++status_.silence_timeouts;
             Fail(asio::error::timed_out, true);
@@ -366,6 +389,7 @@ void UdpReceiver::Drain() {
         }
         const int64_t rx = HostMonotonicNs();
         ++status_.datagrams;
+        status_.bytes += static_cast<uint64_t>(n);
         for (cmsghdr* c = CMSG_FIRSTHDR(&msg); c != nullptr; c = CMSG_NXTHDR(&msg, c)) {
             if (c->cmsg_level == SOL_SOCKET && c->cmsg_type == SO_RXQ_OVFL &&
                 c->cmsg_len >= CMSG_LEN(sizeof(uint32_t))) {
@@ -384,6 +408,9 @@ void UdpReceiver::Drain() {
             on_packet_(dgram, rx);
         }
         status_.framer = framer_.stats();
+        rate_.Update(rx, status_.bytes, status_.packets);
+        status_.bytes_per_s = rate_.bytes_per_s;
+        status_.packets_per_s = rate_.packets_per_s;
     }
 }
 

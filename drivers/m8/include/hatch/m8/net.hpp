@@ -27,6 +27,15 @@ int64_t HostMonotonicNs();
 /// Called for each framed packet; the span is valid only during the call.
 using PacketHandler = std::function<void(std::span<const uint8_t> packet, int64_t host_rx_ns)>;
 
+/// Bytes/s and packets/s over windows of at least one second.
+struct RateMeter {
+    int64_t t0_ns = 0;
+    uint64_t bytes0 = 0, packets0 = 0;
+    double bytes_per_s = 0.0, packets_per_s = 0.0;
+
+    void Update(int64_t now_ns, uint64_t bytes, uint64_t packets);
+};
+
 // ---------------------------------------------------------------- TCP
 
 struct TcpClientConfig {
@@ -51,8 +60,10 @@ struct TcpClientStatus {
     uint64_t bytes = 0;             ///< bytes received, all connections
     uint64_t packets = 0;           ///< packets handed to the handler
     int64_t last_rx_host_ns = 0;    ///< host time of the latest read, 0 before any
-    int last_error = 0;             ///< errno-style value of the latest failure, 0 if none
-    FramerStats framer;             ///< framing rejects by reason, resyncs, truncated packets
+    double bytes_per_s = 0.0;       ///< over the last second or so (updated by the watchdog)
+    double packets_per_s = 0.0;
+    int last_error = 0;  ///< errno-style value of the latest failure, 0 if none
+    FramerStats framer;  ///< framing rejects by reason, resyncs, truncated packets
 };
 
 /// Optional notice of link changes, so the caller can reset its decoder and loss tracker
@@ -105,6 +116,7 @@ class TcpClient : public std::enable_shared_from_this<TcpClient> {
     std::vector<uint8_t> buf_;
     StreamFramer framer_;
     TcpClientStatus status_;
+    RateMeter rate_;
     uint64_t epoch_ = 0;  // bumps on every (re)connect attempt: stale handlers see a mismatch
     int backoff_ms_ = 0;
     bool running_ = false;
@@ -132,6 +144,9 @@ struct UdpReceiverStatus {
     uint64_t packets = 0;       ///< accepted and handed to the handler
     uint64_t truncated = 0;     ///< datagrams longer than any packet (MSG_TRUNC)
     uint64_t kernel_drops = 0;  ///< SO_RXQ_OVFL: dropped by the kernel for lack of buffer
+    uint64_t bytes = 0;
+    double bytes_per_s = 0.0;  ///< updated as datagrams arrive (stale while silent)
+    double packets_per_s = 0.0;
     int last_error = 0;
     FramerStats framer;  ///< wrong length and other rejects by reason
 };
@@ -172,6 +187,7 @@ class UdpReceiver : public std::enable_shared_from_this<UdpReceiver> {
     std::vector<uint8_t> buf_;
     DatagramFramer framer_;
     UdpReceiverStatus status_;
+    RateMeter rate_;
     bool running_ = false;
 };
 
