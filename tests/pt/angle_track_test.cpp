@@ -160,6 +160,21 @@ TEST(AngleTrack, RingOverwritesOldest) {
     EXPECT_EQ(track.size(), 0u);
 }
 
+TEST(AngleTrack, ExtremeTimesNeverOverflow) {
+    AngleTrack track;
+    ASSERT_EQ(track.Insert({-1'000 * kMs, 0.1, 0.0, 0, 0}), InsertStatus::kAccepted);
+    ASSERT_EQ(track.Insert({-980 * kMs, 0.1, 0.0, 0, 0}), InsertStatus::kAccepted);
+    constexpr std::int64_t kMin = std::numeric_limits<std::int64_t>::min();
+    EXPECT_EQ(track.Query(kNever, kNever).status, QueryStatus::kWait);  // now == t
+    EXPECT_EQ(track.Query(kNever / 2, kNever).reason, NeverReason::kStale);
+    EXPECT_EQ(track.Query(kMin, kNever).reason, NeverReason::kTooOld);
+    EXPECT_EQ(track.Query(kNever, kMin).status, QueryStatus::kWait);
+    EXPECT_FALSE(track.IsStale(kMin));
+    EXPECT_TRUE(track.IsStale(kNever));
+    EXPECT_EQ(track.Insert({kNever, 0.1, 0.0, 0, 0}), InsertStatus::kNonFinite);
+    EXPECT_EQ(track.Insert({0, 0.1, 0.0, kNever, 0}), InsertStatus::kNonFinite);
+}
+
 TEST(AngleTrack, ConfigErrorsNameTheField) {
     AngleTrackConfig cfg;
     cfg.capacity = 1;

@@ -53,25 +53,23 @@ void Report(benchmark::State& state, const Session& s) {
     state.counters["timeouts"] = static_cast<double>(s.stats.timeouts);
 }
 
-void BM_TcpLoopbackMaxRate(benchmark::State& state) {
+void TcpSession(benchmark::State& state, double rate_hz, double seconds) {
     PtSimServer sim(PtSimConfig{});
     sim.Start();
     PollerConfig pc;
     pc.tcp.port = sim.port();
-    pc.poll_rate_hz = 10000.0;
+    pc.poll_rate_hz = rate_hz;
     for (auto _ : state)
-        Report(state, Run(pc, 2.0));
+        Report(state, Run(pc, seconds));
+}
+
+void BM_TcpLoopbackMaxRate(benchmark::State& state) {
+    TcpSession(state, 10000.0, 2.0);
 }
 BENCHMARK(BM_TcpLoopbackMaxRate)->Iterations(1)->Unit(benchmark::kMillisecond);
 
 void BM_Tcp50HzCpu(benchmark::State& state) {
-    PtSimServer sim(PtSimConfig{});
-    sim.Start();
-    PollerConfig pc;
-    pc.tcp.port = sim.port();
-    pc.poll_rate_hz = 50.0;
-    for (auto _ : state)
-        Report(state, Run(pc, 4.0));
+    TcpSession(state, 50.0, 4.0);
 }
 BENCHMARK(BM_Tcp50HzCpu)->Iterations(1)->Unit(benchmark::kMillisecond);
 

@@ -6,6 +6,20 @@
 #include <stdexcept>
 
 namespace hatch::pt {
+namespace {
+
+// a − b without overflow: query times come from outside (replay passes INT64_MAX as "now").
+std::int64_t SatSub(std::int64_t a, std::int64_t b) {
+    constexpr std::int64_t kMax = std::numeric_limits<std::int64_t>::max();
+    constexpr std::int64_t kMin = std::numeric_limits<std::int64_t>::min();
+    if (b < 0 && a > kMax + b)
+        return kMax;
+    if (b > 0 && a < kMin + b)
+        return kMin;
+    return a - b;
+}
+
+}  // namespace
 
 AngleTrack::AngleTrack(AngleTrackConfig config) : config_(config) {
     if (config_.capacity < 2 || config_.capacity > (1u << 24)) {
@@ -16,8 +30,15 @@ AngleTrack::AngleTrack(AngleTrackConfig config) : config_(config) {
     if (config_.max_extrapolation_ns < 0) {
         throw std::invalid_argument("pt.track.max_extrapolation_ns: must be >= 0");
     }
-    if (config_.stale_after_ns <= 0) {
-        throw std::invalid_argument("pt.track.stale_after_ns: must be > 0");
+    constexpr std::int64_t kHour = 3'600'000'000'000;
+    if (config_.stale_after_ns <= 0 || config_.stale_after_ns > kHour) {
+        throw std::invalid_argument("pt.track.stale_after_ns: must be in (0, 1 h]");
+    }
+    if (config_.latency_ns < -kHour || config_.latency_ns > kHour) {
+        throw std::invalid_argument("pt.track.latency_ns: must be within ±1 h");
+    }
+    if (config_.max_gap_ns > kHour || config_.max_extrapolation_ns > kHour) {
+        throw std::invalid_argument("pt.track.max_gap_ns/max_extrapolation_ns: at most 1 h");
     }
     if (config_.pan_wrap && !(config_.pan_wrap_period_rad > 0.0)) {
         throw std::invalid_argument("pt.track.pan_wrap_period_rad: must be > 0");
@@ -64,7 +85,8 @@ InsertStatus AngleTrack::Insert(const PtSample& s) {
         ++stats_.inserts[static_cast<std::size_t>(st)];
         return st;
     };
-    if (!std::isfinite(s.pan_rad) || !std::isfinite(s.tilt_rad) || s.uncertainty_ns < 0) {
+    if (!std::isfinite(s.pan_rad) || !std::isfinite(s.tilt_rad) || s.uncertainty_ns < 0 ||
+        s.uncertainty_ns > 3'600'000'000'000) {
         return count(InsertStatus::kNonFinite);
     }
     if (config_.reject_frozen && (s.flags & kFlagFrozen) != 0)
@@ -120,7 +142,7 @@ InsertStatus AngleTrack::Insert(const PtSample& s) {
 bool AngleTrack::IsStale(std::int64_t now_ns) const {
     if (size_ == 0)
         return true;
-    return now_ns - At(size_ - 1).host_ns > config_.stale_after_ns;
+    return SatSub(now_ns, At(size_ - 1).host_ns) > config_.stale_after_ns;
 }
 
 AngleQuery AngleTrack::Blend(const Entry& a, const Entry& b, std::int64_t t_ns) const {
@@ -143,8 +165,7 @@ AngleQuery AngleTrack::Query(std::int64_t t_ns, std::int64_t now_ns) const {
         return q;
     };
     // A sample valid at t reaches the host at about t + L: wait that long plus the bound.
-    const bool waited_enough =
-        now_ns >= t_ns && now_ns - t_ns > config_.latency_ns + config_.stale_after_ns;
+    const bool waited_enough = SatSub(now_ns, t_ns) > config_.latency_ns + config_.stale_after_ns;
     if (size_ == 0)
         return waited_enough ? never(NeverReason::kNoData) : q;
 
@@ -155,7 +176,7 @@ AngleQuery AngleTrack::Query(std::int64_t t_ns, std::int64_t now_ns) const {
     if (t_ns > newest.valid_ns) {
         if (!waited_enough)
             return q;  // Wait: a bracketing sample may still come
-        const std::int64_t ahead = t_ns - newest.valid_ns;
+        const std::int64_t ahead = SatSub(t_ns, newest.valid_ns);
         if (size_ >= 2 && ahead <= config_.max_extrapolation_ns &&
             (newest.flags & kFlagResync) == 0) {
             const Entry& prev = At(size_ - 2);
