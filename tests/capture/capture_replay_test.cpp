@@ -3,7 +3,20 @@
 // each test knows exactly which bytes must come out.
 #include "hatch/capture/capture_replay.hpp"
 
+#include <arpa/inet.h>
+#include <fcntl.h>
 #include <gtest/gtest.h>
+#include <netinet/in.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/socket.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <future>
+#include <thread>
 
 #include <sstream>
 #include <tuple>
@@ -58,6 +71,7 @@ TEST_P(FormatRoundTrip, M8StreamComesBackExactly) {
     EXPECT_EQ(c.opens[0].ends.src_port, 4141);
     ASSERT_EQ(c.closes.size(), 1u);
     EXPECT_FALSE(c.closes[0].reset);
+    EXPECT_FALSE(c.closes[0].end_of_capture);  // the FIN was seen
     EXPECT_EQ(st.tcp_bad_checksum, 0u);
     EXPECT_EQ(st.ip_bad_checksum, 0u);
     EXPECT_EQ(st.m8_streams, 1u);
@@ -217,7 +231,8 @@ TEST(CaptureReplay, FileTruncatedInsideAFrameGivesThePrefix) {
         ASSERT_GT(c.bytes.size(), 20000u);
         EXPECT_LT(c.bytes.size(), d.size());
         EXPECT_TRUE(std::equal(c.bytes.begin(), c.bytes.end(), d.begin()));
-        EXPECT_EQ(c.closes.size(), 1u);  // Finish closes the stream the file cut off
+        ASSERT_EQ(c.closes.size(), 1u);  // Finish closes the stream the file cut off
+        EXPECT_TRUE(c.closes[0].end_of_capture);
         EXPECT_NE(s.Describe({}).find("truncated"), std::string::npos);
     }
 }
@@ -514,6 +529,175 @@ TEST(CaptureReplay, ManyConnectionsStayWithinTheFlowBound) {
     CaptureReplayConfig zero;
     zero.max_flows = 0;
     EXPECT_THROW(CaptureReplayer(zero, {}), std::invalid_argument);
+}
+
+// ---------------------------------------------------------------- a capture made by tcpdump
+
+/// A loopback TCP server on an ephemeral port that sends `data` to its first client and closes.
+struct TinyServer {
+    int fd = -1;
+    uint16_t port = 0;
+    std::future<bool> done;
+
+    explicit TinyServer(const std::vector<uint8_t>& data) {
+        fd = ::socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
+        sockaddr_in a{};
+        a.sin_family = AF_INET;
+        a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+        socklen_t len = sizeof a;
+        if (fd < 0 || ::bind(fd, reinterpret_cast<sockaddr*>(&a), len) != 0 ||
+            ::listen(fd, 1) != 0 || ::getsockname(fd, reinterpret_cast<sockaddr*>(&a), &len) != 0) {
+            return;
+        }
+        port = ntohs(a.sin_port);
+        done = std::async(std::launch::async, [this, &data] {
+            const int c = ::accept(fd, nullptr, nullptr);
+            if (c < 0)
+                return false;
+            size_t off = 0;
+            while (off < data.size()) {
+                const ssize_t n = ::send(c, data.data() + off,
+                                         std::min<size_t>(data.size() - off, 20000), MSG_NOSIGNAL);
+                if (n <= 0)
+                    break;
+                off += static_cast<size_t>(n);
+            }
+            ::close(c);
+            return off == data.size();
+        });
+    }
+    ~TinyServer() {
+        if (fd >= 0)
+            ::shutdown(fd, SHUT_RDWR);
+        if (done.valid())
+            done.wait_for(std::chrono::seconds(10));
+        if (fd >= 0)
+            ::close(fd);
+    }
+};
+
+std::vector<uint8_t> ReceiveAll(uint16_t port) {
+    std::vector<uint8_t> got;
+    const int s = ::socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
+    sockaddr_in a{};
+    a.sin_family = AF_INET;
+    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    a.sin_port = htons(port);
+    if (::connect(s, reinterpret_cast<sockaddr*>(&a), sizeof a) == 0) {
+        uint8_t buf[65536];
+        ssize_t n = 0;
+        while ((n = ::recv(s, buf, sizeof buf, 0)) > 0)
+            got.insert(got.end(), buf, buf + n);
+    }
+    ::close(s);
+    return got;
+}
+
+void SendProbe(uint16_t port) {
+    const int s = ::socket(AF_INET, SOCK_DGRAM | SOCK_CLOEXEC, 0);
+    sockaddr_in a{};
+    a.sin_family = AF_INET;
+    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    a.sin_port = htons(port);
+    const uint8_t probe[4] = {'p', 'r', 'o', 'b'};
+    (void)::sendto(s, probe, sizeof probe, 0, reinterpret_cast<sockaddr*>(&a), sizeof a);
+    ::close(s);
+}
+
+/// Replays whatever the file holds so far.
+Collector ReplayFile(const std::string& path, uint16_t port, CaptureStats* st = nullptr) {
+    Collector c;
+    CaptureReplayConfig cfg;
+    cfg.select.m8_tcp_port = port;
+    cfg.select.m8_udp_port = port;
+    CaptureFileReader reader = CaptureFileReader::Open(path);
+    CaptureReplayer rp(cfg, c.Sinks());
+    rp.Run(reader);
+    if (st != nullptr)
+        *st = rp.stats();
+    return c;
+}
+
+/// Polls `ready` every 20 ms until it holds or `timeout` passes (a condition wait on a file
+/// another process writes: there is nothing to block on).
+template <typename F>
+bool PollUntil(F ready, std::chrono::seconds timeout) {
+    const auto end = std::chrono::steady_clock::now() + timeout;
+    while (std::chrono::steady_clock::now() < end) {
+        if (ready())
+            return true;
+        std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    return ready();
+}
+
+TEST(CaptureReplayTcpdump, LoopbackCaptureByTcpdumpReadsBackExactly) {
+    if (std::system("command -v tcpdump >/dev/null 2>&1") != 0)
+        GTEST_SKIP() << "no tcpdump";
+    const std::vector<uint8_t> data = M8Stream(60);  // ~400 kB
+    TinyServer server(data);
+    ASSERT_NE(server.port, 0);
+    test::TempPath file(".pcap");
+    const std::string port = std::to_string(server.port);
+    std::vector<std::string> args = {"tcpdump", "-i", "lo",      "-U",   "-n", "-Z",
+                                     "root",    "-w", file.path, "port", port};
+    std::vector<char*> argv;
+    for (auto& a : args)
+        argv.push_back(a.data());
+    argv.push_back(nullptr);
+    posix_spawn_file_actions_t fa;
+    posix_spawn_file_actions_init(&fa);
+    posix_spawn_file_actions_addopen(&fa, 1, "/dev/null", O_WRONLY, 0);
+    posix_spawn_file_actions_addopen(&fa, 2, "/dev/null", O_WRONLY, 0);
+    pid_t pid = -1;
+    const int rc = posix_spawnp(&pid, "tcpdump", &fa, nullptr, argv.data(), environ);
+    posix_spawn_file_actions_destroy(&fa);
+    ASSERT_EQ(rc, 0);
+    const auto alive = [pid] { return ::waitpid(pid, nullptr, WNOHANG) == 0; };
+    // Capturing once a probe datagram to the port shows up in the file.
+    const bool capturing = PollUntil(
+        [&] {
+            if (!alive())
+                return true;
+            struct stat sb {};
+            if (::stat(file.path.c_str(), &sb) != 0 || sb.st_size < 24)
+                return false;
+            SendProbe(server.port);
+            return !ReplayFile(file.path, server.port).datagrams.empty();
+        },
+        std::chrono::seconds(15));
+    if (!alive())
+        GTEST_SKIP() << "tcpdump exited (no permission to capture on lo?)";
+    if (!capturing) {
+        ::kill(pid, SIGINT);
+        ::waitpid(pid, nullptr, 0);
+        GTEST_SKIP() << "tcpdump never captured the probe";
+    }
+    const std::vector<uint8_t> received = ReceiveAll(server.port);
+    ASSERT_EQ(received, data);
+    // Wait until tcpdump has written the server's FIN, then stop it by its PID.
+    const bool complete = PollUntil(
+        [&] {
+            const Collector c = ReplayFile(file.path, server.port);
+            return !c.closes.empty() && !c.closes[0].end_of_capture;
+        },
+        std::chrono::seconds(15));
+    ::kill(pid, SIGINT);
+    int status = 0;
+    ::waitpid(pid, &status, 0);
+    ASSERT_TRUE(complete);
+
+    CaptureStats st;
+    const Collector c = ReplayFile(file.path, server.port, &st);
+    ASSERT_EQ(c.opens.size(), 1u);
+    EXPECT_FALSE(c.opens[0].mid_stream);
+    EXPECT_EQ(c.bytes.size(), data.size());
+    EXPECT_TRUE(c.bytes == data);  // (not EXPECT_EQ: 400 kB would be printed)
+    EXPECT_TRUE(c.holes.empty());
+    EXPECT_EQ(st.frames_truncated, 0u)
+        << st.frames << " frames, " << st.m8_tcp.retransmissions << " retransmissions, "
+        << st.m8_tcp.out_of_order << " out of order, " << st.tcp_bad_checksum << " bad sums";
+    EXPECT_EQ(st.m8_streams, 1u);
 }
 
 }  // namespace

@@ -34,28 +34,24 @@ void TcpStreamReassembler::Open(int64_t time_ns, bool mid_stream, const Sink& si
     fin_seen_ = false;
     held_.clear();
     held_bytes_ = 0;
-    StreamEvent ev;
-    ev.kind = StreamEvent::Kind::kOpen;
-    ev.stream_id = stream_id_;
-    ev.time_ns = time_ns;
+    StreamEvent ev = Event(StreamEvent::Kind::kOpen, time_ns);
     ev.mid_stream = mid_stream;
-    ev.ends = ends_;
     if (sink)
         sink(ev);
 }
 
-void TcpStreamReassembler::Close(int64_t time_ns, bool reset, const Sink& sink) {
+void TcpStreamReassembler::Close(int64_t time_ns,
+                                 bool reset,
+                                 const Sink& sink,
+                                 bool end_of_capture) {
     if (state_ != State::kOpen)
         return;
     state_ = State::kClosed;
     held_.clear();
     held_bytes_ = 0;
-    StreamEvent ev;
-    ev.kind = StreamEvent::Kind::kClose;
-    ev.stream_id = stream_id_;
-    ev.time_ns = time_ns;
+    StreamEvent ev = Event(StreamEvent::Kind::kClose, time_ns);
     ev.reset = reset;
-    ev.ends = ends_;
+    ev.end_of_capture = end_of_capture;
     if (sink)
         sink(ev);
 }
@@ -78,12 +74,8 @@ void TcpStreamReassembler::Deliver(int64_t time_ns,
         return;
     next_seq_ += static_cast<uint32_t>(bytes.size());
     stats_->bytes_delivered += bytes.size();
-    StreamEvent ev;
-    ev.kind = StreamEvent::Kind::kData;
-    ev.stream_id = stream_id_;
-    ev.time_ns = time_ns;
+    StreamEvent ev = Event(StreamEvent::Kind::kData, time_ns);
     ev.bytes = bytes;
-    ev.ends = ends_;
     if (sink)
         sink(ev);
 }
@@ -105,12 +97,8 @@ void TcpStreamReassembler::SkipToHeld(int64_t time_ns, const Sink& sink) {
     const uint32_t gap = held_.front().seq - next_seq_;
     ++stats_->holes;
     stats_->hole_bytes += gap;
-    StreamEvent ev;
-    ev.kind = StreamEvent::Kind::kHole;
-    ev.stream_id = stream_id_;
-    ev.time_ns = std::max(time_ns, held_.front().time_ns);
+    StreamEvent ev = Event(StreamEvent::Kind::kHole, std::max(time_ns, held_.front().time_ns));
     ev.missing_bytes = gap;
-    ev.ends = ends_;
     if (sink)
         sink(ev);
     next_seq_ = held_.front().seq;
@@ -221,7 +209,7 @@ void TcpStreamReassembler::Expire(int64_t now_ns, const Sink& sink) {
 void TcpStreamReassembler::Finish(int64_t time_ns, const Sink& sink) {
     while (!held_.empty())
         SkipToHeld(time_ns, sink);
-    Close(time_ns, false, sink);
+    Close(time_ns, false, sink, true);
 }
 
 }  // namespace hatch::capture

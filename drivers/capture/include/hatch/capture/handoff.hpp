@@ -36,6 +36,7 @@ struct StreamEvent {
     uint64_t missing_bytes = 0;      ///< kHole only
     bool mid_stream = false;         ///< kOpen only: no SYN seen, the stream began earlier
     bool reset = false;              ///< kClose only: ended by RST (or a new SYN)
+    bool end_of_capture = false;     ///< kClose only: no FIN/RST; the capture (or flow) ended
     FlowEnds ends;
 };
 

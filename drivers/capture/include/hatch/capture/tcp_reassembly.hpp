@@ -68,7 +68,7 @@ class TcpStreamReassembler {
 
     StreamEvent Event(StreamEvent::Kind kind, int64_t time_ns) const;
     void Open(int64_t time_ns, bool mid_stream, const Sink& sink);
-    void Close(int64_t time_ns, bool reset, const Sink& sink);
+    void Close(int64_t time_ns, bool reset, const Sink& sink, bool end_of_capture = false);
     /// Delivers bytes starting at `seq`, trimming what was already delivered.
     void Deliver(int64_t time_ns, uint32_t seq, std::span<const uint8_t> bytes, const Sink& sink);
     void DrainHeld(const Sink& sink);
