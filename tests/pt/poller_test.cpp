@@ -13,6 +13,7 @@
 #include <netinet/in.h>
 #include <sys/socket.h>
 
+#include <cerrno>
 #include <chrono>
 #include <cmath>
 #include <functional>
@@ -320,6 +321,76 @@ TEST_F(SimTcp, CommanderSweepIsDone) {
     EXPECT_GE(poller.Stats().writes_ok, 2u);
 }
 
+TEST_F(SimTcp, SlowRoundTripsAreFlagged) {
+    Poller poller(RegisterMap(DefaultRegisterMapConfig()), TcpConfig(sim_->port()),
+                  col_.Callback());
+    poller.Start();
+    int flagged_before = 0;  // a loaded machine may show the odd slow loopback reply
+    for (const PtSample& s : col_.Take(20, milliseconds(3000))) {
+        if ((s.flags & kFlagSlowRtt) != 0)
+            ++flagged_before;
+    }
+    EXPECT_LE(flagged_before, 2);
+    sim_->SetReplyDelay(15 * kMs);  // loopback median is ~0.1 ms: 15 ms is > 3× and > 2 ms
+    const auto slow = col_.Take(3, milliseconds(3000));
+    ASSERT_EQ(slow.size(), 3u);
+    for (const PtSample& s : slow) {
+        EXPECT_NE(s.flags & kFlagSlowRtt, 0u);
+        EXPECT_GE(s.uncertainty_ns, 7 * kMs);  // half the round trip
+    }
+    EXPECT_GE(poller.Stats().slow_rtt, 3u);
+}
+
+/// A map unlike the default: float32 CDAB positions in input registers, status bits on
+/// discrete inputs (a second read), a heartbeat register.
+RegisterMapConfig UnusualMap() {
+    RegisterMapConfig c = DefaultRegisterMapConfig();
+    for (Signal s : {Signal::kPanPos, Signal::kTiltPos}) {
+        c[s].table = Table::kInput;
+        c[s].type = ValueType::kFloat32;
+        c[s].word_order = Order::kLittle;
+        c[s].scale = 1.0;
+    }
+    c[Signal::kPanPos].address = 100;
+    c[Signal::kTiltPos].address = 102;
+    c[Signal::kMoving].table = Table::kDiscrete;
+    c[Signal::kMoving].address = 3;
+    c[Signal::kInPosition].enabled = false;
+    c[Signal::kFault].enabled = false;
+    c[Signal::kHeartbeat].enabled = true;
+    c[Signal::kHeartbeat].table = Table::kInput;
+    c[Signal::kHeartbeat].address = 104;
+    c[Signal::kHeartbeat].type = ValueType::kUint16;
+    return c;
+}
+
+TEST(PollerMaps, UnusualMapTwoReadsAndHeartbeatFreeze) {
+    PtSimConfig sc;
+    sc.map = UnusualMap();
+    sc.pan0_deg = 10.0;
+    sc.tilt0_deg = 5.0;
+    PtSimServer sim(sc);
+    sim.Start();
+    sim.Command(30.0, 5.0, 8.0, 8.0);
+    const RegisterMap map(UnusualMap());
+    ASSERT_EQ(map.read_plan().size(), 2u);  // input 100..104, discrete 3
+    Collector col;
+    PollerConfig pc = TcpConfig(sim.port());
+    pc.frozen_polls = 5;
+    Poller poller(map, pc, col.Callback());
+    poller.Start();
+    const auto samples = col.Take(30, milliseconds(3000));
+    ASSERT_EQ(samples.size(), 30u);
+    auto pan = [&](std::int64_t t) { return sim.PanAt(t).pos; };
+    auto tilt = [&](std::int64_t t) { return sim.TiltAt(t).pos; };
+    ExpectSamplesMatch(samples, pan, tilt, 8.0);
+    EXPECT_NE(samples.back().flags & kFlagMoving, 0u);
+    // The heartbeat stops: frozen, whether or not the axes move.
+    sim.SetFrozen(true);
+    ASSERT_TRUE(
+        col.Until([&] { return poller.Stats().state == LinkState::kFrozen; }, milliseconds(3000)));
+}
+
 // ------------------------------------------------------------------ link loss, process level
 
 std::string PtSimPath() {
@@ -422,6 +493,43 @@ TEST(PollerRtu, SimulatorOverPtyWithLateReply) {
     EXPECT_GE(poller.Stats().rtt_p50_ns, 12 * kMs);
     poller.Stop();
     sim.Stop();
+}
+
+TEST(PollerRtu, HonoursTheSilentIntervalAtFullSpeed) {
+    PtyPair pty;
+    ASSERT_TRUE(pty.Start());
+    PtSimConfig sc;
+    sc.link = LinkKind::kRtu;
+    sc.rtu.device = pty.b();
+    PtSimServer sim(sc);
+    sim.Start();
+    Collector col;
+    PollerConfig pc = RtuConfig(pty.a());  // 19200 8N1: t3.5 = 3.5 × 10 bits / 19200 = 1.82 ms
+    pc.poll_rate_hz = 10000.0;
+    Poller poller(RegisterMap(DefaultRegisterMapConfig()), pc, col.Callback());
+    poller.Start();
+    const auto samples = col.Take(100, milliseconds(5000));
+    ASSERT_EQ(samples.size(), 100u);
+    for (std::size_t i = 1; i < samples.size(); ++i) {
+        // Between two midpoints lie at least the silence plus half of each round trip.
+        EXPECT_GE(samples[i].t_ns - samples[i - 1].t_ns, 1'822'000) << i;
+    }
+}
+
+TEST(PollerRtu, Rs485ModeOnAPtyFailsToConnectAndIsCounted) {
+    PtyPair pty;
+    ASSERT_TRUE(pty.Start());
+    Collector col;
+    PollerConfig pc = RtuConfig(pty.a());
+    pc.rtu.rs485 = true;  // TIOCSRS485 is ENOTTY on a pty (pt-modbus.md §5)
+    Poller poller(RegisterMap(DefaultRegisterMapConfig()), pc, col.Callback());
+    poller.Start();
+    ASSERT_TRUE(
+        col.Until([&] { return poller.Stats().connect_failures >= 1; }, milliseconds(3000)));
+    const PollerStats st = poller.Stats();
+    EXPECT_EQ(st.state, LinkState::kDisconnected);
+    EXPECT_EQ(st.last_errno, ENOTTY);
+    EXPECT_EQ(st.samples, 0u);
 }
 
 // ------------------------------------------------------------------ pymodbus 3.0.0 peer
