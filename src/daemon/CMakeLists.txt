@@ -1,10 +1,13 @@
 # The daemon's own logic, as a library so the tests (and the replay tool) reuse it.
 add_library(hatch_daemon_lib STATIC)
 target_sources(hatch_daemon_lib PRIVATE
+    config.cpp
     cycle_json.cpp
     sweep_segmenter.cpp
+    yaml_reader.cpp
 )
 target_include_directories(hatch_daemon_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(hatch_daemon_lib PUBLIC hatch::core nlohmann_json::nlohmann_json)
+target_link_libraries(hatch_daemon_lib PUBLIC hatch::core hatch::m8 hatch::m8_net hatch::pt hatch::pt_modbus
+    nlohmann_json::nlohmann_json yaml-cpp)
 hatch_set_target_defaults(hatch_daemon_lib)
 add_library(hatch::daemon_lib ALIAS hatch_daemon_lib)

@@ -1,0 +1,588 @@
+#include "config.hpp"
+
+#include "hatch/m8/net.hpp"
+#include "hatch/pt/poller.hpp"
+#include "yaml_reader.hpp"
+
+#include <boost/asio/io_context.hpp>
+
+#include <cmath>
+#include <fstream>
+#include <numbers>
+#include <sstream>
+
+namespace hatch::daemon {
+
+namespace {
+
+constexpr double kDegToRad = std::numbers::pi / 180.0;
+
+void ReadLidar(YamlSection s, LidarSection& c) {
+    s.GetEnum("transport", c.transport,
+              {{"tcp", LidarTransport::kTcp}, {"udp", LidarTransport::kUdp}});
+    s.Get("host", c.tcp.host);
+    s.Get("port", c.tcp.port);
+    c.udp.port = c.tcp.port;
+    s.Get("connect_timeout_ms", c.tcp.connect_timeout_ms);
+    s.Get("silence_timeout_ms", c.tcp.silence_timeout_ms);
+    s.Get("backoff_initial_ms", c.tcp.backoff_initial_ms);
+    s.Get("backoff_max_ms", c.tcp.backoff_max_ms);
+    s.Get("receive_buffer_bytes", c.tcp.receive_buffer_bytes);
+    YamlSection udp = s.Child("udp");
+    udp.Get("bind", c.udp.bind_address);
+    udp.Get("port", c.udp.port);
+    udp.Get("receive_buffer_bytes", c.udp.receive_buffer_bytes);
+    udp.Finish();
+    m8::ReturnSelection sel = m8::ReturnSelection::kReturn0;
+    s.GetEnum("returns", sel,
+              {{"0", m8::ReturnSelection::kReturn0},
+               {"1", m8::ReturnSelection::kReturn1},
+               {"2", m8::ReturnSelection::kReturn2},
+               {"all", m8::ReturnSelection::kAll}});
+    c.decoder.return_selection = sel;
+    c.points.return_selection = sel;
+    s.Get("min_range_m", c.points.min_range_m);
+    s.Get("max_range_m", c.points.max_range_m);
+    std::array<double, m8::kLasers> deg{};
+    for (std::size_t i = 0; i < deg.size(); ++i) {
+        deg[i] = c.points.vertical_angles_rad[i] / kDegToRad;
+    }
+    s.Get("vertical_angles_deg", deg);  // the unit's own calibration, packet order
+    for (std::size_t i = 0; i < deg.size(); ++i) {
+        c.points.vertical_angles_rad[i] = deg[i] * kDegToRad;
+    }
+    YamlSection mount = s.Child("mount");
+    mount.Get("xyz_m", c.mount_xyz_m);
+    mount.Get("rpy_deg", c.mount_rpy_deg);
+    mount.Finish();
+    s.Finish();
+}
+
+void ReadSignal(YamlSection s, pt::SignalSpec& spec) {
+    spec.enabled = true;
+    s.GetEnum("table", spec.table,
+              {{"holding", pt::Table::kHolding},
+               {"input", pt::Table::kInput},
+               {"coil", pt::Table::kCoil},
+               {"discrete", pt::Table::kDiscrete}});
+    s.Get("address", spec.address);
+    s.GetEnum("type", spec.type,
+              {{"int16", pt::ValueType::kInt16},
+               {"uint16", pt::ValueType::kUint16},
+               {"int32", pt::ValueType::kInt32},
+               {"uint32", pt::ValueType::kUint32},
+               {"float32", pt::ValueType::kFloat32}});
+    s.GetEnum("word_order", spec.word_order,
+              {{"big", pt::Order::kBig}, {"little", pt::Order::kLittle}});
+    s.GetEnum("byte_order", spec.byte_order,
+              {{"big", pt::Order::kBig}, {"little", pt::Order::kLittle}});
+    s.Get("scale", spec.scale);
+    s.Get("offset_deg", spec.offset_deg);
+    s.Get("invert", spec.invert);
+    spec.wrap = s.Has("wrap_deg");
+    s.GetRange("wrap_deg", spec.wrap_min_deg, spec.wrap_max_deg);
+    spec.has_limits = s.Has("limits_deg");
+    s.GetRange("limits_deg", spec.min_deg, spec.max_deg);
+    s.Get("bit", spec.bit);
+    s.Get("active_high", spec.active_high);
+    s.Finish();
+}
+
+void ReadPt(YamlSection s, PtSection& c) {
+    s.GetEnum("link", c.poller.link, {{"tcp", pt::LinkKind::kTcp}, {"rtu", pt::LinkKind::kRtu}});
+    YamlSection tcp = s.Child("tcp");
+    tcp.Get("host", c.poller.tcp.host);
+    tcp.Get("port", c.poller.tcp.port);
+    tcp.Finish();
+    YamlSection rtu = s.Child("rtu");
+    rtu.Get("device", c.poller.rtu.device);
+    rtu.Get("baud", c.poller.rtu.baud);
+    rtu.Get("parity", c.poller.rtu.parity);
+    rtu.Get("data_bits", c.poller.rtu.data_bits);
+    rtu.Get("stop_bits", c.poller.rtu.stop_bits);
+    rtu.Get("rs485", c.poller.rtu.rs485);
+    rtu.Finish();
+    s.Get("unit_id", c.poller.unit_id);
+    s.Get("poll_rate_hz", c.poller.poll_rate_hz);
+    s.GetMillis("response_timeout_ms", c.poller.response_timeout_ns);
+    s.Get("max_consecutive_timeouts", c.poller.max_consecutive_timeouts);
+    s.GetMillis("reconnect_min_ms", c.poller.reconnect_min_ns);
+    s.GetMillis("reconnect_max_ms", c.poller.reconnect_max_ns);
+    s.GetMillis("stale_after_ms", c.poller.stale_after_ns);
+    c.track.stale_after_ns = c.poller.stale_after_ns;
+    s.Get("frozen_polls", c.poller.frozen_polls);
+    s.GetMillis("latency_ms", c.track.latency_ns);
+    s.GetMillis("max_gap_ms", c.track.max_gap_ns);
+    s.GetMillis("max_extrapolation_ms", c.track.max_extrapolation_ns);
+    double pan_speed = c.track.pan_max_speed_rad_s / kDegToRad;
+    double tilt_speed = c.track.tilt_max_speed_rad_s / kDegToRad;
+    s.Get("pan_max_speed_deg_s", pan_speed);
+    s.Get("tilt_max_speed_deg_s", tilt_speed);
+    c.track.pan_max_speed_rad_s = pan_speed * kDegToRad;
+    c.track.tilt_max_speed_rad_s = tilt_speed * kDegToRad;
+    double tilt_lo = c.track.tilt_min_rad / kDegToRad, tilt_hi = c.track.tilt_max_rad / kDegToRad;
+    s.GetRange("tilt_range_deg", tilt_lo, tilt_hi);
+    c.track.tilt_min_rad = tilt_lo * kDegToRad;
+    c.track.tilt_max_rad = tilt_hi * kDegToRad;
+    s.Get("tilt_axis_offset_m", c.tilt_axis_offset_m);
+    s.Get("position_tolerance_deg", c.commander.position_tolerance_deg);
+    s.Get("travel_speed_deg_s", c.commander.travel_speed_deg_s);
+    s.Get("use_in_position_bit", c.commander.use_in_position_bit);
+
+    YamlSection regs = s.Child("registers");
+    regs.Get("max_read_registers", c.registers.max_read_registers);
+    regs.Get("max_gap_registers", c.registers.max_gap_registers);
+    YamlSection sig = regs.Child("signals");
+    if (regs.Has("signals")) {
+        // A map given in the config replaces the default one as a whole.
+        for (auto& spec : c.registers.signals) {
+            spec = pt::SignalSpec{};
+        }
+        for (std::size_t i = 0; i < pt::kSignalCount; ++i) {
+            const auto signal = static_cast<pt::Signal>(i);
+            const std::string name(pt::SignalName(signal));
+            YamlSection one = sig.Child(name.c_str());
+            if (sig.Has(name.c_str())) {
+                ReadSignal(std::move(one), c.registers[signal]);
+            }
+        }
+        sig.Finish();
+    }
+    regs.Finish();
+    // The pan wrap of the track follows the map's pan signal.
+    const pt::SignalSpec& pan = c.registers[pt::Signal::kPanPos];
+    c.track.pan_wrap = pan.wrap;
+    if (pan.wrap) {
+        c.track.pan_wrap_min_rad = pan.wrap_min_deg * kDegToRad;
+        c.track.pan_wrap_period_rad = (pan.wrap_max_deg - pan.wrap_min_deg) * kDegToRad;
+    }
+    s.Finish();
+}
+
+void ReadScan(YamlSection s, ScanSection& c) {
+    s.GetEnum("mode", c.mode, {{"swipe", ScanMode::kSwipe}, {"circular", ScanMode::kCircular}});
+    s.GetEnum("trigger", c.trigger,
+              {{"auto", ScanTrigger::kAuto}, {"command", ScanTrigger::kCommand}});
+    s.Get("from_deg", c.from_deg);
+    s.Get("to_deg", c.to_deg);
+    s.Get("speed_deg_s", c.speed_deg_s);
+    s.Get("hold_deg", c.hold_pan_deg);
+    s.Get("pause_s", c.pause_s);
+    s.Get("min_sweep_deg", c.segmenter.min_sweep_deg);
+    s.Get("start_speed_deg_s", c.segmenter.start_speed_deg_s);
+    s.Get("stop_speed_deg_s", c.segmenter.stop_speed_deg_s);
+    s.Get("confirm_samples", c.segmenter.confirm_samples);
+    s.Get("max_scan_s", c.segmenter.max_scan_s);
+    s.Get("max_sample_gap_s", c.segmenter.max_sample_gap_s);
+    c.segmenter.axis = c.mode == ScanMode::kSwipe ? ScanAxis::kTilt : ScanAxis::kPan;
+    if (!(c.speed_deg_s > 0.0)) {
+        throw ConfigError(s.Where("speed_deg_s") + ": must be > 0");
+    }
+    if (c.from_deg == c.to_deg) {
+        throw ConfigError(s.Where("to_deg") + ": must differ from from_deg");
+    }
+    s.Finish();
+}
+
+void ReadGeofence(YamlSection s, Geofence& g) {
+    // The geofence is the one thing no default can know: where this site's hatches can be.
+    for (const char* k : {"x_m", "y_m", "z_m"}) {
+        if (!s.Has(k)) {
+            throw ConfigError(s.Where(k) +
+                              ": required key missing ([min, max] in metres, P frame)");
+        }
+    }
+    s.GetRange("x_m", g.x_min_m, g.x_max_m);
+    s.GetRange("y_m", g.y_min_m, g.y_max_m);
+    s.GetRange("z_m", g.z_min_m, g.z_max_m);
+    s.Finish();
+}
+
+void ReadHatch(YamlSection s, PipelineConfig& c) {
+    s.Get("cell_size_m", c.cell_size_m);
+    s.Get("blur_cells", c.blur_cells);
+    s.Get("gap_cells", c.gap_cells);
+    s.Get("wall_depth_m", c.wall_depth_m);
+    s.Get("hough_half_range_deg", c.hough_half_range_deg);
+    s.Get("theta_step_rad", c.theta_step_rad);
+    s.Get("min_edge_length_x_m", c.min_edge_length_x_m);
+    s.Get("min_edge_length_y_m", c.min_edge_length_y_m);
+    s.Get("max_edge_gap_m", c.max_edge_gap_m);
+    s.Get("max_length_x_m", c.max_length_x_m);
+    s.Get("max_width_y_m", c.max_width_y_m);
+    s.Get("hough_min_fill", c.hough_min_fill);
+    s.Get("nms_theta_bins", c.nms_theta_bins);
+    s.Get("nms_rho_cells", c.nms_rho_cells);
+    s.Get("max_candidates", c.max_candidates);
+    s.Get("suppress_duplicate_lines", c.suppress_duplicate_lines);
+    double budget_mib = static_cast<double>(c.memory_budget_bytes) / (1 << 20);
+    s.Get("memory_budget_mib", budget_mib);
+    if (!(budget_mib > 0.0 && budget_mib < 1e6)) {
+        throw ConfigError(s.Where("memory_budget_mib") + ": must be in (0, 1e6)");
+    }
+    c.memory_budget_bytes = static_cast<std::size_t>(budget_mib * (1 << 20));
+    s.Finish();
+}
+
+void ReadWorld(YamlSection s, WorldSection& c) {
+    s.Get("yaw_deg", c.yaw_deg);
+    YamlSection p = s.Child("platform");
+    p.GetEnum("source", c.platform_source,
+              {{"static", PlatformSource::kStatic},
+               {"json", PlatformSource::kJson},
+               {"modbus", PlatformSource::kModbus}});
+    p.Get("xyz_m", c.platform_xyz_m);
+    p.Finish();
+    if (c.platform_source == PlatformSource::kModbus) {
+        throw ConfigError(
+            p.Where("source") +
+            ": 'modbus' platform registers are not supported yet; use static or json");
+    }
+    s.Finish();
+}
+
+void ReadServer(YamlSection s, ServerSection& c) {
+    s.Get("enabled", c.enabled);
+    s.Get("bind", c.bind);
+    s.Get("port", c.port);
+    s.Get("max_clients", c.max_clients);
+    s.Get("max_line_bytes", c.max_line_bytes);
+    s.Get("client_queue_lines", c.client_queue_lines);
+    s.Get("history_cycles", c.history_cycles);
+    s.Get("control_token", c.control_token);
+    s.Get("max_requests_per_s", c.max_requests_per_s);
+    if (c.max_clients < 1 || c.max_clients > 1024) {
+        throw ConfigError(s.Where("max_clients") + ": must be in [1, 1024]");
+    }
+    if (c.max_line_bytes < 256 || c.max_line_bytes > (std::size_t{16} << 20)) {
+        throw ConfigError(s.Where("max_line_bytes") + ": must be in [256, 16 MiB]");
+    }
+    if (c.client_queue_lines < 1 || c.history_cycles < 1) {
+        throw ConfigError(s.Where("client_queue_lines") +
+                          ": client_queue_lines and history_cycles must be >= 1");
+    }
+    if (!(c.max_requests_per_s > 0.0)) {
+        throw ConfigError(s.Where("max_requests_per_s") + ": must be > 0");
+    }
+    s.Finish();
+}
+
+void ReadLog(YamlSection s, LogSection& c) {
+    s.GetEnum("level", c.level,
+              {{"trace", std::string("trace")},
+               {"debug", std::string("debug")},
+               {"info", std::string("info")},
+               {"warn", std::string("warn")},
+               {"error", std::string("error")}});
+    s.GetEnum("sink", c.sink, {{"stderr", LogSink::kStderr}, {"journal", LogSink::kJournal}});
+    s.Get("warn_interval_s", c.warn_interval_s);
+    s.Finish();
+}
+
+// Constructs what validates itself, so a bad value fails at start-up, not in the data path.
+void Validate(const DaemonConfig& c) {
+    auto wrap = [&](const char* section, auto&& fn) {
+        try {
+            fn();
+        } catch (const ConfigError&) {
+            throw;
+        } catch (const std::exception& e) {
+            const std::string what = e.what();
+            const bool named = what.rfind(std::string(section) + ".", 0) == 0;
+            throw ConfigError(c.source + ": " + (named ? "" : std::string(section) + ": ") + what);
+        }
+    };
+    wrap("hatch", [&] { c.hatch.Validate(); });
+    wrap("scan", [&] { c.scan.segmenter.Validate(); });
+    wrap("lidar", [&] { m8::PacketDecoder d(c.lidar.decoder); });
+    wrap("lidar", [&] { m8::PointProjector p(c.lidar.points); });
+    wrap("lidar", [&] {
+        boost::asio::io_context io;
+        if (c.lidar.transport == LidarTransport::kTcp) {
+            (void)m8::TcpClient::Create(io, c.lidar.tcp, [](auto, auto) {});
+        } else {
+            (void)m8::UdpReceiver::Create(io, c.lidar.udp, [](auto, auto) {});
+        }
+    });
+    wrap("pt", [&] {
+        pt::RegisterMap map(c.pt.registers);
+        pt::AngleTrack track(c.pt.track);
+        pt::Poller poller(map, c.pt.poller, [](const pt::PtSample&, const pt::PtReading&) {});
+        const bool can_command =
+            map.spec(pt::Signal::kPanTarget).enabled && map.spec(pt::Signal::kTiltTarget).enabled;
+        if (c.scan.trigger == ScanTrigger::kAuto && !can_command) {
+            throw ConfigError(c.source +
+                              ": scan.trigger: 'auto' drives the PT, which needs pan_target and "
+                              "tilt_target in pt.registers.signals");
+        }
+        if (can_command) {
+            pt::Commander commander(map, c.pt.commander);
+        }
+    });
+}
+
+}  // namespace
+
+PtMount DaemonConfig::Mount() const {
+    return PtMount::FromXyzRpy(lidar.mount_xyz_m, lidar.mount_rpy_deg, pt.tilt_axis_offset_m);
+}
+
+TransformWP DaemonConfig::PlatformTransform() const {
+    TransformWP t;
+    t.yaw_rad = world.yaw_deg * kDegToRad;
+    t.t_WP_m = world.platform_xyz_m;
+    return t;
+}
+
+DaemonConfig ParseConfig(const std::string& yaml_text, const std::string& source_name) {
+    YAML::Node root;
+    try {
+        root = YAML::Load(yaml_text);
+    } catch (const YAML::Exception& e) {
+        throw ConfigError(source_name + ": not valid YAML: " + e.what());
+    }
+    DaemonConfig c;
+    c.source = source_name;
+    YamlSection top(root, "", source_name);
+    ReadLidar(top.Child("lidar"), c.lidar);
+    ReadPt(top.Child("pt"), c.pt);
+    ReadScan(top.Child("scan"), c.scan);
+    ReadGeofence(top.Child("geofence"), c.hatch.geofence);
+    ReadHatch(top.Child("hatch"), c.hatch);
+    ReadWorld(top.Child("world"), c.world);
+    ReadServer(top.Child("server"), c.server);
+    ReadLog(top.Child("log"), c.log);
+    top.Finish();
+    Validate(c);
+    return c;
+}
+
+namespace {
+
+const char* Name(pt::Table t) {
+    switch (t) {
+        case pt::Table::kHolding:
+            return "holding";
+        case pt::Table::kInput:
+            return "input";
+        case pt::Table::kCoil:
+            return "coil";
+        case pt::Table::kDiscrete:
+            return "discrete";
+    }
+    return "?";
+}
+const char* Name(pt::ValueType t) {
+    switch (t) {
+        case pt::ValueType::kInt16:
+            return "int16";
+        case pt::ValueType::kUint16:
+            return "uint16";
+        case pt::ValueType::kInt32:
+            return "int32";
+        case pt::ValueType::kUint32:
+            return "uint32";
+        case pt::ValueType::kFloat32:
+            return "float32";
+    }
+    return "?";
+}
+const char* Name(pt::Order o) {
+    return o == pt::Order::kBig ? "big" : "little";
+}
+
+YAML::Node Seq(std::initializer_list<double> v) {
+    YAML::Node n(YAML::NodeType::Sequence);
+    for (double d : v) {
+        n.push_back(d);
+    }
+    n.SetStyle(YAML::EmitterStyle::Flow);
+    return n;
+}
+YAML::Node Seq(const Eigen::Vector3d& v) {
+    return Seq({v.x(), v.y(), v.z()});
+}
+double Ms(int64_t ns) {
+    return static_cast<double>(ns) * 1e-6;
+}
+
+}  // namespace
+
+std::string DescribeConfig(const DaemonConfig& c) {
+    YAML::Node r;
+    YAML::Node l = r["lidar"];
+    l["transport"] = c.lidar.transport == LidarTransport::kTcp ? "tcp" : "udp";
+    l["host"] = c.lidar.tcp.host;
+    l["port"] = c.lidar.tcp.port;
+    l["connect_timeout_ms"] = c.lidar.tcp.connect_timeout_ms;
+    l["silence_timeout_ms"] = c.lidar.tcp.silence_timeout_ms;
+    l["backoff_initial_ms"] = c.lidar.tcp.backoff_initial_ms;
+    l["backoff_max_ms"] = c.lidar.tcp.backoff_max_ms;
+    l["receive_buffer_bytes"] = c.lidar.tcp.receive_buffer_bytes;
+    l["udp"]["bind"] = c.lidar.udp.bind_address;
+    l["udp"]["port"] = c.lidar.udp.port;
+    l["udp"]["receive_buffer_bytes"] = c.lidar.udp.receive_buffer_bytes;
+    switch (c.lidar.points.return_selection) {
+        case m8::ReturnSelection::kReturn0:
+            l["returns"] = "0";
+            break;
+        case m8::ReturnSelection::kReturn1:
+            l["returns"] = "1";
+            break;
+        case m8::ReturnSelection::kReturn2:
+            l["returns"] = "2";
+            break;
+        case m8::ReturnSelection::kAll:
+            l["returns"] = "all";
+            break;
+    }
+    l["min_range_m"] = c.lidar.points.min_range_m;
+    l["max_range_m"] = c.lidar.points.max_range_m;
+    YAML::Node va(YAML::NodeType::Sequence);
+    for (double v : c.lidar.points.vertical_angles_rad) {
+        va.push_back(v / kDegToRad);
+    }
+    va.SetStyle(YAML::EmitterStyle::Flow);
+    l["vertical_angles_deg"] = va;
+    l["mount"]["xyz_m"] = Seq(c.lidar.mount_xyz_m);
+    l["mount"]["rpy_deg"] = Seq(c.lidar.mount_rpy_deg);
+
+    YAML::Node p = r["pt"];
+    p["link"] = c.pt.poller.link == pt::LinkKind::kTcp ? "tcp" : "rtu";
+    p["tcp"]["host"] = c.pt.poller.tcp.host;
+    p["tcp"]["port"] = c.pt.poller.tcp.port;
+    p["rtu"]["device"] = c.pt.poller.rtu.device;
+    p["rtu"]["baud"] = c.pt.poller.rtu.baud;
+    p["rtu"]["parity"] = std::string(1, c.pt.poller.rtu.parity);
+    p["rtu"]["data_bits"] = c.pt.poller.rtu.data_bits;
+    p["rtu"]["stop_bits"] = c.pt.poller.rtu.stop_bits;
+    p["rtu"]["rs485"] = c.pt.poller.rtu.rs485;
+    p["unit_id"] = c.pt.poller.unit_id;
+    p["poll_rate_hz"] = c.pt.poller.poll_rate_hz;
+    p["response_timeout_ms"] = Ms(c.pt.poller.response_timeout_ns);
+    p["max_consecutive_timeouts"] = c.pt.poller.max_consecutive_timeouts;
+    p["reconnect_min_ms"] = Ms(c.pt.poller.reconnect_min_ns);
+    p["reconnect_max_ms"] = Ms(c.pt.poller.reconnect_max_ns);
+    p["stale_after_ms"] = Ms(c.pt.poller.stale_after_ns);
+    p["frozen_polls"] = c.pt.poller.frozen_polls;
+    p["latency_ms"] = Ms(c.pt.track.latency_ns);
+    p["max_gap_ms"] = Ms(c.pt.track.max_gap_ns);
+    p["max_extrapolation_ms"] = Ms(c.pt.track.max_extrapolation_ns);
+    p["pan_max_speed_deg_s"] = c.pt.track.pan_max_speed_rad_s / kDegToRad;
+    p["tilt_max_speed_deg_s"] = c.pt.track.tilt_max_speed_rad_s / kDegToRad;
+    p["tilt_range_deg"] =
+        Seq({c.pt.track.tilt_min_rad / kDegToRad, c.pt.track.tilt_max_rad / kDegToRad});
+    p["tilt_axis_offset_m"] = Seq(c.pt.tilt_axis_offset_m);
+    p["position_tolerance_deg"] = c.pt.commander.position_tolerance_deg;
+    p["travel_speed_deg_s"] = c.pt.commander.travel_speed_deg_s;
+    p["use_in_position_bit"] = c.pt.commander.use_in_position_bit;
+    p["registers"]["max_read_registers"] = c.pt.registers.max_read_registers;
+    p["registers"]["max_gap_registers"] = c.pt.registers.max_gap_registers;
+    for (std::size_t i = 0; i < pt::kSignalCount; ++i) {
+        const auto sig = static_cast<pt::Signal>(i);
+        const pt::SignalSpec& sp = c.pt.registers[sig];
+        if (!sp.enabled) {
+            continue;
+        }
+        YAML::Node n = p["registers"]["signals"][std::string(pt::SignalName(sig))];
+        n["table"] = Name(sp.table);
+        n["address"] = sp.address;
+        if (pt::IsBitSignal(sig)) {
+            n["bit"] = sp.bit;
+            n["active_high"] = sp.active_high;
+        }
+        n["type"] = Name(sp.type);
+        n["word_order"] = Name(sp.word_order);
+        n["byte_order"] = Name(sp.byte_order);
+        n["scale"] = sp.scale;
+        n["offset_deg"] = sp.offset_deg;
+        n["invert"] = sp.invert;
+        if (sp.wrap) {
+            n["wrap_deg"] = Seq({sp.wrap_min_deg, sp.wrap_max_deg});
+        }
+        if (sp.has_limits) {
+            n["limits_deg"] = Seq({sp.min_deg, sp.max_deg});
+        }
+    }
+
+    YAML::Node s = r["scan"];
+    s["mode"] = c.scan.mode == ScanMode::kSwipe ? "swipe" : "circular";
+    s["trigger"] = c.scan.trigger == ScanTrigger::kAuto ? "auto" : "command";
+    s["from_deg"] = c.scan.from_deg;
+    s["to_deg"] = c.scan.to_deg;
+    s["speed_deg_s"] = c.scan.speed_deg_s;
+    s["hold_deg"] = c.scan.hold_pan_deg;
+    s["pause_s"] = c.scan.pause_s;
+    s["min_sweep_deg"] = c.scan.segmenter.min_sweep_deg;
+    s["start_speed_deg_s"] = c.scan.segmenter.start_speed_deg_s;
+    s["stop_speed_deg_s"] = c.scan.segmenter.stop_speed_deg_s;
+    s["confirm_samples"] = c.scan.segmenter.confirm_samples;
+    s["max_scan_s"] = c.scan.segmenter.max_scan_s;
+    s["max_sample_gap_s"] = c.scan.segmenter.max_sample_gap_s;
+
+    const Geofence& g = c.hatch.geofence;
+    r["geofence"]["x_m"] = Seq({g.x_min_m, g.x_max_m});
+    r["geofence"]["y_m"] = Seq({g.y_min_m, g.y_max_m});
+    r["geofence"]["z_m"] = Seq({g.z_min_m, g.z_max_m});
+
+    YAML::Node h = r["hatch"];
+    const PipelineConfig& hc = c.hatch;
+    h["cell_size_m"] = hc.cell_size_m;
+    h["blur_cells"] = hc.blur_cells;
+    h["gap_cells"] = hc.gap_cells;
+    h["wall_depth_m"] = hc.wall_depth_m;
+    h["hough_half_range_deg"] = hc.hough_half_range_deg;
+    h["theta_step_rad"] = hc.theta_step_rad;
+    h["min_edge_length_x_m"] = hc.min_edge_length_x_m;
+    h["min_edge_length_y_m"] = hc.min_edge_length_y_m;
+    h["max_edge_gap_m"] = hc.max_edge_gap_m;
+    h["max_length_x_m"] = hc.max_length_x_m;
+    h["max_width_y_m"] = hc.max_width_y_m;
+    h["hough_min_fill"] = hc.hough_min_fill;
+    h["nms_theta_bins"] = hc.nms_theta_bins;
+    h["nms_rho_cells"] = hc.nms_rho_cells;
+    h["max_candidates"] = hc.max_candidates;
+    h["suppress_duplicate_lines"] = hc.suppress_duplicate_lines;
+    h["memory_budget_mib"] = static_cast<double>(hc.memory_budget_bytes) / (1 << 20);
+
+    r["world"]["yaw_deg"] = c.world.yaw_deg;
+    r["world"]["platform"]["source"] =
+        c.world.platform_source == PlatformSource::kStatic ? "static" : "json";
+    r["world"]["platform"]["xyz_m"] = Seq(c.world.platform_xyz_m);
+
+    YAML::Node sv = r["server"];
+    sv["enabled"] = c.server.enabled;
+    sv["bind"] = c.server.bind;
+    sv["port"] = c.server.port;
+    sv["max_clients"] = c.server.max_clients;
+    sv["max_line_bytes"] = c.server.max_line_bytes;
+    sv["client_queue_lines"] = c.server.client_queue_lines;
+    sv["history_cycles"] = c.server.history_cycles;
+    sv["control_token"] = c.server.control_token.empty() ? "" : "(set)";
+    sv["max_requests_per_s"] = c.server.max_requests_per_s;
+
+    r["log"]["level"] = c.log.level;
+    r["log"]["sink"] = c.log.sink == LogSink::kStderr ? "stderr" : "journal";
+    r["log"]["warn_interval_s"] = c.log.warn_interval_s;
+
+    YAML::Emitter out;
+    out << r;
+    std::ostringstream os;
+    os.precision(4);
+    os << out.c_str() << "\n# the pipeline needs "
+       << static_cast<double>(HatchPipeline::MemoryFor(hc)) / (1 << 20)
+       << " MiB for this geofence and cell size\n";
+    return os.str();
+}
+
+DaemonConfig LoadConfig(const std::string& path) {
+    std::ifstream in(path);
+    if (!in) {
+        throw ConfigError(path + ": cannot open the config file");
+    }
+    std::stringstream ss;
+    ss << in.rdbuf();
+    return ParseConfig(ss.str(), path);
+}
+
+}  // namespace hatch::daemon

@@ -1,0 +1,106 @@
+// hatchd's configuration: one struct per section of the YAML file (design.md "Config"), each
+// made of the modules' own config structs, so every module gets only its fields.
+#pragma once
+
+#include "hatch/m8/codec.hpp"
+#include "hatch/m8/net.hpp"
+#include "hatch/m8/points.hpp"
+#include "hatch/pipeline.hpp"
+#include "hatch/pt/angle_track.hpp"
+#include "hatch/pt/commander.hpp"
+#include "hatch/pt/poller.hpp"
+#include "hatch/pt/register_map.hpp"
+#include "hatch/transform.hpp"
+#include "sweep_segmenter.hpp"
+
+#include <Eigen/Core>
+
+#include <cstdint>
+#include <string>
+
+namespace hatch::daemon {
+
+enum class LidarTransport : uint8_t { kTcp, kUdp };
+
+struct LidarSection {
+    LidarTransport transport = LidarTransport::kTcp;
+    m8::TcpClientConfig tcp;    ///< host, port (4141), timeouts, backoff
+    m8::UdpReceiverConfig udp;  ///< bind, port, SO_RCVBUF
+    m8::DecoderConfig decoder;
+    m8::PointConfig points;  ///< return selection, range limits, vertical angles
+    Eigen::Vector3d mount_xyz_m = Eigen::Vector3d::Zero();            ///< t_TL
+    Eigen::Vector3d mount_rpy_deg = Eigen::Vector3d(0.0, 90.0, 0.0);  ///< R_TL: swipe mount
+};
+
+struct PtSection {
+    pt::PollerConfig poller;  ///< link tcp|rtu, unit id, poll rate, timeouts
+    pt::RegisterMapConfig registers = pt::DefaultRegisterMapConfig();
+    pt::AngleTrackConfig track;  ///< latency, gaps, extrapolation, staleness
+    pt::CommanderConfig commander;
+    Eigen::Vector3d tilt_axis_offset_m = Eigen::Vector3d::Zero();  ///< t_BT
+};
+
+enum class ScanMode : uint8_t { kSwipe, kCircular };
+enum class ScanTrigger : uint8_t { kAuto, kCommand };
+
+struct ScanSection {
+    ScanMode mode = ScanMode::kSwipe;
+    ScanTrigger trigger = ScanTrigger::kAuto;
+    double from_deg = -5.0;  ///< sweep start on the scan axis (tilt for swipe, pan for circular)
+    double to_deg = 40.0;
+    double speed_deg_s = 8.0;   ///< the paper's tilt rate (§6.1.2)
+    double hold_pan_deg = 0.0;  ///< the other axis during a swipe (tilt during circular)
+    double pause_s = 0.0;       ///< between sweeps in auto mode
+    SweepSegmenterConfig segmenter;
+};
+
+enum class PlatformSource : uint8_t { kStatic, kJson, kModbus };
+
+struct WorldSection {
+    double yaw_deg = 0.0;  ///< ψ_W
+    PlatformSource platform_source = PlatformSource::kStatic;
+    Eigen::Vector3d platform_xyz_m = Eigen::Vector3d::Zero();
+};
+
+struct ServerSection {
+    bool enabled = true;
+    std::string bind = "127.0.0.1";  ///< loopback by default; expose deliberately (README)
+    uint16_t port = 4242;
+    int max_clients = 16;
+    std::size_t max_line_bytes = 64 * 1024;
+    std::size_t client_queue_lines = 256;  ///< a subscriber further behind is dropped
+    std::size_t history_cycles = 100;
+    std::string control_token;         ///< empty: scan / set_platform need no token
+    double max_requests_per_s = 50.0;  ///< per client
+};
+
+enum class LogSink : uint8_t { kStderr, kJournal };
+
+struct LogSection {
+    std::string level = "info";
+    LogSink sink = LogSink::kStderr;
+    double warn_interval_s = 10.0;  ///< the same warning at most once per interval
+};
+
+struct DaemonConfig {
+    std::string source;  ///< file name, for messages
+    LidarSection lidar;
+    PtSection pt;
+    ScanSection scan;
+    PipelineConfig hatch;  ///< with the geofence section folded in
+    WorldSection world;
+    ServerSection server;
+    LogSection log;
+
+    PtMount Mount() const;
+    TransformWP PlatformTransform() const;
+};
+
+/// Parses and validates. @throw ConfigError naming the key and its line.
+DaemonConfig ParseConfig(const std::string& yaml_text, const std::string& source_name);
+DaemonConfig LoadConfig(const std::string& path);
+
+/// The resolved configuration as YAML (check-config prints it; the log records it).
+std::string DescribeConfig(const DaemonConfig& config);
+
+}  // namespace hatch::daemon

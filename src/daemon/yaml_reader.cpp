@@ -1,0 +1,201 @@
+#include "yaml_reader.hpp"
+
+#include <charconv>
+#include <cmath>
+#include <limits>
+
+namespace hatch::daemon {
+
+namespace {
+std::string Line(const YAML::Node& n) {
+    const YAML::Mark m = n.Mark();
+    return m.line >= 0 ? " (line " + std::to_string(m.line + 1) + ")" : "";
+}
+}  // namespace
+
+YamlSection::YamlSection(YAML::Node node, std::string path, std::string source)
+    : node_(std::move(node)), path_(std::move(path)), source_(std::move(source)) {
+    if (node_ && !node_.IsNull() && !node_.IsMap()) {
+        throw ConfigError(source_ + ": " + path_ + Line(node_) + ": expected a mapping of keys");
+    }
+}
+
+bool YamlSection::Has(const char* key) const {
+    return node_ && node_.IsMap() && node_[key].IsDefined() && !node_[key].IsNull();
+}
+
+YAML::Node YamlSection::Take(const char* key) {
+    read_.insert(key);
+    if (!node_ || !node_.IsMap()) {
+        return YAML::Node(YAML::NodeType::Undefined);
+    }
+    YAML::Node n = node_[key];
+    if (!n.IsDefined() || n.IsNull()) {
+        return YAML::Node(YAML::NodeType::Undefined);
+    }
+    return n;
+}
+
+YamlSection YamlSection::Child(const char* key) {
+    return YamlSection(Take(key), path_.empty() ? key : path_ + "." + key, source_);
+}
+
+void YamlSection::Fail(const char* key, const YAML::Node& n, const std::string& why) const {
+    throw ConfigError(source_ + ": " + (path_.empty() ? "" : path_ + ".") + key + Line(n) + ": " +
+                      why);
+}
+
+std::string YamlSection::Where(const char* key) const {
+    std::string where = (path_.empty() ? "" : path_ + ".") + key;
+    if (node_ && node_.IsMap() && node_[key].IsDefined()) {
+        where += Line(node_[key]);
+    }
+    return where;
+}
+
+std::string YamlSection::Scalar(const char* key, const YAML::Node& n) const {
+    if (!n.IsScalar()) {
+        Fail(key, n, "expected a single value, got a list or mapping");
+    }
+    return n.Scalar();
+}
+
+double YamlSection::Number(const char* key, const YAML::Node& n) const {
+    const std::string s = Scalar(key, n);
+    double v = 0.0;
+    const auto [p, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
+    if (ec != std::errc{} || p != s.data() + s.size() || !std::isfinite(v)) {
+        Fail(key, n, "expected a number, got '" + s + "'");
+    }
+    return v;
+}
+
+long long YamlSection::Integer(const char* key,
+                               const YAML::Node& n,
+                               long long lo,
+                               long long hi) const {
+    const std::string s = Scalar(key, n);
+    long long v = 0;
+    const auto [p, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
+    if (ec != std::errc{} || p != s.data() + s.size()) {
+        Fail(key, n, "expected an integer, got '" + s + "'");
+    }
+    if (v < lo || v > hi) {
+        Fail(key, n, "out of range [" + std::to_string(lo) + ", " + std::to_string(hi) + "]: " + s);
+    }
+    return v;
+}
+
+void YamlSection::Get(const char* key, double& out) {
+    if (const YAML::Node n = Take(key)) {
+        out = Number(key, n);
+    }
+}
+void YamlSection::Get(const char* key, float& out) {
+    if (const YAML::Node n = Take(key)) {
+        out = static_cast<float>(Number(key, n));
+    }
+}
+void YamlSection::Get(const char* key, int& out) {
+    if (const YAML::Node n = Take(key)) {
+        out = static_cast<int>(
+            Integer(key, n, std::numeric_limits<int>::min(), std::numeric_limits<int>::max()));
+    }
+}
+void YamlSection::Get(const char* key, int64_t& out) {
+    if (const YAML::Node n = Take(key)) {
+        out = Integer(key, n, std::numeric_limits<long long>::min(),
+                      std::numeric_limits<long long>::max());
+    }
+}
+void YamlSection::Get(const char* key, uint16_t& out) {
+    if (const YAML::Node n = Take(key)) {
+        out = static_cast<uint16_t>(Integer(key, n, 0, 65535));
+    }
+}
+void YamlSection::Get(const char* key, uint32_t& out) {
+    if (const YAML::Node n = Take(key)) {
+        out = static_cast<uint32_t>(Integer(key, n, 0, 4294967295LL));
+    }
+}
+void YamlSection::Get(const char* key, std::size_t& out) {
+    if (const YAML::Node n = Take(key)) {
+        out = static_cast<std::size_t>(Integer(key, n, 0, std::numeric_limits<long long>::max()));
+    }
+}
+void YamlSection::Get(const char* key, bool& out) {
+    if (const YAML::Node n = Take(key)) {
+        const std::string s = Scalar(key, n);
+        if (s == "true") {
+            out = true;
+        } else if (s == "false") {
+            out = false;
+        } else {
+            Fail(key, n, "expected true or false, got '" + s + "'");
+        }
+    }
+}
+void YamlSection::Get(const char* key, std::string& out) {
+    if (const YAML::Node n = Take(key)) {
+        out = Scalar(key, n);
+    }
+}
+void YamlSection::Get(const char* key, char& out) {
+    if (const YAML::Node n = Take(key)) {
+        const std::string s = Scalar(key, n);
+        if (s.size() != 1) {
+            Fail(key, n, "expected one character, got '" + s + "'");
+        }
+        out = s[0];
+    }
+}
+void YamlSection::Get(const char* key, Eigen::Vector3d& out) {
+    std::array<double, 3> a{out.x(), out.y(), out.z()};
+    Get(key, a);
+    out = {a[0], a[1], a[2]};
+}
+
+void YamlSection::GetRange(const char* key, double& lo, double& hi) {
+    std::array<double, 2> a{lo, hi};
+    Get(key, a);
+    if (Has(key) && !(a[0] < a[1])) {
+        Fail(key, node_[key], "expected [min, max] with min < max");
+    }
+    lo = a[0];
+    hi = a[1];
+}
+
+void YamlSection::GetSeconds(const char* key, int64_t& out_ns) {
+    if (const YAML::Node n = Take(key)) {
+        const double s = Number(key, n);
+        if (s < 0.0 || s > 1e6) {
+            Fail(key, n, "expected a duration in seconds in [0, 1e6]");
+        }
+        out_ns = static_cast<int64_t>(std::llround(s * 1e9));
+    }
+}
+
+void YamlSection::GetMillis(const char* key, int64_t& out_ns) {
+    if (const YAML::Node n = Take(key)) {
+        const double ms = Number(key, n);
+        if (ms < -1e6 || ms > 1e9) {
+            Fail(key, n, "expected a duration in milliseconds");
+        }
+        out_ns = static_cast<int64_t>(std::llround(ms * 1e6));
+    }
+}
+
+void YamlSection::Finish() const {
+    if (!node_ || !node_.IsMap()) {
+        return;
+    }
+    for (const auto& kv : node_) {
+        const std::string k = kv.first.Scalar();
+        if (read_.count(k) == 0) {
+            throw ConfigError(source_ + ": unknown key '" + (path_.empty() ? "" : path_ + ".") + k +
+                              "'" + Line(kv.first));
+        }
+    }
+}
+
+}  // namespace hatch::daemon

@@ -1,0 +1,102 @@
+// Strict YAML reading for the one config file (design.md "Config"): every key a section reads
+// is marked; a key nobody read is an error; a wrong type or an impossible value is an error that
+// names the key path and its line. Only src/daemon reads YAML (style-anchors.md, habit 3).
+#pragma once
+
+#include <yaml-cpp/yaml.h>
+
+#include <Eigen/Core>
+
+#include <array>
+#include <cstdint>
+#include <initializer_list>
+#include <set>
+#include <stdexcept>
+#include <string>
+#include <utility>
+
+namespace hatch::daemon {
+
+/// A config error, with the key path and source line in its message.
+class ConfigError : public std::runtime_error {
+  public:
+    using std::runtime_error::runtime_error;
+};
+
+class YamlSection {
+  public:
+    /// `node` may be undefined or null (an absent or empty section: every key keeps its default).
+    YamlSection(YAML::Node node, std::string path, std::string source);
+
+    bool Has(const char* key) const;
+    YamlSection Child(const char* key);
+
+    void Get(const char* key, double& out);
+    void Get(const char* key, float& out);
+    void Get(const char* key, int& out);
+    void Get(const char* key, int64_t& out);
+    void Get(const char* key, uint16_t& out);
+    void Get(const char* key, uint32_t& out);
+    void Get(const char* key, std::size_t& out);
+    void Get(const char* key, bool& out);
+    void Get(const char* key, std::string& out);
+    void Get(const char* key, char& out);
+    void Get(const char* key, Eigen::Vector3d& out);
+    template <std::size_t N>
+    void Get(const char* key, std::array<double, N>& out) {
+        const YAML::Node n = Take(key);
+        if (!n) {
+            return;
+        }
+        if (!n.IsSequence() || n.size() != N) {
+            Fail(key, n, "expected a list of " + std::to_string(N) + " numbers");
+        }
+        for (std::size_t i = 0; i < N; ++i) {
+            out[i] = Number(key, n[i]);
+        }
+    }
+    /// A [min, max] pair with min < max.
+    void GetRange(const char* key, double& lo, double& hi);
+    /// Durations in config are seconds (or milliseconds where the key says so); inside, ns.
+    void GetSeconds(const char* key, int64_t& out_ns);
+    void GetMillis(const char* key, int64_t& out_ns);
+    /// One of a fixed set of words.
+    template <class E>
+    void GetEnum(const char* key, E& out, std::initializer_list<std::pair<const char*, E>> words) {
+        const YAML::Node n = Take(key);
+        if (!n) {
+            return;
+        }
+        const std::string s = Scalar(key, n);
+        std::string list;
+        for (const auto& [w, v] : words) {
+            if (s == w) {
+                out = v;
+                return;
+            }
+            list += list.empty() ? w : std::string(", ") + w;
+        }
+        Fail(key, n, "expected one of " + list + ", got '" + s + "'");
+    }
+
+    /// Throws for every key of this section that no Get or Child read.
+    void Finish() const;
+
+    /// "lidar.port (line 7)" for messages about a value that passed the type check.
+    std::string Where(const char* key) const;
+    const std::string& path() const { return path_; }
+    [[noreturn]] void Fail(const char* key, const YAML::Node& n, const std::string& why) const;
+
+  private:
+    YAML::Node Take(const char* key);
+    std::string Scalar(const char* key, const YAML::Node& n) const;
+    double Number(const char* key, const YAML::Node& n) const;
+    long long Integer(const char* key, const YAML::Node& n, long long lo, long long hi) const;
+
+    YAML::Node node_;
+    std::string path_;
+    std::string source_;
+    std::set<std::string> read_;
+};
+
+}  // namespace hatch::daemon

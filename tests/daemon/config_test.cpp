@@ -1,0 +1,131 @@
+#include "config.hpp"
+
+#include "yaml_reader.hpp"
+
+#include <gtest/gtest.h>
+
+#include <fstream>
+#include <sstream>
+
+namespace hatch::daemon {
+namespace {
+
+const char* kMinimal = R"(
+geofence:
+  x_m: [-20, 20]
+  y_m: [-15, 15]
+  z_m: [20, 36]
+)";
+
+// The error message for a config text, or "" when it loads.
+std::string ErrorOf(const std::string& text) {
+    try {
+        (void)ParseConfig(text, "test.yaml");
+    } catch (const ConfigError& e) {
+        return e.what();
+    }
+    return "";
+}
+
+TEST(Config, TheDocumentedFileIsTheDefaults) {
+    const std::string path = std::string(HATCH_TEST_DATA_DIR) + "/../../config/hatchd.yaml";
+    const DaemonConfig doc = LoadConfig(path);
+    const DaemonConfig def = ParseConfig(kMinimal, "minimal");
+    // Every resolved value of the documented file equals the built-in default.
+    std::string a = DescribeConfig(doc), b = DescribeConfig(def);
+    EXPECT_EQ(a, b);
+}
+
+TEST(Config, ResolvedValuesRoundTrip) {
+    const std::string text = std::string(kMinimal) + R"(
+lidar: {host: 10.0.0.9, returns: all, mount: {rpy_deg: [0, 90, 5]}}
+pt: {link: rtu, rtu: {device: /dev/ttyS3, baud: 115200, parity: E}, latency_ms: 12.5}
+hatch: {cell_size_m: 0.1, min_edge_length_y_m: 2.0}
+scan: {mode: circular, trigger: command}
+world: {yaw_deg: 1.5, platform: {source: json, xyz_m: [100, 20, 0]}}
+server: {port: 5555, control_token: s3cret}
+)";
+    const DaemonConfig c = ParseConfig(text, "t");
+    EXPECT_EQ(c.lidar.tcp.host, "10.0.0.9");
+    EXPECT_EQ(c.lidar.points.return_selection, m8::ReturnSelection::kAll);
+    EXPECT_EQ(c.pt.poller.link, pt::LinkKind::kRtu);
+    EXPECT_EQ(c.pt.poller.rtu.parity, 'E');
+    EXPECT_EQ(c.pt.track.latency_ns, 12'500'000);
+    EXPECT_DOUBLE_EQ(c.hatch.cell_size_m, 0.1);
+    EXPECT_EQ(c.scan.segmenter.axis, ScanAxis::kPan);
+    EXPECT_EQ(c.server.control_token, "s3cret");
+    EXPECT_NEAR(c.PlatformTransform().yaw_rad, 1.5 * 3.14159265358979 / 180, 1e-12);
+    // What check-config prints loads back to the same values (the token is not echoed).
+    const DaemonConfig again = ParseConfig(DescribeConfig(c), "described");
+    EXPECT_EQ(DescribeConfig(again), DescribeConfig(c));
+}
+
+TEST(Config, UnknownKeysAreErrorsWithTheirLine) {
+    const std::string e = ErrorOf(std::string(kMinimal) + "lidar:\n  hots: 1.2.3.4\n");
+    EXPECT_NE(e.find("unknown key 'lidar.hots'"), std::string::npos) << e;
+    EXPECT_NE(e.find("line 7"), std::string::npos) << e;
+    EXPECT_NE(ErrorOf(std::string(kMinimal) + "lidr: {}\n").find("unknown key 'lidr'"),
+              std::string::npos);
+    EXPECT_NE(ErrorOf(std::string(kMinimal) + "pt: {registers: {signals: {pan: {}}}}\n")
+                  .find("pt.registers.signals.pan"),
+              std::string::npos);
+}
+
+TEST(Config, WrongTypesNameTheKey) {
+    auto has = [](const std::string& text, const std::string& what) {
+        const std::string e = ErrorOf(std::string(kMinimal) + text);
+        EXPECT_NE(e.find(what), std::string::npos) << "for " << text << ": " << e;
+    };
+    has("lidar: {port: abc}\n", "lidar.port");
+    has("lidar: {port: 70000}\n", "out of range");
+    has("hatch: {cell_size_m: [1, 2]}\n", "hatch.cell_size_m");
+    has("hatch: {cell_size_m: fast}\n", "expected a number");
+    has("server: {enabled: maybe}\n", "expected true or false");
+    has("scan: {mode: zigzag}\n", "expected one of swipe, circular");
+    has("lidar: {mount: {xyz_m: [1, 2]}}\n", "lidar.mount.xyz_m");
+    has("lidar: 5\n", "expected a mapping");
+    EXPECT_NE(ErrorOf("geofence: {x_m: [5, 1], y_m: [-1, 1], z_m: [1, 2]}\n").find("min < max"),
+              std::string::npos);
+}
+
+TEST(Config, ImpossibleValuesNameTheKey) {
+    auto has = [](const std::string& text, const std::string& what) {
+        const std::string e = ErrorOf(std::string(kMinimal) + text);
+        EXPECT_NE(e.find(what), std::string::npos) << "for " << text << ": " << e;
+    };
+    has("hatch: {cell_size_m: 0}\n", "cell_size_m");
+    has("hatch: {cell_size_m: 0.02}\n", "MiB");
+    has("hatch: {hough_half_range_deg: 50}\n", "hough_half_range_deg");
+    has("server: {max_clients: 0}\n", "server.max_clients");
+    has("lidar: {min_range_m: 10, max_range_m: 5}\n", "lidar");
+    has("pt: {poll_rate_hz: 0}\n", "pt");
+    has("pt: {registers: {signals: {pan_pos: {address: 0}}}}\n", "tilt");  // no tilt signal
+    has("scan: {speed_deg_s: -1}\n", "scan.speed_deg_s");
+}
+
+TEST(Config, MissingRequiredKeyAndBrokenYaml) {
+    EXPECT_NE(ErrorOf("lidar: {}\n").find("geofence.x_m"), std::string::npos);
+    EXPECT_NE(ErrorOf("geofence: {x_m: [1, 2]\n").find("not valid YAML"), std::string::npos);
+    EXPECT_NE(ErrorOf("").find("geofence"), std::string::npos);
+    try {
+        (void)LoadConfig("/nonexistent/hatchd.yaml");
+        FAIL();
+    } catch (const ConfigError& e) {
+        EXPECT_NE(std::string(e.what()).find("/nonexistent/hatchd.yaml"), std::string::npos);
+    }
+}
+
+TEST(Config, AutoTriggerNeedsWritableTargets) {
+    const std::string text = std::string(kMinimal) + R"(
+pt:
+  registers:
+    signals:
+      pan_pos: {table: input, address: 0, type: int32, scale: 0.01}
+      tilt_pos: {table: input, address: 2, type: int32, scale: 0.01}
+)";
+    EXPECT_NE(ErrorOf(text).find("scan.trigger"), std::string::npos) << ErrorOf(text);
+    EXPECT_EQ(ErrorOf(text + "scan: {trigger: command}\n"), "");
+}
+
+}  // namespace
+}  // namespace hatch::daemon
