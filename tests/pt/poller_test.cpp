@@ -460,18 +460,24 @@ TEST(PollerConfigErrors, NameTheField) {
 
 // ------------------------------------------------------------------ RTU over a socat pty pair
 
+/// The simulator on one end of a fresh socat pty pair; the poller takes the other end.
+std::unique_ptr<PtSimServer> StartRtuSim(const PtyPair& pty, PtSimConfig sc = {}) {
+    sc.link = LinkKind::kRtu;
+    sc.rtu.device = pty.b();
+    auto sim = std::make_unique<PtSimServer>(sc);
+    sim->Start();
+    return sim;
+}
+
 TEST(PollerRtu, SimulatorOverPtyWithLateReply) {
     PtyPair pty;
     ASSERT_TRUE(pty.Start());
     PtSimConfig sc;
-    sc.link = LinkKind::kRtu;
-    sc.rtu.device = pty.b();
     sc.pan0_deg = 100.0;
-    sc.tilt0_deg = 0.0;
     // A pty has no wire time: emulate 19200 baud, 8 + 15 bytes of FC03 for 5 registers.
     sc.reply_delay_ns = 12 * kMs;
-    PtSimServer sim(sc);
-    sim.Start();
+    const auto sim_ptr = StartRtuSim(pty, sc);
+    PtSimServer& sim = *sim_ptr;
     sim.Command(200.0, 40.0, 8.0, 8.0);
     Collector col;
     PollerConfig pc = RtuConfig(pty.a());
@@ -492,17 +498,12 @@ TEST(PollerRtu, SimulatorOverPtyWithLateReply) {
     // The RTT includes the emulated wire time.
     EXPECT_GE(poller.Stats().rtt_p50_ns, 12 * kMs);
     poller.Stop();
-    sim.Stop();
 }
 
 TEST(PollerRtu, HonoursTheSilentIntervalAtFullSpeed) {
     PtyPair pty;
     ASSERT_TRUE(pty.Start());
-    PtSimConfig sc;
-    sc.link = LinkKind::kRtu;
-    sc.rtu.device = pty.b();
-    PtSimServer sim(sc);
-    sim.Start();
+    const auto sim = StartRtuSim(pty);
     Collector col;
     PollerConfig pc = RtuConfig(pty.a());  // 19200 8N1: t3.5 = 3.5 × 10 bits / 19200 = 1.82 ms
     pc.poll_rate_hz = 10000.0;
