@@ -37,3 +37,10 @@ pt:
 cycles:
   count: 3
   period_s: 30
+  grab:                    # still over the hatch, where the sweep starts, for 0.5 s of the scan
+    enabled: true
+    size_m: [3.0, 3.0, 2.5]
+    centre_xy_m: [-4.0, 2.0]
+    bottom_depth_m: 16.0
+    visible_from_s: -3.0
+    visible_to_s: 0.5

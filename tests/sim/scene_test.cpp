@@ -50,7 +50,9 @@ sensor: {vertical_angles_deg: [-8, -6, -4, -2, 0, 2, 4, 6], spin_rate_hz: 10, pa
 pt: {mount: {xyz_m: [0.1, 0, 0], rpy_deg: [0, 90, 1]}, tilt_axis_offset_m: [0, 0, 0.2],
      pattern: circular, sweep_from_deg: 0, sweep_to_deg: 180, speed_deg_s: 15, latency_s: 0.05}
 cycles: {count: 4, period_s: 30, motion: {step_at_cycle: 2, step_xy_m: [0.5, 0],
-         drift_xy_m_per_cycle: [0, 0.01]}}
+         drift_xy_m_per_cycle: [0, 0.01]},
+         grab: {enabled: true, size_m: [2, 2, 1.5], centre_xy_m: [0.5, 0], bottom_depth_m: 4,
+                visible_from_s: -2, visible_to_s: 0.5}}
 )");
     EXPECT_EQ(s.name, "t");
     EXPECT_EQ(s.seed, 99U);
@@ -70,6 +72,9 @@ cycles: {count: 4, period_s: 30, motion: {step_at_cycle: 2, step_xy_m: [0.5, 0],
     EXPECT_EQ(s.cycles.motion.step_at_cycle, 2);
     EXPECT_DOUBLE_EQ(s.cycles.motion.drift_xy_m_per_cycle.y(), 0.01);
     EXPECT_DOUBLE_EQ(SweepDurationS(s.pt), 12.0);
+    EXPECT_TRUE(s.cycles.grab.enabled);
+    EXPECT_DOUBLE_EQ(s.cycles.grab.bottom_depth_m, 4.0);
+    EXPECT_DOUBLE_EQ(s.cycles.grab.visible_from_s, -2.0);
 }
 
 TEST(SimSceneTest, UnknownKeyNamesKeyAndLine) {
@@ -109,6 +114,10 @@ TEST(SimSceneTest, WrongTypesNameKeyAndLine) {
     e = ParseError("hatch: 3\n");
     EXPECT_NE(e.find("'hatch' (line 1)"), std::string::npos) << e;
     EXPECT_NE(e.find("expected a map"), std::string::npos) << e;
+
+    e = ParseError("cycles:\n  grab:\n    enabled: maybe\n");
+    EXPECT_NE(e.find("'cycles.grab.enabled' (line 3)"), std::string::npos) << e;
+    EXPECT_NE(e.find("true or false"), std::string::npos) << e;
 
     e = ParseError("cycles:\n  count: 1.5\n");
     EXPECT_NE(e.find("'cycles.count' (line 2)"), std::string::npos) << e;

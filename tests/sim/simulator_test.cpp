@@ -66,7 +66,7 @@ Scene RailCar() {
 /// Distances from p_H to each kind of surface of the scene, computed from the scene's numbers
 /// alone (not by casting): plate boxes, outer surface top and hole faces, floor, and the cargo's
 /// analytic formula (vertical distance). Indexed by Surface.
-std::array<double, 6> DistancesToScene(const Scene& s, const Eigen::Vector3d& p) {
+std::array<double, kSurfaceCount> DistancesToScene(const Scene& s, const Eigen::Vector3d& p) {
     const double l2 = s.hatch.length_m / 2, w2 = s.hatch.width_m / 2, t = s.hatch.wall_thickness_m;
     const double ze = s.hatch.depth_m, zb = ze + s.hatch.wall_depth_m;
     auto box = [&](double x0, double x1, double y0, double y1, double z0, double z1) {
@@ -80,7 +80,7 @@ std::array<double, 6> DistancesToScene(const Scene& s, const Eigen::Vector3d& p)
         }
         return std::min({p.x() - x0, x1 - p.x(), p.y() - y0, y1 - p.y(), p.z() - z0, z1 - p.z()});
     };
-    std::array<double, 6> d;
+    std::array<double, kSurfaceCount> d;
     d.fill(1e9);
     auto consider = [&](Surface surface, double v) {
         double& slot = d[static_cast<std::size_t>(surface)];
@@ -116,7 +116,7 @@ TEST(SimulatorTest, PointsLieOnTheScenesSurfaces) {
     sim.Run(sink);
     World world(scene);
     world.SetHatchPose(sim.HatchPoseOfCycle(0));
-    int on[6] = {0, 0, 0, 0, 0, 0};
+    int on[kSurfaceCount] = {};
     std::size_t checked = 0;
     for (const SimFiring& f : sink.firings) {
         for (int l = 0; l < kLasers; ++l) {
@@ -126,7 +126,7 @@ TEST(SimulatorTest, PointsLieOnTheScenesSurfaces) {
             }
             // 1e-4 m: float storage of distances and of T_P_L. Cargo: the height field's linear
             // interpolation of the cone between 5 cm nodes (≤ cell·tan(repose)/2 at a kink).
-            const std::array<double, 6> d = DistancesToScene(scene, world.ToHatch(p_P));
+            const std::array<double, kSurfaceCount> d = DistancesToScene(scene, world.ToHatch(p_P));
             Surface which = Surface::kNone;
             for (const Surface s : {Surface::kWall, Surface::kSurround, Surface::kFloor}) {
                 if (which == Surface::kNone && d[static_cast<std::size_t>(s)] < 1e-4) {
@@ -489,6 +489,46 @@ TEST(SimulatorTest, CyclesTruthAndHatchMotion) {
     EXPECT_EQ(sim.CycleAt(sink.cycles[2].scan_start_ns), 2);
     // The PT is back at the start before each sweep.
     EXPECT_NEAR(sim.TruePoseAt(sink.cycles[1].scan_start_ns).tilt_rad * kRadToDeg, -55.0, 1e-9);
+}
+
+// The grab hangs in view from 0.5 s before to 0.3 s after each scan start, 4 m below the PT
+// where the fan looks at the sweep's start (x ≈ −1.4·z at −55° tilt): its points appear only
+// then, and within its box.
+TEST(SimulatorTest, GrabOccludesOnlyInItsWindow) {
+    Scene scene = RailCar();
+    scene.cycles.count = 2;
+    scene.cycles.lead_in_s = 1.0;
+    GrabConfig& g = scene.cycles.grab;
+    g.enabled = true;
+    g.size_m = {2.0, 2.0, 1.5};
+    g.centre_xy_m = {-5.0, 0.0};
+    g.bottom_depth_m = 4.0;
+    g.visible_from_s = -0.5;
+    g.visible_to_s = 0.3;
+    Simulator sim(scene);
+    RecordingSink sink;
+    sim.Run(sink);
+    std::size_t on_grab = 0;
+    for (const SimFiring& f : sink.firings) {
+        const bool visible = sim.GrabVisibleAt(f.host_time_ns);
+        for (int l = 0; l < kLasers; ++l) {
+            const Eigen::Vector3d p = sim.PointInP(f, 0, l);
+            if (std::isnan(p.x()) || p.z() > 4.0 + 1e-4) {
+                continue;  // everything else is at least 6 m down
+            }
+            ASSERT_TRUE(visible) << "grab point outside its window at firing " << f.index;
+            ASSERT_GE(p.z(), 2.5 - 1e-4);
+            ASSERT_LE(std::abs(p.x() + 5.0), 1.0 + 1e-4);
+            ASSERT_LE(std::abs(p.y()), 1.0 + 1e-4);
+            ++on_grab;
+        }
+    }
+    EXPECT_GT(on_grab, 1000U);
+    const std::int64_t s1 = sink.cycles.at(1).scan_start_ns;
+    EXPECT_TRUE(sim.GrabVisibleAt(s1 - 400'000'000));
+    EXPECT_TRUE(sim.GrabVisibleAt(s1 + 299'000'000));
+    EXPECT_FALSE(sim.GrabVisibleAt(s1 + 310'000'000));
+    EXPECT_FALSE(sim.GrabVisibleAt(s1 - 510'000'000));
 }
 
 TEST(SimulatorTest, InvalidSceneThrowsAtConstruction) {

@@ -190,6 +190,27 @@ TEST(SimWorldTest, GroundBeyondAShallowFloorIsTheOuterSurface) {
     EXPECT_NEAR(h.distance_m, ground.norm(), 1e-9);
 }
 
+TEST(SimWorldTest, GrabBoxHangsInPWhenVisible) {
+    Scene s = BoxScene();
+    s.hatch.yaw_deg = 3.0;  // the grab is placed in P, not in the (yawed) hatch frame
+    s.cycles.grab.enabled = true;
+    s.cycles.grab.size_m = {2.0, 2.0, 2.0};
+    s.cycles.grab.centre_xy_m = {5.0, 0.0};
+    s.cycles.grab.bottom_depth_m = 15.0;
+    World w(s);
+    const Eigen::Vector3d top(5.0, 0.5, 13.0);          // on the grab's top face
+    EXPECT_NE(CastTo(w, top).surface, Surface::kGrab);  // hidden by default
+    w.SetGrabVisible(true);
+    const RayHit h = CastTo(w, top);
+    EXPECT_EQ(h.surface, Surface::kGrab);
+    EXPECT_NEAR(h.distance_m, top.norm(), 1e-9);
+    // Its side face x = 4, seen from the origin below its top.
+    const Eigen::Vector3d side(4.0, 0.0, 14.0);
+    EXPECT_NEAR(CastTo(w, side).distance_m, side.norm(), 1e-9);
+    w.SetGrabVisible(false);
+    EXPECT_NE(CastTo(w, top).surface, Surface::kGrab);
+}
+
 // A planar height field is reproduced exactly by the triangles, so every hit must solve the
 // plane equation: random rays from above, with a fixed seed.
 TEST(SimWorldTest, HeightFieldHitsAPlaneExactly) {

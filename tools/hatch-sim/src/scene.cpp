@@ -162,6 +162,18 @@ void ValidateCycles(const Scene& s) {
     Range("cycles.period_s", c.period_s, sweep_s + back_s, 86400.0);
     const double total_s = c.lead_in_s + c.period_s * (c.count - 1) + sweep_s + c.lead_out_s;
     Require(total_s <= 7.0 * 86400.0, "cycles.count", "makes the run longer than 7 days");
+    const GrabConfig& g = c.grab;
+    if (g.enabled) {
+        for (int k = 0; k < 3; ++k) {
+            Above("cycles.grab.size_m", g.size_m[k], 0.0, 50.0);
+        }
+        Range("cycles.grab.centre_xy_m", g.centre_xy_m.x(), -100.0, 100.0);
+        Range("cycles.grab.centre_xy_m", g.centre_xy_m.y(), -100.0, 100.0);
+        const double reach_m = s.pt.mount_xyz_m.norm() + s.pt.tilt_axis_offset_m.norm();
+        Range("cycles.grab.bottom_depth_m", g.bottom_depth_m, g.size_m.z() + reach_m + 0.1, 400.0);
+        Range("cycles.grab.visible_from_s", g.visible_from_s, -c.period_s, c.period_s);
+        Range("cycles.grab.visible_to_s", g.visible_to_s, g.visible_from_s, c.period_s);
+    }
     Range("cycles.motion.step_at_cycle", c.motion.step_at_cycle, -1, c.count);
     for (int k = 0; k < 2; ++k) {
         Range("cycles.motion.step_xy_m", c.motion.step_xy_m[k], -50.0, 50.0);

@@ -60,6 +60,11 @@ class MapReader {
             out = Scalar<std::uint64_t>(n, key, "a non-negative integer");
         }
     }
+    void Bool(const char* key, bool& out) {
+        if (const YAML::Node n = Take(key)) {
+            out = Scalar<bool>(n, key, "true or false");
+        }
+    }
     void Str(const char* key, std::string& out) {
         if (const YAML::Node n = Take(key)) {
             out = Scalar<std::string>(n, key, "a string");
@@ -275,6 +280,16 @@ void ReadCycles(MapReader r, CyclesConfig& c) {
         m.Vec("step_xy_m", c.motion.step_xy_m);
         m.Vec("drift_xy_m_per_cycle", c.motion.drift_xy_m_per_cycle);
         m.Finish();
+    }
+    {
+        MapReader g = Child(r, "grab");
+        g.Bool("enabled", c.grab.enabled);
+        g.Vec("size_m", c.grab.size_m);
+        g.Vec("centre_xy_m", c.grab.centre_xy_m);
+        g.Num("bottom_depth_m", c.grab.bottom_depth_m);
+        g.Num("visible_from_s", c.grab.visible_from_s);
+        g.Num("visible_to_s", c.grab.visible_to_s);
+        g.Finish();
     }
     r.Finish();
 }

@@ -32,6 +32,9 @@ std::uint8_t Intensity(Surface s, double cos_incidence, double distance_m) {
         case Surface::kFloor:
             reflectivity = 0.30;
             break;
+        case Surface::kGrab:
+            reflectivity = 0.5;
+            break;
         case Surface::kCargo:
         case Surface::kNone:
             break;
@@ -131,6 +134,26 @@ PtPose Simulator::TruePoseAt(std::int64_t t_ns) const {
     return {a_deg * kDegToRad, p.fixed_deg * kDegToRad};
 }
 
+bool Simulator::GrabVisibleAt(std::int64_t t_ns) const {
+    const GrabConfig& g = scene_.cycles.grab;
+    if (!g.enabled) {
+        return false;
+    }
+    // The window may reach into the previous cycle, so look at the two nearest scan starts.
+    const double rel_s = static_cast<double>(t_ns - start_ns_) * 1e-9;
+    const double k = std::floor((rel_s - scene_.cycles.lead_in_s) / scene_.cycles.period_s);
+    for (const double i : {k, k + 1.0}) {
+        if (i < 0.0 || i >= scene_.cycles.count) {
+            continue;
+        }
+        const double local_s = rel_s - (scene_.cycles.lead_in_s + scene_.cycles.period_s * i);
+        if (local_s >= g.visible_from_s && local_s <= g.visible_to_s) {
+            return true;
+        }
+    }
+    return false;
+}
+
 std::int64_t Simulator::FiringTimeNs(std::uint64_t k) const {
     return start_ns_ + std::llround(static_cast<double>(k) * 1e9 / scene_.sensor.firing_rate_hz);
 }
@@ -198,6 +221,7 @@ void Simulator::MakeFiring(std::uint64_t k, SimFiring& f) {
         world_.SetHatchPose(HatchPoseOfCycle(f.cycle));
         world_cycle_ = f.cycle;
     }
+    world_.SetGrabVisible(GrabVisibleAt(f.host_time_ns));
 
     // frames.md: p_P = T_P_L(α, β)·p_L, then into the hatch frame where the steel is axis-aligned.
     const TransformPL T = TransformPL::At(mount_, f.pose.pan_rad, f.pose.tilt_rad);

@@ -158,7 +158,14 @@ nlohmann::json SceneToJson(const Scene& s) {
           {"motion",
            {{"step_at_cycle", s.cycles.motion.step_at_cycle},
             {"step_xy_m", Vec(s.cycles.motion.step_xy_m)},
-            {"drift_xy_m_per_cycle", Vec(s.cycles.motion.drift_xy_m_per_cycle)}}}}},
+            {"drift_xy_m_per_cycle", Vec(s.cycles.motion.drift_xy_m_per_cycle)}}},
+          {"grab",
+           {{"enabled", s.cycles.grab.enabled},
+            {"size_m", Vec(s.cycles.grab.size_m)},
+            {"centre_xy_m", Vec(s.cycles.grab.centre_xy_m)},
+            {"bottom_depth_m", s.cycles.grab.bottom_depth_m},
+            {"visible_from_s", s.cycles.grab.visible_from_s},
+            {"visible_to_s", s.cycles.grab.visible_to_s}}}}},
     };
 }
 

@@ -119,6 +119,8 @@ const char* SurfaceName(Surface s) {
             return "floor";
         case Surface::kCargo:
             return "cargo";
+        case Surface::kGrab:
+            return "grab";
     }
     return "none";
 }
@@ -331,6 +333,12 @@ World::World(const Scene& scene) : hatch_(scene.hatch) {
     cargo_ = HeightField(-l2, -w2, l2, w2, cargo.cell_m, [&](double x, double y) {
         return CargoDepthAnalytic(cargo, floor_m, x, y);
     });
+    const GrabConfig& g = scene.cycles.grab;
+    grab_enabled_ = g.enabled;
+    grab_P_ = {{g.centre_xy_m.x() - g.size_m.x() / 2, g.centre_xy_m.y() - g.size_m.y() / 2,
+                g.bottom_depth_m - g.size_m.z()},
+               {g.centre_xy_m.x() + g.size_m.x() / 2, g.centre_xy_m.y() + g.size_m.y() / 2,
+                g.bottom_depth_m}};
     SetHatchPose({hatch_.centre_xy_m, hatch_.yaw_deg * kDegToRad});
 }
 
@@ -405,6 +413,18 @@ RayHit World::CastInHatch(const Eigen::Vector3d& o,
     double t = 0.0, c = 0.0;
     if (cargo_.Cast(o, d, 0.0, best, t, c)) {
         take(t, Surface::kCargo, c);
+    }
+    if (grab_visible_) {
+        // The grab hangs in P, so it is tested there: back out of H (R_HP is a rotation).
+        const Eigen::Vector3d o_P =
+            R_HP_.transpose() * o +
+            Eigen::Vector3d(pose_.centre_xy_m.x(), pose_.centre_xy_m.y(), 0.0);
+        const Eigen::Vector3d d_P = R_HP_.transpose() * d;
+        double t_in = 0.0, t_out = best;
+        int axis = -1;
+        if (ClipToBox(o_P, d_P, grab_P_.lo, grab_P_.hi, t_in, t_out, axis) && axis >= 0) {
+            take(t_in, Surface::kGrab, std::abs(d_P[axis]));
+        }
     }
     if (hit.surface != Surface::kNone) {
         hit.distance_m = best;

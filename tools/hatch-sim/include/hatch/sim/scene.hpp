@@ -117,12 +117,24 @@ struct MotionConfig {
     Eigen::Vector2d drift_xy_m_per_cycle = Eigen::Vector2d::Zero();
 };
 
+/// The crane's grab, hanging in view around each scan start (issue 10 "Cycles": the crane period
+/// between scans, a grab that occludes part of the view). A box fixed in P.
+struct GrabConfig {
+    bool enabled = false;
+    Eigen::Vector3d size_m{3.0, 3.0, 2.5};  ///< extent along P x, y, z
+    Eigen::Vector2d centre_xy_m{0.0, 0.0};  ///< in P
+    double bottom_depth_m = 20.0;           ///< depth of its lowest face
+    double visible_from_s = -5.0;           ///< relative to each scan start
+    double visible_to_s = 1.0;              ///< relative to each scan start
+};
+
 struct CyclesConfig {
     int count = 1;
     double period_s = 30.0;   ///< crane cycle T: scan start to next scan start
     double lead_in_s = 0.5;   ///< streaming before the first scan
     double lead_out_s = 0.5;  ///< streaming after the last scan
     MotionConfig motion;
+    GrabConfig grab;
 };
 
 struct Scene {

@@ -101,6 +101,8 @@ class Simulator {
     /// Which cycle's hatch pose holds at host time t_ns: cycle i from the end of scan i − 1 to
     /// the end of scan i (the hatch moves only while the PT is not sweeping).
     int CycleAt(std::int64_t t_ns) const;
+    /// Whether the grab (cycles.grab) hangs in view at host time t_ns.
+    bool GrabVisibleAt(std::int64_t t_ns) const;
     /// Return r of laser l of a firing as a point in P (with the firing's true pose), as a
     /// decoder with perfect angles would compute it; NaN when that return is empty.
     Eigen::Vector3d PointInP(const SimFiring& f, int r, int l) const;

@@ -22,7 +22,8 @@ struct HatchPose {
     double yaw_rad = 0.0;
 };
 
-enum class Surface : std::uint8_t { kNone, kWall, kDeck, kSurround, kFloor, kCargo };
+enum class Surface : std::uint8_t { kNone, kWall, kDeck, kSurround, kFloor, kCargo, kGrab };
+inline constexpr int kSurfaceCount = 7;
 const char* SurfaceName(Surface s);
 
 struct RayHit {
@@ -95,6 +96,9 @@ class World {
     /// Moves the hatch (and the cargo inside it) for a cycle; cheap.
     void SetHatchPose(const HatchPose& pose);
     const HatchPose& hatch_pose() const { return pose_; }
+    /// Shows or hides the grab box (cycles.grab); it never shows when the scene has none.
+    void SetGrabVisible(bool visible) { grab_visible_ = visible && grab_enabled_; }
+    bool grab_visible() const { return grab_visible_; }
 
     /// Nearest hit of the ray from origin_P along unit dir_P within max_range_m.
     RayHit Cast(const Eigen::Vector3d& origin_P,
@@ -128,6 +132,9 @@ class World {
     std::vector<HoledSlab> slabs_;  // deck (with a gap), then the outer surface: never empty
     double floor_depth_m_ = 0;
     HeightField cargo_;
+    Box grab_P_{};  // axis-aligned in P, not in H
+    bool grab_enabled_ = false;
+    bool grab_visible_ = false;
     HatchPose pose_;
     Eigen::Matrix3d R_HP_ = Eigen::Matrix3d::Identity();
 };
