@@ -531,6 +531,68 @@ TEST(SimulatorTest, GrabOccludesOnlyInItsWindow) {
     EXPECT_FALSE(sim.GrabVisibleAt(s1 - 510'000'000));
 }
 
+TEST(SimulatorTest, PoseSourceReplacesTheScript) {
+    Scene scene = RailCar();
+    scene.pt.latency_s = 0.05;
+    Simulator sim(scene);
+    // A PT that tilts at 10 deg/s from −20°, whatever the scene's script says.
+    const std::int64_t t0 = sim.start_ns();
+    sim.SetPoseSource([t0](std::int64_t t) {
+        return PtPose{0.1, (-20.0 + 10.0 * static_cast<double>(t - t0) * 1e-9) * kDegToRad};
+    });
+    RecordingSink sink;
+    sim.Run(sink);
+    for (std::size_t k = 0; k < sink.firings.size(); k += 1000) {
+        const SimFiring& f = sink.firings[k];
+        ASSERT_NEAR(f.pose.tilt_rad * kRadToDeg,
+                    -20.0 + 10.0 * static_cast<double>(f.host_time_ns - t0) * 1e-9, 1e-9);
+        ASSERT_DOUBLE_EQ(f.pose.pan_rad, 0.1);
+    }
+    for (const PtSample& s : sink.samples) {
+        const double t = static_cast<double>(s.host_time_ns - t0) * 1e-9;
+        ASSERT_NEAR(s.tilt_deg, -20.0 + 10.0 * (t - 0.05), 1e-9);
+    }
+}
+
+// The truth edges are where the simulated plates are: every point on an inner face satisfies
+// its edge's ρ = x cos θ + y sin θ in P (yawed hatch).
+TEST(SimulatorTest, InnerFacePointsLieOnTheTruthEdges) {
+    const Scene scene = RailCar();
+    Simulator sim(scene);
+    RecordingSink sink;
+    sim.Run(sink);
+    World world(scene);
+    world.SetHatchPose(sim.HatchPoseOfCycle(0));
+    const CycleTruth& truth = sim.truth().at(0);
+    const double l2 = scene.hatch.length_m / 2, w2 = scene.hatch.width_m / 2;
+    int per_edge[4] = {0, 0, 0, 0};
+    for (const SimFiring& f : sink.firings) {
+        for (int l = 0; l < kLasers; ++l) {
+            const Eigen::Vector3d p_P = sim.PointInP(f, 0, l);
+            if (std::isnan(p_P.x()) || p_P.z() < scene.hatch.depth_m + 0.01) {
+                continue;
+            }
+            const Eigen::Vector3d p = world.ToHatch(p_P);
+            int edge = -1;
+            if (std::abs(p.y()) < w2 - 0.01) {
+                edge = std::abs(p.x() + l2) < 1e-4 ? 0 : (std::abs(p.x() - l2) < 1e-4 ? 1 : -1);
+            } else if (std::abs(p.x()) < l2 - 0.01) {
+                edge = std::abs(p.y() + w2) < 1e-4 ? 2 : (std::abs(p.y() - w2) < 1e-4 ? 3 : -1);
+            }
+            if (edge < 0) {
+                continue;
+            }
+            const EdgeTruth& e = truth.edges[static_cast<std::size_t>(edge)];
+            ASSERT_NEAR(p_P.x() * std::cos(e.theta_rad) + p_P.y() * std::sin(e.theta_rad), e.rho_m,
+                        2e-4);
+            ++per_edge[edge];
+        }
+    }
+    for (int k = 0; k < 4; ++k) {
+        EXPECT_GT(per_edge[k], 20) << EdgeNameString(static_cast<EdgeName>(k));
+    }
+}
+
 TEST(SimulatorTest, InvalidSceneThrowsAtConstruction) {
     Scene scene = RailCar();
     scene.sensor.spin_rate_hz = 0.0;

@@ -109,6 +109,9 @@ int Simulator::CycleAt(std::int64_t t_ns) const {
 }
 
 PtPose Simulator::TruePoseAt(std::int64_t t_ns) const {
+    if (pose_source_) {
+        return pose_source_(t_ns);
+    }
     const PtConfig& p = scene_.pt;
     const CyclesConfig& c = scene_.cycles;
     const double rel_s = static_cast<double>(t_ns - start_ns_) * 1e-9;

@@ -6,6 +6,7 @@
 
 #include <array>
 #include <cstdint>
+#include <functional>
 #include <limits>
 #include <vector>
 
@@ -94,8 +95,14 @@ class Simulator {
     std::int64_t start_ns() const { return start_ns_; }
     std::int64_t end_ns() const { return end_ns_; }
 
-    /// The scripted PT pose at host time t_ns (sweeps, returns, holds).
+    /// The true PT pose at host time t_ns: the scene's script (sweeps, returns, holds), or the
+    /// pose source when one is set.
     PtPose TruePoseAt(std::int64_t t_ns) const;
+    /// Replaces the script by another source of true poses, e.g. a PT simulator that moves as
+    /// hatchd commands it (live mode). The per-cycle truth keeps the scripted scan times.
+    void SetPoseSource(std::function<PtPose(std::int64_t host_time_ns)> source) {
+        pose_source_ = std::move(source);
+    }
     /// The hatch pose of cycle i (motion between cycles, paper §6.4).
     HatchPose HatchPoseOfCycle(int i) const;
     /// Which cycle's hatch pose holds at host time t_ns: cycle i from the end of scan i − 1 to
@@ -124,6 +131,7 @@ class Simulator {
     std::array<double, kLasers> cos_v_{}, sin_v_{};
     std::vector<double> cos_h_, sin_h_;
     Rng rng_;
+    std::function<PtPose(std::int64_t)> pose_source_;
 };
 
 }  // namespace hatch::sim
