@@ -6,3 +6,23 @@ hatch_add_test(tcp_reassembly_test SOURCES tcp_reassembly_test.cpp LIBS hatch::c
 hatch_add_test(modbus_tcp_test SOURCES modbus_tcp_test.cpp LIBS hatch::capture)
 hatch_add_test(capture_replay_test SOURCES capture_replay_test.cpp LIBS hatch::capture)
 hatch_add_test(capture_writer_test SOURCES capture_writer_test.cpp LIBS hatch::capture)
+
+if(HATCH_BUILD_BENCHMARKS)
+    hatch_add_benchmark(capture_bench SOURCES capture_bench.cpp LIBS hatch::capture)
+endif()
+
+# libFuzzer target: a clang build dir only, e.g.
+#   CC=clang CXX=clang++ cmake -S . -B build-capture-fuzz -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo
+#   cmake --build build-capture-fuzz --target capture_fuzz
+#   build-capture-fuzz/tests/capture/capture_fuzz -max_total_time=60 CORPUS_DIR
+# The capture sources are compiled into the target itself so they carry the coverage and
+# sanitizer instrumentation.
+if(CMAKE_CXX_COMPILER_ID MATCHES Clang)
+    file(GLOB _capture_sources ${PROJECT_SOURCE_DIR}/drivers/capture/src/*.cpp)
+    add_executable(capture_fuzz ${PROJECT_SOURCE_DIR}/tests/fuzz/capture_fuzz.cpp ${_capture_sources})
+    hatch_set_target_defaults(capture_fuzz)
+    target_include_directories(capture_fuzz PRIVATE ${PROJECT_SOURCE_DIR}/drivers/capture/include)
+    target_link_libraries(capture_fuzz PRIVATE hatch::core)
+    target_compile_options(capture_fuzz PRIVATE -fsanitize=fuzzer,address,undefined -g)
+    target_link_options(capture_fuzz PRIVATE -fsanitize=fuzzer,address,undefined)
+endif()

@@ -415,6 +415,8 @@ ReplaySummary CaptureReplayer::Finish() {
     for (auto& [k, mt] : m.matchers)
         mt->Finish();
     m.stats.defrag = m.defrag.stats();
+    // A flow on the M8 port that never carried a byte (a refused connect) is not M8 traffic.
+    m.summary.has_m8 = m.stats.m8_tcp.bytes_delivered > 0 || m.stats.m8_datagrams > 0;
     return m.summary;
 }
 

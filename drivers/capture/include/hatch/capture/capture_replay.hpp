@@ -77,7 +77,7 @@ enum class ReplayEnd : uint8_t { kEnd, kTruncated, kCorrupt, kIoError };
 
 struct ReplaySummary {
     ReplayEnd end = ReplayEnd::kEnd;
-    bool has_m8 = false;      ///< any M8 TCP stream or datagram was found
+    bool has_m8 = false;      ///< any M8 stream byte or datagram was handed over (after Finish)
     bool has_modbus = false;  ///< any PT exchange (Modbus/TCP or serial record) was handed over
     int64_t first_time_ns = 0;
     int64_t last_time_ns = 0;
