@@ -35,6 +35,25 @@ class RecordingSink : public SimSink {
     std::vector<std::int64_t> times;
 };
 
+/// Return 0 of every laser of every firing that has an echo, as a point in P.
+struct Point {
+    const SimFiring* firing;
+    int laser;
+    Eigen::Vector3d p_P;
+};
+std::vector<Point> Points(const Simulator& sim, const RecordingSink& sink) {
+    std::vector<Point> out;
+    for (const SimFiring& f : sink.firings) {
+        for (int l = 0; l < kLasers; ++l) {
+            const Eigen::Vector3d p = sim.PointInP(f, 0, l);
+            if (!std::isnan(p.x())) {
+                out.push_back({&f, l, p});
+            }
+        }
+    }
+    return out;
+}
+
 /// A rail car (14 × 2.9 m, top edge 7 m down) with a pile, swept quickly so the test stays fast.
 Scene RailCar() {
     Scene s;
@@ -118,29 +137,23 @@ TEST(SimulatorTest, PointsLieOnTheScenesSurfaces) {
     world.SetHatchPose(sim.HatchPoseOfCycle(0));
     int on[kSurfaceCount] = {};
     std::size_t checked = 0;
-    for (const SimFiring& f : sink.firings) {
-        for (int l = 0; l < kLasers; ++l) {
-            const Eigen::Vector3d p_P = sim.PointInP(f, 0, l);
-            if (std::isnan(p_P.x())) {
-                continue;
+    for (const auto& [f, l, p_P] : Points(sim, sink)) {
+        // 1e-4 m: float storage of distances and of T_P_L. Cargo: the height field's linear
+        // interpolation of the cone between 5 cm nodes (≤ cell·tan(repose)/2 at a kink).
+        const std::array<double, kSurfaceCount> d = DistancesToScene(scene, world.ToHatch(p_P));
+        Surface which = Surface::kNone;
+        for (const Surface s : {Surface::kWall, Surface::kSurround, Surface::kFloor}) {
+            if (which == Surface::kNone && d[static_cast<std::size_t>(s)] < 1e-4) {
+                which = s;
             }
-            // 1e-4 m: float storage of distances and of T_P_L. Cargo: the height field's linear
-            // interpolation of the cone between 5 cm nodes (≤ cell·tan(repose)/2 at a kink).
-            const std::array<double, kSurfaceCount> d = DistancesToScene(scene, world.ToHatch(p_P));
-            Surface which = Surface::kNone;
-            for (const Surface s : {Surface::kWall, Surface::kSurround, Surface::kFloor}) {
-                if (which == Surface::kNone && d[static_cast<std::size_t>(s)] < 1e-4) {
-                    which = s;
-                }
-            }
-            if (which == Surface::kNone && d[static_cast<std::size_t>(Surface::kCargo)] < 0.02) {
-                which = Surface::kCargo;
-            }
-            ASSERT_NE(which, Surface::kNone) << "firing " << f.index << " laser " << l << " p_H "
-                                             << world.ToHatch(p_P).transpose();
-            ++on[static_cast<int>(which)];
-            ++checked;
         }
+        if (which == Surface::kNone && d[static_cast<std::size_t>(Surface::kCargo)] < 0.02) {
+            which = Surface::kCargo;
+        }
+        ASSERT_NE(which, Surface::kNone)
+            << "firing " << f->index << " laser " << l << " p_H " << world.ToHatch(p_P).transpose();
+        ++on[static_cast<int>(which)];
+        ++checked;
     }
     EXPECT_GT(checked, 100000U);
     EXPECT_GT(on[static_cast<int>(Surface::kWall)], 1000);
@@ -237,20 +250,14 @@ TEST(SimulatorTest, WallBehindCargoIsNeverReturned) {
     World world(scene);
     const double l2 = scene.hatch.length_m / 2;
     int above = 0;
-    for (const SimFiring& f : sink.firings) {
-        for (int l = 0; l < kLasers; ++l) {
-            const Eigen::Vector3d p_P = sim.PointInP(f, 0, l);
-            if (std::isnan(p_P.x())) {
-                continue;
-            }
-            const Eigen::Vector3d p = world.ToHatch(p_P);
-            if (std::abs(p.x() - l2) > 1e-4 || std::abs(p.y()) > scene.hatch.width_m / 2) {
-                continue;  // not on the x_max inner face
-            }
-            const double cargo_depth = world.CargoDepthAt(l2 - 1e-3, p.y());
-            ASSERT_LE(p.z(), cargo_depth + 1e-3) << "wall point behind cargo at " << p.transpose();
-            ++above;
+    for (const Point& point : Points(sim, sink)) {
+        const Eigen::Vector3d p = world.ToHatch(point.p_P);
+        if (std::abs(p.x() - l2) > 1e-4 || std::abs(p.y()) > scene.hatch.width_m / 2) {
+            continue;  // not on the x_max inner face
         }
+        const double cargo_depth = world.CargoDepthAt(l2 - 1e-3, p.y());
+        ASSERT_LE(p.z(), cargo_depth + 1e-3) << "wall point behind cargo at " << p.transpose();
+        ++above;
     }
     // The face above the cargo is hit near y = ±1.45 where the pile is lower.
     EXPECT_GT(above, 0);
@@ -509,19 +516,16 @@ TEST(SimulatorTest, GrabOccludesOnlyInItsWindow) {
     RecordingSink sink;
     sim.Run(sink);
     std::size_t on_grab = 0;
-    for (const SimFiring& f : sink.firings) {
-        const bool visible = sim.GrabVisibleAt(f.host_time_ns);
-        for (int l = 0; l < kLasers; ++l) {
-            const Eigen::Vector3d p = sim.PointInP(f, 0, l);
-            if (std::isnan(p.x()) || p.z() > 4.0 + 1e-4) {
-                continue;  // everything else is at least 6 m down
-            }
-            ASSERT_TRUE(visible) << "grab point outside its window at firing " << f.index;
-            ASSERT_GE(p.z(), 2.5 - 1e-4);
-            ASSERT_LE(std::abs(p.x() + 5.0), 1.0 + 1e-4);
-            ASSERT_LE(std::abs(p.y()), 1.0 + 1e-4);
-            ++on_grab;
+    for (const auto& [f, l, p] : Points(sim, sink)) {
+        if (p.z() > 4.0 + 1e-4) {
+            continue;  // everything else is at least 6 m down
         }
+        ASSERT_TRUE(sim.GrabVisibleAt(f->host_time_ns))
+            << "grab point outside its window at firing " << f->index;
+        ASSERT_GE(p.z(), 2.5 - 1e-4);
+        ASSERT_LE(std::abs(p.x() + 5.0), 1.0 + 1e-4);
+        ASSERT_LE(std::abs(p.y()), 1.0 + 1e-4);
+        ++on_grab;
     }
     EXPECT_GT(on_grab, 1000U);
     const std::int64_t s1 = sink.cycles.at(1).scan_start_ns;
@@ -566,27 +570,25 @@ TEST(SimulatorTest, InnerFacePointsLieOnTheTruthEdges) {
     const CycleTruth& truth = sim.truth().at(0);
     const double l2 = scene.hatch.length_m / 2, w2 = scene.hatch.width_m / 2;
     int per_edge[4] = {0, 0, 0, 0};
-    for (const SimFiring& f : sink.firings) {
-        for (int l = 0; l < kLasers; ++l) {
-            const Eigen::Vector3d p_P = sim.PointInP(f, 0, l);
-            if (std::isnan(p_P.x()) || p_P.z() < scene.hatch.depth_m + 0.01) {
-                continue;
-            }
-            const Eigen::Vector3d p = world.ToHatch(p_P);
-            int edge = -1;
-            if (std::abs(p.y()) < w2 - 0.01) {
-                edge = std::abs(p.x() + l2) < 1e-4 ? 0 : (std::abs(p.x() - l2) < 1e-4 ? 1 : -1);
-            } else if (std::abs(p.x()) < l2 - 0.01) {
-                edge = std::abs(p.y() + w2) < 1e-4 ? 2 : (std::abs(p.y() - w2) < 1e-4 ? 3 : -1);
-            }
-            if (edge < 0) {
-                continue;
-            }
-            const EdgeTruth& e = truth.edges[static_cast<std::size_t>(edge)];
-            ASSERT_NEAR(p_P.x() * std::cos(e.theta_rad) + p_P.y() * std::sin(e.theta_rad), e.rho_m,
-                        2e-4);
-            ++per_edge[edge];
+    for (const Point& point : Points(sim, sink)) {
+        const Eigen::Vector3d& p_P = point.p_P;
+        if (p_P.z() < scene.hatch.depth_m + 0.01) {
+            continue;
         }
+        const Eigen::Vector3d p = world.ToHatch(p_P);
+        int edge = -1;
+        if (std::abs(p.y()) < w2 - 0.01) {
+            edge = std::abs(p.x() + l2) < 1e-4 ? 0 : (std::abs(p.x() - l2) < 1e-4 ? 1 : -1);
+        } else if (std::abs(p.x()) < l2 - 0.01) {
+            edge = std::abs(p.y() + w2) < 1e-4 ? 2 : (std::abs(p.y() - w2) < 1e-4 ? 3 : -1);
+        }
+        if (edge < 0) {
+            continue;
+        }
+        const EdgeTruth& e = truth.edges[static_cast<std::size_t>(edge)];
+        ASSERT_NEAR(p_P.x() * std::cos(e.theta_rad) + p_P.y() * std::sin(e.theta_rad), e.rho_m,
+                    2e-4);
+        ++per_edge[edge];
     }
     for (int k = 0; k < 4; ++k) {
         EXPECT_GT(per_edge[k], 20) << EdgeNameString(static_cast<EdgeName>(k));
