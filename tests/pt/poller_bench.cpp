@@ -89,6 +89,8 @@ void RtuSession(benchmark::State& state, double rate_hz, std::int64_t reply_dela
     pc.link = LinkKind::kRtu;
     pc.rtu.device = pty.a();
     pc.poll_rate_hz = rate_hz;
+    if (reply_delay_ns == 0)
+        pc.rtu_min_rtt_fraction = 0.0;  // a pty has no wire time
     for (auto _ : state)
         Report(state, Run(pc, 2.0));
 }

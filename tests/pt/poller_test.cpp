@@ -86,11 +86,15 @@ PollerConfig TcpConfig(int port) {
     return c;
 }
 
-PollerConfig RtuConfig(const std::string& device) {
+/// RTU at 19200 8N1. `wire_time_emulated`: the peer delays its replies by the wire time (a pty
+/// has none), so the too-fast-reply guard can stay on.
+PollerConfig RtuConfig(const std::string& device, bool wire_time_emulated = false) {
     PollerConfig c;
     c.link = LinkKind::kRtu;
     c.rtu.device = device;
     c.rtu.baud = 19200;
+    if (!wire_time_emulated)
+        c.rtu_min_rtt_fraction = 0.0;
     return c;
 }
 
@@ -271,6 +275,22 @@ TEST_F(SimTcp, ImpossibleJumpIsRejectedByTheTrack) {
     }
     EXPECT_EQ(too_fast, 1);
     EXPECT_EQ(sim_->Stats().wrong_values, 1u);
+}
+
+TEST_F(SimTcp, RepeatedTimeoutsCloseAndReconnect) {
+    PollerConfig pc = TcpConfig(sim_->port());
+    pc.response_timeout_ns = 30 * kMs;
+    pc.max_consecutive_timeouts = 3;
+    Poller poller(RegisterMap(DefaultRegisterMapConfig()), pc, col_.Callback());
+    poller.Start();
+    ASSERT_EQ(col_.Take(3, milliseconds(3000)).size(), 3u);
+    sim_->SetReplyDelay(100 * kMs);
+    ASSERT_TRUE(col_.Until([&] { return poller.Stats().timeouts >= 3; }, milliseconds(3000)));
+    sim_->SetReplyDelay(0);
+    ASSERT_TRUE(col_.Until([&] { return poller.Stats().reconnects() >= 1; }, milliseconds(3000)));
+    const auto after = col_.Take(10, milliseconds(3000));
+    ASSERT_EQ(after.size(), 10u);
+    ExpectSamplesMatch(after, Pan(), Tilt(), 8.0);
 }
 
 TEST_F(SimTcp, StopIsPromptDuringABlockedRead) {
@@ -480,7 +500,7 @@ TEST(PollerRtu, SimulatorOverPtyWithLateReply) {
     PtSimServer& sim = *sim_ptr;
     sim.Command(200.0, 40.0, 8.0, 8.0);
     Collector col;
-    PollerConfig pc = RtuConfig(pty.a());
+    PollerConfig pc = RtuConfig(pty.a(), true);
     pc.response_timeout_ns = 50 * kMs;
     Poller poller(RegisterMap(DefaultRegisterMapConfig()), pc, col.Callback());
     poller.Start();
@@ -498,6 +518,43 @@ TEST(PollerRtu, SimulatorOverPtyWithLateReply) {
     // The RTT includes the emulated wire time.
     EXPECT_GE(poller.Stats().rtt_p50_ns, 12 * kMs);
     poller.Stop();
+}
+
+TEST(PollerRtu, VeryLateReplyCascadeIsBrokenByTheTooFastReplyGuard) {
+    // A reply later than timeout + wait lands in the next transaction; from then on every read
+    // would get the previous request's reply, already waiting, at once (pt-modbus.md §2). The
+    // guard spots that reply by its impossible round trip, drops it and flushes.
+    PtyPair pty;
+    ASSERT_TRUE(pty.Start());
+    PtSimConfig sc;
+    sc.reply_delay_ns = 12 * kMs;  // 19200 baud wire time of FC03 × 5 registers
+    const auto sim = StartRtuSim(pty, sc);
+    sim->Command(90.0, 40.0, 8.0, 8.0);
+    Collector col;
+    PollerConfig pc = RtuConfig(pty.a(), true);
+    pc.response_timeout_ns = 50 * kMs;
+    Poller poller(RegisterMap(DefaultRegisterMapConfig()), pc, col.Callback());
+    poller.Start();
+    ASSERT_EQ(col.Take(5, milliseconds(3000)).size(), 5u);
+    // Reply 1 comes at ~122 ms: after the 50 ms timeout and 50 ms wait, inside request 2's
+    // window; the peer then answers every later request while the poller waits for the next.
+    sim->InjectLateReplies(1, 110 * kMs);
+    const auto samples = col.Take(50, milliseconds(6000));
+    ASSERT_EQ(samples.size(), 50u);
+    EXPECT_GE(poller.Stats().stale_replies, 1u);
+    // Until the guard trips, a few stale samples get through (their round trips look
+    // plausible); after it, every sample matches the truth at its stamp.
+    int off = 0;
+    for (const PtSample& s : samples) {
+        const double err = std::fabs(s.tilt_rad * kRadToDeg - sim->TiltAt(s.t_ns).pos);
+        if (err > 8.0 * (static_cast<double>(s.uncertainty_ns) * 1e-9 + 5e-4) + 0.006)
+            ++off;
+    }
+    EXPECT_LE(off, 3);
+    ExpectSamplesMatch(
+        std::vector<PtSample>(samples.end() - 30, samples.end()),
+        [&](std::int64_t t) { return sim->PanAt(t).pos; },
+        [&](std::int64_t t) { return sim->TiltAt(t).pos; }, 8.0);
 }
 
 TEST(PollerRtu, HonoursTheSilentIntervalAtFullSpeed) {

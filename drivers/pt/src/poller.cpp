@@ -100,6 +100,7 @@ struct Poller::Impl {
     std::int64_t next_attempt_ns = 0;
     std::int64_t last_io_end_ns = 0;
     std::int64_t silence_ns = 0;  // RTU t3.5
+    double char_ns = 0.0;         // RTU time of one character on the wire
     bool have_prev = false;
     std::uint32_t prev_pan_raw = 0;
     std::uint32_t prev_tilt_raw = 0;
@@ -170,6 +171,7 @@ Poller::Poller(RegisterMap map,
         // t3.5 (pt-modbus.md §4): 3.5 characters, fixed at 1.75 ms above 19200 baud.
         const RtuLinkConfig& r = impl_->cfg.rtu;
         const int bits = 1 + r.data_bits + (r.parity == 'N' ? 0 : 1) + r.stop_bits;
+        impl_->char_ns = bits * 1e9 / r.baud;
         impl_->silence_ns =
             r.baud > 19200 ? 1'750'000 : static_cast<std::int64_t>(3.5 * bits * 1e9 / r.baud);
     }
@@ -418,6 +420,21 @@ void Poller::Impl::PollOnce() {
         if (rc != g.count) {
             HandleError(rc < 0 ? err : EMBBADDATA);
             return;
+        }
+        if (cfg.link == LinkKind::kRtu && cfg.rtu_min_rtt_fraction > 0.0) {
+            // FC03/04: 8-byte request, 5 + 2N-byte response; FC01/02: 5 + ceil(N/8).
+            const bool words = g.table == Table::kHolding || g.table == Table::kInput;
+            const int bytes = 8 + 5 + (words ? 2 * g.count : (g.count + 7) / 8);
+            if (static_cast<double>(t1 - t0) < cfg.rtu_min_rtt_fraction * bytes * char_ns) {
+                {
+                    std::lock_guard<std::mutex> lock(stats_mutex);
+                    ++stats.stale_replies;
+                }
+                // The answer to this request is still on its way: let it come, then drop it.
+                WaitUntil(MonotonicNowNs() + cfg.response_timeout_ns);
+                modbus_flush(ctx);
+                return;
+            }
         }
         std::span<const std::uint16_t> block(regs.data(), g.count);
         if (g.table == Table::kCoil || g.table == Table::kDiscrete) {

@@ -48,6 +48,11 @@ struct PollerConfig {
     std::uint32_t frozen_polls = 10;  ///< raw angles unchanged this many polls while moving
     double slow_rtt_factor = 3.0;     ///< slow: RTT > factor × running median ...
     std::int64_t slow_rtt_floor_ns = 2'000'000;  ///< ... and above this floor
+    /// RTU: a reply faster than this fraction of the wire time of request + response was
+    /// already waiting in the buffer: it answers an earlier request (the one-poll-behind cascade
+    /// of pt-modbus.md §2). It is dropped and the line flushed. Set 0 on a pty without emulated
+    /// wire time.
+    double rtu_min_rtt_fraction = 0.8;
     std::size_t command_queue_capacity = 16;
     std::size_t rtt_window = 1024;  ///< RTTs kept for the percentiles
 };
@@ -65,6 +70,7 @@ struct PollerStats {
     std::uint64_t protocol_errors = 0;  ///< bad CRC, bad data (TCP transaction id), bad slave
     std::uint64_t link_errors = 0;      ///< reset, broken pipe, EIO, ...
     std::uint64_t decode_errors = 0;    ///< a reply without pan and tilt, or a NaN float
+    std::uint64_t stale_replies = 0;    ///< RTU replies too fast to be the answer (dropped)
     std::uint64_t connects = 0;         ///< successful connects (the first one included)
     std::uint64_t connect_failures = 0;
     std::uint64_t overruns = 0;  ///< polls that could not keep the pace
