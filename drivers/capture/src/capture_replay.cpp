@@ -39,7 +39,8 @@ std::ptrdiff_t FindSignature(std::span<const uint8_t> bytes) {
     return it == bytes.end() ? -1 : it - bytes.begin();
 }
 
-enum class Role : uint8_t { kUnknown, kIgnored, kM8, kModbusRequest, kModbusResponse };
+// kM8Client: the client's side of an M8 connection (ACKs only); skipped without counting.
+enum class Role : uint8_t { kUnknown, kIgnored, kM8, kM8Client, kModbusRequest, kModbusResponse };
 
 }  // namespace
 
@@ -167,8 +168,10 @@ struct CaptureReplayer::Impl {
             MakeModbus(f, true);
         } else if (ends.src_port == s.modbus_port && AddressOk(s.modbus_address, ends.src_addr)) {
             MakeModbus(f, false);
-        } else if (ends.dst_port == s.m8_tcp_port || !s.m8_auto_detect) {
-            f.role = Role::kIgnored;  // the client's side of an M8 connection carries nothing
+        } else if (ends.dst_port == s.m8_tcp_port && AddressOk(s.m8_address, ends.dst_addr)) {
+            f.role = Role::kM8Client;
+        } else if (!s.m8_auto_detect) {
+            f.role = Role::kIgnored;
         }
         return last_flow = flows.emplace(ends, std::move(owned)).first->second.get();
     }
@@ -213,6 +216,8 @@ struct CaptureReplayer::Impl {
             ++stats.tcp_other;
             return;
         }
+        if (f->role == Role::kM8Client)
+            return;
         if (cfg.verify_transport_checksums &&
             TransportChecksum(ip.src_addr, ip.dst_addr, kProtoTcp, l4) != 0) {
             ++stats.tcp_bad_checksum;  // kept: TX offload leaves outgoing checksums unset

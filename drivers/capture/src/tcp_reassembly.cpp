@@ -1,6 +1,7 @@
 #include "hatch/capture/tcp_reassembly.hpp"
 
 #include <algorithm>
+#include <cstdint>
 
 #include "hatch/capture/packet_decode.hpp"
 
@@ -33,6 +34,7 @@ void TcpStreamReassembler::Open(int64_t time_ns, bool mid_stream, const Sink& si
     state_ = State::kOpen;
     fin_seen_ = false;
     held_.clear();
+    oldest_held_ns_ = INT64_MAX;
     held_bytes_ = 0;
     StreamEvent ev = Event(StreamEvent::Kind::kOpen, time_ns);
     ev.mid_stream = mid_stream;
@@ -48,6 +50,7 @@ void TcpStreamReassembler::Close(int64_t time_ns,
         return;
     state_ = State::kClosed;
     held_.clear();
+    oldest_held_ns_ = INT64_MAX;
     held_bytes_ = 0;
     StreamEvent ev = Event(StreamEvent::Kind::kClose, time_ns);
     ev.reset = reset;
@@ -87,8 +90,12 @@ void TcpStreamReassembler::DrainHeld(const Sink& sink) {
         held_bytes_ -= static_cast<uint32_t>(held_[n].bytes.size());
         ++n;
     }
-    if (n > 0)
+    if (n > 0) {
         held_.erase(held_.begin(), held_.begin() + static_cast<std::ptrdiff_t>(n));
+        oldest_held_ns_ = INT64_MAX;
+        for (const Held& h : held_)
+            oldest_held_ns_ = std::min(oldest_held_ns_, h.time_ns);
+    }
 }
 
 void TcpStreamReassembler::SkipToHeld(int64_t time_ns, const Sink& sink) {
@@ -115,6 +122,7 @@ void TcpStreamReassembler::Hold(int64_t time_ns, uint32_t seq, std::span<const u
     }
     ++stats_->out_of_order;
     held_.insert(it, Held{seq, time_ns, std::vector<uint8_t>(bytes.begin(), bytes.end())});
+    oldest_held_ns_ = std::min(oldest_held_ns_, time_ns);
     held_bytes_ += static_cast<uint32_t>(bytes.size());
 }
 
@@ -195,14 +203,9 @@ void TcpStreamReassembler::Add(int64_t time_ns,
 }
 
 void TcpStreamReassembler::Expire(int64_t now_ns, const Sink& sink) {
-    while (!held_.empty()) {
-        int64_t oldest = held_.front().time_ns;
-        for (const Held& h : held_)
-            oldest = std::min(oldest, h.time_ns);
-        if (now_ns - oldest <= cfg_.max_hold_ns)
-            break;
+    // oldest_held_ns_ is kept by Hold and DrainHeld, so this is O(1) while nothing expires.
+    while (!held_.empty() && now_ns - oldest_held_ns_ > cfg_.max_hold_ns)
         SkipToHeld(now_ns, sink);
-    }
     CheckFin(now_ns, sink);
 }
 

@@ -87,6 +87,7 @@ class TcpStreamReassembler {
     uint32_t fin_seq_ = 0;
     std::vector<Held> held_;  ///< sorted by sequence relative to next_seq_
     uint32_t held_bytes_ = 0;
+    int64_t oldest_held_ns_ = INT64_MAX;  ///< earliest capture time among held_
 };
 
 }  // namespace hatch::capture
