@@ -489,72 +489,70 @@ std::unique_ptr<PtSimServer> StartRtuSim(const PtyPair& pty, PtSimConfig sc = {}
     return sim;
 }
 
-TEST(PollerRtu, SimulatorOverPtyWithLateReply) {
-    PtyPair pty;
-    ASSERT_TRUE(pty.Start());
-    PtSimConfig sc;
-    sc.pan0_deg = 100.0;
-    // A pty has no wire time: emulate 19200 baud, 8 + 15 bytes of FC03 for 5 registers.
-    sc.reply_delay_ns = 12 * kMs;
-    const auto sim_ptr = StartRtuSim(pty, sc);
-    PtSimServer& sim = *sim_ptr;
-    sim.Command(200.0, 40.0, 8.0, 8.0);
-    Collector col;
-    PollerConfig pc = RtuConfig(pty.a(), true);
-    pc.response_timeout_ns = 50 * kMs;
-    Poller poller(RegisterMap(DefaultRegisterMapConfig()), pc, col.Callback());
-    poller.Start();
-    ASSERT_EQ(col.Take(5, milliseconds(3000)).size(), 5u);
+/// The simulator at an emulated 19200 baud (replies delayed by the 12 ms wire time of FC03 × 5
+/// registers) on a pty pair, sweeping at 8 deg/s, polled with a 50 ms response timeout.
+class RtuLate : public ::testing::Test {
+  protected:
+    void SetUp() override {
+        ASSERT_TRUE(pty_.Start());
+        PtSimConfig sc;
+        sc.pan0_deg = 100.0;
+        sc.reply_delay_ns = 12 * kMs;
+        sim_ = StartRtuSim(pty_, sc);
+        sim_->Command(200.0, 40.0, 8.0, 8.0);
+        PollerConfig pc = RtuConfig(pty_.a(), true);
+        pc.response_timeout_ns = 50 * kMs;
+        poller_ =
+            std::make_unique<Poller>(RegisterMap(DefaultRegisterMapConfig()), pc, col_.Callback());
+        poller_->Start();
+        ASSERT_EQ(col_.Take(5, milliseconds(3000)).size(), 5u);
+    }
+    std::function<double(std::int64_t)> Pan() {
+        return [this](std::int64_t t) { return sim_->PanAt(t).pos; };
+    }
+    std::function<double(std::int64_t)> Tilt() {
+        return [this](std::int64_t t) { return sim_->TiltAt(t).pos; };
+    }
+    PtyPair pty_;
+    std::unique_ptr<PtSimServer> sim_;
+    Collector col_;
+    std::unique_ptr<Poller> poller_;
+};
+
+TEST_F(RtuLate, LateReplyIsFlushedNotReadAsTheNextAnswer) {
     // RTU frames have no transaction id: without the wait-and-flush a late reply would be read
     // as the next poll's answer, one poll stale with a fresh stamp (pt-modbus.md §2).
-    sim.InjectLateReplies(2, 80 * kMs);
-    const auto samples = col.Take(60, milliseconds(6000));
+    sim_->InjectLateReplies(2, 80 * kMs);
+    const auto samples = col_.Take(60, milliseconds(6000));
     ASSERT_EQ(samples.size(), 60u);
-    auto pan = [&](std::int64_t t) { return sim.PanAt(t).pos; };
-    auto tilt = [&](std::int64_t t) { return sim.TiltAt(t).pos; };
-    ExpectSamplesMatch(samples, pan, tilt, 8.0);
-    ExpectTrackMatches(samples, pan, tilt, 8.0);
-    EXPECT_GE(poller.Stats().timeouts, 2u);
+    ExpectSamplesMatch(samples, Pan(), Tilt(), 8.0);
+    ExpectTrackMatches(samples, Pan(), Tilt(), 8.0);
+    EXPECT_GE(poller_->Stats().timeouts, 2u);
     // The RTT includes the emulated wire time.
-    EXPECT_GE(poller.Stats().rtt_p50_ns, 12 * kMs);
-    poller.Stop();
+    EXPECT_GE(poller_->Stats().rtt_p50_ns, 12 * kMs);
 }
 
-TEST(PollerRtu, VeryLateReplyCascadeIsBrokenByTheTooFastReplyGuard) {
+TEST_F(RtuLate, VeryLateReplyCascadeIsBrokenByTheTooFastReplyGuard) {
     // A reply later than timeout + wait lands in the next transaction; from then on every read
     // would get the previous request's reply, already waiting, at once (pt-modbus.md §2). The
     // guard spots that reply by its impossible round trip, drops it and flushes.
-    PtyPair pty;
-    ASSERT_TRUE(pty.Start());
-    PtSimConfig sc;
-    sc.reply_delay_ns = 12 * kMs;  // 19200 baud wire time of FC03 × 5 registers
-    const auto sim = StartRtuSim(pty, sc);
-    sim->Command(90.0, 40.0, 8.0, 8.0);
-    Collector col;
-    PollerConfig pc = RtuConfig(pty.a(), true);
-    pc.response_timeout_ns = 50 * kMs;
-    Poller poller(RegisterMap(DefaultRegisterMapConfig()), pc, col.Callback());
-    poller.Start();
-    ASSERT_EQ(col.Take(5, milliseconds(3000)).size(), 5u);
     // Reply 1 comes at ~122 ms: after the 50 ms timeout and 50 ms wait, inside request 2's
     // window; the peer then answers every later request while the poller waits for the next.
-    sim->InjectLateReplies(1, 110 * kMs);
-    const auto samples = col.Take(50, milliseconds(6000));
+    sim_->InjectLateReplies(1, 110 * kMs);
+    const auto samples = col_.Take(50, milliseconds(6000));
     ASSERT_EQ(samples.size(), 50u);
-    EXPECT_GE(poller.Stats().stale_replies, 1u);
+    EXPECT_GE(poller_->Stats().stale_replies, 1u);
     // Until the guard trips, a few stale samples get through (their round trips look
     // plausible); after it, every sample matches the truth at its stamp.
     int off = 0;
     for (const PtSample& s : samples) {
-        const double err = std::fabs(s.tilt_rad * kRadToDeg - sim->TiltAt(s.t_ns).pos);
+        const double err = std::fabs(s.tilt_rad * kRadToDeg - sim_->TiltAt(s.t_ns).pos);
         if (err > 8.0 * (static_cast<double>(s.uncertainty_ns) * 1e-9 + 5e-4) + 0.006)
             ++off;
     }
     EXPECT_LE(off, 3);
-    ExpectSamplesMatch(
-        std::vector<PtSample>(samples.end() - 30, samples.end()),
-        [&](std::int64_t t) { return sim->PanAt(t).pos; },
-        [&](std::int64_t t) { return sim->TiltAt(t).pos; }, 8.0);
+    ExpectSamplesMatch(std::vector<PtSample>(samples.end() - 30, samples.end()), Pan(), Tilt(),
+                       8.0);
 }
 
 TEST(PollerRtu, HonoursTheSilentIntervalAtFullSpeed) {
