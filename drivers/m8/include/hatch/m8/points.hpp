@@ -73,11 +73,15 @@ class PointProjector {
                           PointCounters& counters) const;
 
     /// The tabled horizontal angle's cosine and sine for an encoder count (§3.1).
-    double CosH(uint16_t position) const { return cos_h_[position % kEncoderCounts]; }
-    double SinH(uint16_t position) const { return sin_h_[position % kEncoderCounts]; }
+    double CosH(uint16_t position) const { return cos_h_[TableIndex(position)]; }
+    double SinH(uint16_t position) const { return sin_h_[TableIndex(position)]; }
     const PointConfig& config() const { return config_; }
 
   private:
+    static std::size_t TableIndex(uint16_t position) {
+        return static_cast<std::size_t>(position) % static_cast<std::size_t>(kEncoderCounts);
+    }
+
     // Calls emit(return_index, laser, raw) for every selected, valid, in-range return.
     template <class Emit>
     void Select(const DecodedPacket& packet,
