@@ -1,5 +1,5 @@
 # hatch-sim physics (issue 10): one executable per module, plus the scan-speed benchmark.
-foreach(module scene world truth simulator)
+foreach(module scene world truth simulator output)
     hatch_add_test(sim_${module}_test SOURCES ${module}_test.cpp LIBS hatch::sim)
 endforeach()
 target_compile_definitions(sim_scene_test PRIVATE

@@ -1,6 +1,6 @@
-# hatch-sim: the scene simulator (issue 10). The physics library first; the `hatch-sim` command
-# (capture + truth.json + hatchd.yaml, and --live) plugs the M8 encoder, the pcap writer and the
-# PT simulator into it later.
+# hatch-sim: the scene simulator (issue 10). The physics library and a first `hatch-sim` command;
+# the capture, hatchd.yaml and --live plug the M8 encoder, the pcap writer and the PT simulator
+# into it later, as SimSinks.
 add_library(hatch_sim STATIC)
 target_sources(hatch_sim PRIVATE
     src/scene.cpp
@@ -8,6 +8,7 @@ target_sources(hatch_sim PRIVATE
     src/world.cpp
     src/truth.cpp
     src/simulator.cpp
+    src/output.cpp
 )
 target_include_directories(hatch_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(hatch_sim
@@ -15,3 +16,8 @@ target_link_libraries(hatch_sim
     PRIVATE yaml-cpp)
 hatch_set_target_defaults(hatch_sim)
 add_library(hatch::sim ALIAS hatch_sim)
+
+# The command. Today: truth.json (+ points.csv); the capture and hatchd.yaml come with the encoders.
+add_executable(hatch-sim src/main.cpp)
+target_link_libraries(hatch-sim PRIVATE hatch::sim CLI11::CLI11)
+hatch_set_target_defaults(hatch-sim)
