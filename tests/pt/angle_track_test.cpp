@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
 #include <limits>
 #include <numbers>
@@ -23,6 +24,25 @@ double TruePan(double t_s) {
 }
 double TrueTilt(double t_s) {
     return 20.0 * std::sin(0.4 * t_s) * kDeg;
+}
+
+TEST(SampleFromReading, CaptureResponseBecomesASample) {
+    // The capture path: a Modbus/TCP response block with its request's start address.
+    const RegisterMap map(DefaultRegisterMapConfig());
+    const std::array<std::uint16_t, 5> regs = {0x0000, 9000, 0xFFFF, 0xFA24, 0x0003};
+    PtReading r;
+    ASSERT_EQ(map.Decode(Table::kHolding, 0, regs, r), DecodeStatus::kOk);
+    const auto s = SampleFromReading(r, 123 * kMs, 40'000);
+    ASSERT_TRUE(s.has_value());
+    EXPECT_EQ(s->t_ns, 123 * kMs);
+    EXPECT_EQ(s->uncertainty_ns, 40'000);
+    EXPECT_NEAR(s->pan_rad, 90.0 * kDeg, 1e-12);
+    EXPECT_NEAR(s->tilt_rad, -15.0 * kDeg, 1e-12);
+    EXPECT_EQ(s->flags, kFlagMoving | kFlagInPosition);
+    // Tilt only: no sample.
+    PtReading partial;
+    map.Decode(Table::kHolding, 2, std::span(regs).subspan(2), partial);
+    EXPECT_FALSE(SampleFromReading(partial, 0, 0).has_value());
 }
 
 TEST(AngleTrack, EmptyAnswersWaitThenNever) {

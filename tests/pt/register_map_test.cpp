@@ -80,6 +80,29 @@ TEST(RegisterMapSwaps, Int32BothWordOrders) {
     EXPECT_EQ(out, little);
 }
 
+TEST(RegisterMapNames, ConfigNamesRoundTrip) {
+    for (std::size_t i = 0; i < kSignalCount; ++i) {
+        const auto s = static_cast<Signal>(i);
+        EXPECT_EQ(SignalFromName(SignalName(s)), s);
+    }
+    EXPECT_EQ(TableFromName("input"), Table::kInput);
+    EXPECT_EQ(ValueTypeFromName("float32"), ValueType::kFloat32);
+    EXPECT_EQ(OrderFromName("little"), Order::kLittle);
+    EXPECT_FALSE(SignalFromName("pan").has_value());
+    EXPECT_FALSE(TableFromName("").has_value());
+    EXPECT_FALSE(ValueTypeFromName("int64").has_value());
+    for (const OrderVector& v : kFloatVectors) {
+        Order w = Order::kBig;
+        Order b = Order::kBig;
+        ASSERT_TRUE(OrdersFromLayout(v.name, w, b));
+        EXPECT_EQ(w, v.word_order) << v.name;
+        EXPECT_EQ(b, v.byte_order) << v.name;
+    }
+    Order w = Order::kBig;
+    Order b = Order::kBig;
+    EXPECT_FALSE(OrdersFromLayout("ACBD", w, b));
+}
+
 TEST(RegisterMapCodec, SixteenBitTypesScaleOffsetInvert) {
     RegisterMapConfig c = DefaultRegisterMapConfig();
     SignalSpec& t = c[Signal::kTiltPos];

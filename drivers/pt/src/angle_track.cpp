@@ -21,6 +21,25 @@ std::int64_t SatSub(std::int64_t a, std::int64_t b) {
 
 }  // namespace
 
+std::optional<PtSample> SampleFromReading(const PtReading& reading,
+                                          std::int64_t t_ns,
+                                          std::int64_t uncertainty_ns) {
+    if ((reading.present & (kHasPan | kHasTilt)) != (kHasPan | kHasTilt))
+        return std::nullopt;
+    PtSample s;
+    s.t_ns = t_ns;
+    s.pan_rad = reading.pan_rad;
+    s.tilt_rad = reading.tilt_rad;
+    s.uncertainty_ns = uncertainty_ns;
+    if (reading.moving)
+        s.flags |= kFlagMoving;
+    if (reading.in_position)
+        s.flags |= kFlagInPosition;
+    if (reading.fault)
+        s.flags |= kFlagFault;
+    return s;
+}
+
 AngleTrack::AngleTrack(AngleTrackConfig config) : config_(config) {
     if (config_.capacity < 2 || config_.capacity > (1u << 24)) {
         throw std::invalid_argument("pt.track.capacity: must be in 2..16777216");

@@ -10,6 +10,7 @@
 #include <cerrno>
 #include <cmath>
 #include <mutex>
+#include <optional>
 #include <stdexcept>
 
 #include "hatch/pt/bounded_queue.hpp"
@@ -453,24 +454,14 @@ void Poller::Impl::PollOnce() {
     }
     consecutive_timeouts = 0;
     consecutive_protocol_errors = 0;
-    if (decode_error || (reading.present & (kHasPan | kHasTilt)) != (kHasPan | kHasTilt)) {
+    std::optional<PtSample> sample = SampleFromReading(reading, t_mid, rtt / 2);
+    if (decode_error || !sample) {
         std::lock_guard<std::mutex> lock(stats_mutex);
         ++stats.decode_errors;
         return;
     }
     RecordRtt(rtt);
-
-    PtSample s;
-    s.t_ns = t_mid;
-    s.pan_rad = reading.pan_rad;
-    s.tilt_rad = reading.tilt_rad;
-    s.uncertainty_ns = rtt / 2;
-    if (reading.moving)
-        s.flags |= kFlagMoving;
-    if (reading.in_position)
-        s.flags |= kFlagInPosition;
-    if (reading.fault)
-        s.flags |= kFlagFault;
+    PtSample& s = *sample;
     const bool slow =
         rtt > cfg.slow_rtt_floor_ns &&
         static_cast<double>(rtt) > cfg.slow_rtt_factor * static_cast<double>(MedianRtt());

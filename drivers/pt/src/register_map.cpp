@@ -66,6 +66,68 @@ std::string_view TableName(Table t) {
     return "?";
 }
 
+std::string_view ValueTypeName(ValueType t) {
+    switch (t) {
+        case ValueType::kInt16:
+            return "int16";
+        case ValueType::kUint16:
+            return "uint16";
+        case ValueType::kInt32:
+            return "int32";
+        case ValueType::kUint32:
+            return "uint32";
+        case ValueType::kFloat32:
+            return "float32";
+    }
+    return "?";
+}
+
+std::optional<Signal> SignalFromName(std::string_view name) {
+    for (std::size_t i = 0; i < kSignalCount; ++i) {
+        if (kSignalNames[i] == name)
+            return SignalAt(i);
+    }
+    return std::nullopt;
+}
+
+std::optional<Table> TableFromName(std::string_view name) {
+    for (Table t : {Table::kHolding, Table::kInput, Table::kCoil, Table::kDiscrete}) {
+        if (TableName(t) == name)
+            return t;
+    }
+    return std::nullopt;
+}
+
+std::optional<ValueType> ValueTypeFromName(std::string_view name) {
+    for (ValueType t : {ValueType::kInt16, ValueType::kUint16, ValueType::kInt32,
+                        ValueType::kUint32, ValueType::kFloat32}) {
+        if (ValueTypeName(t) == name)
+            return t;
+    }
+    return std::nullopt;
+}
+
+std::optional<Order> OrderFromName(std::string_view name) {
+    if (name == "big")
+        return Order::kBig;
+    if (name == "little")
+        return Order::kLittle;
+    return std::nullopt;
+}
+
+bool OrdersFromLayout(std::string_view layout, Order& word_order, Order& byte_order) {
+    // pt-modbus.md §1: ABCD = big/big, CDAB = little words, BADC = little bytes, DCBA = both.
+    const bool abcd = layout == "ABCD";
+    const bool cdab = layout == "CDAB";
+    const bool badc = layout == "BADC";
+    const bool dcba = layout == "DCBA";
+    if (!(abcd || cdab || badc || dcba))
+        return false;
+    word_order = (cdab || dcba) ? Order::kLittle : Order::kBig;
+    byte_order = (badc || dcba) ? Order::kLittle : Order::kBig;
+    return true;
+}
+
 bool IsWritable(Signal s) {
     return s == Signal::kPanTarget || s == Signal::kTiltTarget || s == Signal::kPanSpeed ||
            s == Signal::kTiltSpeed;

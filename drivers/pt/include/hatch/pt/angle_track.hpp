@@ -7,7 +7,10 @@
 #include <cstddef>
 #include <cstdint>
 #include <numbers>
+#include <optional>
 #include <vector>
+
+#include "hatch/pt/register_map.hpp"
 
 namespace hatch::pt {
 
@@ -32,6 +35,13 @@ struct PtSample {
     std::int64_t uncertainty_ns = 0;  ///< half the round trip
     std::uint32_t flags = 0;
 };
+
+/// A reading (one or more decoded responses) → a sample stamped at `t_ns`, with the status bits
+/// as flags. Empty when the reading lacks pan or tilt. The capture reader calls this with the
+/// capture time of a Modbus/TCP exchange; the poller with its request/response midpoint.
+std::optional<PtSample> SampleFromReading(const PtReading& reading,
+                                          std::int64_t t_ns,
+                                          std::int64_t uncertainty_ns);
 
 struct AngleTrackConfig {
     std::size_t capacity = 1024;  ///< samples kept (20 s at 50 Hz)

@@ -7,6 +7,7 @@
 #include <array>
 #include <cstddef>
 #include <cstdint>
+#include <optional>
 #include <span>
 #include <string>
 #include <string_view>
@@ -45,6 +46,16 @@ inline constexpr std::size_t kSignalCount = 12;
 
 std::string_view SignalName(Signal s);
 std::string_view TableName(Table t);
+std::string_view ValueTypeName(ValueType t);
+
+/// Config names → enums, for the daemon's YAML loader (names as in pt-modbus.md §1's schema:
+/// `pan_pos`, `holding`, `int32`, `big`; layouts `ABCD`, `CDAB`, `BADC`, `DCBA`).
+std::optional<Signal> SignalFromName(std::string_view name);
+std::optional<Table> TableFromName(std::string_view name);
+std::optional<ValueType> ValueTypeFromName(std::string_view name);
+std::optional<Order> OrderFromName(std::string_view name);
+/// Sets word and byte order from a four-letter layout; false when it is not one of the four.
+bool OrdersFromLayout(std::string_view layout, Order& word_order, Order& byte_order);
 bool IsWritable(Signal s);
 bool IsBitSignal(Signal s);
 
