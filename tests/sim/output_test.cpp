@@ -9,22 +9,14 @@
 #include <nlohmann/json.hpp>
 
 #include "hatch/sim/output.hpp"
+#include "rail_car_scene.hpp"
 
 namespace hatch::sim {
 namespace {
 
-/// A small rail car swept in 1 s, two cycles.
+/// The shared rail car, swept in 1 s, two cycles.
 Scene Small() {
-    Scene s;
-    s.hatch.length_m = 14.0;
-    s.hatch.width_m = 2.9;
-    s.hatch.centre_xy_m = {1.0, 0.3};
-    s.hatch.depth_m = 7.0;
-    s.hatch.wall_thickness_m = 0.08;
-    s.hatch.wall_depth_m = 3.5;
-    s.hatch.floor_depth_m = 9.4;
-    s.surround.depth_m = 10.5;
-    s.cargo.level_depth_m = 8.5;
+    Scene s = RailCarScene();
     s.pt.sweep_from_deg = -40.0;
     s.pt.sweep_to_deg = 40.0;
     s.pt.speed_deg_s = 80.0;

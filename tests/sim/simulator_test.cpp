@@ -10,6 +10,7 @@
 #include <gtest/gtest.h>
 
 #include "hatch/sim/simulator.hpp"
+#include "rail_car_scene.hpp"
 
 namespace hatch::sim {
 namespace {
@@ -54,32 +55,8 @@ std::vector<Point> Points(const Simulator& sim, const RecordingSink& sink) {
     return out;
 }
 
-/// A rail car (14 × 2.9 m, top edge 7 m down) with a pile, swept quickly so the test stays fast.
 Scene RailCar() {
-    Scene s;
-    s.name = "railcar";
-    s.hatch.length_m = 14.0;
-    s.hatch.width_m = 2.9;
-    s.hatch.centre_xy_m = {1.0, 0.3};
-    s.hatch.yaw_deg = 2.0;
-    s.hatch.depth_m = 7.0;
-    s.hatch.wall_thickness_m = 0.08;
-    s.hatch.wall_depth_m = 3.5;
-    s.hatch.floor_depth_m = 9.4;
-    s.surround.depth_m = 10.5;
-    s.cargo.level_depth_m = 8.5;
-    s.cargo.cell_m = 0.05;
-    s.cargo.piles = {{{2.0, 0.0}, 7.4, 33.0}};
-    s.sensor.range_noise_m = 0.0;
-    s.pt.sweep_from_deg = -55.0;  // reaches past both end walls at 7 m
-    s.pt.sweep_to_deg = 55.0;
-    s.pt.speed_deg_s = 55.0;  // a 2 s sweep
-    s.pt.return_speed_deg_s = 110.0;
-    s.cycles.count = 1;
-    s.cycles.period_s = 4.0;
-    s.cycles.lead_in_s = 0.1;
-    s.cycles.lead_out_s = 0.1;
-    return s;
+    return RailCarScene();
 }
 
 /// Distances from p_H to each kind of surface of the scene, computed from the scene's numbers
