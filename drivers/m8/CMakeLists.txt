@@ -3,6 +3,7 @@
 add_library(hatch_m8 STATIC)
 target_sources(hatch_m8 PRIVATE
     src/codec.cpp
+    src/device_info.cpp
     src/csv.cpp
     src/encoder.cpp
     src/framer.cpp

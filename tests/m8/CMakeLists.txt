@@ -1,5 +1,5 @@
 # M8 driver tests (issue 2): one executable per module, plus the corpus generator and benchmarks.
-foreach(module codec encoder points framer tracking stream csv)
+foreach(module codec encoder points framer tracking stream csv device_info)
     if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${module}_test.cpp)
         hatch_add_test(m8_${module}_test SOURCES ${module}_test.cpp LIBS hatch::m8)
     endif()

@@ -270,6 +270,57 @@ TEST(M8Net, RateMeterOverOneSecondWindows) {
     EXPECT_DOUBLE_EQ(r.packets_per_s, 10.0);
 }
 
+TEST(M8Net, FetchDeviceInfoFromFakeHttpServer) {
+    const std::string body =
+        "<DeviceInfo><model>M8</model><calibration><lasers number=\"8\">"
+        "<laser id=\"0\"><v>-0.3</v></laser><laser id=\"1\"><v>-0.25</v></laser>"
+        "<laser id=\"2\"><v>-0.2</v></laser><laser id=\"3\"><v>-0.15</v></laser>"
+        "<laser id=\"4\"><v>-0.1</v></laser><laser id=\"5\"><v>-0.05</v></laser>"
+        "<laser id=\"6\"><v>0</v></laser><laser id=\"7\"><v>0.05</v></laser>"
+        "</lasers></calibration></DeviceInfo>";
+    std::string request;
+    FakeSensor http({[&](FakeSensor&, tcp::socket& s) {
+        // Read the request up to its blank line, answer, close (HTTP/1.0).
+        asio::streambuf in;
+        asio::read_until(s, in, "\r\n\r\n");
+        request.assign(asio::buffers_begin(in.data()), asio::buffers_end(in.data()));
+        const std::string reply = "HTTP/1.0 200 OK\r\nContent-Type: text/xml\r\n\r\n" + body;
+        asio::write(s, asio::buffer(reply));
+    }});
+    IoThread io;
+    DeviceInfoFetchConfig cfg;
+    cfg.port = http.port();
+    std::promise<DeviceInfoResult> done;
+    io.Call([&] { FetchDeviceInfo(io.io(), cfg, [&](DeviceInfoResult r) { done.set_value(r); }); });
+    auto fut = done.get_future();
+    ASSERT_EQ(fut.wait_for(10s), std::future_status::ready);
+    const DeviceInfoResult r = fut.get();
+    ASSERT_TRUE(r.ok) << r.error;
+    EXPECT_EQ(r.info.model, "M8");
+    ASSERT_TRUE(r.info.vertical_angles_rad.has_value());
+    EXPECT_DOUBLE_EQ((*r.info.vertical_angles_rad)[7], 0.05);
+    EXPECT_EQ(request.rfind("GET /PSIA/System/deviceInfo HTTP/1.0\r\n", 0), 0u);
+}
+
+TEST(M8Net, FetchDeviceInfoRefusedReportsError) {
+    uint16_t port = 0;
+    {
+        asio::io_context tmp;
+        tcp::acceptor a(tmp, tcp::endpoint(asio::ip::make_address("127.0.0.1"), 0));
+        port = a.local_endpoint().port();
+    }
+    IoThread io;
+    DeviceInfoFetchConfig cfg;
+    cfg.port = port;
+    std::promise<DeviceInfoResult> done;
+    io.Call([&] { FetchDeviceInfo(io.io(), cfg, [&](DeviceInfoResult r) { done.set_value(r); }); });
+    auto fut = done.get_future();
+    ASSERT_EQ(fut.wait_for(10s), std::future_status::ready);
+    const DeviceInfoResult r = fut.get();
+    EXPECT_FALSE(r.ok);
+    EXPECT_NE(r.error.find("deviceInfo 127.0.0.1"), std::string::npos) << r.error;
+}
+
 TEST(M8Net, TcpConfigValidated) {
     asio::io_context io;
     TcpClientConfig cfg;

@@ -414,4 +414,107 @@ void UdpReceiver::Drain() {
     }
 }
 
+// ---------------------------------------------------------------- HTTP deviceInfo
+
+namespace {
+
+struct Fetch : std::enable_shared_from_this<Fetch> {
+    Fetch(asio::io_context& io, const DeviceInfoFetchConfig& c, DeviceInfoHandler h)
+        : config(c), on_done(std::move(h)), resolver(io), socket(io), timer(io) {}
+
+    void Finish(DeviceInfoResult r) {
+        if (done) {
+            return;
+        }
+        done = true;
+        boost::system::error_code ignored;
+        timer.cancel();
+        resolver.cancel();
+        socket.close(ignored);
+        on_done(std::move(r));
+    }
+    void Fail(const std::string& what) {
+        DeviceInfoResult r;
+        r.error = "deviceInfo " + config.host + ":" + std::to_string(config.port) + ": " + what;
+        Finish(std::move(r));
+    }
+    void ReadMore() {
+        auto self = shared_from_this();
+        socket.async_read_some(asio::buffer(chunk),
+                               [self](const boost::system::error_code& ec, std::size_t n) {
+                                   if (self->done) {
+                                       return;
+                                   }
+                                   self->reply.append(self->chunk.data(), n);
+                                   if (self->reply.size() > self->config.max_reply_bytes) {
+                                       self->Fail("reply longer than max_reply_bytes");
+                                   } else if (ec == asio::error::eof) {
+                                       self->Finish(ParseDeviceInfoHttp(self->reply));
+                                   } else if (ec) {
+                                       self->Fail(ec.message());
+                                   } else {
+                                       self->ReadMore();
+                                   }
+                               });
+    }
+
+    DeviceInfoFetchConfig config;
+    DeviceInfoHandler on_done;
+    tcp::resolver resolver;
+    tcp::socket socket;
+    asio::steady_timer timer;
+    std::string request;
+    std::string reply;
+    std::array<char, 4096> chunk{};
+    bool done = false;
+};
+
+}  // namespace
+
+void FetchDeviceInfo(asio::io_context& io,
+                     const DeviceInfoFetchConfig& config,
+                     DeviceInfoHandler on_done) {
+    auto f = std::make_shared<Fetch>(io, config, std::move(on_done));
+    f->request = "GET /PSIA/System/deviceInfo HTTP/1.0\r\nHost: " + config.host +
+                 "\r\nConnection: close\r\n\r\n";
+    f->timer.expires_after(std::chrono::milliseconds(std::max(1, config.timeout_ms)));
+    f->timer.async_wait([f](const boost::system::error_code& ec) {
+        if (!ec) {
+            f->Fail("timed out");
+        }
+    });
+    f->resolver.async_resolve(
+        config.host, std::to_string(config.port),
+        [f](const boost::system::error_code& ec, tcp::resolver::results_type res) {
+            if (f->done) {
+                return;
+            }
+            if (ec) {
+                f->Fail(ec.message());
+                return;
+            }
+            asio::async_connect(
+                f->socket, res, [f](const boost::system::error_code& cec, const tcp::endpoint&) {
+                    if (f->done) {
+                        return;
+                    }
+                    if (cec) {
+                        f->Fail(cec.message());
+                        return;
+                    }
+                    asio::async_write(f->socket, asio::buffer(f->request),
+                                      [f](const boost::system::error_code& wec, std::size_t) {
+                                          if (f->done) {
+                                              return;
+                                          }
+                                          if (wec) {
+                                              f->Fail(wec.message());
+                                              return;
+                                          }
+                                          f->ReadMore();
+                                      });
+                });
+        });
+}
+
 }  // namespace hatch::m8

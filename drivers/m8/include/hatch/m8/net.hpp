@@ -17,6 +17,7 @@
 #include <string>
 #include <vector>
 
+#include "hatch/m8/device_info.hpp"
 #include "hatch/m8/framer.hpp"
 
 namespace hatch::m8 {
@@ -190,5 +191,23 @@ class UdpReceiver : public std::enable_shared_from_this<UdpReceiver> {
     RateMeter rate_;
     bool running_ = false;
 };
+
+// ---------------------------------------------------------------- HTTP deviceInfo
+
+struct DeviceInfoFetchConfig {
+    std::string host = "127.0.0.1";
+    uint16_t port = 7780;                    ///< §6: the sensor's HTTP port
+    int timeout_ms = 3000;                   ///< whole exchange: resolve, connect, request, reply
+    std::size_t max_reply_bytes = 1u << 20;  ///< a longer reply is refused, not buffered
+};
+
+using DeviceInfoHandler = std::function<void(DeviceInfoResult result)>;
+
+/// GET /PSIA/System/deviceInfo (HTTP/1.0, Connection: close), read to EOF, parse (§6). The
+/// handler runs exactly once on the io_context thread, with ok = false and the reason on any
+/// failure (never throws on the network path).
+void FetchDeviceInfo(boost::asio::io_context& io,
+                     const DeviceInfoFetchConfig& config,
+                     DeviceInfoHandler on_done);
 
 }  // namespace hatch::m8
