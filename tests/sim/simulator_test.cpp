@@ -105,8 +105,21 @@ std::array<double, kSurfaceCount> DistancesToScene(const Scene& s, const Eigen::
     return d;
 }
 
-TEST(SimulatorTest, PointsLieOnTheScenesSurfaces) {
-    const Scene scene = RailCar();
+/// The rail car scanned the paper's other way (§6.1.1): pan −90° → 90° at tilt 0.
+Scene RailCarCircular() {
+    Scene s = RailCar();
+    s.pt.pattern = ScanPattern::kCircular;
+    s.pt.sweep_from_deg = -90.0;
+    s.pt.sweep_to_deg = 90.0;
+    s.pt.speed_deg_s = 90.0;
+    s.pt.return_speed_deg_s = 180.0;
+    return s;
+}
+
+class SimulatorPatternTest : public ::testing::TestWithParam<ScanPattern> {};
+
+TEST_P(SimulatorPatternTest, PointsLieOnTheScenesSurfaces) {
+    const Scene scene = GetParam() == ScanPattern::kSwipe ? RailCar() : RailCarCircular();
     Simulator sim(scene);
     RecordingSink sink;
     sim.Run(sink);
@@ -139,6 +152,10 @@ TEST(SimulatorTest, PointsLieOnTheScenesSurfaces) {
     EXPECT_EQ(sim.stats().hits, checked);
     EXPECT_EQ(sim.stats().rays, sim.stats().hits + sim.stats().misses);
 }
+
+INSTANTIATE_TEST_SUITE_P(SwipeAndCircular,
+                         SimulatorPatternTest,
+                         ::testing::Values(ScanPattern::kSwipe, ScanPattern::kCircular));
 
 TEST(SimulatorTest, NoiseIsAlongTheBeamWithTheConfiguredSigma) {
     Scene scene = RailCar();
@@ -570,6 +587,19 @@ TEST(SimulatorTest, InnerFacePointsLieOnTheTruthEdges) {
     for (int k = 0; k < 4; ++k) {
         EXPECT_GT(per_edge[k], 20) << EdgeNameString(static_cast<EdgeName>(k));
     }
+}
+
+TEST(SimulatorTest, CircularPatternPansAtFixedTilt) {
+    Scene scene = RailCarCircular();
+    scene.pt.fixed_deg = 5.0;
+    Simulator sim(scene);
+    const std::int64_t s0 = sim.truth().at(0).scan_start_ns;
+    const PtPose mid = sim.TruePoseAt(s0 + 1'000'000'000);  // 1 s into the sweep
+    EXPECT_NEAR(mid.pan_rad * kRadToDeg, 0.0, 1e-9);
+    EXPECT_NEAR(mid.tilt_rad * kRadToDeg, 5.0, 1e-12);
+    EXPECT_NEAR(sim.TruePoseAt(s0 + 1'500'000'000).pan_rad * kRadToDeg, 45.0, 1e-9);
+    EXPECT_NEAR(sim.TruePoseAt(sim.truth().at(0).scan_end_ns).pan_rad * kRadToDeg, 90.0, 1e-9);
+    EXPECT_NEAR(sim.TruePoseAt(s0 - 1).pan_rad * kRadToDeg, -90.0, 1e-9);
 }
 
 TEST(SimulatorTest, InvalidSceneThrowsAtConstruction) {

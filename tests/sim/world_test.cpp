@@ -1,6 +1,7 @@
 // Ray casting against the scene (issue 10 "Ray casting"): hand-computed hits on each kind of
 // surface, occlusion, misses, and an exact plane for the height-field intersection.
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 
 #include <gtest/gtest.h>
@@ -74,6 +75,17 @@ TEST(SimWorldTest, MissesReturnNothing) {
     EXPECT_EQ(CastTo(w, {1, 0, 0}).surface, Surface::kNone);        // horizontal
     EXPECT_EQ(CastTo(w, {0, 0, 1}, 30.0).surface, Surface::kNone);  // cargo beyond max range
     EXPECT_EQ(CastTo(w, {1000, 0, 22}).surface, Surface::kNone);    // deck hit ~1000 m away
+}
+
+TEST(SimWorldTest, NonFiniteRaysHitNothing) {
+    const World w(BoxScene());
+    const double nan = std::numeric_limits<double>::quiet_NaN();
+    const double inf = std::numeric_limits<double>::infinity();
+    EXPECT_EQ(w.Cast({nan, 0, 0}, {0, 0, 1}, 100.0).surface, Surface::kNone);
+    EXPECT_EQ(w.Cast({0, 0, 0}, {nan, 0, 1}, 100.0).surface, Surface::kNone);
+    EXPECT_EQ(w.Cast({inf, 0, 0}, {0, 0, 1}, 100.0).surface, Surface::kNone);
+    EXPECT_EQ(w.Cast({0, 0, 0}, {0, 0, 1}, nan).surface, Surface::kNone);
+    EXPECT_TRUE(std::isinf(w.CargoDepthAt(nan, 0.0)));
 }
 
 TEST(SimWorldTest, YawedHatchFaceIsWhereTheSceneSays) {
@@ -245,6 +257,13 @@ TEST(SimWorldTest, HeightFieldRefusesTooManyNodes) {
     auto flat = [](double, double) { return 10.0; };
     EXPECT_THROW(HeightField(0.0, 0.0, 1000.0, 1000.0, 0.01, flat), std::invalid_argument);
     EXPECT_THROW(HeightField(0.0, 0.0, 0.0, 1.0, 0.1, flat), std::invalid_argument);
+    const HeightField hf(0.0, 0.0, 1.0, 1.0, 0.1, flat);
+    double t0 = 0, c0 = 0;
+    const double nan = std::numeric_limits<double>::quiet_NaN();
+    EXPECT_FALSE(hf.Cast({nan, 0.5, 0}, {0, 0, 1}, 0.0, 100.0, t0, c0));
+    EXPECT_FALSE(hf.Cast({0.5, 0.5, 0}, {0, 0, 1}, nan, 100.0, t0, c0));
+    EXPECT_TRUE(hf.Cast({0.5, 0.5, 0}, {0, 0, 1}, 0.0, 100.0, t0, c0));
+    EXPECT_NEAR(t0, 10.0, 1e-12);
     const HeightField empty;
     double t = 0, c = 0;
     EXPECT_FALSE(empty.Cast({0, 0, 0}, {0, 0, 1}, 0.0, 100.0, t, c));

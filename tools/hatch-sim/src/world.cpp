@@ -178,8 +178,8 @@ HeightField::HeightField(double x0_m,
 }
 
 double HeightField::DepthAt(double x_m, double y_m) const {
-    if (nodes_.empty()) {
-        return kInf;
+    if (nodes_.empty() || !std::isfinite(x_m) || !std::isfinite(y_m)) {
+        return kInf;  // never convert a NaN to a cell index
     }
     const double fx = (x_m - x0_) / sx_;
     const double fy = (y_m - y0_) / sy_;
@@ -250,7 +250,8 @@ bool HeightField::Cast(const Eigen::Vector3d& o,
                        double t_hi,
                        double& t_hit,
                        double& cos_incidence) const {
-    if (nodes_.empty()) {
+    if (nodes_.empty() || !o.allFinite() || !d.allFinite() || !std::isfinite(t_lo) ||
+        std::isnan(t_hi)) {
         return false;
     }
     // Clip to the domain box [x0, x1] × [y0, y1] × [min depth, ∞).
@@ -366,7 +367,9 @@ RayHit World::CastInHatch(const Eigen::Vector3d& o,
                           double max_range_m) const {
     RayHit hit;
     // Every surface lies below the sensor (Validate), so a beam that does not go down sees nothing.
-    if (!(d.z() > 1e-12)) {
+    // A non-finite ray (e.g. from a faulty pose source) sees nothing either, and never reaches the
+    // grid walk, where a NaN would become a cell index.
+    if (!(d.z() > 1e-12) || !o.allFinite() || !d.allFinite() || !(max_range_m > 0.0)) {
         return hit;
     }
     double best = max_range_m;
