@@ -62,6 +62,7 @@ nlohmann::json CycleToJson(const CycleResult& r, const CycleContext& c) {
         j["size_m"] = nullptr;
     }
     j["t2_ms"] = c.t2_ms;
+    j["last_firing_wait_ms"] = c.last_firing_wait_ms;
     nlohmann::json dropped = nlohmann::json::object();
     for (const auto& [why, n] : c.points_dropped) {
         dropped[why] = n;

@@ -18,9 +18,10 @@ struct CycleContext {
     uint64_t scan_id = 0;
     double scan_start_unix_s = 0.0;  ///< host clock live, capture clock in replay
     double scan_end_unix_s = 0.0;
-    int scan_direction = 0;  ///< +1 / −1 along the scan axis
-    double t2_ms = 0.0;      ///< last firing ingested → result ready
-    TransformWP T_W_P;       ///< platform pose for corners_w
+    int scan_direction = 0;            ///< +1 / −1 along the scan axis
+    double t2_ms = 0.0;                ///< last firing ingested → result ready
+    double last_firing_wait_ms = 0.0;  ///< how long the last firing waited for its PT sample
+    TransformWP T_W_P;                 ///< platform pose for corners_w
     uint64_t points_decoded = 0;
     uint64_t points_in_geofence = 0;
     std::map<std::string, uint64_t> points_dropped;  ///< by reason

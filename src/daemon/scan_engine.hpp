@@ -1,0 +1,136 @@
+// The data path shared by live and replay (design.md "The flow"): framed M8 packets →
+// decode → sensor-to-host time → wait for the PT angle track → T_P_L per firing → geofence →
+// pipeline, with the sweep segmenter cutting scans from the PT samples. Sources (sockets, the
+// poller thread, the capture reader) only call the On* methods; the engine has no I/O and no
+// clock of its own, so the same traffic gives the same cycles, bit for bit.
+#pragma once
+
+#include "cycle_json.hpp"
+#include "hatch/m8/codec.hpp"
+#include "hatch/m8/points.hpp"
+#include "hatch/m8/tracking.hpp"
+#include "hatch/pipeline.hpp"
+#include "hatch/pt/angle_track.hpp"
+#include "hatch/transform.hpp"
+#include "sweep_segmenter.hpp"
+
+#include <cstdint>
+#include <functional>
+#include <map>
+#include <memory>
+#include <optional>
+#include <span>
+#include <string>
+#include <vector>
+
+namespace hatch::daemon {
+
+struct ScanEngineConfig {
+    PipelineConfig hatch;
+    PtMount mount;
+    m8::DecoderConfig decoder;
+    m8::PointConfig points;
+    m8::ClockConfig clock;
+    m8::LossConfig loss;
+    pt::AngleTrackConfig track;
+    SweepSegmenterConfig segmenter;
+    TransformWP T_W_P;
+    /// Packets that may wait for a PT sample after their firings (≈ 0.93 ms each); beyond, the
+    /// oldest is dropped and counted (the PT link is late or dead).
+    std::size_t max_waiting_packets = 1024;
+    /// After a scan's end, how long to wait for M8 firings past it before finishing anyway.
+    int64_t finish_timeout_ns = 300'000'000;
+    /// A scan that lost more than this fraction of its firings to missing PT angles is incomplete.
+    double max_dropped_fraction = 0.01;
+    /// Added to engine times to give UNIX seconds in the cycle object: 0 in replay (capture
+    /// time is UNIX time); realtime − monotonic, live.
+    int64_t unix_offset_ns = 0;
+};
+
+struct ScanEngineStatus {
+    m8::RejectCounters decode_rejects;
+    m8::LossStats loss;
+    m8::ClockStats clock;
+    pt::AngleTrackStats track;
+    SegmenterCounters segmenter;
+    uint64_t packets = 0;
+    uint64_t firings = 0;
+    uint64_t firings_between_scans = 0;
+    uint64_t firings_dropped_overflow = 0;               ///< the waiting queue was full
+    std::map<std::string, uint64_t> firings_dropped_pt;  ///< no PT angle, by reason
+    uint64_t stream_gaps = 0;
+    uint64_t stream_gap_bytes = 0;
+    uint64_t cycles = 0;
+    uint64_t cycles_found = 0;
+    uint64_t scans_discarded = 0;  ///< too short or too long per the segmenter
+    std::size_t waiting_packets = 0;
+    int64_t last_cycle_end_ns = 0;
+};
+
+class ScanEngine {
+  public:
+    using CycleSink = std::function<void(const CycleResult&, const CycleContext&)>;
+    /// Optional: times the sink's caller wants for T2 (steady clock in ns); defaults to none.
+    using Clock = std::function<int64_t()>;
+
+    /// @throw std::invalid_argument (from the modules) naming the first bad field.
+    ScanEngine(const ScanEngineConfig& config, CycleSink sink, Clock cpu_clock = {});
+    ~ScanEngine();
+
+    /// One framed M8 packet and its host receive time (capture time in replay).
+    void OnPacket(std::span<const uint8_t> packet, int64_t host_rx_ns);
+    /// The transport or the capture lost bytes before the next packet (reconnect, hole).
+    void OnStreamGap(uint64_t bytes, int64_t host_ns);
+    /// One PT sample (host time of its request/response midpoint; latency is the track's job).
+    void OnPtSample(const pt::PtSample& sample);
+    /// Time passes (live: a timer; replay: each record's time): finishes a scan whose M8 data
+    /// stopped coming.
+    void OnTick(int64_t now_ns);
+    /// No more data will come (end of a replay): stamp what can be, finish the open scan.
+    void Flush();
+
+    void SetPlatform(const TransformWP& T_W_P) { config_.T_W_P = T_W_P; }
+    const ScanEngineStatus& status() const;
+    const HatchPipeline& pipeline() const { return *pipeline_; }
+
+  private:
+    struct Waiting;
+    void Process(int64_t now_ns);
+    void Ingest(const m8::DecodedPacket& packet, std::size_t firing, const pt::AngleQuery& q);
+    void BeginScan(const ScanInterval& scan);
+    void FinishScan(int64_t now_ns, const char* forced_reason);
+    void MarkIncomplete(const std::string& why);
+
+    ScanEngineConfig config_;
+    CycleSink sink_;
+    Clock cpu_clock_;
+    m8::PacketDecoder decoder_;
+    m8::PointProjector projector_;
+    m8::LossTracker loss_;
+    m8::ClockEstimator clock_;
+    pt::AngleTrack track_;
+    SweepSegmenter segmenter_;
+    std::unique_ptr<HatchPipeline> pipeline_;
+
+    std::vector<Waiting> ring_;
+    std::size_t head_ = 0, size_ = 0;
+    std::vector<Eigen::Vector3f> points_;  // one firing's P points (reused)
+
+    std::optional<ScanInterval> current_;  // the scan the pipeline is accumulating
+    int64_t last_firing_ns_ = INT64_MIN;   // newest firing processed (stamped or dropped)
+    int64_t last_sample_ns_ = INT64_MIN;
+    int64_t last_ingest_cpu_ns_ = 0;
+    int64_t last_wait_ns_ = 0;  // how long the last ingested firing waited for PT
+    uint64_t last_finished_id_ = 0;
+    bool pending_gap_ = false;
+    uint64_t pending_gap_bytes_ = 0;
+    // Per scan:
+    m8::PointCounters scan_points_;
+    uint64_t scan_firings_ = 0, scan_dropped_ = 0;
+    bool scan_complete_ = true;
+    std::string scan_incomplete_;
+    uint64_t seq_ = 0;
+    mutable ScanEngineStatus status_;
+};
+
+}  // namespace hatch::daemon
