@@ -2,12 +2,14 @@
 // split into chunks by its own bytes so that splits, garbage and gaps are all explored:
 //   byte 0: chunking seed; then the stream. Every framed packet is decoded, and decoded
 //   packets run through the point stage and the loss/clock trackers. Each packet is also
-//   decoded through the datagram path. Nothing may crash, hang or read out of bounds.
+//   decoded through the datagram path, and the whole input is parsed as a deviceInfo reply.
+//   Nothing may crash, hang or read out of bounds.
 #include <cstddef>
 #include <cstdint>
 #include <span>
 
 #include "hatch/m8/codec.hpp"
+#include "hatch/m8/device_info.hpp"
 #include "hatch/m8/framer.hpp"
 #include "hatch/m8/points.hpp"
 #include "hatch/m8/tracking.hpp"
@@ -64,5 +66,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, std::size_t size) {
     // The whole input as one buffer and as one datagram, too.
     DecodePacket(std::span<const uint8_t>(data + 1, size - 1), dcfg, pkt);
     datagrams.Accept(std::span<const uint8_t>(data + 1, size - 1));
+    // And as a deviceInfo HTTP reply (§6): the parser must stay inside the text.
+    ParseDeviceInfoHttp(std::string_view(reinterpret_cast<const char*>(data), size));
     return 0;
 }

@@ -22,7 +22,8 @@ endif()
 if(CMAKE_CXX_COMPILER_ID MATCHES Clang AND EXISTS ${PROJECT_SOURCE_DIR}/tests/fuzz/m8_fuzz.cpp)
     set(_m8_src ${PROJECT_SOURCE_DIR}/drivers/m8/src)
     add_executable(m8_fuzz ${PROJECT_SOURCE_DIR}/tests/fuzz/m8_fuzz.cpp ${_m8_src}/codec.cpp
-        ${_m8_src}/framer.cpp ${_m8_src}/points.cpp ${_m8_src}/tracking.cpp)
+        ${_m8_src}/framer.cpp ${_m8_src}/points.cpp ${_m8_src}/tracking.cpp
+        ${_m8_src}/device_info.cpp)
     hatch_set_target_defaults(m8_fuzz)
     target_include_directories(m8_fuzz PRIVATE ${PROJECT_SOURCE_DIR}/drivers/m8/include)
     target_compile_options(m8_fuzz PRIVATE -fsanitize=fuzzer,address,undefined -g)
