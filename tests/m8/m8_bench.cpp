@@ -9,6 +9,7 @@
 #include "hatch/m8/encoder.hpp"
 #include "hatch/m8/framer.hpp"
 #include "hatch/m8/points.hpp"
+#include "hatch/m8/stream.hpp"
 #include "test_packets.hpp"
 
 namespace {
@@ -61,6 +62,28 @@ void BM_FrameAndDecode00(benchmark::State& state) {
     state.counters["packets_ok"] = static_cast<double>(ok);
 }
 BENCHMARK(BM_FrameAndDecode00)->Arg(1448)->Arg(65536);
+
+// The whole chain per byte: framing, decoding, loss tracking, clock estimate, host stamps.
+void BM_DecodeStream00(benchmark::State& state) {
+    const auto stream = MakeStream();
+    DecodeStream chain;
+    int64_t host = 1'000'000'000;
+    uint64_t packets = 0;
+    for (auto _ : state) {
+        for (std::size_t pos = 0; pos < stream.size(); pos += 65536) {
+            const std::size_t n = std::min<std::size_t>(65536, stream.size() - pos);
+            host += 9'000'000;
+            chain.FeedBytes(std::span<const uint8_t>(stream.data() + pos, n), host,
+                            [&](const DecodedPacket& p) {
+                                benchmark::DoNotOptimize(p.firings[0].host_time_ns);
+                                ++packets;
+                            });
+        }
+    }
+    state.SetBytesProcessed(state.iterations() * static_cast<int64_t>(stream.size()));
+    state.counters["packets"] = static_cast<double>(packets);
+}
+BENCHMARK(BM_DecodeStream00);
 
 void BM_FiringToP(benchmark::State& state) {
     std::vector<DecodedPacket> packets;
