@@ -106,7 +106,6 @@ class TcpClient : public std::enable_shared_from_this<TcpClient> {
     void ScheduleReconnect();
     void SetState(LinkState s);
 
-    boost::asio::io_context& io_;
     TcpClientConfig config_;
     PacketHandler on_packet_;
     LinkHandler on_link_;
