@@ -544,11 +544,11 @@ DecodeStatus RegisterMap::Decode(Table table,
         const std::span<const std::uint16_t> words =
             regs.subspan(sp.begin - start, sp.end - sp.begin);
         if (IsBitSignal(sig)) {
-            bool bit =
-                IsRegisterTable(table)
-                    ? ((SwapBytesIf(words[0], s.byte_order) >> static_cast<unsigned>(s.bit)) &
-                       1u) != 0
-                    : words[0] != 0;
+            bool bit = IsRegisterTable(table)
+                           ? ((static_cast<unsigned>(SwapBytesIf(words[0], s.byte_order)) >>
+                               static_cast<unsigned>(s.bit)) &
+                              1u) != 0
+                           : words[0] != 0;
             if (!s.active_high)
                 bit = !bit;
             if (sig == Signal::kMoving) {
