@@ -219,6 +219,36 @@ TEST_P(PcapngHandBuilt, InterfacesWithOwnLinkTypeAndResolutionUnknownBlocksSkipp
 
 INSTANTIATE_TEST_SUITE_P(ByteOrders, PcapngHandBuilt, ::testing::Bool());
 
+TEST(PcapngReader, SimpleAndObsoletePacketBlocks) {
+    Png f{false, {}};
+    f.Shb();
+    f.Idb(1, 9);
+    const auto a = Bytes(30, 4);
+    f.Epb(0, 500, Bytes(8, 1));
+    // SPB: original length + data, no timestamp (the last one is kept).
+    f.Block(3, f.Body([&](Png& p) {
+        p.U32(static_cast<uint32_t>(a.size()));
+        p.out.insert(p.out.end(), a.begin(), a.end());
+    }));
+    // OPB: 16-bit interface, 16-bit drops, then as an EPB.
+    f.Block(2, f.Body([&](Png& p) {
+        p.U16(0);
+        p.U16(0);
+        p.U32(0);
+        p.U32(777);
+        p.U32(static_cast<uint32_t>(a.size()));
+        p.U32(static_cast<uint32_t>(a.size()));
+        p.out.insert(p.out.end(), a.begin(), a.end());
+    }));
+    const Read got = ReadAll(f.out);
+    ASSERT_EQ(got.end, ReadStatus::kEnd);
+    ASSERT_EQ(got.records.size(), 3u);
+    EXPECT_EQ(got.records[1].time_ns, 500);
+    EXPECT_EQ(got.data[1], a);
+    EXPECT_EQ(got.records[2].time_ns, 777);
+    EXPECT_EQ(got.data[2], a);
+}
+
 TEST(PcapngReader, SecondSectionResetsInterfacesAndByteOrder) {
     Png a{false, {}};
     a.Shb();

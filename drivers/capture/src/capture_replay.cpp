@@ -183,6 +183,8 @@ struct CaptureReplayer::Impl {
             last_housekeeping_ns = now_ns;
         }
         summary.last_time_ns = std::max(summary.last_time_ns, now_ns);
+        if (now_ns < last_housekeeping_ns)
+            last_housekeeping_ns = now_ns;  // merged captures can step back in time
         if (now_ns - last_housekeeping_ns < cfg.housekeeping_period_ns)
             return;
         last_housekeeping_ns = now_ns;
