@@ -191,6 +191,28 @@ TEST(M8Framer, GapDropsPartialPacketAndResyncs) {
     EXPECT_EQ(f.stats().rejects[Reject::kGarbage], pk[3].size() - 700);
 }
 
+TEST(M8Framer, PacketCutShortWithoutNoticeLosesOnlyItself) {
+    std::mt19937 rng(10);
+    auto spec00 = [&] { return testing::Encode(testing::RandomSpec(rng, kTypeM8Full, 5, 0)); };
+    auto spec04 = [&] { return testing::Encode(testing::RandomSpec(rng, kTypeM8Reduced, 0, 0)); };
+    const Bytes a = spec00(), b = spec00(), c = spec04(), d = spec04(), e = spec00();
+    // b is cut at 1000 bytes and nothing says so; c and d (2224 each) then lie wholly inside
+    // b's claimed 6632 bytes, e starts inside them.
+    Bytes s = a;
+    s.insert(s.end(), b.begin(), b.begin() + 1000);
+    for (const Bytes* p : {&c, &d, &e})
+        s.insert(s.end(), p->begin(), p->end());
+    for (std::size_t max_chunk : {1u, 700u, 3000u, 100000u}) {
+        StreamFramer f;
+        Collector col;
+        FeedInChunks(f, s, rng, max_chunk, col);
+        EXPECT_EQ(col.packets, (std::vector<Bytes>{a, c, d, e})) << max_chunk;
+        EXPECT_EQ(f.stats().rejects[Reject::kCutShort], 1u);
+        EXPECT_EQ(f.stats().rejects[Reject::kGarbage], 1000u);
+        EXPECT_EQ(f.stats().bytes_in, s.size());
+    }
+}
+
 TEST(M8Framer, ResetAfterReconnectDropsPartial) {
     std::mt19937 rng(7);
     const auto pk = MakePackets(rng, 3);

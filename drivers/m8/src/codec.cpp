@@ -112,6 +112,8 @@ std::string_view RejectName(Reject r) {
             return "garbage_bytes";
         case Reject::kTruncatedByGap:
             return "truncated_by_gap";
+        case Reject::kCutShort:
+            return "cut_short";
         case Reject::kCount:
             break;
     }

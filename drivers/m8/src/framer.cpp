@@ -9,6 +9,12 @@ void StreamFramer::LoseSync() {
     }
 }
 
+void StreamFramer::CountCutShort(std::size_t dropped) {
+    stats_.rejects.Add(Reject::kCutShort);
+    stats_.rejects.Add(Reject::kGarbage, dropped);
+    LoseSync();
+}
+
 void StreamFramer::DropPartial() {
     if (fill_ > 0 || skip_ > 0) {
         if (fill_ > 0) {

@@ -52,6 +52,7 @@ enum class Reject : uint8_t {
     kReturnIdMismatch,  ///< type 0x04 return_id differs from an explicit return selection (§4)
     kGarbage,           ///< framer: a byte skipped while hunting for a signature
     kTruncatedByGap,    ///< framer: a partial packet cut short by a gap or a reset
+    kCutShort,          ///< framer: a packet holding a valid header inside it, i.e. cut short
     kCount
 };
 inline constexpr std::size_t kRejectCount = static_cast<std::size_t>(Reject::kCount);

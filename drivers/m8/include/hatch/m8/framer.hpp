@@ -22,7 +22,9 @@ struct FramerStats {
     uint64_t gap_bytes = 0;    ///< bytes announced missing by NoteGap
     /// kGarbage counts skipped bytes; kBadSize, kSizeTypeMismatch, kBadVersion and kUnknownType
     /// count signatures whose header did not make a packet; kUnsupportedType counts whole
-    /// 0x01/0x06 packets skipped; kTruncatedByGap counts partial packets dropped.
+    /// 0x01/0x06 packets skipped; kTruncatedByGap counts partial packets dropped at a gap or
+    /// reset; kCutShort counts packets dropped because a valid header sat inside them (a packet
+    /// cut short without notice: the stream resumes at that header).
     RejectCounters rejects;
 };
 
@@ -49,6 +51,11 @@ class StreamFramer {
     // Offset of the first byte at or after `from` that may start a signature (a full match,
     // or a prefix of one running off the end), or data.size().
     static std::size_t FindSignature(std::span<const uint8_t> data, std::size_t from);
+    // Offset > 0 of the first signature inside `packet` that starts a valid 0x00/0x04 header,
+    // or 0. By chance that needs 32 signature bits and ~56 more of version/type/size: a hit
+    // means the packet was cut short and the next one began inside it.
+    static std::size_t FindEmbeddedHeader(std::span<const uint8_t> packet);
+    void CountCutShort(std::size_t dropped);
     void LoseSync();
     void DropPartial();
 
@@ -56,7 +63,8 @@ class StreamFramer {
     void FeedHunting(std::span<const uint8_t> chunk, std::size_t& pos, OnPacket& on_packet);
 
     std::array<uint8_t, kMaxPacketBytes> buf_{};
-    std::size_t fill_ = 0;  // bytes of a candidate packet in buf_
+    std::array<uint8_t, kMaxPacketBytes> scratch_{};  // the tail of a cut-short packet, re-fed
+    std::size_t fill_ = 0;                            // bytes of a candidate packet in buf_
     std::size_t need_ = 0;  // its checked size once the header passed, else 0
     uint64_t skip_ = 0;     // bytes of an unsupported packet still to skip
     bool in_sync_ = true;
@@ -98,6 +106,24 @@ inline std::size_t StreamFramer::FindSignature(std::span<const uint8_t> data, st
         ++i;
     }
     return n;
+}
+
+inline std::size_t StreamFramer::FindEmbeddedHeader(std::span<const uint8_t> packet) {
+    if (packet.size() < 2 * kHeaderBytes) {
+        return 0;
+    }
+    // Only offsets with a whole header after them; FindSignature's end-of-data prefix rule
+    // cannot fire inside this range.
+    const auto area = packet.first(packet.size() - kHeaderBytes + 4);
+    for (std::size_t i = FindSignature(area, 1); i + kHeaderBytes <= packet.size();
+         i = FindSignature(area, i + 1)) {
+        Header h;
+        ReadHeader(packet.subspan(i), h);
+        if (CheckHeader(h) == Reject::kNone) {
+            return i;
+        }
+    }
+    return 0;
 }
 
 template <class OnPacket>
@@ -153,11 +179,22 @@ void StreamFramer::Feed(std::span<const uint8_t> chunk, OnPacket&& on_packet) {
                 continue;
             }
         }
-        stats_.packets_out += 1;
-        in_sync_ = true;
         const std::size_t size = need_;
         fill_ = 0;
         need_ = 0;
+        const std::size_t cut = FindEmbeddedHeader(std::span<const uint8_t>(buf_.data(), size));
+        if (cut > 0) {
+            // Re-feed from the inner header. Feed never buffers into scratch_ and only buffers
+            // into buf_ at a chunk's end, so scratch_ is not overwritten while it is read.
+            CountCutShort(cut);
+            const std::size_t tail = size - cut;
+            std::memcpy(scratch_.data(), buf_.data() + cut, tail);
+            stats_.bytes_in -= tail;  // counted once already
+            Feed(std::span<const uint8_t>(scratch_.data(), tail), on_packet);
+            continue;
+        }
+        stats_.packets_out += 1;
+        in_sync_ = true;
         on_packet(std::span<const uint8_t>(buf_.data(), size));
     }
 }
@@ -199,9 +236,15 @@ void StreamFramer::FeedHunting(std::span<const uint8_t> chunk,
     }
     if (avail >= h.size) {
         // Zero-copy: the whole packet lies inside the chunk.
+        const auto packet = chunk.subspan(pos, h.size);
+        const std::size_t cut = FindEmbeddedHeader(packet);
+        if (cut > 0) {
+            CountCutShort(cut);
+            pos += cut;
+            return;
+        }
         stats_.packets_out += 1;
         in_sync_ = true;
-        const auto packet = chunk.subspan(pos, h.size);
         pos += h.size;
         on_packet(packet);
         return;
