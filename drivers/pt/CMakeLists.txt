@@ -5,6 +5,7 @@ target_sources(hatch_pt PRIVATE
     src/register_map.cpp
     src/angle_track.cpp
     src/motion.cpp
+    src/sample_checks.cpp
 )
 target_include_directories(hatch_pt PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(hatch_pt PUBLIC hatch::core)

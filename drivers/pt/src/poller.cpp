@@ -14,6 +14,7 @@
 #include <stdexcept>
 
 #include "hatch/pt/bounded_queue.hpp"
+#include "hatch/pt/sample_checks.hpp"
 
 namespace hatch::pt {
 namespace {
@@ -70,7 +71,8 @@ struct Poller::Impl {
           cfg(std::move(c)),
           on_sample(std::move(s)),
           on_command(std::move(cc)),
-          commands(cfg.command_queue_capacity) {
+          commands(cfg.command_queue_capacity),
+          frozen_detector(cfg.frozen_polls) {
         rtts.reserve(cfg.rtt_window);
     }
     ~Impl() { CloseContext(); }
@@ -102,11 +104,7 @@ struct Poller::Impl {
     std::int64_t last_io_end_ns = 0;
     std::int64_t silence_ns = 0;  // RTU t3.5
     double char_ns = 0.0;         // RTU time of one character on the wire
-    bool have_prev = false;
-    std::uint32_t prev_pan_raw = 0;
-    std::uint32_t prev_tilt_raw = 0;
-    double prev_heartbeat = 0.0;
-    std::uint32_t unchanged_polls = 0;
+    FrozenDetector frozen_detector;
     bool motion_expected = false;
     std::int64_t median_rtt_ns = 0;
     std::vector<std::int64_t> rtt_ring;
@@ -295,7 +293,7 @@ bool Poller::Impl::Connect() {
     connected = true;
     consecutive_timeouts = 0;
     consecutive_protocol_errors = 0;
-    have_prev = false;
+    frozen_detector.Reset();
     return true;
 }
 
@@ -469,22 +467,8 @@ void Poller::Impl::PollOnce() {
         s.flags |= kFlagSlowRtt;
 
     // Frozen: the device serves a cached value while it says (or we expect) it moves
-    // (pt-modbus.md §4 "Stale-data detection"). A heartbeat that stops counts the same.
-    const bool moving = (reading.present & kHasMoving) != 0 ? reading.moving : motion_expected;
-    const bool hb = (reading.present & kHasHeartbeat) != 0;
-    const bool unchanged =
-        have_prev && reading.pan_raw == prev_pan_raw && reading.tilt_raw == prev_tilt_raw;
-    const bool hb_unchanged = hb && have_prev && reading.heartbeat == prev_heartbeat;
-    if ((unchanged && moving) || hb_unchanged) {
-        ++unchanged_polls;
-    } else {
-        unchanged_polls = 0;
-    }
-    have_prev = true;
-    prev_pan_raw = reading.pan_raw;
-    prev_tilt_raw = reading.tilt_raw;
-    prev_heartbeat = reading.heartbeat;
-    const bool is_frozen = unchanged_polls >= cfg.frozen_polls;
+    // (pt-modbus.md §4 "Stale-data detection").
+    const bool is_frozen = frozen_detector.Update(reading, motion_expected);
     if (is_frozen)
         s.flags |= kFlagFrozen;
     {
