@@ -117,6 +117,30 @@ std::vector<std::string> Transcript(std::span<const uint8_t> image) {
     return t;
 }
 
+TEST(CaptureReplay, StepHandsOverOneRecordAtATimeForPacing) {
+    CaptureFileWriter w = CaptureFileWriter::InMemory();
+    const auto d = WriteM8(w, 3);
+    CaptureFileReader reader = CaptureFileReader::FromMemory(w.bytes());
+    Collector c;
+    CaptureReplayer rp({}, c.Sinks());
+    uint64_t steps = 0;
+    size_t bytes_before = 0;
+    while (rp.Step(reader)) {
+        ++steps;
+        // A frame hands over at most one segment's bytes: a pacer sleeps between steps.
+        EXPECT_LE(c.bytes.size() - bytes_before, 1448u);
+        bytes_before = c.bytes.size();
+    }
+    EXPECT_EQ(steps, w.frames_written());
+    EXPECT_FALSE(rp.Step(reader));
+    EXPECT_TRUE(c.closes.size() == 1u);
+    const ReplaySummary s = rp.Finish();
+    EXPECT_EQ(rp.Finish().last_time_ns, s.last_time_ns);  // idempotent
+    EXPECT_EQ(c.bytes, d);
+    EXPECT_EQ(rp.stats().frames, w.frames_written());
+    EXPECT_EQ(rp.stats().file.frames, w.frames_written());
+}
+
 TEST(CaptureReplay, PcapAndPcapngGiveIdenticalStreams) {
     std::vector<std::vector<std::string>> transcripts;
     for (FileFormat f : {FileFormat::kPcapMicro, FileFormat::kPcapNano, FileFormat::kPcapng}) {

@@ -152,6 +152,32 @@ TEST(Ipv4Decode, RejectsWhatCannotBeRight) {
     EXPECT_EQ(pkt.payload.size(), ip.size() - 20);
 }
 
+TEST(Ipv4Decode, OptionsAreSkippedByTheHeaderLength) {
+    // IHL 6: one 4-byte option (NOP NOP NOP EOL) before a 4-byte payload.
+    std::vector<uint8_t> ip = {0x46, 0, 0,  28, 0, 1, 0, 0, 64, 17, 0,    0,    10,   0,
+                               0,    1, 10, 0,  0, 2, 1, 1, 1,  0,  0xAA, 0xBB, 0xCC, 0xDD};
+    const uint16_t sum =
+        static_cast<uint16_t>(~OnesComplementSum(std::span<const uint8_t>(ip).first(24)));
+    ip[10] = static_cast<uint8_t>(sum >> 8);
+    ip[11] = static_cast<uint8_t>(sum);
+    Ipv4Packet pkt;
+    ASSERT_EQ(DecodeIpv4(ip, pkt), DecodeStatus::kOk);
+    EXPECT_EQ(pkt.header.size(), 24u);
+    ASSERT_EQ(pkt.payload.size(), 4u);
+    EXPECT_EQ(pkt.payload[0], 0xAA);
+    // Fragment fields: MF and an offset of 3 units = 24 bytes.
+    ip[6] = 0x20;
+    ip[7] = 3;
+    ip[10] = ip[11] = 0;
+    const uint16_t sum2 =
+        static_cast<uint16_t>(~OnesComplementSum(std::span<const uint8_t>(ip).first(24)));
+    ip[10] = static_cast<uint8_t>(sum2 >> 8);
+    ip[11] = static_cast<uint8_t>(sum2);
+    ASSERT_EQ(DecodeIpv4(ip, pkt), DecodeStatus::kOk);
+    EXPECT_TRUE(pkt.more_fragments);
+    EXPECT_EQ(pkt.fragment_offset_bytes, 24u);
+}
+
 TEST(TransportDecode, TcpAndUdpBounds) {
     TcpSegment seg;
     std::vector<uint8_t> tcp(20, 0);
