@@ -19,3 +19,4 @@ if(CMAKE_CXX_COMPILER_ID MATCHES Clang AND EXISTS ${PROJECT_SOURCE_DIR}/tests/fu
     target_link_options(pt_fuzz PRIVATE -fsanitize=fuzzer,address,undefined)
     target_link_libraries(pt_fuzz PRIVATE hatch::core)
 endif()
+hatch_add_test(pt_sim_test SOURCES pt_sim_test.cpp LIBS hatch::pt_sim)

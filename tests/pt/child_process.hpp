@@ -50,7 +50,8 @@ class ChildProcess {
         return true;
     }
 
-    /// The next line of stdout (or stderr) within `timeout`, without the newline.
+    /// The next line of stdout (or stderr) within `timeout`, without the newline (at the end of
+    /// the output, the unterminated rest).
     std::optional<std::string> ReadLine(std::chrono::milliseconds timeout,
                                         bool from_stderr = false) {
         const int fd = from_stderr ? err_ : out_;
@@ -72,8 +73,14 @@ class ChildProcess {
                 continue;
             char chunk[512];
             const ssize_t n = read(fd, chunk, sizeof chunk);
-            if (n <= 0)
-                return std::nullopt;
+            if (n <= 0) {
+                // End of output: a last line without a newline still counts.
+                if (buf.empty())
+                    return std::nullopt;
+                std::string rest;
+                rest.swap(buf);
+                return rest;
+            }
             buf.append(chunk, static_cast<std::size_t>(n));
         }
     }
