@@ -37,6 +37,15 @@ TEST(Checksum, BuiltPacketsVerify) {
     EXPECT_EQ(OnesComplementSum(std::span<const uint8_t>(ip).first(20)), 0xFFFF);
 }
 
+/// Recomputes the IPv4 header checksum of a hand-edited header of `ihl_bytes`.
+void SetHeaderChecksum(std::vector<uint8_t>& ip, size_t ihl_bytes) {
+    ip[10] = ip[11] = 0;
+    const auto sum =
+        static_cast<uint16_t>(~OnesComplementSum(std::span<const uint8_t>(ip).first(ihl_bytes)));
+    ip[10] = static_cast<uint8_t>(sum >> 8);
+    ip[11] = static_cast<uint8_t>(sum);
+}
+
 std::vector<uint8_t> SampleIp() {
     const Endpoint a{Ipv4(192, 168, 1, 10), 4141, {}}, b{Ipv4(192, 168, 1, 2), 50000, {}};
     const std::vector<uint8_t> payload = {0x75, 0xBD, 0x7E, 0x97};
@@ -142,11 +151,7 @@ TEST(Ipv4Decode, RejectsWhatCannotBeRight) {
     // TSO/GRO: total length 0 means "the rest of the frame" (checksum recomputed here).
     auto zero = ip;
     zero[2] = zero[3] = 0;
-    zero[10] = zero[11] = 0;
-    const uint16_t sum =
-        static_cast<uint16_t>(~OnesComplementSum(std::span<const uint8_t>(zero).first(20)));
-    zero[10] = static_cast<uint8_t>(sum >> 8);
-    zero[11] = static_cast<uint8_t>(sum);
+    SetHeaderChecksum(zero, 20);
     ASSERT_EQ(DecodeIpv4(zero, pkt), DecodeStatus::kOk);
     EXPECT_TRUE(pkt.total_length_zero);
     EXPECT_EQ(pkt.payload.size(), ip.size() - 20);
@@ -156,10 +161,7 @@ TEST(Ipv4Decode, OptionsAreSkippedByTheHeaderLength) {
     // IHL 6: one 4-byte option (NOP NOP NOP EOL) before a 4-byte payload.
     std::vector<uint8_t> ip = {0x46, 0, 0,  28, 0, 1, 0, 0, 64, 17, 0,    0,    10,   0,
                                0,    1, 10, 0,  0, 2, 1, 1, 1,  0,  0xAA, 0xBB, 0xCC, 0xDD};
-    const uint16_t sum =
-        static_cast<uint16_t>(~OnesComplementSum(std::span<const uint8_t>(ip).first(24)));
-    ip[10] = static_cast<uint8_t>(sum >> 8);
-    ip[11] = static_cast<uint8_t>(sum);
+    SetHeaderChecksum(ip, 24);
     Ipv4Packet pkt;
     ASSERT_EQ(DecodeIpv4(ip, pkt), DecodeStatus::kOk);
     EXPECT_EQ(pkt.header.size(), 24u);
@@ -168,11 +170,7 @@ TEST(Ipv4Decode, OptionsAreSkippedByTheHeaderLength) {
     // Fragment fields: MF and an offset of 3 units = 24 bytes.
     ip[6] = 0x20;
     ip[7] = 3;
-    ip[10] = ip[11] = 0;
-    const uint16_t sum2 =
-        static_cast<uint16_t>(~OnesComplementSum(std::span<const uint8_t>(ip).first(24)));
-    ip[10] = static_cast<uint8_t>(sum2 >> 8);
-    ip[11] = static_cast<uint8_t>(sum2);
+    SetHeaderChecksum(ip, 24);
     ASSERT_EQ(DecodeIpv4(ip, pkt), DecodeStatus::kOk);
     EXPECT_TRUE(pkt.more_fragments);
     EXPECT_EQ(pkt.fragment_offset_bytes, 24u);
