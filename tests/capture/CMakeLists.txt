@@ -14,7 +14,8 @@ endif()
 # libFuzzer target: a clang build dir only, e.g.
 #   CC=clang CXX=clang++ cmake -S . -B build-capture-fuzz -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo
 #   cmake --build build-capture-fuzz --target capture_fuzz
-#   build-capture-fuzz/tests/capture/capture_fuzz -max_total_time=60 CORPUS_DIR
+#   cp -r tests/fuzz/capture_corpus /tmp/corpus   # two seeds: a pcap and a pcapng writer image
+#   build-capture-fuzz/tests/capture/capture_fuzz -max_total_time=60 /tmp/corpus
 # The capture sources are compiled into the target itself so they carry the coverage and
 # sanitizer instrumentation.
 if(CMAKE_CXX_COMPILER_ID MATCHES Clang)
