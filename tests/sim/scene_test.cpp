@@ -159,6 +159,28 @@ TEST(SimSceneTest, CrossFieldRules) {
     EXPECT_THROW(Validate(s), std::invalid_argument);
 }
 
+TEST(SimSceneTest, MoveProfiles) {
+    // No ramp: distance / speed.
+    EXPECT_DOUBLE_EQ(MoveDurationS(80.0, 8.0, 0.0), 10.0);
+    EXPECT_DOUBLE_EQ(MoveProgressDeg(80.0, 8.0, 0.0, 2.5), 20.0);
+    // Trapezoid: 110° at 55 deg/s, ramps at 110 deg/s² of 0.5 s and 13.75° each: 2.5 s.
+    EXPECT_DOUBLE_EQ(MoveDurationS(110.0, 55.0, 110.0), 2.5);
+    EXPECT_DOUBLE_EQ(MoveProgressDeg(110.0, 55.0, 110.0, 0.25), 3.4375);    // ½·110·0.25²
+    EXPECT_DOUBLE_EQ(MoveProgressDeg(110.0, 55.0, 110.0, 1.25), 55.0);      // halfway
+    EXPECT_DOUBLE_EQ(MoveProgressDeg(110.0, 55.0, 110.0, 2.25), 106.5625);  // 110 − 3.4375
+    EXPECT_DOUBLE_EQ(MoveProgressDeg(110.0, 55.0, 110.0, 9.0), 110.0);
+    EXPECT_DOUBLE_EQ(MoveProgressDeg(110.0, 55.0, 110.0, -1.0), 0.0);
+    // Triangle: 10° at 55 deg/s, 10 deg/s²: never at full speed, 2·√(10/10) = 2 s, peak at 1 s.
+    EXPECT_DOUBLE_EQ(MoveDurationS(10.0, 55.0, 10.0), 2.0);
+    EXPECT_DOUBLE_EQ(MoveProgressDeg(10.0, 55.0, 10.0, 1.0), 5.0);
+    EXPECT_DOUBLE_EQ(MoveProgressDeg(10.0, 55.0, 10.0, 1.5), 8.75);
+    // YAML: the ramp makes the period check stricter.
+    const std::string e = ParseError(
+        "pt: {sweep_from_deg: -40, sweep_to_deg: 40, speed_deg_s: 8, return_speed_deg_s: 20,\n"
+        "     accel_deg_s2: 1}\ncycles: {period_s: 30}\n");
+    EXPECT_NE(e.find("'cycles.period_s' (line 3)"), std::string::npos) << e;
+}
+
 TEST(SimSceneTest, SyntaxErrorsGiveTheLine) {
     const std::string e = ParseError("hatch:\n  length_m: [1, 2\n");
     EXPECT_NE(e.find("test.yaml: YAML error at line"), std::string::npos) << e;

@@ -589,6 +589,25 @@ TEST(SimulatorTest, InnerFacePointsLieOnTheTruthEdges) {
     }
 }
 
+TEST(SimulatorTest, RampedSweepFollowsTheTrapezoid) {
+    Scene scene = RailCar();
+    scene.pt.accel_deg_s2 = 110.0;  // 0.5 s ramps over 110° at 55 deg/s: a 2.5 s scan
+    scene.cycles.period_s = 6.0;
+    Simulator sim(scene);
+    const CycleTruth& c = sim.truth().at(0);
+    EXPECT_EQ(c.scan_end_ns - c.scan_start_ns, 2'500'000'000);
+    auto tilt_deg_at = [&](double s) {
+        return sim.TruePoseAt(c.scan_start_ns + std::llround(s * 1e9)).tilt_rad * kRadToDeg;
+    };
+    EXPECT_NEAR(tilt_deg_at(0.25), -55.0 + 3.4375, 1e-6);
+    EXPECT_NEAR(tilt_deg_at(1.25), 0.0, 1e-6);
+    EXPECT_NEAR(tilt_deg_at(2.5), 55.0, 1e-6);
+    // The return ramps too: 110° at 110 deg/s with 110 deg/s² ramps takes 2 s; then it holds.
+    EXPECT_NEAR(tilt_deg_at(2.5 + 0.5), 55.0 - 13.75, 1e-6);
+    EXPECT_NEAR(tilt_deg_at(2.5 + 2.0), -55.0, 1e-6);
+    EXPECT_NEAR(tilt_deg_at(5.9), -55.0, 1e-6);
+}
+
 TEST(SimulatorTest, CircularPatternPansAtFixedTilt) {
     Scene scene = RailCarCircular();
     scene.pt.fixed_deg = 5.0;

@@ -138,6 +138,7 @@ void ValidatePt(const Scene& s) {
             "must differ from sweep_from_deg");
     Above("pt.speed_deg_s", p.speed_deg_s, 0.0, 180.0);
     Above("pt.return_speed_deg_s", p.return_speed_deg_s, 0.0, 360.0);
+    Range("pt.accel_deg_s2", p.accel_deg_s2, 0.0, 10000.0);
     Range("pt.poll_rate_hz", p.poll_rate_hz, 1.0, 1000.0);
     Range("pt.latency_s", p.latency_s, 0.0, 1.0);
 
@@ -157,8 +158,7 @@ void ValidateCycles(const Scene& s) {
     Range("cycles.lead_in_s", c.lead_in_s, 0.0, 3600.0);
     Range("cycles.lead_out_s", c.lead_out_s, 0.0, 3600.0);
     const double sweep_s = SweepDurationS(s.pt);
-    const double back_s =
-        std::abs(s.pt.sweep_to_deg - s.pt.sweep_from_deg) / s.pt.return_speed_deg_s;
+    const double back_s = ReturnDurationS(s.pt);
     Range("cycles.period_s", c.period_s, sweep_s + back_s, 86400.0);
     const double total_s = c.lead_in_s + c.period_s * (c.count - 1) + sweep_s + c.lead_out_s;
     Require(total_s <= 7.0 * 86400.0, "cycles.count", "makes the run longer than 7 days");
@@ -183,8 +183,48 @@ void ValidateCycles(const Scene& s) {
 
 }  // namespace
 
+double MoveDurationS(double distance_deg, double speed_deg_s, double accel_deg_s2) {
+    if (!(accel_deg_s2 > 0.0)) {
+        return distance_deg / speed_deg_s;
+    }
+    const double ramp_deg = speed_deg_s * speed_deg_s / accel_deg_s2;  // up and down together
+    if (ramp_deg >= distance_deg) {
+        return 2.0 * std::sqrt(distance_deg / accel_deg_s2);  // never reaches full speed
+    }
+    return distance_deg / speed_deg_s + speed_deg_s / accel_deg_s2;
+}
+
+double MoveProgressDeg(double distance_deg, double speed_deg_s, double accel_deg_s2, double t_s) {
+    const double total_s = MoveDurationS(distance_deg, speed_deg_s, accel_deg_s2);
+    if (t_s <= 0.0) {
+        return 0.0;
+    }
+    if (t_s >= total_s) {
+        return distance_deg;
+    }
+    if (!(accel_deg_s2 > 0.0)) {
+        return speed_deg_s * t_s;
+    }
+    const double a = accel_deg_s2;
+    const double t_ramp = std::min(speed_deg_s / a, total_s / 2.0);
+    if (t_s < t_ramp) {
+        return 0.5 * a * t_s * t_s;
+    }
+    if (t_s > total_s - t_ramp) {
+        const double left_s = total_s - t_s;
+        return distance_deg - 0.5 * a * left_s * left_s;
+    }
+    return 0.5 * a * t_ramp * t_ramp + speed_deg_s * (t_s - t_ramp);
+}
+
 double SweepDurationS(const PtConfig& pt) {
-    return std::abs(pt.sweep_to_deg - pt.sweep_from_deg) / pt.speed_deg_s;
+    return MoveDurationS(std::abs(pt.sweep_to_deg - pt.sweep_from_deg), pt.speed_deg_s,
+                         pt.accel_deg_s2);
+}
+
+double ReturnDurationS(const PtConfig& pt) {
+    return MoveDurationS(std::abs(pt.sweep_to_deg - pt.sweep_from_deg), pt.return_speed_deg_s,
+                         pt.accel_deg_s2);
 }
 
 void Validate(const Scene& scene) {

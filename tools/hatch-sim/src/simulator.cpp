@@ -121,15 +121,15 @@ PtPose Simulator::TruePoseAt(std::int64_t t_ns) const {
     const double k = std::floor((rel_s - c.lead_in_s) / c.period_s);
     const double i = std::clamp(k, 0.0, static_cast<double>(c.count - 1));
     const double local_s = rel_s - (c.lead_in_s + c.period_s * i);
+    const double span_deg = std::abs(p.sweep_to_deg - p.sweep_from_deg);
     double a_deg = p.sweep_from_deg;
     if (local_s > 0.0 && local_s <= sweep_s) {
-        a_deg = p.sweep_from_deg + dir * p.speed_deg_s * local_s;
+        a_deg = p.sweep_from_deg +
+                dir * MoveProgressDeg(span_deg, p.speed_deg_s, p.accel_deg_s2, local_s);
     } else if (local_s > sweep_s) {
         // Back to the start at the return speed, then hold until the next sweep.
-        a_deg = p.sweep_to_deg - dir * p.return_speed_deg_s * (local_s - sweep_s);
-        if (dir * (a_deg - p.sweep_from_deg) < 0.0) {
-            a_deg = p.sweep_from_deg;
-        }
+        a_deg = p.sweep_to_deg - dir * MoveProgressDeg(span_deg, p.return_speed_deg_s,
+                                                       p.accel_deg_s2, local_s - sweep_s);
     }
     if (p.pattern == ScanPattern::kSwipe) {
         return {p.fixed_deg * kDegToRad, a_deg * kDegToRad};

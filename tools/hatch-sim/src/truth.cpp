@@ -147,6 +147,7 @@ nlohmann::json SceneToJson(const Scene& s) {
           {"sweep_to_deg", p.sweep_to_deg},
           {"speed_deg_s", p.speed_deg_s},
           {"return_speed_deg_s", p.return_speed_deg_s},
+          {"accel_deg_s2", p.accel_deg_s2},
           {"fixed_deg", p.fixed_deg},
           {"poll_rate_hz", p.poll_rate_hz},
           {"latency_s", p.latency_s}}},

@@ -105,6 +105,7 @@ struct PtConfig {
     double sweep_to_deg = 40.0;
     double speed_deg_s = 8.0;          ///< sweep speed (paper: 8 deg/s tilt)
     double return_speed_deg_s = 20.0;  ///< back to `sweep_from_deg` between scans
+    double accel_deg_s2 = 0.0;         ///< ramp up and down at this rate; 0 = instant speed
     double fixed_deg = 0.0;            ///< the other axis: pan in swipe, tilt in circular
     double poll_rate_hz = 50.0;        ///< reported samples per second
     double latency_s = 0.02;           ///< a reported angle was true this long before its time
@@ -159,7 +160,15 @@ Scene ParseSceneYaml(const std::string& text, const std::string& source_name = "
 /// Reads and parses a scene file. Throws std::runtime_error when it cannot be read.
 Scene LoadSceneFile(const std::string& path);
 
+/// A PT move over distance_deg (≥ 0) at speed_deg_s, ramped at accel_deg_s2 (0: no ramp):
+/// trapezoidal, or triangular when the move is too short to reach full speed.
+double MoveDurationS(double distance_deg, double speed_deg_s, double accel_deg_s2);
+/// How far that move has come after t_s (clamped to [0, distance_deg]).
+double MoveProgressDeg(double distance_deg, double speed_deg_s, double accel_deg_s2, double t_s);
+
 /// Duration of one sweep, seconds.
 double SweepDurationS(const PtConfig& pt);
+/// Duration of the move back to the sweep's start, seconds.
+double ReturnDurationS(const PtConfig& pt);
 
 }  // namespace hatch::sim
