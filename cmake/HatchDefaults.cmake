@@ -4,8 +4,9 @@ include_guard(GLOBAL)
 option(HATCH_WERROR "Treat compiler warnings as errors" ON)
 set(HATCH_SANITIZE "" CACHE STRING "Build with -fsanitize=<list> (e.g. address,undefined or thread)")
 
+# -Wnull-dereference is left out: Boost 1.74 Asio trips it at -O3 under GCC 12 (false positives).
 set(HATCH_WARNINGS -Wall -Wextra -Wpedantic -Wconversion -Wsign-conversion -Wshadow
-    -Wnon-virtual-dtor -Wold-style-cast -Wcast-align -Wnull-dereference -Wdouble-promotion
+    -Wnon-virtual-dtor -Wold-style-cast -Wcast-align -Wdouble-promotion
     -Wformat=2 -Wimplicit-fallthrough)
 
 function(hatch_set_target_defaults target)

@@ -12,3 +12,11 @@ target_link_libraries(hatch_daemon_lib PUBLIC hatch::core hatch::m8 hatch::m8_ne
     nlohmann_json::nlohmann_json yaml-cpp)
 hatch_set_target_defaults(hatch_daemon_lib)
 add_library(hatch::daemon_lib ALIAS hatch_daemon_lib)
+
+target_sources(hatch_daemon_lib PRIVATE replay.cpp)
+target_link_libraries(hatch_daemon_lib PUBLIC hatch::capture)
+
+add_executable(hatchd main.cpp)
+target_link_libraries(hatchd PRIVATE hatch::daemon_lib CLI11::CLI11 spdlog::spdlog)
+hatch_set_target_defaults(hatchd)
+install(TARGETS hatchd RUNTIME DESTINATION bin)

@@ -176,10 +176,10 @@ void ReadScan(YamlSection s, ScanSection& c) {
     s.Get("max_sample_gap_s", c.segmenter.max_sample_gap_s);
     c.segmenter.axis = c.mode == ScanMode::kSwipe ? ScanAxis::kTilt : ScanAxis::kPan;
     if (!(c.speed_deg_s > 0.0)) {
-        throw ConfigError(s.Where("speed_deg_s") + ": must be > 0");
+        s.Invalid("speed_deg_s", "must be > 0");
     }
     if (c.from_deg == c.to_deg) {
-        throw ConfigError(s.Where("to_deg") + ": must differ from from_deg");
+        s.Invalid("to_deg", "must differ from from_deg");
     }
     s.Finish();
 }
@@ -188,8 +188,7 @@ void ReadGeofence(YamlSection s, Geofence& g) {
     // The geofence is the one thing no default can know: where this site's hatches can be.
     for (const char* k : {"x_m", "y_m", "z_m"}) {
         if (!s.Has(k)) {
-            throw ConfigError(s.Where(k) +
-                              ": required key missing ([min, max] in metres, P frame)");
+            s.Invalid(k, "required key missing ([min, max] in metres, P frame)");
         }
     }
     s.GetRange("x_m", g.x_min_m, g.x_max_m);
@@ -218,7 +217,7 @@ void ReadHatch(YamlSection s, PipelineConfig& c) {
     double budget_mib = static_cast<double>(c.memory_budget_bytes) / (1 << 20);
     s.Get("memory_budget_mib", budget_mib);
     if (!(budget_mib > 0.0 && budget_mib < 1e6)) {
-        throw ConfigError(s.Where("memory_budget_mib") + ": must be in (0, 1e6)");
+        s.Invalid("memory_budget_mib", "must be in (0, 1e6)");
     }
     c.memory_budget_bytes = static_cast<std::size_t>(budget_mib * (1 << 20));
     s.Finish();
@@ -234,9 +233,8 @@ void ReadWorld(YamlSection s, WorldSection& c) {
     p.Get("xyz_m", c.platform_xyz_m);
     p.Finish();
     if (c.platform_source == PlatformSource::kModbus) {
-        throw ConfigError(
-            p.Where("source") +
-            ": 'modbus' platform registers are not supported yet; use static or json");
+        p.Invalid("source",
+                  "'modbus' platform registers are not supported yet; use static or json");
     }
     s.Finish();
 }
@@ -252,17 +250,16 @@ void ReadServer(YamlSection s, ServerSection& c) {
     s.Get("control_token", c.control_token);
     s.Get("max_requests_per_s", c.max_requests_per_s);
     if (c.max_clients < 1 || c.max_clients > 1024) {
-        throw ConfigError(s.Where("max_clients") + ": must be in [1, 1024]");
+        s.Invalid("max_clients", "must be in [1, 1024]");
     }
     if (c.max_line_bytes < 256 || c.max_line_bytes > (std::size_t{16} << 20)) {
-        throw ConfigError(s.Where("max_line_bytes") + ": must be in [256, 16 MiB]");
+        s.Invalid("max_line_bytes", "must be in [256, 16 MiB]");
     }
     if (c.client_queue_lines < 1 || c.history_cycles < 1) {
-        throw ConfigError(s.Where("client_queue_lines") +
-                          ": client_queue_lines and history_cycles must be >= 1");
+        s.Invalid("client_queue_lines", "client_queue_lines and history_cycles must be >= 1");
     }
     if (!(c.max_requests_per_s > 0.0)) {
-        throw ConfigError(s.Where("max_requests_per_s") + ": must be > 0");
+        s.Invalid("max_requests_per_s", "must be > 0");
     }
     s.Finish();
 }

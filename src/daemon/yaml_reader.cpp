@@ -45,6 +45,10 @@ void YamlSection::Fail(const char* key, const YAML::Node& n, const std::string& 
                       why);
 }
 
+void YamlSection::Invalid(const char* key, const std::string& why) const {
+    throw ConfigError(source_ + ": " + Where(key) + ": " + why);
+}
+
 std::string YamlSection::Where(const char* key) const {
     std::string where = (path_.empty() ? "" : path_ + ".") + key;
     if (node_ && node_.IsMap() && node_[key].IsDefined()) {

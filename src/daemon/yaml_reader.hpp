@@ -86,6 +86,8 @@ class YamlSection {
     std::string Where(const char* key) const;
     const std::string& path() const { return path_; }
     [[noreturn]] void Fail(const char* key, const YAML::Node& n, const std::string& why) const;
+    /// A value that parsed but cannot work: "file: section.key (line N): why".
+    [[noreturn]] void Invalid(const char* key, const std::string& why) const;
 
   private:
     YAML::Node Take(const char* key);

@@ -1,0 +1,204 @@
+// hatchd: the command line of design.md ("Command line").
+#include "config.hpp"
+#include "hatch/capture/capture_replay.hpp"
+#include "hatch/capture/file_reader.hpp"
+#include "hatch/m8/csv.hpp"
+#include "hatch/m8/stream.hpp"
+#include "replay.hpp"
+#include "yaml_reader.hpp"
+
+#include <spdlog/sinks/stdout_color_sinks.h>
+#include <spdlog/spdlog.h>
+#include <CLI/CLI.hpp>
+
+#include <cstdio>
+#include <iostream>
+#include <map>
+#include <string>
+#include <vector>
+
+namespace {
+
+using hatch::daemon::ConfigError;
+using hatch::daemon::DaemonConfig;
+
+constexpr int kExitOk = 0;
+constexpr int kExitConfig = 1;   // the config (or an argument) is wrong: nothing started
+constexpr int kExitRuntime = 2;  // a file could not be read, or the run failed
+constexpr int kExitUnsupported = 3;
+
+void SetUpLogging() {
+    auto logger = spdlog::stderr_color_mt("hatchd");
+    spdlog::set_default_logger(logger);
+    spdlog::set_pattern("%Y-%m-%dT%H:%M:%S.%e %^%l%$ %v");
+}
+
+DaemonConfig LoadOrDefault(const std::string& path) {
+    if (!path.empty()) {
+        return hatch::daemon::LoadConfig(path);
+    }
+    // decode needs no site config: the geofence is irrelevant there.
+    return hatch::daemon::ParseConfig("geofence: {x_m: [-1, 1], y_m: [-1, 1], z_m: [0, 1]}\n",
+                                      "(defaults)");
+}
+
+int CheckConfig(const std::string& path) {
+    const DaemonConfig c = hatch::daemon::LoadConfig(path);
+    std::cout << "# " << path << ": valid; resolved values follow\n"
+              << hatch::daemon::DescribeConfig(c);
+    return kExitOk;
+}
+
+int Replay(const std::string& config_path,
+           const std::vector<std::string>& files,
+           const std::string& rate,
+           bool loop,
+           bool serve) {
+    const DaemonConfig c = hatch::daemon::LoadConfig(config_path);
+    if (serve) {
+        spdlog::error("replay --serve: the JSON server has not landed yet (issue 8)");
+        return kExitUnsupported;
+    }
+    hatch::daemon::ReplayOptions opt;
+    if (rate != "max") {
+        try {
+            opt.rate = std::stod(rate);
+        } catch (const std::exception&) {
+            opt.rate = -1.0;
+        }
+        if (!(opt.rate > 0.0)) {
+            throw ConfigError("--rate: expected 'max' or a positive factor, got '" + rate + "'");
+        }
+    }
+    opt.loops = loop ? 0 : 1;
+    const hatch::daemon::ReplayReport report =
+        hatch::daemon::Replay(c, files, opt, [](const nlohmann::json& cycle) {
+            std::fputs((cycle.dump() + "\n").c_str(), stdout);
+            std::fflush(stdout);
+            if (cycle.value("found", false)) {
+                spdlog::info("cycle {}: found, size {:.2f} x {:.2f} m, t2 {:.3f} ms",
+                             cycle["seq"].get<uint64_t>(), cycle["size_m"][0].get<double>(),
+                             cycle["size_m"][1].get<double>(), cycle["t2_ms"].get<double>());
+            } else {
+                spdlog::info("cycle {}: not found: {}", cycle["seq"].get<uint64_t>(),
+                             cycle.value("reason", std::string("?")));
+            }
+        });
+    for (const std::string& n : report.notes) {
+        spdlog::info("{}", n);
+    }
+    const auto& e = report.engine;
+    spdlog::info(
+        "replay: {} file(s), {} cycle(s), {} found; {} packets, {} firings between scans, "
+        "{} stream gaps ({} bytes), {} scans discarded, modbus: {} exceptions, {} undecodable",
+        report.files, report.cycles, report.cycles_found, e.packets, e.firings_between_scans,
+        e.stream_gaps, e.stream_gap_bytes, e.scans_discarded, report.modbus_exceptions,
+        report.modbus_not_decoded);
+    for (const auto& [why, n] : e.firings_dropped_pt) {
+        spdlog::info("replay: {} firings without a PT angle ({})", n, why);
+    }
+    return kExitOk;
+}
+
+int Decode(const std::string& config_path, const std::string& file) {
+    const DaemonConfig c = LoadOrDefault(config_path);
+    hatch::m8::StreamConfig sc;
+    sc.decoder = c.lidar.decoder;
+    hatch::m8::DecodeStream stream(sc);
+    const hatch::m8::PointProjector projector(c.lidar.points);
+    hatch::m8::PointCounters counters;
+    std::string out;
+    out.reserve(1 << 20);
+    out += hatch::m8::DecodeCsvHeader();
+    out += '\n';
+    auto on_packet = [&](const hatch::m8::DecodedPacket& p) {
+        hatch::m8::AppendDecodeCsv(p, projector, out, counters);
+        if (out.size() > (1U << 20)) {
+            std::fwrite(out.data(), 1, out.size(), stdout);
+            out.clear();
+        }
+    };
+    hatch::capture::CaptureSinks sinks;
+    sinks.on_m8_stream = [&](const hatch::capture::StreamEvent& ev) {
+        using Kind = hatch::capture::StreamEvent::Kind;
+        if (ev.kind == Kind::kData) {
+            stream.FeedBytes(ev.bytes, ev.time_ns, on_packet);
+        } else if (ev.kind == Kind::kHole) {
+            stream.NoteGap(ev.missing_bytes);
+        }
+    };
+    sinks.on_m8_datagram = [&](const hatch::capture::Datagram& d) {
+        stream.FeedPacket(d.payload, d.time_ns, on_packet);
+    };
+    hatch::capture::CaptureReplayer replayer(hatch::daemon::CaptureConfigFrom(c), sinks);
+    hatch::capture::CaptureFileReader reader = hatch::capture::CaptureFileReader::Open(file);
+    const hatch::capture::ReplaySummary summary = replayer.Run(reader);
+    std::fwrite(out.data(), 1, out.size(), stdout);
+    std::fflush(stdout);
+    spdlog::info("{}: {}", file, summary.Describe(hatch::daemon::CaptureConfigFrom(c).select));
+    spdlog::info("decode: {} points; {} invalid, {} out of range, {} duplicates dropped",
+                 counters.emitted, counters.invalid, counters.out_of_range, counters.duplicate);
+    return summary.has_m8 ? kExitOk : kExitRuntime;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+    SetUpLogging();
+    CLI::App app{"hatchd: hatch corners from a Quanergy M8 on a pan-tilt unit"};
+    app.require_subcommand(1);
+    std::string config_path;
+
+    auto* run = app.add_subcommand("run", "the live daemon (systemd runs this)");
+    run->add_option("--config", config_path, "YAML config")->required();
+    auto* replay =
+        app.add_subcommand("replay", "captures through the same graph; cycles on stdout");
+    std::vector<std::string> captures;
+    std::string rate = "max";
+    bool loop = false, serve = false;
+    replay->add_option("--config", config_path, "YAML config")->required();
+    replay->add_option("captures", captures, "pcap or pcapng files")->required();
+    replay->add_option("--rate", rate, "max, or a factor of real time");
+    replay->add_flag("--loop", loop, "play the captures again and again");
+    replay->add_flag("--serve", serve, "also open the JSON socket");
+    auto* record = app.add_subcommand("record", "what replay needs to reproduce a live run");
+    std::string out_path;
+    record->add_option("--config", config_path, "YAML config")->required();
+    record->add_option("--out", out_path, "output pcapng")->required();
+    auto* check = app.add_subcommand("check-config", "validate and print the resolved values");
+    check->add_option("--config", config_path, "YAML config")->required();
+    auto* decode = app.add_subcommand("decode", "decoded M8 points of a capture as CSV");
+    std::string decode_file;
+    decode->add_option("--config", config_path, "YAML config (return selection, angles)");
+    decode->add_option("capture", decode_file, "pcap or pcapng file")->required();
+
+    try {
+        app.parse(argc, argv);
+    } catch (const CLI::ParseError& e) {
+        return app.exit(e);
+    }
+    try {
+        if (*check) {
+            return CheckConfig(config_path);
+        }
+        if (*replay) {
+            return Replay(config_path, captures, rate, loop, serve);
+        }
+        if (*decode) {
+            return Decode(config_path, decode_file);
+        }
+        if (*run || *record) {
+            (void)hatch::daemon::LoadConfig(config_path);
+            spdlog::error("{}: not implemented yet (issue 8); replay and decode work",
+                          *run ? "run" : "record");
+            return kExitUnsupported;
+        }
+    } catch (const ConfigError& e) {
+        spdlog::error("config: {}", e.what());
+        return kExitConfig;
+    } catch (const std::exception& e) {
+        spdlog::error("{}", e.what());
+        return kExitRuntime;
+    }
+    return kExitOk;
+}

@@ -1,0 +1,166 @@
+#include "replay.hpp"
+
+#include "hatch/capture/file_reader.hpp"
+#include "hatch/m8/framer.hpp"
+#include "hatch/pt/register_map.hpp"
+
+#include <chrono>
+#include <map>
+#include <thread>
+
+namespace hatch::daemon {
+
+ScanEngineConfig EngineConfigFrom(const DaemonConfig& c) {
+    ScanEngineConfig e;
+    e.hatch = c.hatch;
+    e.mount = c.Mount();
+    e.decoder = c.lidar.decoder;
+    e.points = c.lidar.points;
+    e.track = c.pt.track;
+    e.segmenter = c.scan.segmenter;
+    e.T_W_P = c.PlatformTransform();
+    return e;
+}
+
+capture::CaptureReplayConfig CaptureConfigFrom(const DaemonConfig& c) {
+    capture::CaptureReplayConfig r;
+    r.select.m8_tcp_port = c.lidar.tcp.port;
+    r.select.m8_udp_port = c.lidar.udp.port;
+    if (c.pt.poller.link == pt::LinkKind::kTcp) {
+        r.select.modbus_port = static_cast<uint16_t>(c.pt.poller.tcp.port);
+    }
+    return r;
+}
+
+namespace {
+
+pt::Table TableOf(uint8_t function_code) {
+    return function_code == 4 ? pt::Table::kInput : pt::Table::kHolding;
+}
+
+// One capture file through the engine.
+void PlayFile(const std::string& path,
+              const DaemonConfig& config,
+              const ReplayOptions& options,
+              ScanEngine& engine,
+              const pt::RegisterMap& map,
+              ReplayReport& report) {
+    std::map<uint32_t, m8::StreamFramer> framers;
+    m8::DatagramFramer datagrams;
+    int64_t latest_ns = INT64_MIN;
+    auto see = [&](int64_t t) { latest_ns = std::max(latest_ns, t); };
+
+    capture::CaptureSinks sinks;
+    sinks.on_m8_stream = [&](const capture::StreamEvent& ev) {
+        see(ev.time_ns);
+        using Kind = capture::StreamEvent::Kind;
+        switch (ev.kind) {
+            case Kind::kOpen:
+                if (!framers.empty() || ev.mid_stream) {
+                    engine.OnStreamGap(0, ev.time_ns);  // a new connection: data in between lost
+                }
+                framers[ev.stream_id].Reset();
+                break;
+            case Kind::kData:
+                framers[ev.stream_id].Feed(
+                    ev.bytes, [&](std::span<const uint8_t> p) { engine.OnPacket(p, ev.time_ns); });
+                break;
+            case Kind::kHole:
+                framers[ev.stream_id].NoteGap(ev.missing_bytes);
+                engine.OnStreamGap(ev.missing_bytes, ev.time_ns);
+                break;
+            case Kind::kClose:
+                framers.erase(ev.stream_id);
+                break;
+        }
+    };
+    sinks.on_m8_datagram = [&](const capture::Datagram& d) {
+        see(d.time_ns);
+        if (datagrams.Accept(d.payload) == m8::Reject::kNone) {
+            engine.OnPacket(d.payload, d.time_ns);
+        } else {
+            ++report.datagram_rejects;
+        }
+    };
+    sinks.on_modbus = [&](const capture::ModbusExchange& x) {
+        see(x.response_time_ns);
+        if (x.function_code != 3 && x.function_code != 4) {
+            return;  // FC16 writes are commands, not samples
+        }
+        if (x.IsException()) {
+            ++report.modbus_exceptions;
+            return;
+        }
+        pt::PtReading reading;
+        (void)map.Decode(TableOf(x.function_code), x.start_address, x.registers, reading);
+        if ((reading.present & pt::kHasPan) == 0 || (reading.present & pt::kHasTilt) == 0) {
+            ++report.modbus_not_decoded;
+            return;
+        }
+        pt::PtSample s;
+        s.t_ns = x.SampleTimeNs();
+        s.pan_rad = reading.pan_rad;
+        s.tilt_rad = reading.tilt_rad;
+        s.uncertainty_ns = (x.response_time_ns - x.request_time_ns) / 2;
+        engine.OnPtSample(s);
+    };
+
+    capture::CaptureReplayer replayer(CaptureConfigFrom(config), sinks);
+    capture::CaptureFileReader reader = capture::CaptureFileReader::Open(path);
+    const auto wall0 = std::chrono::steady_clock::now();
+    int64_t first_ns = INT64_MIN;
+    while (replayer.Step(reader)) {
+        if (latest_ns == INT64_MIN) {
+            continue;
+        }
+        engine.OnTick(latest_ns);
+        if (options.rate > 0.0) {
+            if (first_ns == INT64_MIN) {
+                first_ns = latest_ns;
+            }
+            const auto due = wall0 + std::chrono::nanoseconds(static_cast<int64_t>(
+                                         static_cast<double>(latest_ns - first_ns) / options.rate));
+            std::this_thread::sleep_until(due);
+        }
+    }
+    const capture::ReplaySummary summary = replayer.Finish();
+    report.notes.push_back(path + ": " + summary.Describe(CaptureConfigFrom(config).select));
+    report.capture = replayer.stats();
+    ++report.files;
+}
+
+}  // namespace
+
+ReplayReport Replay(const DaemonConfig& config,
+                    const std::vector<std::string>& files,
+                    const ReplayOptions& options,
+                    const std::function<void(const nlohmann::json&)>& emit) {
+    ReplayReport report;
+    const pt::RegisterMap map(config.pt.registers);
+    uint64_t seq = 0;
+    for (int loop = 0; options.loops == 0 || loop < options.loops; ++loop) {
+        // One engine per pass: a capture's clocks start over when it is played again.
+        ScanEngine engine(
+            EngineConfigFrom(config),
+            [&](const CycleResult& r, const CycleContext& c) {
+                CycleContext ctx = c;
+                ctx.seq = ++seq;
+                ++report.cycles;
+                report.cycles_found += (r.found && c.complete) ? 1U : 0U;
+                emit(CycleToJson(r, ctx));
+            },
+            [] {
+                return std::chrono::duration_cast<std::chrono::nanoseconds>(
+                           std::chrono::steady_clock::now().time_since_epoch())
+                    .count();
+            });
+        for (const std::string& f : files) {
+            PlayFile(f, config, options, engine, map, report);
+        }
+        engine.Flush();
+        report.engine = engine.status();
+    }
+    return report;
+}
+
+}  // namespace hatch::daemon
