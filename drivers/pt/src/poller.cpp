@@ -509,11 +509,12 @@ void Poller::Impl::Run() {
             PollOnce();
         next += period_ns;
         const std::int64_t now = MonotonicNowNs();
-        if (now > next + period_ns) {
-            // Behind by more than a period: skip ahead instead of bursting.
-            next = now;
+        if (now >= next) {
+            // Missed slots are skipped, not caught up in a burst; the phase is kept.
+            const std::int64_t missed = (now - next) / period_ns + 1;
+            next += missed * period_ns;
             std::lock_guard<std::mutex> lock(stats_mutex);
-            ++stats.overruns;
+            stats.overruns += static_cast<std::uint64_t>(missed);
         }
         if (!connected) {
             // Lost the link in this poll: the reconnect waits the first backoff.

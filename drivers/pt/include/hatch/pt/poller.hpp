@@ -39,7 +39,7 @@ struct PollerConfig {
     TcpLinkConfig tcp;
     RtuLinkConfig rtu;
     int unit_id = 1;             ///< RTU 1..247; TCP 0..255 (gateways need the real id)
-    double poll_rate_hz = 50.0;  ///< absolute-time pacing; an overrun skips, never bursts
+    double poll_rate_hz = 50.0;  ///< absolute-time pacing; missed slots skipped, no bursts
     std::int64_t response_timeout_ns = 100'000'000;  ///< covers the whole reply (byte timeout 0)
     std::uint32_t max_consecutive_timeouts = 3;      ///< then close and reconnect
     std::int64_t reconnect_min_ns = 50'000'000;      ///< first backoff
@@ -73,7 +73,7 @@ struct PollerStats {
     std::uint64_t stale_replies = 0;    ///< RTU replies too fast to be the answer (dropped)
     std::uint64_t connects = 0;         ///< successful connects (the first one included)
     std::uint64_t connect_failures = 0;
-    std::uint64_t overruns = 0;  ///< polls that could not keep the pace
+    std::uint64_t overruns = 0;  ///< poll slots skipped because a poll ran late
     std::uint64_t slow_rtt = 0;
     std::uint64_t frozen_samples = 0;
     std::uint64_t writes_ok = 0;
