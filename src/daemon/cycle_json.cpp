@@ -29,7 +29,10 @@ nlohmann::json CycleToJson(const CycleResult& r, const CycleContext& c) {
     const bool found = r.found && c.complete;
     j["found"] = found;
     if (!found) {
-        j["reason"] = !r.found ? r.reason : "scan incomplete: " + c.incomplete_reason;
+        // The data's own problem comes first: it is the cause when both apply.
+        j["reason"] = c.complete ? r.reason
+                                 : "scan incomplete: " + c.incomplete_reason +
+                                       (r.found ? std::string() : "; " + r.reason);
     }
     nlohmann::json edges = nlohmann::json::object();
     for (Side s : {Side::kXMin, Side::kXMax, Side::kYMin, Side::kYMax}) {

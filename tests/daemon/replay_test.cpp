@@ -1,0 +1,229 @@
+// Replay: the box-hatch traffic written as a capture the way tcpdump would record it on the
+// crane PC (M8 TCP stream from port 4141 in 1448-byte segments, Modbus/TCP polling of the PT),
+// played back through hatch::daemon::Replay and through the hatchd binary.
+#include "replay.hpp"
+
+#include "box_traffic.hpp"
+#include "hatch/capture/capture_writer.hpp"
+#include "hatch/pt/register_map.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+namespace hatch::daemon {
+namespace {
+
+namespace fs = std::filesystem;
+using capture::CaptureFileWriter;
+using capture::Endpoint;
+using capture::Ipv4;
+
+const char* kConfigYaml = R"(
+geofence: {x_m: [-10, 10], y_m: [-8, 8], z_m: [5, 13]}
+scan: {min_sweep_deg: 20, trigger: command}
+)";
+
+// The PT registers of a sample: the default map (int32 0.01 deg at 0 and 2, status at 4).
+std::vector<uint16_t> Registers(const pt::RegisterMap& map, const pt::PtSample& s) {
+    std::vector<uint16_t> regs(5, 0);
+    std::array<uint16_t, 2> w{};
+    map.EncodeValue(pt::Signal::kPanPos, s.pan_rad / test::kDeg, w);
+    regs[0] = w[0];
+    regs[1] = w[1];
+    map.EncodeValue(pt::Signal::kTiltPos, s.tilt_rad / test::kDeg, w);
+    regs[2] = w[0];
+    regs[3] = w[1];
+    return regs;
+}
+
+enum class Transport { kTcp, kUdp };
+
+// Writes the traffic; returns the PT samples as replay will decode them (quantised angles).
+std::vector<test::Event> WriteCapture(const std::string& path,
+                                      const std::vector<test::Event>& traffic,
+                                      const pt::RegisterMap& map,
+                                      bool pcapng,
+                                      Transport transport) {
+    capture::CaptureWriterConfig wc;
+    wc.format = pcapng ? capture::FileFormat::kPcapng : capture::FileFormat::kPcapNano;
+    CaptureFileWriter out = CaptureFileWriter::Create(path, wc);
+    // Addresses only label the flows inside the file; nothing is sent anywhere.
+    const Endpoint host{Ipv4(127, 0, 0, 1), 50000, {}};
+    const Endpoint m8{Ipv4(127, 0, 0, 2), 4141, {}};
+    const Endpoint pt_host{Ipv4(127, 0, 0, 1), 50001, {}};
+    const Endpoint pt_server{Ipv4(127, 0, 0, 3), 502, {}};
+    capture::TcpStreamWriter m8_tcp(out, host, m8);
+    capture::TcpStreamWriter pt_tcp(out, pt_host, pt_server);
+    capture::ModbusTcpWriter modbus(pt_tcp);
+    const int64_t t0 = traffic.front().t_ns - 1'000'000;
+    if (transport == Transport::kTcp) {
+        m8_tcp.Open(t0);
+    }
+    pt_tcp.Open(t0);
+    std::vector<test::Event> decoded;
+    uint16_t ip_id = 1;
+    for (const test::Event& e : traffic) {
+        if (e.is_packet) {
+            if (transport == Transport::kTcp) {
+                m8_tcp.Send(e.t_ns, e.bytes);
+            } else {
+                capture::WriteUdp(out, e.t_ns, m8, host, e.bytes, ip_id++);
+            }
+            decoded.push_back(e);
+        } else {
+            const auto regs = Registers(map, e.sample);
+            modbus.Read(e.t_ns - 100'000, e.t_ns + 100'000, 1, 3, 0, regs);
+            pt::PtReading r;
+            (void)map.Decode(pt::Table::kHolding, 0, regs, r);
+            test::Event d = e;
+            d.sample.pan_rad = r.pan_rad;
+            d.sample.tilt_rad = r.tilt_rad;
+            d.sample.uncertainty_ns = 100'000;
+            decoded.push_back(d);
+        }
+    }
+    out.Flush();
+    return decoded;
+}
+
+struct ReplayFixture : ::testing::Test {
+    static void SetUpTestSuite() {
+        traffic_ = new std::vector<test::Event>(test::MakeTraffic(test::BoxScene{}));
+    }
+    static void TearDownTestSuite() { delete traffic_; }
+    static std::vector<test::Event>* traffic_;
+
+    void SetUp() override {
+        dir_ = fs::temp_directory_path() /
+               ("hatchd_replay_" + std::to_string(::getpid()) + "_" +
+                ::testing::UnitTest::GetInstance()->current_test_info()->name());
+        fs::create_directories(dir_);
+        std::ofstream(dir_ / "hatchd.yaml") << kConfigYaml;
+        config_ = ParseConfig(kConfigYaml, "test");
+    }
+    void TearDown() override { fs::remove_all(dir_); }
+
+    std::vector<nlohmann::json> ReplayFile(const std::string& path) {
+        std::vector<nlohmann::json> cycles;
+        (void)Replay(config_, {path}, {}, [&](const nlohmann::json& j) { cycles.push_back(j); });
+        return cycles;
+    }
+
+    fs::path dir_;
+    DaemonConfig config_;
+};
+std::vector<test::Event>* ReplayFixture::traffic_ = nullptr;
+
+// The engine fed directly with the same (quantised) traffic, as the live path would feed it.
+std::vector<nlohmann::json> Direct(const DaemonConfig& config, const std::vector<test::Event>& ev) {
+    std::vector<nlohmann::json> out;
+    ScanEngine engine(EngineConfigFrom(config), [&](const CycleResult& r, const CycleContext& c) {
+        out.push_back(CycleToJson(r, c));
+    });
+    for (const test::Event& e : ev) {
+        if (e.is_packet) {
+            engine.OnPacket(e.bytes, e.t_ns);
+        } else {
+            engine.OnPtSample(e.sample);
+        }
+        engine.OnTick(e.t_ns);
+    }
+    engine.Flush();
+    return out;
+}
+
+void ExpectSameCycles(const std::vector<nlohmann::json>& a, const std::vector<nlohmann::json>& b) {
+    ASSERT_EQ(a.size(), b.size());
+    for (std::size_t i = 0; i < a.size(); ++i) {
+        EXPECT_EQ(a[i]["found"], b[i]["found"]) << i;
+        EXPECT_EQ(a[i]["corners_p"], b[i]["corners_p"]) << i;  // bit for bit
+        EXPECT_EQ(a[i]["points"]["voxels"], b[i]["points"]["voxels"]) << i;
+        EXPECT_EQ(a[i]["scan"]["start"], b[i]["scan"]["start"]) << i;
+    }
+}
+
+TEST_F(ReplayFixture, PcapngTcpReplaysToTheSameCyclesAsTheDirectFeed) {
+    const pt::RegisterMap map(config_.pt.registers);
+    const std::string path = (dir_ / "capture.pcapng").string();
+    const auto decoded = WriteCapture(path, *traffic_, map, true, Transport::kTcp);
+    const auto replayed = ReplayFile(path);
+    ASSERT_EQ(replayed.size(), 2U);
+    for (const auto& c : replayed) {
+        EXPECT_TRUE(c["found"]) << c.dump();
+    }
+    ExpectSameCycles(replayed, Direct(config_, decoded));
+}
+
+TEST_F(ReplayFixture, ClassicPcapAndFragmentedUdpGiveTheSameCycles) {
+    const pt::RegisterMap map(config_.pt.registers);
+    const std::string ng = (dir_ / "a.pcapng").string(), pc = (dir_ / "a.pcap").string(),
+                      udp = (dir_ / "udp.pcapng").string();
+    (void)WriteCapture(ng, *traffic_, map, true, Transport::kTcp);
+    (void)WriteCapture(pc, *traffic_, map, false, Transport::kTcp);
+    (void)WriteCapture(udp, *traffic_, map, true, Transport::kUdp);
+    const auto a = ReplayFile(ng);
+    ExpectSameCycles(a, ReplayFile(pc));
+    ExpectSameCycles(a, ReplayFile(udp));
+}
+
+TEST_F(ReplayFixture, TheHatchdBinaryPrintsOneJsonLinePerCycle) {
+    const pt::RegisterMap map(config_.pt.registers);
+    const std::string path = (dir_ / "capture.pcapng").string();
+    (void)WriteCapture(path, *traffic_, map, true, Transport::kTcp);
+    const std::string cmd = std::string(HATCH_BINARY_DIR) + "/src/daemon/hatchd replay --config " +
+                            (dir_ / "hatchd.yaml").string() + " " + path + " 2>" +
+                            (dir_ / "log.txt").string();
+    FILE* p = ::popen(cmd.c_str(), "r");
+    ASSERT_NE(p, nullptr);
+    std::string out;
+    char buf[4096];
+    while (std::size_t n = std::fread(buf, 1, sizeof buf, p)) {
+        out.append(buf, n);
+    }
+    const int status = ::pclose(p);
+    EXPECT_EQ(WEXITSTATUS(status), 0);
+    std::istringstream lines(out);
+    std::string line;
+    int cycles = 0;
+    while (std::getline(lines, line)) {
+        const auto j = nlohmann::json::parse(line);
+        EXPECT_EQ(j["type"], "cycle");
+        EXPECT_EQ(j["seq"], ++cycles);
+        EXPECT_TRUE(j["found"]) << line;
+    }
+    EXPECT_EQ(cycles, 2);
+}
+
+TEST_F(ReplayFixture, ATruncatedCaptureEndsWithAnIncompleteCycleNotACrash) {
+    const pt::RegisterMap map(config_.pt.registers);
+    const std::string path = (dir_ / "capture.pcapng").string();
+    (void)WriteCapture(path, *traffic_, map, true, Transport::kTcp);
+    fs::resize_file(path, fs::file_size(path) / 3 + 17);  // cut inside a block
+    const auto cycles = ReplayFile(path);
+    ASSERT_EQ(cycles.size(), 1U);
+    EXPECT_FALSE(cycles[0]["found"]);
+    EXPECT_NE(cycles[0]["reason"].get<std::string>().find("incomplete"), std::string::npos)
+        << cycles[0].dump();
+}
+
+TEST_F(ReplayFixture, ACaptureWithoutM8TrafficSaysSo) {
+    const std::string path = (dir_ / "empty.pcapng").string();
+    {
+        CaptureFileWriter out = CaptureFileWriter::Create(path, {});
+        out.Flush();
+    }
+    ReplayReport r = Replay(config_, {path}, {}, [](const nlohmann::json&) {});
+    EXPECT_EQ(r.cycles, 0U);
+    ASSERT_EQ(r.notes.size(), 1U);
+    EXPECT_NE(r.notes[0].find("M8"), std::string::npos) << r.notes[0];
+    EXPECT_THROW(
+        Replay(config_, {(dir_ / "missing.pcapng").string()}, {}, [](const nlohmann::json&) {}),
+        std::runtime_error);
+}
+
+}  // namespace
+}  // namespace hatch::daemon
