@@ -20,3 +20,6 @@ add_executable(hatchd main.cpp)
 target_link_libraries(hatchd PRIVATE hatch::daemon_lib CLI11::CLI11 spdlog::spdlog)
 hatch_set_target_defaults(hatchd)
 install(TARGETS hatchd RUNTIME DESTINATION bin)
+
+target_sources(hatch_daemon_lib PRIVATE json_server.cpp)
+target_link_libraries(hatch_daemon_lib PUBLIC Boost::headers Threads::Threads)

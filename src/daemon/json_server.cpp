@@ -1,0 +1,866 @@
+#include "json_server.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <deque>
+#include <stdexcept>
+#include <vector>
+
+namespace hatch::daemon {
+
+namespace asio = boost::asio;
+using tcp = asio::ip::tcp;
+using nlohmann::json;
+
+namespace {
+
+// One read's buffer per client: small, so 64 idle clients cost little (lines longer than a
+// chunk are assembled in the session's line buffer, up to max_line_bytes).
+constexpr std::size_t kReadChunkBytes = 16 * 1024;
+// Requests are flat objects; anything nested deeper is refused before it is dumped anywhere
+// (dump() recurses, the parser does not).
+constexpr int kMaxJsonDepth = 16;
+// A dropped client gets this long to take its final error line before the socket is closed.
+constexpr auto kDropLinger = std::chrono::seconds(2);
+// After a failed accept (e.g. EMFILE) wait before trying again instead of spinning the loop.
+constexpr auto kAcceptRetry = std::chrono::milliseconds(100);
+// Lines handed to one gathered write.
+constexpr std::size_t kMaxGather = 64;
+
+using Line = std::shared_ptr<const std::string>;  // one JSON text plus '\n', shared by clients
+
+std::string Dump(const json& j) {
+    // Never throw on the wire: invalid UTF-8 in a value becomes U+FFFD.
+    return j.dump(-1, ' ', false, json::error_handler_t::replace);
+}
+
+Line MakeLine(const json& j) {
+    auto s = std::make_shared<std::string>(Dump(j));
+    s->push_back('\n');
+    return s;
+}
+
+/// The reply `head` with one more member whose value is already serialised JSON text (the
+/// cycle lines of the history, so a cycle is dumped once however many clients ask for it).
+Line SpliceRaw(const json& head, std::string_view key, const std::string& raw_value) {
+    auto s = std::make_shared<std::string>(Dump(head));
+    s->pop_back();  // head is a non-empty object: its text ends in '}'
+    *s += ",\"";
+    *s += key;
+    *s += "\":";
+    *s += raw_value;
+    *s += "}\n";
+    return s;
+}
+
+std::string_view WithoutNewline(const std::string& line) {
+    return std::string_view(line).substr(0, line.empty() ? 0 : line.size() - 1);
+}
+
+bool IsScalar(const json& j) {
+    return j.is_null() || j.is_boolean() || j.is_number() || j.is_string();
+}
+
+/// A finite number, or nullopt (and `error` says why) when present with another type.
+std::optional<double> OptionalNumber(const json& req, const char* key, std::string& error) {
+    const auto it = req.find(key);
+    if (it == req.end()) {
+        return std::nullopt;
+    }
+    if (!it->is_number() || !std::isfinite(it->get<double>())) {
+        error = std::string("\"") + key + "\" must be a finite number";
+        return std::nullopt;
+    }
+    return it->get<double>();
+}
+
+/// A non-negative integer member, or nullopt when absent; `error` is set on a wrong type.
+std::optional<uint64_t> OptionalCount(const json& req, const char* key, std::string& error) {
+    const auto it = req.find(key);
+    if (it == req.end()) {
+        return std::nullopt;
+    }
+    if (it->is_number_unsigned()) {
+        return it->get<uint64_t>();
+    }
+    if (it->is_number_integer() && it->get<int64_t>() >= 0) {
+        return static_cast<uint64_t>(it->get<int64_t>());
+    }
+    error = std::string("\"") + key + "\" must be a non-negative integer";
+    return std::nullopt;
+}
+
+json CountsToJson(const std::map<std::string, uint64_t>& counts) {
+    json j = json::object();
+    for (const auto& [k, v] : counts) {
+        j[k] = v;
+    }
+    return j;
+}
+
+}  // namespace
+
+bool ConstantTimeEquals(std::string_view a, std::string_view b) {
+    // The loop runs over the longer length whatever the bytes are, so the time says nothing
+    // about where the first difference is (issue 4 "Security").
+    const std::size_t n = std::max(a.size(), b.size());
+    unsigned diff = a.size() == b.size() ? 0U : 1U;
+    for (std::size_t i = 0; i < n; ++i) {
+        const auto ca = i < a.size() ? static_cast<unsigned char>(a[i]) : 0U;
+        const auto cb = i < b.size() ? static_cast<unsigned char>(b[i]) : 0U;
+        diff |= ca ^ cb;
+    }
+    return diff == 0;
+}
+
+bool IsValidUtf8(std::string_view s) {
+    std::size_t i = 0;
+    while (i < s.size()) {
+        const auto c = static_cast<unsigned char>(s[i]);
+        if (c < 0x80) {
+            ++i;
+            continue;
+        }
+        std::size_t len = 0;
+        uint32_t cp = 0;
+        if (c >= 0xC2 && c <= 0xDF) {  // 0xC0, 0xC1 could only start overlong forms
+            len = 2;
+            cp = c & 0x1FU;
+        } else if (c >= 0xE0 && c <= 0xEF) {
+            len = 3;
+            cp = c & 0x0FU;
+        } else if (c >= 0xF0 && c <= 0xF4) {
+            len = 4;
+            cp = c & 0x07U;
+        } else {
+            return false;
+        }
+        if (s.size() - i < len) {
+            return false;
+        }
+        for (std::size_t k = 1; k < len; ++k) {
+            const auto b = static_cast<unsigned char>(s[i + k]);
+            if ((b & 0xC0U) != 0x80U) {
+                return false;
+            }
+            cp = (cp << 6) | (b & 0x3FU);
+        }
+        if (len == 3 && (cp < 0x800 || (cp >= 0xD800 && cp <= 0xDFFF))) {
+            return false;
+        }
+        if (len == 4 && (cp < 0x10000 || cp > 0x10FFFF)) {
+            return false;
+        }
+        i += len;
+    }
+    return true;
+}
+
+// ---------------------------------------------------------------- the server's state
+
+class Session;
+
+struct JsonServer::Impl : std::enable_shared_from_this<Impl> {
+    struct Held {
+        uint64_t seq = 0;
+        Line line;
+    };
+
+    Impl(asio::io_context& io_in, const ServerSection& c)
+        : io(io_in), config(c), acceptor(io_in), retry_timer(io_in) {}
+
+    void Accept();
+    void Refuse(tcp::socket& socket);
+    void Publish(const json& cycle);
+    void Stop();
+    void Closed(uint64_t id) { sessions.erase(id); }
+    void CountError(const std::string& code) { ++stats.errors[code]; }
+    JsonServerStats Stats() const;
+    json ClientsJson() const;
+
+    asio::io_context& io;
+    ServerSection config;
+    tcp::acceptor acceptor;
+    asio::steady_timer retry_timer;
+    uint16_t bound_port = 0;
+    bool running = false;
+    std::map<uint64_t, std::shared_ptr<Session>> sessions;
+    uint64_t next_id = 1;
+    std::deque<Held> history;  // oldest first, at most config.history_cycles
+    bool have_seq = false;
+    uint64_t last_seq = 0;
+    StatusProvider status_provider;
+    ScanHandler scan_handler;
+    PlatformHandler platform_handler;
+    JsonServerStats stats;
+};
+
+// ---------------------------------------------------------------- one client
+
+class Session : public std::enable_shared_from_this<Session> {
+  public:
+    Session(JsonServer::Impl& server, tcp::socket socket, uint64_t id)
+        : server_(&server),
+          socket_(std::move(socket)),
+          linger_(server.io),
+          rx_(kReadChunkBytes),
+          id_(id),
+          tokens_(Burst()),
+          last_refill_(std::chrono::steady_clock::now()) {}
+
+    void Start() { Read(); }
+    bool subscribed() const { return subscribed_ && !closing_ && !closed_; }
+
+    /// Queue a published cycle; a client whose queue is full is dropped (issue 8: "a slow
+    /// client has a bounded queue and is dropped when it overflows, never stalling the loop").
+    void Deliver(const Line& line) {
+        if (!subscribed()) {
+            return;
+        }
+        if (queue_.size() >= server_->config.client_queue_lines) {
+            Drop("queue_overflow", "client queue overflow: read faster or ask for history");
+            return;
+        }
+        Push(line);
+    }
+
+    /// Close now. `tell_server` is false when the server is clearing its own table (Stop()).
+    void Close(bool tell_server) {
+        if (closed_) {
+            return;
+        }
+        closed_ = true;
+        boost::system::error_code ignored;
+        linger_.cancel();
+        socket_.shutdown(tcp::socket::shutdown_both, ignored);
+        socket_.close(ignored);
+        if (tell_server) {
+            server_->Closed(id_);  // may release the last owner but one: callers hold `self`
+        }
+    }
+
+  private:
+    double Burst() const { return std::max(1.0, server_->config.max_requests_per_s); }
+
+    void Read() {
+        reading_ = true;
+        socket_.async_read_some(
+            asio::buffer(rx_), [self = shared_from_this()](boost::system::error_code ec,
+                                                           std::size_t n) { self->OnRead(ec, n); });
+    }
+
+    void OnRead(boost::system::error_code ec, std::size_t n) {
+        reading_ = false;
+        if (closed_ || closing_) {
+            return;
+        }
+        if (ec) {
+            // EOF or a reset: the peer left. Replies still queued go out first (a client may
+            // half-close after its last request), then the socket is closed.
+            peer_gone_ = true;
+            if (queue_.empty()) {
+                Close(true);
+            }
+            return;
+        }
+        rx_pos_ = 0;
+        rx_end_ = n;
+        ProcessInput();
+    }
+
+    /// Handle the complete lines of the read buffer while the queue has room for their
+    /// replies; when it has none, stop reading until writes drain (back-pressure on the
+    /// client's requests, so a pipelining client is slowed by TCP rather than dropped).
+    void ProcessInput() {
+        const std::size_t max_line = server_->config.max_line_bytes;
+        while (rx_pos_ < rx_end_ && !closed_ && !closing_) {
+            if (queue_.size() >= server_->config.client_queue_lines) {
+                paused_ = true;
+                return;
+            }
+            const char* begin = rx_.data() + rx_pos_;
+            const char* end = rx_.data() + rx_end_;
+            const char* nl = std::find(begin, end, '\n');
+            const auto part = static_cast<std::size_t>(nl - begin);
+            if (!discarding_) {
+                if (line_.size() + part > max_line) {
+                    // issue 8: a line over the limit gets an error, the rest of it is skipped.
+                    discarding_ = true;
+                    line_.clear();
+                    line_.shrink_to_fit();
+                    ReplyError(json(), "line_too_long",
+                               "request line longer than " + std::to_string(max_line) + " bytes");
+                } else {
+                    line_.append(begin, part);
+                }
+            }
+            rx_pos_ += part;
+            if (nl == end) {
+                break;
+            }
+            ++rx_pos_;  // the newline
+            if (discarding_) {
+                discarding_ = false;
+            } else {
+                std::string line;
+                line.swap(line_);
+                HandleLine(line);
+            }
+        }
+        if (!closed_ && !closing_ && rx_pos_ >= rx_end_ && !reading_) {
+            paused_ = false;
+            Read();
+        }
+    }
+
+    bool TakeToken() {
+        // Token bucket per client (issue 8 "Limits"): a burst of one second's worth.
+        const auto now = std::chrono::steady_clock::now();
+        const double dt_s = std::chrono::duration<double>(now - last_refill_).count();
+        last_refill_ = now;
+        tokens_ = std::min(Burst(), tokens_ + dt_s * server_->config.max_requests_per_s);
+        if (tokens_ < 1.0) {
+            return false;
+        }
+        tokens_ -= 1.0;
+        return true;
+    }
+
+    void HandleLine(std::string_view line) {
+        if (!line.empty() && line.back() == '\r') {
+            line.remove_suffix(1);
+        }
+        if (line.find_first_not_of(" \t") == std::string_view::npos) {
+            return;  // blank lines are keep-alives, not requests
+        }
+        ++server_->stats.requests;
+        const bool allowed = TakeToken();
+        if (!IsValidUtf8(line)) {
+            ReplyError(json(), allowed ? "bad_utf8" : "rate_limited",
+                       allowed ? "request is not valid UTF-8" : "too many requests");
+            return;
+        }
+        bool too_deep = false;
+        const json::parser_callback_t depth_guard = [&too_deep](int depth, json::parse_event_t,
+                                                                json&) {
+            if (depth > kMaxJsonDepth) {
+                too_deep = true;
+                return false;
+            }
+            return true;
+        };
+        json req = json::parse(line.begin(), line.end(), depth_guard, false);
+        json id;
+        if (!too_deep && req.is_object()) {
+            const auto it = req.find("id");
+            if (it != req.end() && IsScalar(*it)) {
+                id = *it;
+            }
+        }
+        if (!allowed) {
+            ReplyError(id, "rate_limited",
+                       "too many requests: the limit is " +
+                           std::to_string(server_->config.max_requests_per_s) + " per second");
+            return;
+        }
+        if (too_deep) {
+            ReplyError(id, "bad_json", "nested deeper than " + std::to_string(kMaxJsonDepth));
+            return;
+        }
+        if (req.is_discarded()) {
+            ReplyError(id, "bad_json", "not a JSON text");
+            return;
+        }
+        if (!req.is_object()) {
+            ReplyError(id, "bad_request", "a request is a JSON object");
+            return;
+        }
+        if (req.contains("id") && !IsScalar(req["id"])) {
+            ReplyError(id, "bad_request", "\"id\" must be a string, number, boolean or null");
+            return;
+        }
+        const auto cmd = req.find("cmd");
+        if (cmd == req.end() || !cmd->is_string()) {
+            ReplyError(id, "bad_request", "\"cmd\" (a string) is required");
+            return;
+        }
+        Dispatch(cmd->get_ref<const std::string&>(), req, id);
+    }
+
+    void Dispatch(const std::string& cmd, const json& req, const json& id) {
+        if (cmd == "latest") {
+            Latest(id);
+        } else if (cmd == "history") {
+            History(req, id);
+        } else if (cmd == "subscribe") {
+            Subscribe(req, id);
+        } else if (cmd == "unsubscribe") {
+            subscribed_ = false;
+            ReplyOk(id, json::object());
+        } else if (cmd == "status") {
+            Status(id);
+        } else if (cmd == "scan") {
+            if (Authorised(req, id)) {
+                Control(id, [&](ControlReply& out) {
+                    if (!server_->scan_handler) {
+                        return false;
+                    }
+                    out = server_->scan_handler(req);
+                    return true;
+                });
+            }
+        } else if (cmd == "set_platform") {
+            if (Authorised(req, id)) {
+                SetPlatform(req, id);
+            }
+        } else {
+            ReplyError(id, "unknown_cmd", "unknown cmd \"" + cmd + "\"");
+        }
+    }
+
+    void Latest(const json& id) {
+        json head = {{"ok", true}};
+        AddId(head, id);
+        if (server_->history.empty()) {
+            head["cycle"] = nullptr;
+            Push(MakeLine(head));
+            return;
+        }
+        const std::string& raw = *server_->history.back().line;
+        Push(SpliceRaw(head, "cycle", std::string(WithoutNewline(raw))));
+    }
+
+    void History(const json& req, const json& id) {
+        std::string error;
+        const std::optional<uint64_t> n = OptionalCount(req, "n", error);
+        if (!error.empty()) {
+            ReplyError(id, "bad_request", error);
+            return;
+        }
+        const auto& h = server_->history;
+        const std::size_t limit = std::min<std::size_t>(server_->config.history_cycles, h.size());
+        const std::size_t count =
+            n ? static_cast<std::size_t>(std::min<uint64_t>(*n, limit)) : limit;
+        std::string raw = "[";
+        for (std::size_t i = h.size() - count; i < h.size(); ++i) {
+            if (raw.size() > 1) {
+                raw += ',';
+            }
+            raw += WithoutNewline(*h[i].line);
+        }
+        raw += ']';
+        json head = {{"ok", true}, {"count", count}};
+        AddId(head, id);
+        Push(SpliceRaw(head, "cycles", raw));
+    }
+
+    void Subscribe(const json& req, const json& id) {
+        std::string error;
+        const std::optional<uint64_t> from = OptionalCount(req, "from_seq", error);
+        if (!error.empty()) {
+            ReplyError(id, "bad_request", error);
+            return;
+        }
+        subscribed_ = true;
+        // What the history still holds from from_seq on, newest kept when the queue cannot
+        // take it all, so the stream stays gap-free from "first_seq" on.
+        std::vector<const JsonServer::Impl::Held*> replay;
+        if (from) {
+            for (const auto& held : server_->history) {
+                if (held.seq >= *from) {
+                    replay.push_back(&held);
+                }
+            }
+        }
+        const std::size_t cap = server_->config.client_queue_lines;
+        const std::size_t room = cap > queue_.size() + 1 ? cap - queue_.size() - 1 : 0;
+        if (replay.size() > room) {
+            replay.erase(replay.begin(),
+                         replay.begin() + static_cast<std::ptrdiff_t>(replay.size() - room));
+        }
+        json data = {{"subscribed", true}, {"replayed", replay.size()}};
+        data["first_seq"] = replay.empty() ? json() : json(replay.front()->seq);
+        ReplyOk(id, data);
+        for (const auto* held : replay) {
+            Push(held->line);
+        }
+    }
+
+    void Status(const json& id) {
+        json status = json::object();
+        if (server_->status_provider) {
+            try {
+                json provided = server_->status_provider();
+                if (provided.is_object()) {
+                    status = std::move(provided);
+                } else {
+                    status["daemon"] = std::move(provided);
+                }
+            } catch (const std::exception& e) {
+                ReplyError(id, "internal", std::string("status provider failed: ") + e.what());
+                return;
+            }
+        }
+        status["clients"] = server_->ClientsJson();
+        ReplyOk(id, {{"status", std::move(status)}});
+    }
+
+    bool Authorised(const json& req, const json& id) {
+        const std::string& want = server_->config.control_token;
+        if (want.empty()) {
+            return true;
+        }
+        const auto it = req.find("token");
+        const bool ok = it != req.end() && it->is_string() &&
+                        ConstantTimeEquals(it->get_ref<const std::string&>(), want);
+        if (!ok) {
+            ReplyError(id, "unauthorized", "control commands need the configured \"token\"");
+        }
+        return ok;
+    }
+
+    void SetPlatform(const json& req, const json& id) {
+        std::string error;
+        const std::optional<double> x = OptionalNumber(req, "x_m", error);
+        const std::optional<double> y = OptionalNumber(req, "y_m", error);
+        PlatformUpdate update;
+        update.z_m = OptionalNumber(req, "z_m", error);
+        update.yaw_deg = OptionalNumber(req, "yaw_deg", error);
+        if (error.empty() && (!x || !y)) {
+            error = "\"x_m\" and \"y_m\" are required";
+        }
+        if (!error.empty()) {
+            ReplyError(id, "bad_request", error);
+            return;
+        }
+        update.x_m = *x;
+        update.y_m = *y;
+        Control(id, [&](ControlReply& out) {
+            if (!server_->platform_handler) {
+                return false;
+            }
+            out = server_->platform_handler(update);
+            return true;
+        });
+    }
+
+    /// Runs a control callback; none registered is "unavailable", a throwing one "internal".
+    template <typename Call>
+    void Control(const json& id, Call call) {
+        ControlReply out;
+        try {
+            if (!call(out)) {
+                ReplyError(id, "unavailable", "this daemon does not take that command");
+                return;
+            }
+        } catch (const std::exception& e) {
+            ReplyError(id, "internal", e.what());
+            return;
+        }
+        if (!out.ok) {
+            ReplyError(id, out.code.empty() ? "failed" : out.code, out.message);
+            return;
+        }
+        ReplyOk(id, out.data.is_object() ? out.data : json::object());
+    }
+
+    static void AddId(json& reply, const json& id) {
+        if (!id.is_null()) {
+            reply["id"] = id;
+        }
+    }
+
+    void ReplyOk(const json& id, const json& data) {
+        json r = {{"ok", true}};
+        AddId(r, id);
+        for (const auto& [k, v] : data.items()) {
+            if (k != "ok" && k != "id") {
+                r[k] = v;
+            }
+        }
+        Push(MakeLine(r));
+    }
+
+    void ReplyError(const json& id, const std::string& code, const std::string& message) {
+        server_->CountError(code);
+        json r = {{"ok", false}, {"error", {{"code", code}, {"message", message}}}};
+        AddId(r, id);
+        Push(MakeLine(r));
+    }
+
+    void Push(Line line) {
+        queue_.push_back(std::move(line));
+        Write();
+    }
+
+    /// Stop serving this client: count it, replace what it has not been sent with one final
+    /// error line, and close once that is written or after kDropLinger, whichever is first.
+    void Drop(const std::string& reason, const std::string& message) {
+        if (closing_ || closed_) {
+            return;
+        }
+        closing_ = true;
+        ++server_->stats.dropped[reason];
+        queue_.erase(queue_.begin() + static_cast<std::ptrdiff_t>(in_flight_), queue_.end());
+        json r = {{"ok", false}, {"error", {{"code", reason}, {"message", message}}}};
+        queue_.push_back(MakeLine(r));
+        Write();
+        linger_.expires_after(kDropLinger);
+        linger_.async_wait([self = shared_from_this()](boost::system::error_code ec) {
+            if (!ec) {
+                self->Close(true);
+            }
+        });
+    }
+
+    void Write() {
+        if (writing_ || closed_ || queue_.empty()) {
+            return;
+        }
+        gather_.clear();
+        in_flight_ = std::min(queue_.size(), kMaxGather);
+        for (std::size_t i = 0; i < in_flight_; ++i) {
+            gather_.push_back(asio::buffer(*queue_[i]));
+        }
+        writing_ = true;
+        asio::async_write(socket_, gather_,
+                          [self = shared_from_this()](boost::system::error_code ec, std::size_t) {
+                              self->OnWrite(ec);
+                          });
+    }
+
+    void OnWrite(boost::system::error_code ec) {
+        writing_ = false;
+        if (closed_) {
+            return;
+        }
+        if (ec) {
+            Close(true);  // the peer went away; nothing more can be sent
+            return;
+        }
+        server_->stats.lines_sent += in_flight_;
+        queue_.erase(queue_.begin(), queue_.begin() + static_cast<std::ptrdiff_t>(in_flight_));
+        in_flight_ = 0;
+        if (queue_.empty() && (closing_ || peer_gone_)) {
+            Close(true);
+            return;
+        }
+        Write();
+        if (paused_ && queue_.size() < server_->config.client_queue_lines) {
+            paused_ = false;
+            ProcessInput();
+        }
+    }
+
+    JsonServer::Impl* server_;  // valid while !closed_: Stop() closes every session first
+    tcp::socket socket_;
+    asio::steady_timer linger_;
+    std::vector<char> rx_;
+    std::size_t rx_pos_ = 0;
+    std::size_t rx_end_ = 0;
+    std::string line_;  // the line being assembled, at most max_line_bytes
+    bool discarding_ = false;
+    std::deque<Line> queue_;  // the first in_flight_ are being written
+    std::size_t in_flight_ = 0;
+    std::vector<asio::const_buffer> gather_;
+    uint64_t id_;
+    double tokens_;
+    std::chrono::steady_clock::time_point last_refill_;
+    bool reading_ = false;
+    bool writing_ = false;
+    bool paused_ = false;
+    bool subscribed_ = false;
+    bool peer_gone_ = false;
+    bool closing_ = false;  // dropped: only the final line is still to go
+    bool closed_ = false;
+};
+
+// ---------------------------------------------------------------- the server
+
+void JsonServer::Impl::Accept() {
+    acceptor.async_accept(
+        [weak = weak_from_this()](boost::system::error_code ec, tcp::socket socket) {
+            const auto self = weak.lock();
+            if (!self || !self->running) {
+                return;
+            }
+            if (ec) {
+                // Out of descriptors or similar: count, wait a little, and try again.
+                ++self->stats.dropped["accept_error"];
+                self->retry_timer.expires_after(kAcceptRetry);
+                self->retry_timer.async_wait([weak](boost::system::error_code timer_ec) {
+                    const auto again = weak.lock();
+                    if (!timer_ec && again && again->running) {
+                        again->Accept();
+                    }
+                });
+                return;
+            }
+            ++self->stats.accepted;
+            if (self->sessions.size() >= static_cast<std::size_t>(self->config.max_clients)) {
+                self->Refuse(socket);
+            } else {
+                boost::system::error_code ignored;
+                socket.set_option(tcp::no_delay(true), ignored);
+                const uint64_t id = self->next_id++;
+                auto session = std::make_shared<Session>(*self, std::move(socket), id);
+                self->sessions.emplace(id, session);
+                session->Start();
+            }
+            self->Accept();
+        });
+}
+
+void JsonServer::Impl::Refuse(tcp::socket& socket) {
+    // One error line, best effort and without blocking: a fresh socket's send buffer is empty.
+    ++stats.dropped["max_clients"];
+    const std::string line =
+        Dump({{"ok", false},
+              {"error",
+               {{"code", "too_many_clients"},
+                {"message",
+                 "server full: " + std::to_string(config.max_clients) + " clients connected"}}}}) +
+        "\n";
+    boost::system::error_code ignored;
+    socket.non_blocking(true, ignored);
+    socket.write_some(asio::buffer(line), ignored);
+    socket.shutdown(tcp::socket::shutdown_both, ignored);
+    socket.close(ignored);
+}
+
+void JsonServer::Impl::Publish(const json& cycle) {
+    uint64_t seq = have_seq ? last_seq + 1 : 0;
+    const auto it = cycle.find("seq");
+    if (cycle.is_object() && it != cycle.end() && it->is_number_unsigned()) {
+        seq = it->get<uint64_t>();
+    }
+    have_seq = true;
+    last_seq = seq;
+    ++stats.published;
+    Line line = MakeLine(cycle);
+    if (config.history_cycles > 0) {
+        history.push_back({seq, line});
+        while (history.size() > config.history_cycles) {
+            history.pop_front();
+        }
+    }
+    // Deliver never closes a session synchronously, so the table is stable during the loop.
+    for (const auto& [id, session] : sessions) {
+        session->Deliver(line);
+    }
+}
+
+void JsonServer::Impl::Stop() {
+    running = false;
+    boost::system::error_code ignored;
+    acceptor.close(ignored);
+    retry_timer.cancel();
+    const auto all = std::exchange(sessions, {});
+    for (const auto& [id, session] : all) {
+        session->Close(false);
+    }
+}
+
+JsonServerStats JsonServer::Impl::Stats() const {
+    JsonServerStats s = stats;
+    s.connected = sessions.size();
+    s.subscribers = static_cast<uint64_t>(
+        std::count_if(sessions.begin(), sessions.end(),
+                      [](const auto& entry) { return entry.second->subscribed(); }));
+    return s;
+}
+
+json JsonServer::Impl::ClientsJson() const {
+    const JsonServerStats s = Stats();
+    return {{"connected", s.connected},
+            {"max_clients", config.max_clients},
+            {"subscribers", s.subscribers},
+            {"accepted", s.accepted},
+            {"requests", s.requests},
+            {"errors", CountsToJson(s.errors)},
+            {"dropped", CountsToJson(s.dropped)},
+            {"published", s.published},
+            {"lines_sent", s.lines_sent}};
+}
+
+// ---------------------------------------------------------------- the public face
+
+JsonServer::JsonServer(asio::io_context& io, const ServerSection& config) {
+    if (config.max_clients < 1) {
+        throw std::invalid_argument("server.max_clients: must be >= 1");
+    }
+    if (config.max_line_bytes < 16) {
+        throw std::invalid_argument("server.max_line_bytes: must be >= 16");
+    }
+    if (config.client_queue_lines < 1) {
+        throw std::invalid_argument("server.client_queue_lines: must be >= 1");
+    }
+    if (!(config.max_requests_per_s > 0.0) || !std::isfinite(config.max_requests_per_s)) {
+        throw std::invalid_argument("server.max_requests_per_s: must be a positive number");
+    }
+    boost::system::error_code ec;
+    const asio::ip::address address = asio::ip::make_address(config.bind, ec);
+    if (ec) {
+        throw std::invalid_argument("server.bind: '" + config.bind +
+                                    "' is not an IPv4 or IPv6 address literal");
+    }
+    impl_ = std::make_shared<Impl>(io, config);
+    const tcp::endpoint endpoint(address, config.port);
+    tcp::acceptor& a = impl_->acceptor;
+    a.open(endpoint.protocol(), ec);
+    if (!ec) {
+        a.set_option(tcp::acceptor::reuse_address(true), ec);
+    }
+    if (!ec) {
+        a.bind(endpoint, ec);
+    }
+    if (!ec) {
+        a.listen(asio::socket_base::max_listen_connections, ec);
+    }
+    if (ec) {
+        throw std::runtime_error("server.bind/server.port: cannot listen on " + config.bind + ":" +
+                                 std::to_string(config.port) + ": " + ec.message());
+    }
+    impl_->bound_port = a.local_endpoint(ec).port();
+}
+
+JsonServer::~JsonServer() {
+    Stop();
+}
+
+void JsonServer::SetStatusProvider(StatusProvider provider) {
+    impl_->status_provider = std::move(provider);
+}
+void JsonServer::SetScanHandler(ScanHandler handler) {
+    impl_->scan_handler = std::move(handler);
+}
+void JsonServer::SetPlatformHandler(PlatformHandler handler) {
+    impl_->platform_handler = std::move(handler);
+}
+
+void JsonServer::Start() {
+    if (impl_->running || !impl_->acceptor.is_open()) {
+        return;
+    }
+    impl_->running = true;
+    impl_->Accept();
+}
+
+void JsonServer::Stop() {
+    impl_->Stop();
+}
+
+void JsonServer::Publish(const nlohmann::json& cycle) {
+    impl_->Publish(cycle);
+}
+
+uint16_t JsonServer::port() const {
+    return impl_->bound_port;
+}
+
+JsonServerStats JsonServer::stats() const {
+    return impl_->Stats();
+}
+
+}  // namespace hatch::daemon
