@@ -191,14 +191,13 @@ TEST_F(SimTcp, SweepMatchesTruthAt50Hz) {
     ExpectSamplesMatch(samples, Pan(), Tilt(), 8.0);
     ExpectTrackMatches(samples, Pan(), Tilt(), 8.0);
     // Absolute-time pacing: the median interval is the period; polls never come before their
-    // slot and missed slots are skipped, so 100 samples span at least 99 periods (less the
-    // first one's lateness).
+    // slot and catch up one slot at most, so 100 samples span at least 98 periods.
     std::vector<std::int64_t> dt;
     for (std::size_t i = 1; i < samples.size(); ++i)
         dt.push_back(samples[i].t_ns - samples[i - 1].t_ns);
     std::sort(dt.begin(), dt.end());
     EXPECT_NEAR(static_cast<double>(dt[dt.size() / 2]), 20e6, 0.5e6);
-    EXPECT_GT(static_cast<double>(samples.back().t_ns - samples.front().t_ns), 99 * 20e6 - 20e6);
+    EXPECT_GT(static_cast<double>(samples.back().t_ns - samples.front().t_ns), 98 * 20e6 - 1e6);
     EXPECT_NE(samples.back().flags & kFlagMoving, 0u);
     const PollerStats st = poller.Stats();
     EXPECT_EQ(st.state, LinkState::kConnected);

@@ -509,9 +509,10 @@ void Poller::Impl::Run() {
             PollOnce();
         next += period_ns;
         const std::int64_t now = MonotonicNowNs();
-        if (now >= next) {
-            // Missed slots are skipped, not caught up in a burst; the phase is kept.
-            const std::int64_t missed = (now - next) / period_ns + 1;
+        if (now >= next + period_ns) {
+            // More than a slot behind: skip the missed slots (no burst), keep the phase; the
+            // slot in progress is still polled at once, as a late sample beats none.
+            const std::int64_t missed = (now - next) / period_ns;
             next += missed * period_ns;
             std::lock_guard<std::mutex> lock(stats_mutex);
             stats.overruns += static_cast<std::uint64_t>(missed);

@@ -39,7 +39,7 @@ struct PollerConfig {
     TcpLinkConfig tcp;
     RtuLinkConfig rtu;
     int unit_id = 1;             ///< RTU 1..247; TCP 0..255 (gateways need the real id)
-    double poll_rate_hz = 50.0;  ///< absolute-time pacing; missed slots skipped, no bursts
+    double poll_rate_hz = 50.0;  ///< absolute-time pacing; a late poll catches up one slot at most
     std::int64_t response_timeout_ns = 100'000'000;  ///< covers the whole reply (byte timeout 0)
     std::uint32_t max_consecutive_timeouts = 3;      ///< then close and reconnect
     std::int64_t reconnect_min_ns = 50'000'000;      ///< first backoff
