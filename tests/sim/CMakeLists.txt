@@ -2,6 +2,7 @@
 foreach(module scene world truth simulator output)
     hatch_add_test(sim_${module}_test SOURCES ${module}_test.cpp LIBS hatch::sim)
 endforeach()
-target_compile_definitions(sim_scene_test PRIVATE
-    HATCH_SCENES_DIR="${PROJECT_SOURCE_DIR}/config/scenes")
+foreach(test sim_scene_test sim_simulator_test)
+    target_compile_definitions(${test} PRIVATE HATCH_SCENES_DIR="${PROJECT_SOURCE_DIR}/config/scenes")
+endforeach()
 hatch_add_benchmark(sim_bench SOURCES sim_bench.cpp LIBS hatch::sim)

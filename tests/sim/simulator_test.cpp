@@ -5,6 +5,7 @@
 #include <array>
 #include <cmath>
 #include <cstring>
+#include <filesystem>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -554,6 +555,25 @@ TEST(SimulatorTest, PoseSourceReplacesTheScript) {
 
 // The truth edges are where the simulated plates are: every point on an inner face satisfies
 // its edge's ρ = x cos θ + y sin θ in P (yawed hatch).
+/// Which inner face (0..3: x_min, x_max, y_min, y_max) a P point lies on, below the coaming top
+/// and away from the corners; −1 for none.
+int InnerFaceOf(const Scene& scene, const World& world, const Eigen::Vector3d& p_P) {
+    if (p_P.z() < scene.hatch.depth_m + 0.01) {
+        return -1;
+    }
+    const double l2 = scene.hatch.length_m / 2, w2 = scene.hatch.width_m / 2;
+    const Eigen::Vector3d p = world.ToHatch(p_P);
+    if (std::abs(p.y()) < w2 - 0.01) {
+        return std::abs(p.x() + l2) < 1e-4 ? 0 : (std::abs(p.x() - l2) < 1e-4 ? 1 : -1);
+    }
+    if (std::abs(p.x()) < l2 - 0.01) {
+        return std::abs(p.y() + w2) < 1e-4 ? 2 : (std::abs(p.y() - w2) < 1e-4 ? 3 : -1);
+    }
+    return -1;
+}
+
+// The truth edges are where the simulated plates are: every point on an inner face satisfies
+// its edge's ρ = x cos θ + y sin θ in P (yawed hatch).
 TEST(SimulatorTest, InnerFacePointsLieOnTheTruthEdges) {
     const Scene scene = RailCar();
     Simulator sim(scene);
@@ -562,31 +582,69 @@ TEST(SimulatorTest, InnerFacePointsLieOnTheTruthEdges) {
     World world(scene);
     world.SetHatchPose(sim.HatchPoseOfCycle(0));
     const CycleTruth& truth = sim.truth().at(0);
-    const double l2 = scene.hatch.length_m / 2, w2 = scene.hatch.width_m / 2;
     int per_edge[4] = {0, 0, 0, 0};
     for (const Point& point : Points(sim, sink)) {
-        const Eigen::Vector3d& p_P = point.p_P;
-        if (p_P.z() < scene.hatch.depth_m + 0.01) {
-            continue;
-        }
-        const Eigen::Vector3d p = world.ToHatch(p_P);
-        int edge = -1;
-        if (std::abs(p.y()) < w2 - 0.01) {
-            edge = std::abs(p.x() + l2) < 1e-4 ? 0 : (std::abs(p.x() - l2) < 1e-4 ? 1 : -1);
-        } else if (std::abs(p.x()) < l2 - 0.01) {
-            edge = std::abs(p.y() + w2) < 1e-4 ? 2 : (std::abs(p.y() - w2) < 1e-4 ? 3 : -1);
-        }
+        const int edge = InnerFaceOf(scene, world, point.p_P);
         if (edge < 0) {
             continue;
         }
         const EdgeTruth& e = truth.edges[static_cast<std::size_t>(edge)];
-        ASSERT_NEAR(p_P.x() * std::cos(e.theta_rad) + p_P.y() * std::sin(e.theta_rad), e.rho_m,
-                    2e-4);
+        ASSERT_NEAR(point.p_P.x() * std::cos(e.theta_rad) + point.p_P.y() * std::sin(e.theta_rad),
+                    e.rho_m, 2e-4);
         ++per_edge[edge];
     }
     for (int k = 0; k < 4; ++k) {
         EXPECT_GT(per_edge[k], 20) << EdgeNameString(static_cast<EdgeName>(k));
     }
+}
+
+// Every sample scene's sweep covers the whole hatch: its first scan returns points on all four
+// inner faces (the paper's Assumption 4: the scanner must see every edge plane).
+TEST(SimulatorTest, EverySampleSceneSeesAllFourInnerFaces) {
+    struct FaceCounter : SimSink {
+        const Simulator* sim = nullptr;
+        const World* world = nullptr;
+        std::array<int, 4> faces{};
+        void OnFiring(const SimFiring& f) override {
+            const CycleTruth& c = sim->truth().front();
+            if (f.host_time_ns < c.scan_start_ns) {
+                return;
+            }
+            for (int l = 0; l < kLasers; ++l) {
+                const Eigen::Vector3d p = sim->PointInP(f, 0, l);
+                const int face = std::isnan(p.x()) ? -1 : InnerFaceOf(sim->scene(), *world, p);
+                if (face >= 0) {
+                    ++faces[static_cast<std::size_t>(face)];
+                }
+            }
+        }
+    };
+    int scenes = 0;
+    for (const auto& entry : std::filesystem::directory_iterator(HATCH_SCENES_DIR)) {
+        if (entry.path().extension() != ".yaml") {
+            continue;
+        }
+        SCOPED_TRACE(entry.path().filename().string());
+        Scene scene = LoadSceneFile(entry.path().string());
+        // Exact points, so that a face point is recognised within 0.1 mm.
+        scene.sensor.range_noise_m = 0.0;
+        scene.sensor.dust_probability = 0.0;
+        scene.sensor.dropout_probability = 0.0;
+        Simulator sim(scene);
+        World world(sim.scene());
+        world.SetHatchPose(sim.HatchPoseOfCycle(0));
+        FaceCounter counter;
+        counter.sim = &sim;
+        counter.world = &world;
+        sim.Advance(sim.truth().front().scan_end_ns + 1, counter);  // the first scan only
+        for (std::size_t k = 0; k < 4; ++k) {
+            // The full hatches show only ~1 m of face above the cargo: > 1000 points there,
+            // > 5000 on the empty ones (seen when this test was written).
+            EXPECT_GT(counter.faces[k], 500) << EdgeNameString(static_cast<EdgeName>(k));
+        }
+        ++scenes;
+    }
+    EXPECT_GE(scenes, 6);
 }
 
 TEST(SimulatorTest, RampedSweepFollowsTheTrapezoid) {
