@@ -235,6 +235,23 @@ TEST_F(SimTcp, ExceptionsAreCountedByCode) {
     EXPECT_EQ(st.state, LinkState::kConnected);
 }
 
+TEST_F(SimTcp, AnsweringWithoutDataIsStale) {
+    PollerConfig pc = TcpConfig(sim_->port());
+    pc.stale_after_ns = 100 * kMs;
+    Poller poller(RegisterMap(DefaultRegisterMapConfig()), pc, col_.Callback());
+    poller.Start();
+    ASSERT_EQ(col_.Take(3, milliseconds(3000)).size(), 3u);
+    EXPECT_EQ(poller.Stats().state, LinkState::kConnected);
+    sim_->InjectExceptions(1000, 4);  // server device failure, on every request
+    ASSERT_TRUE(
+        col_.Until([&] { return poller.Stats().state == LinkState::kStale; }, milliseconds(3000)));
+    EXPECT_EQ(poller.Stats().reconnects(), 0u);  // the link itself is fine
+    EXPECT_GT(poller.Stats().exceptions[4], 0u);
+    sim_->InjectExceptions(0, 0);
+    ASSERT_TRUE(col_.Until([&] { return poller.Stats().state == LinkState::kConnected; },
+                           milliseconds(3000)));
+}
+
 TEST_F(SimTcp, DroppedConnectionIsReconnected) {
     Poller poller(RegisterMap(DefaultRegisterMapConfig()), TcpConfig(sim_->port()),
                   col_.Callback());
