@@ -178,14 +178,21 @@ class SimTcp : public ::testing::Test {
     std::function<double(std::int64_t)> Tilt() {
         return [this](std::int64_t t) { return sim_->TiltAt(t).pos; };
     }
+    /// A poller on the simulator with the default map (the port is filled in).
+    Poller& StartPoller(PollerConfig pc) {
+        pc.tcp.port = sim_->port();
+        poller_ =
+            std::make_unique<Poller>(RegisterMap(DefaultRegisterMapConfig()), pc, col_.Callback());
+        poller_->Start();
+        return *poller_;
+    }
     std::unique_ptr<PtSimServer> sim_;
-    Collector col_;
+    Collector col_;  // outlives the poller that calls into it
+    std::unique_ptr<Poller> poller_;
 };
 
 TEST_F(SimTcp, SweepMatchesTruthAt50Hz) {
-    Poller poller(RegisterMap(DefaultRegisterMapConfig()), TcpConfig(sim_->port()),
-                  col_.Callback());
-    poller.Start();
+    Poller& poller = StartPoller(PollerConfig{});
     const auto samples = col_.Take(100, milliseconds(5000));
     ASSERT_EQ(samples.size(), 100u);
     ExpectSamplesMatch(samples, Pan(), Tilt(), 8.0);
@@ -207,10 +214,9 @@ TEST_F(SimTcp, SweepMatchesTruthAt50Hz) {
 }
 
 TEST_F(SimTcp, LateReplyNeverYieldsStaleDataWithFreshStamp) {
-    PollerConfig pc = TcpConfig(sim_->port());
+    PollerConfig pc;
     pc.response_timeout_ns = 50 * kMs;
-    Poller poller(RegisterMap(DefaultRegisterMapConfig()), pc, col_.Callback());
-    poller.Start();
+    Poller& poller = StartPoller(pc);
     ASSERT_EQ(col_.Take(5, milliseconds(3000)).size(), 5u);
     sim_->InjectLateReplies(2, 80 * kMs);  // arrive 30 ms after the client gave up
     const auto samples = col_.Take(60, milliseconds(5000));
@@ -222,9 +228,7 @@ TEST_F(SimTcp, LateReplyNeverYieldsStaleDataWithFreshStamp) {
 }
 
 TEST_F(SimTcp, ExceptionsAreCountedByCode) {
-    Poller poller(RegisterMap(DefaultRegisterMapConfig()), TcpConfig(sim_->port()),
-                  col_.Callback());
-    poller.Start();
+    Poller& poller = StartPoller(PollerConfig{});
     ASSERT_EQ(col_.Take(3, milliseconds(3000)).size(), 3u);
     sim_->InjectExceptions(3, 2);  // illegal data address
     ASSERT_TRUE(col_.Until([&] { return poller.Stats().exceptions[2] == 3; }, milliseconds(3000)));
@@ -236,10 +240,9 @@ TEST_F(SimTcp, ExceptionsAreCountedByCode) {
 }
 
 TEST_F(SimTcp, AnsweringWithoutDataIsStale) {
-    PollerConfig pc = TcpConfig(sim_->port());
+    PollerConfig pc;
     pc.stale_after_ns = 100 * kMs;
-    Poller poller(RegisterMap(DefaultRegisterMapConfig()), pc, col_.Callback());
-    poller.Start();
+    Poller& poller = StartPoller(pc);
     ASSERT_EQ(col_.Take(3, milliseconds(3000)).size(), 3u);
     EXPECT_EQ(poller.Stats().state, LinkState::kConnected);
     sim_->InjectExceptions(1000, 4);  // server device failure, on every request
@@ -253,9 +256,7 @@ TEST_F(SimTcp, AnsweringWithoutDataIsStale) {
 }
 
 TEST_F(SimTcp, DroppedConnectionIsReconnected) {
-    Poller poller(RegisterMap(DefaultRegisterMapConfig()), TcpConfig(sim_->port()),
-                  col_.Callback());
-    poller.Start();
+    Poller& poller = StartPoller(PollerConfig{});
     ASSERT_EQ(col_.Take(3, milliseconds(3000)).size(), 3u);
     sim_->DropConnection();
     ASSERT_TRUE(col_.Until([&] { return poller.Stats().reconnects() >= 1; }, milliseconds(3000)));
@@ -266,10 +267,9 @@ TEST_F(SimTcp, DroppedConnectionIsReconnected) {
 }
 
 TEST_F(SimTcp, FrozenValuesAreFlaggedAndKeptOutOfTheTrack) {
-    PollerConfig pc = TcpConfig(sim_->port());
+    PollerConfig pc;
     pc.frozen_polls = 5;
-    Poller poller(RegisterMap(DefaultRegisterMapConfig()), pc, col_.Callback());
-    poller.Start();
+    Poller& poller = StartPoller(pc);
     ASSERT_EQ(col_.Take(3, milliseconds(3000)).size(), 3u);
     sim_->SetFrozen(true);
     ASSERT_TRUE(
@@ -285,9 +285,7 @@ TEST_F(SimTcp, FrozenValuesAreFlaggedAndKeptOutOfTheTrack) {
 }
 
 TEST_F(SimTcp, ImpossibleJumpIsRejectedByTheTrack) {
-    Poller poller(RegisterMap(DefaultRegisterMapConfig()), TcpConfig(sim_->port()),
-                  col_.Callback());
-    poller.Start();
+    StartPoller(PollerConfig{});
     AngleTrack track;
     for (const PtSample& s : col_.Take(5, milliseconds(3000))) {
         ASSERT_EQ(track.Insert(s), InsertStatus::kAccepted);
@@ -305,11 +303,10 @@ TEST_F(SimTcp, ImpossibleJumpIsRejectedByTheTrack) {
 }
 
 TEST_F(SimTcp, RepeatedTimeoutsCloseAndReconnect) {
-    PollerConfig pc = TcpConfig(sim_->port());
+    PollerConfig pc;
     pc.response_timeout_ns = 30 * kMs;
     pc.max_consecutive_timeouts = 3;
-    Poller poller(RegisterMap(DefaultRegisterMapConfig()), pc, col_.Callback());
-    poller.Start();
+    Poller& poller = StartPoller(pc);
     ASSERT_EQ(col_.Take(3, milliseconds(3000)).size(), 3u);
     sim_->SetReplyDelay(100 * kMs);
     ASSERT_TRUE(col_.Until([&] { return poller.Stats().timeouts >= 3; }, milliseconds(3000)));
@@ -321,9 +318,7 @@ TEST_F(SimTcp, RepeatedTimeoutsCloseAndReconnect) {
 }
 
 TEST_F(SimTcp, StopIsPromptDuringABlockedRead) {
-    Poller poller(RegisterMap(DefaultRegisterMapConfig()), TcpConfig(sim_->port()),
-                  col_.Callback());
-    poller.Start();
+    Poller& poller = StartPoller(PollerConfig{});
     ASSERT_EQ(col_.Take(2, milliseconds(3000)).size(), 2u);
     sim_->SetReplyDelay(5'000 * kMs);
     ASSERT_TRUE(col_.Until([&] { return poller.Stats().timeouts >= 1; }, milliseconds(3000)));
@@ -369,9 +364,7 @@ TEST_F(SimTcp, CommanderSweepIsDone) {
 }
 
 TEST_F(SimTcp, SlowRoundTripsAreFlagged) {
-    Poller poller(RegisterMap(DefaultRegisterMapConfig()), TcpConfig(sim_->port()),
-                  col_.Callback());
-    poller.Start();
+    Poller& poller = StartPoller(PollerConfig{});
     int flagged_before = 0;  // a loaded machine may show the odd slow loopback reply
     for (const PtSample& s : col_.Take(20, milliseconds(3000))) {
         if ((s.flags & kFlagSlowRtt) != 0)
