@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <deque>
 #include <stdexcept>
 #include <vector>
@@ -27,6 +28,9 @@ constexpr auto kDropLinger = std::chrono::seconds(2);
 constexpr auto kAcceptRetry = std::chrono::milliseconds(100);
 // Lines handed to one gathered write.
 constexpr std::size_t kMaxGather = 64;
+// A client's requests wait (TCP pushes back) while this much of its output is queued, so a
+// client pipelining `history` requests cannot make the server hold queue-lines x history bytes.
+constexpr std::size_t kPauseQueuedBytes = std::size_t{1} << 20;
 
 using Line = std::shared_ptr<const std::string>;  // one JSON text plus '\n', shared by clients
 
@@ -242,6 +246,17 @@ class Session : public std::enable_shared_from_this<Session> {
 
   private:
     double Burst() const { return std::max(1.0, server_->config.max_requests_per_s); }
+    bool QueueFull() const {
+        return queue_.size() >= server_->config.client_queue_lines ||
+               queued_bytes_ >= kPauseQueuedBytes;
+    }
+    void Forget(std::size_t from, std::size_t to) {
+        for (std::size_t i = from; i < to; ++i) {
+            queued_bytes_ -= queue_[i]->size();
+        }
+        queue_.erase(queue_.begin() + static_cast<std::ptrdiff_t>(from),
+                     queue_.begin() + static_cast<std::ptrdiff_t>(to));
+    }
 
     void Read() {
         reading_ = true;
@@ -275,7 +290,7 @@ class Session : public std::enable_shared_from_this<Session> {
     void ProcessInput() {
         const std::size_t max_line = server_->config.max_line_bytes;
         while (rx_pos_ < rx_end_ && !closed_ && !closing_) {
-            if (queue_.size() >= server_->config.client_queue_lines) {
+            if (QueueFull()) {
                 paused_ = true;
                 return;
             }
@@ -500,6 +515,9 @@ class Session : public std::enable_shared_from_this<Session> {
             } catch (const std::exception& e) {
                 ReplyError(id, "internal", std::string("status provider failed: ") + e.what());
                 return;
+            } catch (...) {
+                ReplyError(id, "internal", "status provider failed");
+                return;
             }
         }
         status["clients"] = server_->ClientsJson();
@@ -557,6 +575,9 @@ class Session : public std::enable_shared_from_this<Session> {
         } catch (const std::exception& e) {
             ReplyError(id, "internal", e.what());
             return;
+        } catch (...) {
+            ReplyError(id, "internal", "the command's handler failed");
+            return;
         }
         if (!out.ok) {
             ReplyError(id, out.code.empty() ? "failed" : out.code, out.message);
@@ -590,6 +611,7 @@ class Session : public std::enable_shared_from_this<Session> {
     }
 
     void Push(Line line) {
+        queued_bytes_ += line->size();
         queue_.push_back(std::move(line));
         Write();
     }
@@ -602,10 +624,8 @@ class Session : public std::enable_shared_from_this<Session> {
         }
         closing_ = true;
         ++server_->stats.dropped[reason];
-        queue_.erase(queue_.begin() + static_cast<std::ptrdiff_t>(in_flight_), queue_.end());
-        json r = {{"ok", false}, {"error", {{"code", reason}, {"message", message}}}};
-        queue_.push_back(MakeLine(r));
-        Write();
+        Forget(in_flight_, queue_.size());
+        Push(MakeLine({{"ok", false}, {"error", {{"code", reason}, {"message", message}}}}));
         linger_.expires_after(kDropLinger);
         linger_.async_wait([self = shared_from_this()](boost::system::error_code ec) {
             if (!ec) {
@@ -640,14 +660,14 @@ class Session : public std::enable_shared_from_this<Session> {
             return;
         }
         server_->stats.lines_sent += in_flight_;
-        queue_.erase(queue_.begin(), queue_.begin() + static_cast<std::ptrdiff_t>(in_flight_));
+        Forget(0, in_flight_);
         in_flight_ = 0;
         if (queue_.empty() && (closing_ || peer_gone_)) {
             Close(true);
             return;
         }
         Write();
-        if (paused_ && queue_.size() < server_->config.client_queue_lines) {
+        if (paused_ && !QueueFull()) {
             paused_ = false;
             ProcessInput();
         }
@@ -663,6 +683,7 @@ class Session : public std::enable_shared_from_this<Session> {
     bool discarding_ = false;
     std::deque<Line> queue_;  // the first in_flight_ are being written
     std::size_t in_flight_ = 0;
+    std::size_t queued_bytes_ = 0;
     std::vector<asio::const_buffer> gather_;
     uint64_t id_;
     double tokens_;
