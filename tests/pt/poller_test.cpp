@@ -224,6 +224,7 @@ TEST_F(SimTcp, LateReplyNeverYieldsStaleDataWithFreshStamp) {
     ExpectSamplesMatch(samples, Pan(), Tilt(), 8.0);
     const PollerStats st = poller.Stats();
     EXPECT_GE(st.timeouts, 2u);
+    EXPECT_GE(st.late_replies_dropped, 1u);  // they came within the quiet window: flushed
     EXPECT_EQ(sim_->Stats().late_replies, 2u);
 }
 
@@ -550,6 +551,7 @@ TEST_F(RtuLate, LateReplyIsFlushedNotReadAsTheNextAnswer) {
     ExpectSamplesMatch(samples, Pan(), Tilt(), 8.0);
     ExpectTrackMatches(samples, Pan(), Tilt(), 8.0);
     EXPECT_GE(poller_->Stats().timeouts, 2u);
+    EXPECT_GE(poller_->Stats().late_replies_dropped, 1u);
     // The RTT includes the emulated wire time.
     EXPECT_GE(poller_->Stats().rtt_p50_ns, 12 * kMs);
 }

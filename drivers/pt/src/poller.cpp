@@ -2,6 +2,7 @@
 #include "hatch/pt/poller.hpp"
 
 #include <modbus.h>
+#include <poll.h>
 #include <sys/syscall.h>
 #include <time.h>
 #include <unistd.h>
@@ -83,6 +84,8 @@ struct Poller::Impl {
     void PollOnce();
     void SendCommands();
     void HandleError(int err);
+    bool InputWithin(std::int64_t window_ns);
+    void DrainLateReplies();
     void WaitUntil(std::int64_t deadline_ns);
     void RecordRtt(std::int64_t rtt_ns);
     std::int64_t MedianRtt() const { return median_rtt_ns; }
@@ -340,11 +343,47 @@ void Poller::Impl::HandleError(int err) {
         stats.state = LinkState::kDisconnected;
         return;
     }
-    // A late reply would poison the next transaction: let it arrive, then drop it
-    // (pt-modbus.md §2 "Late responses poison the next transaction").
-    WaitUntil(MonotonicNowNs() + cfg.response_timeout_ns);
-    if (ctx != nullptr)
-        modbus_flush(ctx);
+    // A late reply would poison the next transaction (pt-modbus.md §2 "Late responses poison
+    // the next transaction"): let it arrive, then drop it.
+    DrainLateReplies();
+}
+
+bool Poller::Impl::InputWithin(std::int64_t window_ns) {
+    const int fd = ctx != nullptr ? modbus_get_socket(ctx) : -1;
+    if (fd < 0) {
+        WaitUntil(MonotonicNowNs() + window_ns);
+        return false;
+    }
+    const std::int64_t end = MonotonicNowNs() + window_ns;
+    while (!stop) {
+        const std::int64_t left = end - MonotonicNowNs();
+        if (left <= 0)
+            return false;
+        pollfd p{fd, POLLIN, 0};
+        const auto ms = static_cast<int>(std::min(left, kSleepSliceNs) / 1'000'000) + 1;
+        const int rc = poll(&p, 1, ms);
+        if (rc > 0)
+            return true;
+        if (rc < 0 && errno != EINTR)
+            return false;
+    }
+    return false;
+}
+
+void Poller::Impl::DrainLateReplies() {
+    // Wait for the line to stay quiet for one response time, flushing whatever arrives: a
+    // reply a little later than the wait (a busy device, a starved gateway) is dropped too,
+    // instead of being read as the next answer. Bounded: a peer that never stops talking
+    // costs at most four windows, and the reconnect logic handles the rest.
+    for (int i = 0; i < 4 && !stop; ++i) {
+        const bool arrived = InputWithin(cfg.response_timeout_ns);
+        if (ctx != nullptr)
+            modbus_flush(ctx);
+        if (!arrived)
+            return;
+        std::lock_guard<std::mutex> lock(stats_mutex);
+        ++stats.late_replies_dropped;
+    }
 }
 
 void Poller::Impl::SendCommands() {
@@ -430,8 +469,7 @@ void Poller::Impl::PollOnce() {
                     ++stats.stale_replies;
                 }
                 // The answer to this request is still on its way: let it come, then drop it.
-                WaitUntil(MonotonicNowNs() + cfg.response_timeout_ns);
-                modbus_flush(ctx);
+                DrainLateReplies();
                 return;
             }
         }

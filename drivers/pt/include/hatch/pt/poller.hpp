@@ -49,10 +49,11 @@ struct PollerConfig {
     double slow_rtt_factor = 3.0;     ///< slow: RTT > factor × running median ...
     std::int64_t slow_rtt_floor_ns = 2'000'000;  ///< ... and above this floor
     /// RTU: a reply faster than this fraction of the wire time of request + response was
-    /// already waiting in the buffer: it answers an earlier request (the one-poll-behind cascade
-    /// of pt-modbus.md §2). It is dropped and the line flushed. Set 0 on a pty without emulated
-    /// wire time.
-    double rtu_min_rtt_fraction = 0.8;
+    /// already waiting in the buffer, so it answers an earlier request (the one-poll-behind
+    /// cascade of pt-modbus.md §2): it is dropped and the line drained. A real line can never
+    /// beat its wire time; the margin covers baud-rate tolerance. Set 0 on a pty whose peer
+    /// does not emulate wire time.
+    double rtu_min_rtt_fraction = 0.95;
     std::size_t command_queue_capacity = 16;
     std::size_t rtt_window = 1024;  ///< RTTs kept for the percentiles
 };
@@ -67,11 +68,12 @@ struct PollerStats {
     std::uint64_t samples = 0;
     std::uint64_t timeouts = 0;
     std::array<std::uint64_t, 12> exceptions{};  ///< by Modbus exception code 1..11; [0] other
-    std::uint64_t protocol_errors = 0;  ///< bad CRC, bad data (TCP transaction id), bad slave
-    std::uint64_t link_errors = 0;      ///< reset, broken pipe, EIO, ...
-    std::uint64_t decode_errors = 0;    ///< a reply without pan and tilt, or a NaN float
-    std::uint64_t stale_replies = 0;    ///< RTU replies too fast to be the answer (dropped)
-    std::uint64_t connects = 0;         ///< successful connects (the first one included)
+    std::uint64_t protocol_errors = 0;       ///< bad CRC, bad data (TCP transaction id), bad slave
+    std::uint64_t link_errors = 0;           ///< reset, broken pipe, EIO, ...
+    std::uint64_t decode_errors = 0;         ///< a reply without pan and tilt, or a NaN float
+    std::uint64_t stale_replies = 0;         ///< RTU replies too fast to be the answer (dropped)
+    std::uint64_t late_replies_dropped = 0;  ///< replies flushed after a timeout
+    std::uint64_t connects = 0;              ///< successful connects (the first one included)
     std::uint64_t connect_failures = 0;
     std::uint64_t overruns = 0;  ///< poll slots skipped because a poll ran late
     std::uint64_t slow_rtt = 0;
