@@ -24,6 +24,7 @@
 #include <future>
 #include <iostream>
 #include <optional>
+#include <random>
 #include <string>
 #include <thread>
 #include <vector>
@@ -527,6 +528,87 @@ TEST(JsonServer, TenMebibyteLineGetsLineTooLongAndTheConnectionSurvives) {
     r = c.Ask(json::parse(fits));
     EXPECT_EQ(r["id"], 3);
     EXPECT_EQ(s.Stats().errors.at("line_too_long"), 1U);
+}
+
+TEST(JsonServer, LineLimitIsExactAndLinesMayArriveByteByByte) {
+    ServerSection cfg = TestConfig();
+    cfg.max_line_bytes = 256;
+    LoopServer s(cfg);
+    s.Start();
+    Client c;
+    ASSERT_TRUE(c.Connect(s.port()));
+    auto request_of_size = [](std::size_t bytes, int id) {
+        const std::string head = "{\"cmd\":\"latest\",\"id\":" + std::to_string(id) + ",\"p\":\"";
+        return head + std::string(bytes - head.size() - 2, 'p') + "\"}";
+    };
+    ASSERT_TRUE(c.Send(request_of_size(256, 1) + "\n"));
+    EXPECT_EQ(c.ReadJson()["id"], 1) << "exactly max_line_bytes is served";
+    ASSERT_TRUE(c.Send(request_of_size(257, 2) + "\n"));
+    EXPECT_EQ(ErrorCode(c.ReadJson()), "line_too_long");
+    // One byte per send: the server assembles the line across reads.
+    const std::string slow = "{\"cmd\": \"latest\", \"id\": \"slow\"}\n";
+    for (char ch : slow) {
+        ASSERT_TRUE(c.Send(std::string(1, ch)));
+    }
+    EXPECT_EQ(c.ReadJson()["id"], "slow");
+    // Two requests in one segment, the second cut in half.
+    ASSERT_TRUE(c.Send("{\"cmd\":\"latest\",\"id\":3}\n{\"cmd\":\"lat"));
+    EXPECT_EQ(c.ReadJson()["id"], 3);
+    ASSERT_TRUE(c.Send("est\",\"id\":4}\n"));
+    EXPECT_EQ(c.ReadJson()["id"], 4);
+}
+
+TEST(JsonServer, RandomGarbageNeverKillsTheConnection) {
+    ServerSection cfg = TestConfig();
+    cfg.max_line_bytes = 1024;
+    cfg.max_requests_per_s = 1e6;  // garbage lines are requests too; no rate limit here
+    LoopServer s(cfg);
+    s.Start();
+    s.PublishRange(0, 1);
+    Client c;
+    ASSERT_TRUE(c.Connect(s.port()));
+    std::mt19937 rng(0x5eed);  // fixed: the same bytes every run
+    std::string garbage(1 << 20, '\0');
+    for (char& ch : garbage) {
+        ch = static_cast<char>(rng() & 0xFFU);
+    }
+    std::thread writer([&] {
+        c.Send(garbage);
+        c.Send("\n{\"cmd\": \"latest\", \"id\": \"after\"}\n");
+    });
+    int errors = 0;
+    bool answered = false, served = false;
+    while (!answered) {
+        const std::optional<std::string> line = c.ReadLine();
+        if (!line) {
+            break;
+        }
+        const json r = json::parse(*line, nullptr, false);
+        ASSERT_FALSE(r.is_discarded()) << "every reply is valid JSON";
+        if (r.value("id", json()) == "after") {
+            answered = true;
+            served = r["ok"] == true && r["cycle"]["seq"] == 0;
+        } else {
+            ASSERT_EQ(r["ok"], false);
+            ++errors;
+        }
+    }
+    writer.join();
+    EXPECT_TRUE(served);
+    EXPECT_GT(errors, 100);  // ~4000 random lines: each one refused, none fatal
+}
+
+TEST(JsonServer, CyclesWithoutSeqAreNumberedAfterThePrevious) {
+    LoopServer s(TestConfig());
+    s.Start();
+    s.PublishRange(5, 1);
+    s.Publish(json{{"type", "cycle"}});  // no seq
+    Client c;
+    ASSERT_TRUE(c.Connect(s.port()));
+    const json r = c.Ask({{"cmd", "subscribe"}, {"from_seq", 6}});
+    EXPECT_EQ(r["replayed"], 1);
+    EXPECT_EQ(r["first_seq"], 6);
+    EXPECT_EQ(c.ReadJson()["type"], "cycle");
 }
 
 TEST(JsonServer, RequestFloodHitsRateLimited) {
