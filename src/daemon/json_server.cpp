@@ -246,8 +246,10 @@ class Session : public std::enable_shared_from_this<Session> {
 
   private:
     double Burst() const { return std::max(1.0, server_->config.max_requests_per_s); }
+    /// Requests wait once half the queue is taken, so a subscriber that also pipelines
+    /// requests always has room left for the cycles it subscribed to.
     bool QueueFull() const {
-        return queue_.size() >= server_->config.client_queue_lines ||
+        return queue_.size() * 2 >= server_->config.client_queue_lines ||
                queued_bytes_ >= kPauseQueuedBytes;
     }
     void Forget(std::size_t from, std::size_t to) {

@@ -240,6 +240,8 @@ class Client {
     }
 
     bool eof() const { return eof_; }
+    /// Unblocks a thread stuck sending on this socket (on a failure path, before joining it).
+    void Abort() { ::shutdown(fd_, SHUT_RDWR); }
 
   private:
     int fd_ = -1;
@@ -584,14 +586,20 @@ TEST(JsonServer, RandomGarbageNeverKillsTheConnection) {
             break;
         }
         const json r = json::parse(*line, nullptr, false);
-        ASSERT_FALSE(r.is_discarded()) << "every reply is valid JSON";
+        if (r.is_discarded()) {
+            ADD_FAILURE() << "every reply is valid JSON: " << *line;
+            break;
+        }
         if (r.value("id", json()) == "after") {
             answered = true;
             served = r["ok"] == true && r["cycle"]["seq"] == 0;
         } else {
-            ASSERT_EQ(r["ok"], false);
+            EXPECT_EQ(r["ok"], false);
             ++errors;
         }
+    }
+    if (!answered) {
+        c.Abort();
     }
     writer.join();
     EXPECT_TRUE(served);
@@ -827,29 +835,57 @@ TEST(JsonServer, ClientThatNeverReadsIsDroppedWhileAGoodSubscriberGetsEveryCycle
 
 TEST(JsonServer, PipelinedRequestsBeyondTheQueueAreSlowedNotDropped) {
     ServerSection cfg = TestConfig();
-    cfg.client_queue_lines = 4;
+    cfg.client_queue_lines = 8;
     cfg.history_cycles = 50;
+    cfg.max_requests_per_s = 1e6;
     LoopServer s(cfg);
     s.Start();
     s.PublishRange(0, 50, 4096);
     Client c;
     ASSERT_TRUE(c.Connect(s.port(), false, 4096));
-    constexpr int kRequests = 300;  // ~60 MB of history replies, far beyond 4 queued lines
+    // Subscribed too: the cycles must still find room among the pipelined replies.
+    ASSERT_EQ(c.Ask({{"cmd", "subscribe"}})["ok"], true);
+    // ~12 MB of 4 KB replies: far beyond 8 queued lines and what the kernel buffers, while
+    // each reply is small enough that the line limit, not the byte budget, holds them back.
+    constexpr int kRequests = 3000;
     std::string batch;
     for (int i = 0; i < kRequests; ++i) {
-        batch += json{{"cmd", "history"}, {"id", i}}.dump() + "\n";
+        batch += json{{"cmd", "history"}, {"n", 1}, {"id", i}}.dump() + "\n";
     }
     std::thread writer([&] { c.Send(batch); });
     int answered = 0;
-    for (int i = 0; i < kRequests; ++i) {
+    uint64_t next_cycle = 1000;
+    uint64_t cycles_seen = 1000;
+    while (answered < kRequests) {
         const json r = c.ReadJson();
-        if (r["id"] != i || r["count"] != 50) {
+        if (r.value("type", "") == "cycle") {
+            if (r["seq"] != cycles_seen) {
+                break;
+            }
+            ++cycles_seen;
+            continue;
+        }
+        if (r["id"] != answered || r["count"] != 1) {
+            ADD_FAILURE() << "reply " << answered << ": " << r.dump().substr(0, 200);
             break;
+        }
+        if (answered % 100 == 0) {
+            s.PublishRange(next_cycle++, 1);  // while the queue is full of replies
         }
         ++answered;
     }
+    if (answered < kRequests) {
+        c.Abort();
+    }
     writer.join();
     EXPECT_EQ(answered, kRequests);
+    // The kernel's buffers hold replies produced before the latest cycles: read the rest.
+    while (cycles_seen < next_cycle) {
+        const json r = c.ReadJson();
+        ASSERT_EQ(r["seq"], cycles_seen) << r.dump().substr(0, 200);
+        ++cycles_seen;
+    }
+    EXPECT_EQ(cycles_seen, next_cycle);
     EXPECT_EQ(s.Stats().dropped.count("queue_overflow"), 0U);
 }
 
@@ -1087,8 +1123,11 @@ TEST(JsonServerMeasure, RepliesPerSecondAndMemoryWith64Clients) {
     t0 = Clock::now();
     std::thread writer([&] { one.Send(batch); });
     for (int i = 0; i < kPipelined; ++i) {
-        const std::optional<std::string> line = one.ReadLine();
-        ASSERT_TRUE(line.has_value());
+        if (!one.ReadLine()) {
+            ADD_FAILURE() << "pipelined reply " << i << " missing";
+            one.Abort();
+            break;
+        }
     }
     writer.join();
     const double pipe_s = std::chrono::duration<double>(Clock::now() - t0).count();
