@@ -81,7 +81,8 @@ scan:
   trigger: auto             # auto: sweep continuously; command: sweep on a JSON "scan" request
   from_deg: -5.0            # sweep start and end on the scan axis
   to_deg: 40.0
-  speed_deg_s: 8.0          # the paper's tilt rate
+  speed_deg_s: 8.0          # the paper's tilt rate; sweeps much faster or slower are travel
+  speed_tolerance: 0.5      # ... outside (1 ± this) × speed_deg_s
   hold_deg: 0.0             # the other axis during a sweep (pan for swipe)
   pause_s: 0.0              # wait between sweeps in auto mode
   min_sweep_deg: 10.0       # a shorter monotonic sweep is reported, not evaluated

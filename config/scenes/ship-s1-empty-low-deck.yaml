@@ -16,5 +16,5 @@ surround:
 cargo:
   level_depth_m: 36.0
 pt:
-  sweep_from_deg: -15
+  sweep_from_deg: -25   # reaches past x_min (≈ 7.8 m at 26–28 m) with depth to spare
   sweep_to_deg: 45

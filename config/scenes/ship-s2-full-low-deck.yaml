@@ -18,5 +18,5 @@ cargo:
   piles:
     - {centre_xy_m: [0.0, -6.5], peak_depth_m: 24.8, repose_deg: 37}
 pt:
-  sweep_from_deg: -15
+  sweep_from_deg: -25   # reaches past x_min (≈ 7.8 m at 26–28 m) with depth to spare
   sweep_to_deg: 45

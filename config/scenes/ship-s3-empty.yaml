@@ -19,5 +19,5 @@ cargo:
   piles:
     - {centre_xy_m: [0.0, 0.0], peak_depth_m: 35.0, repose_deg: 35}
 pt:
-  sweep_from_deg: -15
+  sweep_from_deg: -25   # reaches past x_min (≈ 7.8 m at 26–28 m) with depth to spare
   sweep_to_deg: 45

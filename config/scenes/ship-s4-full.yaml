@@ -29,7 +29,7 @@ sensor:
   range_noise_m: 0.02
 pt:
   pattern: swipe
-  sweep_from_deg: -15
+  sweep_from_deg: -25   # reaches past x_min (≈ 7.8 m at 26–28 m) with depth to spare
   sweep_to_deg: 45
   speed_deg_s: 8
   poll_rate_hz: 50

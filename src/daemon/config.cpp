@@ -174,7 +174,10 @@ void ReadScan(YamlSection s, ScanSection& c) {
     s.Get("confirm_samples", c.segmenter.confirm_samples);
     s.Get("max_scan_s", c.segmenter.max_scan_s);
     s.Get("max_sample_gap_s", c.segmenter.max_sample_gap_s);
+    s.Get("speed_tolerance", c.segmenter.speed_tolerance);
     c.segmenter.axis = c.mode == ScanMode::kSwipe ? ScanAxis::kTilt : ScanAxis::kPan;
+    // Only sweeps near the scan speed are scans; the return to the start is travel.
+    c.segmenter.expected_speed_deg_s = c.speed_deg_s;
     if (!(c.speed_deg_s > 0.0)) {
         s.Invalid("speed_deg_s", "must be > 0");
     }
@@ -516,6 +519,7 @@ std::string DescribeConfig(const DaemonConfig& c) {
     s["confirm_samples"] = c.scan.segmenter.confirm_samples;
     s["max_scan_s"] = c.scan.segmenter.max_scan_s;
     s["max_sample_gap_s"] = c.scan.segmenter.max_sample_gap_s;
+    s["speed_tolerance"] = c.scan.segmenter.speed_tolerance;
 
     const Geofence& g = c.hatch.geofence;
     r["geofence"]["x_m"] = Seq({g.x_min_m, g.x_max_m});

@@ -3,6 +3,7 @@
 #include "hatch/capture/file_reader.hpp"
 #include "hatch/m8/framer.hpp"
 #include "hatch/pt/register_map.hpp"
+#include "hatch/pt/sample_checks.hpp"
 
 #include <chrono>
 #include <map>
@@ -47,6 +48,7 @@ void PlayFile(const std::string& path,
               ReplayReport& report) {
     std::map<uint32_t, m8::StreamFramer> framers;
     m8::DatagramFramer datagrams;
+    pt::FrozenDetector frozen(config.pt.poller.frozen_polls);
     int64_t latest_ns = INT64_MIN;
     auto see = [&](int64_t t) { latest_ns = std::max(latest_ns, t); };
 
@@ -93,15 +95,18 @@ void PlayFile(const std::string& path,
         }
         pt::PtReading reading;
         (void)map.Decode(TableOf(x.function_code), x.start_address, x.registers, reading);
-        if ((reading.present & pt::kHasPan) == 0 || (reading.present & pt::kHasTilt) == 0) {
+        // The same sample the poller would have made of this exchange (live/replay parity):
+        // status bits as flags, the midpoint time, half the round trip as uncertainty.
+        std::optional<pt::PtSample> sample = pt::SampleFromReading(
+            reading, x.SampleTimeNs(), (x.response_time_ns - x.request_time_ns) / 2);
+        if (!sample) {
             ++report.modbus_not_decoded;
             return;
         }
-        pt::PtSample s;
-        s.t_ns = x.SampleTimeNs();
-        s.pan_rad = reading.pan_rad;
-        s.tilt_rad = reading.tilt_rad;
-        s.uncertainty_ns = (x.response_time_ns - x.request_time_ns) / 2;
+        if (frozen.Update(reading, reading.moving)) {
+            sample->flags |= pt::kFlagFrozen;
+        }
+        const pt::PtSample& s = *sample;
         engine.OnPtSample(s);
     };
 

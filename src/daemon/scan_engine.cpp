@@ -138,7 +138,13 @@ void ScanEngine::OnTick(int64_t now_ns) {
 void ScanEngine::Flush() {
     Process(INT64_MAX);
     if (current_) {
-        FinishScan(INT64_MAX, "the data ended before the scan did");
+        // A sweep the data cut short is judged like any other (a half-done return to the start
+        // is travel, not a scan); a real scan cut short is reported, incomplete.
+        const std::optional<ScanInterval> s = segmenter_.CloseAtEnd();
+        if (s && s->accepted) {
+            MarkIncomplete("the data ended before the scan did");
+        }
+        FinishScan(INT64_MAX, nullptr);
     }
 }
 

@@ -42,6 +42,12 @@ void SweepSegmenterConfig::Validate() const {
     if (!(max_sample_gap_s > 0.0)) {
         bad("max_sample_gap_s", "must be > 0");
     }
+    if (!(expected_speed_deg_s >= 0.0)) {
+        bad("expected_speed_deg_s", "must be >= 0");
+    }
+    if (!(speed_tolerance > 0.0 && speed_tolerance < 1.0)) {
+        bad("speed_tolerance", "must be in (0, 1)");
+    }
 }
 
 SweepSegmenter::SweepSegmenter(const SweepSegmenterConfig& config) : config_(config) {
@@ -70,6 +76,11 @@ std::optional<SweepSegmenter::Event> SweepSegmenter::Close(int64_t t_ns,
            << config_.min_sweep_deg;
     } else if (duration_s > config_.max_scan_s) {
         os << "sweep lasted " << duration_s << " s, over max_scan_s " << config_.max_scan_s;
+    } else if (config_.expected_speed_deg_s > 0.0 && duration_s > 0.0 &&
+               std::abs(sweep / duration_s - config_.expected_speed_deg_s) >
+                   config_.speed_tolerance * config_.expected_speed_deg_s) {
+        os << "sweep at " << sweep / duration_s << " deg/s is travel, not a scan at "
+           << config_.expected_speed_deg_s << " deg/s";
     }
     s.reason = os.str();
     s.accepted = s.reason.empty();
@@ -147,6 +158,13 @@ std::deque<SweepSegmenter::Event> SweepSegmenter::OnSample(int64_t t_ns,
     last_t_ns_ = t_ns;
     last_angle_deg_ = angle;
     return events;
+}
+
+std::optional<ScanInterval> SweepSegmenter::CloseAtEnd() {
+    if (auto e = Close(last_t_ns_, last_angle_deg_, nullptr)) {
+        return e->scan;
+    }
+    return std::nullopt;
 }
 
 std::optional<ScanInterval> SweepSegmenter::ScanAt(int64_t t_ns) const {

@@ -25,6 +25,10 @@ struct SweepSegmenterConfig {
     double min_sweep_deg = 10.0;      ///< a shorter sweep is reported but not accepted
     double max_scan_s = 120.0;        ///< a sweep longer than this is closed (and rejected)
     double max_sample_gap_s = 0.5;    ///< a silence longer than this closes an open scan
+    /// The scan speed; a sweep whose mean speed is outside (1 ± speed_tolerance) × this is
+    /// travel (e.g. the fast return to the start), not a scan. 0 accepts any speed.
+    double expected_speed_deg_s = 0.0;
+    double speed_tolerance = 0.5;
 
     void Validate() const;  ///< throws std::invalid_argument naming the field
 };
@@ -62,6 +66,10 @@ class SweepSegmenter {
     /// events can follow one sample (a reversal closes one scan and opens the next); they are
     /// returned in order.
     std::deque<Event> OnSample(int64_t t_ns, double pan_deg, double tilt_deg);
+
+    /// No more samples will come: closes the open scan at the newest sample, judged by the same
+    /// rules (sweep, duration, speed) as any other. nullopt when no scan was open.
+    std::optional<ScanInterval> CloseAtEnd();
 
     /// The scan a firing at t belongs to, from the intervals seen so far (the last few are kept):
     /// nullopt when t lies between scans or before the history.

@@ -24,7 +24,7 @@ using capture::Ipv4;
 
 const char* kConfigYaml = R"(
 geofence: {x_m: [-10, 10], y_m: [-8, 8], z_m: [5, 13]}
-scan: {min_sweep_deg: 20, trigger: command}
+scan: {min_sweep_deg: 20, trigger: command, speed_deg_s: 20}
 )";
 
 // The PT registers of a sample: the default map (int32 0.01 deg at 0 and 2, status at 4).

@@ -132,6 +132,18 @@ TEST(SweepSegmenterConfig, ImpossibleValuesNameTheField) {
     }
 }
 
+TEST(SweepSegmenter, AFastReturnIsTravelNotAScan) {
+    SweepSegmenterConfig c;
+    c.expected_speed_deg_s = 8.0;
+    SweepSegmenter seg(c);
+    // The scan at 8 deg/s, then the return at 20 deg/s.
+    const auto ev = Feed(seg, -10.0, {{1, 0}, {5, 8}, {1, 0}, {2, -20}, {1, 0}});
+    ASSERT_EQ(ev.size(), 4U);
+    EXPECT_TRUE(ev[1].scan.accepted) << ev[1].scan.reason;
+    EXPECT_FALSE(ev[3].scan.accepted);
+    EXPECT_NE(ev[3].scan.reason.find("travel"), std::string::npos) << ev[3].scan.reason;
+}
+
 TEST(SweepSegmenter, NoSamplesNoScans) {
     const SweepSegmenter seg({});
     EXPECT_FALSE(seg.ScanAt(0));

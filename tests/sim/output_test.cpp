@@ -34,7 +34,10 @@ std::filesystem::path TempDir(const char* tag) {
 TEST(SimOutputTest, WritesTruthAndScanPoints) {
     const std::filesystem::path dir = TempDir("full");
     const OutputSummary s = WriteSimulation(Small(), dir, {.points_csv = true});
-    ASSERT_EQ(s.files.size(), 2U);
+    // capture.pcapng, hatchd.yaml, points.csv, truth.json.
+    ASSERT_EQ(s.files.size(), 4U);
+    EXPECT_TRUE(std::filesystem::exists(dir / "capture.pcapng"));
+    EXPECT_TRUE(std::filesystem::exists(dir / "hatchd.yaml"));
     EXPECT_EQ(s.stats.cycles, 2U);
 
     std::ifstream truth_in(dir / "truth.json");
@@ -94,7 +97,7 @@ TEST(SimOutputTest, WritesTruthAndScanPoints) {
 
 TEST(SimOutputTest, TruthOnlyAndFileErrors) {
     const std::filesystem::path dir = TempDir("truth");
-    const OutputSummary s = WriteSimulation(Small(), dir);
+    const OutputSummary s = WriteSimulation(Small(), dir, {.capture = false});
     ASSERT_EQ(s.files.size(), 1U);
     EXPECT_TRUE(std::filesystem::exists(dir / "truth.json"));
     EXPECT_FALSE(std::filesystem::exists(dir / "points.csv"));

@@ -21,3 +21,7 @@ add_library(hatch::sim ALIAS hatch_sim)
 add_executable(hatch-sim src/main.cpp)
 target_link_libraries(hatch-sim PRIVATE hatch::sim CLI11::CLI11)
 hatch_set_target_defaults(hatch-sim)
+
+# The capture output (M8 encoder, capture writer, PT register map) as one more SimSink.
+target_sources(hatch_sim PRIVATE src/capture_sink.cpp)
+target_link_libraries(hatch_sim PUBLIC hatch::m8 hatch::capture hatch::pt)

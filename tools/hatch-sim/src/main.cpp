@@ -1,4 +1,4 @@
-// hatch-sim SCENE.yaml --out DIR [--points-csv] | --check (design.md "Command line").
+// hatch-sim SCENE.yaml --out DIR [--pcap] [--udp] [--points-csv] | --check (design.md).
 // Thin: parse the command line, load the scene, hand over to WriteSimulation, report.
 #include <chrono>
 #include <cstdio>
@@ -17,9 +17,13 @@ int main(int argc, char** argv) {
     bool check_only = false;
     hatch::sim::OutputOptions options;
     app.add_option("scene", scene_path, "scene YAML (config/scenes/README.md)")->required();
-    app.add_option("--out", out_dir, "output directory (truth.json, points.csv)");
+    app.add_option("--out", out_dir, "output directory (capture, truth.json, hatchd.yaml)");
     app.add_flag("--points-csv", options.points_csv, "also write return-0 points in P as CSV");
     app.add_flag("--check", check_only, "validate the scene and exit");
+    bool no_capture = false;
+    app.add_flag("--pcap", options.pcap, "classic pcap (ns) instead of pcapng");
+    app.add_flag("--udp", options.m8_udp, "the M8 as UDP datagrams (IPv4-fragmented at MTU 1500)");
+    app.add_flag("--no-capture", no_capture, "truth.json only (no capture, no hatchd.yaml)");
     CLI11_PARSE(app, argc, argv);
 
     try {
@@ -33,6 +37,7 @@ int main(int argc, char** argv) {
             std::fprintf(stderr, "hatch-sim: --out DIR is required (or --check)\n");
             return 2;
         }
+        options.capture = !no_capture;
         const auto t0 = std::chrono::steady_clock::now();
         const hatch::sim::OutputSummary s = hatch::sim::WriteSimulation(scene, out_dir, options);
         const std::chrono::duration<double> wall = std::chrono::steady_clock::now() - t0;

@@ -1,5 +1,9 @@
 #include "hatch/sim/output.hpp"
 
+#include "hatch/sim/capture_sink.hpp"
+
+#include <memory>
+
 #include <cmath>
 #include <fstream>
 #include <iomanip>
@@ -43,21 +47,60 @@ OutputSummary WriteSimulation(const Scene& scene,
                                  "': " + ec.message());
     }
     OutputSummary summary;
+    // Every sink sees every event: the capture, and the points CSV when asked for.
+    struct FanOut : SimSink {
+        std::vector<SimSink*> sinks;
+        void OnFiring(const SimFiring& f) override {
+            for (SimSink* s : sinks)
+                s->OnFiring(f);
+        }
+        void OnPtSample(const PtSample& p) override {
+            for (SimSink* s : sinks)
+                s->OnPtSample(p);
+        }
+        void OnCycleEnd(const CycleTruth& t) override {
+            for (SimSink* s : sinks)
+                s->OnCycleEnd(t);
+        }
+    } fan;
+    std::unique_ptr<CaptureSink> capture;
+    const std::filesystem::path capture_path =
+        dir / (options.pcap ? "capture.pcap" : "capture.pcapng");
+    if (options.capture) {
+        CaptureSinkConfig cc;
+        cc.pcapng = !options.pcap;
+        cc.m8_udp = options.m8_udp;
+        capture = std::make_unique<CaptureSink>(sim.scene(), capture_path, cc);
+        fan.sinks.push_back(capture.get());
+    }
+    std::ofstream csv;
+    std::unique_ptr<PointsCsvSink> points;
+    const std::filesystem::path csv_path = dir / "points.csv";
     if (options.points_csv) {
-        const std::filesystem::path path = dir / "points.csv";
-        std::ofstream out(path);
-        if (!out) {
-            throw std::runtime_error("cannot write '" + path.string() + "'");
+        csv.open(csv_path);
+        if (!csv) {
+            throw std::runtime_error("cannot write '" + csv_path.string() + "'");
         }
-        PointsCsvSink sink(sim, out);
-        sim.Run(sink);
-        if (!out.flush()) {
-            throw std::runtime_error("error while writing '" + path.string() + "'");
+        points = std::make_unique<PointsCsvSink>(sim, csv);
+        fan.sinks.push_back(points.get());
+    }
+    sim.Run(fan);
+    if (capture) {
+        capture->Finish(sim.end_ns());
+        summary.files.push_back(capture_path);
+        const std::filesystem::path yaml = dir / "hatchd.yaml";
+        std::ofstream y(yaml);
+        y << HatchdConfigYaml(sim.scene(), options.m8_udp);
+        if (!y.flush()) {
+            throw std::runtime_error("error while writing '" + yaml.string() + "'");
         }
-        summary.files.push_back(path);
-    } else {
-        SimSink nothing;
-        sim.Run(nothing);
+        summary.files.push_back(yaml);
+    }
+    if (points) {
+        if (!csv.flush()) {
+            throw std::runtime_error("error while writing '" + csv_path.string() + "'");
+        }
+        summary.files.push_back(csv_path);
     }
     const std::filesystem::path truth = dir / "truth.json";
     WriteTruthJson(truth.string(), sim.scene(), sim.truth());

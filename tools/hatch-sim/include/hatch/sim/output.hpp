@@ -1,7 +1,7 @@
-// Writing a simulation to a directory: what `hatch-sim SCENE.yaml --out DIR` does today.
-// truth.json always; points.csv (return 0 of every echo, in P) on request, for quick looks and
-// for checks against a decoder. capture.pcapng and hatchd.yaml join when the M8 encoder, the
-// capture writer and the PT simulator are plugged in as further SimSinks (issue 10).
+// Writing a simulation to a directory: what `hatch-sim SCENE.yaml --out DIR` does. truth.json
+// always; capture.pcapng (or .pcap) with the M8 and Modbus/TCP traffic and the hatchd.yaml that
+// replays it (capture_sink.hpp); points.csv (return 0 of every echo, in P) on request, for quick
+// looks and for checks against a decoder.
 #pragma once
 
 #include <cstdint>
@@ -31,6 +31,9 @@ class PointsCsvSink : public SimSink {
 
 struct OutputOptions {
     bool points_csv = false;
+    bool capture = true;  ///< capture.pcapng (or .pcap) and hatchd.yaml
+    bool pcap = false;    ///< classic pcap (ns) instead of pcapng
+    bool m8_udp = false;  ///< the M8 as UDP datagrams (IPv4-fragmented) instead of TCP
 };
 
 struct OutputSummary {

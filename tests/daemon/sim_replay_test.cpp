@@ -1,0 +1,64 @@
+// End to end, offline: hatch-sim writes a scene's capture, truth and hatchd.yaml; hatchd's replay
+// finds the corners the truth says, within the budget of issue 8 (0.15 m).
+#include "config.hpp"
+#include "hatch/sim/output.hpp"
+#include "hatch/sim/scene.hpp"
+#include "replay.hpp"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+
+namespace hatch::daemon {
+namespace {
+
+namespace fs = std::filesystem;
+
+struct SimReplay : ::testing::TestWithParam<const char*> {};
+
+TEST_P(SimReplay, EveryCycleIsFoundWithinFifteenCentimetresOfTruth) {
+    const fs::path dir = fs::temp_directory_path() /
+                         ("hatchd_sim_replay_" + std::to_string(::getpid()) + "_" + GetParam());
+    const std::string scene_path =
+        std::string(HATCH_TEST_DATA_DIR) + "/../../config/scenes/" + GetParam() + ".yaml";
+    sim::Scene scene = sim::LoadSceneFile(scene_path);
+    scene.cycles.count = std::min(scene.cycles.count, 2);
+    (void)sim::WriteSimulation(scene, dir, {});
+    const DaemonConfig config = LoadConfig((dir / "hatchd.yaml").string());
+    std::vector<nlohmann::json> cycles;
+    (void)Replay(config, {(dir / "capture.pcapng").string()}, {},
+                 [&](const nlohmann::json& j) { cycles.push_back(j); });
+    std::ifstream in(dir / "truth.json");
+    const nlohmann::json truth = nlohmann::json::parse(in);
+    ASSERT_EQ(cycles.size(), truth["cycles"].size());
+    for (std::size_t i = 0; i < cycles.size(); ++i) {
+        const nlohmann::json& c = cycles[i];
+        ASSERT_TRUE(c["found"]) << c.value("reason", "");
+        for (std::size_t k = 0; k < 4; ++k) {
+            const std::string edges = c["corner_edges"][k];
+            bool matched = false;
+            for (const auto& t : truth["cycles"][i]["corners_p"]) {
+                if (t["edges"][0].get<std::string>() + "/" + t["edges"][1].get<std::string>() ==
+                    edges) {
+                    const double dx =
+                        c["corners_p"][k][0].get<double>() - t["xy_m"][0].get<double>();
+                    const double dy =
+                        c["corners_p"][k][1].get<double>() - t["xy_m"][1].get<double>();
+                    EXPECT_LT(std::hypot(dx, dy), 0.15)
+                        << GetParam() << " cycle " << i << " " << edges;
+                    matched = true;
+                }
+            }
+            EXPECT_TRUE(matched) << edges;
+        }
+    }
+    fs::remove_all(dir);
+}
+
+INSTANTIATE_TEST_SUITE_P(Scenes,
+                         SimReplay,
+                         ::testing::Values("railcar-s1-empty", "railcar-s2-full", "ship-s3-empty"));
+
+}  // namespace
+}  // namespace hatch::daemon
