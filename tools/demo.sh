@@ -1,15 +1,24 @@
 #!/usr/bin/env bash
-# The demo: install what is missing, build, simulate a hatch, replay it through hatchd and print
-# the corners against truth. Until the daemon and the simulator land it builds and says so.
+# The demo: install what is missing, build hatchd and hatch-sim, simulate the paper's ship hatch
+# over three crane cycles (config/scenes/demo.yaml), replay the capture through hatchd, and print
+# each cycle's corners against the truth. Nothing to download, nothing to configure.
+# Usage: tools/demo.sh [SCENE.yaml]    (output in out/demo/)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 BUILD_DIR=${HATCH_BUILD_DIR:-build}
+SCENE=${1:-config/scenes/demo.yaml}
+OUT=out/demo
 
 tools/install-deps.sh
 cmake -S . -B "$BUILD_DIR" -G Ninja -DCMAKE_BUILD_TYPE=Release >/dev/null
-cmake --build "$BUILD_DIR" -j "${HATCH_JOBS:-2}"
+cmake --build "$BUILD_DIR" -j "${HATCH_JOBS:-2}" --target hatchd hatch-sim
 
-if [ ! -x "$BUILD_DIR/src/daemon/hatchd" ] || [ ! -x "$BUILD_DIR/tools/hatch-sim/hatch-sim" ]; then
-    echo "demo: not yet: hatchd and hatch-sim have not landed (issues 8 and 10)." >&2
-    exit 0
-fi
+rm -rf "$OUT"
+echo "== hatch-sim $SCENE --out $OUT"
+"$BUILD_DIR/tools/hatch-sim/hatch-sim" "$SCENE" --out "$OUT" 2>&1 | grep -v '^hatch-sim: wrote'
+echo "== hatchd replay --config $OUT/hatchd.yaml $OUT/capture.pcapng"
+"$BUILD_DIR/src/daemon/hatchd" replay --config "$OUT/hatchd.yaml" "$OUT/capture.pcapng" \
+    >"$OUT/results.ndjson" 2>"$OUT/hatchd.log" || { cat "$OUT/hatchd.log" >&2; exit 1; }
+grep -E ' info (replay|cycle)' "$OUT/hatchd.log" | cut -d' ' -f3- | sed 's/^/   /'
+echo "== corners against truth"
+python3 tools/demo-table.py "$OUT/truth.json" "$OUT/results.ndjson"
