@@ -5,6 +5,7 @@
 
 #include "box_traffic.hpp"
 #include "hatch/capture/capture_writer.hpp"
+#include "hatch/m8/csv.hpp"
 #include "hatch/pt/register_map.hpp"
 
 #include <gtest/gtest.h>
@@ -196,6 +197,46 @@ TEST_F(ReplayFixture, TheHatchdBinaryPrintsOneJsonLinePerCycle) {
         EXPECT_TRUE(j["found"]) << line;
     }
     EXPECT_EQ(cycles, 2);
+}
+
+TEST_F(ReplayFixture, DecodePrintsOneCsvRowPerReturnZeroPoint) {
+    const pt::RegisterMap map(config_.pt.registers);
+    const std::string path = (dir_ / "capture.pcapng").string();
+    (void)WriteCapture(path, *traffic_, map, true, Transport::kTcp);
+    // Expected: every nonzero return-0 distance of every packet (the default selection).
+    std::size_t expected = 0;
+    m8::DecodedPacket pkt;
+    for (const test::Event& e : *traffic_) {
+        if (e.is_packet && m8::DecodePacket(e.bytes, {}, pkt) == m8::Reject::kNone) {
+            for (const m8::Firing& f : pkt.firings) {
+                for (uint32_t d : f.distance_raw[0]) {
+                    expected += d != 0 ? 1U : 0U;
+                }
+            }
+        }
+    }
+    const std::string cmd =
+        std::string(HATCH_BINARY_DIR) + "/src/daemon/hatchd decode " + path + " 2>/dev/null";
+    FILE* p = ::popen(cmd.c_str(), "r");
+    ASSERT_NE(p, nullptr);
+    std::size_t rows = 0;
+    std::string first;
+    char buf[1 << 16];
+    std::string pending;
+    while (std::size_t n = std::fread(buf, 1, sizeof buf, p)) {
+        pending.append(buf, n);
+        std::size_t pos;
+        while ((pos = pending.find('\n')) != std::string::npos) {
+            if (rows == 0) {
+                first = pending.substr(0, pos);
+            }
+            ++rows;
+            pending.erase(0, pos + 1);
+        }
+    }
+    EXPECT_EQ(WEXITSTATUS(::pclose(p)), 0);
+    EXPECT_EQ(first, std::string(m8::DecodeCsvHeader()));
+    EXPECT_EQ(rows, expected + 1);  // the header line
 }
 
 TEST_F(ReplayFixture, ATruncatedCaptureEndsWithAnIncompleteCycleNotACrash) {
