@@ -215,14 +215,17 @@ void HatchPipeline::Reset() {
 
 void HatchPipeline::AddPoints(std::span<const Eigen::Vector3f> points_P) {
     counters_.points_offered += points_P.size();
-    // Two passes over small blocks: first the voxel indices (and prefetches of the words a new
-    // voxel would touch, so cache misses overlap), then the bit updates.
+    // Software pipelining: the voxel indices of the next block of points are computed, and the
+    // words a new voxel would touch (G, B^x over m ± b_b, B^y over n ± b_b) prefetched, while the
+    // current block's bits are updated, so the cache misses of a scan's new voxels overlap.
     constexpr std::size_t kBlock = 32;
     struct Voxel {
         uint32_t m, n, q;
     };
-    Voxel block[kBlock];
-    for (std::size_t start = 0; start < points_P.size(); start += kBlock) {
+    Voxel blocks[2][kBlock];
+    std::size_t counts[2] = {0, 0};
+    const std::size_t wpp = g_.words_per_pillar();
+    auto fill = [&](std::size_t start, Voxel* block) {
         const std::size_t end = std::min(points_P.size(), start + kBlock);
         std::size_t count = 0;
         for (std::size_t i = start; i < end; ++i) {
@@ -241,19 +244,33 @@ void HatchPipeline::AddPoints(std::span<const Eigen::Vector3f> points_P) {
                           std::min(static_cast<uint32_t>(fy), ny_ - 1U),
                           std::min(static_cast<uint32_t>(fz), nz_ - 1U)};
             const std::size_t word = v.q >> 6;
+            const std::size_t span = 2 * blur_ * wpp;  // words from the first to the last pillar
+            const uint64_t* gx = bx_.Pillar(bx_.PillarIndex(v.n, v.m >= blur_ ? v.m - blur_ : 0U));
+            const uint64_t* gy = by_.Pillar(by_.PillarIndex(v.m, v.n >= blur_ ? v.n - blur_ : 0U));
             __builtin_prefetch(g_.Pillar(g_.PillarIndex(v.m, v.n)) + word, 1);
-            __builtin_prefetch(bx_.Pillar(bx_.PillarIndex(v.n, v.m)) + word, 1);
-            __builtin_prefetch(by_.Pillar(by_.PillarIndex(v.m, v.n)) + word, 1);
+            __builtin_prefetch(gx + word, 1);
+            __builtin_prefetch(gx + word + span, 1);
+            __builtin_prefetch(gy + word, 1);
+            __builtin_prefetch(gy + word + span, 1);
             block[count++] = v;
         }
-        for (std::size_t i = 0; i < count; ++i) {
-            const Voxel& v = block[i];
+        return count;
+    };
+    std::size_t next = 0;
+    counts[0] = fill(0, blocks[0]);
+    next = kBlock;
+    for (int cur = 0; counts[cur] > 0 || next < points_P.size(); cur ^= 1) {
+        counts[cur ^ 1] = next < points_P.size() ? fill(next, blocks[cur ^ 1]) : 0;
+        next += kBlock;
+        for (std::size_t i = 0; i < counts[cur]; ++i) {
+            const Voxel& v = blocks[cur][i];
             const std::size_t pillar = g_.PillarIndex(v.m, v.n);
             // Most points of a real scan land in a voxel that is already set: one test, done.
             if (g_.TestAndSet(pillar, v.q)) {
                 OnNewVoxel(v.m, v.n, v.q, pillar);
             }
         }
+        counts[cur] = 0;
     }
 }
 
