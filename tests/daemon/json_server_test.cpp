@@ -6,6 +6,7 @@
 
 #include <arpa/inet.h>
 #include <fcntl.h>
+#include <malloc.h>
 #include <netinet/in.h>
 #include <netinet/tcp.h>
 #include <poll.h>
@@ -1133,6 +1134,7 @@ TEST(JsonServerMeasure, RepliesPerSecondAndMemoryWith64Clients) {
     const double pipe_s = std::chrono::duration<double>(Clock::now() - t0).count();
 
     const long rss0 = RssKiB();
+    const std::size_t heap0 = mallinfo2().uordblks;
     std::vector<std::unique_ptr<Client>> many;
     for (int i = 0; i < 63; ++i) {
         many.push_back(std::make_unique<Client>());
@@ -1149,13 +1151,16 @@ TEST(JsonServerMeasure, RepliesPerSecondAndMemoryWith64Clients) {
     }
     const double fan_s = std::chrono::duration<double>(Clock::now() - t0).count();
     const long rss1 = RssKiB();
+    const std::size_t heap1 = mallinfo2().uordblks;
     std::cout << "[ measure  ] one client, request/reply round trips: " << kRoundTrips / rt_s
               << " replies/s\n"
               << "[ measure  ] one client, pipelined: " << kPipelined / pipe_s << " replies/s\n"
               << "[ measure  ] 63 subscribers, 2 KB cycles: " << kFanout / fan_s
               << " cycles/s delivered to all (" << kFanout * 63 / fan_s << " lines/s)\n"
               << "[ measure  ] RSS (server and clients in one process) " << rss0 << " KiB -> "
-              << rss1 << " KiB with 64 clients connected\n";
+              << rss1 << " KiB with 64 clients connected; heap in use grew by "
+              << (static_cast<double>(heap1) - static_cast<double>(heap0)) / 1024.0
+              << " KiB for 63 more clients (server and test clients)\n";
     EXPECT_EQ(s.Stats().connected, 64U);
 }
 
