@@ -1,0 +1,169 @@
+#pragma once
+// hatch-eval: hatchd results against hatch-sim truth, measured like the paper (§6.3 metrics,
+// Table 1 layout) plus what the paper could not measure without ground truth (issue 3).
+//
+// Edge and corner identity follow frames.md "Edges and corners": edges are named by side, a
+// corner is the pair of edges that meet there (never its index c0..c3, which may flip).
+
+#include <array>
+#include <cstddef>
+#include <istream>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+namespace hatch::eval {
+
+/// Malformed input: the message names the file and the line (or the JSON path) at fault.
+class InputError : public std::runtime_error {
+  public:
+    using std::runtime_error::runtime_error;
+};
+
+/// Sides in the order used by every array here (frames.md "Edges and corners").
+enum class Side : std::size_t { kXMin = 0, kXMax = 1, kYMin = 2, kYMax = 3 };
+inline constexpr std::size_t kSides = 4;
+inline constexpr std::array<const char*, kSides> kSideNames = {"x_min", "x_max", "y_min", "y_max"};
+/// Table 1 column names for the same sides (the paper calls our y-edges its x-edges, but its
+/// PSTD columns X−/X+/Y−/Y+ are by position axis, which matches our naming).
+inline constexpr std::array<const char*, kSides> kSideColumns = {"X-", "X+", "Y-", "Y+"};
+
+/// A corner's identity: the two sides meeting there, as a bit mask (1 << side).
+using CornerKey = unsigned;
+
+struct Line {
+    double rho_m = 0.0;      ///< ρ = x cos θ + y sin θ, signed
+    double theta_deg = 0.0;  ///< θ
+};
+
+struct TruthCorner {
+    CornerKey key = 0;
+    std::array<double, 2> xy_m{};
+};
+
+struct TruthCycle {
+    std::size_t index = 0;
+    double scan_start_s = 0.0;  ///< UNIX s
+    double scan_end_s = 0.0;    ///< UNIX s
+    std::array<Line, kSides> edges{};
+    std::vector<TruthCorner> corners;  ///< four, each naming its two sides
+    std::array<double, 2> size_m{};    ///< extent along x, along y
+};
+
+struct TruthDataset {
+    std::vector<TruthCycle> cycles;
+    /// Table 1 column 3: smallest depth of cargo (flat level or pile peak) minus h_e, m; empty
+    /// when the scene does not say. ≤ 0 means the cargo rises above the coaming top ('OL').
+    std::optional<double> hatch_cargo_gap_m;
+};
+
+struct ResultCorner {
+    CornerKey key = 0;
+    std::array<double, 2> xy_m{};
+};
+
+struct ResultCycle {
+    std::size_t line = 0;  ///< line in the results file, for messages
+    long long seq = 0;
+    double scan_start_s = 0.0;
+    double scan_end_s = 0.0;
+    bool found = false;
+    std::string reason;
+    std::array<std::optional<Line>, kSides> edges{};
+    std::vector<ResultCorner> corners;
+    std::optional<std::array<double, 2>> size_m;
+    std::optional<double> t2_ms;
+};
+
+/// Parsing. Each throws InputError naming `source` and the line / JSON path at fault.
+TruthDataset ParseTruth(const std::string& text, const std::string& source);
+/// One JSON object per line; lines whose "type" is present and is not "cycle" are skipped, so
+/// are blank lines.
+std::vector<ResultCycle> ParseResults(std::istream& in, const std::string& source);
+
+struct EvalConfig {
+    /// A truth edge counts as not moved while its ρ stays within this of the stretch's first
+    /// cycle and θ within `stationary_tolerance_deg` (the sim's per-cycle drift moves a slanted
+    /// edge by millimetres perpendicular to itself; the paper's cells are 5 cm, §6.4).
+    double stationary_tolerance_m = 0.01;
+    double stationary_tolerance_deg = 0.05;
+};
+
+/// One truth cycle against the result matched to it by scan-time overlap.
+struct CycleEval {
+    std::size_t truth_index = 0;
+    bool matched = false;  ///< false: "missing" (no result overlaps this scan)
+    long long seq = 0;
+    double overlap_s = 0.0;
+    bool found = false;
+    std::string reason;
+    /// Per truth corner, in the truth's order: the truth corner's key and the Euclidean error of
+    /// the found corner with the same edge pair (empty when not found or that pair is absent).
+    std::vector<CornerKey> corner_keys;
+    std::vector<std::optional<double>> corner_error_m;
+    /// Signed perpendicular offset (m) of the found line from the truth line, measured at the
+    /// truth edge's midpoint along the truth normal, and θ found − θ truth (deg).
+    std::array<std::optional<double>, kSides> edge_offset_m{};
+    std::array<std::optional<double>, kSides> edge_angle_deg{};
+    std::array<std::optional<double>, 2> size_error_m{};  ///< found − truth, x and y
+    std::optional<double> t2_ms;
+};
+
+struct ExtraResult {
+    long long seq = 0;
+    std::size_t line = 0;
+    double scan_start_s = 0.0;
+    double scan_end_s = 0.0;
+};
+
+/// Size statistics along one axis (§6.3); all empty when no cycle was found.
+struct SizeStats {
+    std::optional<double> ash_m;   ///< mean size error
+    std::optional<double> msh_m;   ///< size error of largest magnitude, signed
+    std::optional<double> hstd_m;  ///< sample standard deviation of the size error (n ≥ 2)
+};
+
+struct Summary {
+    std::optional<double> mean, p, max;  ///< p: p95 for corners, p99 for T2 (nearest rank)
+    std::size_t count = 0;
+};
+
+struct DatasetEval {
+    std::string name;
+    std::size_t truth_cycles = 0;
+    std::size_t result_cycles = 0;
+    std::size_t matched = 0;
+    std::size_t missing = 0;
+    std::size_t found = 0;
+    std::optional<double> detection_rate;  ///< found / truth cycles
+    std::optional<double> hatch_cargo_gap_m;
+    std::array<SizeStats, 2> size{};
+    /// Pooled within-stretch sample standard deviation of each found edge's offset, over the
+    /// stretches where that truth edge did not move (§6.3 PSTD); empty when no stretch has two
+    /// found cycles.
+    std::array<std::optional<double>, kSides> pstd_m{};
+    Summary corner_error_m;  ///< over every matched corner of every found cycle
+    Summary t2_ms;           ///< over every matched result that reports T2
+    std::vector<CycleEval> cycles;
+    std::vector<ExtraResult> extras;
+};
+
+/// Matches results to truth by scan-time overlap (each result to the truth cycle it overlaps
+/// most; a truth cycle keeps the result overlapping it most, the others become extras) and
+/// computes the per-cycle errors and the dataset metrics.
+DatasetEval Evaluate(const TruthDataset& truth,
+                     const std::vector<ResultCycle>& results,
+                     const EvalConfig& config,
+                     const std::string& name);
+
+/// Nearest-rank percentile (the smallest value with at least q·n values ≤ it); empty input → empty.
+std::optional<double> Percentile(std::vector<double> values, double q);
+
+/// Table 1 layout and our extra columns, as Markdown; the same as JSON (with per-cycle details).
+std::string MarkdownReport(const std::vector<DatasetEval>& datasets);
+nlohmann::json JsonReport(const std::vector<DatasetEval>& datasets);
+
+}  // namespace hatch::eval

@@ -1,0 +1,286 @@
+// Parsing truth.json (hatch-sim, tools/hatch-sim/src/truth.cpp) and results.ndjson (hatchd
+// replay, src/daemon/cycle_json.cpp). Every error names the file and the line or JSON path.
+#include <algorithm>
+#include <cmath>
+#include <string_view>
+
+#include "hatch/eval/eval.hpp"
+
+namespace hatch::eval {
+
+namespace {
+
+using nlohmann::json;
+
+/// 1-based line of byte offset `byte` in `text` (nlohmann reports parse errors by byte).
+std::size_t LineOfByte(const std::string& text, std::size_t byte) {
+    const std::size_t end = std::min(byte, text.size());
+    return 1U + static_cast<std::size_t>(std::count(
+                    text.begin(), text.begin() + static_cast<std::ptrdiff_t>(end), '\n'));
+}
+
+/// Where a value sits, for messages: "file:line: path" or "file: path".
+struct Where {
+    const std::string& source;
+    std::size_t line;  ///< 0 when the file is one JSON document
+    [[noreturn]] void Fail(const std::string& path, const std::string& what) const {
+        std::string m = source;
+        if (line > 0) {
+            m += ":" + std::to_string(line);
+        }
+        throw InputError(m + ": " + path + ": " + what);
+    }
+};
+
+const json& Member(const json& j, const char* key, const std::string& path, const Where& w) {
+    if (!j.is_object()) {
+        w.Fail(path, "expected an object");
+    }
+    const auto it = j.find(key);
+    if (it == j.end()) {
+        w.Fail(path.empty() ? std::string(key) : path + "." + key, "missing");
+    }
+    return *it;
+}
+
+double Number(const json& j, const std::string& path, const Where& w) {
+    if (!j.is_number()) {
+        w.Fail(path, "expected a number");
+    }
+    const double v = j.get<double>();
+    if (!std::isfinite(v)) {
+        w.Fail(path, "not finite");
+    }
+    return v;
+}
+
+double NumberAt(const json& j, const char* key, const std::string& path, const Where& w) {
+    return Number(Member(j, key, path, w), path + "." + key, w);
+}
+
+std::array<double, 2> Xy(const json& j, const std::string& path, const Where& w) {
+    if (!j.is_array() || j.size() != 2) {
+        w.Fail(path, "expected [x, y]");
+    }
+    return {Number(j[0], path + "[0]", w), Number(j[1], path + "[1]", w)};
+}
+
+std::size_t SideOf(std::string_view name, const std::string& path, const Where& w) {
+    for (std::size_t s = 0; s < kSides; ++s) {
+        if (name == kSideNames[s]) {
+            return s;
+        }
+    }
+    w.Fail(path, "unknown edge name '" + std::string(name) + "'");
+}
+
+/// Two distinct sides, one of x_min/x_max and one of y_min/y_max: a real corner.
+CornerKey Key(std::size_t a, std::size_t b, const std::string& path, const Where& w) {
+    const bool a_is_x = a < 2;
+    const bool b_is_x = b < 2;
+    if (a_is_x == b_is_x) {
+        w.Fail(path, "a corner joins an x edge and a y edge");
+    }
+    return (1U << a) | (1U << b);
+}
+
+Line LineAt(const json& j, const std::string& path, const Where& w) {
+    return Line{NumberAt(j, "rho_m", path, w), NumberAt(j, "theta_deg", path, w)};
+}
+
+void ScanTimes(
+    const json& scan, const std::string& path, const Where& w, double& start, double& end) {
+    start = NumberAt(scan, "start", path, w);
+    end = NumberAt(scan, "end", path, w);
+    if (end < start) {
+        w.Fail(path, "scan ends before it starts");
+    }
+}
+
+TruthCycle ParseTruthCycle(const json& c, const std::string& path, const Where& w) {
+    TruthCycle t;
+    const json& index = Member(c, "index", path, w);
+    if (!index.is_number_unsigned()) {
+        w.Fail(path + ".index", "expected a non-negative integer");
+    }
+    t.index = index.get<std::size_t>();
+    ScanTimes(Member(c, "scan", path, w), path + ".scan", w, t.scan_start_s, t.scan_end_s);
+    const json& edges = Member(c, "edges", path, w);
+    for (std::size_t s = 0; s < kSides; ++s) {
+        t.edges[s] = LineAt(Member(edges, kSideNames[s], path + ".edges", w),
+                            path + ".edges." + kSideNames[s], w);
+    }
+    const json& corners = Member(c, "corners_p", path, w);
+    if (!corners.is_array() || corners.size() != 4) {
+        w.Fail(path + ".corners_p", "expected four corners");
+    }
+    for (std::size_t i = 0; i < corners.size(); ++i) {
+        const std::string p = path + ".corners_p[" + std::to_string(i) + "]";
+        const json& names = Member(corners[i], "edges", p, w);
+        if (!names.is_array() || names.size() != 2 || !names[0].is_string() ||
+            !names[1].is_string()) {
+            w.Fail(p + ".edges", "expected two edge names");
+        }
+        TruthCorner k;
+        k.key = Key(SideOf(names[0].get<std::string>(), p + ".edges[0]", w),
+                    SideOf(names[1].get<std::string>(), p + ".edges[1]", w), p + ".edges", w);
+        // Four corners of a rectangle use each pair once; a repeated pair is a broken file.
+        for (const TruthCorner& o : t.corners) {
+            if (o.key == k.key) {
+                w.Fail(p + ".edges", "corner repeated");
+            }
+        }
+        k.xy_m = Xy(Member(corners[i], "xy_m", p, w), p + ".xy_m", w);
+        t.corners.push_back(k);
+    }
+    t.size_m = Xy(Member(c, "size_m", path, w), path + ".size_m", w);
+    return t;
+}
+
+/// Table 1 column 3 from the scene: the shallowest cargo (flat level or a pile's apex) minus
+/// the coaming-top depth h_e. Empty when the scene lacks any of these.
+std::optional<double> HatchCargoGap(const json& root) {
+    const auto scene = root.find("scene");
+    if (scene == root.end() || !scene->is_object()) {
+        return std::nullopt;
+    }
+    const auto hatch = scene->find("hatch");
+    const auto cargo = scene->find("cargo");
+    if (hatch == scene->end() || cargo == scene->end() || !hatch->is_object() ||
+        !cargo->is_object()) {
+        return std::nullopt;
+    }
+    const auto he = hatch->find("depth_m");
+    const auto level = cargo->find("level_depth_m");
+    if (he == hatch->end() || level == cargo->end() || !he->is_number() || !level->is_number()) {
+        return std::nullopt;
+    }
+    double top = level->get<double>();
+    const auto piles = cargo->find("piles");
+    if (piles != cargo->end() && piles->is_array()) {
+        for (const json& p : *piles) {
+            const auto peak = p.is_object() ? p.find("peak_depth_m") : p.end();
+            if (p.is_object() && peak != p.end() && peak->is_number()) {
+                top = std::min(top, peak->get<double>());
+            }
+        }
+    }
+    return top - he->get<double>();
+}
+
+ResultCycle ParseResultCycle(const json& j, const Where& w) {
+    ResultCycle r;
+    r.line = w.line;
+    const json& seq = Member(j, "seq", "", w);
+    if (!seq.is_number_integer()) {
+        w.Fail("seq", "expected an integer");
+    }
+    r.seq = seq.get<long long>();
+    ScanTimes(Member(j, "scan", "", w), "scan", w, r.scan_start_s, r.scan_end_s);
+    const json& found = Member(j, "found", "", w);
+    if (!found.is_boolean()) {
+        w.Fail("found", "expected true or false");
+    }
+    r.found = found.get<bool>();
+    const auto reason = j.find("reason");
+    if (reason != j.end() && reason->is_string()) {
+        r.reason = reason->get<std::string>();
+    }
+    const auto edges = j.find("edges");
+    if (edges != j.end() && !edges->is_null()) {
+        if (!edges->is_object()) {
+            w.Fail("edges", "expected an object");
+        }
+        for (std::size_t s = 0; s < kSides; ++s) {
+            const auto e = edges->find(kSideNames[s]);
+            if (e != edges->end() && !e->is_null()) {
+                r.edges[s] = LineAt(*e, std::string("edges.") + kSideNames[s], w);
+            }
+        }
+    }
+    const auto t2 = j.find("t2_ms");
+    if (t2 != j.end() && !t2->is_null()) {
+        r.t2_ms = Number(*t2, "t2_ms", w);
+    }
+    if (!r.found) {
+        return r;
+    }
+    // A found cycle must carry its corners with their edge pairs, and its size.
+    const json& corners = Member(j, "corners_p", "", w);
+    const json& names = Member(j, "corner_edges", "", w);
+    if (!corners.is_array() || !names.is_array() || corners.size() != names.size() ||
+        corners.size() > 4) {
+        w.Fail("corners_p", "expected up to four corners with as many corner_edges");
+    }
+    for (std::size_t i = 0; i < corners.size(); ++i) {
+        const std::string p = "corner_edges[" + std::to_string(i) + "]";
+        if (!names[i].is_string()) {
+            w.Fail(p, "expected \"a/b\"");
+        }
+        const std::string n = names[i].get<std::string>();
+        const std::size_t slash = n.find('/');
+        if (slash == std::string::npos) {
+            w.Fail(p, "expected \"a/b\", got '" + n + "'");
+        }
+        ResultCorner k;
+        k.key = Key(SideOf(std::string_view(n).substr(0, slash), p, w),
+                    SideOf(std::string_view(n).substr(slash + 1), p, w), p, w);
+        k.xy_m = Xy(corners[i], "corners_p[" + std::to_string(i) + "]", w);
+        r.corners.push_back(k);
+    }
+    r.size_m = Xy(Member(j, "size_m", "", w), "size_m", w);
+    return r;
+}
+
+}  // namespace
+
+TruthDataset ParseTruth(const std::string& text, const std::string& source) {
+    json root;
+    try {
+        root = json::parse(text);
+    } catch (const json::parse_error& e) {
+        throw InputError(source + ":" + std::to_string(LineOfByte(text, e.byte)) +
+                         ": not JSON: " + e.what());
+    }
+    const Where w{source, 0};
+    const json& cycles = Member(root, "cycles", "", w);
+    if (!cycles.is_array()) {
+        w.Fail("cycles", "expected an array");
+    }
+    TruthDataset d;
+    for (std::size_t i = 0; i < cycles.size(); ++i) {
+        d.cycles.push_back(ParseTruthCycle(cycles[i], "cycles[" + std::to_string(i) + "]", w));
+    }
+    d.hatch_cargo_gap_m = HatchCargoGap(root);
+    return d;
+}
+
+std::vector<ResultCycle> ParseResults(std::istream& in, const std::string& source) {
+    std::vector<ResultCycle> out;
+    std::string line;
+    std::size_t n = 0;
+    while (std::getline(in, line)) {
+        ++n;
+        if (line.find_first_not_of(" \t\r") == std::string::npos) {
+            continue;
+        }
+        const Where w{source, n};
+        json j;
+        try {
+            j = json::parse(line);
+        } catch (const json::parse_error& e) {
+            w.Fail("line", std::string("not JSON: ") + e.what());
+        }
+        if (!j.is_object()) {
+            w.Fail("line", "expected a JSON object");
+        }
+        const auto type = j.find("type");
+        if (type != j.end() && !(type->is_string() && type->get<std::string>() == "cycle")) {
+            continue;
+        }
+        out.push_back(ParseResultCycle(j, w));
+    }
+    return out;
+}
+
+}  // namespace hatch::eval

@@ -1,0 +1,98 @@
+// hatch-eval --truth truth.json RESULTS.ndjson [--truth t2.json r2.ndjson ...] [--name NAME ...]
+//            [--markdown FILE] [--json FILE]
+// The i-th --truth goes with the i-th results file (issue 3). The Markdown report is printed on
+// stdout and, with --markdown, also written to FILE. Malformed input: message, exit 1.
+#include <fstream>
+#include <iostream>
+#include <sstream>
+
+#include <CLI/CLI.hpp>
+
+#include "hatch/eval/eval.hpp"
+
+namespace {
+
+std::string ReadAll(const std::string& path) {
+    std::ifstream in(path, std::ios::binary);
+    if (!in) {
+        throw hatch::eval::InputError(path + ": cannot open");
+    }
+    std::ostringstream s;
+    s << in.rdbuf();
+    return s.str();
+}
+
+void WriteAll(const std::string& path, const std::string& text) {
+    std::ofstream out(path, std::ios::binary | std::ios::trunc);
+    out << text;
+    if (!out.flush()) {
+        throw std::runtime_error(path + ": cannot write");
+    }
+}
+
+std::string Stem(const std::string& path) {
+    const std::size_t slash = path.find_last_of('/');
+    std::string base = slash == std::string::npos ? path : path.substr(slash + 1);
+    const std::size_t dot = base.find('.');
+    return dot == std::string::npos || dot == 0 ? base : base.substr(0, dot);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+    CLI::App app{"hatch-eval: hatchd results against hatch-sim truth (the paper's Table 1)"};
+    std::vector<std::string> truths, results, names;
+    std::string markdown_path, json_path;
+    hatch::eval::EvalConfig cfg;
+    app.add_option("--truth", truths, "truth.json from hatch-sim (one per results file)")
+        ->allow_extra_args(false)
+        ->required();
+    app.add_option("results", results, "results.ndjson from hatchd replay")->required();
+    app.add_option("--name", names, "dataset names, in order (default: the results file's stem)")
+        ->allow_extra_args(false);
+    app.add_option("--markdown", markdown_path, "also write the Markdown report here");
+    app.add_option("--json", json_path, "write the JSON report (with per-cycle details) here");
+    app.add_option("--stationary-tolerance-m", cfg.stationary_tolerance_m,
+                   "a truth edge within this of its stretch's start has not moved (PSTD)")
+        ->check(CLI::NonNegativeNumber);
+    app.add_option("--stationary-tolerance-deg", cfg.stationary_tolerance_deg,
+                   "the same for the edge angle")
+        ->check(CLI::NonNegativeNumber);
+    CLI11_PARSE(app, argc, argv);
+
+    if (truths.size() != results.size()) {
+        std::cerr << "hatch-eval: " << truths.size() << " --truth for " << results.size()
+                  << " results files; give one --truth per results file\n";
+        return 2;
+    }
+    if (!names.empty() && names.size() != results.size()) {
+        std::cerr << "hatch-eval: " << names.size() << " --name for " << results.size()
+                  << " results files\n";
+        return 2;
+    }
+    try {
+        std::vector<hatch::eval::DatasetEval> evals;
+        for (std::size_t i = 0; i < results.size(); ++i) {
+            const auto truth = hatch::eval::ParseTruth(ReadAll(truths[i]), truths[i]);
+            std::ifstream in(results[i]);
+            if (!in) {
+                throw hatch::eval::InputError(results[i] + ": cannot open");
+            }
+            const auto res = hatch::eval::ParseResults(in, results[i]);
+            evals.push_back(hatch::eval::Evaluate(truth, res, cfg,
+                                                  names.empty() ? Stem(results[i]) : names[i]));
+        }
+        const std::string md = hatch::eval::MarkdownReport(evals);
+        std::cout << md;
+        if (!markdown_path.empty()) {
+            WriteAll(markdown_path, md);
+        }
+        if (!json_path.empty()) {
+            WriteAll(json_path, hatch::eval::JsonReport(evals).dump(2) + "\n");
+        }
+    } catch (const std::exception& e) {
+        std::cerr << "hatch-eval: " << e.what() << "\n";
+        return 1;
+    }
+    return 0;
+}

@@ -1,0 +1,285 @@
+// Per-cycle errors and the dataset metrics: the paper's §6.3 (ASH, MSH, HSTD, PSTD) and the
+// ground-truth ones it could not compute (corner error, detection rate), issue 3.
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <numbers>
+#include <numeric>
+
+#include "hatch/eval/eval.hpp"
+
+namespace hatch::eval {
+
+namespace {
+
+constexpr double kDegToRad = std::numbers::pi / 180.0;
+
+double Overlap(double a0, double a1, double b0, double b1) {
+    return std::min(a1, b1) - std::max(a0, b0);
+}
+
+/// Lines are undirected: a θ difference is only meaningful modulo 180°, reported in (−90, 90].
+double WrapHalfTurn(double deg) {
+    double d = std::fmod(deg, 180.0);
+    if (d > 90.0) {
+        d -= 180.0;
+    } else if (d <= -90.0) {
+        d += 180.0;
+    }
+    return d;
+}
+
+/// Midpoint of the truth edge: the mean of the two truth corners that lie on it.
+std::optional<std::array<double, 2>> EdgeMidpoint(const TruthCycle& t, std::size_t side) {
+    std::array<double, 2> sum{0.0, 0.0};
+    int n = 0;
+    for (const TruthCorner& c : t.corners) {
+        if ((c.key & (1U << side)) != 0U) {
+            sum[0] += c.xy_m[0];
+            sum[1] += c.xy_m[1];
+            ++n;
+        }
+    }
+    if (n != 2) {
+        return std::nullopt;
+    }
+    return std::array<double, 2>{sum[0] / 2.0, sum[1] / 2.0};
+}
+
+/// Signed offset of `found` from `truth` along the truth normal n_t = (cos θt, sin θt), at the
+/// truth edge's midpoint M: walk from M along n_t to the found line, and add how far M itself
+/// is from the truth line (zero for a consistent truth file).
+std::optional<double> EdgeOffset(const Line& truth,
+                                 const Line& found,
+                                 const std::array<double, 2>& m) {
+    const double ct = std::cos(truth.theta_deg * kDegToRad);
+    const double st = std::sin(truth.theta_deg * kDegToRad);
+    const double cf = std::cos(found.theta_deg * kDegToRad);
+    const double sf = std::sin(found.theta_deg * kDegToRad);
+    const double dot = ct * cf + st * sf;
+    if (std::abs(dot) < 1e-6) {
+        return std::nullopt;  // perpendicular lines: no offset along the truth normal
+    }
+    const double s = (found.rho_m - (m[0] * cf + m[1] * sf)) / dot;
+    return (m[0] * ct + m[1] * st - truth.rho_m) + s;
+}
+
+double Mean(const std::vector<double>& v) {
+    return std::accumulate(v.begin(), v.end(), 0.0) / static_cast<double>(v.size());
+}
+
+std::optional<double> SampleStd(const std::vector<double>& v) {
+    if (v.size() < 2) {
+        return std::nullopt;
+    }
+    const double m = Mean(v);
+    double ss = 0.0;
+    for (double x : v) {
+        ss += (x - m) * (x - m);
+    }
+    return std::sqrt(ss / static_cast<double>(v.size() - 1));
+}
+
+Summary Summarise(const std::vector<double>& v, double q) {
+    Summary s;
+    s.count = v.size();
+    if (v.empty()) {
+        return s;
+    }
+    s.mean = Mean(v);
+    s.p = Percentile(v, q);
+    s.max = *std::max_element(v.begin(), v.end());
+    return s;
+}
+
+CycleEval EvaluateCycle(const TruthCycle& t, const ResultCycle* r, double overlap_s) {
+    CycleEval e;
+    e.truth_index = t.index;
+    for (const TruthCorner& c : t.corners) {
+        e.corner_keys.push_back(c.key);
+    }
+    e.corner_error_m.assign(t.corners.size(), std::nullopt);
+    if (r == nullptr) {
+        e.reason = "missing: no result overlaps this scan";
+        return e;
+    }
+    e.matched = true;
+    e.seq = r->seq;
+    e.overlap_s = overlap_s;
+    e.found = r->found;
+    e.reason = r->reason;
+    e.t2_ms = r->t2_ms;
+    if (!r->found) {
+        return e;  // counted in detection only, never in the errors
+    }
+    // Corners by their edge pair, never by index (frames.md "Edges and corners").
+    for (std::size_t i = 0; i < t.corners.size(); ++i) {
+        for (const ResultCorner& k : r->corners) {
+            if (k.key == t.corners[i].key) {
+                e.corner_error_m[i] =
+                    std::hypot(k.xy_m[0] - t.corners[i].xy_m[0], k.xy_m[1] - t.corners[i].xy_m[1]);
+                break;
+            }
+        }
+    }
+    for (std::size_t s = 0; s < kSides; ++s) {
+        const auto mid = EdgeMidpoint(t, s);
+        if (!r->edges[s] || !mid) {
+            continue;
+        }
+        e.edge_offset_m[s] = EdgeOffset(t.edges[s], *r->edges[s], *mid);
+        e.edge_angle_deg[s] = WrapHalfTurn(r->edges[s]->theta_deg - t.edges[s].theta_deg);
+    }
+    if (r->size_m) {
+        for (std::size_t a = 0; a < 2; ++a) {
+            e.size_error_m[a] = (*r->size_m)[a] - t.size_m[a];
+        }
+    }
+    return e;
+}
+
+SizeStats SizeStatsOf(const std::vector<double>& errors) {
+    SizeStats s;
+    if (errors.empty()) {
+        return s;
+    }
+    s.ash_m = Mean(errors);
+    // MSH keeps its sign: the paper's negative MSH says the estimate is smaller (§6.5).
+    s.msh_m = *std::max_element(errors.begin(), errors.end(),
+                                [](double a, double b) { return std::abs(a) < std::abs(b); });
+    s.hstd_m = SampleStd(errors);
+    return s;
+}
+
+/// §6.3 PSTD over the cycles where the truth edge did not move: cycles (in truth order) are cut
+/// into stretches whenever the truth line leaves the stretch's first position by more than the
+/// tolerance; the within-stretch deviations are pooled (Σ squared deviations / Σ (n − 1)).
+std::optional<double> PooledPstd(const TruthDataset& truth,
+                                 const std::vector<CycleEval>& ev,
+                                 std::size_t side,
+                                 const EvalConfig& cfg) {
+    double ss = 0.0;
+    std::size_t dof = 0;
+    std::vector<double> stretch;
+    auto close = [&] {
+        if (stretch.size() >= 2) {
+            const double m = Mean(stretch);
+            for (double x : stretch) {
+                ss += (x - m) * (x - m);
+            }
+            dof += stretch.size() - 1;
+        }
+        stretch.clear();
+    };
+    const Line* ref = nullptr;
+    for (std::size_t i = 0; i < truth.cycles.size(); ++i) {
+        const Line& l = truth.cycles[i].edges[side];
+        if (ref == nullptr || std::abs(l.rho_m - ref->rho_m) > cfg.stationary_tolerance_m ||
+            std::abs(WrapHalfTurn(l.theta_deg - ref->theta_deg)) > cfg.stationary_tolerance_deg) {
+            close();
+            ref = &l;
+        }
+        if (ev[i].edge_offset_m[side]) {
+            stretch.push_back(*ev[i].edge_offset_m[side]);
+        }
+    }
+    close();
+    if (dof == 0) {
+        return std::nullopt;
+    }
+    return std::sqrt(ss / static_cast<double>(dof));
+}
+
+}  // namespace
+
+std::optional<double> Percentile(std::vector<double> values, double q) {
+    if (values.empty()) {
+        return std::nullopt;
+    }
+    std::sort(values.begin(), values.end());
+    const double rank = std::ceil(std::clamp(q, 0.0, 1.0) * static_cast<double>(values.size()));
+    const std::size_t k = rank < 1.0 ? 0U : static_cast<std::size_t>(rank) - 1U;
+    return values[std::min(k, values.size() - 1U)];
+}
+
+DatasetEval Evaluate(const TruthDataset& truth,
+                     const std::vector<ResultCycle>& results,
+                     const EvalConfig& config,
+                     const std::string& name) {
+    if (!(config.stationary_tolerance_m >= 0.0) || !(config.stationary_tolerance_deg >= 0.0)) {
+        throw std::invalid_argument("EvalConfig: stationary_tolerance_m/_deg must be >= 0");
+    }
+    DatasetEval d;
+    d.name = name;
+    d.truth_cycles = truth.cycles.size();
+    d.result_cycles = results.size();
+    d.hatch_cargo_gap_m = truth.hatch_cargo_gap_m;
+
+    // Each result to the truth scan it overlaps most; each truth keeps its best result.
+    constexpr std::size_t kNone = static_cast<std::size_t>(-1);
+    std::vector<std::size_t> best(truth.cycles.size(), kNone);
+    std::vector<double> best_overlap(truth.cycles.size(), 0.0);
+    std::vector<bool> used(results.size(), false);
+    std::vector<std::size_t> target(results.size(), kNone);
+    for (std::size_t r = 0; r < results.size(); ++r) {
+        double top = 0.0;
+        for (std::size_t t = 0; t < truth.cycles.size(); ++t) {
+            const double o = Overlap(results[r].scan_start_s, results[r].scan_end_s,
+                                     truth.cycles[t].scan_start_s, truth.cycles[t].scan_end_s);
+            if (o > top) {
+                top = o;
+                target[r] = t;
+            }
+        }
+        if (target[r] != kNone && top > best_overlap[target[r]]) {
+            best_overlap[target[r]] = top;
+            best[target[r]] = r;
+        }
+    }
+    std::vector<double> corner_errors, t2;
+    std::array<std::vector<double>, 2> size_errors;
+    for (std::size_t t = 0; t < truth.cycles.size(); ++t) {
+        const ResultCycle* r = best[t] == kNone ? nullptr : &results[best[t]];
+        if (r != nullptr) {
+            used[best[t]] = true;
+        }
+        CycleEval e = EvaluateCycle(truth.cycles[t], r, best_overlap[t]);
+        d.matched += e.matched ? 1U : 0U;
+        d.missing += e.matched ? 0U : 1U;
+        d.found += e.found ? 1U : 0U;
+        for (const auto& c : e.corner_error_m) {
+            if (c) {
+                corner_errors.push_back(*c);
+            }
+        }
+        for (std::size_t a = 0; a < 2; ++a) {
+            if (e.size_error_m[a]) {
+                size_errors[a].push_back(*e.size_error_m[a]);
+            }
+        }
+        if (e.t2_ms) {
+            t2.push_back(*e.t2_ms);
+        }
+        d.cycles.push_back(std::move(e));
+    }
+    for (std::size_t r = 0; r < results.size(); ++r) {
+        if (!used[r]) {
+            d.extras.push_back(ExtraResult{results[r].seq, results[r].line, results[r].scan_start_s,
+                                           results[r].scan_end_s});
+        }
+    }
+    if (d.truth_cycles > 0) {
+        d.detection_rate = static_cast<double>(d.found) / static_cast<double>(d.truth_cycles);
+    }
+    for (std::size_t a = 0; a < 2; ++a) {
+        d.size[a] = SizeStatsOf(size_errors[a]);
+    }
+    for (std::size_t s = 0; s < kSides; ++s) {
+        d.pstd_m[s] = PooledPstd(truth, d.cycles, s, config);
+    }
+    d.corner_error_m = Summarise(corner_errors, 0.95);
+    d.t2_ms = Summarise(t2, 0.99);
+    return d;
+}
+
+}  // namespace hatch::eval
