@@ -239,6 +239,25 @@ TEST(EvalTest, PstdOnlyOverStationaryStretchesOfAMovedHatch) {
     EXPECT_FALSE(d.pstd_m[static_cast<std::size_t>(Side::kYMax)].has_value());
 }
 
+TEST(EvalTest, PstdIsTheScatterOfTheFoundPositionNotOfTheError) {
+    // y_min's truth creeps 3 mm per cycle (within the 1 cm stationary tolerance) while the found
+    // line stays at −3.0: the estimate did not scatter, so PSTD = 0 (the error 0, 3, 6, 9 mm
+    // would have scattered). y_max's truth stays at 3.0 while the found line reads 3.000, 3.003,
+    // 3.006, 3.009: deviations ∓4.5, ∓1.5 mm → Σ² = 4.5e−5 over 3 dof → PSTD = √1.5e−5.
+    std::vector<Box> truth;
+    std::vector<json> results;
+    for (std::size_t i = 0; i < 4; ++i) {
+        const double creep = 0.003 * static_cast<double>(i);
+        truth.push_back({-5.0, 5.0, -3.0 - creep, 3.0});
+        results.push_back(
+            FoundResult(static_cast<long long>(i) + 1, i, Box{-5.0, 5.0, -3.0, 3.0 + creep}));
+    }
+    const DatasetEval d = EvaluateText(truth, results);
+    EXPECT_NEAR(*d.pstd_m[static_cast<std::size_t>(Side::kYMin)], 0.0, kTol);
+    EXPECT_NEAR(*d.pstd_m[static_cast<std::size_t>(Side::kYMax)], std::sqrt(1.5e-5), kTol);
+    EXPECT_NEAR(*d.cycles[3].edge_offset_m[static_cast<std::size_t>(Side::kYMin)], 0.009, kTol);
+}
+
 TEST(EvalTest, CornersMatchByEdgePairWhenC0Flips) {
     // The result lists the same corners starting from x_max/y_min (c0 flipped): matched by
     // edge pair every error is 0; matched by index each would be 10 m or 6 m off.

@@ -127,6 +127,7 @@ CycleEval EvaluateCycle(const TruthCycle& t, const ResultCycle* r, double overla
         if (!r->edges[s] || !mid) {
             continue;
         }
+        e.found_edges[s] = r->edges[s];
         e.edge_offset_m[s] = EdgeOffset(t.edges[s], *r->edges[s], *mid);
         e.edge_angle_deg[s] = WrapHalfTurn(r->edges[s]->theta_deg - t.edges[s].theta_deg);
     }
@@ -153,7 +154,9 @@ SizeStats SizeStatsOf(const std::vector<double>& errors) {
 
 /// §6.3 PSTD over the cycles where the truth edge did not move: cycles (in truth order) are cut
 /// into stretches whenever the truth line leaves the stretch's first position by more than the
-/// tolerance; the within-stretch deviations are pooled (Σ squared deviations / Σ (n − 1)).
+/// tolerance. Within a stretch each found line's position is read at the first truth cycle's
+/// edge midpoint along its normal, so the truth's sub-tolerance creep does not count as scatter
+/// of the estimate; the within-stretch deviations are pooled (Σ squared deviations / Σ (n − 1)).
 std::optional<double> PooledPstd(const TruthDataset& truth,
                                  const std::vector<CycleEval>& ev,
                                  std::size_t side,
@@ -171,16 +174,23 @@ std::optional<double> PooledPstd(const TruthDataset& truth,
         }
         stretch.clear();
     };
-    const Line* ref = nullptr;
+    const TruthCycle* ref = nullptr;
+    std::optional<std::array<double, 2>> ref_mid;
     for (std::size_t i = 0; i < truth.cycles.size(); ++i) {
         const Line& l = truth.cycles[i].edges[side];
-        if (ref == nullptr || std::abs(l.rho_m - ref->rho_m) > cfg.stationary_tolerance_m ||
-            std::abs(WrapHalfTurn(l.theta_deg - ref->theta_deg)) > cfg.stationary_tolerance_deg) {
+        if (ref == nullptr ||
+            std::abs(l.rho_m - ref->edges[side].rho_m) > cfg.stationary_tolerance_m ||
+            std::abs(WrapHalfTurn(l.theta_deg - ref->edges[side].theta_deg)) >
+                cfg.stationary_tolerance_deg) {
             close();
-            ref = &l;
+            ref = &truth.cycles[i];
+            ref_mid = EdgeMidpoint(*ref, side);
         }
-        if (ev[i].edge_offset_m[side]) {
-            stretch.push_back(*ev[i].edge_offset_m[side]);
+        if (ev[i].found_edges[side] && ref_mid) {
+            const auto pos = EdgeOffset(ref->edges[side], *ev[i].found_edges[side], *ref_mid);
+            if (pos) {
+                stretch.push_back(*pos);
+            }
         }
     }
     close();

@@ -65,8 +65,12 @@ json CycleJson(const CycleEval& c) {
     j["corners"] = corners;
     json edges = json::object();
     for (std::size_t s = 0; s < kSides; ++s) {
-        edges[kSideNames[s]] = {{"offset_m", Opt(c.edge_offset_m[s])},
-                                {"angle_deg", Opt(c.edge_angle_deg[s])}};
+        json e = {{"offset_m", Opt(c.edge_offset_m[s])}, {"angle_deg", Opt(c.edge_angle_deg[s])}};
+        if (c.found_edges[s]) {
+            e["found"] = {{"rho_m", c.found_edges[s]->rho_m},
+                          {"theta_deg", c.found_edges[s]->theta_deg}};
+        }
+        edges[kSideNames[s]] = e;
     }
     j["edges"] = edges;
     j["size_error_m"] = {Opt(c.size_error_m[0]), Opt(c.size_error_m[1])};

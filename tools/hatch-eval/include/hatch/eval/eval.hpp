@@ -108,7 +108,8 @@ struct CycleEval {
     /// truth edge's midpoint along the truth normal, and θ found − θ truth (deg).
     std::array<std::optional<double>, kSides> edge_offset_m{};
     std::array<std::optional<double>, kSides> edge_angle_deg{};
-    std::array<std::optional<double>, 2> size_error_m{};  ///< found − truth, x and y
+    std::array<std::optional<double>, 2> size_error_m{};    ///< found − truth, x and y
+    std::array<std::optional<Line>, kSides> found_edges{};  ///< as reported, for PSTD
     std::optional<double> t2_ms;
 };
 
@@ -141,9 +142,10 @@ struct DatasetEval {
     std::optional<double> detection_rate;  ///< found / truth cycles
     std::optional<double> hatch_cargo_gap_m;
     std::array<SizeStats, 2> size{};
-    /// Pooled within-stretch sample standard deviation of each found edge's offset, over the
-    /// stretches where that truth edge did not move (§6.3 PSTD); empty when no stretch has two
-    /// found cycles.
+    /// Pooled within-stretch sample standard deviation of each found edge's position, over the
+    /// stretches where that truth edge did not move (§6.3 PSTD); the position is measured along
+    /// the normal of the stretch's first truth line at its midpoint. Empty when no stretch has
+    /// two found cycles.
     std::array<std::optional<double>, kSides> pstd_m{};
     Summary corner_error_m;  ///< over every matched corner of every found cycle
     Summary t2_ms;           ///< over every matched result that reports T2
