@@ -169,7 +169,8 @@ void ScanEngine::Process(int64_t now_ns) {
             std::optional<ScanInterval> scan = segmenter_.ScanAt(t);
             // Firings come in time order: one outside the current scan means it is over.
             if (current_ && (!scan || scan->id != current_->id)) {
-                if (after_gap && last_firing_ns_ < segmenter_.ScanAt(current_->start_ns)->end_ns) {
+                const std::optional<ScanInterval> ending = segmenter_.ScanAt(current_->start_ns);
+                if (after_gap && ending && last_firing_ns_ < ending->end_ns) {
                     MarkIncomplete("M8 stream gap at the end of the scan");
                 }
                 FinishScan(now_ns, nullptr);
