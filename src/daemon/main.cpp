@@ -4,16 +4,23 @@
 #include "hatch/capture/file_reader.hpp"
 #include "hatch/m8/csv.hpp"
 #include "hatch/m8/stream.hpp"
+#include "json_server.hpp"
 #include "replay.hpp"
 #include "yaml_reader.hpp"
 
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
-#include <CLI/CLI.hpp>
+#include <utility>  // before Asio: Boost 1.74 with GCC 12 needs it
 
+#include <CLI/CLI.hpp>
+#include <boost/asio/io_context.hpp>
+#include <boost/asio/signal_set.hpp>
+
+#include <csignal>
 #include <cstdio>
 #include <iostream>
 #include <map>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -55,11 +62,20 @@ int Replay(const std::string& config_path,
            bool loop,
            bool serve) {
     const DaemonConfig c = hatch::daemon::LoadConfig(config_path);
+    // --serve: the JSON socket runs on this thread between capture records, then after the end
+    // until SIGINT or SIGTERM, so clients can subscribe during a paced replay and ask for the
+    // history afterwards.
+    boost::asio::io_context io;
+    std::unique_ptr<hatch::daemon::JsonServer> server;
     if (serve) {
-        spdlog::error("replay --serve: the JSON server has not landed yet (issue 8)");
-        return kExitUnsupported;
+        server = std::make_unique<hatch::daemon::JsonServer>(io, c.server);
+        server->Start();
+        spdlog::info("replay: serving JSON on {}:{}", c.server.bind, server->port());
     }
     hatch::daemon::ReplayOptions opt;
+    if (server) {
+        opt.between_records = [&io] { io.poll(); };
+    }
     if (rate != "max") {
         try {
             opt.rate = std::stod(rate);
@@ -72,7 +88,10 @@ int Replay(const std::string& config_path,
     }
     opt.loops = loop ? 0 : 1;
     const hatch::daemon::ReplayReport report =
-        hatch::daemon::Replay(c, files, opt, [](const nlohmann::json& cycle) {
+        hatch::daemon::Replay(c, files, opt, [&server](const nlohmann::json& cycle) {
+            if (server) {
+                server->Publish(cycle);
+            }
             std::fputs((cycle.dump() + "\n").c_str(), stdout);
             std::fflush(stdout);
             if (cycle.value("found", false)) {
@@ -96,6 +115,12 @@ int Replay(const std::string& config_path,
         report.modbus_not_decoded);
     for (const auto& [why, n] : e.firings_dropped_pt) {
         spdlog::info("replay: {} firings without a PT angle ({})", n, why);
+    }
+    if (server) {
+        spdlog::info("replay: done; still serving the history until SIGINT or SIGTERM");
+        boost::asio::signal_set signals(io, SIGINT, SIGTERM);
+        signals.async_wait([&](const boost::system::error_code&, int) { server->Stop(); });
+        io.run();
     }
     return kExitOk;
 }

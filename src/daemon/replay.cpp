@@ -115,6 +115,9 @@ void PlayFile(const std::string& path,
     const auto wall0 = std::chrono::steady_clock::now();
     int64_t first_ns = INT64_MIN;
     while (replayer.Step(reader)) {
+        if (options.between_records) {
+            options.between_records();
+        }
         if (latest_ns == INT64_MIN) {
             continue;
         }

@@ -8,4 +8,6 @@ hatch_add_test(json_server_test SOURCES json_server_test.cpp LIBS hatch::daemon_
 if(TARGET hatchctl)
     add_dependencies(json_server_test hatchctl)
 endif()
-hatch_add_test(sim_replay_test SOURCES sim_replay_test.cpp LIBS hatch::daemon_lib hatch::sim)
+if(TARGET hatch::sim)
+    hatch_add_test(sim_replay_test SOURCES sim_replay_test.cpp LIBS hatch::daemon_lib hatch::sim)
+endif()

@@ -10,6 +10,14 @@
 
 #include <gtest/gtest.h>
 
+#include <arpa/inet.h>
+#include <fcntl.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <csignal>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -237,6 +245,72 @@ TEST_F(ReplayFixture, DecodePrintsOneCsvRowPerReturnZeroPoint) {
     EXPECT_EQ(WEXITSTATUS(::pclose(p)), 0);
     EXPECT_EQ(first, std::string(m8::DecodeCsvHeader()));
     EXPECT_EQ(rows, expected + 1);  // the header line
+}
+
+// replay --serve: the cycles go to the socket too, and the history stays served after the end
+// until SIGTERM, which ends the process cleanly.
+TEST_F(ReplayFixture, ServeKeepsTheHistoryOnTheSocketUntilSigterm) {
+    const pt::RegisterMap map(config_.pt.registers);
+    const std::string path = (dir_ / "capture.pcapng").string();
+    (void)WriteCapture(path, *traffic_, map, true, Transport::kTcp);
+    std::ofstream(dir_ / "serve.yaml") << kConfigYaml << "server: {port: 0}\n";
+    const std::string hatchd = std::string(HATCH_BINARY_DIR) + "/src/daemon/hatchd";
+    const std::string yaml = (dir_ / "serve.yaml").string();
+    int err_pipe[2];
+    ASSERT_EQ(::pipe(err_pipe), 0);
+    const pid_t pid = ::fork();
+    ASSERT_GE(pid, 0);
+    if (pid == 0) {
+        ::dup2(err_pipe[1], 2);
+        const int devnull = ::open("/dev/null", O_WRONLY);
+        ::dup2(devnull, 1);
+        ::close(err_pipe[0]);
+        ::execl(hatchd.c_str(), hatchd.c_str(), "replay", "--serve", "--config", yaml.c_str(),
+                path.c_str(), static_cast<char*>(nullptr));
+        ::_exit(127);
+    }
+    ::close(err_pipe[1]);
+    // Read the log until the replay is done; it names the port.
+    std::string log;
+    char buf[4096];
+    while (log.find("still serving") == std::string::npos) {
+        const ssize_t n = ::read(err_pipe[0], buf, sizeof buf);
+        if (n <= 0) {
+            break;
+        }
+        log.append(buf, static_cast<std::size_t>(n));
+    }
+    const std::size_t at = log.find("serving JSON on 127.0.0.1:");
+    ASSERT_NE(at, std::string::npos) << log;
+    const int port = std::stoi(log.substr(at + 26));
+    // One request for the history over plain TCP on loopback.
+    const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+    sockaddr_in addr{};
+    addr.sin_family = AF_INET;
+    addr.sin_port = htons(static_cast<uint16_t>(port));
+    addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    ASSERT_EQ(::connect(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr), 0);
+    const std::string req = R"({"cmd":"history","n":10,"id":7})"
+                            "\n";
+    ASSERT_EQ(::write(fd, req.data(), req.size()), static_cast<ssize_t>(req.size()));
+    std::string reply;
+    while (reply.find('\n') == std::string::npos) {
+        const ssize_t n = ::read(fd, buf, sizeof buf);
+        ASSERT_GT(n, 0);
+        reply.append(buf, static_cast<std::size_t>(n));
+    }
+    ::close(fd);
+    const auto j = nlohmann::json::parse(reply.substr(0, reply.find('\n')));
+    EXPECT_TRUE(j["ok"]) << reply;
+    EXPECT_EQ(j["id"], 7);
+    ASSERT_EQ(j["cycles"].size(), 2U) << reply;
+    EXPECT_EQ(j["cycles"][1]["seq"], 2);
+    ASSERT_EQ(::kill(pid, SIGTERM), 0);
+    int status = 0;
+    ASSERT_EQ(::waitpid(pid, &status, 0), pid);
+    EXPECT_TRUE(WIFEXITED(status));
+    EXPECT_EQ(WEXITSTATUS(status), 0);
+    ::close(err_pipe[0]);
 }
 
 TEST_F(ReplayFixture, ATruncatedCaptureEndsWithAnIncompleteCycleNotACrash) {
