@@ -32,6 +32,7 @@ fi
 rm -rf "$OUT"
 mkdir -p "$OUT"
 args=()
+failed=0
 for scene in "${SCENES[@]}"; do
     name=$(basename "$scene" .yaml)
     dir="$OUT/$name"
@@ -48,6 +49,10 @@ for scene in "${SCENES[@]}"; do
     rm -f "$dir/capture.pcapng"  # hundreds of MB each; regenerated on demand
     found=$(grep -c '"found":true' "$dir/results.ndjson" || true)
     echo "run-suite: $name: $found cycle(s) found ($(grep -c . "$dir/results.ndjson" || true) reported)"
+    if [ "$REDUCED" = 1 ] && [ "$found" -lt 1 ]; then
+        echo "run-suite: $name: the reduced suite's cycle was not found" >&2
+        failed=1
+    fi
     args+=(--truth "$dir/truth.json" "$dir/results.ndjson" --name "$name")
 done
 
@@ -81,3 +86,4 @@ done
     echo "sizes are short by 0.2–0.3 m by design (the nearest line on each side, §7.3)."
 } >"$REPORT"
 echo "run-suite: report in $REPORT"
+exit "$failed"

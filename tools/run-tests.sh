@@ -10,6 +10,9 @@ tools/install-deps.sh
 cmake -S . -B "$BUILD_DIR" -G Ninja -DCMAKE_BUILD_TYPE=Release -DHATCH_BUILD_TESTS=ON \
     -DHATCH_BUILD_BENCHMARKS=ON ${HATCH_CMAKE_ARGS:-} >/dev/null
 cmake --build "$BUILD_DIR" -j "$JOBS"
+# The scenario suite on its reduced set first (simulate, replay, evaluate end to end), so that
+# ctest's summary is the run's closing line.
+HATCH_BUILD_DIR="$BUILD_DIR" tools/run-suite.sh --reduced
 
 log=$(mktemp)
 trap 'rm -f "$log"' EXIT
