@@ -28,7 +28,7 @@ sensor:
   uptime_at_start_s: 86400
   drift_ppm: 40
 pt:
-  sweep_from_deg: -15
+  sweep_from_deg: -25   # reaches past x_min (≈ 7.8 m at 28 m) with depth to spare
   sweep_to_deg: 45
   latency_s: 0.08
 cycles:
