@@ -359,33 +359,12 @@ DaemonConfig ParseConfig(const std::string& yaml_text, const std::string& source
 
 namespace {
 
-const char* Name(pt::Table t) {
-    switch (t) {
-        case pt::Table::kHolding:
-            return "holding";
-        case pt::Table::kInput:
-            return "input";
-        case pt::Table::kCoil:
-            return "coil";
-        case pt::Table::kDiscrete:
-            return "discrete";
-    }
-    return "?";
+// Register-map words, the names the PT driver itself uses (and the config reads).
+std::string Name(pt::Table t) {
+    return std::string(pt::TableName(t));
 }
-const char* Name(pt::ValueType t) {
-    switch (t) {
-        case pt::ValueType::kInt16:
-            return "int16";
-        case pt::ValueType::kUint16:
-            return "uint16";
-        case pt::ValueType::kInt32:
-            return "int32";
-        case pt::ValueType::kUint32:
-            return "uint32";
-        case pt::ValueType::kFloat32:
-            return "float32";
-    }
-    return "?";
+std::string Name(pt::ValueType t) {
+    return std::string(pt::ValueTypeName(t));
 }
 const char* Name(pt::Order o) {
     return o == pt::Order::kBig ? "big" : "little";
