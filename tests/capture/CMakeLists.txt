@@ -18,12 +18,8 @@ endif()
 #   build-capture-fuzz/tests/capture/capture_fuzz -max_total_time=60 /tmp/corpus
 # The capture sources are compiled into the target itself so they carry the coverage and
 # sanitizer instrumentation.
-if(CMAKE_CXX_COMPILER_ID MATCHES Clang)
-    file(GLOB _capture_sources ${PROJECT_SOURCE_DIR}/drivers/capture/src/*.cpp)
-    add_executable(capture_fuzz ${PROJECT_SOURCE_DIR}/tests/fuzz/capture_fuzz.cpp ${_capture_sources})
-    hatch_set_target_defaults(capture_fuzz)
-    target_include_directories(capture_fuzz PRIVATE ${PROJECT_SOURCE_DIR}/drivers/capture/include)
-    target_link_libraries(capture_fuzz PRIVATE hatch::core)
-    target_compile_options(capture_fuzz PRIVATE -fsanitize=fuzzer,address,undefined -g)
-    target_link_options(capture_fuzz PRIVATE -fsanitize=fuzzer,address,undefined)
-endif()
+file(GLOB _capture_sources ${PROJECT_SOURCE_DIR}/drivers/capture/src/*.cpp)
+hatch_add_fuzzer(capture_fuzz
+    SOURCES ${PROJECT_SOURCE_DIR}/tests/fuzz/capture_fuzz.cpp ${_capture_sources}
+    INCLUDES ${PROJECT_SOURCE_DIR}/drivers/capture/include
+    LIBS hatch::core)

@@ -11,3 +11,13 @@ endif()
 if(TARGET hatch::sim)
     hatch_add_test(sim_replay_test SOURCES sim_replay_test.cpp LIBS hatch::daemon_lib hatch::sim)
 endif()
+
+# libFuzzer target for config loading (clang only): tests/fuzz/config_fuzz.cpp, seeds in
+# tests/fuzz/config_corpus/.
+hatch_add_fuzzer(config_fuzz
+    SOURCES ${PROJECT_SOURCE_DIR}/tests/fuzz/config_fuzz.cpp
+            ${PROJECT_SOURCE_DIR}/src/daemon/config.cpp
+            ${PROJECT_SOURCE_DIR}/src/daemon/yaml_reader.cpp
+            ${PROJECT_SOURCE_DIR}/src/daemon/sweep_segmenter.cpp
+    INCLUDES ${PROJECT_SOURCE_DIR}/src/daemon
+    LIBS hatch::core hatch::m8 hatch::m8_net hatch::pt hatch::pt_modbus yaml-cpp)

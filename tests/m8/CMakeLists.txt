@@ -19,17 +19,12 @@ endif()
 
 # libFuzzer target for framer + codec: clang only (tests/fuzz/m8_fuzz.cpp). The driver sources
 # are compiled into it so that libFuzzer sees their coverage.
-if(CMAKE_CXX_COMPILER_ID MATCHES Clang AND EXISTS ${PROJECT_SOURCE_DIR}/tests/fuzz/m8_fuzz.cpp)
-    set(_m8_src ${PROJECT_SOURCE_DIR}/drivers/m8/src)
-    add_executable(m8_fuzz ${PROJECT_SOURCE_DIR}/tests/fuzz/m8_fuzz.cpp ${_m8_src}/codec.cpp
-        ${_m8_src}/framer.cpp ${_m8_src}/points.cpp ${_m8_src}/tracking.cpp
-        ${_m8_src}/device_info.cpp)
-    hatch_set_target_defaults(m8_fuzz)
-    target_include_directories(m8_fuzz PRIVATE ${PROJECT_SOURCE_DIR}/drivers/m8/include)
-    target_compile_options(m8_fuzz PRIVATE -fsanitize=fuzzer,address,undefined -g)
-    target_link_options(m8_fuzz PRIVATE -fsanitize=fuzzer,address,undefined)
-    target_link_libraries(m8_fuzz PRIVATE hatch::core)
-endif()
+set(_m8_src ${PROJECT_SOURCE_DIR}/drivers/m8/src)
+hatch_add_fuzzer(m8_fuzz
+    SOURCES ${PROJECT_SOURCE_DIR}/tests/fuzz/m8_fuzz.cpp ${_m8_src}/codec.cpp ${_m8_src}/framer.cpp
+            ${_m8_src}/points.cpp ${_m8_src}/tracking.cpp ${_m8_src}/device_info.cpp
+    INCLUDES ${PROJECT_SOURCE_DIR}/drivers/m8/include
+    LIBS hatch::core)
 
 if(TARGET m8_net_test)
     target_compile_options(m8_net_test PRIVATE -Wno-null-dereference)  # Boost 1.74 Asio, see drivers/m8

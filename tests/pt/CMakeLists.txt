@@ -8,15 +8,10 @@ hatch_add_benchmark(pt_bench SOURCES pt_bench.cpp LIBS hatch::pt)
 hatch_add_benchmark(poller_bench SOURCES poller_bench.cpp LIBS hatch::pt_sim hatch::pt_modbus)
 
 # libFuzzer target for the pure codec + track (tests/fuzz/pt_fuzz.cpp): clang only.
-if(CMAKE_CXX_COMPILER_ID MATCHES Clang AND EXISTS ${PROJECT_SOURCE_DIR}/tests/fuzz/pt_fuzz.cpp)
-    # The driver sources are compiled in, so that the fuzzer instruments them too.
-    set(_pt_src ${PROJECT_SOURCE_DIR}/drivers/pt/src)
-    add_executable(pt_fuzz ${PROJECT_SOURCE_DIR}/tests/fuzz/pt_fuzz.cpp ${_pt_src}/register_map.cpp
-                           ${_pt_src}/angle_track.cpp)
-    hatch_set_target_defaults(pt_fuzz)
-    target_include_directories(pt_fuzz PRIVATE ${PROJECT_SOURCE_DIR}/drivers/pt/include)
-    target_compile_options(pt_fuzz PRIVATE -fsanitize=fuzzer,address,undefined -g)
-    target_link_options(pt_fuzz PRIVATE -fsanitize=fuzzer,address,undefined)
-    target_link_libraries(pt_fuzz PRIVATE hatch::core)
-endif()
+set(_pt_src ${PROJECT_SOURCE_DIR}/drivers/pt/src)
+hatch_add_fuzzer(pt_fuzz
+    SOURCES ${PROJECT_SOURCE_DIR}/tests/fuzz/pt_fuzz.cpp ${_pt_src}/register_map.cpp
+            ${_pt_src}/angle_track.cpp
+    INCLUDES ${PROJECT_SOURCE_DIR}/drivers/pt/include
+    LIBS hatch::core)
 hatch_add_test(pt_sim_test SOURCES pt_sim_test.cpp LIBS hatch::pt_sim)
