@@ -95,7 +95,7 @@ void PipelineConfig::Validate() const {
     if (!(max_edge_gap_m >= 0.0)) {
         Invalid("max_edge_gap_m", "must be >= 0");
     }
-    if (!(max_length_x_m > min_edge_length_y_m * 0.0) || !(max_length_x_m > 0.0)) {
+    if (!(max_length_x_m > 0.0)) {
         Invalid("max_length_x_m", "must be > 0");
     }
     if (!(max_width_y_m > 0.0)) {

@@ -131,7 +131,7 @@ void ScanEngine::OnTick(int64_t now_ns) {
                << " ms before the scan ended";
             MarkIncomplete(os.str());
         }
-        FinishScan(now_ns, nullptr);
+        FinishScan();
     }
 }
 
@@ -144,7 +144,7 @@ void ScanEngine::Flush() {
         if (s && s->accepted) {
             MarkIncomplete("the data ended before the scan did");
         }
-        FinishScan(INT64_MAX, nullptr);
+        FinishScan();
     }
 }
 
@@ -173,7 +173,7 @@ void ScanEngine::Process(int64_t now_ns) {
                 if (after_gap && ending && last_firing_ns_ < ending->end_ns) {
                     MarkIncomplete("M8 stream gap at the end of the scan");
                 }
-                FinishScan(now_ns, nullptr);
+                FinishScan();
             }
             if (scan && !current_ && scan->id > last_finished_id_) {
                 BeginScan(*scan);
@@ -235,7 +235,7 @@ void ScanEngine::BeginScan(const ScanInterval& scan) {
     last_wait_ns_ = 0;
 }
 
-void ScanEngine::FinishScan(int64_t now_ns, const char* forced_reason) {
+void ScanEngine::FinishScan() {
     const ScanInterval begun = *current_;
     current_.reset();
     last_finished_id_ = begun.id;
@@ -243,7 +243,7 @@ void ScanEngine::FinishScan(int64_t now_ns, const char* forced_reason) {
     ScanInterval scan = s && s->id == begun.id ? *s : begun;
     if (scan.open) {
         scan.end_ns = last_firing_ns_;
-        MarkIncomplete(forced_reason != nullptr ? forced_reason : "scan still open");
+        MarkIncomplete("scan still open");
     } else if (!scan.accepted) {
         ++status_.scans_discarded;  // a jiggle or a runaway sweep: no cycle
         return;
@@ -283,7 +283,6 @@ void ScanEngine::FinishScan(int64_t now_ns, const char* forced_reason) {
     ++status_.cycles;
     status_.cycles_found += (result.found && ctx.complete) ? 1U : 0U;
     status_.last_cycle_end_ns = scan.end_ns;
-    (void)now_ns;
     sink_(result, ctx);
 }
 

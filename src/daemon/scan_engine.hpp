@@ -98,7 +98,7 @@ class ScanEngine {
     void Process(int64_t now_ns);
     void Ingest(const m8::DecodedPacket& packet, std::size_t firing, const pt::AngleQuery& q);
     void BeginScan(const ScanInterval& scan);
-    void FinishScan(int64_t now_ns, const char* forced_reason);
+    void FinishScan();
     void MarkIncomplete(const std::string& why);
 
     ScanEngineConfig config_;

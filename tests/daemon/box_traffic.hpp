@@ -24,32 +24,31 @@ struct BoxScene {
     // Nearest hit along o + t·d (d unit), 0 when nothing within 100 m.
     double Cast(const Eigen::Vector3d& o, const Eigen::Vector3d& d) const {
         double best = 1e9;
-        auto consider = [&](double t, const Eigen::Vector3d& p, bool ok) {
+        auto consider = [&](double t, bool ok) {
             if (ok && t > 1e-6 && t < best) {
                 best = t;
             }
-            (void)p;
         };
         if (d.z() > 1e-9) {
             const double tf = (floor - o.z()) / d.z();
             const Eigen::Vector3d pf = o + tf * d;
-            consider(tf, pf, pf.x() > x0 && pf.x() < x1 && pf.y() > y0 && pf.y() < y1);
+            consider(tf, pf.x() > x0 && pf.x() < x1 && pf.y() > y0 && pf.y() < y1);
             const double tt = (top - o.z()) / d.z();
             const Eigen::Vector3d pt = o + tt * d;
-            consider(tt, pt, !(pt.x() > x0 && pt.x() < x1 && pt.y() > y0 && pt.y() < y1));
+            consider(tt, !(pt.x() > x0 && pt.x() < x1 && pt.y() > y0 && pt.y() < y1));
         }
         for (double xw : {x0, x1}) {
             if (std::abs(d.x()) > 1e-9) {
                 const double t = (xw - o.x()) / d.x();
                 const Eigen::Vector3d p = o + t * d;
-                consider(t, p, p.y() >= y0 && p.y() <= y1 && p.z() >= top && p.z() <= floor);
+                consider(t, p.y() >= y0 && p.y() <= y1 && p.z() >= top && p.z() <= floor);
             }
         }
         for (double yw : {y0, y1}) {
             if (std::abs(d.y()) > 1e-9) {
                 const double t = (yw - o.y()) / d.y();
                 const Eigen::Vector3d p = o + t * d;
-                consider(t, p, p.x() >= x0 && p.x() <= x1 && p.z() >= top && p.z() <= floor);
+                consider(t, p.x() >= x0 && p.x() <= x1 && p.z() >= top && p.z() <= floor);
             }
         }
         return best < 100.0 ? best : 0.0;
