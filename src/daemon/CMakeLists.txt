@@ -23,3 +23,6 @@ install(TARGETS hatchd RUNTIME DESTINATION bin)
 
 target_sources(hatch_daemon_lib PRIVATE json_server.cpp)
 target_link_libraries(hatch_daemon_lib PUBLIC Boost::headers Threads::Threads)
+
+target_sources(hatch_daemon_lib PRIVATE debug_images.cpp)
+target_link_libraries(hatch_daemon_lib PUBLIC PNG::PNG)

@@ -60,7 +60,8 @@ int Replay(const std::string& config_path,
            const std::vector<std::string>& files,
            const std::string& rate,
            bool loop,
-           bool serve) {
+           bool serve,
+           const std::string& debug_dir) {
     const DaemonConfig c = hatch::daemon::LoadConfig(config_path);
     // --serve: the JSON socket runs on this thread between capture records, then after the end
     // until SIGINT or SIGTERM, so clients can subscribe during a paced replay and ask for the
@@ -87,6 +88,7 @@ int Replay(const std::string& config_path,
         }
     }
     opt.loops = loop ? 0 : 1;
+    opt.debug_dir = debug_dir;
     const hatch::daemon::ReplayReport report =
         hatch::daemon::Replay(c, files, opt, [&server](const nlohmann::json& cycle) {
             if (server) {
@@ -186,6 +188,10 @@ int main(int argc, char** argv) {
     replay->add_option("--rate", rate, "max, or a factor of real time");
     replay->add_flag("--loop", loop, "play the captures again and again");
     replay->add_flag("--serve", serve, "also open the JSON socket");
+    std::string debug_dir;
+    replay->add_option(
+        "--debug-dir", debug_dir,
+        "write PM^x/PM^y and Hough images (PNG) and the voxel cloud (PLY) per cycle");
     auto* record = app.add_subcommand("record", "what replay needs to reproduce a live run");
     std::string out_path;
     record->add_option("--config", config_path, "YAML config")->required();
@@ -207,7 +213,7 @@ int main(int argc, char** argv) {
             return CheckConfig(config_path);
         }
         if (*replay) {
-            return Replay(config_path, captures, rate, loop, serve);
+            return Replay(config_path, captures, rate, loop, serve, debug_dir);
         }
         if (*decode) {
             return Decode(config_path, decode_file);

@@ -1,5 +1,6 @@
 #include "replay.hpp"
 
+#include "debug_images.hpp"
 #include "hatch/capture/file_reader.hpp"
 #include "hatch/m8/framer.hpp"
 #include "hatch/pt/register_map.hpp"
@@ -148,11 +149,17 @@ ReplayReport Replay(const DaemonConfig& config,
     uint64_t seq = 0;
     for (int loop = 0; options.loops == 0 || loop < options.loops; ++loop) {
         // One engine per pass: a capture's clocks start over when it is played again.
+        const ScanEngine* running = nullptr;
         ScanEngine engine(
             EngineConfigFrom(config),
             [&](const CycleResult& r, const CycleContext& c) {
                 CycleContext ctx = c;
                 ctx.seq = ++seq;
+                if (!options.debug_dir.empty() && running != nullptr) {
+                    // The pipeline still holds this cycle's grids until the next scan begins.
+                    (void)WriteDebugImages(running->pipeline(), r, options.debug_dir,
+                                           "cycle_" + std::to_string(ctx.seq));
+                }
                 ++report.cycles;
                 report.cycles_found += (r.found && c.complete) ? 1U : 0U;
                 emit(CycleToJson(r, ctx));
@@ -162,6 +169,7 @@ ReplayReport Replay(const DaemonConfig& config,
                            std::chrono::steady_clock::now().time_since_epoch())
                     .count();
             });
+        running = &engine;
         for (const std::string& f : files) {
             PlayFile(f, config, options, engine, map, report);
         }

@@ -22,6 +22,8 @@ capture::CaptureReplayConfig CaptureConfigFrom(const DaemonConfig& config);
 struct ReplayOptions {
     double rate = 0.0;  ///< 0: as fast as possible; R: R × real time
     int loops = 1;      ///< how many times to play the list of captures (0: forever)
+    /// When set, every cycle's debug images go here (debug_images.hpp), as cycle_<seq>_*.
+    std::string debug_dir;
     /// Called between capture records (e.g. to let a JSON server's loop run); may be empty.
     std::function<void()> between_records;
 };

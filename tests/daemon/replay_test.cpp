@@ -313,6 +313,35 @@ TEST_F(ReplayFixture, ServeKeepsTheHistoryOnTheSocketUntilSigterm) {
     ::close(err_pipe[0]);
 }
 
+TEST_F(ReplayFixture, DebugImagesArePngsAndThePlyHoldsEveryVoxel) {
+    const pt::RegisterMap map(config_.pt.registers);
+    const std::string path = (dir_ / "capture.pcapng").string();
+    (void)WriteCapture(path, *traffic_, map, true, Transport::kTcp);
+    ReplayOptions opt;
+    opt.debug_dir = (dir_ / "debug").string();
+    std::vector<nlohmann::json> cycles;
+    (void)Replay(config_, {path}, opt, [&](const nlohmann::json& j) { cycles.push_back(j); });
+    ASSERT_EQ(cycles.size(), 2U);
+    for (const char* suffix : {"_pmx.png", "_pmy.png", "_hough_x.png", "_hough_y.png"}) {
+        std::ifstream png(dir_ / "debug" / (std::string("cycle_1") + suffix), std::ios::binary);
+        char sig[8] = {};
+        png.read(sig, 8);
+        EXPECT_EQ(std::string(sig + 1, 3), "PNG") << suffix;
+    }
+    std::ifstream ply(dir_ / "debug" / "cycle_1_g.ply", std::ios::binary);
+    std::string line;
+    uint64_t vertices = 0;
+    while (std::getline(ply, line) && line != "end_header") {
+        if (line.rfind("element vertex ", 0) == 0) {
+            vertices = std::stoull(line.substr(15));
+        }
+    }
+    EXPECT_EQ(vertices, cycles[0]["points"]["voxels"].get<uint64_t>());
+    const auto header_end = ply.tellg();
+    ply.seekg(0, std::ios::end);
+    EXPECT_EQ(static_cast<uint64_t>(ply.tellg() - header_end), vertices * 12);
+}
+
 TEST_F(ReplayFixture, ATruncatedCaptureEndsWithAnIncompleteCycleNotACrash) {
     const pt::RegisterMap map(config_.pt.registers);
     const std::string path = (dir_ / "capture.pcapng").string();
