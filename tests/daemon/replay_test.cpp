@@ -342,6 +342,23 @@ TEST_F(ReplayFixture, DebugImagesArePngsAndThePlyHoldsEveryVoxel) {
     EXPECT_EQ(static_cast<uint64_t>(ply.tellg() - header_end), vertices * 12);
 }
 
+TEST_F(ReplayFixture, LoopingPlaysTheCaptureAgainWithSeqCountingOn) {
+    const pt::RegisterMap map(config_.pt.registers);
+    const std::string path = (dir_ / "capture.pcapng").string();
+    (void)WriteCapture(path, *traffic_, map, true, Transport::kTcp);
+    ReplayOptions opt;
+    opt.loops = 2;
+    std::vector<nlohmann::json> cycles;
+    (void)Replay(config_, {path}, opt, [&](const nlohmann::json& j) { cycles.push_back(j); });
+    ASSERT_EQ(cycles.size(), 4U);
+    for (std::size_t i = 0; i < 4; ++i) {
+        EXPECT_EQ(cycles[i]["seq"], i + 1);
+        EXPECT_TRUE(cycles[i]["found"]);
+    }
+    // The second pass finds what the first did.
+    EXPECT_EQ(cycles[2]["corners_p"], cycles[0]["corners_p"]);
+}
+
 TEST_F(ReplayFixture, ATruncatedCaptureEndsWithAnIncompleteCycleNotACrash) {
     const pt::RegisterMap map(config_.pt.registers);
     const std::string path = (dir_ / "capture.pcapng").string();
