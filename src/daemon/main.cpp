@@ -16,8 +16,10 @@
 #include <boost/asio/io_context.hpp>
 #include <boost/asio/signal_set.hpp>
 
+#include <array>
 #include <csignal>
 #include <cstdio>
+#include <fstream>
 #include <iostream>
 #include <map>
 #include <memory>
@@ -145,6 +147,36 @@ int Decode(const std::string& config_path, const std::string& file) {
             out.clear();
         }
     };
+    // A raw M8 byte stream (e.g. `nc sensor 4141 > raw.bin`) starts with the packet signature;
+    // anything else is read as a capture. Raw streams have no receive times: host time is 0.
+    {
+        std::ifstream raw(file, std::ios::binary);
+        if (!raw) {
+            throw std::runtime_error(file + ": cannot open");
+        }
+        std::array<char, 4> head{};
+        raw.read(head.data(), 4);
+        if (raw.gcount() == 4 && static_cast<uint8_t>(head[0]) == 0x75 &&
+            static_cast<uint8_t>(head[1]) == 0xBD && static_cast<uint8_t>(head[2]) == 0x7E &&
+            static_cast<uint8_t>(head[3]) == 0x97) {
+            raw.seekg(0);
+            std::vector<uint8_t> chunk(1 << 16);
+            while (raw.read(reinterpret_cast<char*>(chunk.data()),
+                            static_cast<std::streamsize>(chunk.size())) ||
+                   raw.gcount() > 0) {
+                stream.FeedBytes({chunk.data(), static_cast<std::size_t>(raw.gcount())}, 0,
+                                 on_packet);
+            }
+            std::fwrite(out.data(), 1, out.size(), stdout);
+            std::fflush(stdout);
+            spdlog::info(
+                "decode: {} (raw M8 stream): {} points; {} invalid, {} out of range, "
+                "{} duplicates dropped",
+                file, counters.emitted, counters.invalid, counters.out_of_range,
+                counters.duplicate);
+            return counters.emitted + counters.invalid > 0 ? kExitOk : kExitRuntime;
+        }
+    }
     hatch::capture::CaptureSinks sinks;
     sinks.on_m8_stream = [&](const hatch::capture::StreamEvent& ev) {
         using Kind = hatch::capture::StreamEvent::Kind;

@@ -245,6 +245,26 @@ TEST_F(ReplayFixture, DecodePrintsOneCsvRowPerReturnZeroPoint) {
     EXPECT_EQ(WEXITSTATUS(::pclose(p)), 0);
     EXPECT_EQ(first, std::string(m8::DecodeCsvHeader()));
     EXPECT_EQ(rows, expected + 1);  // the header line
+
+    // The same packets as a raw byte stream (what `nc sensor 4141 > raw.bin` records).
+    const std::string raw = (dir_ / "raw.bin").string();
+    {
+        std::ofstream out(raw, std::ios::binary);
+        for (const test::Event& e : *traffic_) {
+            if (e.is_packet) {
+                out.write(reinterpret_cast<const char*>(e.bytes.data()),
+                          static_cast<std::streamsize>(e.bytes.size()));
+            }
+        }
+    }
+    const std::string raw_cmd =
+        std::string(HATCH_BINARY_DIR) + "/src/daemon/hatchd decode " + raw + " 2>/dev/null | wc -l";
+    FILE* q = ::popen(raw_cmd.c_str(), "r");
+    ASSERT_NE(q, nullptr);
+    char count[64] = {};
+    ASSERT_NE(std::fgets(count, sizeof count, q), nullptr);
+    ::pclose(q);
+    EXPECT_EQ(std::stoull(count), expected + 1);
 }
 
 // replay --serve: the cycles go to the socket too, and the history stays served after the end
