@@ -118,7 +118,7 @@ int Replay(const std::string& config_path,
         e.stream_gaps, e.stream_gap_bytes, e.scans_discarded, report.modbus_exceptions,
         report.modbus_not_decoded);
     for (const auto& [why, n] : e.firings_dropped_pt) {
-        spdlog::info("replay: {} firings without a PT angle ({})", n, why);
+        spdlog::warn("replay: {} firings of scans without a PT angle ({})", n, why);
     }
     if (server) {
         spdlog::info("replay: done; still serving the history until SIGINT or SIGTERM");

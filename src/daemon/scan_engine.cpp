@@ -198,10 +198,10 @@ void ScanEngine::Process(int64_t now_ns) {
                     ++status_.firings_dropped_pt[NeverName(q.reason)];
                 }
             } else {
+                // Between scans a missing angle costs nothing (e.g. past the last PT sample at
+                // the end of a capture); it is counted apart from the losses inside scans.
                 ++status_.firings_between_scans;
-                if (q.status != pt::QueryStatus::kOk) {
-                    ++status_.firings_dropped_pt[NeverName(q.reason)];
-                }
+                status_.firings_between_scans_without_pt += q.status != pt::QueryStatus::kOk;
             }
             last_firing_ns_ = std::max(last_firing_ns_, t);
             ++w.next;

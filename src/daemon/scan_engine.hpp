@@ -57,7 +57,8 @@ struct ScanEngineStatus {
     uint64_t firings = 0;
     uint64_t firings_between_scans = 0;
     uint64_t firings_dropped_overflow = 0;               ///< the waiting queue was full
-    std::map<std::string, uint64_t> firings_dropped_pt;  ///< no PT angle, by reason
+    std::map<std::string, uint64_t> firings_dropped_pt;  ///< in scans: no PT angle, by reason
+    uint64_t firings_between_scans_without_pt = 0;
     uint64_t stream_gaps = 0;
     uint64_t stream_gap_bytes = 0;
     uint64_t cycles = 0;
