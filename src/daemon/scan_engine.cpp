@@ -123,7 +123,7 @@ void ScanEngine::OnTick(int64_t now_ns) {
     if (!current_) {
         return;
     }
-    const std::optional<ScanInterval> s = segmenter_.ScanAt(current_->start_ns);
+    const ScanInterval* s = segmenter_.ScanAt(current_->start_ns);
     if (s && !s->open && s->id == current_->id && now_ns - s->end_ns > config_.finish_timeout_ns) {
         if (last_firing_ns_ < s->end_ns - 2'000'000) {
             std::ostringstream os;
@@ -166,10 +166,10 @@ void ScanEngine::Process(int64_t now_ns) {
                 return;  // the angle track has no sample after t yet
             }
             const bool after_gap = w.gap_before && w.next == 0;
-            std::optional<ScanInterval> scan = segmenter_.ScanAt(t);
+            const ScanInterval* scan = segmenter_.ScanAt(t);
             // Firings come in time order: one outside the current scan means it is over.
             if (current_ && (!scan || scan->id != current_->id)) {
-                const std::optional<ScanInterval> ending = segmenter_.ScanAt(current_->start_ns);
+                const ScanInterval* ending = segmenter_.ScanAt(current_->start_ns);
                 if (after_gap && ending && last_firing_ns_ < ending->end_ns) {
                     MarkIncomplete("M8 stream gap at the end of the scan");
                 }
@@ -239,7 +239,7 @@ void ScanEngine::FinishScan() {
     const ScanInterval begun = *current_;
     current_.reset();
     last_finished_id_ = begun.id;
-    std::optional<ScanInterval> s = segmenter_.ScanAt(begun.start_ns);
+    const ScanInterval* s = segmenter_.ScanAt(begun.start_ns);
     ScanInterval scan = s && s->id == begun.id ? *s : begun;
     if (scan.open) {
         scan.end_ns = last_firing_ns_;

@@ -167,19 +167,19 @@ std::optional<ScanInterval> SweepSegmenter::CloseAtEnd() {
     return std::nullopt;
 }
 
-std::optional<ScanInterval> SweepSegmenter::ScanAt(int64_t t_ns) const {
+const ScanInterval* SweepSegmenter::ScanAt(int64_t t_ns) const {
     if (open_ && t_ns >= open_->start_ns) {
-        return open_;
+        return &*open_;
     }
     for (auto it = closed_.rbegin(); it != closed_.rend(); ++it) {
         if (t_ns >= it->start_ns && t_ns <= it->end_ns) {
-            return *it;
+            return &*it;
         }
         if (t_ns > it->end_ns) {
             break;
         }
     }
-    return std::nullopt;
+    return nullptr;
 }
 
 }  // namespace hatch::daemon

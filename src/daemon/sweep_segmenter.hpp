@@ -73,7 +73,9 @@ class SweepSegmenter {
 
     /// The scan a firing at t belongs to, from the intervals seen so far (the last few are kept):
     /// nullopt when t lies between scans or before the history.
-    std::optional<ScanInterval> ScanAt(int64_t t_ns) const;
+    /// Returns a pointer into the segmenter (no copy: it is asked once per firing), valid until
+    /// the next OnSample or CloseAtEnd.
+    const ScanInterval* ScanAt(int64_t t_ns) const;
 
     /// Time of the newest sample processed; ScanAt is final for t ≤ this.
     int64_t horizon_ns() const { return last_t_ns_; }
