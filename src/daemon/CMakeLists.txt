@@ -26,3 +26,7 @@ target_link_libraries(hatch_daemon_lib PUBLIC Boost::headers Threads::Threads)
 
 target_sources(hatch_daemon_lib PRIVATE debug_images.cpp)
 target_link_libraries(hatch_daemon_lib PUBLIC PNG::PNG)
+
+# systemd notify (READY, STATUS, WATCHDOG, STOPPING) through libsystemd.
+target_sources(hatch_daemon_lib PRIVATE notify.cpp)
+target_link_libraries(hatch_daemon_lib PUBLIC PkgConfig::SYSTEMD)

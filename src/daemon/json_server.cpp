@@ -1,6 +1,7 @@
 #include "json_server.hpp"
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -197,6 +198,11 @@ struct JsonServer::Impl : std::enable_shared_from_this<Impl> {
     StatusProvider status_provider;
     ScanHandler scan_handler;
     PlatformHandler platform_handler;
+    struct Extra {
+        CommandHandler handler;
+        bool control = false;
+    };
+    std::map<std::string, Extra, std::less<>> extra_handlers;
     JsonServerStats stats;
 };
 
@@ -430,6 +436,15 @@ class Session : public std::enable_shared_from_this<Session> {
         } else if (cmd == "set_platform") {
             if (Authorised(req, id)) {
                 SetPlatform(req, id);
+            }
+        } else if (const auto extra = server_->extra_handlers.find(cmd);
+                   extra != server_->extra_handlers.end()) {
+            if (!extra->second.control || Authorised(req, id)) {
+                const CommandHandler& handler = extra->second.handler;
+                Control(id, [&](ControlReply& out) {
+                    out = handler(req);
+                    return true;
+                });
             }
         } else {
             ReplyError(id, "unknown_cmd", "unknown cmd \"" + cmd + "\"");
@@ -860,6 +875,15 @@ void JsonServer::SetScanHandler(ScanHandler handler) {
 }
 void JsonServer::SetPlatformHandler(PlatformHandler handler) {
     impl_->platform_handler = std::move(handler);
+}
+
+void JsonServer::SetCommandHandler(const std::string& cmd, CommandHandler handler, bool control) {
+    static const std::array<std::string_view, 8> kBuiltIn = {
+        "latest", "history", "subscribe", "unsubscribe", "status", "scan", "set_platform", ""};
+    if (std::find(kBuiltIn.begin(), kBuiltIn.end(), cmd) != kBuiltIn.end() || !handler) {
+        throw std::invalid_argument("JsonServer: cannot register command \"" + cmd + "\"");
+    }
+    impl_->extra_handlers[cmd] = Impl::Extra{std::move(handler), control};
 }
 
 void JsonServer::Start() {

@@ -47,6 +47,8 @@ struct PlatformUpdate {
 using StatusProvider = std::function<nlohmann::json()>;
 using ScanHandler = std::function<ControlReply(const nlohmann::json& request)>;
 using PlatformHandler = std::function<ControlReply(const PlatformUpdate& update)>;
+/// Any further command (e.g. `debug_images`): gets the whole request, answers like a control.
+using CommandHandler = std::function<ControlReply(const nlohmann::json& request)>;
 
 /// The server's own counters (the "clients" section of `status`).
 struct JsonServerStats {
@@ -75,6 +77,8 @@ class JsonServer {
     void SetStatusProvider(StatusProvider provider);
     void SetScanHandler(ScanHandler handler);
     void SetPlatformHandler(PlatformHandler handler);
+    /// Registers `cmd` (not one of the built-in ones); `control` commands need the token.
+    void SetCommandHandler(const std::string& cmd, CommandHandler handler, bool control);
 
     /// Begin accepting. Call once, on (or before running) the io_context thread.
     void Start();

@@ -722,6 +722,45 @@ TEST(JsonServer, ControlCommandsWithoutAHandlerAreUnavailable) {
     EXPECT_EQ(ErrorCode(c.Ask({{"cmd", "set_platform"}, {"x_m", 0}, {"y_m", 0}})), "unavailable");
 }
 
+TEST(JsonServer, RegisteredCommandsAnswerAndControlOnesNeedTheToken) {
+    ServerSection cfg = TestConfig();
+    cfg.control_token = "t0k";
+    LoopServer s(cfg);
+    int calls = 0;
+    s.server().SetCommandHandler(
+        "debug_images",
+        [&](const json& req) {
+            ++calls;
+            ControlReply r;
+            r.data = {{"dir", req.value("dir", "none")}};
+            return r;
+        },
+        true);
+    s.server().SetCommandHandler(
+        "ping",
+        [](const json&) {
+            return ControlReply{false, "busy", "try later", {}};
+        },
+        false);
+    EXPECT_THROW(s.server().SetCommandHandler(
+                     "status", [](const json&) { return ControlReply{}; }, false),
+                 std::invalid_argument);
+    s.Start();
+    Client c;
+    ASSERT_TRUE(c.Connect(s.port()));
+    EXPECT_EQ(ErrorCode(c.Ask({{"cmd", "debug_images"}})), "unauthorized");
+    EXPECT_EQ(calls, 0);
+    json r = c.Ask({{"cmd", "debug_images"}, {"token", "t0k"}, {"dir", "/x"}, {"id", 9}});
+    EXPECT_EQ(r["ok"], true) << r;
+    EXPECT_EQ(r["id"], 9);
+    EXPECT_EQ(r["dir"], "/x");
+    EXPECT_EQ(calls, 1);
+    r = c.Ask({{"cmd", "ping"}});
+    EXPECT_EQ(ErrorCode(r), "busy");
+    EXPECT_EQ(r["error"]["message"], "try later");
+    EXPECT_EQ(ErrorCode(c.Ask({{"cmd", "pong"}})), "unknown_cmd");
+}
+
 // ---------------------------------------------------------------- limits and abuse
 
 TEST(JsonServer, ExtraClientGetsOneErrorLineAndIsClosed) {

@@ -1,0 +1,2 @@
+// systemd notify for hatchd run (issue 8 "systemd"): filled in by the systemd work.
+#pragma once
