@@ -1,2 +1,109 @@
-// systemd notify for hatchd run (issue 8 "systemd"): filled in by the systemd work.
+// systemd notify for `hatchd run` (issue 8 "systemd"; docs/deployment.md "The unit").
+//
+// hatchd.service is Type=notify with WatchdogSec=: systemd considers the daemon started when it
+// says READY=1, shows its STATUS= line in `systemctl status`, restarts it when the WATCHDOG=1
+// pings stop, and knows a stop is on purpose from STOPPING=1. This class is the daemon's side of
+// that protocol, over libsystemd's sd_notify and sd_watchdog_enabled.
+//
+// Use from the loop thread (design.md "The flow": one io_context runs the data path):
+//
+//     hatch::daemon::Notifier notify;                    // reads the environment once
+//     ...config loaded, JSON socket listening, sources started...
+//     notify.Ready("waiting for the M8 and the PT");      // do not wait for the links: they
+//                                                         // reconnect by themselves
+//     if (auto every = notify.WatchdogInterval()) {       // arm a steady_timer on the loop
+//         timer.expires_after(*every); ... on expiry: notify.Watchdog(); re-arm ...
+//     }
+//     notify.Status("cycle 12 found, T2 0.31 ms");         // as often as you like: rate-limited
+//     ...SIGTERM: notify.Stopping("stopping"); then close the sockets and return...
+//
+// Pinging from a timer on the same io_context as the data path is the point: when the loop is
+// stuck (a blocking call, a livelock), the pings stop and systemd restarts the service.
+//
+// Outside systemd (NOTIFY_SOCKET unset: a shell, the tests, a container) every call is a no-op
+// that returns NotifyResult::kDisabled after one branch. Errors (the socket went away, a full
+// buffer) are returned and counted, never thrown: notify is on the data path.
 #pragma once
+
+#include <chrono>
+#include <cstddef>
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <string_view>
+
+namespace hatch::daemon {
+
+struct NotifyConfig {
+    /// STATUS= lines closer together than this are coalesced: the latest text waits and goes
+    /// out with the next Status/Watchdog call after the interval (systemd logs nothing for
+    /// STATUS, but every datagram wakes PID 1). 0 disables the limit.
+    double status_min_interval_s = 1.0;
+    /// A longer status text is cut (at a UTF-8 character boundary): `systemctl status` shows
+    /// one line, and the datagram stays small.
+    std::size_t status_max_bytes = 256;
+};
+
+enum class NotifyResult {
+    kSent,      ///< the datagram was handed to the notify socket
+    kDisabled,  ///< NOTIFY_SOCKET is unset: nothing to do
+    kDeferred,  ///< STATUS only: rate-limited, kept as pending, sent later
+    kFailed,    ///< sd_notify returned an error (counted, see NotifyStats::last_errno)
+};
+
+std::string_view ToString(NotifyResult result);
+
+struct NotifyStats {
+    uint64_t sent = 0;      ///< datagrams sent
+    uint64_t deferred = 0;  ///< STATUS texts held back by the rate limit (the latest is kept)
+    uint64_t failed = 0;    ///< sd_notify errors
+    int last_errno = 0;     ///< the errno of the last failure (positive), 0 if none
+};
+
+class Notifier {
+  public:
+    using Clock = std::chrono::steady_clock;
+
+    /// Reads NOTIFY_SOCKET, WATCHDOG_USEC and WATCHDOG_PID once.
+    /// @throw std::invalid_argument naming the NotifyConfig field that is out of range.
+    explicit Notifier(const NotifyConfig& config = {});
+
+    /// True when NOTIFY_SOCKET was set at construction.
+    bool Enabled() const { return enabled_; }
+
+    /// READY=1 (with STATUS= when `status` is not empty), in one datagram.
+    NotifyResult Ready(std::string_view status = {});
+    /// STATUS=<text>, newlines and other control characters made spaces, cut to
+    /// status_max_bytes. Rate-limited per status_min_interval_s (kDeferred: sent later).
+    NotifyResult Status(std::string_view text) { return Status(text, Clock::now()); }
+    NotifyResult Status(std::string_view text, Clock::time_point now);
+    /// WATCHDOG=1. Also sends a STATUS that the rate limit held back, if its time has come.
+    NotifyResult Watchdog() { return Watchdog(Clock::now()); }
+    NotifyResult Watchdog(Clock::time_point now);
+    /// STOPPING=1 (with STATUS= when `status` is not empty); drops any pending status.
+    NotifyResult Stopping(std::string_view status = {});
+
+    /// How often to call Watchdog(): half of WATCHDOG_USEC (sd_watchdog_enabled(3) advises
+    /// pinging at half the timeout). Empty when systemd asked for no watchdog, when
+    /// WATCHDOG_PID names another process, or when notify is disabled.
+    std::optional<std::chrono::nanoseconds> WatchdogInterval() const { return watchdog_interval_; }
+
+    /// The status text waiting for the rate limit, if any.
+    const std::optional<std::string>& PendingStatus() const { return pending_status_; }
+    const NotifyStats& Stats() const { return stats_; }
+
+  private:
+    NotifyResult Send(const std::string& message);
+    NotifyResult SendStatus(std::string line, Clock::time_point now);
+    std::string CleanStatus(std::string_view text) const;
+
+    NotifyConfig config_;
+    Clock::duration status_min_interval_{};
+    bool enabled_ = false;
+    std::optional<std::chrono::nanoseconds> watchdog_interval_;
+    std::optional<Clock::time_point> last_status_at_;
+    std::optional<std::string> pending_status_;
+    NotifyStats stats_;
+};
+
+}  // namespace hatch::daemon

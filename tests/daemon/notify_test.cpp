@@ -1,0 +1,257 @@
+// systemd notify (issue 8 "systemd"), for real: each test binds an AF_UNIX datagram socket in
+// a fresh temp dir, points NOTIFY_SOCKET at it (as systemd does for a Type=notify service) and
+// reads what libsystemd's sd_notify actually sent. sd_notify's sendmsg has completed when the
+// call returns, so a datagram that was sent is already queued: "nothing was sent" is checked
+// with a zero-timeout poll, and by a marker datagram that must be the first one received.
+#include "notify.hpp"
+
+#include <poll.h>
+#include <sys/socket.h>
+#include <sys/un.h>
+#include <unistd.h>
+
+#include <gtest/gtest.h>
+
+#include <cerrno>
+#include <chrono>
+#include <cmath>
+#include <cstdlib>
+#include <cstring>
+#include <filesystem>
+#include <optional>
+#include <stdexcept>
+#include <string>
+
+namespace hatch::daemon {
+namespace {
+
+using namespace std::chrono_literals;
+using Clock = Notifier::Clock;
+
+class NotifyTest : public ::testing::Test {
+  protected:
+    void SetUp() override {
+        std::string pattern = (std::filesystem::temp_directory_path() / "notify_test.XXXXXX");
+        ASSERT_NE(mkdtemp(pattern.data()), nullptr) << std::strerror(errno);
+        dir_ = pattern;
+        socket_path_ = (dir_ / "notify").string();
+        sockaddr_un addr{};
+        ASSERT_LT(socket_path_.size(), sizeof(addr.sun_path)) << socket_path_;
+        fd_ = socket(AF_UNIX, SOCK_DGRAM | SOCK_CLOEXEC, 0);
+        ASSERT_GE(fd_, 0) << std::strerror(errno);
+        addr.sun_family = AF_UNIX;
+        std::memcpy(addr.sun_path, socket_path_.c_str(), socket_path_.size() + 1);
+        ASSERT_EQ(bind(fd_, reinterpret_cast<const sockaddr*>(&addr), sizeof(addr)), 0)
+            << std::strerror(errno);
+        ASSERT_EQ(setenv("NOTIFY_SOCKET", socket_path_.c_str(), 1), 0);
+        unsetenv("WATCHDOG_USEC");
+        unsetenv("WATCHDOG_PID");
+    }
+
+    void TearDown() override {
+        unsetenv("NOTIFY_SOCKET");
+        unsetenv("WATCHDOG_USEC");
+        unsetenv("WATCHDOG_PID");
+        if (fd_ >= 0) {
+            close(fd_);
+        }
+        std::error_code ec;
+        std::filesystem::remove_all(dir_, ec);
+    }
+
+    /// The next datagram, waiting up to `timeout` for it (generous by default: never a sleep).
+    std::optional<std::string> Receive(std::chrono::milliseconds timeout = 5000ms) {
+        pollfd p{fd_, POLLIN, 0};
+        if (poll(&p, 1, static_cast<int>(timeout.count())) != 1) {
+            return std::nullopt;
+        }
+        char buf[4096];
+        const ssize_t n = recv(fd_, buf, sizeof(buf), 0);
+        if (n < 0) {
+            return std::nullopt;
+        }
+        return std::string(buf, static_cast<std::size_t>(n));
+    }
+
+    /// True when nothing is queued on the socket right now.
+    bool NothingQueued() { return !Receive(0ms).has_value(); }
+
+    std::filesystem::path dir_;
+    std::string socket_path_;
+    int fd_ = -1;
+};
+
+TEST_F(NotifyTest, ReadySendsReadyAndOptionalStatusInOneDatagram) {
+    Notifier notify;
+    ASSERT_TRUE(notify.Enabled());
+    EXPECT_EQ(notify.Ready(), NotifyResult::kSent);
+    EXPECT_EQ(Receive(), "READY=1");
+    EXPECT_EQ(notify.Ready("waiting for the M8"), NotifyResult::kSent);
+    EXPECT_EQ(Receive(), "READY=1\nSTATUS=waiting for the M8");
+    EXPECT_TRUE(NothingQueued());
+    EXPECT_EQ(notify.Stats().sent, 2U);
+    EXPECT_EQ(notify.Stats().failed, 0U);
+}
+
+TEST_F(NotifyTest, StatusCannotInjectAssignmentsAndIsCutAtACharacterBoundary) {
+    NotifyConfig config;
+    config.status_min_interval_s = 0.0;
+    config.status_max_bytes = 16;
+    Notifier notify(config);
+    // A newline would make "READY=1" an assignment of its own; a tab and DEL are control too.
+    EXPECT_EQ(notify.Status("a\nREADY=1\tb\x7f"), NotifyResult::kSent);
+    EXPECT_EQ(Receive(), "STATUS=a READY=1 b ");
+    // 15 ASCII bytes, then "é" (0xC3 0xA9) at bytes 15..16: a cut at 16 would split it.
+    EXPECT_EQ(notify.Status("0123456789abcde\xC3\xA9xyz"), NotifyResult::kSent);
+    EXPECT_EQ(Receive(), "STATUS=0123456789abcde");
+    // Exactly 16 bytes stay whole.
+    EXPECT_EQ(notify.Status("0123456789abcdef"), NotifyResult::kSent);
+    EXPECT_EQ(Receive(), "STATUS=0123456789abcdef");
+}
+
+TEST_F(NotifyTest, StatusRateLimitKeepsTheLatestAndWatchdogSendsItWhenDue) {
+    NotifyConfig config;
+    config.status_min_interval_s = 1.0;
+    Notifier notify(config);
+    const Clock::time_point t0 = Clock::now();
+    EXPECT_EQ(notify.Status("one", t0), NotifyResult::kSent);
+    EXPECT_EQ(Receive(), "STATUS=one");
+    EXPECT_EQ(notify.Status("two", t0 + 100ms), NotifyResult::kDeferred);
+    EXPECT_EQ(notify.Status("three", t0 + 200ms), NotifyResult::kDeferred);
+    EXPECT_TRUE(NothingQueued());
+    ASSERT_TRUE(notify.PendingStatus().has_value());
+    EXPECT_EQ(*notify.PendingStatus(), "three");
+
+    // A ping before the interval is over sends only the ping.
+    EXPECT_EQ(notify.Watchdog(t0 + 500ms), NotifyResult::kSent);
+    EXPECT_EQ(Receive(), "WATCHDOG=1");
+    EXPECT_TRUE(NothingQueued());
+    // At the interval, the ping carries the latest held-back text out after it.
+    EXPECT_EQ(notify.Watchdog(t0 + 1000ms), NotifyResult::kSent);
+    EXPECT_EQ(Receive(), "WATCHDOG=1");
+    EXPECT_EQ(Receive(), "STATUS=three");
+    EXPECT_FALSE(notify.PendingStatus().has_value());
+
+    // The interval now counts from t0 + 1 s.
+    EXPECT_EQ(notify.Status("four", t0 + 1500ms), NotifyResult::kDeferred);
+    EXPECT_EQ(notify.Status("five", t0 + 2000ms), NotifyResult::kSent);
+    EXPECT_EQ(Receive(), "STATUS=five");
+    EXPECT_FALSE(notify.PendingStatus().has_value());
+    EXPECT_TRUE(NothingQueued());
+    EXPECT_EQ(notify.Stats().deferred, 3U);
+    EXPECT_EQ(notify.Stats().sent, 5U);  // one, two pings, three, five
+}
+
+TEST_F(NotifyTest, WatchdogIntervalIsHalfOfWatchdogUsec) {
+    ASSERT_EQ(setenv("WATCHDOG_USEC", "10000000", 1), 0);  // WatchdogSec=10
+    ASSERT_EQ(setenv("WATCHDOG_PID", std::to_string(getpid()).c_str(), 1), 0);
+    Notifier notify;
+    ASSERT_TRUE(notify.WatchdogInterval().has_value());
+    EXPECT_EQ(*notify.WatchdogInterval(), std::chrono::nanoseconds(5'000'000'000));
+    EXPECT_EQ(notify.Watchdog(), NotifyResult::kSent);
+    EXPECT_EQ(Receive(), "WATCHDOG=1");
+}
+
+TEST_F(NotifyTest, WatchdogWithoutPidIsOurs) {
+    ASSERT_EQ(setenv("WATCHDOG_USEC", "3000", 1), 0);
+    Notifier notify;
+    ASSERT_TRUE(notify.WatchdogInterval().has_value());
+    EXPECT_EQ(*notify.WatchdogInterval(), std::chrono::nanoseconds(1'500'000));
+}
+
+TEST_F(NotifyTest, WatchdogForAnotherProcessOrMalformedIsOff) {
+    ASSERT_EQ(setenv("WATCHDOG_USEC", "10000000", 1), 0);
+    // The parent's watchdog (systemd sets WATCHDOG_PID to the main PID): not ours to ping.
+    ASSERT_EQ(setenv("WATCHDOG_PID", std::to_string(getpid() + 1).c_str(), 1), 0);
+    {
+        Notifier notify;
+        EXPECT_FALSE(notify.WatchdogInterval().has_value());
+        EXPECT_EQ(notify.Stats().failed, 0U);
+    }
+    ASSERT_EQ(setenv("WATCHDOG_PID", std::to_string(getpid()).c_str(), 1), 0);
+    ASSERT_EQ(setenv("WATCHDOG_USEC", "ten seconds", 1), 0);
+    Notifier notify;
+    EXPECT_FALSE(notify.WatchdogInterval().has_value());
+    EXPECT_EQ(notify.Stats().failed, 1U);  // counted, not thrown
+    EXPECT_NE(notify.Stats().last_errno, 0);
+}
+
+TEST_F(NotifyTest, StoppingSendsStoppingAndDropsAPendingStatus) {
+    Notifier notify;
+    const Clock::time_point t0 = Clock::now();
+    EXPECT_EQ(notify.Status("running", t0), NotifyResult::kSent);
+    EXPECT_EQ(Receive(), "STATUS=running");
+    EXPECT_EQ(notify.Status("late", t0 + 10ms), NotifyResult::kDeferred);
+    EXPECT_EQ(notify.Stopping("stopping on SIGTERM"), NotifyResult::kSent);
+    EXPECT_EQ(Receive(), "STOPPING=1\nSTATUS=stopping on SIGTERM");
+    EXPECT_FALSE(notify.PendingStatus().has_value());
+    EXPECT_EQ(notify.Stopping(), NotifyResult::kSent);
+    EXPECT_EQ(Receive(), "STOPPING=1");
+}
+
+TEST_F(NotifyTest, WithoutNotifySocketNothingIsSent) {
+    unsetenv("NOTIFY_SOCKET");
+    ASSERT_EQ(setenv("WATCHDOG_USEC", "10000000", 1), 0);
+    {
+        Notifier notify;
+        EXPECT_FALSE(notify.Enabled());
+        EXPECT_FALSE(notify.WatchdogInterval().has_value());
+        EXPECT_EQ(notify.Ready("x"), NotifyResult::kDisabled);
+        EXPECT_EQ(notify.Status("x"), NotifyResult::kDisabled);
+        EXPECT_EQ(notify.Watchdog(), NotifyResult::kDisabled);
+        EXPECT_EQ(notify.Stopping("x"), NotifyResult::kDisabled);
+        EXPECT_FALSE(notify.PendingStatus().has_value());
+        EXPECT_EQ(notify.Stats().sent, 0U);
+        EXPECT_EQ(notify.Stats().failed, 0U);
+        EXPECT_EQ(notify.Stats().deferred, 0U);
+    }
+    // Even with the socket named again afterwards, the disabled notifier stays silent...
+    ASSERT_EQ(setenv("NOTIFY_SOCKET", socket_path_.c_str(), 1), 0);
+    EXPECT_TRUE(NothingQueued());
+    // ...and a marker from an enabled one is the first datagram the socket ever got.
+    Notifier marker;
+    EXPECT_EQ(marker.Ready("marker"), NotifyResult::kSent);
+    EXPECT_EQ(Receive(), "READY=1\nSTATUS=marker");
+    EXPECT_TRUE(NothingQueued());
+}
+
+TEST_F(NotifyTest, ASocketThatIsGoneIsCountedNotThrown) {
+    const std::string gone = (dir_ / "gone").string();
+    ASSERT_EQ(setenv("NOTIFY_SOCKET", gone.c_str(), 1), 0);
+    NotifyConfig config;
+    config.status_min_interval_s = 0.0;
+    Notifier notify(config);
+    ASSERT_TRUE(notify.Enabled());
+    EXPECT_EQ(notify.Ready(), NotifyResult::kFailed);
+    EXPECT_EQ(notify.Stats().last_errno, ENOENT);
+    // A status that failed is kept and retried with the next ping.
+    EXPECT_EQ(notify.Status("kept"), NotifyResult::kFailed);
+    ASSERT_TRUE(notify.PendingStatus().has_value());
+    EXPECT_EQ(*notify.PendingStatus(), "kept");
+    EXPECT_EQ(notify.Watchdog(), NotifyResult::kFailed);
+    EXPECT_EQ(notify.Stats().failed, 4U);  // READY, STATUS, WATCHDOG, the STATUS retry
+    EXPECT_EQ(notify.Stats().sent, 0U);
+}
+
+TEST(NotifyConfigTest, OutOfRangeFieldsThrowNamingTheField) {
+    auto message_of = [](const NotifyConfig& c) {
+        try {
+            Notifier n(c);
+        } catch (const std::invalid_argument& e) {
+            return std::string(e.what());
+        }
+        return std::string();
+    };
+    NotifyConfig c;
+    c.status_min_interval_s = -1.0;
+    EXPECT_NE(message_of(c).find("status_min_interval_s"), std::string::npos);
+    c.status_min_interval_s = std::nan("");
+    EXPECT_NE(message_of(c).find("status_min_interval_s"), std::string::npos);
+    c = NotifyConfig{};
+    c.status_max_bytes = 0;
+    EXPECT_NE(message_of(c).find("status_max_bytes"), std::string::npos);
+    EXPECT_EQ(message_of(NotifyConfig{}), "");
+}
+
+}  // namespace
+}  // namespace hatch::daemon
