@@ -12,6 +12,8 @@ PACKAGES=(
     # tests and benchmarks
     libgtest-dev libgmock-dev libbenchmark-dev python3 python3-pymodbus socat tcpdump tshark
     mbpoll iproute2 procps
+    # plots in the scenario report (tools/plot-results.py, Agg backend)
+    python3-matplotlib
 )
 
 missing=()

@@ -350,6 +350,223 @@ TEST(EvalTest, MalformedInputNamesFileAndLine) {
     EXPECT_EQ(ParseResults(mixed, "r.ndjson").size(), 1U);
 }
 
+const TargetCheck& Check(const std::vector<TargetRow>& rows, std::size_t row, Target t) {
+    return rows.at(row).checks[static_cast<std::size_t>(t)];
+}
+
+std::string AllMisses(const std::vector<TargetRow>& rows) {
+    std::string s;
+    for (const TargetRow& r : rows) {
+        for (const TargetCheck& c : r.checks) {
+            for (const std::string& m : c.misses) {
+                s += m + "\n";
+            }
+        }
+    }
+    return s;
+}
+
+TEST(EvalTargetsTest, CornerOffByFifteenCentimetresFailsTheP95TargetOnly) {
+    json r = FoundResult(1, 0, Box{});
+    // x_max/y_max moved by (0.09, 0.12): a 3-4-5 triangle scaled by 0.03, so exactly 0.15 m.
+    r["corners_p"][2] = {5.09, 3.12};
+    const std::vector<TargetRow> rows = CheckTargets({EvaluateText({Box{}}, {r})}, {});
+    ASSERT_EQ(rows.size(), 2U);  // the dataset, then the suite
+    EXPECT_EQ(rows[1].name, "suite");
+    // Errors {0, 0, 0.15, 0}: p95 = 4th of 4 = 0.15 > 0.10; max 0.15 ≤ 0.20.
+    const TargetCheck& p95 = Check(rows, 0, Target::kCornerP95);
+    ASSERT_TRUE(p95.met.has_value());
+    EXPECT_FALSE(*p95.met);
+    EXPECT_NEAR(*p95.value, 0.15, kTol);
+    EXPECT_EQ(p95.figure, "0.150 m");
+    EXPECT_TRUE(*Check(rows, 0, Target::kCornerMax).met);
+    EXPECT_FALSE(*Check(rows, 1, Target::kCornerP95).met);  // pooled over the suite too
+    // Everything else is met: found, sizes exact, T2 0.2 ms; PSTD needs two cycles.
+    EXPECT_TRUE(*Check(rows, 0, Target::kDetection).met);
+    EXPECT_EQ(Check(rows, 0, Target::kDetection).figure, "1/1");
+    EXPECT_TRUE(*Check(rows, 0, Target::kAshX).met);
+    EXPECT_TRUE(*Check(rows, 0, Target::kAshY).met);
+    EXPECT_TRUE(*Check(rows, 0, Target::kT2P99).met);
+    EXPECT_FALSE(Check(rows, 0, Target::kPstd).met.has_value());
+    ASSERT_EQ(p95.misses.size(), 1U);
+    const std::string& m = p95.misses[0];
+    EXPECT_NE(m.find("**test, corner p95**: 0.150 m over 4 corners"), std::string::npos) << m;
+    EXPECT_NE(m.find("1 corner(s) above 0.10 m"), std::string::npos) << m;
+    EXPECT_NE(m.find("cycle 0 (seq 1), corner x_max/y_max 0.150 m off"), std::string::npos) << m;
+    // The pooled suite figure fails only because this dataset does: no second paragraph.
+    EXPECT_TRUE(Check(rows, 1, Target::kCornerP95).misses.empty());
+}
+
+TEST(EvalTargetsTest, AWallFoundOutsideTheOpeningIsNamedWithItsImage) {
+    // x_max found 0.15 m outside (+x): corners x_max/y_min and x_max/y_max 0.15 m off, size
+    // along x +0.15 → |ASH| x 0.15 > 0.10 fails too.
+    json r = FoundResult(4, 0, Box{-5.0, 5.15, -3.0, 3.0});
+    r["edges"]["x_max"]["votes"] = 57;
+    r["edges"]["x_max"]["length_m"] = 5.9;
+    const std::vector<TargetRow> rows = CheckTargets({EvaluateText({Box{}}, {r})}, {});
+    const TargetCheck& ash = Check(rows, 0, Target::kAshX);
+    EXPECT_FALSE(*ash.met);
+    EXPECT_NEAR(*ash.value, 0.15, 1e-9);
+    const std::string m = AllMisses(rows);
+    EXPECT_NE(m.find("x_max 0.150 m outside the opening, 57 votes over 5.9 m"), std::string::npos)
+        << m;
+    EXPECT_NE(m.find("`cycle_4_pmy.png`"), std::string::npos) << m;  // x edges live in PM^y
+    EXPECT_NE(m.find("**test, |ASH| x**: ASH +0.150 m over 1 found cycle(s)"), std::string::npos)
+        << m;
+    EXPECT_NE(m.find("found long along x"), std::string::npos) << m;
+}
+
+TEST(EvalTargetsTest, T2OfSixTenthsOfAMillisecondFailsTheTarget) {
+    const std::vector<TargetRow> slow =
+        CheckTargets({EvaluateText({Box{}}, {FoundResult(1, 0, Box{}, 0.6)})}, {});
+    const TargetCheck& t2 = Check(slow, 0, Target::kT2P99);
+    EXPECT_FALSE(*t2.met);
+    EXPECT_EQ(t2.figure, "0.600 ms");
+    ASSERT_EQ(t2.misses.size(), 1U);
+    EXPECT_NE(t2.misses[0].find("the slowest cycle 0 (seq 1) at 0.600 ms"), std::string::npos)
+        << t2.misses[0];
+    const std::vector<TargetRow> fast =
+        CheckTargets({EvaluateText({Box{}}, {FoundResult(1, 0, Box{}, 0.4)})}, {});
+    EXPECT_TRUE(*Check(fast, 0, Target::kT2P99).met);
+    EXPECT_TRUE(AllMisses(fast).empty()) << AllMisses(fast);
+}
+
+TEST(EvalTargetsTest, NotFoundWithAllWallsVisibleFailsDetectionUnlessAWallWasHidden) {
+    json r = NotFoundResult(2, 1, "no edge found for x_min (PM^y: 0 candidate line(s))");
+    r["edges"]["x_max"] = {{"rho_m", 5.0}, {"theta_deg", 0.0}, {"votes", 80}};
+    r["edges"]["y_min"] = {{"rho_m", -3.0}, {"theta_deg", 90.0}};
+    r["edges"]["y_max"] = {{"rho_m", 3.02}, {"theta_deg", 90.0}};
+    const std::vector<json> results = {FoundResult(1, 0, Box{}), r, FoundResult(3, 2, Box{})};
+    const std::vector<TargetRow> rows =
+        CheckTargets({EvaluateText({Box{}, Box{}, Box{}}, results)}, {});
+    const TargetCheck& det = Check(rows, 0, Target::kDetection);
+    EXPECT_FALSE(*det.met);
+    EXPECT_EQ(det.figure, "2/3");
+    EXPECT_NEAR(*det.value, 2.0 / 3.0, kTol);
+    ASSERT_EQ(det.misses.size(), 1U);
+    const std::string& m = det.misses[0];
+    EXPECT_NE(m.find("**test, detection**: cycle 1 (seq 2), all four walls assumed visible, was "
+                     "not found: no edge found for x_min"),
+              std::string::npos)
+        << m;
+    // The reported x_max sits on truth; the missing x_min is what the paragraph names.
+    EXPECT_NE(m.find("Against truth: x_min not reported"), std::string::npos) << m;
+    EXPECT_NE(m.find("x_max, y_min, y_max within 0.05 m"), std::string::npos) << m;
+    EXPECT_NE(m.find("`cycle_2_pmy.png`"), std::string::npos) << m;  // x_min lives in PM^y
+    EXPECT_EQ(Check(rows, 1, Target::kDetection).figure, "2/3");
+
+    // The same cycle with x_min out of view (truth says so) is not held against detection.
+    json t = json::parse(TruthText({Box{}, Box{}, Box{}}));
+    t["cycles"][1]["walls_visible"] = {{"x_min", false}};
+    std::istringstream in(Ndjson(results));
+    const DatasetEval hidden =
+        Evaluate(ParseTruth(t.dump(), "t.json"), ParseResults(in, "r"), EvalConfig{}, "hidden");
+    EXPECT_FALSE(hidden.cycles[1].all_walls_visible);
+    EXPECT_TRUE(hidden.cycles[1].walls_visible_known);
+    const std::vector<TargetRow> ok = CheckTargets({hidden}, {});
+    EXPECT_TRUE(*Check(ok, 0, Target::kDetection).met);
+    EXPECT_EQ(Check(ok, 0, Target::kDetection).figure, "2/2");
+    // The detection rate itself still counts every truth cycle.
+    EXPECT_NEAR(*hidden.detection_rate, 2.0 / 3.0, kTol);
+
+    t["cycles"][1]["walls_visible"] = {{"x_min", "no"}};
+    EXPECT_THROW(ParseTruth(t.dump(), "t.json"), InputError);
+    t["cycles"][1]["walls_visible"] = {{"left", true}};
+    EXPECT_THROW(ParseTruth(t.dump(), "t.json"), InputError);
+}
+
+TEST(EvalTargetsTest, PstdAboveFiveCentimetresNamesTheWall) {
+    // y_min found alternately 6 cm out and in on a hatch that does not move: deviations ±0.06
+    // about a zero mean, Σ² = 4·0.0036 = 0.0144 over 3 dof → PSTD = √0.0048 ≈ 0.0693 > 0.05.
+    std::vector<json> results;
+    for (std::size_t i = 0; i < 4; ++i) {
+        const double dy = i % 2 == 0 ? 0.06 : -0.06;
+        results.push_back(
+            FoundResult(static_cast<long long>(i) + 1, i, Box{-5.0, 5.0, -3.0 + dy, 3.0}));
+    }
+    const DatasetEval d = EvaluateText({Box{}, Box{}, Box{}, Box{}}, results);
+    EXPECT_NEAR(*d.pstd_m[static_cast<std::size_t>(Side::kYMin)], std::sqrt(0.0048), 1e-9);
+    EXPECT_NEAR(*d.cycles[1].stretch_deviation_m[static_cast<std::size_t>(Side::kYMin)], -0.06,
+                1e-9);
+    const std::vector<TargetRow> rows = CheckTargets({d}, {});
+    const TargetCheck& p = Check(rows, 0, Target::kPstd);
+    EXPECT_FALSE(*p.met);
+    EXPECT_EQ(p.figure, "0.069 m at y_min");
+    ASSERT_EQ(p.misses.size(), 1U);
+    EXPECT_NE(p.misses[0].find("**test, PSTD y_min**: 0.069 m over 4 cycle(s)"), std::string::npos)
+        << p.misses[0];
+    EXPECT_NE(p.misses[0].find("_pmx.png"), std::string::npos) << p.misses[0];
+    EXPECT_EQ(Check(rows, 1, Target::kPstd).figure, "0.069 m at y_min in test");
+}
+
+TEST(EvalTargetsTest, SuitePoolsCornersAndT2AndTakesTheWorstDatasetForAshAndPstd) {
+    // Dataset a: one cycle, T2 0.6 ms, a corner 0.15 m off, x_max 0.12 m out (size x +0.12).
+    // Dataset b: 99 exact cycles at T2 0.4 ms.
+    json slow = FoundResult(1, 0, Box{-5.0, 5.12, -3.0, 3.0}, 0.6);
+    std::vector<json> rb;
+    for (std::size_t i = 0; i < 99; ++i) {
+        rb.push_back(FoundResult(static_cast<long long>(i) + 1, i, Box{}, 0.4));
+    }
+    const std::vector<TargetRow> rows = CheckTargets(
+        {EvaluateText({Box{}}, {slow}), EvaluateText(std::vector<Box>(99, Box{}), rb)}, {});
+    ASSERT_EQ(rows.size(), 3U);
+    EXPECT_FALSE(*Check(rows, 0, Target::kT2P99).met);
+    EXPECT_TRUE(*Check(rows, 1, Target::kT2P99).met);
+    // Pooled T2 {0.4 ×99, 0.6}: p99 = 99th of 100 = 0.4 → met over the suite.
+    EXPECT_TRUE(*Check(rows, 2, Target::kT2P99).met);
+    EXPECT_NEAR(*Check(rows, 2, Target::kT2P99).value, 0.4, kTol);
+    // Pooled corners: 2 of 400 at 0.12 m; p95 = 380th = 0 → met; max 0.12 ≤ 0.20 → met.
+    EXPECT_FALSE(*Check(rows, 0, Target::kCornerP95).met);
+    EXPECT_NEAR(*Check(rows, 2, Target::kCornerP95).value, 0.0, kTol);
+    EXPECT_NEAR(*Check(rows, 2, Target::kCornerMax).value, 0.12, 1e-9);
+    // |ASH| is per dataset: the suite shows the worst one, a's +0.12, and fails with it.
+    EXPECT_FALSE(*Check(rows, 2, Target::kAshX).met);
+    EXPECT_EQ(Check(rows, 2, Target::kAshX).figure, "0.120 m in test");
+    EXPECT_EQ(Check(rows, 2, Target::kDetection).figure, "100/100");
+}
+
+TEST(EvalTargetsTest, ReportCarriesTheTargetsTableAndJson) {
+    json r = FoundResult(1, 0, Box{});
+    r["corners_p"][2] = {5.09, 3.12};
+    const DatasetEval d = EvaluateText({Box{}}, {r});
+    const std::string md = MarkdownReport({d});
+    EXPECT_NE(md.find("## Targets"), std::string::npos);
+    EXPECT_NE(md.find("| test | met (1/1) | **not met** (0.150 m) | met (0.150 m) |"),
+              std::string::npos)
+        << md;
+    EXPECT_NE(md.find("| **suite** | met (1/1) | **not met** (0.150 m) |"), std::string::npos)
+        << md;
+    EXPECT_NE(md.find("### Where we fall short\n\n**test, corner p95**"), std::string::npos) << md;
+    const json j = JsonReport({d});
+    const json& rows = j["targets"]["rows"];
+    ASSERT_EQ(rows.size(), 2U);
+    EXPECT_EQ(rows[0]["checks"]["corner_p95"]["met"], false);
+    EXPECT_EQ(rows[0]["checks"]["corner_max"]["met"], true);
+    EXPECT_EQ(rows[0]["checks"]["pstd"]["met"], nullptr);
+    EXPECT_EQ(rows[1]["name"], "suite");
+    EXPECT_NEAR(j["targets"]["thresholds"]["t2_p99_max_ms"].get<double>(), 0.5, kTol);
+    // Per-cycle positions for the plots: truth ρ and truth + offset.
+    const json& xmax = j["datasets"][0]["cycles"][0]["edges"]["x_max"];
+    EXPECT_NEAR(xmax["truth_position_m"].get<double>(), 5.0, kTol);
+    EXPECT_NEAR(xmax["found_position_m"].get<double>(), 5.0, kTol);
+    EXPECT_NEAR(j["datasets"][0]["cycles"][0]["truth_size_m"][0].get<double>(), 10.0, kTol);
+    EXPECT_NEAR(j["datasets"][0]["cycles"][0]["found_size_m"][1].get<double>(), 6.0, kTol);
+}
+
+TEST(EvalTargetsTest, EmptyInputHasNothingToJudge) {
+    const std::vector<TargetRow> none = CheckTargets({}, {});
+    ASSERT_EQ(none.size(), 1U);
+    for (const TargetCheck& c : none[0].checks) {
+        EXPECT_FALSE(c.met.has_value());
+    }
+    const std::vector<TargetRow> no_results = CheckTargets({EvaluateText({Box{}}, {})}, {});
+    // The one truth cycle has no result: detection fails, nothing else can be judged.
+    EXPECT_FALSE(*Check(no_results, 0, Target::kDetection).met);
+    EXPECT_NE(AllMisses(no_results).find("cycle 0 (no result)"), std::string::npos);
+    EXPECT_FALSE(Check(no_results, 0, Target::kCornerP95).met.has_value());
+    EXPECT_FALSE(Check(no_results, 0, Target::kT2P99).met.has_value());
+}
+
 /// A scratch directory removed at the end of the test.
 class TempDir {
   public:

@@ -134,6 +134,22 @@ TruthCycle ParseTruthCycle(const json& c, const std::string& path, const Where& 
         t.corners.push_back(k);
     }
     t.size_m = Xy(Member(c, "size_m", path, w), path + ".size_m", w);
+    // Optional: {"x_min": true, ...}; a side left out counts as visible (issue 3 detection).
+    const auto vis = c.find("walls_visible");
+    if (vis != c.end() && !vis->is_null()) {
+        if (!vis->is_object()) {
+            w.Fail(path + ".walls_visible", "expected an object of edge name: true|false");
+        }
+        std::array<bool, kSides> v{true, true, true, true};
+        for (const auto& [name, value] : vis->items()) {
+            const std::string p = path + ".walls_visible." + name;
+            if (!value.is_boolean()) {
+                w.Fail(p, "expected true or false");
+            }
+            v[SideOf(name, p, w)] = value.get<bool>();
+        }
+        t.walls_visible = v;
+    }
     return t;
 }
 
@@ -194,7 +210,16 @@ ResultCycle ParseResultCycle(const json& j, const Where& w) {
         for (std::size_t s = 0; s < kSides; ++s) {
             const auto e = edges->find(kSideNames[s]);
             if (e != edges->end() && !e->is_null()) {
-                r.edges[s] = LineAt(*e, std::string("edges.") + kSideNames[s], w);
+                const std::string p = std::string("edges.") + kSideNames[s];
+                r.edges[s] = LineAt(*e, p, w);
+                const auto votes = e->find("votes");
+                if (votes != e->end() && !votes->is_null()) {
+                    r.edge_votes[s] = Number(*votes, p + ".votes", w);
+                }
+                const auto length = e->find("length_m");
+                if (length != e->end() && !length->is_null()) {
+                    r.edge_length_m[s] = Number(*length, p + ".length_m", w);
+                }
             }
         }
     }

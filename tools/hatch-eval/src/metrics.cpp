@@ -95,6 +95,15 @@ Summary Summarise(const std::vector<double>& v, double q) {
 CycleEval EvaluateCycle(const TruthCycle& t, const ResultCycle* r, double overlap_s) {
     CycleEval e;
     e.truth_index = t.index;
+    e.scan_start_s = t.scan_start_s;
+    e.scan_end_s = t.scan_end_s;
+    e.truth_edges = t.edges;
+    e.truth_size_m = t.size_m;
+    if (t.walls_visible) {
+        e.walls_visible_known = true;
+        e.all_walls_visible =
+            std::all_of(t.walls_visible->begin(), t.walls_visible->end(), [](bool v) { return v; });
+    }
     for (const TruthCorner& c : t.corners) {
         e.corner_keys.push_back(c.key);
     }
@@ -109,6 +118,18 @@ CycleEval EvaluateCycle(const TruthCycle& t, const ResultCycle* r, double overla
     e.found = r->found;
     e.reason = r->reason;
     e.t2_ms = r->t2_ms;
+    // Edge offsets for every reported edge, found cycle or not: a rejected cycle's edges say
+    // which wall went wrong (issue 3 "where we fall short"); only found cycles feed statistics.
+    for (std::size_t s = 0; s < kSides; ++s) {
+        const auto mid = EdgeMidpoint(t, s);
+        e.edge_votes[s] = r->edge_votes[s];
+        e.edge_length_m[s] = r->edge_length_m[s];
+        if (!r->edges[s] || !mid) {
+            continue;
+        }
+        e.edge_offset_m[s] = EdgeOffset(t.edges[s], *r->edges[s], *mid);
+        e.edge_angle_deg[s] = WrapHalfTurn(r->edges[s]->theta_deg - t.edges[s].theta_deg);
+    }
     if (!r->found) {
         return e;  // counted in detection only, never in the errors
     }
@@ -123,15 +144,12 @@ CycleEval EvaluateCycle(const TruthCycle& t, const ResultCycle* r, double overla
         }
     }
     for (std::size_t s = 0; s < kSides; ++s) {
-        const auto mid = EdgeMidpoint(t, s);
-        if (!r->edges[s] || !mid) {
-            continue;
+        if (r->edges[s] && EdgeMidpoint(t, s)) {
+            e.found_edges[s] = r->edges[s];
         }
-        e.found_edges[s] = r->edges[s];
-        e.edge_offset_m[s] = EdgeOffset(t.edges[s], *r->edges[s], *mid);
-        e.edge_angle_deg[s] = WrapHalfTurn(r->edges[s]->theta_deg - t.edges[s].theta_deg);
     }
     if (r->size_m) {
+        e.found_size_m = r->size_m;
         for (std::size_t a = 0; a < 2; ++a) {
             e.size_error_m[a] = (*r->size_m)[a] - t.size_m[a];
         }
@@ -158,21 +176,24 @@ SizeStats SizeStatsOf(const std::vector<double>& errors) {
 /// edge midpoint along its normal, so the truth's sub-tolerance creep does not count as scatter
 /// of the estimate; the within-stretch deviations are pooled (Σ squared deviations / Σ (n − 1)).
 std::optional<double> PooledPstd(const TruthDataset& truth,
-                                 const std::vector<CycleEval>& ev,
+                                 std::vector<CycleEval>& ev,
                                  std::size_t side,
                                  const EvalConfig& cfg) {
     double ss = 0.0;
     std::size_t dof = 0;
     std::vector<double> stretch;
+    std::vector<std::size_t> members;  // cycle indices of the stretch's values
     auto close = [&] {
         if (stretch.size() >= 2) {
             const double m = Mean(stretch);
-            for (double x : stretch) {
-                ss += (x - m) * (x - m);
+            for (std::size_t k = 0; k < stretch.size(); ++k) {
+                ss += (stretch[k] - m) * (stretch[k] - m);
+                ev[members[k]].stretch_deviation_m[side] = stretch[k] - m;
             }
             dof += stretch.size() - 1;
         }
         stretch.clear();
+        members.clear();
     };
     const TruthCycle* ref = nullptr;
     std::optional<std::array<double, 2>> ref_mid;
@@ -190,6 +211,7 @@ std::optional<double> PooledPstd(const TruthDataset& truth,
             const auto pos = EdgeOffset(ref->edges[side], *ev[i].found_edges[side], *ref_mid);
             if (pos) {
                 stretch.push_back(*pos);
+                members.push_back(i);
             }
         }
     }

@@ -1,25 +1,14 @@
 // The report: the paper's Table 1 layout (§6.5), our ground-truth columns, and the same as JSON.
-#include <cmath>
-#include <cstdio>
-
+#include "format.hpp"
 #include "hatch/eval/eval.hpp"
 
 namespace hatch::eval {
 
 namespace {
 
+using detail::CornerName;
+using detail::Fixed;
 using nlohmann::json;
-
-std::string Fixed(std::optional<double> v, int decimals = 3) {
-    if (!v) {
-        return "–";
-    }
-    // A value that rounds to zero prints as 0, never as "-0.000".
-    const double shown = std::abs(*v) < 0.5 * std::pow(10.0, -decimals) ? 0.0 : *v;
-    char buf[64];
-    std::snprintf(buf, sizeof buf, "%.*f", decimals, shown);
-    return buf;
-}
 
 /// Table 1 column 3: 'OL' when the cargo reaches above the coaming top (§6.5).
 std::string Gap(std::optional<double> gap_m) {
@@ -33,23 +22,19 @@ json Opt(std::optional<double> v) {
     return v ? json(*v) : json(nullptr);
 }
 
-std::string CornerName(CornerKey key) {
-    std::string n;
-    for (std::size_t s = 0; s < kSides; ++s) {
-        if ((key & (1U << s)) != 0U) {
-            n += n.empty() ? "" : "/";
-            n += kSideNames[s];
-        }
-    }
-    return n;
-}
-
 json SummaryJson(const Summary& s, const char* p_name) {
     return {{"count", s.count}, {"mean", Opt(s.mean)}, {p_name, Opt(s.p)}, {"max", Opt(s.max)}};
 }
 
+json Pair(const std::array<double, 2>& v) {
+    return json::array({v[0], v[1]});
+}
+
 json CycleJson(const CycleEval& c) {
     json j = {{"truth_index", c.truth_index}, {"matched", c.matched}, {"found", c.found}};
+    j["scan"] = {{"start", c.scan_start_s}, {"end", c.scan_end_s}};
+    j["all_walls_visible"] = c.all_walls_visible;
+    j["walls_visible_known"] = c.walls_visible_known;
     if (c.matched) {
         j["seq"] = c.seq;
         j["overlap_s"] = c.overlap_s;
@@ -65,7 +50,19 @@ json CycleJson(const CycleEval& c) {
     j["corners"] = corners;
     json edges = json::object();
     for (std::size_t s = 0; s < kSides; ++s) {
-        json e = {{"offset_m", Opt(c.edge_offset_m[s])}, {"angle_deg", Opt(c.edge_angle_deg[s])}};
+        // Positions along the truth normal at the truth edge's midpoint (the midpoint lies on
+        // the truth line, so the truth position is ρ): what tools/plot-results.py draws per
+        // cycle, as the paper's Figure 12.
+        const double truth_pos = c.truth_edges[s].rho_m;
+        json e = {{"offset_m", Opt(c.edge_offset_m[s])},
+                  {"angle_deg", Opt(c.edge_angle_deg[s])},
+                  {"truth", {{"rho_m", truth_pos}, {"theta_deg", c.truth_edges[s].theta_deg}}},
+                  {"truth_position_m", truth_pos},
+                  {"found_position_m",
+                   c.edge_offset_m[s] ? json(truth_pos + *c.edge_offset_m[s]) : json(nullptr)},
+                  {"votes", Opt(c.edge_votes[s])},
+                  {"length_m", Opt(c.edge_length_m[s])},
+                  {"stretch_deviation_m", Opt(c.stretch_deviation_m[s])}};
         if (c.found_edges[s]) {
             e["found"] = {{"rho_m", c.found_edges[s]->rho_m},
                           {"theta_deg", c.found_edges[s]->theta_deg}};
@@ -73,14 +70,78 @@ json CycleJson(const CycleEval& c) {
         edges[kSideNames[s]] = e;
     }
     j["edges"] = edges;
+    j["truth_size_m"] = Pair(c.truth_size_m);
+    j["found_size_m"] = c.found_size_m ? Pair(*c.found_size_m) : json(nullptr);
     j["size_error_m"] = {Opt(c.size_error_m[0]), Opt(c.size_error_m[1])};
     j["t2_ms"] = Opt(c.t2_ms);
     return j;
 }
 
+std::string Cell(const TargetCheck& c) {
+    if (!c.met) {
+        return c.figure;
+    }
+    return (*c.met ? "met (" : "**not met** (") + c.figure + ")";
+}
+
+std::string TargetsMarkdown(const std::vector<TargetRow>& rows, const TargetConfig& t) {
+    std::string md = "\n## Targets (issue 3, \"What to measure and report\")\n\n";
+    md +=
+        "Detection counts the cycles whose four walls are all visible (truth.json "
+        "`walls_visible`; where hatch-sim does not say, all four count as visible). Over the "
+        "suite, detection, corner error and T2 pool every cycle; |ASH| and PSTD are per-dataset "
+        "statistics, so the suite row shows the worst dataset (PSTD: its worst edge).\n\n";
+    md += "| Dataset | every cycle found | corner p95 ≤ " + Fixed(t.corner_p95_max_m, 2) +
+          " m | corner max ≤ " + Fixed(t.corner_max_max_m, 2) + " m | \\|ASH\\| x ≤ " +
+          Fixed(t.ash_abs_max_m, 2) + " m | \\|ASH\\| y ≤ " + Fixed(t.ash_abs_max_m, 2) +
+          " m | PSTD ≤ " + Fixed(t.pstd_max_m, 2) + " m | T2 p99 ≤ " + Fixed(t.t2_p99_max_ms, 1) +
+          " ms |\n";
+    md += "|---|---|---|---|---|---|---|---|\n";
+    for (const TargetRow& r : rows) {
+        md += "| " + (r.name == "suite" ? std::string("**suite**") : r.name);
+        for (const TargetCheck& c : r.checks) {
+            md += " | " + Cell(c);
+        }
+        md += " |\n";
+    }
+    std::string why;
+    for (const TargetRow& r : rows) {
+        for (const TargetCheck& c : r.checks) {
+            for (const std::string& m : c.misses) {
+                why += m + "\n\n";
+            }
+        }
+    }
+    md += "\n### Where we fall short\n\n";
+    md += why.empty() ? "Every target is met on every scenario and over the suite.\n" : why;
+    return md;
+}
+
+json TargetsJson(const std::vector<TargetRow>& rows, const TargetConfig& t) {
+    json out = {{"thresholds",
+                 {{"corner_p95_max_m", t.corner_p95_max_m},
+                  {"corner_max_max_m", t.corner_max_max_m},
+                  {"ash_abs_max_m", t.ash_abs_max_m},
+                  {"pstd_max_m", t.pstd_max_m},
+                  {"t2_p99_max_ms", t.t2_p99_max_ms}}},
+                {"rows", json::array()}};
+    for (const TargetRow& r : rows) {
+        json checks = json::object();
+        for (std::size_t k = 0; k < kTargets; ++k) {
+            const TargetCheck& c = r.checks[k];
+            checks[kTargetKeys[k]] = {{"met", c.met ? json(*c.met) : json(nullptr)},
+                                      {"value", Opt(c.value)},
+                                      {"figure", c.figure},
+                                      {"misses", c.misses}};
+        }
+        out["rows"].push_back({{"name", r.name}, {"checks", checks}});
+    }
+    return out;
+}
+
 }  // namespace
 
-std::string MarkdownReport(const std::vector<DatasetEval>& datasets) {
+std::string MarkdownReport(const std::vector<DatasetEval>& datasets, const TargetConfig& targets) {
     std::string md;
     md += "## Table 1 layout (Jiang et al. 2022, §6.5)\n\n";
     md +=
@@ -128,10 +189,11 @@ std::string MarkdownReport(const std::vector<DatasetEval>& datasets) {
     if (!why.empty()) {
         md += "\n### Cycles not found\n\n" + why;
     }
+    md += TargetsMarkdown(CheckTargets(datasets, targets), targets);
     return md;
 }
 
-json JsonReport(const std::vector<DatasetEval>& datasets) {
+json JsonReport(const std::vector<DatasetEval>& datasets, const TargetConfig& targets) {
     json out = json::array();
     for (const DatasetEval& d : datasets) {
         json j;
@@ -171,7 +233,8 @@ json JsonReport(const std::vector<DatasetEval>& datasets) {
         j["extras"] = extras;
         out.push_back(j);
     }
-    return json{{"datasets", out}};
+    return json{{"datasets", out},
+                {"targets", TargetsJson(CheckTargets(datasets, targets), targets)}};
 }
 
 }  // namespace hatch::eval

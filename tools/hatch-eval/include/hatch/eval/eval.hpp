@@ -51,6 +51,9 @@ struct TruthCycle {
     std::array<Line, kSides> edges{};
     std::vector<TruthCorner> corners;  ///< four, each naming its two sides
     std::array<double, 2> size_m{};    ///< extent along x, along y
+    /// Which walls the scan saw (truth.json `walls_visible`, per side), when hatch-sim says; the
+    /// detection target (issue 3) counts only cycles with all four walls visible.
+    std::optional<std::array<bool, kSides>> walls_visible;
 };
 
 struct TruthDataset {
@@ -76,6 +79,9 @@ struct ResultCycle {
     std::vector<ResultCorner> corners;
     std::optional<std::array<double, 2>> size_m;
     std::optional<double> t2_ms;
+    /// Hough votes and segment length of each reported edge, for the shortfall paragraphs.
+    std::array<std::optional<double>, kSides> edge_votes{};
+    std::array<std::optional<double>, kSides> edge_length_m{};
 };
 
 /// Parsing. Each throws InputError naming `source` and the line / JSON path at fault.
@@ -95,6 +101,13 @@ struct EvalConfig {
 /// One truth cycle against the result matched to it by scan-time overlap.
 struct CycleEval {
     std::size_t truth_index = 0;
+    double scan_start_s = 0.0;  ///< the truth scan, UNIX s
+    double scan_end_s = 0.0;
+    std::array<Line, kSides> truth_edges{};
+    std::array<double, 2> truth_size_m{};
+    /// False only when truth.json says a wall was out of view; true when it does not say.
+    bool all_walls_visible = true;
+    bool walls_visible_known = false;
     bool matched = false;  ///< false: "missing" (no result overlaps this scan)
     long long seq = 0;
     double overlap_s = 0.0;
@@ -105,11 +118,19 @@ struct CycleEval {
     std::vector<CornerKey> corner_keys;
     std::vector<std::optional<double>> corner_error_m;
     /// Signed perpendicular offset (m) of the found line from the truth line, measured at the
-    /// truth edge's midpoint along the truth normal, and θ found − θ truth (deg).
+    /// truth edge's midpoint along the truth normal, and θ found − θ truth (deg). A cycle that
+    /// was not found keeps the offsets of the edges it did report, for diagnosis only: they
+    /// enter no statistic.
     std::array<std::optional<double>, kSides> edge_offset_m{};
     std::array<std::optional<double>, kSides> edge_angle_deg{};
     std::array<std::optional<double>, 2> size_error_m{};    ///< found − truth, x and y
-    std::array<std::optional<Line>, kSides> found_edges{};  ///< as reported, for PSTD
+    std::array<std::optional<Line>, kSides> found_edges{};  ///< found cycles only, for PSTD
+    std::array<std::optional<double>, kSides> edge_votes{};
+    std::array<std::optional<double>, kSides> edge_length_m{};
+    std::optional<std::array<double, 2>> found_size_m;  ///< found cycles only
+    /// Deviation of the found edge position from its stationary stretch's mean (the terms of
+    /// PSTD); empty outside a stretch of two or more found cycles.
+    std::array<std::optional<double>, kSides> stretch_deviation_m{};
     std::optional<double> t2_ms;
 };
 
@@ -164,8 +185,56 @@ DatasetEval Evaluate(const TruthDataset& truth,
 /// Nearest-rank percentile (the smallest value with at least q·n values ≤ it); empty input → empty.
 std::optional<double> Percentile(std::vector<double> values, double q);
 
-/// Table 1 layout and our extra columns, as Markdown; the same as JSON (with per-cycle details).
-std::string MarkdownReport(const std::vector<DatasetEval>& datasets);
-nlohmann::json JsonReport(const std::vector<DatasetEval>& datasets);
+/// The targets of issue 3 "What to measure and report" (reported, never asserted).
+struct TargetConfig {
+    double corner_p95_max_m = 0.10;  ///< corner error p95 at most this
+    double corner_max_max_m = 0.20;  ///< corner error max at most this
+    double ash_abs_max_m = 0.10;     ///< |ASH| along x and along y at most this
+    double pstd_max_m = 0.05;        ///< PSTD of every edge at most this
+    double t2_p99_max_ms = 0.5;      ///< T2 p99 at most this
+};
+
+/// The checks, in table order. Detection: every cycle with all four walls visible is found.
+enum class Target : std::size_t {
+    kDetection = 0,
+    kCornerP95 = 1,
+    kCornerMax = 2,
+    kAshX = 3,
+    kAshY = 4,
+    kPstd = 5,
+    kT2P99 = 6
+};
+inline constexpr std::size_t kTargets = 7;
+/// JSON keys and Markdown labels of the checks, in Target order.
+inline constexpr std::array<const char*, kTargets> kTargetKeys = {
+    "detection", "corner_p95", "corner_max", "ash_x", "ash_y", "pstd", "t2_p99"};
+inline constexpr std::array<const char*, kTargets> kTargetLabels = {
+    "detection", "corner p95", "corner max", "|ASH| x", "|ASH| y", "PSTD", "T2 p99"};
+
+struct TargetCheck {
+    std::optional<bool> met;          ///< empty: nothing to judge (no data)
+    std::optional<double> value;      ///< the figure compared (detection: the found fraction)
+    std::string figure;               ///< the figure as the table shows it
+    std::vector<std::string> misses;  ///< one Markdown paragraph per miss, from the data
+};
+
+/// One row of the targets table: a dataset, or the whole suite (name "suite"). Over the suite,
+/// detection, corner error and T2 pool every cycle; |ASH| and PSTD, being per-dataset
+/// statistics (§6.3), report the worst dataset.
+struct TargetRow {
+    std::string name;
+    std::array<TargetCheck, kTargets> checks{};
+};
+
+/// One row per dataset, then the suite row.
+std::vector<TargetRow> CheckTargets(const std::vector<DatasetEval>& datasets,
+                                    const TargetConfig& targets);
+
+/// Table 1 layout, our extra columns, the targets table and the shortfall paragraphs, as
+/// Markdown; the same as JSON (with per-cycle details, for tools/plot-results.py).
+std::string MarkdownReport(const std::vector<DatasetEval>& datasets,
+                           const TargetConfig& targets = {});
+nlohmann::json JsonReport(const std::vector<DatasetEval>& datasets,
+                          const TargetConfig& targets = {});
 
 }  // namespace hatch::eval
