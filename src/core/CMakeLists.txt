@@ -12,4 +12,4 @@ hatch_set_target_defaults(hatch_core)
 add_library(hatch::core ALIAS hatch_core)
 
 # Tracking across cycles and the exactly full hatch (issue 5).
-target_sources(hatch_core PRIVATE tracker.cpp)
+target_sources(hatch_core PRIVATE tracker.cpp full_hatch.cpp)

@@ -164,14 +164,18 @@ EdgeObservations ObservationsFromCycle(const CycleResult& cycle) {
         o.present = true;
         o.line = e.line;
         o.length_m = e.length_m;
-        // The edge is a copy of its candidate's line: find it for the segment's midpoint.
+        // The edge comes from one of the candidate lines (as it is, or refined to sub-cell):
+        // the nearest accepted one of its family gives the segment's midpoint.
         const Family fam = IsXEdge(s) ? Family::kAlongY : Family::kAlongX;
+        double best = 0.15;  // m: three cells
         for (const LineCandidate& c : cycle.candidates) {
-            if (c.family == fam && c.line.rho_m == e.line.rho_m &&
-                c.line.theta_rad == e.line.theta_rad) {
+            const double d = std::abs(c.line.rho_m - e.line.rho_m);
+            if (c.family == fam && c.accepted && d <= best &&
+                std::abs(c.line.theta_rad - e.line.theta_rad) < 0.02 &&
+                c.segment_start_m.allFinite() && c.segment_end_m.allFinite()) {
+                best = d;
                 o.has_midpoint = true;
                 o.midpoint_m = 0.5 * (c.segment_start_m + c.segment_end_m);
-                break;
             }
         }
     }
