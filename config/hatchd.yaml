@@ -85,6 +85,7 @@ scan:
   speed_tolerance: 0.5      # ... outside (1 ± this) × speed_deg_s
   hold_deg: 0.0             # the other axis during a sweep (pan for swipe)
   pause_s: 0.0              # wait between sweeps in auto mode
+  bidirectional: false      # true: from→to then to→from, no return leg (shows PT latency)
   min_sweep_deg: 10.0       # a shorter monotonic sweep is reported, not evaluated
   start_speed_deg_s: 1.0    # faster (confirm_samples in a row) opens a scan
   stop_speed_deg_s: 0.3     # slower (confirm_samples in a row), or a reversal, closes it
@@ -137,3 +138,6 @@ log:
   level: info               # trace, debug, info, warn, error
   sink: stderr              # stderr, or journal (systemd)
   warn_interval_s: 10.0     # the same warning at most once per interval
+  debug_images: false       # true: PM^x/PM^y/Hough PNGs and the PLY cloud of G every cycle
+  debug_dir: ""             # where they go (e.g. /var/lib/hatchd/debug); "" = none, and the
+                            # JSON command debug_images is then unavailable

@@ -30,3 +30,6 @@ target_link_libraries(hatch_daemon_lib PUBLIC PNG::PNG)
 # systemd notify (READY, STATUS, WATCHDOG, STOPPING) through libsystemd.
 target_sources(hatch_daemon_lib PRIVATE notify.cpp)
 target_link_libraries(hatch_daemon_lib PUBLIC PkgConfig::SYSTEMD)
+
+# The tracked hatch and the full-hatch fit as JSON (issue 5).
+target_sources(hatch_daemon_lib PRIVATE track_json.cpp)

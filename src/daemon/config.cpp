@@ -168,6 +168,7 @@ void ReadScan(YamlSection s, ScanSection& c) {
     s.Get("speed_deg_s", c.speed_deg_s);
     s.Get("hold_deg", c.hold_pan_deg);
     s.Get("pause_s", c.pause_s);
+    s.Get("bidirectional", c.bidirectional);
     s.Get("min_sweep_deg", c.segmenter.min_sweep_deg);
     s.Get("start_speed_deg_s", c.segmenter.start_speed_deg_s);
     s.Get("stop_speed_deg_s", c.segmenter.stop_speed_deg_s);
@@ -276,6 +277,14 @@ void ReadLog(YamlSection s, LogSection& c) {
                {"error", std::string("error")}});
     s.GetEnum("sink", c.sink, {{"stderr", LogSink::kStderr}, {"journal", LogSink::kJournal}});
     s.Get("warn_interval_s", c.warn_interval_s);
+    s.Get("debug_images", c.debug_images);
+    s.Get("debug_dir", c.debug_dir);
+    if (c.debug_images && c.debug_dir.empty()) {
+        s.Invalid("debug_dir", "required when debug_images is true");
+    }
+    if (!(c.warn_interval_s >= 0.0)) {
+        s.Invalid("warn_interval_s", "must be >= 0");
+    }
     s.Finish();
 }
 
@@ -492,6 +501,7 @@ std::string DescribeConfig(const DaemonConfig& c) {
     s["speed_deg_s"] = c.scan.speed_deg_s;
     s["hold_deg"] = c.scan.hold_pan_deg;
     s["pause_s"] = c.scan.pause_s;
+    s["bidirectional"] = c.scan.bidirectional;
     s["min_sweep_deg"] = c.scan.segmenter.min_sweep_deg;
     s["start_speed_deg_s"] = c.scan.segmenter.start_speed_deg_s;
     s["stop_speed_deg_s"] = c.scan.segmenter.stop_speed_deg_s;
@@ -544,6 +554,8 @@ std::string DescribeConfig(const DaemonConfig& c) {
     r["log"]["level"] = c.log.level;
     r["log"]["sink"] = c.log.sink == LogSink::kStderr ? "stderr" : "journal";
     r["log"]["warn_interval_s"] = c.log.warn_interval_s;
+    r["log"]["debug_images"] = c.log.debug_images;
+    r["log"]["debug_dir"] = c.log.debug_dir;
 
     YAML::Emitter out;
     out << r;

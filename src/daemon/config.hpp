@@ -51,6 +51,9 @@ struct ScanSection {
     double speed_deg_s = 8.0;   ///< the paper's tilt rate (§6.1.2)
     double hold_pan_deg = 0.0;  ///< the other axis during a swipe (tilt during circular)
     double pause_s = 0.0;       ///< between sweeps in auto mode
+    /// Sweep from→to, then to→from (no return leg): every other scan runs backwards, which
+    /// also exposes a wrong PT latency (issue 5). false: travel back to `from` between scans.
+    bool bidirectional = false;
     SweepSegmenterConfig segmenter;
 };
 
@@ -80,6 +83,10 @@ struct LogSection {
     std::string level = "info";
     LogSink sink = LogSink::kStderr;
     double warn_interval_s = 10.0;  ///< the same warning at most once per interval
+    /// Debug images (PM^x, PM^y, Hough, the cloud of G) for every cycle into debug_dir. The JSON
+    /// command `debug_images` writes the last cycle's on request when debug_dir is set.
+    bool debug_images = false;
+    std::string debug_dir;  ///< empty: no debug images at all
 };
 
 struct DaemonConfig {

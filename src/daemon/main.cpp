@@ -5,10 +5,12 @@
 #include "hatch/m8/csv.hpp"
 #include "hatch/m8/stream.hpp"
 #include "json_server.hpp"
+#include "live.hpp"
 #include "replay.hpp"
 #include "yaml_reader.hpp"
 
 #include <spdlog/sinks/stdout_color_sinks.h>
+#include <spdlog/sinks/systemd_sink.h>
 #include <spdlog/spdlog.h>
 #include <utility>  // before Asio: Boost 1.74 with GCC 12 needs it
 
@@ -34,7 +36,6 @@ using hatch::daemon::DaemonConfig;
 constexpr int kExitOk = 0;
 constexpr int kExitConfig = 1;   // the config (or an argument) is wrong: nothing started
 constexpr int kExitRuntime = 2;  // a file could not be read, or the run failed
-constexpr int kExitUnsupported = 3;
 
 void SetUpLogging() {
     auto logger = spdlog::stderr_color_mt("hatchd");
@@ -49,6 +50,48 @@ DaemonConfig LoadOrDefault(const std::string& path) {
     // decode needs no site config: the geofence is irrelevant there.
     return hatch::daemon::ParseConfig("geofence: {x_m: [-1, 1], y_m: [-1, 1], z_m: [0, 1]}\n",
                                       "(defaults)");
+}
+
+// The config's log section: level, and stderr or the journal (systemd), from here on.
+void ApplyLogConfig(const DaemonConfig& c) {
+    if (c.log.sink == hatch::daemon::LogSink::kJournal) {
+        auto logger = std::make_shared<spdlog::logger>(
+            "hatchd", std::make_shared<spdlog::sinks::systemd_sink_mt>("hatchd"));
+        logger->set_pattern("%v");  // the journal stamps and levels every line itself
+        spdlog::set_default_logger(logger);
+    }
+    spdlog::set_level(spdlog::level::from_str(c.log.level));
+}
+
+// run and record: the live graph until SIGINT or SIGTERM.
+int Run(const std::string& config_path, const std::string& record_path) {
+    const DaemonConfig c = hatch::daemon::LoadConfig(config_path);
+    ApplyLogConfig(c);
+    boost::asio::io_context io;
+    hatch::daemon::LiveOptions opt;
+    opt.record_path = record_path;
+    hatch::daemon::LiveDaemon daemon(io, c, opt);
+    boost::asio::signal_set signals(io, SIGINT, SIGTERM);
+    signals.async_wait([&](const boost::system::error_code& ec, int signo) {
+        if (!ec) {
+            spdlog::info("signal {}: stopping", signo);
+            daemon.Stop();
+        }
+    });
+    daemon.Start();
+    spdlog::info("hatchd run: {} (M8 {} {}, PT {} , JSON {}:{}){}", config_path,
+                 c.lidar.transport == hatch::daemon::LidarTransport::kTcp ? "tcp" : "udp",
+                 c.lidar.transport == hatch::daemon::LidarTransport::kTcp
+                     ? c.lidar.tcp.host + ":" + std::to_string(c.lidar.tcp.port)
+                     : "port " + std::to_string(daemon.m8_udp_port()),
+                 c.pt.poller.link == hatch::pt::LinkKind::kTcp
+                     ? c.pt.poller.tcp.host + ":" + std::to_string(c.pt.poller.tcp.port)
+                     : c.pt.poller.rtu.device,
+                 c.server.bind, daemon.json_port(),
+                 record_path.empty() ? "" : ", recording to " + record_path);
+    io.run();
+    spdlog::info("hatchd: stopped");
+    return kExitOk;
 }
 
 int CheckConfig(const std::string& path) {
@@ -210,6 +253,8 @@ int main(int argc, char** argv) {
 
     auto* run = app.add_subcommand("run", "the live daemon (systemd runs this)");
     run->add_option("--config", config_path, "YAML config")->required();
+    std::string run_record_path;
+    run->add_option("--record", run_record_path, "also record what replay needs (pcapng)");
     auto* replay =
         app.add_subcommand("replay", "captures through the same graph; cycles on stdout");
     std::vector<std::string> captures;
@@ -250,11 +295,11 @@ int main(int argc, char** argv) {
         if (*decode) {
             return Decode(config_path, decode_file);
         }
-        if (*run || *record) {
-            (void)hatch::daemon::LoadConfig(config_path);
-            spdlog::error("{}: not implemented yet (issue 8); replay and decode work",
-                          *run ? "run" : "record");
-            return kExitUnsupported;
+        if (*run) {
+            return Run(config_path, run_record_path);
+        }
+        if (*record) {
+            return Run(config_path, out_path);
         }
     } catch (const ConfigError& e) {
         spdlog::error("config: {}", e.what());

@@ -51,6 +51,7 @@ void PlayFile(const std::string& path,
     m8::DatagramFramer datagrams;
     pt::FrozenDetector frozen(config.pt.poller.frozen_polls);
     int64_t latest_ns = INT64_MIN;
+    bool had_stream = false;  // a later connection means the data in between was lost
     auto see = [&](int64_t t) { latest_ns = std::max(latest_ns, t); };
 
     capture::CaptureSinks sinks;
@@ -59,9 +60,10 @@ void PlayFile(const std::string& path,
         using Kind = capture::StreamEvent::Kind;
         switch (ev.kind) {
             case Kind::kOpen:
-                if (!framers.empty() || ev.mid_stream) {
+                if (had_stream || ev.mid_stream) {
                     engine.OnStreamGap(0, ev.time_ns);  // a new connection: data in between lost
                 }
+                had_stream = true;
                 framers[ev.stream_id].Reset();
                 break;
             case Kind::kData:

@@ -93,6 +93,8 @@ class ScanEngine {
     void SetPlatform(const TransformWP& T_W_P) { config_.T_W_P = T_W_P; }
     const ScanEngineStatus& status() const;
     const HatchPipeline& pipeline() const { return *pipeline_; }
+    /// True while a scan is being accumulated: the pipeline no longer holds the last cycle.
+    bool accumulating() const { return current_.has_value(); }
 
   private:
     struct Waiting;

@@ -21,3 +21,4 @@ hatch_add_fuzzer(config_fuzz
             ${PROJECT_SOURCE_DIR}/src/daemon/sweep_segmenter.cpp
     INCLUDES ${PROJECT_SOURCE_DIR}/src/daemon
     LIBS hatch::core hatch::m8 hatch::m8_net hatch::pt hatch::pt_modbus yaml-cpp)
+hatch_add_test(track_json_test SOURCES track_json_test.cpp LIBS hatch::daemon_lib)

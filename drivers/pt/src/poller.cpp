@@ -94,6 +94,7 @@ struct Poller::Impl {
     PollerConfig cfg;
     SampleCallback on_sample;
     CommandCallback on_command;
+    ExchangeCallback on_exchange;
     BoundedQueue<PtCommand> commands;
     std::atomic<bool> stop{false};
 
@@ -181,6 +182,12 @@ Poller::Poller(RegisterMap map,
 
 Poller::~Poller() {
     Stop();
+}
+
+void Poller::SetExchangeCallback(ExchangeCallback on_exchange) {
+    if (!thread_.joinable()) {
+        impl_->on_exchange = std::move(on_exchange);
+    }
 }
 
 void Poller::Start() {
@@ -478,6 +485,9 @@ void Poller::Impl::PollOnce() {
             for (std::size_t i = 0; i < g.count; ++i)
                 bit_words[i] = bits[i];
             block = std::span<const std::uint16_t>(bit_words.data(), g.count);
+        }
+        if (on_exchange && (g.table == Table::kHolding || g.table == Table::kInput)) {
+            on_exchange(ReadExchange{g.table, g.start, block, t0, t1});
         }
         if (map.Decode(g.table, g.start, block, reading) == DecodeStatus::kNonFinite) {
             decode_error = true;

@@ -8,6 +8,7 @@
 #include <cstdint>
 #include <functional>
 #include <memory>
+#include <span>
 #include <string>
 #include <string_view>
 #include <thread>
@@ -103,6 +104,18 @@ using SampleCallback = std::function<void(const PtSample&, const PtReading&)>;
 /// Called on the poller thread after a command was sent (ok) or failed (errno-like code).
 using CommandCallback = std::function<void(std::uint64_t id, bool ok, int error)>;
 
+/// One successful register read as it crossed the link (for `hatchd record`: what replay needs
+/// to rebuild the very sample the poller made). Words of holding/input tables only.
+struct ReadExchange {
+    Table table = Table::kHolding;
+    std::uint16_t start = 0;
+    std::span<const std::uint16_t> words;  ///< valid during the call
+    std::int64_t request_ns = 0;           ///< CLOCK_MONOTONIC before the request was sent
+    std::int64_t response_ns = 0;          ///< and after the response was read
+};
+/// Called on the poller thread for every good read, before its sample is made.
+using ExchangeCallback = std::function<void(const ReadExchange&)>;
+
 std::int64_t MonotonicNowNs();
 
 class Poller {
@@ -115,6 +128,9 @@ class Poller {
     ~Poller();
     Poller(const Poller&) = delete;
     Poller& operator=(const Poller&) = delete;
+
+    /// Optional; set before Start().
+    void SetExchangeCallback(ExchangeCallback on_exchange);
 
     void Start();
     /// Prompt from any state: at most one response timeout (a blocked libmodbus call).

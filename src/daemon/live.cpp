@@ -1,0 +1,678 @@
+#include "live.hpp"
+
+#include "cycle_json.hpp"
+#include "debug_images.hpp"
+#include "hatch/m8/net.hpp"
+#include "hatch/pt/poller.hpp"
+#include "record.hpp"
+#include "replay.hpp"
+#include "scan_controller.hpp"
+#include "scan_engine.hpp"
+
+#include <spdlog/spdlog.h>
+
+#include <chrono>
+#include <cmath>
+#include <ctime>
+#include <map>
+#include <optional>
+#include <vector>
+
+namespace hatch::daemon {
+namespace asio = boost::asio;
+using nlohmann::json;
+
+namespace {
+
+int64_t RealtimeNs() {
+    timespec ts{};
+    clock_gettime(CLOCK_REALTIME, &ts);
+    return static_cast<int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
+}
+
+int64_t SteadyNs() {
+    return std::chrono::duration_cast<std::chrono::nanoseconds>(
+               std::chrono::steady_clock::now().time_since_epoch())
+        .count();
+}
+
+const char* M8StateName(m8::LinkState s) {
+    switch (s) {
+        case m8::LinkState::kStopped:
+            return "stopped";
+        case m8::LinkState::kConnecting:
+            return "connecting";
+        case m8::LinkState::kConnected:
+            return "connected";
+        case m8::LinkState::kBackoff:
+            return "backoff";
+    }
+    return "?";
+}
+
+json RejectsJson(const m8::RejectCounters& r) {
+    json j = json::object();
+    for (std::size_t i = 0; i < r.by_reason.size(); ++i) {
+        if (r.by_reason[i] != 0) {
+            j[std::string(m8::RejectName(static_cast<m8::Reject>(i)))] = r.by_reason[i];
+        }
+    }
+    return j;
+}
+
+// The same warning at most once per interval; how many were held back is said next time.
+class WarnLimiter {
+  public:
+    explicit WarnLimiter(double interval_s)
+        : interval_ns_(static_cast<int64_t>(interval_s * 1e9)) {}
+    template <typename... Args>
+    void Warn(const std::string& key, int64_t now_ns, fmt::format_string<Args...> f, Args&&... a) {
+        Entry& e = entries_[key];
+        if (e.last_ns != INT64_MIN && now_ns - e.last_ns < interval_ns_) {
+            ++e.suppressed;
+            return;
+        }
+        const std::string text = fmt::format(f, std::forward<Args>(a)...);
+        if (e.suppressed > 0) {
+            spdlog::warn("{} (and {} more like it)", text, e.suppressed);
+        } else {
+            spdlog::warn("{}", text);
+        }
+        e.last_ns = now_ns;
+        e.suppressed = 0;
+    }
+
+  private:
+    struct Entry {
+        int64_t last_ns = INT64_MIN;
+        uint64_t suppressed = 0;
+    };
+    int64_t interval_ns_;
+    std::map<std::string, Entry> entries_;
+};
+
+}  // namespace
+
+struct LiveDaemon::Impl : std::enable_shared_from_this<Impl> {
+    Impl(asio::io_context& io_, const DaemonConfig& config, LiveOptions options)
+        : io(io_),
+          cfg(config),
+          opt(std::move(options)),
+          offset_ns(RealtimeNs() - pt::MonotonicNowNs()),
+          tick(io_),
+          warn(config.log.warn_interval_s) {}
+
+    int64_t Now() const { return pt::MonotonicNowNs() + offset_ns; }
+
+    void Build();
+    void Start();
+    void Stop();
+    void OnTick();
+    void OnPacket(std::span<const uint8_t> p, int64_t host_rx_monotonic_ns);
+    void OnM8Link(m8::LinkState s);
+    void OnPtSample(pt::PtSample s);
+    void OnCycle(const CycleResult& r, const CycleContext& c);
+    void Submit(std::optional<pt::PtCommand> command);
+    void CheckHealth(int64_t now);
+    json Status() const;
+    ControlReply DebugImages();
+    std::string StatusLine() const;
+
+    asio::io_context& io;
+    DaemonConfig cfg;
+    LiveOptions opt;
+    int64_t offset_ns;  // UNIX − CLOCK_MONOTONIC, fixed at start
+    std::shared_ptr<bool> alive = std::make_shared<bool>(true);
+
+    std::unique_ptr<ScanEngine> engine;
+    std::unique_ptr<ScanController> controller;
+    std::unique_ptr<pt::Poller> poller;
+    std::shared_ptr<m8::TcpClient> tcp;
+    std::shared_ptr<m8::UdpReceiver> udp;
+    uint16_t udp_port = 0;
+    std::unique_ptr<JsonServer> server;
+    std::unique_ptr<Recorder> recorder;
+    asio::steady_timer tick;
+    WarnLimiter warn;
+
+    bool running = false;
+    bool m8_connected = false;
+    bool gap_pending = false;  // the next M8 packet starts a new connection
+    uint64_t seq = 0;
+    bool debug_next = false;  // `debug_images` asked while a scan was accumulating
+    std::optional<CycleResult> last_result;
+    uint64_t last_seq = 0;
+    int64_t started_ns = 0;
+    int64_t last_cycle_ns = 0;
+    bool last_found = false;
+    std::string last_reason;
+    uint64_t debug_written = 0, debug_failed = 0;
+    // Counters seen by the previous health check (warnings only on increases).
+    uint64_t seen_dropped_pt = 0, seen_overflow = 0, seen_rejects = 0, seen_gaps = 0;
+    uint64_t seen_pt_timeouts = 0, seen_pt_exceptions = 0, seen_connect_failures = 0;
+    pt::LinkState seen_pt_state = pt::LinkState::kDisconnected;
+    bool recorder_failure_logged = false;
+};
+
+void LiveDaemon::Impl::Build() {
+    engine = std::make_unique<ScanEngine>(
+        EngineConfigFrom(cfg),
+        [this](const CycleResult& r, const CycleContext& c) { OnCycle(r, c); }, SteadyNs);
+    controller = std::make_unique<ScanController>(cfg.pt.registers, cfg.scan, cfg.pt.commander,
+                                                  cfg.pt.poller.stale_after_ns);
+    if (!opt.record_path.empty()) {
+        recorder = std::make_unique<Recorder>(cfg, opt.record_path);
+    }
+
+    // The poller thread only posts: everything else happens on the loop (design.md).
+    std::weak_ptr<bool> alive_w = alive;
+    poller = std::make_unique<pt::Poller>(
+        pt::RegisterMap(cfg.pt.registers), cfg.pt.poller,
+        [this, alive_w](const pt::PtSample& s, const pt::PtReading&) {
+            asio::post(io, [this, alive_w, s] {
+                if (auto a = alive_w.lock(); a && *a) {
+                    OnPtSample(s);
+                }
+            });
+        },
+        [this, alive_w](uint64_t id, bool ok, int error) {
+            asio::post(io, [this, alive_w, id, ok, error] {
+                if (auto a = alive_w.lock(); a && *a) {
+                    controller->OnCommandResult(id, ok, error);
+                }
+            });
+        });
+    if (recorder) {
+        poller->SetExchangeCallback([this, alive_w](const pt::ReadExchange& x) {
+            std::vector<uint16_t> words(x.words.begin(), x.words.end());
+            asio::post(io,
+                       [this, alive_w, table = x.table, start = x.start, words = std::move(words),
+                        t0 = x.request_ns + offset_ns, t1 = x.response_ns + offset_ns] {
+                           if (auto a = alive_w.lock(); a && *a && recorder) {
+                               recorder->PtRead(table, start, words, t0, t1);
+                           }
+                       });
+        });
+    }
+
+    if (cfg.lidar.transport == LidarTransport::kTcp) {
+        tcp = m8::TcpClient::Create(
+            io, cfg.lidar.tcp, [this](std::span<const uint8_t> p, int64_t t) { OnPacket(p, t); },
+            [this](m8::LinkState s) { OnM8Link(s); });
+    } else {
+        udp = m8::UdpReceiver::Create(
+            io, cfg.lidar.udp, [this](std::span<const uint8_t> p, int64_t t) { OnPacket(p, t); });
+        const m8::UdpOpenStatus st = udp->Open();
+        udp_port = st.bound_port;
+        if (st.rcvbuf_clamped) {
+            spdlog::warn(
+                "lidar.udp: SO_RCVBUF {} bytes asked, {} granted: raise net.core.rmem_max or "
+                "packets will be lost under load",
+                st.requested_rcvbuf_bytes, st.actual_rcvbuf_bytes);
+        }
+    }
+
+    if (cfg.server.enabled) {
+        server = std::make_unique<JsonServer>(io, cfg.server);
+        server->SetStatusProvider([this] { return Status(); });
+        server->SetScanHandler([this](const json&) {
+            std::optional<pt::PtCommand> command;
+            const ScanRequestReply r = controller->Request(Now(), command);
+            Submit(std::move(command));
+            if (!r.accepted) {
+                return ControlReply{false, r.code, r.message, json::object()};
+            }
+            ControlReply ok;
+            ok.data = {{"accepted", true}, {"expected_duration_s", r.expected_duration_s}};
+            return ok;
+        });
+        server->SetPlatformHandler([this](const PlatformUpdate& u) {
+            if (cfg.world.platform_source != PlatformSource::kJson) {
+                return ControlReply{false, "unavailable",
+                                    "world.platform.source is not 'json': the platform position "
+                                    "is not set over the socket",
+                                    json::object()};
+            }
+            cfg.world.platform_xyz_m.x() = u.x_m;
+            cfg.world.platform_xyz_m.y() = u.y_m;
+            if (u.z_m) {
+                cfg.world.platform_xyz_m.z() = *u.z_m;
+            }
+            if (u.yaw_deg) {
+                cfg.world.yaw_deg = *u.yaw_deg;
+            }
+            engine->SetPlatform(cfg.PlatformTransform());
+            ControlReply ok;
+            ok.data = {{"platform_xyz_m",
+                        {cfg.world.platform_xyz_m.x(), cfg.world.platform_xyz_m.y(),
+                         cfg.world.platform_xyz_m.z()}},
+                       {"yaw_deg", cfg.world.yaw_deg}};
+            return ok;
+        });
+        // Writes files on the host: a control command (token-gated when a token is set).
+        server->SetCommandHandler(
+            "debug_images", [this](const json&) { return DebugImages(); }, true);
+    }
+}
+
+void LiveDaemon::Impl::Start() {
+    if (running) {
+        return;
+    }
+    running = true;
+    started_ns = Now();
+    if (server) {
+        server->Start();
+    }
+    if (tcp) {
+        tcp->Start();
+    }
+    if (udp) {
+        udp->Start();
+    }
+    poller->Start();
+    OnTick();
+}
+
+void LiveDaemon::Impl::Stop() {
+    if (!running) {
+        return;
+    }
+    running = false;
+    tick.cancel();
+    poller->Stop();  // joins: no sample is posted after this
+    if (tcp) {
+        tcp->Stop();
+    }
+    if (udp) {
+        udp->Stop();
+    }
+    if (server) {
+        server->Stop();
+    }
+    if (recorder) {
+        recorder->Close(Now());
+        const RecorderStats& r = recorder->stats();
+        if (r.failed) {
+            spdlog::error("record: {}", r.error);
+        } else {
+            spdlog::info("record: {}: {} M8 packets in {} stream(s), {} PT reads, {} frames",
+                         recorder->path(), r.m8_packets, r.m8_streams, r.pt_reads, r.frames);
+        }
+    }
+}
+
+void LiveDaemon::Impl::OnTick() {
+    if (!running) {
+        return;
+    }
+    const int64_t now = Now();
+    engine->OnTick(now);
+    Submit(controller->OnTick(now));
+    CheckHealth(now);
+    if (recorder) {
+        recorder->Flush();
+    }
+    if (opt.on_tick) {
+        opt.on_tick();
+    }
+    tick.expires_after(std::chrono::milliseconds(opt.tick_ms));
+    tick.async_wait(
+        [this, alive_w = std::weak_ptr<bool>(alive)](const boost::system::error_code& ec) {
+            if (auto a = alive_w.lock(); !ec && a && *a) {
+                OnTick();
+            }
+        });
+}
+
+void LiveDaemon::Impl::OnPacket(std::span<const uint8_t> p, int64_t host_rx_monotonic_ns) {
+    const int64_t t = host_rx_monotonic_ns + offset_ns;
+    if (gap_pending) {
+        // A new connection: what the sensor sent in between is lost (replay sees the same gap
+        // at the new stream's first packet).
+        gap_pending = false;
+        engine->OnStreamGap(0, t);
+    }
+    if (recorder) {
+        recorder->M8Packet(t, p);
+    }
+    engine->OnPacket(p, t);
+}
+
+void LiveDaemon::Impl::OnM8Link(m8::LinkState s) {
+    const bool was = m8_connected;
+    m8_connected = s == m8::LinkState::kConnected;
+    if (was && !m8_connected) {
+        gap_pending = true;
+        if (recorder) {
+            recorder->M8Disconnected(Now());
+        }
+        warn.Warn("m8.link", Now(), "m8: connection to {}:{} lost; reconnecting",
+                  cfg.lidar.tcp.host, cfg.lidar.tcp.port);
+    } else if (!was && m8_connected) {
+        spdlog::info("m8: connected to {}:{}", cfg.lidar.tcp.host, cfg.lidar.tcp.port);
+    }
+    if (was != m8_connected && opt.on_status) {
+        opt.on_status(StatusLine());
+    }
+}
+
+void LiveDaemon::Impl::OnPtSample(pt::PtSample s) {
+    s.t_ns += offset_ns;
+    engine->OnPtSample(s);
+    Submit(controller->OnSample(s));
+}
+
+void LiveDaemon::Impl::Submit(std::optional<pt::PtCommand> command) {
+    if (command && !poller->Submit(std::move(*command))) {
+        controller->OnSubmitFailed();
+        warn.Warn("pt.queue", Now(), "pt: command queue full; a sweep command was dropped");
+    }
+}
+
+void LiveDaemon::Impl::OnCycle(const CycleResult& r, const CycleContext& c) {
+    CycleContext ctx = c;
+    ctx.seq = ++seq;
+    const bool want_images = cfg.log.debug_images || debug_next;
+    if (want_images && !cfg.log.debug_dir.empty()) {
+        debug_next = false;
+        try {
+            (void)WriteDebugImages(engine->pipeline(), r, cfg.log.debug_dir,
+                                   "cycle_" + std::to_string(ctx.seq));
+            ++debug_written;
+        } catch (const std::exception& e) {
+            ++debug_failed;
+            warn.Warn("debug_images", Now(), "debug images: {}", e.what());
+        }
+    }
+    const json cycle = CycleToJson(r, ctx);
+    last_result = r;
+    last_seq = ctx.seq;
+    last_cycle_ns = Now();
+    last_found = cycle.value("found", false);
+    last_reason = cycle.value("reason", std::string());
+    if (server) {
+        server->Publish(cycle);
+    }
+    if (last_found) {
+        spdlog::info("cycle {}: found, size {:.2f} x {:.2f} m, t2 {:.3f} ms", ctx.seq,
+                     cycle["size_m"][0].get<double>(), cycle["size_m"][1].get<double>(),
+                     cycle["t2_ms"].get<double>());
+    } else {
+        spdlog::info("cycle {}: not found: {}", ctx.seq, last_reason);
+    }
+    if (opt.on_cycle) {
+        opt.on_cycle(cycle);
+    }
+    if (opt.on_status) {
+        opt.on_status(StatusLine());
+    }
+}
+
+ControlReply LiveDaemon::Impl::DebugImages() {
+    if (cfg.log.debug_dir.empty()) {
+        return {false, "unavailable", "log.debug_dir is not set", json::object()};
+    }
+    if (!last_result || engine->accumulating()) {
+        // The pipeline holds only the scan in progress: write the next cycle's images instead.
+        debug_next = true;
+        ControlReply r;
+        r.data = {{"written", false}, {"armed", true}, {"dir", cfg.log.debug_dir}};
+        return r;
+    }
+    try {
+        const auto files = WriteDebugImages(engine->pipeline(), *last_result, cfg.log.debug_dir,
+                                            "cycle_" + std::to_string(last_seq));
+        ++debug_written;
+        json names = json::array();
+        for (const auto& f : files) {
+            names.push_back(f.string());
+        }
+        ControlReply r;
+        r.data = {{"written", true}, {"seq", last_seq}, {"files", names}};
+        return r;
+    } catch (const std::exception& e) {
+        ++debug_failed;
+        return {false, "failed", e.what(), json::object()};
+    }
+}
+
+void LiveDaemon::Impl::CheckHealth(int64_t now) {
+    const ScanEngineStatus& e = engine->status();
+    uint64_t dropped_pt = 0;
+    for (const auto& [why, n] : e.firings_dropped_pt) {
+        dropped_pt += n;
+    }
+    if (dropped_pt > seen_dropped_pt) {
+        warn.Warn("engine.dropped_pt", now,
+                  "scan: {} firings dropped without a PT angle (total {})",
+                  dropped_pt - seen_dropped_pt, dropped_pt);
+    }
+    if (e.firings_dropped_overflow > seen_overflow) {
+        warn.Warn("engine.overflow", now,
+                  "scan: {} packets dropped waiting for PT samples (the PT link is late or dead)",
+                  e.firings_dropped_overflow - seen_overflow);
+    }
+    const uint64_t rejects = e.decode_rejects.TotalRejected();
+    if (rejects > seen_rejects) {
+        warn.Warn("m8.rejects", now, "m8: {} packets rejected by the decoder (total {}): {}",
+                  rejects - seen_rejects, rejects, RejectsJson(e.decode_rejects).dump());
+    }
+    if (e.loss.gaps > seen_gaps) {
+        warn.Warn("m8.loss", now, "m8: packet loss: {} gap(s), {} packets missing in all",
+                  e.loss.gaps - seen_gaps, e.loss.missing_packets);
+    }
+    if (tcp) {
+        const m8::TcpClientStatus t = tcp->status();
+        if (t.connect_failures > seen_connect_failures) {
+            warn.Warn("m8.connect", now,
+                      "m8: cannot connect to {}:{} ({} attempts failed, errno {})",
+                      cfg.lidar.tcp.host, cfg.lidar.tcp.port, t.connect_failures, t.last_error);
+        }
+        seen_connect_failures = t.connect_failures;
+    }
+    seen_dropped_pt = dropped_pt;
+    seen_overflow = e.firings_dropped_overflow;
+    seen_rejects = rejects;
+    seen_gaps = e.loss.gaps;
+
+    const pt::PollerStats p = poller->Stats();
+    uint64_t exceptions = 0;
+    for (const uint64_t n : p.exceptions) {
+        exceptions += n;
+    }
+    if (p.state != seen_pt_state) {
+        if (p.state == pt::LinkState::kConnected) {
+            spdlog::info("pt: {}", pt::LinkStateName(p.state));
+        } else {
+            warn.Warn("pt.state", now, "pt: link {} (errno {})", pt::LinkStateName(p.state),
+                      p.last_errno);
+        }
+        seen_pt_state = p.state;
+        if (opt.on_status) {
+            opt.on_status(StatusLine());
+        }
+    }
+    if (p.timeouts > seen_pt_timeouts) {
+        warn.Warn("pt.timeouts", now, "pt: {} timeouts (total {})", p.timeouts - seen_pt_timeouts,
+                  p.timeouts);
+    }
+    if (exceptions > seen_pt_exceptions) {
+        warn.Warn("pt.exceptions", now, "pt: {} Modbus exception replies (total {})",
+                  exceptions - seen_pt_exceptions, exceptions);
+    }
+    seen_pt_timeouts = p.timeouts;
+    seen_pt_exceptions = exceptions;
+    if (recorder && recorder->stats().failed && !recorder_failure_logged) {
+        recorder_failure_logged = true;
+        spdlog::error("record: {}; recording stopped, the daemon runs on", recorder->stats().error);
+    }
+}
+
+std::string LiveDaemon::Impl::StatusLine() const {
+    const pt::PollerStats p = poller->Stats();
+    std::string m8 = tcp ? M8StateName(tcp->status().state) : "udp";
+    std::string line = fmt::format("m8 {}, pt {}, {} cycles", m8, pt::LinkStateName(p.state),
+                                   engine->status().cycles);
+    if (last_seq > 0) {
+        line += last_found ? fmt::format(", last #{} found", last_seq)
+                           : fmt::format(", last #{} not found: {}", last_seq, last_reason);
+    }
+    return line;
+}
+
+json LiveDaemon::Impl::Status() const {
+    const int64_t now = Now();
+    const ScanEngineStatus& e = engine->status();
+    json m8j;
+    if (tcp) {
+        const m8::TcpClientStatus s = tcp->status();
+        m8j = {{"transport", "tcp"},
+               {"endpoint", cfg.lidar.tcp.host + ":" + std::to_string(cfg.lidar.tcp.port)},
+               {"state", M8StateName(s.state)},
+               {"connected", s.state == m8::LinkState::kConnected},
+               {"connects", s.connects},
+               {"connect_failures", s.connect_failures},
+               {"disconnects", s.disconnects},
+               {"silence_timeouts", s.silence_timeouts},
+               {"bytes", s.bytes},
+               {"packets", s.packets},
+               {"packets_per_s", s.packets_per_s},
+               {"bytes_per_s", s.bytes_per_s},
+               {"framer_resyncs", s.framer.resyncs},
+               {"framer_rejects", RejectsJson(s.framer.rejects)},
+               {"last_error", s.last_error}};
+    } else {
+        const m8::UdpReceiverStatus s = udp->status();
+        m8j = {{"transport", "udp"},
+               {"port", udp_port},
+               {"connected", s.packets_per_s > 0.0},
+               {"datagrams", s.datagrams},
+               {"packets", s.packets},
+               {"packets_per_s", s.packets_per_s},
+               {"truncated", s.truncated},
+               {"kernel_drops", s.kernel_drops},
+               {"framer_rejects", RejectsJson(s.framer.rejects)},
+               {"last_error", s.last_error}};
+    }
+    m8j["decode_rejects"] = RejectsJson(e.decode_rejects);
+    m8j["loss"] = {{"gaps", e.loss.gaps},
+                   {"missing_packets", e.loss.missing_packets},
+                   {"time_jumps", e.loss.time_jumps},
+                   {"encoder_discontinuities", e.loss.encoder_discontinuities}};
+    m8j["clock"] = {{"jumps", e.clock.jumps}, {"drift_ppm", e.clock.drift_ppm}};
+    m8j["stream_gaps"] = e.stream_gaps;
+
+    const pt::PollerStats p = poller->Stats();
+    json exceptions = json::object();
+    for (std::size_t i = 0; i < p.exceptions.size(); ++i) {
+        if (p.exceptions[i] != 0) {
+            exceptions[i == 0 ? std::string("other") : std::to_string(i)] = p.exceptions[i];
+        }
+    }
+    const double sample_age_s =
+        p.last_sample_ns == 0 ? -1.0
+                              : static_cast<double>(now - (p.last_sample_ns + offset_ns)) * 1e-9;
+    json ptj = {{"link", cfg.pt.poller.link == pt::LinkKind::kTcp ? "tcp" : "rtu"},
+                {"state", pt::LinkStateName(p.state)},
+                {"connected", p.state != pt::LinkState::kDisconnected},
+                {"stale", p.state == pt::LinkState::kStale},
+                {"frozen", p.state == pt::LinkState::kFrozen},
+                {"polls", p.polls},
+                {"samples", p.samples},
+                {"last_sample_age_s", sample_age_s},
+                {"timeouts", p.timeouts},
+                {"exceptions", exceptions},
+                {"protocol_errors", p.protocol_errors},
+                {"link_errors", p.link_errors},
+                {"decode_errors", p.decode_errors},
+                {"reconnects", p.reconnects()},
+                {"connect_failures", p.connect_failures},
+                {"rtt_p50_ms", static_cast<double>(p.rtt_p50_ns) * 1e-6},
+                {"rtt_p99_ms", static_cast<double>(p.rtt_p99_ns) * 1e-6},
+                {"writes_ok", p.writes_ok},
+                {"writes_failed", p.writes_failed},
+                {"last_errno", p.last_errno}};
+    json track = json::object();
+    static constexpr const char* kInsert[] = {"accepted",     "accepted_resync", "non_finite",
+                                              "out_of_range", "too_fast",        "not_increasing",
+                                              "frozen"};
+    for (std::size_t i = 0; i < e.track.inserts.size(); ++i) {
+        track[kInsert[i]] = e.track.inserts[i];
+    }
+    ptj["track_inserts"] = track;
+
+    json dropped = json::object();
+    for (const auto& [why, n] : e.firings_dropped_pt) {
+        dropped[why] = n;
+    }
+    json pipeline = {{"cycles", e.cycles},
+                     {"cycles_found", e.cycles_found},
+                     {"scans_discarded", e.scans_discarded},
+                     {"accumulating", engine->accumulating()},
+                     {"last_cycle_seq", last_seq},
+                     {"last_cycle_age_s",
+                      last_cycle_ns == 0 ? -1.0 : static_cast<double>(now - last_cycle_ns) * 1e-9},
+                     {"last_found", last_found},
+                     {"firings", e.firings},
+                     {"firings_between_scans", e.firings_between_scans},
+                     {"firings_dropped_pt", dropped},
+                     {"firings_dropped_overflow", e.firings_dropped_overflow},
+                     {"waiting_packets", e.waiting_packets},
+                     {"debug_images_written", debug_written},
+                     {"debug_images_failed", debug_failed}};
+    if (!last_reason.empty()) {
+        pipeline["last_reason"] = last_reason;
+    }
+    json out = {{"uptime_s", static_cast<double>(now - started_ns) * 1e-9},
+                {"m8", m8j},
+                {"pt", ptj},
+                {"scan", controller->StatusJson()},
+                {"pipeline", pipeline}};
+    if (recorder) {
+        const RecorderStats& r = recorder->stats();
+        out["record"] = {{"path", recorder->path()},
+                         {"m8_packets", r.m8_packets},
+                         {"pt_reads", r.pt_reads},
+                         {"failed", r.failed},
+                         {"error", r.error}};
+    }
+    return out;
+}
+
+// ---------------------------------------------------------------- LiveDaemon
+
+LiveDaemon::LiveDaemon(asio::io_context& io, const DaemonConfig& config, LiveOptions options)
+    : impl_(std::make_shared<Impl>(io, config, std::move(options))) {
+    impl_->Build();
+}
+
+LiveDaemon::~LiveDaemon() {
+    try {
+        impl_->Stop();
+    } catch (...) {  // a destructor must not throw; Stop logs what went wrong
+    }
+    *impl_->alive = false;
+}
+
+void LiveDaemon::Start() {
+    impl_->Start();
+}
+
+void LiveDaemon::Stop() {
+    impl_->Stop();
+}
+
+json LiveDaemon::Status() const {
+    return impl_->Status();
+}
+
+uint16_t LiveDaemon::json_port() const {
+    return impl_->server ? impl_->server->port() : 0;
+}
+
+uint16_t LiveDaemon::m8_udp_port() const {
+    return impl_->udp_port;
+}
+
+}  // namespace hatch::daemon

@@ -1,0 +1,143 @@
+#include "record.hpp"
+
+#include <boost/asio/ip/address.hpp>
+
+#include <exception>
+#include <stdexcept>
+
+namespace hatch::daemon {
+namespace {
+
+// An IPv4 literal as written in the config, or a documentation address (RFC 5737) when the
+// config names a host or an IPv6 address: replay selects flows by port, not by address.
+uint32_t AddressOr(const std::string& host, uint32_t fallback) {
+    boost::system::error_code ec;
+    const auto a = boost::asio::ip::make_address(host, ec);
+    if (ec || !a.is_v4() || a.to_v4().is_unspecified()) {
+        return fallback;
+    }
+    return a.to_v4().to_uint();
+}
+
+}  // namespace
+
+Recorder::Recorder(const DaemonConfig& c, const std::string& path)
+    : path_(path),
+      m8_udp_(c.lidar.transport == LidarTransport::kUdp),
+      pt_tcp_(c.pt.poller.link == pt::LinkKind::kTcp),
+      unit_id_(static_cast<uint8_t>(c.pt.poller.unit_id)),
+      writer_(capture::CaptureFileWriter::Create(path)) {
+    const uint32_t host = capture::Ipv4(192, 0, 2, 1);
+    host_m8_ = {host, m8_udp_ ? c.lidar.udp.port : uint16_t{0}, {0x02, 0, 0, 0, 0, 1}};
+    sensor_ = {AddressOr(c.lidar.tcp.host, capture::Ipv4(192, 0, 2, 2)),
+               m8_udp_ ? uint16_t{4141} : c.lidar.tcp.port,
+               {0x02, 0, 0, 0, 0, 2}};
+    host_pt_ = {host, 40999, {0x02, 0, 0, 0, 0, 1}};
+    pt_server_ = {AddressOr(c.pt.poller.tcp.host, capture::Ipv4(192, 0, 2, 3)),
+                  static_cast<uint16_t>(c.pt.poller.tcp.port),
+                  {0x02, 0, 0, 0, 0, 3}};
+}
+
+Recorder::~Recorder() {
+    try {
+        Flush();
+    } catch (...) {  // a destructor must not throw; the error was counted when it happened
+    }
+}
+
+template <typename Fn>
+void Recorder::Guard(Fn&& fn) {
+    if (stats_.failed || closed_) {
+        return;
+    }
+    try {
+        fn();
+    } catch (const std::exception& e) {
+        stats_.failed = true;
+        stats_.error = path_ + ": " + e.what();
+    }
+}
+
+void Recorder::M8Packet(int64_t t_ns, std::span<const uint8_t> packet) {
+    Guard([&] {
+        ++stats_.m8_packets;
+        if (m8_udp_) {
+            capture::WriteUdp(writer_, t_ns, sensor_, host_m8_, packet, ip_id_++);
+            return;
+        }
+        if (!m8_tcp_) {
+            host_m8_.port = next_client_port_++;
+            m8_tcp_ = std::make_unique<capture::TcpStreamWriter>(writer_, host_m8_, sensor_);
+            m8_tcp_->Open(t_ns);
+            ++stats_.m8_streams;
+        }
+        m8_tcp_->Send(t_ns, packet);
+    });
+    stats_.frames = writer_.frames_written();
+}
+
+void Recorder::M8Disconnected(int64_t t_ns) {
+    Guard([&] {
+        if (m8_tcp_) {
+            m8_tcp_->Close(t_ns);
+            m8_tcp_.reset();
+        }
+    });
+}
+
+void Recorder::PtRead(pt::Table table,
+                      uint16_t start,
+                      std::span<const uint16_t> words,
+                      int64_t request_ns,
+                      int64_t response_ns) {
+    if (table != pt::Table::kHolding && table != pt::Table::kInput) {
+        return;
+    }
+    const uint8_t fc = table == pt::Table::kInput ? 4 : 3;
+    Guard([&] {
+        ++stats_.pt_reads;
+        if (pt_tcp_) {
+            if (!modbus_) {
+                pt_tcp_stream_ =
+                    std::make_unique<capture::TcpStreamWriter>(writer_, host_pt_, pt_server_);
+                pt_tcp_stream_->Open(request_ns);
+                modbus_ = std::make_unique<capture::ModbusTcpWriter>(*pt_tcp_stream_);
+            }
+            modbus_->Read(request_ns, response_ns, unit_id_, fc, start, words);
+            return;
+        }
+        capture::ModbusExchange x;
+        x.source = capture::ModbusExchange::Source::kSerialRecord;
+        x.unit_id = unit_id_;
+        x.function_code = fc;
+        x.start_address = start;
+        x.quantity = static_cast<uint16_t>(words.size());
+        x.registers.assign(words.begin(), words.end());
+        x.request_time_ns = request_ns;
+        x.response_time_ns = response_ns;
+        if (!writer_.WritePtRecord(x)) {
+            throw std::runtime_error("cannot write a PT record block");
+        }
+    });
+}
+
+void Recorder::Flush() {
+    Guard([&] { writer_.Flush(); });
+}
+
+void Recorder::Close(int64_t t_ns) {
+    Guard([&] {
+        if (m8_tcp_) {
+            m8_tcp_->Close(t_ns);
+            m8_tcp_.reset();
+        }
+        if (pt_tcp_stream_) {
+            pt_tcp_stream_->Close(t_ns);
+        }
+        writer_.Flush();
+    });
+    stats_.frames = writer_.frames_written();
+    closed_ = true;
+}
+
+}  // namespace hatch::daemon

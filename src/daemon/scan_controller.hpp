@@ -1,0 +1,91 @@
+// The scan controller (design.md "The flow": in live mode it *drives* the PT): sweeps the scan
+// axis from `scan.from_deg` to `scan.to_deg` at `scan.speed_deg_s`, continuously (`trigger:
+// auto`, with `pause_s` between sweeps) or when a JSON `scan` asks (`trigger: command`). It
+// decides; pt::Commander builds the register writes; the poller sends them. No I/O and no clock
+// of its own: the daemon feeds it samples and ticks, and submits what it returns.
+//
+// The sweep segmenter, not this class, decides where a scan begins and ends (from the angles),
+// so a sweep the PT ran for some other reason is still a scan, and a sweep this class started
+// but the PT never ran is none.
+#pragma once
+
+#include "config.hpp"
+#include "hatch/pt/commander.hpp"
+#include "hatch/pt/register_map.hpp"
+
+#include <nlohmann/json.hpp>
+
+#include <cstdint>
+#include <optional>
+#include <string>
+
+namespace hatch::daemon {
+
+enum class ControllerState : uint8_t {
+    kWaitingForPt,  ///< no PT sample yet (or the link is stale): nothing to command
+    kIdle,          ///< trigger command: waiting for a request
+    kSweeping,      ///< a sweep (with its travel leg) is running
+    kPausing,       ///< auto: between sweeps
+    kBackoff,       ///< a sweep timed out or was refused; retrying later
+};
+const char* ControllerStateName(ControllerState s);
+
+struct ScanControllerStats {
+    uint64_t sweeps_started = 0;
+    uint64_t sweeps_done = 0;
+    uint64_t sweeps_timed_out = 0;
+    uint64_t requests = 0;  ///< JSON scan requests
+    uint64_t requests_refused = 0;
+    uint64_t commands_failed = 0;  ///< register writes the poller reported as failed
+    std::string last_problem;      ///< the latest refusal, timeout or write failure
+};
+
+struct ScanRequestReply {
+    bool accepted = false;
+    std::string code;  ///< "busy", "unavailable" when refused
+    std::string message;
+    double expected_duration_s = 0.0;  ///< the sweep itself, without the travel to its start
+};
+
+class ScanController {
+  public:
+    /// @throw std::invalid_argument naming scan.* when the sweep cannot be commanded with this
+    /// register map (no target registers, a sweep end beyond the limits).
+    ScanController(const pt::RegisterMapConfig& map,
+                   const ScanSection& scan,
+                   const pt::CommanderConfig& commander,
+                   int64_t stale_after_ns);
+
+    /// Every PT sample (times on the daemon's clock). May return the next leg's writes.
+    std::optional<pt::PtCommand> OnSample(const pt::PtSample& sample);
+    /// Time passes: timeouts, the end of a pause, a stale link. May return a sweep's writes.
+    std::optional<pt::PtCommand> OnTick(int64_t now_ns);
+    /// A JSON `scan` request. In command mode it starts a sweep when idle; in auto mode it cuts
+    /// a pause short. The writes to submit come back through `command`.
+    ScanRequestReply Request(int64_t now_ns, std::optional<pt::PtCommand>& command);
+    /// What the poller said about a submitted command.
+    void OnCommandResult(uint64_t id, bool ok, int error);
+    /// The poller's queue was full: the command never went out (a sweep will time out).
+    void OnSubmitFailed();
+
+    ControllerState state() const { return state_; }
+    const ScanControllerStats& stats() const { return stats_; }
+    nlohmann::json StatusJson() const;
+
+  private:
+    std::optional<pt::PtCommand> StartSweep(int64_t now_ns);
+    pt::Pose PoseAt(double scan_axis_deg) const;
+
+    pt::RegisterMap map_;  // before commander_: the commander keeps a reference
+    ScanSection scan_;
+    pt::Commander commander_;
+    int64_t stale_after_ns_;
+    ControllerState state_ = ControllerState::kWaitingForPt;
+    int64_t last_sample_ns_ = INT64_MIN;
+    int64_t next_start_ns_ = INT64_MIN;
+    bool forward_ = true;  // the next sweep runs from → to
+    bool requested_ = false;
+    ScanControllerStats stats_;
+};
+
+}  // namespace hatch::daemon
