@@ -21,4 +21,13 @@ hatch_add_fuzzer(config_fuzz
             ${PROJECT_SOURCE_DIR}/src/daemon/sweep_segmenter.cpp
     INCLUDES ${PROJECT_SOURCE_DIR}/src/daemon
     LIBS hatch::core hatch::m8 hatch::m8_net hatch::pt hatch::pt_modbus yaml-cpp)
+
+# systemd notify against a real AF_UNIX datagram socket (NOTIFY_SOCKET), and the unit checks
+# (systemd-analyze verify + security score; skipped when systemd-analyze is missing).
+hatch_add_test(notify_test SOURCES notify_test.cpp LIBS hatch::daemon_lib)
+if(TARGET hatchd)
+    add_test(NAME check_unit
+        COMMAND ${PROJECT_SOURCE_DIR}/tools/check-unit.sh --hatchd $<TARGET_FILE:hatchd> 2.0)
+    set_tests_properties(check_unit PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 120)
+endif()
 hatch_add_test(track_json_test SOURCES track_json_test.cpp LIBS hatch::daemon_lib)
