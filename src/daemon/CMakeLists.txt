@@ -22,6 +22,7 @@ hatch_set_target_defaults(hatchd)
 install(TARGETS hatchd RUNTIME DESTINATION bin)
 
 target_sources(hatch_daemon_lib PRIVATE json_server.cpp)
+target_sources(hatch_daemon_lib PRIVATE json_request.cpp)
 target_link_libraries(hatch_daemon_lib PUBLIC Boost::headers Threads::Threads)
 
 target_sources(hatch_daemon_lib PRIVATE debug_images.cpp)

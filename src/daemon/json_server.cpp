@@ -20,9 +20,6 @@ namespace {
 // One read's buffer per client: small, so 64 idle clients cost little (lines longer than a
 // chunk are assembled in the session's line buffer, up to max_line_bytes).
 constexpr std::size_t kReadChunkBytes = 16 * 1024;
-// Requests are flat objects; anything nested deeper is refused before it is dumped anywhere
-// (dump() recurses, the parser does not).
-constexpr int kMaxJsonDepth = 16;
 // A dropped client gets this long to take its final error line before the socket is closed.
 constexpr auto kDropLinger = std::chrono::seconds(2);
 // After a failed accept (e.g. EMFILE) wait before trying again instead of spinning the loop.
@@ -63,39 +60,6 @@ std::string_view WithoutNewline(const std::string& line) {
     return std::string_view(line).substr(0, line.empty() ? 0 : line.size() - 1);
 }
 
-bool IsScalar(const json& j) {
-    return j.is_null() || j.is_boolean() || j.is_number() || j.is_string();
-}
-
-/// A finite number, or nullopt (and `error` says why) when present with another type.
-std::optional<double> OptionalNumber(const json& req, const char* key, std::string& error) {
-    const auto it = req.find(key);
-    if (it == req.end()) {
-        return std::nullopt;
-    }
-    if (!it->is_number() || !std::isfinite(it->get<double>())) {
-        error = std::string("\"") + key + "\" must be a finite number";
-        return std::nullopt;
-    }
-    return it->get<double>();
-}
-
-/// A non-negative integer member, or nullopt when absent; `error` is set on a wrong type.
-std::optional<uint64_t> OptionalCount(const json& req, const char* key, std::string& error) {
-    const auto it = req.find(key);
-    if (it == req.end()) {
-        return std::nullopt;
-    }
-    if (it->is_number_unsigned()) {
-        return it->get<uint64_t>();
-    }
-    if (it->is_number_integer() && it->get<int64_t>() >= 0) {
-        return static_cast<uint64_t>(it->get<int64_t>());
-    }
-    error = std::string("\"") + key + "\" must be a non-negative integer";
-    return std::nullopt;
-}
-
 json CountsToJson(const std::map<std::string, uint64_t>& counts) {
     json j = json::object();
     for (const auto& [k, v] : counts) {
@@ -117,49 +81,6 @@ bool ConstantTimeEquals(std::string_view a, std::string_view b) {
         diff |= ca ^ cb;
     }
     return diff == 0;
-}
-
-bool IsValidUtf8(std::string_view s) {
-    std::size_t i = 0;
-    while (i < s.size()) {
-        const auto c = static_cast<unsigned char>(s[i]);
-        if (c < 0x80) {
-            ++i;
-            continue;
-        }
-        std::size_t len = 0;
-        uint32_t cp = 0;
-        if (c >= 0xC2 && c <= 0xDF) {  // 0xC0, 0xC1 could only start overlong forms
-            len = 2;
-            cp = c & 0x1FU;
-        } else if (c >= 0xE0 && c <= 0xEF) {
-            len = 3;
-            cp = c & 0x0FU;
-        } else if (c >= 0xF0 && c <= 0xF4) {
-            len = 4;
-            cp = c & 0x07U;
-        } else {
-            return false;
-        }
-        if (s.size() - i < len) {
-            return false;
-        }
-        for (std::size_t k = 1; k < len; ++k) {
-            const auto b = static_cast<unsigned char>(s[i + k]);
-            if ((b & 0xC0U) != 0x80U) {
-                return false;
-            }
-            cp = (cp << 6) | (b & 0x3FU);
-        }
-        if (len == 3 && (cp < 0x800 || (cp >= 0xD800 && cp <= 0xDFFF))) {
-            return false;
-        }
-        if (len == 4 && (cp < 0x10000 || cp > 0x10FFFF)) {
-            return false;
-        }
-        i += len;
-    }
-    return true;
 }
 
 // ---------------------------------------------------------------- the server's state
@@ -351,64 +272,19 @@ class Session : public std::enable_shared_from_this<Session> {
     }
 
     void HandleLine(std::string_view line) {
-        if (!line.empty() && line.back() == '\r') {
-            line.remove_suffix(1);
-        }
-        if (line.find_first_not_of(" \t") == std::string_view::npos) {
+        const std::optional<std::string_view> text = RequestText(line);
+        if (!text) {
             return;  // blank lines are keep-alives, not requests
         }
         ++server_->stats.requests;
         const bool allowed = TakeToken();
-        if (!IsValidUtf8(line)) {
-            ReplyError(json(), allowed ? "bad_utf8" : "rate_limited",
-                       allowed ? "request is not valid UTF-8" : "too many requests");
+        const ParsedRequest parsed =
+            ParseRequest(*text, allowed, server_->config.max_requests_per_s);
+        if (!parsed.ok) {
+            ReplyError(parsed.id, parsed.error_code, parsed.error_message);
             return;
         }
-        bool too_deep = false;
-        const json::parser_callback_t depth_guard = [&too_deep](int depth, json::parse_event_t,
-                                                                json&) {
-            if (depth > kMaxJsonDepth) {
-                too_deep = true;
-                return false;
-            }
-            return true;
-        };
-        json req = json::parse(line.begin(), line.end(), depth_guard, false);
-        json id;
-        if (!too_deep && req.is_object()) {
-            const auto it = req.find("id");
-            if (it != req.end() && IsScalar(*it)) {
-                id = *it;
-            }
-        }
-        if (!allowed) {
-            ReplyError(id, "rate_limited",
-                       "too many requests: the limit is " +
-                           std::to_string(server_->config.max_requests_per_s) + " per second");
-            return;
-        }
-        if (too_deep) {
-            ReplyError(id, "bad_json", "nested deeper than " + std::to_string(kMaxJsonDepth));
-            return;
-        }
-        if (req.is_discarded()) {
-            ReplyError(id, "bad_json", "not a JSON text");
-            return;
-        }
-        if (!req.is_object()) {
-            ReplyError(id, "bad_request", "a request is a JSON object");
-            return;
-        }
-        if (req.contains("id") && !IsScalar(req["id"])) {
-            ReplyError(id, "bad_request", "\"id\" must be a string, number, boolean or null");
-            return;
-        }
-        const auto cmd = req.find("cmd");
-        if (cmd == req.end() || !cmd->is_string()) {
-            ReplyError(id, "bad_request", "\"cmd\" (a string) is required");
-            return;
-        }
-        Dispatch(cmd->get_ref<const std::string&>(), req, id);
+        Dispatch(parsed.cmd, parsed.request, parsed.id);
     }
 
     void Dispatch(const std::string& cmd, const json& req, const json& id) {
@@ -465,7 +341,7 @@ class Session : public std::enable_shared_from_this<Session> {
 
     void History(const json& req, const json& id) {
         std::string error;
-        const std::optional<uint64_t> n = OptionalCount(req, "n", error);
+        const std::optional<uint64_t> n = CountMember(req, "n", error);
         if (!error.empty()) {
             ReplyError(id, "bad_request", error);
             return;
@@ -489,7 +365,7 @@ class Session : public std::enable_shared_from_this<Session> {
 
     void Subscribe(const json& req, const json& id) {
         std::string error;
-        const std::optional<uint64_t> from = OptionalCount(req, "from_seq", error);
+        const std::optional<uint64_t> from = CountMember(req, "from_seq", error);
         if (!error.empty()) {
             ReplyError(id, "bad_request", error);
             return;
@@ -557,20 +433,11 @@ class Session : public std::enable_shared_from_this<Session> {
 
     void SetPlatform(const json& req, const json& id) {
         std::string error;
-        const std::optional<double> x = OptionalNumber(req, "x_m", error);
-        const std::optional<double> y = OptionalNumber(req, "y_m", error);
         PlatformUpdate update;
-        update.z_m = OptionalNumber(req, "z_m", error);
-        update.yaw_deg = OptionalNumber(req, "yaw_deg", error);
-        if (error.empty() && (!x || !y)) {
-            error = "\"x_m\" and \"y_m\" are required";
-        }
-        if (!error.empty()) {
+        if (!ParsePlatformUpdate(req, update, error)) {
             ReplyError(id, "bad_request", error);
             return;
         }
-        update.x_m = *x;
-        update.y_m = *y;
         Control(id, [&](ControlReply& out) {
             if (!server_->platform_handler) {
                 return false;

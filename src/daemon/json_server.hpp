@@ -24,6 +24,7 @@
 #include <string_view>
 
 #include "config.hpp"
+#include "json_request.hpp"  // PlatformUpdate, IsValidUtf8 and the line parser
 
 namespace hatch::daemon {
 
@@ -34,14 +35,6 @@ struct ControlReply {
     std::string code;  ///< e.g. "busy", "unavailable"; empty when ok
     std::string message;
     nlohmann::json data = nlohmann::json::object();
-};
-
-/// The arguments of `set_platform`, validated (finite numbers) before the callback sees them.
-struct PlatformUpdate {
-    double x_m = 0.0;
-    double y_m = 0.0;
-    std::optional<double> z_m;      ///< absent: keep the current height
-    std::optional<double> yaw_deg;  ///< absent: keep the current ψ_W
 };
 
 using StatusProvider = std::function<nlohmann::json()>;
@@ -103,8 +96,5 @@ class JsonServer {
 /// Same length and same bytes, in time that depends only on the lengths (issue 4 "Security":
 /// the control token is compared in constant time).
 bool ConstantTimeEquals(std::string_view a, std::string_view b);
-
-/// Well-formed UTF-8 (RFC 3629: no overlong forms, no surrogates, nothing above U+10FFFF).
-bool IsValidUtf8(std::string_view bytes);
 
 }  // namespace hatch::daemon
