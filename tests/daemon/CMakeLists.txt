@@ -12,6 +12,25 @@ if(TARGET hatch::sim)
     hatch_add_test(sim_replay_test SOURCES sim_replay_test.cpp LIBS hatch::daemon_lib hatch::sim)
 endif()
 
+# libFuzzer targets for the JSON socket (clang only): the pure request parser
+# (tests/fuzz/json_request_fuzz.cpp) and a real JsonServer over loopback
+# (tests/fuzz/json_server_fuzz.cpp), both seeded from tests/fuzz/json_corpus/.
+hatch_add_fuzzer(json_request_fuzz
+    SOURCES ${PROJECT_SOURCE_DIR}/tests/fuzz/json_request_fuzz.cpp
+            ${PROJECT_SOURCE_DIR}/src/daemon/json_request.cpp
+    INCLUDES ${PROJECT_SOURCE_DIR}/src/daemon
+    LIBS nlohmann_json::nlohmann_json)
+hatch_add_fuzzer(json_server_fuzz
+    SOURCES ${PROJECT_SOURCE_DIR}/tests/fuzz/json_server_fuzz.cpp
+            ${PROJECT_SOURCE_DIR}/src/daemon/json_server.cpp
+            ${PROJECT_SOURCE_DIR}/src/daemon/json_request.cpp
+    # Only the headers of config.hpp's includes: nothing of those libraries is linked in.
+    INCLUDES ${PROJECT_SOURCE_DIR}/src/daemon
+             $<TARGET_PROPERTY:hatch::m8_net,INTERFACE_INCLUDE_DIRECTORIES>
+             $<TARGET_PROPERTY:hatch::pt_modbus,INTERFACE_INCLUDE_DIRECTORIES>
+             $<TARGET_PROPERTY:hatch::core,INTERFACE_INCLUDE_DIRECTORIES>
+    LIBS Eigen3::Eigen nlohmann_json::nlohmann_json Boost::headers Threads::Threads)
+
 # libFuzzer target for config loading (clang only): tests/fuzz/config_fuzz.cpp, seeds in
 # tests/fuzz/config_corpus/.
 hatch_add_fuzzer(config_fuzz
