@@ -64,9 +64,14 @@ struct TrackerConfig {
     // Gate: an edge whose innovation has d² = νᵀ S⁻¹ ν above this is an outlier.
     double gate_chi2 = 11.62;  ///< χ²(2 dof), p = 0.997
     // Re-initialisation.
-    double max_gap_s = 600.0;     ///< a longer gap between scans starts a new track
-    int max_coast_cycles = 10;    ///< cycles without any used edge before the track is lost
-    int move_confirm_cycles = 2;  ///< rejected cycles in a row that agree with each other
+    double max_gap_s = 600.0;   ///< a longer gap between scans starts a new track
+    int max_coast_cycles = 10;  ///< cycles without any used edge before the track is lost
+    /// A rejected cycle whose gated walls moved together (both walls of an axis off the track
+    /// by the same amount: the size agrees within rigid_move_sigmas) is the same hatch moved
+    /// (a ship's step on its moorings, §6.4): the track restarts from it at once.
+    bool restart_on_rigid_move = true;
+    double rigid_move_sigmas = 3.0;
+    int move_confirm_cycles = 2;  ///< otherwise: rejected cycles in a row that agree
     int max_rejected_cycles = 5;  ///< rejected cycles in a row, agreeing or not
     /// Optional known hatch size [along x, along y] (m): a track can start from three walls,
     /// and a wall not seen yet is carried from it.

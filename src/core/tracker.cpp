@@ -202,6 +202,7 @@ void TrackerConfig::Validate() const {
     positive(init_velocity_sigma_m_s, "init_velocity_sigma_m_s");
     positive(init_sigma_m, "init_sigma_m");
     positive(gate_chi2, "gate_chi2");
+    positive(rigid_move_sigmas, "rigid_move_sigmas");
     positive(max_gap_s, "max_gap_s");
     positive(known_size_sigma_m, "known_size_sigma_m");
     positive(confidence_sigma_m, "confidence_sigma_m");
@@ -502,6 +503,42 @@ TrackedHatch HatchTracker::Update(const EdgeObservations& obs_in, double time_s)
     if (rejected) {
         ++counters_.rejected;
         ++rejected_in_row_;
+        // A rigid move: on some axis both walls are gated, and on every axis with both walls
+        // measured their offsets agree (the size is unchanged) within the innovations' σ.
+        bool rigid = config_.restart_on_rigid_move;
+        bool axis_moved = false;
+        std::string moved_walls;
+        for (std::size_t a = 0; a < 2 && rigid; ++a) {
+            const Side lo = a == 0 ? Side::kXMin : Side::kYMin;
+            const Side hi = Opposite(lo);
+            if (!edges[Idx(lo)].measured || !edges[Idx(hi)].measured) {
+                continue;
+            }
+            const Innovation& il = inn[Idx(lo)];
+            const Innovation& ih = inn[Idx(hi)];
+            const double sd = std::sqrt(il.s(0, 0) + ih.s(0, 0));
+            rigid = rigid && il.ok && ih.ok &&
+                    std::abs(ih.offset_m - il.offset_m) <= config_.rigid_move_sigmas * sd;
+            if (edges[Idx(lo)].use == EdgeUse::kGated && edges[Idx(hi)].use == EdgeUse::kGated) {
+                axis_moved = true;
+                moved_walls += std::string(moved_walls.empty() ? "" : ", ") + SideName(lo) + " " +
+                               Num(il.offset_m, 2) + " m and " + SideName(hi) + " " +
+                               Num(ih.offset_m, 2) + " m";
+            }
+        }
+        if (rigid && axis_moved) {
+            if (const std::optional<Track> t = StartTrack(obs, time_s, &prior)) {
+                const Eigen::Vector2d moved = t->x.segment<2>(kCx) - prior.x.segment<2>(kCx);
+                for (TrackedEdge& te : edges) {
+                    te.use = te.measured ? EdgeUse::kObserved : EdgeUse::kMissing;
+                }
+                return mark_started(*t, &counters_.started_moved,
+                                    "a rigid move: " + moved_walls +
+                                        " off the track with the size unchanged; the hatch "
+                                        "moved by [" +
+                                        Num(moved.x(), 2) + ", " + Num(moved.y(), 2) + "] m");
+            }
+        }
         // Does this cycle agree with the previous rejected ones? Then the hatch has moved.
         bool agrees = false;
         if (pending_) {

@@ -210,11 +210,54 @@ TEST(Tracker, DriftVelocityRecovered) {
     EXPECT_EQ(tracker.counters().rejected, 0U);
 }
 
-TEST(Tracker, StepIsGatedThenReinitialised) {
-    TrackerConfig cfg;
-    HatchTracker tracker{cfg};
+TEST(Tracker, StepIsARigidMoveRestartedAtOnce) {
+    HatchTracker tracker{TrackerConfig{}};
     TruthHatch h;
     std::mt19937 rng(3);
+    WarmUp(tracker, h, rng, 12);
+    h.centre_m.x() += 0.5;  // the paper's §6.4 move, as one step
+    const TrackedHatch t = tracker.Update(MakeCycle(h, rng, 0.02), 30.0 * 12);
+    ASSERT_TRUE(t.valid);
+    EXPECT_EQ(t.status, TrackStatus::kStarted);
+    EXPECT_NE(t.note.find("a rigid move: x_min 0.4"), std::string::npos) << t.note;
+    // The gate rejected both x walls (by far), then the track restarted on them.
+    EXPECT_GT(EdgeOf(t, Side::kXMin).mahalanobis_sq, 10 * tracker.config().gate_chi2);
+    EXPECT_NEAR(EdgeOf(t, Side::kXMax).innovation_m, 0.5, 0.1);
+    EXPECT_EQ(tracker.counters().rejected, 1U);
+    EXPECT_EQ(tracker.counters().started_moved, 1U);
+    EXPECT_EQ(tracker.counters().edges_gated[static_cast<std::size_t>(Side::kXMin)], 1U);
+    EXPECT_NEAR(t.centre_m.x(), h.centre_m.x(), 0.05);
+    EXPECT_NEAR(t.size_m.x(), h.size_m.x(), 0.05);
+    const TrackedHatch next = tracker.Update(MakeCycle(h, rng, 0.02), 30.0 * 13);
+    EXPECT_EQ(next.status, TrackStatus::kUpdated);
+    EXPECT_EQ(next.edges_observed, 4U);
+}
+
+TEST(Tracker, NonRigidTwoWallOutlierIsGatedNotRestarted) {
+    HatchTracker tracker{TrackerConfig{}};
+    const TruthHatch h;
+    std::mt19937 rng(31);
+    WarmUp(tracker, h, rng, 10);
+    TruthHatch wide = h;  // both x walls 0.4 m outward: the outer coaming faces, not a move
+    wide.size_m.x() += 0.8;
+    const TrackedHatch t = tracker.Update(MakeCycle(wide, rng, 0.02), 300.0);
+    EXPECT_EQ(t.status, TrackStatus::kUpdated);
+    EXPECT_EQ(EdgeOf(t, Side::kXMin).use, EdgeUse::kGated);
+    EXPECT_EQ(EdgeOf(t, Side::kXMax).use, EdgeUse::kGated);
+    EXPECT_NEAR(t.size_m.x(), h.size_m.x(), 0.03);
+    EXPECT_EQ(tracker.counters().rejected, 1U);
+    const TrackedHatch back = tracker.Update(MakeCycle(h, rng, 0.02), 330.0);
+    EXPECT_EQ(back.status, TrackStatus::kUpdated);
+    EXPECT_EQ(back.edges_observed, 4U);
+    EXPECT_EQ(tracker.counters().started_moved + tracker.counters().started_persistent, 0U);
+}
+
+TEST(Tracker, StepIsGatedThenReinitialised) {
+    TrackerConfig cfg;
+    cfg.restart_on_rigid_move = false;  // the confirmation path: two agreeing rejected cycles
+    HatchTracker tracker{cfg};
+    TruthHatch h;
+    std::mt19937 rng(37);
     const int step_at = 12;
     int restarted_at = -1;
     double previous_confidence = 0.0;
