@@ -9,6 +9,7 @@
 #include "hatch/edges.hpp"
 #include "hatch/geofence.hpp"
 #include "hatch/hough.hpp"
+#include "hatch/refine.hpp"
 #include "hatch/result.hpp"
 
 #include <Eigen/Core>
@@ -40,6 +41,14 @@ struct PipelineConfig {
     /// Drop accepted lines that run within (nms_rho_cells + 1) cells of a stronger one along
     /// their whole segment (see SuppressDuplicates). false = the paper's plain nearest rule.
     bool suppress_duplicate_lines = true;
+    /// Issue 5: kNearest is the paper's Eq. (7) line as the edge (bit for bit the old result);
+    /// kRefined fits each chosen edge's pixels to a sub-cell line with σ (refine.hpp).
+    EdgeMethod edge_method = EdgeMethod::kRefined;
+    int refine_band_cells = 3;  ///< refinement band: ± cells around the chosen line, [1, 16]
+    /// corners_safe: every edge moved inward by safety_margin_m + margin_sigma_factor · σ_ρ.
+    /// The margin the paper got implicitly from the nearest rule (§7.3), stated, in [0, 5] m.
+    double safety_margin_m = 0.10;
+    double margin_sigma_factor = 2.0;                         ///< k, in [0, 10]
     std::size_t memory_budget_bytes = std::size_t{64} << 20;  ///< grids + images + accumulators
 
     /// Throws std::invalid_argument naming the first impossible field.
@@ -60,8 +69,9 @@ class HatchPipeline {
     void AddPoints(std::span<const Eigen::Vector3f> points_P);
     void AddPoint(const Eigen::Vector3f& p_P) { AddPoints({&p_P, 1}); }
 
-    /// Scan end: lines → edges → corners. The grids, images and accumulators stay readable
-    /// until the next Reset().
+    /// Scan end: lines → edges (Eq. (7), then refined) → corners and safe corners. The grids,
+    /// images and accumulators stay readable until the next Reset(). Uses the refiner's buffer:
+    /// not for concurrent calls on one pipeline (the pipeline is single-threaded, design.md).
     CycleResult Finish() const;
 
     const PipelineConfig& config() const { return config_; }
@@ -108,6 +118,7 @@ class HatchPipeline {
     BitImage touched_;  // pillars of G touched this cycle
     std::vector<uint32_t> touched_list_;
     PipelineCounters counters_;
+    mutable EdgeRefiner refiner_;  // its buffer is reused by every Finish()
 };
 
 }  // namespace hatch

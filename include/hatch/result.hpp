@@ -18,6 +18,23 @@ const char* SideName(Side s);
 /// Which image a line came from: PM^x holds the y edges, PM^y the x edges.
 enum class Family : uint8_t { kAlongX = 0, kAlongY = 1 };
 
+/// How the edges are taken from the candidate lines (issue 5).
+enum class EdgeMethod : uint8_t {
+    kNearest = 0,  ///< the paper's Eq. (7): the Hough cell of the nearest accepted line
+    kRefined = 1,  ///< that line refined from its own pixels (refine.hpp): sub-cell, with σ
+};
+const char* EdgeMethodName(EdgeMethod m);
+
+/// Why an edge kept its Eq. (7) line under EdgeMethod::kRefined (refine.hpp).
+enum class RefineStatus : uint8_t {
+    kOk = 0,
+    kTooFewPixels,  ///< the band holds fewer than min_steps walk steps with pixels
+    kNoFace,        ///< no run of across-offsets is supported along enough of the segment
+    kDegenerate,    ///< the fit is singular or leaves the Hough window's geometry
+    kNotRun,        ///< EdgeMethod::kNearest: no refinement was asked for
+};
+const char* RefineStatusName(RefineStatus s);
+
 struct Line {
     double rho_m = 0.0;      ///< signed, Eq. (2)
     double theta_rad = 0.0;  ///< within the family's Hough window
@@ -38,9 +55,24 @@ struct LineCandidate {
 
 struct Edge {
     bool valid = false;
-    Line line;
+    Line line;  ///< the line the corners are built from: refined, or Eq. (7)'s with kNearest
     uint32_t votes = 0;
     double length_m = 0.0;  ///< length of the supporting segment
+};
+
+/// How an edge's line was obtained and how well it is known (issue 5). Kept beside Edge, not in
+/// it, so code that builds Edges from its own lines is untouched.
+struct EdgeFit {
+    Line hough_line;       ///< the line Eq. (7) chose (equal to Edge::line unless refined)
+    bool refined = false;  ///< Edge::line comes from the sub-cell fit (status == kOk)
+    RefineStatus status = RefineStatus::kNotRun;
+    /// Standard uncertainties of Edge::line (refine.hpp). With kNearest they are not estimated
+    /// (0); when a refinement fails the Eq. (7) line is kept with σ_ρ = one cell and σ_θ = one
+    /// θ step, the resolution of the Hough cell it came from.
+    double sigma_rho_m = 0.0;
+    double sigma_theta_rad = 0.0;
+    uint32_t pixels = 0;         ///< pixels in the fit (refined), or on the segment (Eq. (7))
+    double safe_offset_m = 0.0;  ///< how far corners_safe's line lies inside: margin + k·σ_ρ
 };
 
 struct Corner {
@@ -66,14 +98,27 @@ struct PipelineCounters {
     uint64_t pillars_touched = 0;
     uint64_t candidates_x = 0, candidates_y = 0;  ///< peaks checked per family
     uint64_t accepted_x = 0, accepted_y = 0;
+    uint64_t edges_refined = 0;  ///< edges whose line is the sub-cell fit
+    /// Edges that kept their Eq. (7) line under kRefined, by RefineStatus.
+    uint64_t refine_too_few_pixels = 0, refine_no_face = 0, refine_degenerate = 0;
+    uint64_t safe_degenerate = 0;  ///< found cycles whose safe outline vanished (margin too big)
 };
 
 struct CycleResult {
     bool found = false;
     NotFound reason_code = NotFound::kNone;
-    std::string reason;             ///< human-readable, names the side when one is missing
-    std::array<Edge, 4> edges;      ///< indexed by Side
-    std::array<Corner, 4> corners;  ///< c0..c3 (frames.md)
+    std::string reason;                ///< human-readable, names the side when one is missing
+    std::array<Edge, 4> edges;         ///< indexed by Side
+    std::array<EdgeFit, 4> edge_fits;  ///< indexed by Side, for the valid edges
+    std::array<Corner, 4> corners;     ///< c0..c3 (frames.md): the estimate
+    EdgeMethod edge_method = EdgeMethod::kNearest;
+    /// The estimate's edges each moved inward by safety_margin_m + margin_sigma_factor·σ_ρ and
+    /// intersected; corners_safe[i] joins the same two edges as corners[i]. Valid when found and
+    /// the shrunk outline is still a proper quadrilateral.
+    bool safe_valid = false;
+    std::array<Corner, 4> corners_safe;
+    double safety_margin_m = 0.0;
+    double margin_sigma_factor = 0.0;
     Eigen::Vector2d size_m = Eigen::Vector2d::Zero();  ///< [along x, along y]
     PipelineCounters counters;
     std::vector<LineCandidate> candidates;  ///< every peak checked, for debug images

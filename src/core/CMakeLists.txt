@@ -4,6 +4,7 @@ target_sources(hatch_core PRIVATE
     edges.cpp
     hough.cpp
     pipeline.cpp
+    refine.cpp
     transform.cpp
 )
 target_include_directories(hatch_core PUBLIC ${PROJECT_SOURCE_DIR}/include)

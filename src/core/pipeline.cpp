@@ -62,6 +62,16 @@ HoughConfig MakeHough(const PipelineConfig& c, double theta_center_rad, double m
 
 }  // namespace
 
+const char* EdgeMethodName(EdgeMethod m) {
+    switch (m) {
+        case EdgeMethod::kNearest:
+            return "nearest";
+        case EdgeMethod::kRefined:
+            return "refined";
+    }
+    return "?";
+}
+
 void PipelineConfig::Validate() const {
     if (!(cell_size_m > 0.0) || !std::isfinite(cell_size_m)) {
         Invalid("cell_size_m", "must be > 0");
@@ -109,6 +119,18 @@ void PipelineConfig::Validate() const {
     }
     if (max_candidates < 1) {
         Invalid("max_candidates", "must be >= 1");
+    }
+    if (edge_method != EdgeMethod::kNearest && edge_method != EdgeMethod::kRefined) {
+        Invalid("edge_method", "must be nearest or refined");
+    }
+    if (refine_band_cells < 1 || refine_band_cells > 16) {
+        Invalid("refine_band_cells", "must be in [1, 16]");
+    }
+    if (!(safety_margin_m >= 0.0 && safety_margin_m <= 5.0)) {
+        Invalid("safety_margin_m", "must be in [0, 5] m");
+    }
+    if (!(margin_sigma_factor >= 0.0 && margin_sigma_factor <= 10.0)) {
+        Invalid("margin_sigma_factor", "must be in [0, 10]");
     }
     const double cells = (g.x_max_m - g.x_min_m) / cell_size_m * (g.y_max_m - g.y_min_m) /
                          cell_size_m * (g.z_max_m - g.z_min_m) / cell_size_m;
@@ -169,6 +191,9 @@ HatchPipeline::HatchPipeline(const PipelineConfig& config) : config_(config) {
     hough_x_ =
         HoughAccumulator(MakeHough(config_, std::numbers::pi / 2, config_.min_edge_length_x_m));
     hough_y_ = HoughAccumulator(MakeHough(config_, 0.0, config_.min_edge_length_y_m));
+    RefineConfig rc;
+    rc.band_half_width_cells = config_.refine_band_cells;
+    refiner_ = EdgeRefiner(rc, std::max(nx_, ny_));
 }
 
 std::size_t HatchPipeline::memory_bytes() const {
@@ -393,6 +418,44 @@ CycleResult HatchPipeline::Finish() const {
         return r;
     }
 
+    // Issue 5: each chosen edge refined from its own pixels (refine.hpp); the Eq. (7) line is
+    // kept, with the Hough cell's resolution as its uncertainty, when a refinement fails.
+    r.edge_method = config_.edge_method;
+    r.safety_margin_m = config_.safety_margin_m;
+    r.margin_sigma_factor = config_.margin_sigma_factor;
+    const std::array<std::optional<std::size_t>, 4> chosen = {py.negative, py.positive, px.negative,
+                                                              px.positive};
+    for (std::size_t s = 0; s < 4; ++s) {
+        Edge& e = r.edges[s];
+        EdgeFit& fit = r.edge_fits[s];
+        const LineCandidate& c = r.candidates[*chosen[s]];
+        fit.hough_line = e.line;
+        fit.pixels = c.segment_hits;
+        if (config_.edge_method != EdgeMethod::kRefined) {
+            continue;
+        }
+        const bool along_x = c.family == Family::kAlongX;
+        // Eq. (7)'s negative-side line has the interior (the origin) towards larger ρ.
+        const int inward = (s == 0 || s == 2) ? 1 : -1;
+        const RefinedLine rl =
+            refiner_.Refine(along_x ? pmx_rows_ : pmy_, frame, c.family, c, inward, &g_);
+        fit.status = rl.status;
+        if (rl.status == RefineStatus::kOk) {
+            e.line = rl.line;
+            fit.refined = true;
+            fit.sigma_rho_m = rl.sigma_rho_m;
+            fit.sigma_theta_rad = rl.sigma_theta_rad;
+            fit.pixels = rl.pixels;
+            ++r.counters.edges_refined;
+        } else {
+            fit.sigma_rho_m = config_.cell_size_m;
+            fit.sigma_theta_rad = config_.theta_step_rad;
+            ++(rl.status == RefineStatus::kNoFace         ? r.counters.refine_no_face
+               : rl.status == RefineStatus::kTooFewPixels ? r.counters.refine_too_few_pixels
+                                                          : r.counters.refine_degenerate);
+        }
+    }
+
     const auto corners = CornersFromEdges(r.edges);
     if (!corners) {
         r.reason_code = NotFound::kDegenerate;
@@ -426,6 +489,28 @@ CycleResult HatchPipeline::Finish() const {
         return r;
     }
     r.found = true;
+
+    // The safe outline: every edge moved inward by the stated margin plus k·σ_ρ, intersected
+    // again, and listed in the estimate's corner order (the same edge pair at each index).
+    std::array<Edge, 4> safe = r.edges;
+    for (std::size_t s = 0; s < 4; ++s) {
+        EdgeFit& fit = r.edge_fits[s];
+        fit.safe_offset_m = config_.safety_margin_m + config_.margin_sigma_factor * fit.sigma_rho_m;
+        safe[s].line = OffsetLine(r.edges[s].line, fit.safe_offset_m, (s == 0 || s == 2) ? 1 : -1);
+    }
+    const auto safe_corners = CornersFromEdges(safe);
+    if (!safe_corners) {
+        ++r.counters.safe_degenerate;
+        return r;
+    }
+    for (std::size_t i = 0; i < 4; ++i) {
+        for (const Corner& k : *safe_corners) {
+            if (k.a == r.corners[i].a && k.b == r.corners[i].b) {
+                r.corners_safe[i] = k;
+            }
+        }
+    }
+    r.safe_valid = true;
     return r;
 }
 

@@ -1,0 +1,91 @@
+// Sub-cell refinement of a chosen hatch edge from its own evidence (issue 5, beyond the paper).
+//
+// Eq. (7) (§5.3) returns a Hough cell: ρ on the pixel-centre grid, θ on a 0.002 rad grid, and the
+// nearest of several candidate lines, so each size comes out short by up to a cell or more
+// (§7.3, §6.5: "choosing the closest lines ... prioritizes safety over accuracy"). Here the
+// pixels of the image the edge came from, within ± a few cells of the chosen line and along its
+// supporting segment, are fitted by least squares to a line with a sub-cell ρ and θ and their
+// standard uncertainties. The safety the paper bought through the selection bias is applied
+// afterwards, explicitly (PipelineConfig::safety_margin_m).
+#pragma once
+
+#include "hatch/bit_grid.hpp"
+#include "hatch/bit_image.hpp"
+#include "hatch/edges.hpp"
+#include "hatch/result.hpp"
+
+#include <cstdint>
+#include <vector>
+
+namespace hatch {
+
+struct RefineConfig {
+    int band_half_width_cells = 3;  ///< pixels within ± this many cells of the chosen line
+    /// A face (a run of across-offsets in the band) must have pixels on at least this fraction
+    /// of the segment's walk steps with any pixel, so a short stiffener or a cargo blob inside
+    /// the band is not taken for the wall.
+    double min_face_fraction = 0.4;
+    /// Second pass: pixels farther than max(outlier_sigma · s, 1 cell) from the first fit are
+    /// dropped (s: the first fit's residual standard deviation).
+    double outlier_sigma = 3.0;
+    int min_steps = 8;  ///< fewer walk steps with pixels than this: no refinement
+
+    /// Throws std::invalid_argument naming the field (band 1..16, fraction (0, 1], σ > 0,
+    /// min_steps ≥ 3).
+    void Validate() const;
+};
+
+struct RefinedLine {
+    RefineStatus status = RefineStatus::kTooFewPixels;
+    Line line;                     ///< the fitted line (Eq. (2) form, same θ window as the input)
+    double sigma_rho_m = 0.0;      ///< standard uncertainty of ρ
+    double sigma_theta_rad = 0.0;  ///< standard uncertainty of θ
+    uint32_t pixels = 0;           ///< pixels in the final fit
+    uint32_t steps = 0;            ///< walk steps that contributed at least one pixel
+    int face_offset_lo = 0;        ///< the face chosen, as across-offsets from the input line
+    int face_offset_hi = 0;
+    uint32_t faces = 0;  ///< faces supported in the band (2+ = plate faces, stiffener, ...)
+};
+
+/// Refines one chosen edge. Holds its working buffer, sized once at construction for the
+/// longest walk of the image (no allocation per call once constructed).
+class EdgeRefiner {
+  public:
+    /// `max_steps`: the longest walk any call will see (max of the image's two dimensions).
+    EdgeRefiner(const RefineConfig& config, uint32_t max_steps);
+    EdgeRefiner() : EdgeRefiner(RefineConfig{}, 0) {}
+
+    /// `across_major` is the image as TraceLine takes it (pixel (across, walk)); `chosen` the
+    /// candidate Eq. (7) picked (its line and its segment's ends); `inward` +1 when the hatch
+    /// interior (the P origin, Assumption 2) lies towards larger ρ, −1 otherwise. Of several
+    /// faces in the band the one nearest the interior is kept: frames.md's edge is the inner top
+    /// edge of the coaming, the opening the crane must clear. Never throws; reads only inside
+    /// the image.
+    /// `occupancy` (optional: G, unblurred, with the image's pixel grid) weights each pixel by
+    /// the occupied cells of its pillar: a binary pixel only says a face touched that cell, the
+    /// count says how much of it did, which is what places a wall parallel to the grid inside
+    /// the cell. Without it (or when its size does not match) every pixel weighs one.
+    RefinedLine Refine(const BitImage& across_major,
+                       const ImageFrame& frame,
+                       Family family,
+                       const LineCandidate& chosen,
+                       int inward,
+                       const PillarBitGrid* occupancy = nullptr);
+
+    const RefineConfig& config() const { return config_; }
+
+  private:
+    struct Pixel {
+        double walk_m;    // walk coordinate of the pixel centre in P
+        double across_m;  // across distance of the pixel centre from the chosen line
+        double weight;
+        uint32_t step;
+    };
+    RefineConfig config_;
+    std::vector<Pixel> pixels_;
+};
+
+/// The line moved parallel to itself by `distance_m` towards the side `inward` (+1: larger ρ).
+Line OffsetLine(const Line& line, double distance_m, int inward);
+
+}  // namespace hatch

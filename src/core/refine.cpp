@@ -1,0 +1,333 @@
+#include "hatch/refine.hpp"
+
+#include <algorithm>
+#include <array>
+#include <bit>
+#include <cmath>
+#include <stdexcept>
+
+namespace hatch {
+
+namespace {
+
+constexpr int kMaxBand = 16;  // 2·16 + 1 offsets fit one 64-bit step mask
+
+// Sums for an ordinary least-squares fit of d = α + β·(w − w̄). The lines are within δ < 45° of
+// the walk axis, and the error is in the across coordinate (the pixel grid), so regressing
+// across on walk is the right model; total least squares would only differ at large slopes.
+struct Fit {
+    double n = 0, sw = 0, sd = 0, sww = 0, swd = 0, sdd = 0;  // weighted sums
+    double pixels = 0;                                        // unweighted count
+    void Add(double w, double d, double weight) {
+        n += weight;
+        sw += weight * w;
+        sd += weight * d;
+        sww += weight * w * w;
+        swd += weight * w * d;
+        sdd += weight * d * d;
+        pixels += 1;
+    }
+    double MeanW() const { return sw / n; }
+    double Sxx() const { return sww - sw * sw / n; }
+    double Alpha() const { return sd / n; }  // at w̄
+    double Beta() const { return (swd - sw * sd / n) / Sxx(); }
+    double Residual(double w, double d) const { return d - Alpha() - Beta() * (w - MeanW()); }
+    // Residual variance per pixel (weighted), with two fitted parameters.
+    double S2() const {
+        const double syy = sdd - sd * sd / n;
+        const double sxy = swd - sw * sd / n;
+        return std::max(0.0, (syy - sxy * sxy / Sxx()) / n * pixels / std::max(1.0, pixels - 2));
+    }
+};
+
+}  // namespace
+
+void RefineConfig::Validate() const {
+    if (band_half_width_cells < 1 || band_half_width_cells > kMaxBand) {
+        throw std::invalid_argument("hatch.refine_band_cells: must be in [1, 16]");
+    }
+    if (!(min_face_fraction > 0.0 && min_face_fraction <= 1.0)) {
+        throw std::invalid_argument("hatch.refine.min_face_fraction: must be in (0, 1]");
+    }
+    if (!(outlier_sigma > 0.0) || !std::isfinite(outlier_sigma)) {
+        throw std::invalid_argument("hatch.refine.outlier_sigma: must be > 0");
+    }
+    if (min_steps < 3) {
+        throw std::invalid_argument("hatch.refine.min_steps: must be >= 3");
+    }
+}
+
+const char* RefineStatusName(RefineStatus s) {
+    switch (s) {
+        case RefineStatus::kOk:
+            return "ok";
+        case RefineStatus::kTooFewPixels:
+            return "too_few_pixels";
+        case RefineStatus::kNoFace:
+            return "no_face";
+        case RefineStatus::kDegenerate:
+            return "degenerate";
+        case RefineStatus::kNotRun:
+            return "not_run";
+    }
+    return "?";
+}
+
+EdgeRefiner::EdgeRefiner(const RefineConfig& config, uint32_t max_steps) : config_(config) {
+    config_.Validate();
+    // At most the chosen face plus one connected cell on each side per step (Refine, pass 2).
+    pixels_.reserve(static_cast<std::size_t>(max_steps) *
+                    static_cast<std::size_t>(2 * config_.band_half_width_cells + 1));
+}
+
+Line OffsetLine(const Line& line, double distance_m, int inward) {
+    return {line.rho_m + (inward >= 0 ? distance_m : -distance_m), line.theta_rad};
+}
+
+RefinedLine EdgeRefiner::Refine(const BitImage& across_major,
+                                const ImageFrame& frame,
+                                Family family,
+                                const LineCandidate& chosen,
+                                int inward,
+                                const PillarBitGrid* occupancy) {
+    RefinedLine out;
+    out.line = chosen.line;
+    pixels_.clear();
+
+    const double c = frame.cell_m;
+    const int band = config_.band_half_width_cells;
+    const bool along_x = family == Family::kAlongX;
+    const uint32_t across = across_major.nx();
+    const uint32_t steps = across_major.ny();
+    if (steps == 0 || across == 0 || !(c > 0.0)) {
+        return out;
+    }
+    const double cos_t = std::cos(chosen.line.theta_rad);
+    const double sin_t = std::sin(chosen.line.theta_rad);
+    const double denom = along_x ? sin_t : cos_t;  // ≥ cos δ > 0.7 inside the Hough window
+    const double along_coef = along_x ? cos_t : sin_t;
+    if (!(denom > 0.5)) {
+        out.status = RefineStatus::kDegenerate;
+        return out;
+    }
+    const double walk_origin = along_x ? frame.origin_x_m : frame.origin_y_m;
+    const double across_origin = along_x ? frame.origin_y_m : frame.origin_x_m;
+    // The chosen line as across = a0 + a1·walk (Eq. (2) solved for the across coordinate).
+    const double a0 = chosen.line.rho_m / denom;
+    const double a1 = -along_coef / denom;
+
+    // The supporting segment's walk steps (TraceLine's pixel centres), less `band` steps at each
+    // end: there the perpendicular wall's pixels cross the band.
+    auto step_of = [&](const Eigen::Vector2d& p) {
+        const double w = along_x ? p.x() : p.y();
+        return std::floor((w - walk_origin) / c);
+    };
+    double s0 = std::min(step_of(chosen.segment_start_m), step_of(chosen.segment_end_m));
+    double s1 = std::max(step_of(chosen.segment_start_m), step_of(chosen.segment_end_m));
+    if (!std::isfinite(s0) || !std::isfinite(s1)) {
+        return out;
+    }
+    s0 = std::max(0.0, s0);
+    s1 = std::min(static_cast<double>(steps) - 1.0, s1);
+    if (s1 - s0 > 4.0 * band) {
+        s0 += band;
+        s1 -= band;
+    }
+    if (s1 < s0) {
+        return out;
+    }
+    const auto i0 = static_cast<uint32_t>(s0);
+    const auto i1 = static_cast<uint32_t>(s1);
+    // Pixel (across k, walk i) is G's pillar (m, n) = (i, k) along x, (k, i) along y.
+    const bool weighted = occupancy != nullptr && occupancy->nx() == (along_x ? steps : across) &&
+                          occupancy->ny() == (along_x ? across : steps);
+    auto weight_of = [&](int64_t k, uint32_t i) {
+        if (!weighted) {
+            return 1.0;
+        }
+        const auto kk = static_cast<uint32_t>(k);
+        const uint64_t* words = occupancy->Pillar(along_x ? occupancy->PillarIndex(i, kk)
+                                                          : occupancy->PillarIndex(kk, i));
+        int cells = 0;
+        for (uint32_t wi = 0; wi < occupancy->words_per_pillar(); ++wi) {
+            cells += std::popcount(words[wi]);
+        }
+        return static_cast<double>(cells);
+    };
+
+    // Pass 1: the band's pixels per step as a mask (bit o + band ↔ across-offset o from the
+    // pixel nearest the line), and how many steps have a pixel at each offset.
+    std::array<uint32_t, 2 * kMaxBand + 1> profile{};
+    uint32_t steps_with_pixels = 0;
+    auto centre_of = [&](uint32_t i) {
+        const double w = walk_origin + (i + 0.5) * c;
+        const double af = (a0 + a1 * w - across_origin) / c - 0.5;  // pixel units, centres at k
+        return std::make_pair(w, af);
+    };
+    auto mask_of = [&](uint32_t i, int64_t kc) {
+        uint64_t mask = 0;
+        for (int o = -band; o <= band; ++o) {
+            const int64_t k = kc + o;
+            if (k >= 0 && k < static_cast<int64_t>(across) &&
+                across_major.Test(static_cast<std::size_t>(k) * steps + i)) {
+                mask |= uint64_t{1} << static_cast<unsigned>(o + band);
+            }
+        }
+        return mask;
+    };
+    for (uint32_t i = i0; i <= i1; ++i) {
+        const double af = centre_of(i).second;
+        if (!(std::abs(af) < 1e9)) {
+            continue;  // the band lies far outside the image (and the cast below is defined)
+        }
+        const uint64_t mask = mask_of(i, static_cast<int64_t>(std::floor(af + 0.5)));
+        if (mask == 0) {
+            continue;
+        }
+        ++steps_with_pixels;
+        for (uint64_t m = mask; m != 0; m &= m - 1U) {
+            ++profile[static_cast<std::size_t>(std::countr_zero(m))];
+        }
+    }
+    if (steps_with_pixels < static_cast<uint32_t>(config_.min_steps)) {
+        return out;
+    }
+
+    // Faces: runs of offsets each supported on ≥ min_face_fraction of those steps. Keep the one
+    // nearest the interior (largest offsets when inward = +1: across grows with ρ since
+    // denom > 0).
+    const double need = config_.min_face_fraction * steps_with_pixels;
+    int face_lo = 0, face_hi = -1;
+    for (int b = 0; b <= 2 * band;) {
+        if (static_cast<double>(profile[static_cast<std::size_t>(b)]) < need) {
+            ++b;
+            continue;
+        }
+        int e = b;
+        while (e + 1 <= 2 * band &&
+               static_cast<double>(profile[static_cast<std::size_t>(e + 1)]) >= need) {
+            ++e;
+        }
+        ++out.faces;
+        if (face_hi < 0 || inward > 0) {
+            face_lo = b;  // inward > 0: the later (larger) run wins; otherwise the first one
+            face_hi = e;
+        }
+        b = e + 1;
+    }
+    if (face_hi < 0) {
+        out.status = RefineStatus::kNoFace;
+        return out;
+    }
+    out.face_offset_lo = face_lo - band;
+    out.face_offset_hi = face_hi - band;
+
+    // Pass 2: per step, the pixels on the face's offsets, and one more on each side when it
+    // continues the same run of set pixels (the noise spreads a face over the cells it touches).
+    const auto face_mask =
+        static_cast<uint64_t>(((uint64_t{1} << (face_hi - face_lo + 1)) - 1U) << face_lo);
+    const uint64_t lo_bit = uint64_t{1} << face_lo;
+    const uint64_t hi_bit = uint64_t{1} << face_hi;
+    Fit fit;
+    for (uint32_t i = i0; i <= i1; ++i) {
+        const auto [w, af] = centre_of(i);
+        if (!(std::abs(af) < 1e9)) {
+            continue;
+        }
+        const auto kc = static_cast<int64_t>(std::floor(af + 0.5));
+        const uint64_t mask = mask_of(i, kc);
+        uint64_t take = mask & face_mask;
+        if (take == 0) {
+            continue;
+        }
+        if ((take & lo_bit) != 0 && face_lo > 0) {
+            take |= mask & (lo_bit >> 1U);
+        }
+        if ((take & hi_bit) != 0 && face_hi < 2 * band) {
+            take |= mask & (hi_bit << 1U);
+        }
+        for (uint64_t m = take; m != 0; m &= m - 1U) {
+            const int o = std::countr_zero(m) - band;
+            // Across distance of the pixel centre from the chosen line at this step.
+            const double d = (static_cast<double>(kc + o) - af) * c;
+            const double weight = weight_of(kc + o, i);
+            if (!(weight > 0.0)) {
+                continue;  // set through B's blur along the walk only: no point of its own
+            }
+            pixels_.push_back({w, d, weight, i});
+            fit.Add(w, d, weight);
+        }
+    }
+    if (fit.pixels < 3 || !(fit.Sxx() > 0.0)) {
+        out.status = RefineStatus::kDegenerate;
+        return out;
+    }
+
+    // Robust second pass: drop pixels far from the first fit (a stray blob joined to the face).
+    const double limit = std::max(config_.outlier_sigma * std::sqrt(fit.S2()), c);
+    Fit fit2;
+    uint32_t used_steps = 0, single_steps = 0;
+    uint32_t last_step = 0, last_step_pixels = 0;
+    bool any = false;
+    double w_lo = 0, w_hi = 0;
+    for (const Pixel& p : pixels_) {
+        if (std::abs(fit.Residual(p.walk_m, p.across_m)) > limit) {
+            continue;
+        }
+        fit2.Add(p.walk_m, p.across_m, p.weight);
+        if (!any || p.step != last_step) {
+            single_steps += (any && last_step_pixels == 1) ? 1U : 0U;
+            ++used_steps;
+            last_step = p.step;
+            last_step_pixels = 0;
+        }
+        ++last_step_pixels;
+        w_lo = any ? std::min(w_lo, p.walk_m) : p.walk_m;
+        w_hi = any ? std::max(w_hi, p.walk_m) : p.walk_m;
+        any = true;
+    }
+    single_steps += (any && last_step_pixels == 1) ? 1U : 0U;
+    if (used_steps < static_cast<uint32_t>(config_.min_steps) || !(fit2.Sxx() > 0.0)) {
+        out.status = RefineStatus::kDegenerate;
+        return out;
+    }
+
+    // The refined line: across = a0 + α − β·w̄ + (a1 + β)·walk, back to Eq. (2) form.
+    const double alpha = fit2.Alpha(), beta = fit2.Beta(), wbar = fit2.MeanW();
+    const double slope = a1 + beta;
+    const double intercept = a0 + alpha - beta * wbar;
+    const double norm = std::sqrt(1.0 + slope * slope);
+    if (!std::isfinite(intercept) || !(std::abs(slope) < 1.0)) {
+        out.status = RefineStatus::kDegenerate;
+        return out;
+    }
+    // along_x: −slope·x + y = intercept; along_y: x − slope·y = intercept.
+    out.line.theta_rad = along_x ? std::atan2(1.0, -slope) : std::atan2(-slope, 1.0);
+    out.line.rho_m = intercept / norm;
+
+    // Uncertainty. The pixels of one step are not independent observations, so the residual
+    // variance is spread over the steps, not the pixels. And the pixels sit on a grid: where a
+    // step's evidence is one pixel, its position inside that cell is unknown (±c/2) and a wall
+    // parallel to the grid puts the same error on every step, which no residual shows. So a
+    // floor of c²/12 is added for the share of single-pixel steps, divided among the K column
+    // crossings along the fitted line (each crossing samples another phase of the grid). Where
+    // a face spreads over two or more cells the occupancy weights place it inside the cell.
+    const double s2 = fit2.S2();
+    const double n_steps = used_steps;
+    const double length = w_hi - w_lo;
+    const double var_alpha = s2 / n_steps;
+    const double var_beta = s2 / (fit2.Sxx() / fit2.n * n_steps);
+    const double crossings = std::abs(slope) * length / c;
+    const double single_share = static_cast<double>(single_steps) / n_steps;
+    const double var_q = c * c / 12.0 * single_share / (1.0 + crossings);
+    const double var_c = var_alpha + wbar * wbar * var_beta + var_q;
+    out.sigma_rho_m = std::sqrt(var_c) / norm;
+    const double var_slope = var_beta + (length > 0 ? 8.0 * var_q / (length * length) : 0.0);
+    out.sigma_theta_rad = std::sqrt(var_slope) / (norm * norm);
+    out.pixels = static_cast<uint32_t>(fit2.pixels);
+    out.steps = used_steps;
+    out.status = RefineStatus::kOk;
+    return out;
+}
+
+}  // namespace hatch
