@@ -33,7 +33,7 @@ endfunction()
 # Tests: one GoogleTest executable per module (habit 13). Data files are found through
 # HATCH_TEST_DATA_DIR, so tests run from any working directory.
 function(hatch_add_test name)
-    cmake_parse_arguments(ARG "" "" "SOURCES;LIBS" ${ARGN})
+    cmake_parse_arguments(ARG "" "" "SOURCES;LIBS;PROPERTIES" ${ARGN})
     add_executable(${name} ${ARG_SOURCES})
     hatch_set_target_defaults(${name})
     target_link_libraries(${name} PRIVATE ${ARG_LIBS} GTest::gtest GTest::gmock GTest::gtest_main)
@@ -41,13 +41,13 @@ function(hatch_add_test name)
         HATCH_TEST_DATA_DIR="${PROJECT_SOURCE_DIR}/tests/data"
         HATCH_BINARY_DIR="${PROJECT_BINARY_DIR}")
     gtest_discover_tests(${name} WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
-        PROPERTIES ENVIRONMENT "HATCH_TEST_DATA_DIR=${PROJECT_SOURCE_DIR}/tests/data"
+        PROPERTIES ENVIRONMENT "HATCH_TEST_DATA_DIR=${PROJECT_SOURCE_DIR}/tests/data" ${ARG_PROPERTIES}
         DISCOVERY_TIMEOUT 60)
 endfunction()
 
 # Benchmarks: Google Benchmark executables, built but never run by ctest.
 function(hatch_add_benchmark name)
-    cmake_parse_arguments(ARG "" "" "SOURCES;LIBS" ${ARGN})
+    cmake_parse_arguments(ARG "" "" "SOURCES;LIBS;PROPERTIES" ${ARGN})
     add_executable(${name} ${ARG_SOURCES})
     hatch_set_target_defaults(${name})
     target_link_libraries(${name} PRIVATE ${ARG_LIBS} benchmark::benchmark)

@@ -6,6 +6,7 @@
 #include "hatch/m8/stream.hpp"
 #include "json_server.hpp"
 #include "live.hpp"
+#include "notify.hpp"
 #include "replay.hpp"
 #include "yaml_reader.hpp"
 
@@ -19,6 +20,7 @@
 #include <boost/asio/signal_set.hpp>
 
 #include <array>
+#include <chrono>
 #include <csignal>
 #include <cstdio>
 #include <fstream>
@@ -68,17 +70,33 @@ int Run(const std::string& config_path, const std::string& record_path) {
     const DaemonConfig c = hatch::daemon::LoadConfig(config_path);
     ApplyLogConfig(c);
     boost::asio::io_context io;
+    // systemd (Type=notify): READY once everything listens, STATUS after cycles and link
+    // changes, WATCHDOG from the loop's own tick (a stuck loop stops the pings: systemd
+    // restarts it), STOPPING on SIGTERM. No-ops outside systemd.
+    hatch::daemon::Notifier notify;
+    const auto watchdog_every = notify.WatchdogInterval();
+    auto last_ping = std::chrono::steady_clock::now();
     hatch::daemon::LiveOptions opt;
     opt.record_path = record_path;
+    opt.on_status = [&notify](const std::string& line) { (void)notify.Status(line); };
+    opt.on_tick = [&] {
+        const auto now = std::chrono::steady_clock::now();
+        if (watchdog_every && now - last_ping >= *watchdog_every) {
+            (void)notify.Watchdog(now);
+            last_ping = now;
+        }
+    };
     hatch::daemon::LiveDaemon daemon(io, c, opt);
     boost::asio::signal_set signals(io, SIGINT, SIGTERM);
     signals.async_wait([&](const boost::system::error_code& ec, int signo) {
         if (!ec) {
             spdlog::info("signal {}: stopping", signo);
+            (void)notify.Stopping("stopping on signal " + std::to_string(signo));
             daemon.Stop();
         }
     });
     daemon.Start();
+    (void)notify.Ready("started; waiting for the M8 and the PT");
     spdlog::info("hatchd run: {} (M8 {} {}, PT {} , JSON {}:{}){}", config_path,
                  c.lidar.transport == hatch::daemon::LidarTransport::kTcp ? "tcp" : "udp",
                  c.lidar.transport == hatch::daemon::LidarTransport::kTcp
