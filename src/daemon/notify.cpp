@@ -161,4 +161,44 @@ NotifyResult Notifier::Stopping(std::string_view status) {
     return Send("STOPPING=1\nSTATUS=" + CleanStatus(status));
 }
 
+WatchdogPinger::WatchdogPinger(boost::asio::io_context& io, Notifier& notifier)
+    : timer_(io), notifier_(notifier) {}
+
+WatchdogPinger::~WatchdogPinger() {
+    Stop();
+}
+
+bool WatchdogPinger::Start() {
+    if (*running_ || !notifier_.WatchdogInterval()) {
+        return *running_;
+    }
+    // A fresh flag: a completion left over from before a Stop() keeps seeing the old one, false.
+    running_ = std::make_shared<bool>(true);
+    (void)notifier_.Watchdog();
+    Arm();
+    return true;
+}
+
+void WatchdogPinger::Stop() {
+    *running_ = false;
+    timer_.cancel();
+}
+
+void WatchdogPinger::Arm() {
+    // Re-armed from the expiry, not at a fixed rate: a loop that was late pings late, which is
+    // what the watchdog is there to see. The interval is half the timeout, so one late ping is
+    // tolerated.
+    timer_.expires_after(std::chrono::duration_cast<boost::asio::steady_timer::duration>(
+        *notifier_.WatchdogInterval()));
+    timer_.async_wait([this, running = running_](const boost::system::error_code& ec) {
+        // A cancelled wait (Stop, or the pinger destroyed) must not touch *this.
+        if (ec || !*running) {
+            return;
+        }
+        ++timer_pings_;
+        (void)notifier_.Watchdog();
+        Arm();
+    });
+}
+
 }  // namespace hatch::daemon

@@ -11,11 +11,10 @@
 //     ...config loaded, JSON socket listening, sources started...
 //     notify.Ready("waiting for the M8 and the PT");      // do not wait for the links: they
 //                                                         // reconnect by themselves
-//     if (auto every = notify.WatchdogInterval()) {       // arm a steady_timer on the loop
-//         timer.expires_after(*every); ... on expiry: notify.Watchdog(); re-arm ...
-//     }
+//     WatchdogPinger pinger(io, notify);                  // WATCHDOG=1 from a timer on the loop
+//     pinger.Start();                                     // (a no-op without WatchdogSec=)
 //     notify.Status("cycle 12 found, T2 0.31 ms");         // as often as you like: rate-limited
-//     ...SIGTERM: notify.Stopping("stopping"); then close the sockets and return...
+//     ...SIGTERM: pinger.Stop(); notify.Stopping("stopping"); close the sockets, return...
 //
 // Pinging from a timer on the same io_context as the data path is the point: when the loop is
 // stuck (a blocking call, a livelock), the pings stop and systemd restarts the service.
@@ -25,9 +24,16 @@
 // buffer) are returned and counted, never thrown: notify is on the data path.
 #pragma once
 
+// Boost 1.74 asio uses std::exchange without including <utility> under C++20.
+#include <utility>
+
+#include <boost/asio/io_context.hpp>
+#include <boost/asio/steady_timer.hpp>
+
 #include <chrono>
 #include <cstddef>
 #include <cstdint>
+#include <memory>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -104,6 +110,36 @@ class Notifier {
     std::optional<Clock::time_point> last_status_at_;
     std::optional<std::string> pending_status_;
     NotifyStats stats_;
+};
+
+/// Calls notifier.Watchdog() every WatchdogInterval() from a timer on `io`: the io_context that
+/// runs the data path, so a stuck loop stops the pings (see the top of this file). Both objects
+/// must outlive the pinger; use it from the loop thread.
+class WatchdogPinger {
+  public:
+    WatchdogPinger(boost::asio::io_context& io, Notifier& notifier);
+    ~WatchdogPinger();
+    WatchdogPinger(const WatchdogPinger&) = delete;
+    WatchdogPinger& operator=(const WatchdogPinger&) = delete;
+
+    /// Pings once now and then every interval. False (and nothing happens) when systemd asked
+    /// for no watchdog or notify is disabled.
+    bool Start();
+    /// Cancels the timer; no ping after this returns.
+    void Stop();
+    bool Running() const { return *running_; }
+    /// Pings sent by the timer (not counting the one in Start).
+    uint64_t TimerPings() const { return timer_pings_; }
+
+  private:
+    void Arm();
+
+    boost::asio::steady_timer timer_;
+    Notifier& notifier_;
+    // Shared with the pending wait: a completion already queued when the pinger is stopped or
+    // destroyed sees false and returns without touching the pinger.
+    std::shared_ptr<bool> running_ = std::make_shared<bool>(false);
+    uint64_t timer_pings_ = 0;
 };
 
 }  // namespace hatch::daemon

@@ -233,6 +233,62 @@ TEST_F(NotifyTest, ASocketThatIsGoneIsCountedNotThrown) {
     EXPECT_EQ(notify.Stats().sent, 0U);
 }
 
+TEST_F(NotifyTest, PingerPingsFromTheLoopAndStopsCleanly) {
+    ASSERT_EQ(setenv("WATCHDOG_USEC", "20000", 1), 0);  // 20 ms: pings every 10 ms
+    Notifier notify;
+    boost::asio::io_context io;
+    WatchdogPinger pinger(io, notify);
+    ASSERT_TRUE(pinger.Start());
+    EXPECT_TRUE(pinger.Running());
+    EXPECT_EQ(Receive(), "WATCHDOG=1");  // the one Start sends at once
+    for (int i = 0; i < 3; ++i) {
+        // Each handler run is one expiry of the timer: one ping.
+        ASSERT_EQ(io.run_one_for(5s), 1U);
+        EXPECT_EQ(Receive(), "WATCHDOG=1");
+    }
+    EXPECT_EQ(pinger.TimerPings(), 3U);
+    pinger.Stop();
+    EXPECT_FALSE(pinger.Running());
+    // run() returns only when no work is left: the cancelled wait ran, no timer is pending, so
+    // no ping can follow.
+    io.restart();
+    io.run();
+    EXPECT_TRUE(NothingQueued());
+    EXPECT_EQ(pinger.TimerPings(), 3U);
+    EXPECT_EQ(notify.Stats().sent, 4U);
+
+    // Started again, it pings again.
+    ASSERT_TRUE(pinger.Start());
+    EXPECT_EQ(Receive(), "WATCHDOG=1");
+    io.restart();
+    ASSERT_EQ(io.run_one_for(5s), 1U);
+    EXPECT_EQ(Receive(), "WATCHDOG=1");
+}
+
+TEST_F(NotifyTest, PingerDestroyedWithAWaitPendingIsSafe) {
+    ASSERT_EQ(setenv("WATCHDOG_USEC", "20000", 1), 0);
+    Notifier notify;
+    boost::asio::io_context io;
+    {
+        WatchdogPinger pinger(io, notify);
+        ASSERT_TRUE(pinger.Start());
+    }
+    io.run();  // the cancelled completion runs after the pinger is gone and must not touch it
+    EXPECT_EQ(Receive(), "WATCHDOG=1");
+    EXPECT_TRUE(NothingQueued());
+    EXPECT_EQ(notify.Stats().sent, 1U);
+}
+
+TEST_F(NotifyTest, PingerWithoutWatchdogDoesNothing) {
+    Notifier notify;  // NOTIFY_SOCKET set, WATCHDOG_USEC not
+    boost::asio::io_context io;
+    WatchdogPinger pinger(io, notify);
+    EXPECT_FALSE(pinger.Start());
+    EXPECT_FALSE(pinger.Running());
+    io.run();  // nothing was armed: returns at once
+    EXPECT_TRUE(NothingQueued());
+}
+
 TEST(NotifyConfigTest, OutOfRangeFieldsThrowNamingTheField) {
     auto message_of = [](const NotifyConfig& c) {
         try {
