@@ -7,3 +7,7 @@ foreach(test sim_scene_test sim_simulator_test)
 endforeach()
 hatch_add_benchmark(sim_bench SOURCES sim_bench.cpp LIBS hatch::sim)
 hatch_add_test(sim_capture_sink_test SOURCES capture_sink_test.cpp LIBS hatch::sim)
+hatch_add_test(sim_live_test SOURCES live_test.cpp LIBS hatch::sim hatch::m8 PkgConfig::MODBUS)
+target_compile_definitions(sim_live_test PRIVATE HATCH_SIM_BIN="$<TARGET_FILE:hatch-sim>"
+                                                 HATCHD_BIN="$<TARGET_FILE:hatchd>")
+add_dependencies(sim_live_test hatch-sim hatchd)

@@ -25,3 +25,8 @@ hatch_set_target_defaults(hatch-sim)
 # The capture output (M8 encoder, capture writer, PT register map) as one more SimSink.
 target_sources(hatch_sim PRIVATE src/capture_sink.cpp)
 target_link_libraries(hatch_sim PUBLIC hatch::m8 hatch::capture hatch::pt)
+
+# hatch-sim --live: the M8 TCP/UDP server, deviceInfo HTTP and the PT simulator (Modbus/TCP or
+# RTU on a pty), in real time (live.hpp).
+target_sources(hatch_sim PRIVATE src/live.cpp src/live_parts.cpp)
+target_link_libraries(hatch_sim PUBLIC hatch::pt_sim Threads::Threads)

@@ -121,6 +121,12 @@ void CaptureSink::Finish(int64_t end_ns) {
 }
 
 std::string HatchdConfigYaml(const Scene& s, bool m8_udp) {
+    HatchdYamlOptions options;
+    options.m8_udp = m8_udp;
+    return HatchdConfigYaml(s, options);
+}
+
+std::string HatchdConfigYaml(const Scene& s, const HatchdYamlOptions& opt) {
     // A geofence around every position the hatch can take, with room for motion and yaw; the
     // depth range from a little above the coaming top to the deepest wall point that matters.
     const HatchConfig& h = s.hatch;
@@ -137,25 +143,46 @@ std::string HatchdConfigYaml(const Scene& s, bool m8_udp) {
     o.precision(10);
     o << "# hatchd config for scene '" << s.name << "', written by hatch-sim.\n"
       << "lidar:\n"
-      << "  transport: " << (m8_udp ? "udp" : "tcp") << "\n"
-      << "  host: 127.0.0.2\n  port: 4141\n"
-      << "  returns: \""
+      << "  transport: " << (opt.m8_udp ? "udp" : "tcp") << "\n"
+      << "  host: " << opt.lidar_host << "\n  port: " << opt.lidar_port << "\n";
+    if (opt.m8_udp && !opt.udp_bind.empty()) {
+        o << "  udp: {bind: " << opt.udp_bind << ", port: " << opt.lidar_port << "}\n";
+    }
+    o << "  returns: \""
       << (s.sensor.packet_type == 0x04 ? std::to_string(s.sensor.return_id) : "0") << "\"\n"
       << "  mount:\n    xyz_m: [" << s.pt.mount_xyz_m.x() << ", " << s.pt.mount_xyz_m.y() << ", "
       << s.pt.mount_xyz_m.z() << "]\n    rpy_deg: [" << s.pt.mount_rpy_deg.x() << ", "
       << s.pt.mount_rpy_deg.y() << ", " << s.pt.mount_rpy_deg.z() << "]\n"
-      << "pt:\n  link: tcp\n  tcp: {host: 127.0.0.3, port: 502}\n  unit_id: 1\n"
+      << "pt:\n";
+    if (opt.pt_rtu) {
+        // A pty has no wire: the live PT simulator emulates the wire time of each exchange in
+        // its reply delay, so the poller's stale-reply check (rtu_min_rtt_fraction) holds.
+        o << "  link: rtu\n  rtu: {device: " << opt.rtu_device << ", baud: " << opt.rtu_baud
+          << ", parity: N, data_bits: 8, stop_bits: 1, rs485: false}\n";
+    } else {
+        o << "  link: tcp\n  tcp: {host: " << opt.pt_host << ", port: " << opt.pt_port << "}\n";
+    }
+    o << "  unit_id: 1\n"
       << "  poll_rate_hz: " << s.pt.poll_rate_hz << "\n"
-      << "  latency_ms: " << s.pt.latency_s * 1e3 << "\n"
-      << "  tilt_axis_offset_m: [" << s.pt.tilt_axis_offset_m.x() << ", "
+      << "  latency_ms: " << (opt.pt_latency_ms >= 0.0 ? opt.pt_latency_ms : s.pt.latency_s * 1e3)
+      << "\n";
+    if (opt.live_scan) {
+        o << "  travel_speed_deg_s: " << std::min(30.0, s.pt.return_speed_deg_s) << "\n";
+    }
+    o << "  tilt_axis_offset_m: [" << s.pt.tilt_axis_offset_m.x() << ", "
       << s.pt.tilt_axis_offset_m.y() << ", " << s.pt.tilt_axis_offset_m.z() << "]\n"
       << "scan:\n  mode: " << (s.pt.pattern == ScanPattern::kSwipe ? "swipe" : "circular") << "\n"
       << "  trigger: auto\n"
       << "  from_deg: " << s.pt.sweep_from_deg << "\n  to_deg: " << s.pt.sweep_to_deg << "\n"
       << "  speed_deg_s: " << s.pt.speed_deg_s << "\n"
       << "  min_sweep_deg: "
-      << std::max(5.0, 0.5 * std::abs(s.pt.sweep_to_deg - s.pt.sweep_from_deg)) << "\n"
-      << "geofence:\n"
+      << std::max(5.0, 0.5 * std::abs(s.pt.sweep_to_deg - s.pt.sweep_from_deg)) << "\n";
+    if (opt.live_scan) {
+        const double pause_s = s.cycles.period_s - SweepDurationS(s.pt) - ReturnDurationS(s.pt);
+        o << "  hold_deg: " << s.pt.fixed_deg << "\n"
+          << "  pause_s: " << std::max(0.0, pause_s) << "\n";
+    }
+    o << "geofence:\n"
       << "  x_m: [" << h.centre_xy_m.x() - hx << ", " << h.centre_xy_m.x() + hx << "]\n"
       << "  y_m: [" << h.centre_xy_m.y() - hy << ", " << h.centre_xy_m.y() + hy << "]\n"
       << "  z_m: [" << z0 << ", " << z1 << "]\n"

@@ -1,14 +1,110 @@
-// hatch-sim SCENE.yaml --out DIR [--pcap] [--udp] [--points-csv] | --check (design.md).
-// Thin: parse the command line, load the scene, hand over to WriteSimulation, report.
+// hatch-sim SCENE.yaml --out DIR [--pcap] [--udp] [--points-csv] | --check | --live [...]
+// (design.md; README "--live"). Thin: parse the command line, load the scene, hand over to
+// WriteSimulation or to a LiveServer, report.
+#include <poll.h>
+#include <signal.h>
+#include <time.h>
+#include <unistd.h>
+
+#include <array>
+#include <atomic>
 #include <chrono>
 #include <cstdio>
 #include <exception>
+#include <fstream>
+#include <mutex>
 #include <string>
+#include <thread>
 
 #include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
 
+#include "hatch/sim/live.hpp"
 #include "hatch/sim/output.hpp"
 #include "hatch/sim/scene.hpp"
+
+namespace {
+
+std::mutex g_stdout_mutex;
+
+void PrintLine(const std::string& line) {
+    std::lock_guard<std::mutex> lock(g_stdout_mutex);
+    std::fputs(line.c_str(), stdout);
+    std::fputc('\n', stdout);
+    std::fflush(stdout);
+}
+
+void WriteFile(const std::string& path, const std::string& text) {
+    std::ofstream out(path);
+    out << text;
+    if (!out) {
+        throw std::runtime_error("cannot write '" + path + "'");
+    }
+}
+
+/// Fault commands, one a line on stdin, until EOF or stop (polled, so it never blocks exit).
+void ReadCommands(hatch::sim::LiveServer& server, const std::atomic<bool>& stop) {
+    std::string line;
+    std::array<char, 1024> buf{};
+    while (!stop) {
+        pollfd p{STDIN_FILENO, POLLIN, 0};
+        if (::poll(&p, 1, 100) <= 0) {
+            continue;
+        }
+        const ssize_t n = ::read(STDIN_FILENO, buf.data(), buf.size());
+        if (n <= 0) {
+            return;  // EOF: keep serving, stop reading
+        }
+        line.append(buf.data(), static_cast<std::size_t>(n));
+        std::size_t eol = 0;
+        while ((eol = line.find('\n')) != std::string::npos) {
+            const std::string cmd = line.substr(0, eol);
+            line.erase(0, eol + 1);
+            if (cmd.find_first_not_of(" \t\r") != std::string::npos) {
+                PrintLine(server.Command(cmd).reply);
+            }
+        }
+        if (line.size() > 4096) {
+            line.clear();  // no command is that long
+        }
+    }
+}
+
+int RunLive(const hatch::sim::Scene& scene,
+            const hatch::sim::LiveConfig& config,
+            const std::string& truth_out,
+            const std::string& config_out) {
+    // Block the signals before any thread starts, then wait for one (or for the end).
+    sigset_t set;
+    sigemptyset(&set);
+    sigaddset(&set, SIGINT);
+    sigaddset(&set, SIGTERM);
+    pthread_sigmask(SIG_BLOCK, &set, nullptr);
+    hatch::sim::LiveServer server(scene, config);
+    if (!truth_out.empty()) {
+        WriteFile(truth_out, server.TruthJson().dump(2) + "\n");
+    }
+    if (!config_out.empty()) {
+        WriteFile(config_out, server.HatchdYaml());
+    }
+    server.Start();
+    PrintLine(server.ReadyLine());
+    std::atomic<bool> stop{false};
+    std::thread reader([&] { ReadCommands(server, stop); });
+    const timespec tick{0, 100'000'000};
+    while (!server.finished()) {
+        if (sigtimedwait(&set, nullptr, &tick) > 0) {
+            break;
+        }
+    }
+    stop = true;
+    reader.join();
+    server.Stop();
+    PrintLine(server.SummaryLine());
+    return 0;
+}
+
+}  // namespace
 
 int main(int argc, char** argv) {
     CLI::App app{"hatch-sim: simulated M8 + PT scans of a hatch scene, with ground truth"};
@@ -24,6 +120,32 @@ int main(int argc, char** argv) {
     app.add_flag("--pcap", options.pcap, "classic pcap (ns) instead of pcapng");
     app.add_flag("--udp", options.m8_udp, "the M8 as UDP datagrams (IPv4-fragmented at MTU 1500)");
     app.add_flag("--no-capture", no_capture, "truth.json only (no capture, no hatchd.yaml)");
+    bool live = false;
+    hatch::sim::LiveConfig live_cfg;
+    std::string m8_udp, truth_out, config_out;
+    double client_buffer_kib = static_cast<double>(live_cfg.client_buffer_bytes) / 1024.0;
+    app.add_flag("--live", live, "serve the scene on loopback in real time (README --live)");
+    app.add_option("--m8-port", live_cfg.m8_port, "live: M8 TCP port (0: ephemeral)")
+        ->capture_default_str();
+    app.add_option("--m8-udp", m8_udp, "live: send the M8 packets as UDP to 127.x.y.z:PORT");
+    app.add_option("--device-info-port", live_cfg.device_info_port,
+                   "live: deviceInfo HTTP port (0: ephemeral, -1: off)")
+        ->capture_default_str();
+    app.add_option("--pt-port", live_cfg.pt_port, "live: PT Modbus/TCP port (0: ephemeral)")
+        ->capture_default_str();
+    app.add_flag("--pt-rtu-pty", live_cfg.pt_rtu_pty, "live: PT as Modbus RTU on a pty");
+    app.add_option("--pt-rtu-baud", live_cfg.pt_rtu_baud, "live: the pty's nominal baud rate")
+        ->capture_default_str();
+    app.add_option("--duration-s", live_cfg.duration_s, "live: stop after this long (0: never)");
+    app.add_option("--chunk-ms", live_cfg.chunk_ms, "live: generate and send every this often")
+        ->capture_default_str();
+    app.add_option("--live-motion", live_cfg.live_motion_period_s,
+                   "live: step through the cycles' hatch poses, one every this many seconds");
+    app.add_option("--client-buffer-kib", client_buffer_kib,
+                   "live: unsent KiB per M8 client before it is dropped")
+        ->capture_default_str();
+    app.add_option("--truth-out", truth_out, "live: the served hatch's truth (JSON)");
+    app.add_option("--config-out", config_out, "live: the hatchd.yaml for this run");
     CLI11_PARSE(app, argc, argv);
 
     try {
@@ -32,6 +154,23 @@ int main(int argc, char** argv) {
             std::printf("%s: ok (%d cycles, %.1f s sweep)\n", scene_path.c_str(),
                         scene.cycles.count, hatch::sim::SweepDurationS(scene.pt));
             return 0;
+        }
+        if (live) {
+            if (!out_dir.empty()) {
+                std::fprintf(stderr, "hatch-sim: --live and --out exclude each other\n");
+                return 2;
+            }
+            if (!m8_udp.empty()) {
+                live_cfg.m8_udp = true;
+                hatch::sim::ParseLoopbackEndpoint(m8_udp, live_cfg.m8_udp_host,
+                                                  live_cfg.m8_udp_port);
+            }
+            if (!(client_buffer_kib > 0.0 && client_buffer_kib < 65536.0)) {
+                std::fprintf(stderr, "hatch-sim: --client-buffer-kib must be in (0, 65536)\n");
+                return 2;
+            }
+            live_cfg.client_buffer_bytes = static_cast<std::size_t>(client_buffer_kib * 1024.0);
+            return RunLive(scene, live_cfg, truth_out, config_out);
         }
         if (out_dir.empty()) {
             std::fprintf(stderr, "hatch-sim: --out DIR is required (or --check)\n");

@@ -62,8 +62,29 @@ class CaptureSink : public SimSink {
     uint64_t packets_ = 0, samples_ = 0, m8_bytes_ = 0;
 };
 
+/// Where hatchd finds the sensor and the PT, and what the scan section says. The defaults give
+/// the replay config of a capture (the flows' addresses inside it); --live fills in its sockets.
+struct HatchdYamlOptions {
+    bool m8_udp = false;
+    std::string lidar_host = "127.0.0.2";  ///< TCP: the sensor's address
+    int lidar_port = 4141;                 ///< TCP: its port; UDP: the port hatchd binds
+    std::string udp_bind;                  ///< UDP: the address hatchd binds (empty: its default)
+    bool pt_rtu = false;
+    std::string pt_host = "127.0.0.3";
+    int pt_port = 502;
+    std::string rtu_device;  ///< pt_rtu: the serial device (a pty slave in live mode)
+    int rtu_baud = 19200;
+    /// pt.latency_ms; negative: the scene's pt.latency_s (what a capture's samples carry).
+    double pt_latency_ms = -1.0;
+    /// Live runs: hatchd drives the PT, so also write scan.hold_deg, scan.pause_s (the crane
+    /// period less the sweep and the return) and pt.travel_speed_deg_s (the return speed).
+    bool live_scan = false;
+};
+
 /// hatchd.yaml for the scene: mount, PT latency, a geofence around the hatch's possible
 /// positions, minimum edge lengths and size bounds from the hatch size, sweep and transport.
+std::string HatchdConfigYaml(const Scene& scene, const HatchdYamlOptions& options);
+/// The replay config of a capture: HatchdConfigYaml with the default options (and m8_udp).
 std::string HatchdConfigYaml(const Scene& scene, bool m8_udp);
 
 }  // namespace hatch::sim
