@@ -81,10 +81,12 @@ class Notifier {
     NotifyResult Ready(std::string_view status = {});
     /// STATUS=<text>, newlines and other control characters made spaces, cut to
     /// status_max_bytes. Rate-limited per status_min_interval_s (kDeferred: sent later).
-    NotifyResult Status(std::string_view text) { return Status(text, Clock::now()); }
+    NotifyResult Status(std::string_view text) {
+        return enabled_ ? Status(text, Clock::now()) : NotifyResult::kDisabled;
+    }
     NotifyResult Status(std::string_view text, Clock::time_point now);
     /// WATCHDOG=1. Also sends a STATUS that the rate limit held back, if its time has come.
-    NotifyResult Watchdog() { return Watchdog(Clock::now()); }
+    NotifyResult Watchdog() { return enabled_ ? Watchdog(Clock::now()) : NotifyResult::kDisabled; }
     NotifyResult Watchdog(Clock::time_point now);
     /// STOPPING=1 (with STATUS= when `status` is not empty); drops any pending status.
     NotifyResult Stopping(std::string_view status = {});
