@@ -6,25 +6,91 @@
 #   2. `systemd-analyze security --offline=true` on the unit as shipped scores at or below
 #      THRESHOLD (default 2.0; lower is better, 10 is "unsafe").
 #
+#
+# With --package BUILD_DIR it checks the .deb instead (and only that): cpack -G DEB from
+# BUILD_DIR into a temp dir, then the package must hold the binaries, the unit byte for byte as
+# in systemd/, /etc/hatchd/hatchd.yaml as a root-only conffile, and shlibdeps' Depends.
+#
 # Usage: tools/check-unit.sh [--hatchd PATH] [--unit FILE] [THRESHOLD]
-# Exit: 0 both checks pass, 1 a check failed, 2 usage, 77 systemd-analyze is missing (ctest
-# SKIP_RETURN_CODE: the test is skipped, not passed).
+#        tools/check-unit.sh --package BUILD_DIR
+# Exit: 0 the checks pass, 1 a check failed, 2 usage, 77 a tool is missing (systemd-analyze;
+# cpack, dpkg-deb or dpkg-shlibdeps for --package): ctest's SKIP_RETURN_CODE, skipped not passed.
 set -euo pipefail
 
 here=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
 unit="$here/../systemd/hatchd.service"
 hatchd=/usr/bin/hatchd
 threshold=2.0
+package_dir=
 
 while [[ $# -gt 0 ]]; do
     case "$1" in
         --hatchd) hatchd=${2:?--hatchd needs a path}; shift 2 ;;
         --unit) unit=${2:?--unit needs a file}; shift 2 ;;
-        -h|--help) sed -n '2,13p' "$0"; exit 0 ;;
+        --package) package_dir=${2:?--package needs a build dir}; shift 2 ;;
+        -h|--help) sed -n '2,20p' "$0"; exit 0 ;;
         -*) echo "check-unit: unknown option $1" >&2; exit 2 ;;
         *) threshold=$1; shift ;;
     esac
 done
+
+if [[ -n $package_dir ]]; then
+    for tool in cpack dpkg-deb dpkg-shlibdeps; do
+        if ! command -v "$tool" >/dev/null 2>&1; then
+            echo "check-unit: SKIP: $tool is not installed (apt-get install cmake dpkg-dev)"
+            exit 77
+        fi
+    done
+    if [[ ! -f $package_dir/CPackConfig.cmake ]]; then
+        echo "check-unit: no CPackConfig.cmake in '$package_dir'" >&2
+        exit 2
+    fi
+    tmp=$(mktemp -d "${TMPDIR:-/tmp}/check-package.XXXXXX")
+    trap 'rm -rf "$tmp"' EXIT
+    if ! (cd "$package_dir" && cpack -G DEB -B "$tmp/out") >"$tmp/cpack.log" 2>&1; then
+        echo "check-unit: FAIL: cpack -G DEB:"
+        cat "$tmp/cpack.log"
+        exit 1
+    fi
+    deb=$(ls "$tmp"/out/*.deb 2>/dev/null | head -n 1)
+    if [[ -z $deb ]]; then
+        echo "check-unit: FAIL: cpack made no .deb:"
+        cat "$tmp/cpack.log"
+        exit 1
+    fi
+    failed=0
+    contents=$(dpkg-deb -c "$deb")
+    for path in ./usr/bin/hatchd ./usr/lib/systemd/system/hatchd.service \
+                ./usr/lib/modules-load.d/hatchd.conf ./etc/hatchd/hatchd.yaml \
+                ./usr/share/doc/hatchd/deployment.md; do
+        if ! printf '%s\n' "$contents" | grep -q " $path\$"; then
+            echo "check-unit: FAIL: $path is not in $(basename "$deb")"
+            failed=1
+        fi
+    done
+    if ! printf '%s\n' "$contents" | grep -q '^-rw------- root/root .* \./etc/hatchd/hatchd\.yaml$'; then
+        echo "check-unit: FAIL: /etc/hatchd/hatchd.yaml is not 0600 root (it may hold the token)"
+        failed=1
+    fi
+    dpkg-deb -e "$deb" "$tmp/control"
+    if ! grep -qx '/etc/hatchd/hatchd.yaml' "$tmp/control/conffiles" 2>/dev/null; then
+        echo "check-unit: FAIL: /etc/hatchd/hatchd.yaml is not a conffile"
+        failed=1
+    fi
+    if ! dpkg-deb -f "$deb" Depends | grep -q 'libsystemd0'; then
+        echo "check-unit: FAIL: Depends lacks libsystemd0 (shlibdeps): $(dpkg-deb -f "$deb" Depends)"
+        failed=1
+    fi
+    dpkg-deb -x "$deb" "$tmp/root"
+    if ! cmp -s "$unit" "$tmp/root/usr/lib/systemd/system/hatchd.service"; then
+        echo "check-unit: FAIL: the packaged unit differs from $unit"
+        failed=1
+    fi
+    if [[ $failed -eq 0 ]]; then
+        echo "check-unit: package: $(basename "$deb") holds the unit, the conffile and the binaries"
+    fi
+    exit "$failed"
+fi
 
 if ! [[ $threshold =~ ^[0-9]+(\.[0-9]+)?$ ]]; then
     echo "check-unit: threshold must be a number such as 2.0, not '$threshold'" >&2

@@ -48,6 +48,10 @@ if(TARGET hatchd)
     add_test(NAME check_unit
         COMMAND ${PROJECT_SOURCE_DIR}/tools/check-unit.sh --hatchd $<TARGET_FILE:hatchd> 2.0)
     set_tests_properties(check_unit PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 120)
+    # The .deb from this build dir: binaries, the unit as in systemd/, the conffile, Depends.
+    add_test(NAME check_package
+        COMMAND ${PROJECT_SOURCE_DIR}/tools/check-unit.sh --package ${PROJECT_BINARY_DIR})
+    set_tests_properties(check_package PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
 endif()
 if(HATCH_BUILD_BENCHMARKS)
     hatch_add_benchmark(notify_bench SOURCES notify_bench.cpp LIBS hatch::daemon_lib)
