@@ -77,6 +77,32 @@ cycles: {count: 4, period_s: 30, motion: {step_at_cycle: 2, step_xy_m: [0.5, 0],
     EXPECT_DOUBLE_EQ(s.cycles.grab.visible_from_s, -2.0);
 }
 
+TEST(SimSceneTest, BidirectionalSweepsNeedNoReturnTime) {
+    // 80° at 8 deg/s: a 10 s sweep, and 4 s back at the default 20 deg/s return speed.
+    const std::string base = "pt: {sweep_from_deg: -40, sweep_to_deg: 40, speed_deg_s: 8";
+    EXPECT_FALSE(ParseSceneYaml(base + "}").pt.bidirectional);
+    const Scene s =
+        ParseSceneYaml(base + ", bidirectional: true}\ncycles: {count: 3, period_s: 10}");
+    EXPECT_TRUE(s.pt.bidirectional);
+    EXPECT_DOUBLE_EQ(SweepDurationS(s.pt), 10.0);
+    EXPECT_DOUBLE_EQ(ReturnDurationS(s.pt), 0.0);
+    EXPECT_EQ(SweepDirection(s.pt, 0), 1);
+    EXPECT_EQ(SweepDirection(s.pt, 1), -1);
+    EXPECT_EQ(SweepDirection(s.pt, 2), 1);
+    // One way only, the same period leaves no time for the return leg.
+    EXPECT_NE(ParseError(base + "}\ncycles: {count: 3, period_s: 10}").find("'cycles.period_s'"),
+              std::string::npos);
+    EXPECT_NE(ParseError(base + ", bidirectional: 1.5}").find("'pt.bidirectional' (line 1)"),
+              std::string::npos);
+    // A sweep that runs towards lower angles reverses the other way.
+    Scene down = s;
+    std::swap(down.pt.sweep_from_deg, down.pt.sweep_to_deg);
+    EXPECT_EQ(SweepDirection(down.pt, 0), -1);
+    EXPECT_EQ(SweepDirection(down.pt, 1), 1);
+    down.pt.bidirectional = false;
+    EXPECT_EQ(SweepDirection(down.pt, 1), -1);
+}
+
 TEST(SimSceneTest, UnknownKeyNamesKeyAndLine) {
     const std::string e = ParseError("seed: 1\nhatch:\n  length_m: 10\n  lenght_m: 12\n");
     EXPECT_NE(e.find("'hatch.lenght_m'"), std::string::npos) << e;

@@ -666,6 +666,101 @@ TEST(SimulatorTest, RampedSweepFollowsTheTrapezoid) {
     EXPECT_NEAR(tilt_deg_at(5.9), -55.0, 1e-6);
 }
 
+// pt.bidirectional (issue 5, latency calibration): cycle 0 sweeps from → to, cycle 1 to → from at
+// the same speed, cycle 2 from → to again; between sweeps the PT holds where it stopped.
+TEST(SimulatorTest, BidirectionalSweepsAlternateWithoutAReturn) {
+    Scene scene = RailCar();
+    scene.pt.bidirectional = true;
+    scene.pt.latency_s = 0.05;
+    scene.cycles.count = 3;
+    scene.cycles.period_s = 2.5;  // a 2 s sweep and 0.5 s at rest: no time for a return leg
+    Simulator sim(scene);
+    ASSERT_EQ(sim.truth().size(), 3U);
+    auto tilt_deg_at = [&](int cycle, double s) {
+        const CycleTruth& c = sim.truth().at(static_cast<std::size_t>(cycle));
+        return sim.TruePoseAt(c.scan_start_ns + std::llround(s * 1e9)).tilt_rad * kRadToDeg;
+    };
+    for (int i = 0; i < 3; ++i) {
+        const CycleTruth& c = sim.truth()[static_cast<std::size_t>(i)];
+        EXPECT_EQ(c.direction, i == 1 ? -1 : 1);
+        EXPECT_EQ(c.scan_end_ns - c.scan_start_ns, 2'000'000'000);
+        EXPECT_EQ(c.scan_start_ns - sim.start_ns(), std::llround((0.1 + 2.5 * i) * 1e9));
+    }
+    EXPECT_NEAR(tilt_deg_at(0, -0.05), -55.0, 1e-9);  // waiting at the start
+    EXPECT_NEAR(tilt_deg_at(0, 0.5), -27.5, 1e-9);
+    EXPECT_NEAR(tilt_deg_at(0, 2.0), 55.0, 1e-9);
+    EXPECT_NEAR(tilt_deg_at(0, 2.4), 55.0, 1e-9);  // holds at the end, no return
+    EXPECT_NEAR(tilt_deg_at(1, 0.5), 27.5, 1e-9);
+    EXPECT_NEAR(tilt_deg_at(1, 1.0), 0.0, 1e-9);
+    EXPECT_NEAR(tilt_deg_at(1, 2.3), -55.0, 1e-9);
+    EXPECT_NEAR(tilt_deg_at(2, 0.5), -27.5, 1e-9);
+    EXPECT_NEAR(tilt_deg_at(2, 2.0 + 0.1), 55.0, 1e-9);  // lead-out: holds after the last
+
+    // The samples report the angle of latency_s earlier, on the way back as well.
+    RecordingSink sink;
+    sim.Run(sink);
+    const double start1_s =
+        static_cast<double>(sim.truth()[1].scan_start_ns - sim.start_ns()) * 1e-9;
+    std::size_t back = 0;
+    for (const PtSample& ps : sink.samples) {
+        const double true_at = static_cast<double>(ps.host_time_ns - sim.start_ns()) * 1e-9 - 0.05;
+        if (true_at > start1_s && true_at < start1_s + 2.0) {
+            EXPECT_NEAR(ps.tilt_deg, 55.0 - 55.0 * (true_at - start1_s), 1e-6);
+            ++back;
+        }
+    }
+    EXPECT_EQ(back, 100U);  // 50 Hz over the 2 s backward sweep
+    EXPECT_EQ(sink.cycles.size(), 3U);
+}
+
+TEST(SimulatorTest, BidirectionalSameSeedSameOutput) {
+    Scene scene = RailCar();
+    scene.sensor.range_noise_m = 0.03;
+    scene.sensor.dust_probability = 0.05;
+    scene.pt.bidirectional = true;
+    scene.cycles.count = 2;
+    RecordingSink a, b, one_way;
+    Simulator(scene).Run(a);
+    Simulator(scene).Run(b);
+    EXPECT_EQ(Bytes(a), Bytes(b));
+    // Swept one way, the same scene gives the same first scan and another second one.
+    scene.pt.bidirectional = false;
+    Simulator one(scene);
+    one.Run(one_way);
+    ASSERT_EQ(a.firings.size(), one_way.firings.size());
+    const std::int64_t end0 = one.truth()[0].scan_end_ns;
+    const std::int64_t start1 = one.truth()[1].scan_start_ns;
+    std::size_t same = 0, reversed = 0;
+    for (std::size_t k = 0; k < a.firings.size(); ++k) {
+        const SimFiring& fa = a.firings[k];
+        const SimFiring& fo = one_way.firings[k];
+        if (fa.host_time_ns <= end0) {
+            same +=
+                fa.distance_m == fo.distance_m && fa.pose.tilt_rad == fo.pose.tilt_rad ? 1U : 0U;
+            ASSERT_EQ(fa.pose.tilt_rad, fo.pose.tilt_rad);
+        } else if (fa.host_time_ns > start1 && fa.host_time_ns < start1 + 1'900'000'000) {
+            // Mirror images: one sweeps up from −55°, the other down from 55°.
+            ASSERT_NEAR(fa.pose.tilt_rad, -fo.pose.tilt_rad, 1e-12);
+            ++reversed;
+        }
+    }
+    EXPECT_GT(same, 50000U);
+    EXPECT_GT(reversed, 50000U);
+}
+
+TEST(SimulatorTest, BidirectionalCircularPansBack) {
+    Scene scene = RailCarCircular();
+    scene.pt.bidirectional = true;
+    scene.cycles.count = 2;
+    scene.cycles.period_s = 2.5;  // 180° at 90 deg/s: 2 s
+    Simulator sim(scene);
+    const CycleTruth& c1 = sim.truth().at(1);
+    EXPECT_EQ(c1.direction, -1);
+    const PtPose p = sim.TruePoseAt(c1.scan_start_ns + 500'000'000);
+    EXPECT_NEAR(p.pan_rad * kRadToDeg, 90.0 - 45.0, 1e-9);
+    EXPECT_DOUBLE_EQ(p.tilt_rad, 0.0);
+}
+
 TEST(SimulatorTest, CircularPatternPansAtFixedTilt) {
     Scene scene = RailCarCircular();
     scene.pt.fixed_deg = 5.0;

@@ -117,6 +117,23 @@ TEST(SimTruthTest, JsonCarriesCornersEdgesTimesAndTheScene) {
     EXPECT_NEAR(c["size_m"][1].get<double>(), 15.3, 1e-12);
 }
 
+TEST(SimTruthTest, DirectionAndBidirectionalOnlyWhenTheSceneSweepsBothWays) {
+    Scene scene;
+    CycleTruth a = ComputeHatchTruth(scene.hatch, {{4.0, 2.0}, 0.0});
+    CycleTruth b = a;
+    b.index = 1;
+    b.direction = -1;
+    // One way (every scene from before the option): neither key, so their bytes do not change.
+    nlohmann::json j = TruthToJson(scene, {a});
+    EXPECT_FALSE(j["scene"]["pt"].contains("bidirectional"));
+    EXPECT_FALSE(j["cycles"][0]["scan"].contains("direction"));
+    scene.pt.bidirectional = true;
+    j = TruthToJson(scene, {a, b});
+    EXPECT_EQ(j["scene"]["pt"]["bidirectional"], true);
+    EXPECT_EQ(j["cycles"][0]["scan"]["direction"], 1);
+    EXPECT_EQ(j["cycles"][1]["scan"]["direction"], -1);
+}
+
 TEST(SimTruthTest, WriteTruthJsonRoundTripsAndReportsFailure) {
     Scene scene;
     const CycleTruth t = ComputeHatchTruth(scene.hatch, {{4.0, 2.0}, 0.0});

@@ -223,8 +223,16 @@ double SweepDurationS(const PtConfig& pt) {
 }
 
 double ReturnDurationS(const PtConfig& pt) {
+    if (pt.bidirectional) {
+        return 0.0;  // the next sweep starts where this one ended
+    }
     return MoveDurationS(std::abs(pt.sweep_to_deg - pt.sweep_from_deg), pt.return_speed_deg_s,
                          pt.accel_deg_s2);
+}
+
+int SweepDirection(const PtConfig& pt, int cycle) {
+    const int forward = pt.sweep_to_deg > pt.sweep_from_deg ? 1 : -1;
+    return pt.bidirectional && cycle % 2 != 0 ? -forward : forward;
 }
 
 void Validate(const Scene& scene) {

@@ -263,6 +263,7 @@ void ReadPt(MapReader r, PtConfig& p) {
     r.Num("sweep_to_deg", p.sweep_to_deg);
     r.Num("speed_deg_s", p.speed_deg_s);
     r.Num("return_speed_deg_s", p.return_speed_deg_s);
+    r.Bool("bidirectional", p.bidirectional);
     r.Num("accel_deg_s2", p.accel_deg_s2);
     r.Num("fixed_deg", p.fixed_deg);
     r.Num("poll_rate_hz", p.poll_rate_hz);

@@ -72,6 +72,7 @@ Simulator::Simulator(Scene scene)
         const double s = c.lead_in_s + c.period_s * i;
         t.scan_start_ns = start_ns_ + SecondsToNs(s);
         t.scan_end_ns = start_ns_ + SecondsToNs(s + sweep_s);
+        t.direction = SweepDirection(scene_.pt, i);
         truth_.push_back(t);
     }
     end_ns_ = truth_.back().scan_end_ns + SecondsToNs(c.lead_out_s);
@@ -122,6 +123,21 @@ PtPose Simulator::TruePoseAt(std::int64_t t_ns) const {
     const double i = std::clamp(k, 0.0, static_cast<double>(c.count - 1));
     const double local_s = rel_s - (c.lead_in_s + c.period_s * i);
     const double span_deg = std::abs(p.sweep_to_deg - p.sweep_from_deg);
+    if (p.bidirectional) {
+        // Cycle i sweeps from where cycle i − 1 stopped, in the other direction, and the PT
+        // holds at its end until the next sweep: no return leg (scene README, `pt`).
+        const int cycle = static_cast<int>(i);
+        const int sweep_dir = SweepDirection(p, cycle);
+        const double begin_deg =
+            sweep_dir == static_cast<int>(dir) ? p.sweep_from_deg : p.sweep_to_deg;
+        const double progress_deg =
+            local_s > 0.0 ? MoveProgressDeg(span_deg, p.speed_deg_s, p.accel_deg_s2, local_s) : 0.0;
+        const double b_deg = begin_deg + sweep_dir * progress_deg;
+        if (p.pattern == ScanPattern::kSwipe) {
+            return {p.fixed_deg * kDegToRad, b_deg * kDegToRad};
+        }
+        return {b_deg * kDegToRad, p.fixed_deg * kDegToRad};
+    }
     double a_deg = p.sweep_from_deg;
     if (local_s > 0.0 && local_s <= sweep_s) {
         a_deg = p.sweep_from_deg +

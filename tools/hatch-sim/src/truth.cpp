@@ -101,7 +101,7 @@ nlohmann::json SceneToJson(const Scene& s) {
     const HatchConfig& h = s.hatch;
     const SensorConfig& m = s.sensor;
     const PtConfig& p = s.pt;
-    return {
+    json scene = {
         {"name", s.name},
         {"seed", s.seed},
         {"start_unix_s", s.start_unix_s},
@@ -168,6 +168,11 @@ nlohmann::json SceneToJson(const Scene& s) {
             {"visible_from_s", s.cycles.grab.visible_from_s},
             {"visible_to_s", s.cycles.grab.visible_to_s}}}}},
     };
+    // Written only when set, so that every scene from before the option gives the same bytes.
+    if (p.bidirectional) {
+        scene["pt"]["bidirectional"] = true;
+    }
+    return scene;
 }
 
 nlohmann::json TruthToJson(const Scene& scene, const std::vector<CycleTruth>& cycles) {
@@ -185,12 +190,18 @@ nlohmann::json TruthToJson(const Scene& scene, const std::vector<CycleTruth>& cy
                                              {"theta_deg", e.theta_rad * kRadToDeg},
                                              {"length_m", e.length_m}};
         }
+        json scan = {{"start", Seconds(c.scan_start_ns)},
+                     {"end", Seconds(c.scan_end_ns)},
+                     {"duration_s", Seconds(c.scan_end_ns - c.scan_start_ns)}};
+        // As hatchd's cycle object has it (+1: the scan-axis angle grows). Only bidirectional
+        // scenes carry it, so that older scenes' truth.json keeps its bytes; absent, every scan
+        // runs sweep_from → sweep_to.
+        if (scene.pt.bidirectional) {
+            scan["direction"] = c.direction;
+        }
         out_cycles.push_back({
             {"index", c.index},
-            {"scan",
-             {{"start", Seconds(c.scan_start_ns)},
-              {"end", Seconds(c.scan_end_ns)},
-              {"duration_s", Seconds(c.scan_end_ns - c.scan_start_ns)}}},
+            {"scan", scan},
             {"hatch_centre_xy_m", Vec(c.pose.centre_xy_m)},
             {"hatch_yaw_deg", c.pose.yaw_rad * kRadToDeg},
             {"corners_p", corners},

@@ -105,10 +105,13 @@ struct PtConfig {
     double sweep_to_deg = 40.0;
     double speed_deg_s = 8.0;          ///< sweep speed (paper: 8 deg/s tilt)
     double return_speed_deg_s = 20.0;  ///< back to `sweep_from_deg` between scans
-    double accel_deg_s2 = 0.0;         ///< ramp up and down at this rate; 0 = instant speed
-    double fixed_deg = 0.0;            ///< the other axis: pan in swipe, tilt in circular
-    double poll_rate_hz = 50.0;        ///< reported samples per second
-    double latency_s = 0.02;           ///< a reported angle was true this long before its time
+    /// Odd cycles sweep to→from at `speed_deg_s`, with no return leg between scans: forward and
+    /// backward sweeps alternate, which is what PT latency calibration needs (paper §6.5).
+    bool bidirectional = false;
+    double accel_deg_s2 = 0.0;   ///< ramp up and down at this rate; 0 = instant speed
+    double fixed_deg = 0.0;      ///< the other axis: pan in swipe, tilt in circular
+    double poll_rate_hz = 50.0;  ///< reported samples per second
+    double latency_s = 0.02;     ///< a reported angle was true this long before its time
 };
 
 /// How the hatch moves relative to P between cycles (paper §6.4), never during a scan.
@@ -168,7 +171,10 @@ double MoveProgressDeg(double distance_deg, double speed_deg_s, double accel_deg
 
 /// Duration of one sweep, seconds.
 double SweepDurationS(const PtConfig& pt);
-/// Duration of the move back to the sweep's start, seconds.
+/// Duration of the move back to the sweep's start, seconds (0 when bidirectional: no return).
 double ReturnDurationS(const PtConfig& pt);
+/// The sign of the scan-axis angle change during cycle i's sweep: +1 when the angle grows.
+/// A bidirectional PT reverses every odd cycle.
+int SweepDirection(const PtConfig& pt, int cycle);
 
 }  // namespace hatch::sim

@@ -37,6 +37,7 @@ struct CycleTruth {
     int index = 0;
     std::int64_t scan_start_ns = 0;  ///< host clock (UNIX ns), sweep begins
     std::int64_t scan_end_ns = 0;    ///< host clock (UNIX ns), sweep ends
+    int direction = 1;  ///< sign of the scan-axis angle change during the sweep (SweepDirection)
     HatchPose pose;
     std::array<EdgeTruth, 4> edges{};      ///< x_min, x_max, y_min, y_max, in that order
     std::array<CornerTruth, 4> corners{};  ///< c0..c3
