@@ -98,6 +98,7 @@ def plot_cycles(plt, d, path):
             ax.plot(miss_x, miss_y, "x", color=MISSED, ms=7, mew=2, label="not found")
         ax.set_title(title)
         ax.grid(True, alpha=0.3)
+        ax.ticklabel_format(axis="y", useOffset=False)  # metres as read, not "+1.53e1"
     mark_not_found(axes.flat, cycles)
     for ax in axes[-1]:
         ax.set_xlabel("cycle")

@@ -1,15 +1,23 @@
 #!/usr/bin/env bash
 # The scenario suite (issue 3): simulate every scene of config/scenes/, replay each capture
-# through hatchd, evaluate against truth with hatch-eval, and write the report.
+# through hatchd, evaluate against truth with hatch-eval, plot with tools/plot-results.py, and
+# write the report (its images beside it, in images/).
 # Usage: tools/run-suite.sh [--reduced] [--out DIR] [--report FILE]
-#   --reduced   the CI suite: one rail car and one ship scene, one cycle each
-#   default     every scene with its own cycle count; report in docs/results.md
+#   (environment: HATCH_BUILD_DIR, HATCH_JOBS, HATCH_PYTHON, HATCH_SUITE_NO_BUILD=1)
+#   --reduced   the CI suite: one rail car and one ship scene, one cycle each;
+#               report in out/suite/results.md, plots in out/suite/images/
+#   default     every scene with its own cycle count; report in docs/results.md, plots and the
+#               debug images of two scenes (DEBUG_SCENES) in docs/images/
 set -euo pipefail
 cd "$(dirname "$0")/.."
 BUILD_DIR=${HATCH_BUILD_DIR:-build}
 OUT=out/suite
 REPORT=docs/results.md
 REDUCED=0
+# Full mode: these scenes are replayed with --debug-dir, and cycle DEBUG_SEQ's images are copied
+# next to the report (the paper's Figures 8-10).
+DEBUG_SCENES=(demo ship-s4-full)
+DEBUG_SEQ=1
 while [ $# -gt 0 ]; do
     case "$1" in
         --reduced) REDUCED=1; REPORT=out/suite/results.md ;;
@@ -21,8 +29,29 @@ while [ $# -gt 0 ]; do
 done
 
 tools/install-deps.sh
-cmake -S . -B "$BUILD_DIR" -G Ninja -DCMAKE_BUILD_TYPE=Release >/dev/null
-cmake --build "$BUILD_DIR" -j "${HATCH_JOBS:-2}" --target hatchd hatch-sim hatch-eval
+# HATCH_SUITE_NO_BUILD=1: use the binaries already in BUILD_DIR (a caller that has just built,
+# or a tree others are editing while the suite runs).
+if [ "${HATCH_SUITE_NO_BUILD:-0}" != 1 ]; then
+    cmake -S . -B "$BUILD_DIR" -G Ninja -DCMAKE_BUILD_TYPE=Release >/dev/null
+    cmake --build "$BUILD_DIR" -j "${HATCH_JOBS:-2}" --target hatchd hatch-sim hatch-eval
+fi
+
+# The interpreter that has Debian's python3-matplotlib (a python3 first on PATH, e.g. pyenv's,
+# may not see it).
+PYTHON=${HATCH_PYTHON:-}
+if [ -z "$PYTHON" ]; then
+    for p in python3 /usr/bin/python3; do
+        if command -v "$p" >/dev/null && "$p" -c 'import matplotlib' 2>/dev/null; then
+            PYTHON=$p
+            break
+        fi
+    done
+fi
+if [ -z "$PYTHON" ]; then
+    echo "run-suite: no python3 with matplotlib (tools/install-deps.sh installs python3-matplotlib)" >&2
+    exit 1
+fi
+IMAGES="$(dirname "$REPORT")/images"
 
 if [ "$REDUCED" = 1 ]; then
     SCENES=(config/scenes/railcar-s1-empty.yaml config/scenes/ship-s3-empty.yaml)
@@ -44,8 +73,12 @@ for scene in "${SCENES[@]}"; do
         scene="$dir/scene.yaml"
     fi
     "$BUILD_DIR/tools/hatch-sim/hatch-sim" "$scene" --out "$dir" 2>"$dir/hatch-sim.log"
+    debug=()
+    if [ "$REDUCED" = 0 ] && [[ " ${DEBUG_SCENES[*]} " == *" $name "* ]]; then
+        debug=(--debug-dir "$dir/debug")
+    fi
     "$BUILD_DIR/src/daemon/hatchd" replay --config "$dir/hatchd.yaml" "$dir/capture.pcapng" \
-        >"$dir/results.ndjson" 2>"$dir/hatchd.log"
+        "${debug[@]}" >"$dir/results.ndjson" 2>"$dir/hatchd.log"
     rm -f "$dir/capture.pcapng"  # hundreds of MB each; regenerated on demand
     found=$(grep -c '"found":true' "$dir/results.ndjson" || true)
     echo "run-suite: $name: $found cycle(s) found ($(grep -c . "$dir/results.ndjson" || true) reported)"
@@ -57,7 +90,8 @@ for scene in "${SCENES[@]}"; do
 done
 
 tmp=$(mktemp)
-trap 'rm -f "$tmp"' EXIT
+plots_md=$(mktemp)
+trap 'rm -f "$tmp" "$plots_md"' EXIT
 # hatch-eval takes the --truth files in order and the results files as positionals.
 truths=() results=() names=()
 for ((i = 0; i < ${#args[@]}; i += 5)); do
@@ -67,6 +101,34 @@ for ((i = 0; i < ${#args[@]}; i += 5)); do
 done
 "$BUILD_DIR/tools/hatch-eval/hatch-eval" "${truths[@]}" "${names[@]}" --markdown "$tmp" \
     --json "$OUT/results.json" "${results[@]}" >/dev/null
+
+# Plots from hatch-eval's JSON; the report links them relative to itself (images/...).
+# Only the files this script writes are replaced (the folder may hold others).
+mkdir -p "$IMAGES"
+rm -f "$IMAGES"/*_cycles.png "$IMAGES"/*_cycle_errors.png "$IMAGES"/suite_histograms.png \
+    "$IMAGES"/*_cycle[0-9]*_pm[xy].png "$IMAGES"/*_cycle[0-9]*_hough_[xy].png
+"$PYTHON" tools/plot-results.py "$OUT/results.json" --out-dir "$IMAGES" --markdown "$plots_md" \
+    --link-prefix images/ >/dev/null
+
+# Debug images of one cycle of each DEBUG_SCENES scene (full mode): PM^x, PM^y, both Hough
+# accumulators. The PLY of G stays in $OUT (tens of MB).
+debug_md=""
+if [ "$REDUCED" = 0 ]; then
+    for name in "${DEBUG_SCENES[@]}"; do
+        src="$OUT/$name/debug"
+        [ -f "$src/cycle_${DEBUG_SEQ}_pmx.png" ] || { echo "run-suite: no debug images for $name" >&2; exit 1; }
+        for kind in pmx pmy hough_x hough_y; do
+            cp "$src/cycle_${DEBUG_SEQ}_$kind.png" "$IMAGES/${name}_cycle${DEBUG_SEQ}_$kind.png"
+        done
+        find "$src" -name '*.ply' ! -name "cycle_${DEBUG_SEQ}_*" -delete
+        debug_md+="### $name, cycle seq $DEBUG_SEQ"$'\n\n'
+        debug_md+="PM^x (lines along x: the y_min and y_max edges) and PM^y (lines along y: x_min and x_max):"$'\n\n'
+        debug_md+="![${name} PM^x](images/${name}_cycle${DEBUG_SEQ}_pmx.png) ![${name} PM^y](images/${name}_cycle${DEBUG_SEQ}_pmy.png)"$'\n\n'
+        debug_md+="Hough accumulators of PM^x and PM^y (θ down the rows, ρ along the columns):"$'\n\n'
+        debug_md+="![${name} Hough x](images/${name}_cycle${DEBUG_SEQ}_hough_x.png) ![${name} Hough y](images/${name}_cycle${DEBUG_SEQ}_hough_y.png)"$'\n\n'
+        debug_md+="The voxel cloud of G (Figure 8) is \`$src/cycle_${DEBUG_SEQ}_g.ply\` after a full run (binary PLY, P frame, z down; too large for the repository)."$'\n\n'
+    done
+fi
 {
     echo "# Results: the scenario suite against ground truth"
     echo
@@ -76,6 +138,21 @@ done
     echo
     cat "$tmp"
     echo
+    cat "$plots_md"
+    echo
+    if [ -n "$debug_md" ]; then
+        echo "## Debug images (as the paper's Figures 8-10)"
+        echo
+        echo "From \`hatchd replay --debug-dir DIR\` (one set per cycle: \`cycle_<seq>_pmx.png\`,"
+        echo "\`_pmy.png\`, \`_hough_x.png\`, \`_hough_y.png\`, \`_g.ply\`). Pillar images: one pixel"
+        echo "per cell, x to the right, y up; occupied pixels black, candidate lines accepted in green,"
+        echo "rejected in red, the chosen edges in blue, the P origin (the PT) as a magenta cross."
+        echo "Hough heat maps: votes on a dark-to-hot square-root scale. To see any cycle named in"
+        echo "\"Where we fall short\", replay that scene's capture (\`hatch-sim SCENE --out DIR\`"
+        echo "regenerates it) with \`--debug-dir\` and open the cycle's image by its seq."
+        echo
+        printf '%s' "$debug_md"
+    fi
     echo "## The paper's figures (Table 1, 608 cycles from 24 real datasets), for comparison"
     echo
     echo "| | ASH x / y | MSH x / y | HSTD x / y | PSTD | T2 |"

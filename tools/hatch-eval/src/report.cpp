@@ -108,7 +108,7 @@ std::string TargetsMarkdown(const std::vector<TargetRow>& rows, const TargetConf
     for (const TargetRow& r : rows) {
         for (const TargetCheck& c : r.checks) {
             for (const std::string& m : c.misses) {
-                why += m + "\n\n";
+                why += (why.empty() ? "" : "\n") + m + "\n";
             }
         }
     }
