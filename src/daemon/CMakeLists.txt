@@ -34,3 +34,6 @@ target_link_libraries(hatch_daemon_lib PUBLIC PkgConfig::SYSTEMD)
 
 # The tracked hatch and the full-hatch fit as JSON (issue 5).
 target_sources(hatch_daemon_lib PRIVATE track_json.cpp)
+
+# PT latency self-calibration (hatchd calibrate): replays a bidirectional capture at trial latencies.
+target_sources(hatch_daemon_lib PRIVATE calibrate.cpp)

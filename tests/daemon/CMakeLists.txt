@@ -58,3 +58,9 @@ if(HATCH_BUILD_BENCHMARKS)
 endif()
 hatch_add_test(track_json_test SOURCES track_json_test.cpp LIBS hatch::daemon_lib)
 hatch_add_test(scan_controller_test SOURCES scan_controller_test.cpp LIBS hatch::daemon_lib)
+
+# PT latency calibration on a generated bidirectional rail-car capture (issue 5).
+if(TARGET hatch::sim)
+    hatch_add_test(calibrate_test SOURCES calibrate_test.cpp LIBS hatch::daemon_lib hatch::sim)
+    target_compile_definitions(calibrate_test PRIVATE HATCH_SCENES_DIR="${PROJECT_SOURCE_DIR}/config/scenes")
+endif()

@@ -1,0 +1,198 @@
+// PT latency self-calibration (calibrate.hpp, issue 5) against hatch-sim captures whose true
+// latency is known: a bidirectional rail car with 40 ms, calibrated from a config that says 0;
+// a one-direction capture, which cannot be calibrated; and the option checks.
+#include "calibrate.hpp"
+
+#include "config.hpp"
+#include "hatch/sim/capture_sink.hpp"
+#include "hatch/sim/output.hpp"
+#include "hatch/sim/scene.hpp"
+#include "replay.hpp"
+
+#include <gtest/gtest.h>
+
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+
+namespace hatch::daemon {
+namespace {
+
+namespace fs = std::filesystem;
+
+fs::path TempDir(const std::string& tag) {
+    return fs::temp_directory_path() /
+           ("hatchd_calibrate_" + std::to_string(::getpid()) + "_" + tag);
+}
+
+sim::Scene RailCarLatency() {
+    return sim::LoadSceneFile(std::string(HATCH_SCENES_DIR) + "/railcar-latency.yaml");
+}
+
+/// The latency the calibration must find: hatch-sim's capture has every M8 packet leave the
+/// sensor m8_delay_ns after its stamp, and hatchd maps sensor time to host time by the packets'
+/// receive times (m8 ClockEstimator), so on hatchd's clock the firings are that much late and
+/// the latency that puts the walls right is the PT's less that delay (40 − 0.5 ms here).
+double EffectiveLatencyMs(const sim::Scene& scene) {
+    return scene.pt.latency_s * 1e3 -
+           static_cast<double>(sim::CaptureSinkConfig{}.m8_delay_ns) * 1e-6;
+}
+
+/// Simulates `scene` into `dir` and returns its hatchd.yaml with the PT latency set to
+/// `config_latency_ms` (hatch-sim writes the true one).
+DaemonConfig Simulate(const sim::Scene& scene, const fs::path& dir, double config_latency_ms) {
+    (void)sim::WriteSimulation(scene, dir, {});
+    DaemonConfig config = LoadConfig((dir / "hatchd.yaml").string());
+    config.pt.track.latency_ns = static_cast<int64_t>(std::llround(config_latency_ms * 1e6));
+    return config;
+}
+
+class CalibrateBidirectional : public ::testing::Test {
+  protected:
+    static void SetUpTestSuite() {
+        dir_ = new fs::path(TempDir("bidirectional"));
+        scene_ = new sim::Scene(RailCarLatency());
+        config_ = new DaemonConfig(Simulate(*scene_, *dir_, 0.0));
+    }
+    static void TearDownTestSuite() {
+        fs::remove_all(*dir_);
+        delete config_;
+        delete scene_;
+        delete dir_;
+    }
+    static std::vector<std::string> Files() { return {(*dir_ / "capture.pcapng").string()}; }
+
+    static fs::path* dir_;
+    static sim::Scene* scene_;
+    static DaemonConfig* config_;
+};
+fs::path* CalibrateBidirectional::dir_ = nullptr;
+sim::Scene* CalibrateBidirectional::scene_ = nullptr;
+DaemonConfig* CalibrateBidirectional::config_ = nullptr;
+
+TEST_F(CalibrateBidirectional, RecoversTheSimulatedLatencyFromAWrongStart) {
+    const double truth_ms = scene_->pt.latency_s * 1e3;
+    ASSERT_DOUBLE_EQ(truth_ms, 40.0);
+    std::vector<std::string> progress;
+    CalibrateOptions options;
+    options.progress = [&](const std::string& line) { progress.push_back(line); };
+    const CalibrationResult r = CalibrateLatency(*config_, Files(), options);
+    ASSERT_TRUE(r.ok) << r.reason;
+    std::printf("estimate %.2f ± %.2f ms (scatter %.2f, fit %.2f), %zu pairs, %.1f s\n",
+                r.latency_ms, r.sigma_ms, r.sigma_scatter_ms, r.sigma_fit_ms, r.pairs_used,
+                r.elapsed_s);
+    EXPECT_EQ(r.start_latency_ms, 0.0);
+    EXPECT_EQ(r.measure, "x_m");
+    EXPECT_EQ(r.cycles, 4U);
+    EXPECT_EQ(r.forward_cycles, 2U);
+    EXPECT_EQ(r.backward_cycles, 2U);
+    EXPECT_GE(r.pairs_used, 2U);
+    EXPECT_GT(r.sigma_ms, 0.0);
+    EXPECT_LT(std::abs(r.latency_ms - truth_ms), 5.0);
+    EXPECT_LT(std::abs(r.latency_ms - EffectiveLatencyMs(*scene_)), 3.0 * r.sigma_ms);
+    // A lagging track at 0 ms puts forward scans behind backward ones along x (the footprint
+    // moves +x on a forward tilt sweep, frames.md): the shift at the start is clearly negative,
+    // and at the estimate it is gone to within the scatter.
+    EXPECT_LT(r.shift_at_start, -0.05);
+    EXPECT_GT(r.slope_per_ms, 0.0);  // more latency, less lag
+    EXPECT_LT(std::abs(r.residual_shift), 0.2 * std::abs(r.shift_at_start));
+    EXPECT_EQ(r.residual_pairs, r.pairs_used);
+    EXPECT_EQ(r.cycles_found_at_estimate, 4U);
+    // Start, probe, the fine window (some may coincide), the verification.
+    EXPECT_GE(r.trials.size(), 5U);
+    EXPECT_EQ(progress.size(), r.trials.size());
+    EXPECT_EQ(r.trials.front().latency_ms, 0.0);
+    EXPECT_EQ(r.trials[1].latency_ms, 40.0);
+
+    const nlohmann::json j = CalibrationToJson(r);
+    EXPECT_EQ(j["type"], "calibration");
+    EXPECT_TRUE(j["ok"]);
+    EXPECT_DOUBLE_EQ(j["latency_ms"].get<double>(), r.latency_ms);
+    EXPECT_DOUBLE_EQ(j["sigma_ms"].get<double>(), r.sigma_ms);
+    EXPECT_EQ(j["trials"].size(), r.trials.size());
+    EXPECT_EQ(j["pairs"].size(), r.pairs.size());
+    EXPECT_FALSE(j.contains("reason"));
+}
+
+TEST_F(CalibrateBidirectional, TheSameEstimateFromTheOtherSide) {
+    // Starting above the truth (and with a probe below it, since the probe would leave the
+    // allowed range) must land on the same latency.
+    CalibrateOptions options;
+    options.start_latency_ms = 90.0;
+    options.max_latency_ms = 100.0;
+    options.fine_steps = 1;  // fewer trials: this test is about the way in, not the precision
+    options.verify = false;
+    const CalibrationResult r = CalibrateLatency(*config_, Files(), options);
+    ASSERT_TRUE(r.ok) << r.reason;
+    EXPECT_EQ(r.trials[1].latency_ms, 50.0);
+    EXPECT_GT(r.shift_at_start, 0.05);
+    EXPECT_LT(std::abs(r.latency_ms - 40.0), 5.0);
+    EXPECT_LT(std::abs(r.latency_ms - EffectiveLatencyMs(*scene_)), 3.0 * r.sigma_ms);
+}
+
+TEST(Calibrate, OneDirectionCaptureNeedsSweepsInBothDirections) {
+    sim::Scene scene = RailCarLatency();
+    scene.pt.bidirectional = false;
+    // A return fast enough for the segmenter to call it travel (outside 15 deg/s ± 50 %); at
+    // 20 deg/s it would be cut as a backward scan, and the calibration would use it.
+    scene.pt.return_speed_deg_s = 45.0;
+    scene.cycles.count = 2;
+    scene.cycles.period_s = 9.0;
+    const fs::path dir = TempDir("forward_only");
+    const DaemonConfig config = Simulate(scene, dir, 0.0);
+    const CalibrationResult r = CalibrateLatency(config, {(dir / "capture.pcapng").string()}, {});
+    fs::remove_all(dir);
+    EXPECT_FALSE(r.ok);
+    EXPECT_EQ(r.reason, "needs sweeps in both directions: 2 cycles, 2 forward and 0 backward");
+    EXPECT_EQ(r.trials.size(), 1U);  // nothing more is tried
+    const nlohmann::json j = CalibrationToJson(r);
+    EXPECT_FALSE(j["ok"]);
+    EXPECT_TRUE(j["latency_ms"].is_null());
+    EXPECT_EQ(j["reason"], r.reason);
+}
+
+TEST(Calibrate, EmptyCaptureListGivesNoEstimate) {
+    const CalibrationResult r = CalibrateLatency(DaemonConfig{}, {}, {});
+    EXPECT_FALSE(r.ok);
+    EXPECT_EQ(r.cycles, 0U);
+    EXPECT_EQ(r.reason, "needs sweeps in both directions: 0 cycles, 0 forward and 0 backward");
+}
+
+TEST(Calibrate, MissingCaptureIsARuntimeError) {
+    EXPECT_THROW((void)CalibrateLatency(DaemonConfig{}, {"/nonexistent/capture.pcapng"}, {}),
+                 std::runtime_error);
+}
+
+TEST(Calibrate, BadOptionsNameTheField) {
+    auto message = [](const CalibrateOptions& o) {
+        try {
+            o.Validate();
+        } catch (const std::invalid_argument& e) {
+            return std::string(e.what());
+        }
+        return std::string("no error");
+    };
+    CalibrateOptions o;
+    EXPECT_EQ(message(o), "no error");
+    o.fine_steps = 0;
+    EXPECT_NE(message(o).find("calibrate.fine_steps"), std::string::npos);
+    o = {};
+    o.probe_step_ms = 0.0;
+    EXPECT_NE(message(o).find("calibrate.probe_step_ms"), std::string::npos);
+    o = {};
+    o.min_latency_ms = -1.0;
+    EXPECT_NE(message(o).find("calibrate.min_latency_ms"), std::string::npos);
+    o = {};
+    o.max_latency_ms = 0.0;
+    EXPECT_NE(message(o).find("calibrate.max_latency_ms"), std::string::npos);
+    o = {};
+    o.start_latency_ms = std::nan("");
+    EXPECT_NE(message(o).find("calibrate.start_latency_ms"), std::string::npos);
+    EXPECT_THROW((void)CalibrateLatency(DaemonConfig{}, {}, o), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace hatch::daemon
