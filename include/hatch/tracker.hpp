@@ -31,6 +31,8 @@ struct EdgeObservation {
     /// σ of the wall's position across the line at its segment's midpoint (m); ≤ 0 means the
     /// tracker's default (TrackerConfig::edge_sigma_m). Sub-cell refinement may supply its own.
     double sigma_m = 0.0;
+    /// σ of its direction (rad); ≤ 0: from the segment length (TrackerConfig::theta_sigma_*).
+    double sigma_theta_rad = 0.0;
     double length_m = 0.0;  ///< supporting segment (sets σ_θ)
     /// Where the segment's midpoint is in P: ρ and θ errors are correlated through it.
     bool has_midpoint = false;
@@ -44,12 +46,17 @@ struct EdgeObservations {
 };
 
 /// The valid edges of a cycle (found or not: a cycle missing one wall still carries the other
-/// three), with each edge's segment midpoint taken from its candidate line.
+/// three), with each edge's segment midpoint taken from its candidate line, and the σ's of the
+/// sub-cell refinement (CycleResult::edge_fits) when the pipeline estimated them.
 EdgeObservations ObservationsFromCycle(const CycleResult& cycle);
 
 struct TrackerConfig {
     // Measurement model.
-    double edge_sigma_m = 0.03;            ///< default σ of an edge's position (cell c, noise)
+    double edge_sigma_m = 0.03;  ///< default σ of an edge's position (cell c, noise)
+    /// Floors on a σ the cycle supplies (refinement): a least-squares σ from many pixels leaves
+    /// out what the pixels share (voxel grid, wall roughness, PT angle error).
+    double edge_sigma_floor_m = 0.01;
+    double theta_sigma_supplied_floor_rad = 0.0005;
     double theta_sigma_floor_rad = 0.003;  ///< σ_θ floor (Hough θ step 0.002 rad, walls bend)
     double theta_sigma_cell_m = 0.05;      ///< σ_θ also ≥ this / segment length (cell size c)
     // Process model (per √ of time: the noise grows with the time between scans).

@@ -99,9 +99,12 @@ Innovation ComputeInnovation(const TrackerConfig& cfg,
     in.nu(1) = std::remainder(in.nu(1), 2.0 * std::numbers::pi);
     // R: the wall is known to σ_d across the line at its evidence's midpoint and to σ_θ in
     // direction; ρ = n(θ)·p_mid couples the two through the midpoint's along-line coordinate.
-    const double sigma_d = o.sigma_m > 0.0 ? o.sigma_m : cfg.edge_sigma_m;
-    const double sigma_t =
-        std::max(cfg.theta_sigma_floor_rad, cfg.theta_sigma_cell_m / std::max(o.length_m, 1.0));
+    const double sigma_d =
+        o.sigma_m > 0.0 ? std::max(o.sigma_m, cfg.edge_sigma_floor_m) : cfg.edge_sigma_m;
+    const double sigma_t = o.sigma_theta_rad > 0.0
+                               ? std::max(o.sigma_theta_rad, cfg.theta_sigma_supplied_floor_rad)
+                               : std::max(cfg.theta_sigma_floor_rad,
+                                          cfg.theta_sigma_cell_m / std::max(o.length_m, 1.0));
     const Eigen::Vector2d centre(x(kCx), x(kCy));
     const double s_m = AlongLine(o.line, o.has_midpoint ? o.midpoint_m : centre);
     const double vt = sigma_t * sigma_t;
@@ -164,14 +167,23 @@ EdgeObservations ObservationsFromCycle(const CycleResult& cycle) {
         o.present = true;
         o.line = e.line;
         o.length_m = e.length_m;
-        // The edge comes from one of the candidate lines (as it is, or refined to sub-cell):
-        // the nearest accepted one of its family gives the segment's midpoint.
+        // σ's of the sub-cell refinement, when the pipeline estimated them (0 = not run).
+        const EdgeFit& fit = cycle.edge_fits[Idx(s)];
+        if (std::isfinite(fit.sigma_rho_m) && fit.sigma_rho_m > 0.0) {
+            o.sigma_m = fit.sigma_rho_m;
+        }
+        if (std::isfinite(fit.sigma_theta_rad) && fit.sigma_theta_rad > 0.0) {
+            o.sigma_theta_rad = fit.sigma_theta_rad;
+        }
+        // The edge comes from one of the candidate lines (Eq. (7)'s, then maybe refined): the
+        // nearest accepted one of its family to that line gives the segment's midpoint.
+        const Line& chosen = fit.status == RefineStatus::kNotRun ? e.line : fit.hough_line;
         const Family fam = IsXEdge(s) ? Family::kAlongY : Family::kAlongX;
         double best = 0.15;  // m: three cells
         for (const LineCandidate& c : cycle.candidates) {
-            const double d = std::abs(c.line.rho_m - e.line.rho_m);
+            const double d = std::abs(c.line.rho_m - chosen.rho_m);
             if (c.family == fam && c.accepted && d <= best &&
-                std::abs(c.line.theta_rad - e.line.theta_rad) < 0.02 &&
+                std::abs(c.line.theta_rad - chosen.theta_rad) < 0.02 &&
                 c.segment_start_m.allFinite() && c.segment_end_m.allFinite()) {
                 best = d;
                 o.has_midpoint = true;
@@ -194,6 +206,8 @@ void TrackerConfig::Validate() const {
         }
     };
     positive(edge_sigma_m, "edge_sigma_m");
+    positive(edge_sigma_floor_m, "edge_sigma_floor_m");
+    positive(theta_sigma_supplied_floor_rad, "theta_sigma_supplied_floor_rad");
     positive(theta_sigma_floor_rad, "theta_sigma_floor_rad");
     non_negative(theta_sigma_cell_m, "theta_sigma_cell_m");
     non_negative(accel_sigma_m_s2, "accel_sigma_m_s2");

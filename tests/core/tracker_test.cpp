@@ -455,6 +455,39 @@ TEST(Tracker, PersistentOutlierWallRestartsTrack) {
     EXPECT_EQ(tracker.counters().started_persistent, 1U);
 }
 
+TEST(Tracker, RefinedSigmaIsUsedWithAFloor) {
+    const TruthHatch h;
+    std::mt19937 rng(41);
+    CycleResult cycle = MakeCycle(h, rng, 0.0, 0.0);
+    for (const Side s : kSides) {
+        EdgeFit& f = cycle.edge_fits[static_cast<std::size_t>(s)];
+        f.status = RefineStatus::kOk;
+        f.refined = true;
+        f.hough_line = cycle.edges[static_cast<std::size_t>(s)].line;
+        f.sigma_rho_m = 0.012;
+        f.sigma_theta_rad = 0.0004;
+    }
+    const EdgeObservations obs = ObservationsFromCycle(cycle);
+    EXPECT_DOUBLE_EQ(obs.edges[0].sigma_m, 0.012);
+    EXPECT_DOUBLE_EQ(obs.edges[0].sigma_theta_rad, 0.0004);
+    EXPECT_TRUE(obs.edges[0].has_midpoint);
+    HatchTracker refined{TrackerConfig{}}, plain{TrackerConfig{}};
+    const TrackedHatch a = refined.Update(cycle, 0.0);
+    CycleResult unrefined = cycle;
+    unrefined.edge_fits = {};
+    const TrackedHatch b = plain.Update(unrefined, 0.0);
+    // One cycle: each wall's σ is about the measurement's (0.012 m against the default 0.03).
+    EXPECT_NEAR(EdgeOf(a, Side::kXMin).sigma_m, 0.012, 0.003);
+    EXPECT_NEAR(EdgeOf(b, Side::kXMin).sigma_m, 0.03, 0.006);
+    // A σ below the floor is raised to it: the track is never surer than edge_sigma_floor_m.
+    for (EdgeFit& f : cycle.edge_fits) {
+        f.sigma_rho_m = 1e-5;
+    }
+    HatchTracker tiny{TrackerConfig{}};
+    EXPECT_NEAR(EdgeOf(tiny.Update(cycle, 0.0), Side::kXMin).sigma_m,
+                tiny.config().edge_sigma_floor_m, 0.003);
+}
+
 TEST(Tracker, ObservationsFromCycleFindMidpoints) {
     const TruthHatch h;
     std::mt19937 rng(29);
