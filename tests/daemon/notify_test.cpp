@@ -5,9 +5,13 @@
 // with a zero-timeout poll, and by a marker datagram that must be the first one received.
 #include "notify.hpp"
 
+#include <fcntl.h>
 #include <poll.h>
+#include <signal.h>
+#include <spawn.h>
 #include <sys/socket.h>
 #include <sys/un.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <gtest/gtest.h>
@@ -18,9 +22,15 @@
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
+#include <fstream>
+#include <future>
 #include <optional>
+#include <sstream>
 #include <stdexcept>
 #include <string>
+#include <vector>
+
+extern char** environ;
 
 namespace hatch::daemon {
 namespace {
@@ -287,6 +297,95 @@ TEST_F(NotifyTest, PingerWithoutWatchdogDoesNothing) {
     EXPECT_FALSE(pinger.Running());
     io.run();  // nothing was armed: returns at once
     EXPECT_TRUE(NothingQueued());
+}
+
+// The unit's contract end to end (hatchd.service: Type=notify, WatchdogSec=, TimeoutStopSec=15s):
+// `hatchd run` under a notify socket says READY, pings WATCHDOG, and on SIGTERM says STOPPING
+// and exits 0 well within the stop timeout. The M8 and the PT are absent (nothing listens on
+// their ports): READY must not wait for them.
+TEST_F(NotifyTest, HatchdRunSaysReadyPingsAndStopsOnSigterm) {
+    const std::string hatchd = std::string(HATCH_BINARY_DIR) + "/src/daemon/hatchd";
+    ASSERT_EQ(access(hatchd.c_str(), X_OK), 0) << hatchd;
+    std::ifstream in(std::string(HATCH_TEST_DATA_DIR) + "/../../config/hatchd.yaml");
+    ASSERT_TRUE(in.good());
+    std::stringstream yaml;
+    yaml << in.rdbuf();
+    std::string text = yaml.str();
+    // An ephemeral port for the JSON socket, so parallel tests never collide.
+    const std::string port_line = "  port: 4242";
+    const auto at = text.find(port_line);
+    ASSERT_NE(at, std::string::npos);
+    text.replace(at, port_line.size(), "  port: 0");
+    const std::string config = (dir_ / "hatchd.yaml").string();
+    std::ofstream(config) << text;
+    const std::string log = (dir_ / "hatchd.log").string();
+
+    std::vector<std::string> env_strings;
+    for (char** e = environ; *e != nullptr; ++e) {
+        const std::string kv = *e;
+        if (kv.rfind("NOTIFY_SOCKET=", 0) != 0 && kv.rfind("WATCHDOG_", 0) != 0) {
+            env_strings.push_back(kv);
+        }
+    }
+    env_strings.push_back("NOTIFY_SOCKET=" + socket_path_);
+    env_strings.push_back("WATCHDOG_USEC=1000000");  // pings every 0.5 s
+    std::vector<char*> envp;
+    for (auto& kv : env_strings) {
+        envp.push_back(kv.data());
+    }
+    envp.push_back(nullptr);
+    std::vector<std::string> args = {hatchd, "run", "--config", config};
+    std::vector<char*> argv;
+    for (auto& a : args) {
+        argv.push_back(a.data());
+    }
+    argv.push_back(nullptr);
+    posix_spawn_file_actions_t actions;
+    posix_spawn_file_actions_init(&actions);
+    posix_spawn_file_actions_addopen(&actions, 1, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0600);
+    posix_spawn_file_actions_adddup2(&actions, 1, 2);
+    pid_t pid = -1;
+    const int spawned =
+        posix_spawn(&pid, hatchd.c_str(), &actions, nullptr, argv.data(), envp.data());
+    posix_spawn_file_actions_destroy(&actions);
+    ASSERT_EQ(spawned, 0) << std::strerror(spawned);
+    auto exited = std::async(std::launch::async, [pid] {
+        int status = 0;
+        return waitpid(pid, &status, 0) == pid ? status : -1;
+    });
+    auto log_text = [&log] {
+        std::ifstream f(log);
+        std::stringstream ss;
+        ss << f.rdbuf();
+        return ss.str();
+    };
+    // Datagrams until one contains `what` (each wait generous; STATUS lines come in between).
+    auto wait_for = [this](const std::string& what) {
+        for (int i = 0; i < 200; ++i) {
+            const auto d = Receive(10000ms);
+            if (!d) {
+                return false;
+            }
+            if (d->find(what) != std::string::npos) {
+                return true;
+            }
+        }
+        return false;
+    };
+    const bool ready = wait_for("READY=1");
+    const bool pinged = ready && wait_for("WATCHDOG=1");
+    kill(pid, SIGTERM);
+    const bool stopping = wait_for("STOPPING=1");
+    const bool in_time = exited.wait_for(10s) == std::future_status::ready;
+    if (!in_time) {
+        kill(pid, SIGKILL);  // our own child, by its PID
+    }
+    const int status = exited.get();
+    EXPECT_TRUE(ready) << log_text();
+    EXPECT_TRUE(pinged) << log_text();
+    EXPECT_TRUE(stopping) << log_text();
+    ASSERT_TRUE(in_time) << "hatchd did not exit within 10 s of SIGTERM\n" << log_text();
+    EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << status << "\n" << log_text();
 }
 
 TEST(NotifyConfigTest, OutOfRangeFieldsThrowNamingTheField) {
