@@ -45,6 +45,7 @@ hatch_add_fuzzer(config_fuzz
 # (systemd-analyze verify + security score; skipped when systemd-analyze is missing).
 hatch_add_test(notify_test SOURCES notify_test.cpp LIBS hatch::daemon_lib)
 if(TARGET hatchd)
+    add_dependencies(notify_test hatchd)  # HatchdRunSaysReadyPingsAndStopsOnSigterm
     add_test(NAME check_unit
         COMMAND ${PROJECT_SOURCE_DIR}/tools/check-unit.sh --hatchd $<TARGET_FILE:hatchd> 2.0)
     set_tests_properties(check_unit PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 120)
