@@ -32,8 +32,12 @@ target_link_libraries(hatch_daemon_lib PUBLIC PNG::PNG)
 target_sources(hatch_daemon_lib PRIVATE notify.cpp)
 target_link_libraries(hatch_daemon_lib PUBLIC PkgConfig::SYSTEMD)
 
-# The tracked hatch and the full-hatch fit as JSON (issue 5).
-target_sources(hatch_daemon_lib PRIVATE track_json.cpp)
+# The live graph (hatchd run / record): scan controller, recorder, the loop's wiring.
+target_sources(hatch_daemon_lib PRIVATE scan_controller.cpp record.cpp live.cpp)
+target_link_libraries(hatch_daemon_lib PUBLIC spdlog::spdlog)
 
 # PT latency self-calibration (hatchd calibrate): replays a bidirectional capture at trial latencies.
 target_sources(hatch_daemon_lib PRIVATE calibrate.cpp)
+
+# The tracked hatch and the full-hatch fit as JSON (issue 5).
+target_sources(hatch_daemon_lib PRIVATE track_json.cpp)

@@ -18,6 +18,11 @@ ScanEngineConfig EngineConfigFrom(const DaemonConfig& c) {
     e.mount = c.Mount();
     e.decoder = c.lidar.decoder;
     e.points = c.lidar.points;
+    // A time-base change (reboot, GPS lock) is confirmed only after ~0.25 s of packets above the
+    // estimate: a loop starved for tens of ms reads a burst whose receive times all lag, which
+    // must not pass for a jump (it would mark the scan incomplete). A real jump still marks the
+    // scan incomplete; the packets of the confirmation window are in that scan.
+    e.clock.jump_confirm_packets = 270;
     e.track = c.pt.track;
     e.segmenter = c.scan.segmenter;
     e.T_W_P = c.PlatformTransform();

@@ -57,11 +57,19 @@ endif()
 if(HATCH_BUILD_BENCHMARKS)
     hatch_add_benchmark(notify_bench SOURCES notify_bench.cpp LIBS hatch::daemon_lib)
 endif()
-hatch_add_test(track_json_test SOURCES track_json_test.cpp LIBS hatch::daemon_lib)
-hatch_add_test(scan_controller_test SOURCES scan_controller_test.cpp LIBS hatch::daemon_lib)
 
 # PT latency calibration on a generated bidirectional rail-car capture (issue 5).
 if(TARGET hatch::sim)
     hatch_add_test(calibrate_test SOURCES calibrate_test.cpp LIBS hatch::daemon_lib hatch::sim)
     target_compile_definitions(calibrate_test PRIVATE HATCH_SCENES_DIR="${PROJECT_SOURCE_DIR}/config/scenes")
+endif()
+hatch_add_test(track_json_test SOURCES track_json_test.cpp LIBS hatch::daemon_lib)
+hatch_add_test(scan_controller_test SOURCES scan_controller_test.cpp LIBS hatch::daemon_lib)
+if(TARGET hatch::sim)
+    # Real time on both sides: never beside another test on a 2-core machine.
+    hatch_add_test(live_test SOURCES live_test.cpp LIBS hatch::daemon_lib hatch::sim
+        PROPERTIES RUN_SERIAL TRUE)
+    target_compile_definitions(live_test PRIVATE
+        HATCH_SCENES_DIR="${PROJECT_SOURCE_DIR}/config/scenes" HATCHD_BINARY="$<TARGET_FILE:hatchd>")
+    add_dependencies(live_test hatchd)
 endif()

@@ -1,0 +1,375 @@
+// End to end, live, on loopback (issue 8 "Tests"): hatch-sim's LiveServer serves a simulated M8
+// (TCP, or UDP) and a simulated PT (Modbus/TCP, or RTU on a pty) in real time; hatchd's live
+// graph (LiveDaemon, the code `hatchd run` runs) commands the sweeps, and a JSON client
+// subscribed on the socket receives every cycle, which must lie within 0.15 m of the truth the
+// simulator serves. The TCP run is also recorded, and the recording replayed: the same corners,
+// bit for bit. The `hatchd run` binary itself is driven once, stopped by SIGTERM via its PID.
+#include "hatch/sim/live.hpp"
+#include "config.hpp"
+#include "hatch/sim/scene.hpp"
+#include "live.hpp"
+#include "replay.hpp"
+
+#include "../pt/child_process.hpp"
+
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <poll.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include <gtest/gtest.h>
+#include <yaml-cpp/yaml.h>
+
+#include <chrono>
+#include <cmath>
+#include <csignal>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <optional>
+#include <string>
+#include <thread>
+#include <vector>
+
+namespace hatch::daemon {
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+using Clock = std::chrono::steady_clock;
+
+// ---------------------------------------------------------------- a JSON client
+
+class JsonClient {
+  public:
+    ~JsonClient() {
+        if (fd_ >= 0) {
+            ::close(fd_);
+        }
+    }
+    bool Connect(uint16_t port) {
+        fd_ = ::socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
+        sockaddr_in a{};
+        a.sin_family = AF_INET;
+        a.sin_port = htons(port);
+        a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+        return fd_ >= 0 && ::connect(fd_, reinterpret_cast<sockaddr*>(&a), sizeof a) == 0;
+    }
+    bool Send(const json& j) {
+        const std::string line = j.dump() + "\n";
+        return ::send(fd_, line.data(), line.size(), MSG_NOSIGNAL) ==
+               static_cast<ssize_t>(line.size());
+    }
+    std::optional<json> Read(std::chrono::milliseconds timeout) {
+        const auto end = Clock::now() + timeout;
+        while (true) {
+            const auto nl = buf_.find('\n');
+            if (nl != std::string::npos) {
+                const std::string line = buf_.substr(0, nl);
+                buf_.erase(0, nl + 1);
+                return json::parse(line, nullptr, false);
+            }
+            const auto left =
+                std::chrono::duration_cast<std::chrono::milliseconds>(end - Clock::now());
+            if (left.count() <= 0) {
+                return std::nullopt;
+            }
+            pollfd p{fd_, POLLIN, 0};
+            if (::poll(&p, 1, static_cast<int>(left.count())) <= 0) {
+                continue;
+            }
+            char chunk[65536];
+            const ssize_t n = ::recv(fd_, chunk, sizeof chunk, 0);
+            if (n <= 0) {
+                return std::nullopt;
+            }
+            buf_.append(chunk, static_cast<std::size_t>(n));
+        }
+    }
+    // The reply to one request (cycle lines of a subscription in between are kept aside).
+    std::optional<json> Ask(const json& request, std::vector<json>* cycles = nullptr) {
+        if (!Send(request)) {
+            return std::nullopt;
+        }
+        while (auto j = Read(std::chrono::seconds(10))) {
+            if (j->value("type", "") == "cycle") {
+                if (cycles) {
+                    cycles->push_back(*j);
+                }
+                continue;
+            }
+            return j;
+        }
+        return std::nullopt;
+    }
+
+  private:
+    int fd_ = -1;
+    std::string buf_;
+};
+
+uint16_t FreeUdpPort() {
+    const int fd = ::socket(AF_INET, SOCK_DGRAM | SOCK_CLOEXEC, 0);
+    sockaddr_in a{};
+    a.sin_family = AF_INET;
+    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    (void)::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a);
+    socklen_t len = sizeof a;
+    (void)::getsockname(fd, reinterpret_cast<sockaddr*>(&a), &len);
+    ::close(fd);
+    return ntohs(a.sin_port);
+}
+
+// ---------------------------------------------------------------- the scene and the check
+
+// The rail car of the suite, swept ±50° at 20 deg/s in both directions: a scan every 5 s, so a
+// test sees several cycles in a few tens of seconds of real time.
+sim::Scene TestScene() {
+    sim::Scene s = sim::LoadSceneFile(std::string(HATCH_SCENES_DIR) + "/railcar-s1-empty.yaml");
+    s.pt.sweep_from_deg = -50.0;
+    s.pt.sweep_to_deg = 50.0;
+    s.pt.speed_deg_s = 20.0;
+    return s;
+}
+
+void TweakConfig(DaemonConfig& c) {
+    c.server.port = 0;
+    c.scan.trigger = ScanTrigger::kAuto;
+    c.scan.bidirectional = true;
+    c.scan.pause_s = 0.0;
+}
+
+// Corner error of a found cycle against the served truth (matched by edge pair, frames.md).
+double WorstCornerError(const json& cycle, const json& truth) {
+    double worst = 0.0;
+    for (std::size_t k = 0; k < 4; ++k) {
+        const std::string edges = cycle["corner_edges"][k];
+        double best = INFINITY;
+        for (const auto& t : truth["cycles"][0]["corners_p"]) {
+            if (t["edges"][0].get<std::string>() + "/" + t["edges"][1].get<std::string>() ==
+                edges) {
+                best =
+                    std::hypot(cycle["corners_p"][k][0].get<double>() - t["xy_m"][0].get<double>(),
+                               cycle["corners_p"][k][1].get<double>() - t["xy_m"][1].get<double>());
+            }
+        }
+        worst = std::max(worst, best);
+    }
+    return worst;
+}
+
+// One live run: the simulator, the daemon on its own loop thread, a subscribed client.
+class LiveRun {
+  public:
+    LiveRun(sim::LiveConfig lc, const std::string& record_path = {}) : sim_(TestScene(), lc) {
+        sim_.Start();
+        config_ = ParseConfig(sim_.HatchdYaml(), "live");
+        TweakConfig(config_);
+        LiveOptions opt;
+        opt.record_path = record_path;
+        daemon_ = std::make_unique<LiveDaemon>(io_, config_, opt);
+        daemon_->Start();
+        loop_ = std::thread([this] { io_.run(); });
+        truth_ = sim_.TruthJson();
+    }
+    ~LiveRun() { StopDaemon(); }
+
+    void StopDaemon() {
+        if (loop_.joinable()) {
+            boost::asio::post(io_, [this] { daemon_->Stop(); });
+            loop_.join();
+        }
+        sim_.Stop();
+    }
+
+    // Subscribes and collects `n` cycles (or until the timeout).
+    std::vector<json> Collect(std::size_t n, std::chrono::seconds timeout) {
+        std::vector<json> cycles;
+        EXPECT_TRUE(client_.Connect(daemon_->json_port()));
+        const std::optional<json> r = client_.Ask({{"cmd", "subscribe"}, {"id", 1}}, &cycles);
+        EXPECT_TRUE(r && r->value("ok", false)) << (r ? r->dump() : "no reply");
+        const auto end = Clock::now() + timeout;
+        while (cycles.size() < n && Clock::now() < end) {
+            if (auto j = client_.Read(std::chrono::seconds(1));
+                j && j->value("type", "") == "cycle") {
+                cycles.push_back(*j);
+            }
+        }
+        return cycles;
+    }
+
+    json Status() {
+        const std::optional<json> r = client_.Ask({{"cmd", "status"}});
+        return r ? (*r)["status"] : json();
+    }
+
+    const json& truth() const { return truth_; }
+    const DaemonConfig& config() const { return config_; }
+    sim::LiveServer& sim() { return sim_; }
+
+  private:
+    sim::LiveServer sim_;
+    DaemonConfig config_;
+    boost::asio::io_context io_;
+    std::unique_ptr<LiveDaemon> daemon_;
+    std::thread loop_;
+    JsonClient client_;
+    json truth_;
+};
+
+// Every complete cycle is found within 0.15 m, in seq order. A cycle the daemon itself marks
+// incomplete (a PT or M8 data gap: the machine running the test was starved) must say so and
+// not be found; at most one of those is tolerated, so a real loss of data still fails.
+void ExpectEveryCycleFoundNearTruth(const std::vector<json>& cycles, const json& truth) {
+    int incomplete = 0;
+    for (std::size_t i = 0; i < cycles.size(); ++i) {
+        const json& c = cycles[i];
+        if (i > 0) {
+            EXPECT_EQ(c["seq"].get<uint64_t>(), cycles[i - 1]["seq"].get<uint64_t>() + 1);
+        }
+        const std::string reason = c.value("reason", "");
+        if (reason.rfind("scan incomplete", 0) == 0) {
+            EXPECT_FALSE(c.value("found", true)) << "an incomplete scan reported as found";
+            ++incomplete;
+            std::cerr << "note: cycle " << c["seq"] << " incomplete: " << reason << "\n";
+            continue;
+        }
+        EXPECT_TRUE(c.value("found", false)) << "cycle " << c["seq"] << ": " << reason;
+        if (c.value("found", false)) {
+            EXPECT_LT(WorstCornerError(c, truth), 0.15) << "cycle " << c["seq"];
+        }
+    }
+    EXPECT_LE(incomplete, 1);
+}
+
+fs::path TempDir(const std::string& name) {
+    const fs::path d =
+        fs::temp_directory_path() / ("hatchd_live_" + std::to_string(::getpid()) + "_" + name);
+    fs::create_directories(d);
+    return d;
+}
+
+// ---------------------------------------------------------------- tests
+
+TEST(Live, TcpM8ModbusTcpPtEveryCycleNearTruthAndTheRecordingReplaysBitForBit) {
+    const fs::path dir = TempDir("tcp");
+    const std::string record = (dir / "live.pcapng").string();
+    sim::LiveConfig lc;
+    lc.m8_port = 0;
+    lc.pt_port = 0;
+    lc.device_info_port = -1;
+    std::vector<json> live;
+    DaemonConfig config;
+    {
+        LiveRun run(lc, record);
+        live = run.Collect(4, std::chrono::seconds(90));
+        const json st = run.Status();
+        EXPECT_EQ(st["m8"]["connected"], true) << st.dump();
+        EXPECT_EQ(st["pt"]["state"], "connected") << st.dump();
+        EXPECT_GE(st["scan"]["sweeps_started"].get<uint64_t>(), 4u);
+        ASSERT_GE(live.size(), 4u);
+        // The first cycle may have begun before the sweep reached its speed: skip it.
+        live.erase(live.begin());
+        ExpectEveryCycleFoundNearTruth(live, run.truth());
+        config = run.config();
+        run.StopDaemon();
+    }
+    // Replay of the recording: the same cycles, the same corners and edges, bit for bit.
+    std::vector<json> replayed;
+    (void)Replay(config, {record}, {}, [&](const json& j) { replayed.push_back(j); });
+    ASSERT_GE(replayed.size(), live.size());
+    std::size_t matched = 0;
+    for (const json& l : live) {
+        for (const json& r : replayed) {
+            if (r["scan"]["start"] == l["scan"]["start"]) {
+                EXPECT_EQ(r["corners_p"], l["corners_p"]) << l["seq"];
+                EXPECT_EQ(r["edges"], l["edges"]) << l["seq"];
+                EXPECT_EQ(r["size_m"], l["size_m"]) << l["seq"];
+                EXPECT_EQ(r["points"], l["points"]) << l["seq"];
+                ++matched;
+            }
+        }
+    }
+    EXPECT_EQ(matched, live.size());
+    fs::remove_all(dir);
+}
+
+TEST(Live, UdpM8EveryCycleNearTruth) {
+    sim::LiveConfig lc;
+    lc.m8_udp = true;
+    lc.m8_udp_port = FreeUdpPort();
+    lc.pt_port = 0;
+    lc.device_info_port = -1;
+    LiveRun run(lc);
+    std::vector<json> cycles = run.Collect(3, std::chrono::seconds(90));
+    ASSERT_GE(cycles.size(), 3u);
+    cycles.erase(cycles.begin());
+    ExpectEveryCycleFoundNearTruth(cycles, run.truth());
+    EXPECT_EQ(run.Status()["m8"]["transport"], "udp");
+}
+
+TEST(Live, RtuPtOnAPtyEveryCycleNearTruth) {
+    sim::LiveConfig lc;
+    lc.m8_port = 0;
+    lc.pt_rtu_pty = true;
+    lc.device_info_port = -1;
+    LiveRun run(lc);
+    std::vector<json> cycles = run.Collect(3, std::chrono::seconds(90));
+    ASSERT_GE(cycles.size(), 3u);
+    cycles.erase(cycles.begin());
+    ExpectEveryCycleFoundNearTruth(cycles, run.truth());
+    EXPECT_EQ(run.Status()["pt"]["link"], "rtu");
+}
+
+TEST(Live, HatchdRunBinaryServesCyclesAndStopsOnSigterm) {
+    const fs::path dir = TempDir("binary");
+    sim::LiveConfig lc;
+    lc.m8_port = 0;
+    lc.pt_port = 0;
+    lc.device_info_port = -1;
+    sim::LiveServer sim(TestScene(), lc);
+    sim.Start();
+    // The generated config with a free JSON port.
+    YAML::Node yaml = YAML::Load(sim.HatchdYaml());
+    yaml["server"]["port"] = 0;
+    std::ofstream(dir / "hatchd.yaml") << YAML::Dump(yaml) << "\n";
+    pt::testing::ChildProcess hatchd;
+    ASSERT_TRUE(hatchd.Start({HATCHD_BINARY, "run", "--config", (dir / "hatchd.yaml").string()}));
+    // The start-up line names the JSON port.
+    uint16_t port = 0;
+    for (int i = 0; i < 20 && port == 0; ++i) {
+        const auto line = hatchd.ReadLine(std::chrono::seconds(10), true);
+        ASSERT_TRUE(line.has_value()) << "hatchd said nothing";
+        const auto at = line->find("JSON ");
+        if (at != std::string::npos) {
+            const auto colon = line->find(':', at);
+            port = static_cast<uint16_t>(std::stoi(line->substr(colon + 1)));
+        }
+    }
+    ASSERT_NE(port, 0);
+    JsonClient client;
+    ASSERT_TRUE(client.Connect(port));
+    const std::optional<json> st = client.Ask({{"cmd", "status"}});
+    ASSERT_TRUE(st.has_value());
+    EXPECT_EQ((*st)["ok"], true) << st->dump();
+    EXPECT_TRUE((*st)["status"].contains("m8"));
+    // SIGTERM: a clean stop, promptly.
+    const auto t0 = Clock::now();
+    ::kill(hatchd.pid(), SIGTERM);
+    bool stopped = false;
+    while (auto line = hatchd.ReadLine(std::chrono::seconds(10), true)) {
+        if (line->find("hatchd: stopped") != std::string::npos) {
+            stopped = true;
+            break;
+        }
+    }
+    EXPECT_TRUE(stopped);
+    EXPECT_LT(Clock::now() - t0, std::chrono::seconds(3));
+    hatchd.Kill(SIGTERM);
+    sim.Stop();
+    fs::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace hatch::daemon
