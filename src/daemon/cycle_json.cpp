@@ -10,6 +10,11 @@ constexpr double kRadToDeg = 180.0 / std::numbers::pi;
 nlohmann::json Xy(const Eigen::Vector2d& p) {
     return nlohmann::json::array({p.x(), p.y()});
 }
+
+// An uncertainty that was not estimated (edge_method nearest) is null, never a made-up zero.
+nlohmann::json Sigma(const EdgeFit& f, double value) {
+    return f.status == RefineStatus::kNotRun ? nlohmann::json(nullptr) : nlohmann::json(value);
+}
 }  // namespace
 
 nlohmann::json CycleToJson(const CycleResult& r, const CycleContext& c) {
@@ -41,10 +46,21 @@ nlohmann::json CycleToJson(const CycleResult& r, const CycleContext& c) {
             edges[SideName(s)] = nullptr;
             continue;
         }
+        const EdgeFit& f = r.edge_fits[static_cast<std::size_t>(s)];
+        // rho_m / theta_deg stay the edge the corners are built from (refined or Eq. (7));
+        // hough_* is the Eq. (7) line it started from (issue 5).
         edges[SideName(s)] = {{"rho_m", e.line.rho_m},
                               {"theta_deg", e.line.theta_rad * kRadToDeg},
                               {"votes", e.votes},
-                              {"length_m", e.length_m}};
+                              {"length_m", e.length_m},
+                              {"hough_rho_m", f.hough_line.rho_m},
+                              {"hough_theta_deg", f.hough_line.theta_rad * kRadToDeg},
+                              {"refined", f.refined},
+                              {"refine_status", RefineStatusName(f.status)},
+                              {"sigma_rho_m", Sigma(f, f.sigma_rho_m)},
+                              {"sigma_theta_deg", Sigma(f, f.sigma_theta_rad * kRadToDeg)},
+                              {"pixels", f.pixels},
+                              {"safe_offset_m", f.safe_offset_m}};
     }
     j["edges"] = edges;
     if (found) {
@@ -64,6 +80,23 @@ nlohmann::json CycleToJson(const CycleResult& r, const CycleContext& c) {
         j["corners_w"] = nullptr;
         j["size_m"] = nullptr;
     }
+    // The safe outline (issue 5): the estimate shrunk by the stated margin plus k·σ per edge,
+    // corner i joining the same edges as corners_p[i]. Null when there is none to give.
+    if (found && r.safe_valid) {
+        nlohmann::json sp = nlohmann::json::array(), sw = nlohmann::json::array();
+        for (const Corner& k : r.corners_safe) {
+            sp.push_back(Xy(k.p_m));
+            sw.push_back(Xy(c.T_W_P.Apply2(k.p_m)));
+        }
+        j["corners_safe_p"] = sp;
+        j["corners_safe_w"] = sw;
+    } else {
+        j["corners_safe_p"] = nullptr;
+        j["corners_safe_w"] = nullptr;
+    }
+    j["edge_method"] = EdgeMethodName(r.edge_method);
+    j["safety_margin_m"] = r.safety_margin_m;
+    j["margin_sigma_factor"] = r.margin_sigma_factor;
     j["t2_ms"] = c.t2_ms;
     j["last_firing_wait_ms"] = c.last_firing_wait_ms;
     nlohmann::json dropped = nlohmann::json::object();
@@ -76,7 +109,13 @@ nlohmann::json CycleToJson(const CycleResult& r, const CycleContext& c) {
     j["lines"] = {{"candidates_x", r.counters.candidates_x},
                   {"accepted_x", r.counters.accepted_x},
                   {"candidates_y", r.counters.candidates_y},
-                  {"accepted_y", r.counters.accepted_y}};
+                  {"accepted_y", r.counters.accepted_y},
+                  {"edges_refined", r.counters.edges_refined},
+                  {"refine_failed",
+                   {{"too_few_pixels", r.counters.refine_too_few_pixels},
+                    {"no_face", r.counters.refine_no_face},
+                    {"degenerate", r.counters.refine_degenerate}}},
+                  {"safe_degenerate", r.counters.safe_degenerate}};
     return j;
 }
 

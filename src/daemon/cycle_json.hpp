@@ -30,7 +30,11 @@ struct CycleContext {
 };
 
 /// {"type":"cycle", "seq", "scan", "found", "reason", "corners_p", "corners_w", "edges",
-///  "size_m", "t2_ms", "points", ...}: angles in degrees, lengths in metres.
+///  "size_m", "t2_ms", "points", ...}: angles in degrees, lengths in metres. Issue 5 adds
+///  "corners_safe_p"/"corners_safe_w" (the estimate shrunk by the margin and k·σ), "edge_method",
+///  "safety_margin_m", "margin_sigma_factor", and per edge "sigma_rho_m", "sigma_theta_deg"
+///  (null when not estimated), "pixels", "refined", "refine_status", "hough_rho_m",
+///  "hough_theta_deg", "safe_offset_m".
 nlohmann::json CycleToJson(const CycleResult& result, const CycleContext& context);
 
 }  // namespace hatch::daemon

@@ -48,6 +48,75 @@ TEST(CycleJson, FoundCycleCarriesCornersInPAndW) {
     EXPECT_EQ(j["size_m"].size(), 2U);
 }
 
+// Issue 5: the estimate, the safe outline (in P and W) with the margin stated, and per edge its
+// uncertainty and the pixels it rests on.
+TEST(CycleJson, FoundCycleCarriesTheSafeOutlineAndEdgeUncertainty) {
+    const CycleResult r = FoundResult();  // PipelineConfig's defaults: refined, margin 0.10 m
+    ASSERT_TRUE(r.found) << r.reason;
+    ASSERT_TRUE(r.safe_valid);
+    CycleContext c;
+    c.T_W_P.yaw_rad = std::numbers::pi / 2;
+    c.T_W_P.t_WP_m = {100.0, 50.0, 0.0};
+    const nlohmann::json j = CycleToJson(r, c);
+    EXPECT_EQ(j["edge_method"], "refined");
+    EXPECT_DOUBLE_EQ(j["safety_margin_m"].get<double>(), 0.10);
+    EXPECT_DOUBLE_EQ(j["margin_sigma_factor"].get<double>(), 2.0);
+    ASSERT_EQ(j["corners_safe_p"].size(), 4U);
+    ASSERT_EQ(j["corners_safe_w"].size(), 4U);
+    for (std::size_t i = 0; i < 4; ++i) {
+        const Eigen::Vector2d p = r.corners_safe[i].p_m;
+        EXPECT_DOUBLE_EQ(j["corners_safe_p"][i][0].get<double>(), p.x());
+        EXPECT_DOUBLE_EQ(j["corners_safe_p"][i][1].get<double>(), p.y());
+        EXPECT_NEAR(j["corners_safe_w"][i][0].get<double>(), 100.0 - p.y(), 1e-9);
+        EXPECT_NEAR(j["corners_safe_w"][i][1].get<double>(), 50.0 + p.x(), 1e-9);
+        // Safe corner i is corner i moved inward: at least the margin closer to the centre.
+        const Eigen::Vector2d e(j["corners_p"][i][0].get<double>(),
+                                j["corners_p"][i][1].get<double>());
+        const Eigen::Vector2d centre =
+            0.25 * (r.corners[0].p_m + r.corners[1].p_m + r.corners[2].p_m + r.corners[3].p_m);
+        EXPECT_LT((p - centre).norm(), (e - centre).norm() - 0.10);
+    }
+    for (Side s : {Side::kXMin, Side::kXMax, Side::kYMin, Side::kYMax}) {
+        const nlohmann::json& e = j["edges"][SideName(s)];
+        const EdgeFit& f = r.edge_fits[static_cast<std::size_t>(s)];
+        EXPECT_TRUE(e["refined"]) << SideName(s);
+        EXPECT_EQ(e["refine_status"], "ok");
+        EXPECT_DOUBLE_EQ(e["sigma_rho_m"].get<double>(), f.sigma_rho_m);
+        EXPECT_GT(e["sigma_rho_m"].get<double>(), 0.0);
+        EXPECT_NEAR(e["sigma_theta_deg"].get<double>(),
+                    f.sigma_theta_rad * 180.0 / std::numbers::pi, 1e-12);
+        EXPECT_EQ(e["pixels"], f.pixels);
+        EXPECT_GT(e["pixels"].get<uint32_t>(), 100U);
+        EXPECT_DOUBLE_EQ(e["safe_offset_m"].get<double>(), 0.10 + 2.0 * f.sigma_rho_m);
+        EXPECT_DOUBLE_EQ(e["hough_rho_m"].get<double>(), f.hough_line.rho_m);
+    }
+    EXPECT_EQ(j["lines"]["edges_refined"], 4);
+    EXPECT_EQ(j["lines"]["refine_failed"]["no_face"], 0);
+}
+
+TEST(CycleJson, NearestMethodSaysSoAndLeavesSigmaNull) {
+    PipelineConfig config;
+    config.edge_method = EdgeMethod::kNearest;
+    HatchPipeline p{config};
+    p.Reset();
+    p.AddPoints(test::SyntheticHatch{}.Points());
+    const CycleResult r = p.Finish();
+    ASSERT_TRUE(r.found) << r.reason;
+    const nlohmann::json j = CycleToJson(r, {});
+    EXPECT_EQ(j["edge_method"], "nearest");
+    EXPECT_TRUE(j["edges"]["x_min"]["sigma_rho_m"].is_null());
+    EXPECT_TRUE(j["edges"]["x_min"]["sigma_theta_deg"].is_null());
+    EXPECT_FALSE(j["edges"]["x_min"]["refined"]);
+    EXPECT_EQ(j["edges"]["x_min"]["refine_status"], "not_run");
+    EXPECT_DOUBLE_EQ(j["edges"]["x_min"]["rho_m"].get<double>(),
+                     j["edges"]["x_min"]["hough_rho_m"].get<double>());
+    // The margin alone: 0.10 m inside on both axes at the axis-aligned c0 (x_min/y_min).
+    EXPECT_NEAR(j["corners_safe_p"][0][0].get<double>(), j["corners_p"][0][0].get<double>() + 0.10,
+                1e-9);
+    EXPECT_NEAR(j["corners_safe_p"][0][1].get<double>(), j["corners_p"][0][1].get<double>() + 0.10,
+                1e-9);
+}
+
 TEST(CycleJson, NotFoundCarriesTheReasonAndNoCorners) {
     HatchPipeline p{PipelineConfig{}};
     p.Reset();
@@ -56,6 +125,8 @@ TEST(CycleJson, NotFoundCarriesTheReasonAndNoCorners) {
     EXPECT_FALSE(j["found"]);
     EXPECT_EQ(j["reason"], "no points inside the geofence");
     EXPECT_TRUE(j["corners_p"].is_null());
+    EXPECT_TRUE(j["corners_safe_p"].is_null());
+    EXPECT_TRUE(j["corners_safe_w"].is_null());
     EXPECT_TRUE(j["edges"]["x_min"].is_null());
 }
 
@@ -68,6 +139,7 @@ TEST(CycleJson, IncompleteScanIsNeverFound) {
     EXPECT_FALSE(j["found"]);
     EXPECT_NE(j["reason"].get<std::string>().find("13264"), std::string::npos);
     EXPECT_TRUE(j["corners_p"].is_null());
+    EXPECT_TRUE(j["corners_safe_p"].is_null());
     // The dump is one line: newline-delimited JSON.
     EXPECT_EQ(j.dump().find('\n'), std::string::npos);
 }
