@@ -1,4 +1,5 @@
 // hatchd: the command line of design.md ("Command line").
+#include "calibrate.hpp"
 #include "config.hpp"
 #include "hatch/capture/capture_replay.hpp"
 #include "hatch/capture/file_reader.hpp"
@@ -291,6 +292,14 @@ int main(int argc, char** argv) {
     std::string out_path;
     record->add_option("--config", config_path, "YAML config")->required();
     record->add_option("--out", out_path, "output pcapng")->required();
+    auto* calibrate = app.add_subcommand(
+        "calibrate", "estimate the PT latency from captures with sweeps in both directions");
+    std::vector<std::string> calibrate_files;
+    double start_latency_ms = -1.0;
+    calibrate->add_option("--config", config_path, "YAML config")->required();
+    calibrate->add_option("captures", calibrate_files, "pcap or pcapng files")->required();
+    calibrate->add_option("--start-latency-ms", start_latency_ms,
+                          "first trial (default: the config's pt.latency_ms)");
     auto* check = app.add_subcommand("check-config", "validate and print the resolved values");
     check->add_option("--config", config_path, "YAML config")->required();
     auto* decode = app.add_subcommand("decode", "decoded M8 points of a capture as CSV");
@@ -309,6 +318,14 @@ int main(int argc, char** argv) {
         }
         if (*replay) {
             return Replay(config_path, captures, rate, loop, serve, debug_dir);
+        }
+        if (*calibrate) {
+            hatch::daemon::CalibrateOptions co;
+            if (start_latency_ms >= 0.0) {
+                co.start_latency_ms = start_latency_ms;
+            }
+            co.progress = [](const std::string& line) { spdlog::info("calibrate: {}", line); };
+            return hatch::daemon::RunCalibrateCommand(config_path, calibrate_files, co);
         }
         if (*decode) {
             return Decode(config_path, decode_file);
