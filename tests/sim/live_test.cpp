@@ -653,6 +653,34 @@ TEST(SimLive, TruthOfAStaticAndAMovingHatch) {
     }
 }
 
+TEST(SimLive, MovingHatchIsSeenWhereItsTruthSays) {
+    Scene scene = CleanScene();
+    scene.cycles.count = 2;
+    scene.cycles.motion.step_at_cycle = 1;
+    scene.cycles.motion.step_xy_m = {1.0, 0.5};
+    scene.pt.sweep_from_deg = 0.0;  // the PT rests looking straight into the car
+    LiveConfig c = EphemeralConfig();
+    c.live_motion_period_s = SweepDurationS(scene.pt) + ReturnDurationS(scene.pt);
+    LiveServer server(scene, c);
+    const nlohmann::json j = server.TruthJson();
+    ASSERT_EQ(j["cycles"].size(), 2U);
+    const auto from_ns =
+        static_cast<std::int64_t>(j["cycles"][1]["effective_from_unix_s"].get<double>() * 1e9);
+    server.Start();
+    // Cycle 1's pose takes effect one sweep's duration (1 s) after the start.
+    ASSERT_TRUE(WaitFor([&] { return UnixNs() > from_ns + 50'000'000; }, 5000));
+    const Stream s = ReadPackets(server.m8_port(), 300, 3000);
+    ASSERT_GE(s.packets.size(), 300U);
+    Scene moved = scene;
+    moved.hatch.centre_xy_m = {j["cycles"][1]["hatch_centre_xy_m"][0].get<double>(),
+                               j["cycles"][1]["hatch_centre_xy_m"][1].get<double>()};
+    EXPECT_NEAR(moved.hatch.centre_xy_m.x(), scene.hatch.centre_xy_m.x() + 1.0, 1e-12);
+    int echoes = 0;
+    EXPECT_LT(MaxRangeError(moved, s.packets, 0.0, scene.pt.sweep_from_deg, echoes), 2e-4);
+    EXPECT_GT(echoes, 1000);
+    EXPECT_GT(MaxRangeError(scene, s.packets, 0.0, scene.pt.sweep_from_deg, echoes), 0.3);
+}
+
 /// The command as a process: READY, a fault acknowledged on stdout, SUMMARY after SIGTERM.
 TEST(SimLive, BinaryServesUntilSigterm) {
     const fs::path dir = fs::temp_directory_path() / ("sim_live_bin_" + std::to_string(::getpid()));

@@ -9,6 +9,7 @@
 #include <array>
 #include <atomic>
 #include <chrono>
+#include <csignal>
 #include <cstdio>
 #include <exception>
 #include <fstream>
@@ -80,6 +81,8 @@ int RunLive(const hatch::sim::Scene& scene,
     sigaddset(&set, SIGINT);
     sigaddset(&set, SIGTERM);
     pthread_sigmask(SIG_BLOCK, &set, nullptr);
+    // A reader of stdout that goes away must not kill the sensor (sockets use MSG_NOSIGNAL).
+    std::signal(SIGPIPE, SIG_IGN);
     hatch::sim::LiveServer server(scene, config);
     if (!truth_out.empty()) {
         WriteFile(truth_out, server.TruthJson().dump(2) + "\n");
