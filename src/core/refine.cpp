@@ -246,16 +246,29 @@ RefinedLine EdgeRefiner::Refine(const BitImage& across_major,
         if ((take & hi_bit) != 0 && face_hi < 2 * band) {
             take |= mask & (hi_bit << 1U);
         }
+        // Each step weighs one in the fit (the steps, not the pixels, are the observations);
+        // a step spread over several pixels shares that weight by their pillars' occupancy.
+        // A lone pixel needs no weight, which saves most of the reads of G.
+        std::array<double, 2 * kMaxBand + 1> weight{};
+        double total = 0.0;
+        const bool lone = std::has_single_bit(take);
         for (uint64_t m = take; m != 0; m &= m - 1U) {
-            const int o = std::countr_zero(m) - band;
-            // Across distance of the pixel centre from the chosen line at this step.
-            const double d = (static_cast<double>(kc + o) - af) * c;
-            const double weight = weight_of(kc + o, i);
-            if (!(weight > 0.0)) {
-                continue;  // set through B's blur along the walk only: no point of its own
+            const auto b = static_cast<std::size_t>(std::countr_zero(m));
+            weight[b] = lone ? 1.0 : weight_of(kc + static_cast<int>(b) - band, i);
+            total += weight[b];
+        }
+        if (!(total > 0.0)) {
+            continue;  // set through B's blur along the walk only: no point of its own
+        }
+        for (uint64_t m = take; m != 0; m &= m - 1U) {
+            const auto b = static_cast<std::size_t>(std::countr_zero(m));
+            if (!(weight[b] > 0.0)) {
+                continue;
             }
-            pixels_.push_back({w, d, weight, i});
-            fit.Add(w, d, weight);
+            // Across distance of the pixel centre from the chosen line at this step.
+            const double d = (static_cast<double>(kc + static_cast<int>(b) - band) - af) * c;
+            pixels_.push_back({w, d, weight[b] / total, i});
+            fit.Add(w, d, weight[b] / total);
         }
     }
     if (fit.pixels < 3 || !(fit.Sxx() > 0.0)) {
