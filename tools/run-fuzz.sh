@@ -8,7 +8,8 @@
 # offending input is kept and its path printed.
 # Environment: HATCH_FUZZ_BUILD_DIR (build-fuzz), HATCH_JOBS (2), HATCH_FUZZ_KEEP_DIR (when set,
 # the grown corpora and logs go there instead of a temporary directory removed at the end),
-# HATCH_FUZZ_RSS_MB (2048), HATCH_FUZZ_TIMEOUT_S (per input, 25), HATCH_FUZZ_NO_BUILD (set: run
+# HATCH_FUZZ_RSS_MB (2048), HATCH_FUZZ_TIMEOUT_S (per input, 25; libFuzzer measures wall time, so
+# a run at nice 19 on a loaded machine wants more, e.g. 300), HATCH_FUZZ_NO_BUILD (set: run
 # what is already built, e.g. a second run beside one that is still fuzzing).
 set -euo pipefail
 cd "$(dirname "$0")/.."

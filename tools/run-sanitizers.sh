@@ -8,7 +8,7 @@
 #       daemon's live tests once they exist), then ctest on those.
 # Tests named *Measure.* (throughput and memory figures, meaningless under a sanitizer) are
 # excluded. Environment: HATCH_JOBS (2), HATCH_ASAN_BUILD_DIR, HATCH_TSAN_BUILD_DIR,
-# HATCH_SANITIZER_TIMEOUT_S (per test, 900), HATCH_TSAN_TARGETS (see below).
+# HATCH_SANITIZER_TIMEOUT_S (per test, 900), HATCH_ASAN_TARGETS, HATCH_TSAN_TARGETS (see below).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -68,9 +68,17 @@ if [ "$MODE" = asan ] || [ "$MODE" = all ]; then
         -DHATCH_SANITIZE=address,undefined \
         "-DCMAKE_CXX_FLAGS=-fno-sanitize-recover=all" "-DCMAKE_C_FLAGS=-fno-sanitize-recover=all" \
         >/dev/null
-    cmake --build "$ASAN_DIR" -j "$JOBS"
+    # HATCH_ASAN_TARGETS (space-separated): build only those (their tests run, the rest are
+    # _NOT_BUILT and skipped), e.g. one CI job per room.
+    read -r -a asan_targets <<<"${HATCH_ASAN_TARGETS:-}"
+    cmake --build "$ASAN_DIR" -j "$JOBS" ${asan_targets[@]+--target "${asan_targets[@]}"}
     built=$(date +%s)
-    run_ctest "$ASAN_DIR" "$@" || rc=1
+    if [ ${#asan_targets[@]} -gt 0 ]; then
+        # Only GoogleTest cases (Suite.Case): the script tests need executables not built here.
+        run_ctest "$ASAN_DIR" -R '[.]' "$@" || rc=1
+    else
+        run_ctest "$ASAN_DIR" "$@" || rc=1
+    fi
     echo "run-sanitizers: asan build $((built - start)) s, tests $(($(date +%s) - built)) s"
 fi
 
@@ -90,8 +98,9 @@ if [ "$MODE" = tsan ] || [ "$MODE" = all ]; then
     cmake --build "$TSAN_DIR" -j "$JOBS" --target "${targets[@]}"
     built=$(date +%s)
     # Only the executables built above have their tests listed; the rest show as _NOT_BUILT.
-    # check_unit runs the (unbuilt here) hatchd binary: it belongs to the asan run.
-    EXCLUDE="$EXCLUDE|^check_unit\$" run_ctest "$TSAN_DIR" "$@" || rc=1
+    # Only GoogleTest cases (Suite.Case): the script tests (check_unit, ...) run executables not
+    # built here; they belong to the asan run.
+    run_ctest "$TSAN_DIR" -R '[.]' "$@" || rc=1
     echo "run-sanitizers: tsan build $((built - start)) s, tests $(($(date +%s) - built)) s"
 fi
 
