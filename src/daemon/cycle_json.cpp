@@ -99,6 +99,7 @@ nlohmann::json CycleToJson(const CycleResult& r, const CycleContext& c) {
     j["margin_sigma_factor"] = r.margin_sigma_factor;
     j["t2_ms"] = c.t2_ms;
     j["last_firing_wait_ms"] = c.last_firing_wait_ms;
+    j["end_known_after_ms"] = c.end_known_after_ms;
     nlohmann::json dropped = nlohmann::json::object();
     for (const auto& [why, n] : c.points_dropped) {
         dropped[why] = n;

@@ -18,8 +18,11 @@ struct CycleContext {
     uint64_t scan_id = 0;
     double scan_start_unix_s = 0.0;  ///< host clock live, capture clock in replay
     double scan_end_unix_s = 0.0;
-    int scan_direction = 0;            ///< +1 / −1 along the scan axis
-    double t2_ms = 0.0;                ///< last firing ingested → result ready
+    int scan_direction = 0;  ///< +1 / −1 along the scan axis
+    double t2_ms = 0.0;      ///< the scan's end known → result ready (lines, edges, corners)
+    /// The last ingested firing → the scan's end known (PT samples after it, the segmenter's
+    /// stop confirmation): how long the daemon had to wait before it could finish.
+    double end_known_after_ms = 0.0;
     double last_firing_wait_ms = 0.0;  ///< how long the last firing waited for its PT sample
     TransformWP T_W_P;                 ///< platform pose for corners_w
     uint64_t points_decoded = 0;

@@ -169,6 +169,7 @@ void ScanEngine::Process(int64_t now_ns) {
             const ScanInterval* scan = segmenter_.ScanAt(t);
             // Firings come in time order: one outside the current scan means it is over.
             if (current_ && (!scan || scan->id != current_->id)) {
+                ClockIngest();
                 const ScanInterval* ending = segmenter_.ScanAt(current_->start_ns);
                 if (after_gap && ending && last_firing_ns_ < ending->end_ns) {
                     MarkIncomplete("M8 stream gap at the end of the scan");
@@ -206,6 +207,7 @@ void ScanEngine::Process(int64_t now_ns) {
             last_firing_ns_ = std::max(last_firing_ns_, t);
             ++w.next;
         }
+        ClockIngest();
         head_ = (head_ + 1) % ring_.size();
         --size_;
     }
@@ -219,9 +221,14 @@ void ScanEngine::Ingest(const m8::DecodedPacket& packet,
     const std::size_t n = projector_.FiringToP(packet, packet.firings[firing], T_P_L,
                                                config_.hatch.geofence, points_, scan_points_);
     pipeline_->AddPoints({points_.data(), n});
-    if (cpu_clock_) {
+    ingest_unclocked_ = true;  // the clock is read once per packet, not per firing (Process)
+}
+
+void ScanEngine::ClockIngest() {
+    if (ingest_unclocked_ && cpu_clock_) {
         last_ingest_cpu_ns_ = cpu_clock_();
     }
+    ingest_unclocked_ = false;
 }
 
 void ScanEngine::BeginScan(const ScanInterval& scan) {
@@ -259,7 +266,12 @@ void ScanEngine::FinishScan() {
         MarkIncomplete(os.str());
     }
 
+    // T2 (paper §6.5): from the moment the scan's end is known to the result. How long the end
+    // took to become known after the last ingested firing (PT samples bracketing it, the
+    // segmenter's stop confirmation) is reported beside it.
+    const int64_t finish_start_ns = cpu_clock_ ? cpu_clock_() : 0;
     CycleResult result = pipeline_->Finish();
+    const int64_t finish_end_ns = cpu_clock_ ? cpu_clock_() : 0;
     CycleContext ctx;
     ctx.seq = ++seq_;
     ctx.scan_id = scan.id;
@@ -277,8 +289,12 @@ void ScanEngine::FinishScan() {
     ctx.complete = scan_complete_;
     ctx.incomplete_reason = scan_incomplete_;
     ctx.last_firing_wait_ms = static_cast<double>(last_wait_ns_) * 1e-6;
-    if (cpu_clock_ && last_ingest_cpu_ns_ != 0) {
-        ctx.t2_ms = static_cast<double>(cpu_clock_() - last_ingest_cpu_ns_) * 1e-6;
+    if (cpu_clock_) {
+        ctx.t2_ms = static_cast<double>(finish_end_ns - finish_start_ns) * 1e-6;
+        if (last_ingest_cpu_ns_ != 0) {
+            ctx.end_known_after_ms =
+                static_cast<double>(finish_start_ns - last_ingest_cpu_ns_) * 1e-6;
+        }
     }
     ++status_.cycles;
     status_.cycles_found += (result.found && ctx.complete) ? 1U : 0U;

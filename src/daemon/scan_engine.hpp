@@ -101,6 +101,7 @@ class ScanEngine {
     void Process(int64_t now_ns);
     void Ingest(const m8::DecodedPacket& packet, std::size_t firing, const pt::AngleQuery& q);
     void BeginScan(const ScanInterval& scan);
+    void ClockIngest();  // stamps last_ingest_cpu_ns_ when a firing was ingested since
     void FinishScan();
     void MarkIncomplete(const std::string& why);
 
@@ -123,6 +124,7 @@ class ScanEngine {
     int64_t last_firing_ns_ = INT64_MIN;   // newest firing processed (stamped or dropped)
     int64_t last_sample_ns_ = INT64_MIN;
     int64_t last_ingest_cpu_ns_ = 0;
+    bool ingest_unclocked_ = false;
     int64_t last_wait_ns_ = 0;  // how long the last ingested firing waited for PT
     uint64_t last_finished_id_ = 0;
     bool pending_gap_ = false;

@@ -1,0 +1,87 @@
+#!/usr/bin/env bash
+# Live at real time, measured (issue 8 "Speed and memory"): hatch-sim --live serves a scene on
+# loopback (M8 over TCP, PT over Modbus/TCP), `hatchd run` drives the sweeps, a subscriber
+# collects every cycle; hatchd's CPU time, RSS and open fds are sampled from /proc by its PID.
+# Usage: tools/measure-live.sh [SECONDS=60] [SCENE=config/scenes/demo.yaml]
+set -euo pipefail
+cd "$(dirname "$0")/.."
+SECS=${1:-60}
+SCENE=${2:-config/scenes/demo.yaml}
+BUILD_DIR=${HATCH_BUILD_DIR:-build}
+OUT=$(mktemp -d /tmp/hatch-measure-live.XXXXXX)
+trap 'kill "${HATCHD_PID:-}" "${SIM_PID:-}" 2>/dev/null || true; rm -rf "$OUT"' EXIT
+
+"$BUILD_DIR/tools/hatch-sim/hatch-sim" "$SCENE" --live --m8-port 0 --pt-port 0 \
+    --device-info-port -1 --config-out "$OUT/hatchd.yaml" --truth-out "$OUT/truth.json" \
+    >"$OUT/sim.out" 2>"$OUT/sim.err" &
+SIM_PID=$!
+for _ in $(seq 100); do grep -q '^READY' "$OUT/sim.out" 2>/dev/null && break; sleep 0.1; done
+grep -q '^READY' "$OUT/sim.out" || { echo "measure-live: hatch-sim did not start" >&2; cat "$OUT/sim.err" >&2; exit 1; }
+# A free JSON port for this run.
+python3 - "$OUT/hatchd.yaml" <<'PY'
+import sys, re
+p = sys.argv[1]; s = open(p).read()
+s = re.sub(r"(?m)^server:\n(  .*\n)*", "", s) + "server:\n  port: 0\n"
+open(p, "w").write(s)
+PY
+"$BUILD_DIR/src/daemon/hatchd" run --config "$OUT/hatchd.yaml" >"$OUT/hatchd.out" 2>"$OUT/hatchd.err" &
+HATCHD_PID=$!
+for _ in $(seq 100); do grep -q 'JSON ' "$OUT/hatchd.err" 2>/dev/null && break; sleep 0.1; done
+PORT=$(grep -o 'JSON [0-9.]*:[0-9]*' "$OUT/hatchd.err" | head -1 | sed 's/.*://')
+python3 - "$PORT" "$SECS" "$HATCHD_PID" "$OUT/truth.json" <<'PY'
+import json, math, os, socket, sys, time
+port, secs, pid, truth_path = int(sys.argv[1]), float(sys.argv[2]), int(sys.argv[3]), sys.argv[4]
+tick = os.sysconf("SC_CLK_TCK")
+def cpu_s():
+    f = open(f"/proc/{pid}/stat").read().rsplit(")", 1)[1].split()
+    return (int(f[11]) + int(f[12])) / tick
+def rss_mib():
+    for line in open(f"/proc/{pid}/status"):
+        if line.startswith("VmRSS:"):
+            return int(line.split()[1]) / 1024
+def fds():
+    return len(os.listdir(f"/proc/{pid}/fd"))
+truth = json.load(open(truth_path))["cycles"][0]["corners_p"]
+s = socket.create_connection(("127.0.0.1", port)); f = s.makefile("rwb")
+f.write(b'{"cmd":"subscribe"}\n'); f.flush(); f.readline()
+s.settimeout(1.0)
+t0, c0 = time.monotonic(), cpu_s()
+cycles, rss, fd = [], [], []
+buf = b""
+while time.monotonic() - t0 < secs:
+    try:
+        chunk = s.recv(65536)
+        buf += chunk
+    except socket.timeout:
+        pass
+    while b"\n" in buf:
+        line, buf = buf.split(b"\n", 1)
+        j = json.loads(line)
+        if j.get("type") == "cycle":
+            cycles.append(j)
+    rss.append(rss_mib()); fd.append(fds())
+wall, cpu = time.monotonic() - t0, cpu_s() - c0
+def err(c):
+    worst = 0.0
+    for k, e in enumerate(c["corner_edges"]):
+        for t in truth:
+            if "/".join(t["edges"]) == e:
+                worst = max(worst, math.hypot(c["corners_p"][k][0] - t["xy_m"][0], c["corners_p"][k][1] - t["xy_m"][1]))
+    return worst
+found = [c for c in cycles if c.get("found")]
+t2 = sorted(c["t2_ms"] for c in cycles)
+waits = sorted(c.get("last_firing_wait_ms", 0.0) for c in cycles)
+print(f"live: {wall:.1f} s, hatchd CPU {cpu:.2f} s = {100*cpu/wall:.1f} % of one core")
+print(f"live: RSS {min(rss):.1f}..{max(rss):.1f} MiB, open fds {min(fd)}..{max(fd)}")
+print(f"live: {len(cycles)} cycles, {len(found)} found; worst corner error per found cycle (m): "
+      + ", ".join(f"{err(c):.3f}" for c in found))
+for c in cycles:
+    if not c.get("found"):
+        print(f"live: cycle {c['seq']} not found: {c.get('reason')}")
+if t2:
+    print(f"live: T2 ms: min {t2[0]:.3f} median {t2[len(t2)//2]:.3f} max {t2[-1]:.3f}; "
+          f"last firing waited for its PT sample (ms): median {waits[len(waits)//2]:.2f} max {waits[-1]:.2f}")
+PY
+kill -TERM "$HATCHD_PID"; wait "$HATCHD_PID" || true
+kill -TERM "$SIM_PID"; wait "$SIM_PID" || true
+grep '^SUMMARY' "$OUT/sim.out" | sed 's/^/hatch-sim: /' || true
