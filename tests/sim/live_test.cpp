@@ -377,7 +377,16 @@ TEST(SimLive, ConfigOutIsAcceptedByHatchd) {
                   std::string::npos)
             << y;
         EXPECT_NE(y.find("pause_s: "), std::string::npos) << y;
+        EXPECT_EQ(y.find("bidirectional"), std::string::npos) << y;
         EXPECT_EQ(RunCheckConfig(y, "tcp"), 0) << y;
+    }
+    {
+        Scene both_ways = scene;
+        both_ways.pt.bidirectional = true;
+        LiveServer server(both_ways, EphemeralConfig());
+        const std::string y = server.HatchdYaml();
+        EXPECT_NE(y.find("  bidirectional: true\n"), std::string::npos) << y;
+        EXPECT_EQ(RunCheckConfig(y, "bidirectional"), 0) << y;
     }
     {
         LiveConfig c = EphemeralConfig();

@@ -181,6 +181,9 @@ std::string HatchdConfigYaml(const Scene& s, const HatchdYamlOptions& opt) {
         const double pause_s = s.cycles.period_s - SweepDurationS(s.pt) - ReturnDurationS(s.pt);
         o << "  hold_deg: " << s.pt.fixed_deg << "\n"
           << "  pause_s: " << std::max(0.0, pause_s) << "\n";
+        if (s.pt.bidirectional) {
+            o << "  bidirectional: true\n";  // every other sweep runs back, no return leg
+        }
     }
     o << "geofence:\n"
       << "  x_m: [" << h.centre_xy_m.x() - hx << ", " << h.centre_xy_m.x() + hx << "]\n"

@@ -77,7 +77,8 @@ struct HatchdYamlOptions {
     /// pt.latency_ms; negative: the scene's pt.latency_s (what a capture's samples carry).
     double pt_latency_ms = -1.0;
     /// Live runs: hatchd drives the PT, so also write scan.hold_deg, scan.pause_s (the crane
-    /// period less the sweep and the return) and pt.travel_speed_deg_s (the return speed).
+    /// period less the sweep and the return), scan.bidirectional when the scene sweeps both
+    /// ways, and pt.travel_speed_deg_s (the return speed).
     bool live_scan = false;
 };
 
