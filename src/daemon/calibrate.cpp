@@ -311,6 +311,7 @@ void Calibrator::Estimate(CalibrationResult& r) {
             p.first = i;
             p.second = i + 1;
             p.shift_at_start = *d;
+            p.forward_first = first.cycles[i].direction > 0;
             pairs_.push_back(p);
         }
     }
@@ -418,13 +419,27 @@ void Calibrator::Estimate(CalibrationResult& r) {
             crossings.push_back(p.latency_ms);
         }
     }
+    // Pairs whose forward scan came first and those whose backward scan came first are two
+    // groups: a hatch moving by v per cycle along the sweep adds +v to one and −v to the other
+    // (paper §6.4: hatches do move between cycles). Outliers are judged within their group.
     std::vector<bool> keep(pairs_.size(), false);
     std::vector<double> kept;
     if (!crossings.empty()) {
-        const double med = Median(crossings);
+        std::array<std::vector<double>, 2> groups;
+        for (const CalibrationPair& p : pairs_) {
+            if (p.fitted) {
+                groups[p.forward_first ? 1 : 0].push_back(p.latency_ms);
+            }
+        }
+        std::array<double, 2> med{};
+        for (std::size_t g = 0; g < 2; ++g) {
+            med[g] = groups[g].empty() ? 0.0 : Median(groups[g]);
+        }
         std::vector<double> dev;
-        for (double c : crossings) {
-            dev.push_back(std::abs(c - med));
+        for (const CalibrationPair& p : pairs_) {
+            if (p.fitted) {
+                dev.push_back(std::abs(p.latency_ms - med[p.forward_first ? 1 : 0]));
+            }
         }
         // The floor keeps pairs that agree to within the staircase's step when the MAD is 0.
         const double robust_sigma = std::max(1.4826 * Median(dev), 0.25 * options_.fine_step_ms);
@@ -433,7 +448,8 @@ void Calibrator::Estimate(CalibrationResult& r) {
             if (!p.fitted) {
                 continue;
             }
-            if (std::abs(p.latency_ms - med) > options_.outlier_gate * robust_sigma) {
+            if (std::abs(p.latency_ms - med[p.forward_first ? 1 : 0]) >
+                options_.outlier_gate * robust_sigma) {
                 p.rejected = true;
                 ++r.pairs_rejected;
             } else {
@@ -463,29 +479,50 @@ void Calibrator::Estimate(CalibrationResult& r) {
     if (kept.empty()) {
         r.latency_ms = pooled_crossing;
     } else {
-        double mean = 0.0;
-        for (double c : kept) {
-            mean += c;
+        std::array<double, 2> sum{}, n{};
+        bool overlapping = false;  // pairs (k−1, k) and (k, k+1) share cycle k
+        for (std::size_t k = 0; k < pairs_.size(); ++k) {
+            if (keep[k]) {
+                const std::size_t g = pairs_[k].forward_first ? 1 : 0;
+                sum[g] += pairs_[k].latency_ms;
+                n[g] += 1.0;
+                overlapping = overlapping ||
+                              (k > 0 && keep[k - 1] && pairs_[k - 1].second == pairs_[k].first);
+            }
         }
-        r.latency_ms = mean / static_cast<double>(kept.size());
-        if (kept.size() > 1) {
-            double ss = 0.0;
+        const double count = n[0] + n[1];
+        // For independent per-cycle noise, overlapping pairs make the mean's variance twice
+        // that of independent ones.
+        const double overlap = overlapping ? 2.0 : 1.0;
+        double ss = 0.0;
+        if (n[0] > 0.0 && n[1] > 0.0) {
+            // The mean of the two group means: a steady drift cancels exactly (with alternating
+            // pairs this is the average of the triples (k−1, k, k+1)).
+            const std::array<double, 2> mean = {sum[0] / n[0], sum[1] / n[1]};
+            r.latency_ms = 0.5 * (mean[0] + mean[1]);
+            r.alternation_ms = 0.5 * (mean[1] - mean[0]);
+            for (std::size_t k = 0; k < pairs_.size(); ++k) {
+                if (keep[k]) {
+                    const double d = pairs_[k].latency_ms - mean[pairs_[k].forward_first ? 1 : 0];
+                    ss += d * d;
+                }
+            }
+            if (count > 2.0) {
+                r.sigma_scatter_ms =
+                    std::sqrt(ss / (count - 2.0) * overlap * 0.25 * (1.0 / n[0] + 1.0 / n[1]));
+            } else {
+                // One pair each way: drift and noise cannot be told apart; take the difference
+                // as noise (the larger σ).
+                r.sigma_scatter_ms = std::abs(r.alternation_ms) * std::sqrt(overlap);
+            }
+        } else {
+            r.latency_ms = (sum[0] + sum[1]) / count;
             for (double c : kept) {
                 ss += (c - r.latency_ms) * (c - r.latency_ms);
             }
-            const double sd = std::sqrt(ss / static_cast<double>(kept.size() - 1));
-            // Adjacent pairs share a cycle (k−1, k) and (k, k+1): for independent per-cycle noise
-            // the variance of their mean is twice that of independent pairs.
-            bool overlapping = false;
-            std::size_t last_second = std::numeric_limits<std::size_t>::max();
-            for (std::size_t k = 0; k < pairs_.size(); ++k) {
-                if (keep[k]) {
-                    overlapping = overlapping || pairs_[k].first == last_second;
-                    last_second = pairs_[k].second;
-                }
+            if (count > 1.0) {
+                r.sigma_scatter_ms = std::sqrt(ss / (count - 1.0) * overlap / count);
             }
-            r.sigma_scatter_ms =
-                sd * std::sqrt((overlapping ? 2.0 : 1.0) / static_cast<double>(kept.size()));
         }
     }
     // The staircase left over by the cell-size quantisation shows in the pooled fit's residuals.
@@ -577,6 +614,7 @@ nlohmann::json CalibrationToJson(const CalibrationResult& r) {
     nlohmann::json pairs = nlohmann::json::array();
     for (const CalibrationPair& p : r.pairs) {
         nlohmann::json j = {{"cycles", {p.first, p.second}},
+                            {"forward_first", p.forward_first},
                             {"shift_at_start", p.shift_at_start},
                             {"rejected", p.rejected}};
         j["latency_ms"] = p.fitted ? nlohmann::json(p.latency_ms) : nlohmann::json(nullptr);
@@ -601,6 +639,7 @@ nlohmann::json CalibrationToJson(const CalibrationResult& r) {
         j["sigma_ms"] = r.sigma_ms;
         j["sigma_scatter_ms"] = r.sigma_scatter_ms;
         j["sigma_fit_ms"] = r.sigma_fit_ms;
+        j["alternation_ms"] = r.alternation_ms;
         j["slope_per_ms"] = r.slope_per_ms;
         j["residual_shift"] = r.residual_shift;
         j["residual_sd"] = r.residual_sd;

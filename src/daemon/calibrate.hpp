@@ -61,6 +61,7 @@ struct CalibrationPair {
     std::size_t first = 0;
     std::size_t second = 0;
     double shift_at_start = 0.0;  ///< forward minus backward at the first trial (`unit`)
+    bool forward_first = true;    ///< the forward scan is the earlier of the two
     double latency_ms = 0.0;      ///< this pair's own zero crossing (valid when `fitted`)
     bool fitted = false;          ///< enough fine trials measured it, with a usable slope
     bool rejected = false;        ///< outside the outlier gate
@@ -73,6 +74,10 @@ struct CalibrationResult {
     double sigma_ms = 0.0;    ///< its standard uncertainty (pair scatter and fit, combined)
     double sigma_scatter_ms = 0.0;
     double sigma_fit_ms = 0.0;
+    /// Half the difference between the pairs whose forward scan came first and the others: a
+    /// hatch moving along the sweep by v per cycle gives about v / |slope_per_ms| here. The
+    /// estimate is the mean of the two groups, so a steady drift cancels in it.
+    double alternation_ms = 0.0;
     double start_latency_ms = 0.0;
     /// What is measured across the sweep: "x_m" (swipe: mean ρ of x_min and x_max, metres) or
     /// "yaw_deg" (circular: mean θ of the edges, degrees).
