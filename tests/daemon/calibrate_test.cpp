@@ -158,6 +158,80 @@ TEST(Calibrate, ADriftingHatchFromAboveLandsOnTheSameLatency) {
     EXPECT_LT(std::abs(r.latency_ms - EffectiveLatencyMs(scene)), 1.5);
 }
 
+/// Mean and largest corner error of every found cycle against truth.json (corners matched by
+/// their edge names); `found` counts the cycles found.
+struct CornerErrors {
+    double mean_m = 0.0, max_m = 0.0;
+    std::size_t found = 0, corners = 0;
+};
+CornerErrors CornerErrorsOf(const DaemonConfig& config,
+                            const std::string& capture,
+                            const nlohmann::json& truth) {
+    std::vector<nlohmann::json> cycles;
+    (void)Replay(config, {capture}, {}, [&](const nlohmann::json& j) { cycles.push_back(j); });
+    CornerErrors e;
+    for (std::size_t i = 0; i < cycles.size() && i < truth["cycles"].size(); ++i) {
+        const nlohmann::json& c = cycles[i];
+        if (!c["found"].get<bool>()) {
+            continue;
+        }
+        ++e.found;
+        for (std::size_t k = 0; k < 4; ++k) {
+            for (const auto& t : truth["cycles"][i]["corners_p"]) {
+                if (t["edges"][0].get<std::string>() + "/" + t["edges"][1].get<std::string>() ==
+                    c["corner_edges"][k].get<std::string>()) {
+                    const double d =
+                        std::hypot(c["corners_p"][k][0].get<double>() - t["xy_m"][0].get<double>(),
+                                   c["corners_p"][k][1].get<double>() - t["xy_m"][1].get<double>());
+                    e.mean_m += d;
+                    e.max_m = std::max(e.max_m, d);
+                    ++e.corners;
+                }
+            }
+        }
+    }
+    e.mean_m /= static_cast<double>(std::max<std::size_t>(e.corners, 1));
+    return e;
+}
+
+// The full ship-latency scene (60 ms), calibrated from a config that says 20 ms; prints the
+// figures of the calibration report. Long (about a minute): run it by hand with
+//   calibrate_test --gtest_also_run_disabled_tests --gtest_filter=*ShipLatency*
+TEST(Calibrate, DISABLED_ShipLatencyFullLength) {
+    const sim::Scene scene =
+        sim::LoadSceneFile(std::string(HATCH_SCENES_DIR) + "/ship-latency.yaml");
+    const fs::path dir = TempDir("ship_latency");
+    const auto t0 = std::chrono::steady_clock::now();
+    DaemonConfig config = Simulate(scene, dir, 20.0);
+    const double sim_s =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    const std::string capture = (dir / "capture.pcapng").string();
+    CalibrateOptions options;
+    options.progress = [](const std::string& line) { std::printf("  %s\n", line.c_str()); };
+    const CalibrationResult r = CalibrateLatency(config, {capture}, options);
+    ASSERT_TRUE(r.ok) << r.reason;
+    std::ifstream in(dir / "truth.json");
+    const nlohmann::json truth = nlohmann::json::parse(in);
+    const CornerErrors wrong = CornerErrorsOf(config, capture, truth);
+    config.pt.track.latency_ns = static_cast<int64_t>(std::llround(r.latency_ms * 1e6));
+    const CornerErrors right = CornerErrorsOf(config, capture, truth);
+    fs::remove_all(dir);
+    std::printf(
+        "ship-latency: simulated %.1f ms (effective %.1f ms), estimate %.2f ± %.2f ms "
+        "(scatter %.2f, fit %.2f), %zu pairs used, %zu rejected, %zu trials, %.1f s "
+        "(simulation %.1f s)\n"
+        "shift %.4f m at 20 ms, residual %.4f ± %.4f m at the estimate, slope %.5f m/ms\n"
+        "corner error at 20 ms: mean %.3f m, max %.3f m (%zu found); at the estimate: mean %.3f "
+        "m, max %.3f m (%zu found)\n",
+        scene.pt.latency_s * 1e3, EffectiveLatencyMs(scene), r.latency_ms, r.sigma_ms,
+        r.sigma_scatter_ms, r.sigma_fit_ms, r.pairs_used, r.pairs_rejected, r.trials.size(),
+        r.elapsed_s, sim_s, r.shift_at_start, r.residual_shift, r.residual_sd, r.slope_per_ms,
+        wrong.mean_m, wrong.max_m, wrong.found, right.mean_m, right.max_m, right.found);
+    EXPECT_LT(std::abs(r.latency_ms - scene.pt.latency_s * 1e3), 5.0);
+    EXPECT_LT(std::abs(r.latency_ms - EffectiveLatencyMs(scene)), 3.0 * r.sigma_ms);
+    EXPECT_LT(right.mean_m, wrong.mean_m);
+}
+
 TEST(Calibrate, OneDirectionCaptureNeedsSweepsInBothDirections) {
     sim::Scene scene = RailCarLatency();
     scene.pt.bidirectional = false;
