@@ -38,7 +38,8 @@ OPT_FLAGS=("-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=-O1 -g1 -DNDEBUG" "-DCMAKE_C_FLAGS_
 
 # The executables the TSan run builds: those whose tests start threads (or talk to a thread).
 # HATCH_TSAN_TARGETS (space-separated) replaces the list, e.g. for a quick run of the PT ones.
-read -r -a TSAN_TARGETS <<<"${HATCH_TSAN_TARGETS:-poller_test commander_test pt_sim_test m8_net_test json_server_test}"
+# pt-sim: the PollerLink tests start it as a separate process (poller_test does not depend on it).
+read -r -a TSAN_TARGETS <<<"${HATCH_TSAN_TARGETS:-poller_test commander_test pt_sim_test m8_net_test json_server_test pt-sim}"
 TSAN_OPTIONAL=(live_test scan_controller_test)
 
 run_ctest() {
