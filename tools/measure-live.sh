@@ -71,6 +71,7 @@ def err(c):
 found = [c for c in cycles if c.get("found")]
 t2 = sorted(c["t2_ms"] for c in cycles)
 waits = sorted(c.get("last_firing_wait_ms", 0.0) for c in cycles)
+ends = sorted(c.get("end_known_after_ms", 0.0) for c in cycles)
 print(f"live: {wall:.1f} s, hatchd CPU {cpu:.2f} s = {100*cpu/wall:.1f} % of one core")
 print(f"live: RSS {min(rss):.1f}..{max(rss):.1f} MiB, open fds {min(fd)}..{max(fd)}")
 print(f"live: {len(cycles)} cycles, {len(found)} found; worst corner error per found cycle (m): "
@@ -80,7 +81,8 @@ for c in cycles:
         print(f"live: cycle {c['seq']} not found: {c.get('reason')}")
 if t2:
     print(f"live: T2 ms: min {t2[0]:.3f} median {t2[len(t2)//2]:.3f} max {t2[-1]:.3f}; "
-          f"last firing waited for its PT sample (ms): median {waits[len(waits)//2]:.2f} max {waits[-1]:.2f}")
+          f"last firing waited for its PT sample (ms): median {waits[len(waits)//2]:.2f} max {waits[-1]:.2f}; "
+          f"scan end known after the last firing (ms): median {ends[len(ends)//2]:.1f} max {ends[-1]:.1f}")
 PY
 kill -TERM "$HATCHD_PID"; wait "$HATCHD_PID" || true
 kill -TERM "$SIM_PID"; wait "$SIM_PID" || true

@@ -20,8 +20,8 @@ struct CycleContext {
     double scan_end_unix_s = 0.0;
     int scan_direction = 0;  ///< +1 / −1 along the scan axis
     double t2_ms = 0.0;      ///< the scan's end known → result ready (lines, edges, corners)
-    /// The last ingested firing → the scan's end known (PT samples after it, the segmenter's
-    /// stop confirmation): how long the daemon had to wait before it could finish.
+    /// The last ingested firing's arrival → the event that made the scan's end known (PT samples,
+    /// the segmenter's stop confirmation): how long the daemon had to wait before it could finish.
     double end_known_after_ms = 0.0;
     double last_firing_wait_ms = 0.0;  ///< how long the last firing waited for its PT sample
     TransformWP T_W_P;                 ///< platform pose for corners_w

@@ -115,7 +115,9 @@ void ScanEngine::OnPtSample(const pt::PtSample& sample) {
                                   sample.pan_rad * kRadToDeg, sample.tilt_rad * kRadToDeg);
     }
     last_sample_ns_ = std::max(last_sample_ns_, sample.t_ns);
-    Process(sample.t_ns);
+    // Now is the sample's arrival: its response time, midpoint + half the round trip — the
+    // same number live (the poller's t1) and in replay (the captured response).
+    Process(sample.t_ns + sample.uncertainty_ns);
 }
 
 void ScanEngine::OnTick(int64_t now_ns) {
@@ -156,6 +158,7 @@ void ScanEngine::MarkIncomplete(const std::string& why) {
 }
 
 void ScanEngine::Process(int64_t now_ns) {
+    process_now_ns_ = now_ns;
     while (size_ > 0) {
         Waiting& w = ring_[head_];
         while (w.next < m8::kFiringsPerPacket) {
@@ -169,7 +172,6 @@ void ScanEngine::Process(int64_t now_ns) {
             const ScanInterval* scan = segmenter_.ScanAt(t);
             // Firings come in time order: one outside the current scan means it is over.
             if (current_ && (!scan || scan->id != current_->id)) {
-                ClockIngest();
                 const ScanInterval* ending = segmenter_.ScanAt(current_->start_ns);
                 if (after_gap && ending && last_firing_ns_ < ending->end_ns) {
                     MarkIncomplete("M8 stream gap at the end of the scan");
@@ -194,6 +196,7 @@ void ScanEngine::Process(int64_t now_ns) {
                 if (q.status == pt::QueryStatus::kOk) {
                     Ingest(w.packet, w.next, q);
                     last_wait_ns_ = now_ns == INT64_MAX ? 0 : now_ns - w.rx_ns;
+                    last_ingest_rx_ns_ = w.rx_ns;
                 } else {
                     ++scan_dropped_;
                     ++status_.firings_dropped_pt[NeverName(q.reason)];
@@ -207,7 +210,6 @@ void ScanEngine::Process(int64_t now_ns) {
             last_firing_ns_ = std::max(last_firing_ns_, t);
             ++w.next;
         }
-        ClockIngest();
         head_ = (head_ + 1) % ring_.size();
         --size_;
     }
@@ -221,14 +223,6 @@ void ScanEngine::Ingest(const m8::DecodedPacket& packet,
     const std::size_t n = projector_.FiringToP(packet, packet.firings[firing], T_P_L,
                                                config_.hatch.geofence, points_, scan_points_);
     pipeline_->AddPoints({points_.data(), n});
-    ingest_unclocked_ = true;  // the clock is read once per packet, not per firing (Process)
-}
-
-void ScanEngine::ClockIngest() {
-    if (ingest_unclocked_ && cpu_clock_) {
-        last_ingest_cpu_ns_ = cpu_clock_();
-    }
-    ingest_unclocked_ = false;
 }
 
 void ScanEngine::BeginScan(const ScanInterval& scan) {
@@ -238,7 +232,7 @@ void ScanEngine::BeginScan(const ScanInterval& scan) {
     scan_firings_ = scan_dropped_ = 0;
     scan_complete_ = true;
     scan_incomplete_.clear();
-    last_ingest_cpu_ns_ = 0;
+    last_ingest_rx_ns_ = INT64_MIN;
     last_wait_ns_ = 0;
 }
 
@@ -291,10 +285,11 @@ void ScanEngine::FinishScan() {
     ctx.last_firing_wait_ms = static_cast<double>(last_wait_ns_) * 1e-6;
     if (cpu_clock_) {
         ctx.t2_ms = static_cast<double>(finish_end_ns - finish_start_ns) * 1e-6;
-        if (last_ingest_cpu_ns_ != 0) {
-            ctx.end_known_after_ms =
-                static_cast<double>(finish_start_ns - last_ingest_cpu_ns_) * 1e-6;
-        }
+    }
+    if (last_ingest_rx_ns_ != INT64_MIN && process_now_ns_ != INT64_MAX) {
+        // Engine time (host live, capture in replay): the last ingested firing's arrival → the
+        // event that made the end known.
+        ctx.end_known_after_ms = static_cast<double>(process_now_ns_ - last_ingest_rx_ns_) * 1e-6;
     }
     ++status_.cycles;
     status_.cycles_found += (result.found && ctx.complete) ? 1U : 0U;

@@ -101,7 +101,6 @@ class ScanEngine {
     void Process(int64_t now_ns);
     void Ingest(const m8::DecodedPacket& packet, std::size_t firing, const pt::AngleQuery& q);
     void BeginScan(const ScanInterval& scan);
-    void ClockIngest();  // stamps last_ingest_cpu_ns_ when a firing was ingested since
     void FinishScan();
     void MarkIncomplete(const std::string& why);
 
@@ -123,9 +122,9 @@ class ScanEngine {
     std::optional<ScanInterval> current_;  // the scan the pipeline is accumulating
     int64_t last_firing_ns_ = INT64_MIN;   // newest firing processed (stamped or dropped)
     int64_t last_sample_ns_ = INT64_MIN;
-    int64_t last_ingest_cpu_ns_ = 0;
-    bool ingest_unclocked_ = false;
-    int64_t last_wait_ns_ = 0;  // how long the last ingested firing waited for PT
+    int64_t last_ingest_rx_ns_ = INT64_MIN;  // arrival of the last ingested firing's packet
+    int64_t process_now_ns_ = 0;             // the engine time of the running Process call
+    int64_t last_wait_ns_ = 0;               // how long the last ingested firing waited for PT
     uint64_t last_finished_id_ = 0;
     bool pending_gap_ = false;
     uint64_t pending_gap_bytes_ = 0;
