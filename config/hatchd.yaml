@@ -115,6 +115,11 @@ hatch:                      # the pipeline (paper §5); defaults are the paper's
   nms_rho_cells: 1          # ... and ρ cells
   max_candidates: 64        # peaks checked per family at scan end
   suppress_duplicate_lines: true  # false: the paper's plain nearest-line rule
+  edge_method: refined      # nearest: the paper's Eq. (7) line as is; refined: that line fitted
+                            # to its own pixels (sub-cell, with an uncertainty σ per edge)
+  refine_band_cells: 3      # ± cells around the chosen line the refinement reads [1, 16]
+  safety_margin_m: 0.10     # corners_safe_p: every edge moved inward by this [0, 5] m ...
+  margin_sigma_factor: 2.0  # ... plus this many σ of the edge [0, 10]
   memory_budget_mib: 64.0   # grids + images + accumulators; larger configs are refused
 
 world:
@@ -125,7 +130,7 @@ world:
 
 server:                     # newline-delimited JSON over TCP for the PLC gateway
   enabled: true
-  bind: 127.0.0.1           # loopback only by default; see README "Exposing the socket"
+  bind: 127.0.0.1           # loopback only; docs/deployment.md "Exposing the socket to the PLC network"
   port: 4242
   max_clients: 16
   max_line_bytes: 65536     # a longer request line gets an error and is discarded

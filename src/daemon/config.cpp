@@ -218,6 +218,11 @@ void ReadHatch(YamlSection s, PipelineConfig& c) {
     s.Get("nms_rho_cells", c.nms_rho_cells);
     s.Get("max_candidates", c.max_candidates);
     s.Get("suppress_duplicate_lines", c.suppress_duplicate_lines);
+    s.GetEnum("edge_method", c.edge_method,
+              {{"nearest", EdgeMethod::kNearest}, {"refined", EdgeMethod::kRefined}});
+    s.Get("refine_band_cells", c.refine_band_cells);
+    s.Get("safety_margin_m", c.safety_margin_m);
+    s.Get("margin_sigma_factor", c.margin_sigma_factor);
     double budget_mib = static_cast<double>(c.memory_budget_bytes) / (1 << 20);
     s.Get("memory_budget_mib", budget_mib);
     if (!(budget_mib > 0.0 && budget_mib < 1e6)) {
@@ -533,6 +538,10 @@ std::string DescribeConfig(const DaemonConfig& c) {
     h["nms_rho_cells"] = hc.nms_rho_cells;
     h["max_candidates"] = hc.max_candidates;
     h["suppress_duplicate_lines"] = hc.suppress_duplicate_lines;
+    h["edge_method"] = hc.edge_method == EdgeMethod::kNearest ? "nearest" : "refined";
+    h["refine_band_cells"] = hc.refine_band_cells;
+    h["safety_margin_m"] = hc.safety_margin_m;
+    h["margin_sigma_factor"] = hc.margin_sigma_factor;
     h["memory_budget_mib"] = static_cast<double>(hc.memory_budget_bytes) / (1 << 20);
 
     r["world"]["yaw_deg"] = c.world.yaw_deg;
