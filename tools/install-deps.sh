@@ -11,7 +11,7 @@ PACKAGES=(
     libcli11-dev nlohmann-json3-dev libpcap-dev libsystemd-dev libpng-dev
     # tests and benchmarks
     libgtest-dev libgmock-dev libbenchmark-dev python3 python3-pymodbus socat tcpdump tshark
-    mbpoll iproute2 procps
+    mbpoll iproute2 procps systemd
     # plots in the scenario report (tools/plot-results.py, Agg backend)
     python3-matplotlib
 )
