@@ -222,8 +222,6 @@ class HatchTracker {
     int rejected_in_row_ = 0;
     std::array<int, 4> gated_in_row_{};
     uint64_t track_id_ = 0;
-    double last_time_s_ = 0.0;
-    bool have_time_ = false;
     TrackerCounters counters_;
 };
 

@@ -1,5 +1,7 @@
 #include "cycle_json.hpp"
 
+#include "track_json.hpp"
+
 #include <numbers>
 
 namespace hatch::daemon {
@@ -100,6 +102,12 @@ nlohmann::json CycleToJson(const CycleResult& r, const CycleContext& c) {
     j["t2_ms"] = c.t2_ms;
     j["last_firing_wait_ms"] = c.last_firing_wait_ms;
     j["end_known_after_ms"] = c.end_known_after_ms;
+    if (c.tracked) {
+        j["tracked"] = TrackToJson(*c.tracked, &c.T_W_P);
+    }
+    if (c.full_hatch) {
+        j["full_hatch"] = FullHatchToJson(*c.full_hatch);
+    }
     nlohmann::json dropped = nlohmann::json::object();
     for (const auto& [why, n] : c.points_dropped) {
         dropped[why] = n;

@@ -2,13 +2,16 @@
 // history all carry. One function builds it from the pipeline's result and the cycle's context.
 #pragma once
 
+#include "hatch/full_hatch.hpp"
 #include "hatch/result.hpp"
+#include "hatch/tracker.hpp"
 #include "hatch/transform.hpp"
 
 #include <nlohmann/json.hpp>
 
 #include <cstdint>
 #include <map>
+#include <optional>
 #include <string>
 
 namespace hatch::daemon {
@@ -23,8 +26,10 @@ struct CycleContext {
     /// The last ingested firing's arrival → the event that made the scan's end known (PT samples,
     /// the segmenter's stop confirmation): how long the daemon had to wait before it could finish.
     double end_known_after_ms = 0.0;
-    double last_firing_wait_ms = 0.0;  ///< how long the last firing waited for its PT sample
-    TransformWP T_W_P;                 ///< platform pose for corners_w
+    double last_firing_wait_ms = 0.0;        ///< how long the last firing waited for its PT sample
+    TransformWP T_W_P;                       ///< platform pose for corners_w
+    std::optional<TrackedHatch> tracked;     ///< the track after this cycle ("tracked")
+    std::optional<FullHatchFit> full_hatch;  ///< when the known-size fit ran ("full_hatch")
     uint64_t points_decoded = 0;
     uint64_t points_in_geofence = 0;
     std::map<std::string, uint64_t> points_dropped;  ///< by reason

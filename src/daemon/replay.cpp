@@ -26,6 +26,8 @@ ScanEngineConfig EngineConfigFrom(const DaemonConfig& c) {
     e.track = c.pt.track;
     e.segmenter = c.scan.segmenter;
     e.T_W_P = c.PlatformTransform();
+    // A track larger than the pipeline's own size bound is no hatch either.
+    e.tracker.max_size_m = Eigen::Vector2d(c.hatch.max_length_x_m, c.hatch.max_width_y_m);
     return e;
 }
 

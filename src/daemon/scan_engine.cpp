@@ -45,6 +45,7 @@ ScanEngine::ScanEngine(const ScanEngineConfig& config, CycleSink sink, Clock cpu
       track_(config.track),
       segmenter_(config.segmenter),
       pipeline_(std::make_unique<HatchPipeline>(config.hatch)),
+      tracker_(config.tracker),
       ring_(std::max<std::size_t>(config.max_waiting_packets, 1)),
       points_(m8::PointProjector::kMaxPointsPerFiring) {
     pipeline_->Reset();
@@ -266,6 +267,29 @@ void ScanEngine::FinishScan() {
     const int64_t finish_start_ns = cpu_clock_ ? cpu_clock_() : 0;
     CycleResult result = pipeline_->Finish();
     const int64_t finish_end_ns = cpu_clock_ ? cpu_clock_() : 0;
+    std::optional<TrackedHatch> tracked;
+    std::optional<FullHatchFit> full_hatch;
+    if (config_.track_cycles) {
+        // An incomplete scan's edges are not evidence: the track coasts through it.
+        EdgeObservations obs = scan_complete_ ? ObservationsFromCycle(result) : EdgeObservations{};
+        std::optional<KnownSize> size;
+        if (const std::optional<SizePrior> s_prior = tracker_.Size()) {
+            size = KnownSizeFromTrack(*s_prior);
+        } else if (config_.full_hatch.known_size_m) {
+            size = KnownSizeFromConfig(*config_.full_hatch.known_size_m);
+        }
+        if (scan_complete_ && size &&
+            (!result.found || (result.size_m - size->size_m).cwiseAbs().maxCoeff() >
+                                  config_.full_hatch.size_tolerance_m)) {
+            const FullHatchImages images{&pipeline_->image_x(), &pipeline_->image_y(),
+                                         pipeline_->image_frame()};
+            full_hatch = FitFullHatch(result, *size, config_.full_hatch, &images);
+            if (full_hatch->found) {
+                obs = ObservationsFromFit(*full_hatch, result);
+            }
+        }
+        tracked = tracker_.Update(obs, static_cast<double>(scan.end_ns) * 1e-9);
+    }
     CycleContext ctx;
     ctx.seq = ++seq_;
     ctx.scan_id = scan.id;
@@ -283,6 +307,8 @@ void ScanEngine::FinishScan() {
     ctx.complete = scan_complete_;
     ctx.incomplete_reason = scan_incomplete_;
     ctx.last_firing_wait_ms = static_cast<double>(last_wait_ns_) * 1e-6;
+    ctx.tracked = std::move(tracked);
+    ctx.full_hatch = std::move(full_hatch);
     if (cpu_clock_) {
         ctx.t2_ms = static_cast<double>(finish_end_ns - finish_start_ns) * 1e-6;
     }

@@ -6,11 +6,13 @@
 #pragma once
 
 #include "cycle_json.hpp"
+#include "hatch/full_hatch.hpp"
 #include "hatch/m8/codec.hpp"
 #include "hatch/m8/points.hpp"
 #include "hatch/m8/tracking.hpp"
 #include "hatch/pipeline.hpp"
 #include "hatch/pt/angle_track.hpp"
+#include "hatch/tracker.hpp"
 #include "hatch/transform.hpp"
 #include "sweep_segmenter.hpp"
 
@@ -35,6 +37,11 @@ struct ScanEngineConfig {
     pt::AngleTrackConfig track;
     SweepSegmenterConfig segmenter;
     TransformWP T_W_P;
+    /// Tracking across cycles and the exactly full hatch (issue 5): the raw cycle stays as it is;
+    /// the tracked hatch rides along in the cycle object ("tracked", "full_hatch").
+    bool track_cycles = true;
+    TrackerConfig tracker;
+    FullHatchConfig full_hatch;
     /// Packets that may wait for a PT sample after their firings (≈ 0.93 ms each); beyond, the
     /// oldest is dropped and counted (the PT link is late or dead).
     std::size_t max_waiting_packets = 1024;
@@ -114,6 +121,7 @@ class ScanEngine {
     pt::AngleTrack track_;
     SweepSegmenter segmenter_;
     std::unique_ptr<HatchPipeline> pipeline_;
+    HatchTracker tracker_;
 
     std::vector<Waiting> ring_;
     std::size_t head_ = 0, size_ = 0;

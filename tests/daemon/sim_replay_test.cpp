@@ -52,6 +52,22 @@ TEST_P(SimReplay, EveryCycleIsFoundWithinFifteenCentimetresOfTruth) {
             }
             EXPECT_TRUE(matched) << edges;
         }
+        // The tracked hatch rides along, and agrees with the truth as well (issue 5).
+        ASSERT_TRUE(c.contains("tracked")) << c.dump();
+        const nlohmann::json& tr = c["tracked"];
+        for (std::size_t k = 0; k < 4; ++k) {
+            const std::string edges = tr["corner_edges"][k];
+            for (const auto& t : truth["cycles"][i]["corners_p"]) {
+                if (t["edges"][0].get<std::string>() + "/" + t["edges"][1].get<std::string>() ==
+                    edges) {
+                    EXPECT_LT(std::hypot(
+                                  tr["corners_p"][k][0].get<double>() - t["xy_m"][0].get<double>(),
+                                  tr["corners_p"][k][1].get<double>() - t["xy_m"][1].get<double>()),
+                              0.15)
+                        << GetParam() << " tracked, cycle " << i << " " << edges;
+                }
+            }
+        }
     }
     fs::remove_all(dir);
 }

@@ -3,6 +3,7 @@ hatch_add_test(angle_track_test SOURCES angle_track_test.cpp LIBS hatch::pt)
 hatch_add_test(motion_test SOURCES motion_test.cpp LIBS hatch::pt)
 hatch_add_test(sample_checks_test SOURCES sample_checks_test.cpp LIBS hatch::pt)
 hatch_add_test(poller_test SOURCES poller_test.cpp LIBS hatch::pt_sim hatch::pt_modbus)
+add_dependencies(poller_test pt-sim)  # PollerLink tests start the pt-sim binary
 hatch_add_test(commander_test SOURCES commander_test.cpp LIBS hatch::pt_modbus)
 hatch_add_benchmark(pt_bench SOURCES pt_bench.cpp LIBS hatch::pt)
 hatch_add_benchmark(poller_bench SOURCES poller_bench.cpp LIBS hatch::pt_sim hatch::pt_modbus)
