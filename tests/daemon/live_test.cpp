@@ -26,6 +26,7 @@
 #include <csignal>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <iostream>
 #include <optional>
 #include <string>
@@ -199,8 +200,26 @@ class LiveRun {
         return cycles;
     }
 
+    // Further cycles on the subscription Collect opened.
+    std::vector<json> More(std::size_t n, std::chrono::seconds timeout) {
+        std::vector<json> cycles;
+        while (!pending_.empty() && cycles.size() < n) {
+            cycles.push_back(pending_.front());
+            pending_.erase(pending_.begin());
+        }
+        const auto end = Clock::now() + timeout;
+        while (cycles.size() < n && Clock::now() < end) {
+            if (auto j = client_.Read(std::chrono::seconds(1));
+                j && j->value("type", "") == "cycle") {
+                cycles.push_back(*j);
+            }
+        }
+        return cycles;
+    }
+
     json Status() {
-        const std::optional<json> r = client_.Ask({{"cmd", "status"}});
+        // Cycles that stream in before the reply are kept for More().
+        const std::optional<json> r = client_.Ask({{"cmd", "status"}}, &pending_);
         return r ? (*r)["status"] : json();
     }
 
@@ -215,6 +234,7 @@ class LiveRun {
     std::unique_ptr<LiveDaemon> daemon_;
     std::thread loop_;
     JsonClient client_;
+    std::vector<json> pending_;
     json truth_;
 };
 
@@ -320,6 +340,89 @@ TEST(Live, RtuPtOnAPtyEveryCycleNearTruth) {
     cycles.erase(cycles.begin());
     ExpectEveryCycleFoundNearTruth(cycles, run.truth());
     EXPECT_EQ(run.Status()["pt"]["link"], "rtu");
+}
+
+// ---------------------------------------------------------------- faults (issue 4)
+
+// Fault injection through the live path: after each fault the daemon counts it, every cycle it
+// reports as found is right (within 0.15 m), the affected cycle is not found with a reason, and a
+// later cycle is good again. Returns the found cycles after the last fault.
+struct FaultStep {
+    const char* command;
+    std::function<bool(const json& status)> counted;  // the status shows the fault
+};
+
+void RunFaults(LiveRun& run, const std::vector<FaultStep>& steps) {
+    std::vector<json> cycles = run.Collect(2, std::chrono::seconds(60));
+    ASSERT_GE(cycles.size(), 2u) << "no cycles before the faults";
+    for (const FaultStep& step : steps) {
+        const sim::LiveCommandResult r = run.sim().Command(step.command);
+        ASSERT_TRUE(r.ok) << step.command << ": " << r.reply;
+        // Up to four cycles for the fault to show and a good cycle to follow it.
+        bool counted = false, good_after = false;
+        for (int i = 0; i < 4 && !(counted && good_after); ++i) {
+            std::vector<json> more = run.More(1, std::chrono::seconds(30));
+            ASSERT_FALSE(more.empty()) << "no cycle after " << step.command;
+            const json& c = more[0];
+            counted = counted || step.counted(run.Status());
+            if (c.value("found", false)) {
+                EXPECT_LT(WorstCornerError(c, run.truth()), 0.15)
+                    << "a wrong cycle after " << step.command << ": " << c.dump();
+                good_after = good_after || counted;
+            } else {
+                EXPECT_FALSE(c.value("reason", "").empty()) << "not found without a reason";
+            }
+        }
+        EXPECT_TRUE(counted) << step.command << ": status " << run.Status().dump();
+        EXPECT_TRUE(good_after) << "no good cycle after " << step.command;
+    }
+}
+
+TEST(LiveFaults, M8DropGarbageStallRebootAreCountedAndTheNextCycleIsGood) {
+    sim::LiveConfig lc;
+    lc.m8_port = 0;
+    lc.pt_port = 0;
+    lc.device_info_port = -1;
+    LiveRun run(lc);
+    RunFaults(
+        run,
+        {{"drop", [](const json& s) { return s["m8"]["disconnects"].get<int>() >= 1; }},
+         {"garbage 5000", [](const json& s) { return s["m8"]["framer_resyncs"].get<int>() >= 1; }},
+         {"stall 1500", [](const json& s) { return s["m8"]["silence_timeouts"].get<int>() >= 1; }},
+         {"reboot", [](const json& s) { return s["m8"]["connects"].get<int>() >= 4; }}});
+}
+
+TEST(LiveFaults, PtDropExceptionsLateFrozenWrongAreCountedAndTheNextCycleIsGood) {
+    sim::LiveConfig lc;
+    lc.m8_port = 0;
+    lc.pt_port = 0;
+    lc.device_info_port = -1;
+    LiveRun run(lc);
+    RunFaults(run,
+              {{"pt-drop", [](const json& s) { return s["pt"]["reconnects"].get<int>() >= 1; }},
+               {"pt-exceptions 10 4",
+                [](const json& s) { return s["pt"]["exceptions"].value("4", 0) >= 10; }},
+               {"pt-late 4 300", [](const json& s) { return s["pt"]["timeouts"].get<int>() >= 1; }},
+               {"pt-wrong 5 10", [](const json& s) {
+                    return s["pt"]["track_inserts"]["too_fast"].get<int>() >= 1;
+                }}});
+    // Frozen values while the PT moves: flagged, kept out of the track; then thawed.
+    ASSERT_TRUE(run.sim().Command("pt-freeze on").ok);
+    std::vector<json> frozen = run.More(1, std::chrono::seconds(30));
+    ASSERT_TRUE(run.sim().Command("pt-freeze off").ok);
+    for (const json& c : frozen) {
+        if (c.value("found", false)) {
+            EXPECT_LT(WorstCornerError(c, run.truth()), 0.15) << "wrong while frozen";
+        }
+    }
+    const json st = run.Status();
+    EXPECT_GE(st["pt"]["track_inserts"]["frozen"].get<int>() +
+                  st["pt"]["track_inserts"]["not_increasing"].get<int>(),
+              1)
+        << st.dump();
+    std::vector<json> after = run.More(2, std::chrono::seconds(40));
+    ASSERT_FALSE(after.empty());
+    EXPECT_TRUE(after.back().value("found", false)) << after.back().dump();
 }
 
 TEST(Live, HatchdRunBinaryServesCyclesAndStopsOnSigterm) {
