@@ -138,6 +138,7 @@ struct LiveDaemon::Impl : std::enable_shared_from_this<Impl> {
     bool running = false;
     bool m8_connected = false;
     bool gap_pending = false;  // the next M8 packet starts a new connection
+    int64_t last_packet_ns = 0;
     uint64_t seq = 0;
     bool debug_next = false;  // `debug_images` asked while a scan was accumulating
     std::optional<CycleResult> last_result;
@@ -327,6 +328,7 @@ void LiveDaemon::Impl::OnTick() {
 
 void LiveDaemon::Impl::OnPacket(std::span<const uint8_t> p, int64_t host_rx_monotonic_ns) {
     const int64_t t = host_rx_monotonic_ns + offset_ns;
+    last_packet_ns = t;
     if (gap_pending) {
         // A new connection: what the sensor sent in between is lost (replay sees the same gap
         // at the new stream's first packet).
@@ -546,7 +548,10 @@ json LiveDaemon::Impl::Status() const {
         const m8::UdpReceiverStatus s = udp->status();
         m8j = {{"transport", "udp"},
                {"port", udp_port},
-               {"connected", s.packets_per_s > 0.0},
+               // UDP has no connection: "connected" means packets within the last second.
+               {"connected", last_packet_ns != 0 && now - last_packet_ns < 1'000'000'000},
+               {"last_packet_age_s",
+                last_packet_ns == 0 ? -1.0 : static_cast<double>(now - last_packet_ns) * 1e-9},
                {"datagrams", s.datagrams},
                {"packets", s.packets},
                {"packets_per_s", s.packets_per_s},
