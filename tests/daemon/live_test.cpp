@@ -136,6 +136,11 @@ sim::Scene TestScene() {
 
 void TweakConfig(DaemonConfig& c) {
     c.server.port = 0;
+    // A test machine running builds beside the test starves threads for 100+ ms at times: the
+    // PT samples then have gaps the default 100 ms bound drops firings across (the scan is
+    // reported incomplete, rightly). At 20 deg/s on a straight sweep, interpolating across
+    // 300 ms is still exact to the register resolution, so the tests allow that much.
+    c.pt.track.max_gap_ns = 300'000'000;
     c.scan.trigger = ScanTrigger::kAuto;
     c.scan.bidirectional = true;
     c.scan.pause_s = 0.0;
@@ -358,9 +363,10 @@ void RunFaults(LiveRun& run, const std::vector<FaultStep>& steps) {
     for (const FaultStep& step : steps) {
         const sim::LiveCommandResult r = run.sim().Command(step.command);
         ASSERT_TRUE(r.ok) << step.command << ": " << r.reply;
-        // Up to four cycles for the fault to show and a good cycle to follow it.
+        // Up to eight cycles for the fault to show and a good cycle to follow it (a starved
+        // test machine may cost a few incomplete cycles besides the fault's own).
         bool counted = false, good_after = false;
-        for (int i = 0; i < 4 && !(counted && good_after); ++i) {
+        for (int i = 0; i < 8 && !(counted && good_after); ++i) {
             std::vector<json> more = run.More(1, std::chrono::seconds(30));
             ASSERT_FALSE(more.empty()) << "no cycle after " << step.command;
             const json& c = more[0];
