@@ -85,8 +85,12 @@ std::optional<pt::PtCommand> ScanController::OnSample(const pt::PtSample& sample
     return OnTick(sample.t_ns);
 }
 
+bool ScanController::Alive(int64_t now_ns) const {
+    return last_sample_ns_ != INT64_MIN && now_ns - last_sample_ns_ <= stale_after_ns_;
+}
+
 std::optional<pt::PtCommand> ScanController::OnTick(int64_t now_ns) {
-    const bool alive = last_sample_ns_ != INT64_MIN && now_ns - last_sample_ns_ <= stale_after_ns_;
+    const bool alive = Alive(now_ns);
     commander_.Tick(now_ns);
     switch (state_) {
         case ControllerState::kWaitingForPt:
@@ -149,8 +153,7 @@ ScanRequestReply ScanController::Request(int64_t now_ns, std::optional<pt::PtCom
     ++stats_.requests;
     ScanRequestReply r;
     const double sweep_s = std::fabs(scan_.to_deg - scan_.from_deg) / scan_.speed_deg_s;
-    const bool alive = last_sample_ns_ != INT64_MIN && now_ns - last_sample_ns_ <= stale_after_ns_;
-    if (!alive) {
+    if (!Alive(now_ns)) {
         ++stats_.requests_refused;
         r.code = "unavailable";
         r.message = "the PT link has no fresh samples; no sweep can be commanded";

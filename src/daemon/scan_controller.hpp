@@ -75,6 +75,7 @@ class ScanController {
   private:
     std::optional<pt::PtCommand> StartSweep(int64_t now_ns);
     pt::Pose PoseAt(double scan_axis_deg) const;
+    bool Alive(int64_t now_ns) const;  // a PT sample within stale_after_ns
 
     pt::RegisterMap map_;  // before commander_: the commander keeps a reference
     ScanSection scan_;

@@ -191,18 +191,10 @@ class LiveRun {
 
     // Subscribes and collects `n` cycles (or until the timeout).
     std::vector<json> Collect(std::size_t n, std::chrono::seconds timeout) {
-        std::vector<json> cycles;
         EXPECT_TRUE(client_.Connect(daemon_->json_port()));
-        const std::optional<json> r = client_.Ask({{"cmd", "subscribe"}, {"id", 1}}, &cycles);
+        const std::optional<json> r = client_.Ask({{"cmd", "subscribe"}, {"id", 1}}, &pending_);
         EXPECT_TRUE(r && r->value("ok", false)) << (r ? r->dump() : "no reply");
-        const auto end = Clock::now() + timeout;
-        while (cycles.size() < n && Clock::now() < end) {
-            if (auto j = client_.Read(std::chrono::seconds(1));
-                j && j->value("type", "") == "cycle") {
-                cycles.push_back(*j);
-            }
-        }
-        return cycles;
+        return More(n, timeout);
     }
 
     // Further cycles on the subscription Collect opened.
