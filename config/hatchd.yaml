@@ -64,7 +64,10 @@ pt:
     # float32), word_order / byte_order (big, little: ABCD = big/big, CDAB = little words),
     # scale and offset_deg (deg = scale·raw + offset), invert, wrap_deg [min, max) for a
     # continuous pan axis, limits_deg [min, max] (required for targets and speeds; deg/s for speeds), and for
-    # status bits: bit (0..15) and active_high. The default map is this one:
+    # status bits: bit (0..15) and active_high. platform_x, platform_y, platform_z (optional)
+    # are the platform position in W for world.platform.source modbus, in metres: scale (m per
+    # count), offset_m, invert; no wrap, no limits; read with every poll from the same server.
+    # The default map is this one:
     signals:
       pan_pos:     {table: holding, address: 0, type: int32, scale: 0.01, wrap_deg: [0.0, 360.0]}
       tilt_pos:    {table: holding, address: 2, type: int32, scale: 0.01}
@@ -125,8 +128,13 @@ hatch:                      # the pipeline (paper §5); defaults are the paper's
 world:
   yaw_deg: 0.0              # ψ_W: W is P turned by this about z
   platform:
-    source: static          # static (xyz_m below) or json (set_platform requests)
-    xyz_m: [0.0, 0.0, 0.0]  # where the carrier has put the PT, in W
+    source: static          # static (xyz_m below), json (set_platform requests) or modbus
+                            # (pt.registers platform_x/y[/z], read with the PT's polls)
+    xyz_m: [0.0, 0.0, 0.0]  # where the carrier has put the PT, in W (modbus: z when no platform_z)
+    # modbus only:
+    max_age_s: 1.0          # newest reading older than this at a scan's end: corners_w null
+    max_motion_m: 0.05      # the platform moved more during a scan: the cycle is not found
+    max_speed_m_s: 10.0     # a reading implying a faster move is refused as a bad value
 
 server:                     # newline-delimited JSON over TCP for the PLC gateway
   enabled: true

@@ -3,6 +3,7 @@ add_library(hatch_daemon_lib STATIC)
 target_sources(hatch_daemon_lib PRIVATE
     config.cpp
     cycle_json.cpp
+    platform_track.cpp
     scan_engine.cpp
     sweep_segmenter.cpp
     yaml_reader.cpp

@@ -58,7 +58,7 @@ void ReadLidar(YamlSection s, LidarSection& c) {
     s.Finish();
 }
 
-void ReadSignal(YamlSection s, pt::SignalSpec& spec) {
+void ReadSignal(YamlSection s, pt::Signal signal, pt::SignalSpec& spec) {
     spec.enabled = true;
     s.GetEnum("table", spec.table,
               {{"holding", pt::Table::kHolding},
@@ -77,12 +77,17 @@ void ReadSignal(YamlSection s, pt::SignalSpec& spec) {
     s.GetEnum("byte_order", spec.byte_order,
               {{"big", pt::Order::kBig}, {"little", pt::Order::kLittle}});
     s.Get("scale", spec.scale);
-    s.Get("offset_deg", spec.offset_deg);
     s.Get("invert", spec.invert);
-    spec.wrap = s.Has("wrap_deg");
-    s.GetRange("wrap_deg", spec.wrap_min_deg, spec.wrap_max_deg);
-    spec.has_limits = s.Has("limits_deg");
-    s.GetRange("limits_deg", spec.min_deg, spec.max_deg);
+    if (pt::IsPlatformSignal(signal)) {
+        // Metres: an offset in metres, no wrap, no limits (an unknown key if given).
+        s.Get("offset_m", spec.offset_deg);
+    } else {
+        s.Get("offset_deg", spec.offset_deg);
+        spec.wrap = s.Has("wrap_deg");
+        s.GetRange("wrap_deg", spec.wrap_min_deg, spec.wrap_max_deg);
+        spec.has_limits = s.Has("limits_deg");
+        s.GetRange("limits_deg", spec.min_deg, spec.max_deg);
+    }
     s.Get("bit", spec.bit);
     s.Get("active_high", spec.active_high);
     s.Finish();
@@ -143,7 +148,7 @@ void ReadPt(YamlSection s, PtSection& c) {
             const std::string name(pt::SignalName(signal));
             YamlSection one = sig.Child(name.c_str());
             if (sig.Has(name.c_str())) {
-                ReadSignal(std::move(one), c.registers[signal]);
+                ReadSignal(std::move(one), signal, c.registers[signal]);
             }
         }
         sig.Finish();
@@ -240,11 +245,21 @@ void ReadWorld(YamlSection s, WorldSection& c) {
                {"json", PlatformSource::kJson},
                {"modbus", PlatformSource::kModbus}});
     p.Get("xyz_m", c.platform_xyz_m);
-    p.Finish();
-    if (c.platform_source == PlatformSource::kModbus) {
-        p.Invalid("source",
-                  "'modbus' platform registers are not supported yet; use static or json");
+    // The Modbus source's checks (pt.registers platform_x/y/z; platform_track.hpp).
+    PlatformTrackConfig& t = c.platform_track;
+    p.GetSeconds("max_age_s", t.max_age_ns);
+    if (t.max_age_ns <= 0) {
+        p.Invalid("max_age_s", "must be > 0");
     }
+    p.Get("max_motion_m", t.max_motion_m);
+    if (!(t.max_motion_m > 0.0 && t.max_motion_m < 1e3)) {
+        p.Invalid("max_motion_m", "must be in (0, 1000)");
+    }
+    p.Get("max_speed_m_s", t.max_speed_m_s);
+    if (!(t.max_speed_m_s > 0.0 && t.max_speed_m_s < 1e3)) {
+        p.Invalid("max_speed_m_s", "must be in (0, 1000)");
+    }
+    p.Finish();
     s.Finish();
 }
 
@@ -318,6 +333,14 @@ void Validate(const DaemonConfig& c) {
             (void)m8::UdpReceiver::Create(io, c.lidar.udp, [](auto, auto) {});
         }
     });
+    if (c.world.platform_source == PlatformSource::kModbus &&
+        !(c.pt.registers[pt::Signal::kPlatformX].enabled &&
+          c.pt.registers[pt::Signal::kPlatformY].enabled)) {
+        throw ConfigError(c.source +
+                          ": world.platform.source: 'modbus' reads the platform position with the "
+                          "PT's polls, which needs platform_x and platform_y (platform_z "
+                          "optional) in pt.registers.signals");
+    }
     wrap("pt", [&] {
         pt::RegisterMap map(c.pt.registers);
         pt::AngleTrack track(c.pt.track);
@@ -339,6 +362,18 @@ void Validate(const DaemonConfig& c) {
 
 PtMount DaemonConfig::Mount() const {
     return PtMount::FromXyzRpy(lidar.mount_xyz_m, lidar.mount_rpy_deg, pt.tilt_axis_offset_m);
+}
+
+const char* PlatformSourceName(PlatformSource s) {
+    switch (s) {
+        case PlatformSource::kStatic:
+            return "static";
+        case PlatformSource::kJson:
+            return "json";
+        case PlatformSource::kModbus:
+            return "modbus";
+    }
+    return "?";
 }
 
 TransformWP DaemonConfig::PlatformTransform() const {
@@ -488,7 +523,7 @@ std::string DescribeConfig(const DaemonConfig& c) {
         n["word_order"] = Name(sp.word_order);
         n["byte_order"] = Name(sp.byte_order);
         n["scale"] = sp.scale;
-        n["offset_deg"] = sp.offset_deg;
+        n[pt::IsPlatformSignal(sig) ? "offset_m" : "offset_deg"] = sp.offset_deg;
         n["invert"] = sp.invert;
         if (sp.wrap) {
             n["wrap_deg"] = Seq({sp.wrap_min_deg, sp.wrap_max_deg});
@@ -545,9 +580,12 @@ std::string DescribeConfig(const DaemonConfig& c) {
     h["memory_budget_mib"] = static_cast<double>(hc.memory_budget_bytes) / (1 << 20);
 
     r["world"]["yaw_deg"] = c.world.yaw_deg;
-    r["world"]["platform"]["source"] =
-        c.world.platform_source == PlatformSource::kStatic ? "static" : "json";
+    r["world"]["platform"]["source"] = PlatformSourceName(c.world.platform_source);
     r["world"]["platform"]["xyz_m"] = Seq(c.world.platform_xyz_m);
+    r["world"]["platform"]["max_age_s"] =
+        static_cast<double>(c.world.platform_track.max_age_ns) * 1e-9;
+    r["world"]["platform"]["max_motion_m"] = c.world.platform_track.max_motion_m;
+    r["world"]["platform"]["max_speed_m_s"] = c.world.platform_track.max_speed_m_s;
 
     YAML::Node sv = r["server"];
     sv["enabled"] = c.server.enabled;

@@ -11,6 +11,7 @@
 #include "hatch/pt/poller.hpp"
 #include "hatch/pt/register_map.hpp"
 #include "hatch/transform.hpp"
+#include "platform_track.hpp"
 #include "sweep_segmenter.hpp"
 
 #include <Eigen/Core>
@@ -59,10 +60,16 @@ struct ScanSection {
 
 enum class PlatformSource : uint8_t { kStatic, kJson, kModbus };
 
+const char* PlatformSourceName(PlatformSource s);
+
 struct WorldSection {
     double yaw_deg = 0.0;  ///< ψ_W
     PlatformSource platform_source = PlatformSource::kStatic;
+    /// static: the position; json: until the first set_platform; modbus: z when the map has no
+    /// platform_z (x and y come from the registers).
     Eigen::Vector3d platform_xyz_m = Eigen::Vector3d::Zero();
+    /// modbus: staleness, motion-during-scan and speed bounds of the readings.
+    PlatformTrackConfig platform_track;
 };
 
 struct ServerSection {

@@ -96,6 +96,26 @@ nlohmann::json CycleToJson(const CycleResult& r, const CycleContext& c) {
         j["corners_safe_p"] = nullptr;
         j["corners_safe_w"] = nullptr;
     }
+    // W needs the platform position (design.md "world"): from Modbus it may be unknown for this
+    // scan (never read, or stale), and then no W coordinate is given at all, never a guessed one.
+    const bool w_known = !c.platform || c.platform->known;
+    nlohmann::json platform = {
+        {"source", c.platform_source},
+        {"known", w_known},
+        {"xyz_m", {c.T_W_P.t_WP_m.x(), c.T_W_P.t_WP_m.y(), c.T_W_P.t_WP_m.z()}}};
+    if (c.platform) {
+        platform["age_s"] = c.platform->age_s;
+        platform["motion_m"] = c.platform->motion_m;
+        if (!c.platform->reason.empty()) {
+            platform["reason"] = c.platform->reason;
+        }
+        if (!w_known) {
+            platform["xyz_m"] = nullptr;
+            j["corners_w"] = nullptr;
+            j["corners_safe_w"] = nullptr;
+        }
+    }
+    j["platform"] = platform;
     j["edge_method"] = EdgeMethodName(r.edge_method);
     j["safety_margin_m"] = r.safety_margin_m;
     j["margin_sigma_factor"] = r.margin_sigma_factor;
@@ -103,7 +123,7 @@ nlohmann::json CycleToJson(const CycleResult& r, const CycleContext& c) {
     j["last_firing_wait_ms"] = c.last_firing_wait_ms;
     j["end_known_after_ms"] = c.end_known_after_ms;
     if (c.tracked) {
-        j["tracked"] = TrackToJson(*c.tracked, &c.T_W_P);
+        j["tracked"] = TrackToJson(*c.tracked, w_known ? &c.T_W_P : nullptr);
     }
     if (c.full_hatch) {
         j["full_hatch"] = FullHatchToJson(*c.full_hatch);

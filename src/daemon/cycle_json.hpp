@@ -6,6 +6,7 @@
 #include "hatch/result.hpp"
 #include "hatch/tracker.hpp"
 #include "hatch/transform.hpp"
+#include "platform_track.hpp"
 
 #include <nlohmann/json.hpp>
 
@@ -28,6 +29,9 @@ struct CycleContext {
     double end_known_after_ms = 0.0;
     double last_firing_wait_ms = 0.0;        ///< how long the last firing waited for its PT sample
     TransformWP T_W_P;                       ///< platform pose for corners_w
+    const char* platform_source = "static";  ///< world.platform.source
+    /// modbus source: where the platform was for this scan; corners_w are null when !known.
+    std::optional<PlatformAtScan> platform;
     std::optional<TrackedHatch> tracked;     ///< the track after this cycle ("tracked")
     std::optional<FullHatchFit> full_hatch;  ///< when the known-size fit ran ("full_hatch")
     uint64_t points_decoded = 0;

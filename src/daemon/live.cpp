@@ -122,6 +122,9 @@ struct LiveDaemon::Impl : std::enable_shared_from_this<Impl> {
     DaemonConfig cfg;
     LiveOptions opt;
     int64_t offset_ns;  // UNIX − CLOCK_MONOTONIC, fixed at start
+    // world.platform.source modbus; both fixed at Build, read by the poller thread.
+    bool platform_from_modbus = false;
+    double platform_default_z_m = 0.0;
     std::shared_ptr<bool> alive = std::make_shared<bool>(true);
 
     std::unique_ptr<ScanEngine> engine;
@@ -156,6 +159,8 @@ struct LiveDaemon::Impl : std::enable_shared_from_this<Impl> {
 };
 
 void LiveDaemon::Impl::Build() {
+    platform_from_modbus = cfg.world.platform_source == PlatformSource::kModbus;
+    platform_default_z_m = cfg.world.platform_xyz_m.z();
     engine = std::make_unique<ScanEngine>(
         EngineConfigFrom(cfg),
         [this](const CycleResult& r, const CycleContext& c) { OnCycle(r, c); }, SteadyNs);
@@ -169,10 +174,20 @@ void LiveDaemon::Impl::Build() {
     std::weak_ptr<bool> alive_w = alive;
     poller = std::make_unique<pt::Poller>(
         pt::RegisterMap(cfg.pt.registers), cfg.pt.poller,
-        [this, alive_w](const pt::PtSample& s, const pt::PtReading&) {
-            asio::post(io, [this, alive_w, s] {
+        [this, alive_w](const pt::PtSample& s, const pt::PtReading& reading) {
+            // The platform position read with this poll (world.platform.source modbus), stamped
+            // as replay stamps its exchange.
+            std::optional<Eigen::Vector3d> platform;
+            if (platform_from_modbus && reading.platform_t_ns != 0) {
+                platform = PlatformFromReading(reading, platform_default_z_m);
+            }
+            const int64_t platform_t_ns = reading.platform_t_ns;
+            asio::post(io, [this, alive_w, s, platform, platform_t_ns] {
                 if (auto a = alive_w.lock(); a && *a) {
                     OnPtSample(s);
+                    if (platform) {
+                        engine->OnPlatformSample(platform_t_ns + offset_ns, *platform);
+                    }
                 }
             });
         },
@@ -607,6 +622,25 @@ json LiveDaemon::Impl::Status() const {
     }
     ptj["track_inserts"] = track;
 
+    json platform = {{"source", PlatformSourceName(cfg.world.platform_source)}};
+    if (const PlatformTrack* p_track = engine->platform_track()) {
+        json inserts = json::object();
+        for (std::size_t i = 0; i < kPlatformInsertCount; ++i) {
+            inserts[std::string(PlatformInsertName(static_cast<PlatformInsert>(i)))] =
+                e.platform.inserts[i];
+        }
+        const Eigen::Vector3d xyz = p_track->last_xyz_m();
+        platform["xyz_m"] = p_track->has_reading() ? json{xyz.x(), xyz.y(), xyz.z()} : json();
+        platform["last_reading_age_s"] =
+            p_track->has_reading() ? static_cast<double>(now - p_track->last_t_ns()) * 1e-9 : -1.0;
+        platform["inserts"] = inserts;
+        platform["scans_stale"] = e.platform.scans_stale;
+        platform["scans_moving"] = e.platform.scans_moving;
+    } else {
+        const Eigen::Vector3d& xyz = cfg.world.platform_xyz_m;
+        platform["xyz_m"] = {xyz.x(), xyz.y(), xyz.z()};
+    }
+
     json dropped = json::object();
     for (const auto& [why, n] : e.firings_dropped_pt) {
         dropped[why] = n;
@@ -633,6 +667,7 @@ json LiveDaemon::Impl::Status() const {
                 {"m8", m8j},
                 {"pt", ptj},
                 {"scan", controller->StatusJson()},
+                {"platform", platform},
                 {"pipeline", pipeline}};
     if (recorder) {
         const RecorderStats& r = recorder->stats();

@@ -26,6 +26,10 @@ ScanEngineConfig EngineConfigFrom(const DaemonConfig& c) {
     e.track = c.pt.track;
     e.segmenter = c.scan.segmenter;
     e.T_W_P = c.PlatformTransform();
+    e.platform_source = PlatformSourceName(c.world.platform_source);
+    if (c.world.platform_source == PlatformSource::kModbus) {
+        e.platform_modbus = c.world.platform_track;
+    }
     // A track larger than the pipeline's own size bound is no hatch either.
     e.tracker.max_size_m = Eigen::Vector2d(c.hatch.max_length_x_m, c.hatch.max_width_y_m);
     return e;
@@ -105,12 +109,20 @@ void PlayFile(const std::string& path,
         }
         pt::PtReading reading;
         (void)map.Decode(TableOf(x.function_code), x.start_address, x.registers, reading);
+        // The platform registers may share this read or have their own (live: the same poll).
+        const std::optional<Eigen::Vector3d> platform =
+            PlatformFromReading(reading, config.world.platform_xyz_m.z());
+        if (platform) {
+            engine.OnPlatformSample(x.SampleTimeNs(), *platform);
+        }
         // The same sample the poller would have made of this exchange (live/replay parity):
         // status bits as flags, the midpoint time, half the round trip as uncertainty.
         std::optional<pt::PtSample> sample = pt::SampleFromReading(
             reading, x.SampleTimeNs(), (x.response_time_ns - x.request_time_ns) / 2);
         if (!sample) {
-            ++report.modbus_not_decoded;
+            if (!platform) {
+                ++report.modbus_not_decoded;
+            }
             return;
         }
         if (frozen.Update(reading, reading.moving)) {

@@ -49,9 +49,18 @@ ScanEngine::ScanEngine(const ScanEngineConfig& config, CycleSink sink, Clock cpu
       ring_(std::max<std::size_t>(config.max_waiting_packets, 1)),
       points_(m8::PointProjector::kMaxPointsPerFiring) {
     pipeline_->Reset();
+    if (config_.platform_modbus) {
+        platform_.emplace(*config_.platform_modbus);
+    }
 }
 
 ScanEngine::~ScanEngine() = default;
+
+void ScanEngine::OnPlatformSample(int64_t t_ns, const Eigen::Vector3d& xyz_m) {
+    if (platform_) {
+        (void)platform_->Insert(t_ns, xyz_m);  // counted by reason in the track's stats
+    }
+}
 
 const ScanEngineStatus& ScanEngine::status() const {
     status_.decode_rejects = decoder_.counters();
@@ -60,6 +69,9 @@ const ScanEngineStatus& ScanEngine::status() const {
     status_.track = track_.stats();
     status_.segmenter = segmenter_.counters();
     status_.waiting_packets = size_;
+    if (platform_) {
+        status_.platform = platform_->stats();
+    }
     return status_;
 }
 
@@ -260,6 +272,14 @@ void ScanEngine::FinishScan() {
            << " % of the scan's firings";
         MarkIncomplete(os.str());
     }
+    // The platform must have held still: the scan's points share one P frame only if it did.
+    std::optional<PlatformAtScan> platform;
+    if (platform_) {
+        platform = platform_->AtScan(scan.start_ns, scan.end_ns);
+        if (platform->moved) {
+            MarkIncomplete(platform->reason);
+        }
+    }
 
     // T2 (paper §6.5): from the moment the scan's end is known to the result. How long the end
     // took to become known after the last ingested firing (PT samples bracketing it, the
@@ -297,6 +317,11 @@ void ScanEngine::FinishScan() {
     ctx.scan_end_unix_s = static_cast<double>(scan.end_ns + config_.unix_offset_ns) * 1e-9;
     ctx.scan_direction = scan.direction;
     ctx.T_W_P = config_.T_W_P;
+    ctx.platform_source = config_.platform_source;
+    if (platform) {
+        ctx.T_W_P.t_WP_m = platform->xyz_m;
+        ctx.platform = std::move(platform);
+    }
     ctx.points_decoded = scan_points_.emitted + scan_points_.out_of_fence;
     ctx.points_in_geofence = scan_points_.emitted;
     ctx.points_dropped = {{"invalid", scan_points_.invalid},

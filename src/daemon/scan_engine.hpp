@@ -14,6 +14,7 @@
 #include "hatch/pt/angle_track.hpp"
 #include "hatch/tracker.hpp"
 #include "hatch/transform.hpp"
+#include "platform_track.hpp"
 #include "sweep_segmenter.hpp"
 
 #include <cstdint>
@@ -37,6 +38,10 @@ struct ScanEngineConfig {
     pt::AngleTrackConfig track;
     SweepSegmenterConfig segmenter;
     TransformWP T_W_P;
+    /// world.platform.source `modbus`: the platform position comes from OnPlatformSample and is
+    /// checked per scan (stale → no corners_w; moved during the scan → not found).
+    std::optional<PlatformTrackConfig> platform_modbus;
+    const char* platform_source = "static";  ///< for the cycle object's "platform"
     /// Tracking across cycles and the exactly full hatch (issue 5): the raw cycle stays as it is;
     /// the tracked hatch rides along in the cycle object ("tracked", "full_hatch").
     bool track_cycles = true;
@@ -73,6 +78,7 @@ struct ScanEngineStatus {
     uint64_t scans_discarded = 0;  ///< too short or too long per the segmenter
     std::size_t waiting_packets = 0;
     int64_t last_cycle_end_ns = 0;
+    PlatformTrackStats platform;  ///< world.platform.source modbus only
 };
 
 class ScanEngine {
@@ -91,6 +97,11 @@ class ScanEngine {
     void OnStreamGap(uint64_t bytes, int64_t host_ns);
     /// One PT sample (host time of its request/response midpoint; latency is the track's job).
     void OnPtSample(const pt::PtSample& sample);
+    /// One platform position read from Modbus (engine time of the read; design.md "world").
+    /// Ignored unless the config's platform source is modbus.
+    void OnPlatformSample(int64_t t_ns, const Eigen::Vector3d& xyz_m);
+    /// The platform readings (modbus source), else null.
+    const PlatformTrack* platform_track() const { return platform_ ? &*platform_ : nullptr; }
     /// Time passes (live: a timer; replay: each record's time): finishes a scan whose M8 data
     /// stopped coming.
     void OnTick(int64_t now_ns);
@@ -122,6 +133,7 @@ class ScanEngine {
     SweepSegmenter segmenter_;
     std::unique_ptr<HatchPipeline> pipeline_;
     HatchTracker tracker_;
+    std::optional<PlatformTrack> platform_;
 
     std::vector<Waiting> ring_;
     std::size_t head_ = 0, size_ = 0;

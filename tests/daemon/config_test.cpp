@@ -127,5 +127,52 @@ pt:
     EXPECT_EQ(ErrorOf(text + "scan: {trigger: command}\n"), "");
 }
 
+TEST(Config, ModbusPlatformNeedsItsRegisters) {
+    const std::string modbus = "world: {platform: {source: modbus, max_age_s: 0.5}}\n";
+    const std::string e = ErrorOf(std::string(kMinimal) + modbus);
+    EXPECT_NE(e.find("world.platform.source"), std::string::npos) << e;
+    EXPECT_NE(e.find("platform_x and platform_y"), std::string::npos) << e;
+
+    // The default map plus the platform in mm (x, y) and an offset in metres on y.
+    const std::string map = R"(
+pt:
+  registers:
+    signals:
+      pan_pos: {address: 0, type: int32, scale: 0.01, wrap_deg: [0, 360]}
+      tilt_pos: {address: 2, type: int32, scale: 0.01}
+      pan_target: {address: 10, type: int32, scale: 0.01, limits_deg: [0, 359.99]}
+      tilt_target: {address: 12, type: int32, scale: 0.01, limits_deg: [-60, 60]}
+      platform_x: {address: 20, type: int32, scale: 0.001}
+      platform_y: {address: 22, type: int32, scale: 0.001, offset_m: 250}
+)";
+    const std::string text = std::string(kMinimal) + map +
+                             "world: {platform: {source: modbus, xyz_m: [0, 0, 3.5], "
+                             "max_age_s: 0.5, max_motion_m: 0.1, max_speed_m_s: 6}}\n";
+    const DaemonConfig c = ParseConfig(text, "t");
+    EXPECT_EQ(c.world.platform_source, PlatformSource::kModbus);
+    EXPECT_EQ(c.world.platform_track.max_age_ns, 500'000'000);
+    EXPECT_DOUBLE_EQ(c.world.platform_track.max_motion_m, 0.1);
+    EXPECT_DOUBLE_EQ(c.world.platform_track.max_speed_m_s, 6.0);
+    EXPECT_TRUE(c.pt.registers[pt::Signal::kPlatformY].enabled);
+    EXPECT_DOUBLE_EQ(c.pt.registers[pt::Signal::kPlatformY].offset_deg, 250.0);
+    // check-config's output loads back to the same.
+    const DaemonConfig again = ParseConfig(DescribeConfig(c), "described");
+    EXPECT_EQ(DescribeConfig(again), DescribeConfig(c));
+    EXPECT_NE(DescribeConfig(c).find("offset_m: 250"), std::string::npos);
+
+    // Angles' keys are not a platform signal's: offset_deg and limits_deg are unknown there.
+    std::string wrong = text;
+    wrong.replace(wrong.find("offset_m: 250"), 13, "offset_deg: 250");
+    EXPECT_NE(ErrorOf(wrong).find("unknown key 'pt.registers.signals.platform_y.offset_deg'"),
+              std::string::npos)
+        << ErrorOf(wrong);
+    EXPECT_NE(ErrorOf(std::string(kMinimal) + "world: {platform: {max_motion_m: 0}}\n")
+                  .find("world.platform.max_motion_m"),
+              std::string::npos);
+    EXPECT_NE(ErrorOf(std::string(kMinimal) + "world: {platform: {max_age_s: 0}}\n")
+                  .find("world.platform.max_age_s"),
+              std::string::npos);
+}
+
 }  // namespace
 }  // namespace hatch::daemon

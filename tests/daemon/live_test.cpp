@@ -168,10 +168,15 @@ double WorstCornerError(const json& cycle, const json& truth) {
 // One live run: the simulator, the daemon on its own loop thread, a subscribed client.
 class LiveRun {
   public:
-    LiveRun(sim::LiveConfig lc, const std::string& record_path = {}) : sim_(TestScene(), lc) {
+    using Setup = std::function<void(DaemonConfig&, sim::LiveServer&)>;
+    LiveRun(sim::LiveConfig lc, const std::string& record_path = {}, const Setup& setup = {})
+        : sim_(TestScene(), lc) {
         sim_.Start();
         config_ = ParseConfig(sim_.HatchdYaml(), "live");
         TweakConfig(config_);
+        if (setup) {
+            setup(config_, sim_);
+        }
         LiveOptions opt;
         opt.record_path = record_path;
         daemon_ = std::make_unique<LiveDaemon>(io_, config_, opt);
@@ -309,6 +314,93 @@ TEST(Live, TcpM8ModbusTcpPtEveryCycleNearTruthAndTheRecordingReplaysBitForBit) {
         }
     }
     EXPECT_EQ(matched, live.size());
+    fs::remove_all(dir);
+}
+
+// world.platform.source modbus: the PT server also reports the crane's platform position; every
+// found cycle's corners_w are corners_p moved by it; a move while a scan runs makes that cycle
+// not found; the recording replays to the same W corners.
+TEST(Live, ModbusPlatformPositionMovesCornersWAndTheRecordingReplaysIt) {
+    const fs::path dir = TempDir("platform");
+    const std::string record = (dir / "live.pcapng").string();
+    sim::LiveConfig lc;
+    lc.m8_port = 0;
+    lc.pt_port = 0;
+    lc.device_info_port = -1;
+    lc.pt_platform_registers = true;
+    const Eigen::Vector2d p0(120.5, -30.25), p1(121.0, -30.25);
+    std::vector<json> cycles;
+    double moved_at_unix_s = 0.0;
+    DaemonConfig config;
+    {
+        LiveRun run(lc, record, [&](DaemonConfig& c, sim::LiveServer& sim) {
+            c.pt.registers = sim.pt_map();
+            c.world.platform_source = PlatformSource::kModbus;
+            sim.SetPlatform(p0.x(), p0.y(), 0.0);
+        });
+        cycles = run.Collect(3, std::chrono::seconds(90));
+        ASSERT_GE(cycles.size(), 3u);
+        // Move while a scan is being accumulated (polled, 10 Hz, under the request limit).
+        const auto give_up = Clock::now() + std::chrono::seconds(30);
+        while (!run.Status()["pipeline"].value("accumulating", false) && Clock::now() < give_up) {
+            std::this_thread::sleep_for(std::chrono::milliseconds(100));
+        }
+        moved_at_unix_s =
+            std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch())
+                .count();
+        run.sim().SetPlatform(p1.x(), p1.y(), 0.0);  // 0.5 m at once: refused until plausible
+        std::vector<json> more = run.More(4, std::chrono::seconds(90));
+        ASSERT_EQ(more.size(), 4u);
+        cycles.insert(cycles.end(), more.begin(), more.end());
+        const json st = run.Status();
+        EXPECT_EQ(st["platform"]["source"], "modbus") << st["platform"].dump();
+        EXPECT_EQ(st["platform"]["xyz_m"][0].get<double>(), p1.x()) << st["platform"].dump();
+        config = run.config();
+        run.StopDaemon();
+    }
+    cycles.erase(cycles.begin());  // the first sweep may have started before full speed
+    int straddling = 0, after = 0;
+    for (const json& c : cycles) {
+        const double start = c["scan"]["start"].get<double>(), end = c["scan"]["end"].get<double>();
+        const std::string reason = c.value("reason", "");
+        if (start < moved_at_unix_s && moved_at_unix_s < end - 0.2) {
+            ++straddling;  // the platform moved inside this scan
+            EXPECT_FALSE(c["found"].get<bool>()) << c.dump();
+            EXPECT_NE(reason.find("platform moved"), std::string::npos) << reason;
+            continue;
+        }
+        if (reason.rfind("scan incomplete", 0) == 0) {
+            std::cerr << "note: cycle " << c["seq"] << " incomplete: " << reason << "\n";
+            continue;
+        }
+        ASSERT_TRUE(c["found"].get<bool>()) << c.dump();
+        const Eigen::Vector2d p = end < moved_at_unix_s ? p0 : p1;
+        after += end > moved_at_unix_s ? 1 : 0;
+        EXPECT_EQ(c["platform"]["known"], true);
+        for (std::size_t k = 0; k < 4; ++k) {
+            EXPECT_NEAR(c["corners_w"][k][0].get<double>(),
+                        c["corners_p"][k][0].get<double>() + p.x(), 1e-9);
+            EXPECT_NEAR(c["corners_w"][k][1].get<double>(),
+                        c["corners_p"][k][1].get<double>() + p.y(), 1e-9);
+        }
+    }
+    EXPECT_EQ(straddling, 1);
+    EXPECT_GE(after, 2);
+    // Replay of the recording decides the same: found or not, and the same W corners.
+    std::vector<json> replayed;
+    (void)Replay(config, {record}, {}, [&](const json& j) { replayed.push_back(j); });
+    std::size_t matched = 0;
+    for (const json& l : cycles) {
+        for (const json& r : replayed) {
+            if (r["scan"]["start"] == l["scan"]["start"]) {
+                EXPECT_EQ(r["found"], l["found"]) << l["seq"];
+                EXPECT_EQ(r["corners_w"], l["corners_w"]) << l["seq"];
+                EXPECT_EQ(r["platform"], l["platform"]) << l["seq"];
+                ++matched;
+            }
+        }
+    }
+    EXPECT_EQ(matched, cycles.size());
     fs::remove_all(dir);
 }
 

@@ -26,9 +26,10 @@ struct Collected {
 };
 
 Collected Feed(const std::vector<Event>& ev,
-               const std::function<bool(const Event&, ScanEngine&)>& intercept = {}) {
+               const std::function<bool(const Event&, ScanEngine&)>& intercept = {},
+               const ScanEngineConfig& config = Config()) {
     Collected out;
-    ScanEngine engine(Config(), [&](const CycleResult& r, const CycleContext& c) {
+    ScanEngine engine(config, [&](const CycleResult& r, const CycleContext& c) {
         out.results.push_back(r);
         out.contexts.push_back(c);
     });
@@ -147,6 +148,78 @@ TEST_F(ScanEngineTest, DataEndingMidScanFlushesAnIncompleteCycle) {
     ASSERT_EQ(c.results.size(), 1U);
     EXPECT_FALSE(c.contexts[0].complete);
     EXPECT_NE(c.contexts[0].incomplete_reason.find("ended"), std::string::npos);
+}
+
+// world.platform.source modbus: the platform position read with the PT's polls gives corners_w,
+// a move during a scan makes that cycle not found, a stale position leaves corners_w null.
+Collected FeedWithPlatform(const std::vector<Event>& ev,
+                           const std::function<std::optional<Eigen::Vector3d>(int64_t)>& at) {
+    ScanEngineConfig cfg = Config();
+    cfg.platform_modbus = PlatformTrackConfig{};  // max age 1 s, max motion 0.05 m
+    cfg.platform_source = "modbus";
+    // With each PT sample, the platform position read in the same poll.
+    return Feed(
+        ev,
+        [&](const Event& e, ScanEngine& engine) {
+            if (!e.is_packet) {
+                if (const std::optional<Eigen::Vector3d> p = at(e.t_ns)) {
+                    engine.OnPlatformSample(e.t_ns, *p);
+                }
+            }
+            return false;
+        },
+        cfg);
+}
+
+TEST_F(ScanEngineTest, ModbusPlatformPositionMovesCornersWAndAMoveDuringAScanIsNotFound) {
+    // Sweeps 5.5–9.5 s and 10–14 s. Still at (20, −5, 1.5) until 11.5 s, then 0.3 m along x at
+    // 0.3 m/s: inside the second sweep.
+    const Collected c = FeedWithPlatform(*traffic_, [](int64_t t) {
+        const double s = static_cast<double>(t) * 1e-9;
+        const double x = 20.0 + 0.3 * std::clamp(s - 11.5, 0.0, 1.0);
+        return std::optional<Eigen::Vector3d>(Eigen::Vector3d(x, -5.0, 1.5));
+    });
+    ASSERT_EQ(c.results.size(), 2U);
+    ExpectCornersOf(c.results[0], BoxScene{}, 0.15);
+    ASSERT_TRUE(c.contexts[0].platform);
+    EXPECT_TRUE(c.contexts[0].platform->known);
+    EXPECT_EQ(c.contexts[0].T_W_P.t_WP_m, Eigen::Vector3d(20.0, -5.0, 1.5));
+    const nlohmann::json j = CycleToJson(c.results[0], c.contexts[0]);
+    for (std::size_t k = 0; k < 4; ++k) {
+        EXPECT_NEAR(j["corners_w"][k][0].get<double>(), c.results[0].corners[k].p_m.x() + 20.0,
+                    1e-9);
+        EXPECT_NEAR(j["corners_w"][k][1].get<double>(), c.results[0].corners[k].p_m.y() - 5.0,
+                    1e-9);
+    }
+    EXPECT_EQ(j["platform"]["source"], "modbus");
+    EXPECT_EQ(j["platform"]["known"], true);
+    // The second scan saw the platform travel 0.3 m (more than 0.05 m): not found, and why.
+    EXPECT_FALSE(c.contexts[1].complete);
+    EXPECT_NE(c.contexts[1].incomplete_reason.find("platform moved 0.3"), std::string::npos)
+        << c.contexts[1].incomplete_reason;
+    const nlohmann::json j1 = CycleToJson(c.results[1], c.contexts[1]);
+    EXPECT_EQ(j1["found"], false);
+    EXPECT_NEAR(j1["platform"]["motion_m"].get<double>(), 0.3, 1e-9);
+}
+
+TEST_F(ScanEngineTest, StaleModbusPlatformPositionLeavesCornersWNull) {
+    // Readings stop at 6 s; the first scan ends at 9.5 s, 3.5 s later (max age 1 s).
+    const Collected c = FeedWithPlatform(*traffic_, [](int64_t t) {
+        return t < 6'000'000'000 ? std::optional<Eigen::Vector3d>(Eigen::Vector3d(3, 4, 0))
+                                 : std::nullopt;
+    });
+    ASSERT_EQ(c.results.size(), 2U);
+    for (std::size_t i = 0; i < 2; ++i) {
+        ExpectCornersOf(c.results[i], BoxScene{}, 0.15);  // the hatch in P is still right
+        const nlohmann::json j = CycleToJson(c.results[i], c.contexts[i]);
+        EXPECT_EQ(j["found"], true);
+        EXPECT_TRUE(j["corners_p"].is_array());
+        EXPECT_TRUE(j["corners_w"].is_null());
+        EXPECT_TRUE(j["corners_safe_w"].is_null());
+        EXPECT_EQ(j["platform"]["known"], false);
+        EXPECT_NE(j["platform"]["reason"].get<std::string>().find("s old"), std::string::npos)
+            << j["platform"].dump();
+    }
 }
 
 TEST(ScanEngine, NoDataNoCycles) {

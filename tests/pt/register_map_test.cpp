@@ -193,6 +193,52 @@ TEST(RegisterMapDecode, BlockWithStartAddressYieldsReading) {
     EXPECT_EQ(map.Decode(Table::kHolding, 65534, tail, r4), DecodeStatus::kNoSignal);
 }
 
+TEST(RegisterMapDecode, PlatformPositionInMetres) {
+    // The crane's platform position beside the PT's registers (world.platform.source modbus):
+    // x int32 in mm at 20-21, y float32 CDAB at 22-23 with a 100 m offset, z int16 in cm at 24.
+    RegisterMapConfig c = DefaultRegisterMapConfig();
+    SignalSpec x;
+    x.enabled = true;
+    x.address = 20;
+    x.type = ValueType::kInt32;
+    x.scale = 0.001;
+    c[Signal::kPlatformX] = x;
+    SignalSpec y = x;
+    y.address = 22;
+    y.type = ValueType::kFloat32;
+    y.word_order = Order::kLittle;
+    y.scale = 1.0;
+    y.offset_deg = 100.0;  // metres for a platform signal
+    c[Signal::kPlatformY] = y;
+    SignalSpec z = x;
+    z.address = 24;
+    z.type = ValueType::kInt16;
+    z.scale = 0.01;
+    c[Signal::kPlatformZ] = z;
+    const RegisterMap map(c);
+    // x = -123456 mm; y = 2.5 (float 0x40200000, words swapped) + 100; z = 150 cm.
+    const std::array<std::uint16_t, 5> regs = {0xFFFE, 0x1DC0, 0x0000, 0x4020, 150};
+    PtReading r;
+    ASSERT_EQ(map.Decode(Table::kHolding, 20, regs, r), DecodeStatus::kOk);
+    EXPECT_EQ(r.present, kHasPlatform);
+    EXPECT_NEAR(r.platform_m[0], -123.456, 1e-12);
+    EXPECT_NEAR(r.platform_m[1], 102.5, 1e-12);
+    EXPECT_NEAR(r.platform_m[2], 1.5, 1e-12);
+    // One poll reads pan..status and the platform: the plan merges them across the gap.
+    ASSERT_EQ(map.read_plan().size(), 1u);
+    EXPECT_EQ(map.read_plan()[0].start, 0);
+    EXPECT_EQ(map.read_plan()[0].count, 25);
+    // A platform position is metres: no wrap, no limits.
+    c[Signal::kPlatformX].wrap = true;
+    EXPECT_THROW(RegisterMap{c}, std::invalid_argument);
+    c[Signal::kPlatformX].wrap = false;
+    c[Signal::kPlatformX].has_limits = true;
+    EXPECT_THROW(RegisterMap{c}, std::invalid_argument);
+    EXPECT_FALSE(IsWritable(Signal::kPlatformX));
+    EXPECT_TRUE(IsPlatformSignal(Signal::kPlatformZ));
+    EXPECT_FALSE(IsPlatformSignal(Signal::kPanPos));
+}
+
 TEST(RegisterMapDecode, NonFiniteFloatIsReported) {
     const RegisterMap map(FloatPanMap(Order::kBig, Order::kBig));
     const std::array<std::uint16_t, 4> regs = {0x7FC0, 0x0000, 0, 0};  // NaN pan

@@ -489,8 +489,12 @@ void Poller::Impl::PollOnce() {
         if (on_exchange && (g.table == Table::kHolding || g.table == Table::kInput)) {
             on_exchange(ReadExchange{g.table, g.start, block, t0, t1});
         }
+        const std::uint32_t before = reading.present;
         if (map.Decode(g.table, g.start, block, reading) == DecodeStatus::kNonFinite) {
             decode_error = true;
+        }
+        if ((reading.present & ~before & kHasPlatform) != 0 && reading.platform_t_ns == 0) {
+            reading.platform_t_ns = t0 + (t1 - t0) / 2;
         }
         if (g.essential) {
             // Stamp: the request/response midpoint; uncertainty half the RTT (pt-modbus.md §4).

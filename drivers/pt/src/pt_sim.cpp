@@ -125,6 +125,7 @@ struct PtSimServer::Impl {
     int wrong_count = 0;
     double wrong_offset_deg = 0.0;
     bool frozen = false;
+    std::array<double, 3> platform_m{};  // served when the map has platform_x/y/z
     std::int64_t reply_delay_ns = 0;
     std::uint64_t heartbeat = 0;
     PtSimStats stats;
@@ -204,6 +205,9 @@ void PtSimServer::Impl::UpdateRegisters(std::int64_t now_ns) {
         Put(Signal::kHeartbeat,
             hb.scale * static_cast<double>(heartbeat++ % 65536u) + hb.offset_deg);
     }
+    Put(Signal::kPlatformX, platform_m[0]);
+    Put(Signal::kPlatformY, platform_m[1]);
+    Put(Signal::kPlatformZ, platform_m[2]);
     const bool done = p.done && q.done;
     const bool in_pos = done &&
                         std::fabs(p.pos - kin.Pan(1e18).pos) <= cfg.in_position_tolerance_deg &&
@@ -385,6 +389,11 @@ AxisState PtSimServer::PanAt(std::int64_t t_ns) const {
 AxisState PtSimServer::TiltAt(std::int64_t t_ns) const {
     std::lock_guard<std::mutex> lock(impl_->mu);
     return impl_->kin.Tilt(Seconds(t_ns));
+}
+
+void PtSimServer::SetPlatform(double x_m, double y_m, double z_m) {
+    std::lock_guard<std::mutex> lock(impl_->mu);
+    impl_->platform_m = {x_m, y_m, z_m};
 }
 
 void PtSimServer::InjectLateReplies(int count, std::int64_t delay_ns) {

@@ -14,8 +14,9 @@ namespace {
 constexpr double kDegToRad = std::numbers::pi / 180.0;
 
 constexpr std::array<std::string_view, kSignalCount> kSignalNames = {
-    "pan_pos",     "tilt_pos", "pan_vel",    "tilt_vel",    "heartbeat", "moving",
-    "in_position", "fault",    "pan_target", "tilt_target", "pan_speed", "tilt_speed"};
+    "pan_pos",   "tilt_pos",    "pan_vel",    "tilt_vel",   "heartbeat",
+    "moving",    "in_position", "fault",      "pan_target", "tilt_target",
+    "pan_speed", "tilt_speed",  "platform_x", "platform_y", "platform_z"};
 
 Signal SignalAt(std::size_t i) {
     return static_cast<Signal>(i);
@@ -135,6 +136,10 @@ bool IsWritable(Signal s) {
 
 bool IsBitSignal(Signal s) {
     return s == Signal::kMoving || s == Signal::kInPosition || s == Signal::kFault;
+}
+
+bool IsPlatformSignal(Signal s) {
+    return s == Signal::kPlatformX || s == Signal::kPlatformY || s == Signal::kPlatformZ;
 }
 
 std::string_view EncodeStatusName(EncodeStatus s) {
@@ -265,6 +270,8 @@ void RegisterMap::Validate() const {
             if (!std::isfinite(s.offset_deg))
                 Fail(sig, "offset_deg must be finite");
         }
+        if (IsPlatformSignal(sig) && (s.wrap || s.has_limits))
+            Fail(sig, "a platform position (metres) takes no wrap and no limits");
         if (SpanOf(s).end > 65536u)
             Fail(sig, "address + width exceeds 65535");
         if (IsWritable(sig)) {
@@ -594,6 +601,18 @@ DecodeStatus RegisterMap::Decode(Table table,
             case Signal::kHeartbeat:
                 out.heartbeat = v;
                 out.present |= kHasHeartbeat;
+                break;
+            case Signal::kPlatformX:
+                out.platform_m[0] = v;
+                out.present |= kHasPlatformX;
+                break;
+            case Signal::kPlatformY:
+                out.platform_m[1] = v;
+                out.present |= kHasPlatformY;
+                break;
+            case Signal::kPlatformZ:
+                out.platform_m[2] = v;
+                out.present |= kHasPlatformZ;
                 break;
             default:
                 break;

@@ -195,6 +195,7 @@ struct LiveServer::Impl : public SimSink {
     Scene scene_;
     std::unique_ptr<Simulator> sim_;
     std::unique_ptr<pt::PtSimServer> pt_;
+    pt::RegisterMapConfig pt_map_;
     live::PtyPair pty_sim_, pty_hatchd_;  // the PT server opens the first, hatchd the second
     std::int64_t rtu_reply_delay_ns_ = 0;
 
@@ -261,6 +262,18 @@ LiveServer::Impl::Impl(Scene scene, LiveConfig config)
     pc.pan_limits = {30.0, accel};
     pc.tilt_limits = {30.0, accel};
     pc.default_speed_deg_s = std::clamp(p.speed_deg_s, 0.1, 30.0);
+    if (cfg_.pt_platform_registers) {
+        for (const auto& [sig, address] :
+             {std::pair{pt::Signal::kPlatformX, 20}, std::pair{pt::Signal::kPlatformY, 22},
+              std::pair{pt::Signal::kPlatformZ, 24}}) {
+            pt::SignalSpec& spec = pc.map[sig];
+            spec.enabled = true;
+            spec.address = static_cast<std::uint16_t>(address);
+            spec.type = pt::ValueType::kInt32;
+            spec.scale = 0.001;
+        }
+    }
+    pt_map_ = pc.map;
     if (cfg_.pt_rtu_pty) {
         pty_sim_ = live::OpenPtyPair();
         pty_hatchd_ = live::OpenPtyPair();
@@ -270,8 +283,15 @@ LiveServer::Impl::Impl(Scene scene, LiveConfig config)
         // A pty delivers a frame at once; a serial line takes its wire time. hatchd's poller
         // drops replies faster than 0.95 × the wire time of request + response as stale
         // (PollerConfig::rtu_min_rtt_fraction), so the server waits out the wire time of the
-        // default map's poll: an FC03 of holding 0..15, 8 + 5 + 2·16 characters, plus 10 %.
-        rtu_reply_delay_ns_ = std::llround(1.10 * 45.0 * live::RtuCharNs(cfg_.pt_rtu_baud));
+        // map's poll: one FC03 of holding 0..N−1, 8 + 5 + 2·N characters, plus 10 %.
+        int registers = 0;
+        for (const pt::SignalSpec& spec : pc.map.signals) {
+            if (spec.enabled && spec.table == pt::Table::kHolding) {
+                registers = std::max<int>(registers, spec.address + pt::RegisterMap::Width(spec));
+            }
+        }
+        rtu_reply_delay_ns_ =
+            std::llround(1.10 * (13.0 + 2.0 * registers) * live::RtuCharNs(cfg_.pt_rtu_baud));
         pc.reply_delay_ns = rtu_reply_delay_ns_;
     } else {
         pc.link = pt::LinkKind::kTcp;
@@ -848,6 +868,14 @@ std::string LiveServer::SummaryLine() const {
         o << " error=\"" << impl_->error_ << '"';
     }
     return o.str();
+}
+
+const pt::RegisterMapConfig& LiveServer::pt_map() const {
+    return impl_->pt_map_;
+}
+
+void LiveServer::SetPlatform(double x_m, double y_m, double z_m) {
+    impl_->pt_->SetPlatform(x_m, y_m, z_m);
 }
 
 LiveCommandResult LiveServer::Command(std::string_view line) {

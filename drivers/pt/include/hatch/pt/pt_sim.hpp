@@ -62,6 +62,10 @@ class PtSimServer {
     AxisState PanAt(std::int64_t t_ns) const;
     AxisState TiltAt(std::int64_t t_ns) const;
 
+    /// The platform position the platform_x/y/z registers report from now on (metres; only
+    /// where the map has them). Thread-safe.
+    void SetPlatform(double x_m, double y_m, double z_m);
+
     // Fault injection, thread-safe (issue 9): the next `count` replies are affected.
     void InjectLateReplies(int count, std::int64_t delay_ns);
     void InjectExceptions(int count, int code);

@@ -27,7 +27,9 @@ enum class ValueType : std::uint8_t { kInt16, kUint16, kInt32, kUint32, kFloat32
 enum class Order : std::uint8_t { kBig, kLittle };
 
 /// Every signal the driver knows. Positions are in degrees, velocities and speeds in deg/s
-/// (engineering units of the map); the bit signals carry 0/1.
+/// (engineering units of the map); the bit signals carry 0/1. The platform signals are the
+/// crane's position of the PT's platform in W, in metres (world.platform.source `modbus`): read
+/// with the PT's polls from the same server, never written.
 enum class Signal : std::uint8_t {
     kPanPos,
     kTiltPos,
@@ -41,8 +43,11 @@ enum class Signal : std::uint8_t {
     kTiltTarget,
     kPanSpeed,
     kTiltSpeed,
+    kPlatformX,
+    kPlatformY,
+    kPlatformZ,
 };
-inline constexpr std::size_t kSignalCount = 12;
+inline constexpr std::size_t kSignalCount = 15;
 
 std::string_view SignalName(Signal s);
 std::string_view TableName(Table t);
@@ -58,6 +63,8 @@ std::optional<Order> OrderFromName(std::string_view name);
 bool OrdersFromLayout(std::string_view layout, Order& word_order, Order& byte_order);
 bool IsWritable(Signal s);
 bool IsBitSignal(Signal s);
+/// platform_x/y/z: metres, no wrap, no limits.
+bool IsPlatformSignal(Signal s);
 
 /// Layout of one signal. Engineering value = sign · (scale · raw + offset), sign = −1 when
 /// `invert` (frames.md: `angle_deg = scale · raw + offset`); then wrapped into
@@ -69,8 +76,8 @@ struct SignalSpec {
     ValueType type = ValueType::kInt32;
     Order word_order = Order::kBig;
     Order byte_order = Order::kBig;
-    double scale = 1.0;           ///< engineering units (deg or deg/s) per raw count
-    double offset_deg = 0.0;      ///< added after scaling (deg, or deg/s for speeds)
+    double scale = 1.0;           ///< engineering units (deg, deg/s, m) per raw count
+    double offset_deg = 0.0;      ///< added after scaling (deg, deg/s for speeds, m for platform)
     bool invert = false;          ///< flip the sign of the engineering value
     bool wrap = false;            ///< wrap the decoded value (a continuous-rotation pan axis)
     double wrap_min_deg = 0.0;    ///< wrap range lower bound, inclusive
@@ -116,7 +123,11 @@ enum ReadingField : std::uint32_t {
     kHasMoving = 1u << 5,
     kHasInPosition = 1u << 6,
     kHasFault = 1u << 7,
+    kHasPlatformX = 1u << 8,
+    kHasPlatformY = 1u << 9,
+    kHasPlatformZ = 1u << 10,
 };
+inline constexpr std::uint32_t kHasPlatform = kHasPlatformX | kHasPlatformY | kHasPlatformZ;
 
 /// Decoded engineering values of one or more read responses (radians inside the code,
 /// frames.md). Fields are valid when their bit is set in `present`.
@@ -130,6 +141,10 @@ struct PtReading {
     bool moving = false;
     bool in_position = false;
     bool fault = false;
+    std::array<double, 3> platform_m{};  ///< platform x, y, z in W (kHasPlatformX/Y/Z)
+    /// The poller's stamp of the read that held the platform signals (its request/response
+    /// midpoint, CLOCK_MONOTONIC ns; 0 when none): replay stamps that exchange the same way.
+    std::int64_t platform_t_ns = 0;
     std::uint32_t pan_raw = 0;  ///< raw register bits, for frozen-value detection
     std::uint32_t tilt_raw = 0;
 };

@@ -44,6 +44,9 @@ struct LiveConfig {
     /// every this many seconds (after the first sweep's duration), then stay at the last.
     double live_motion_period_s = 0.0;
     double reboot_uptime_s = 20.0;  ///< the sensor's uptime at its first packet after `reboot`
+    /// Also serve the platform position (world.platform.source modbus): platform_x/y/z in
+    /// holding 20..25, int32 in mm (LiveServer::pt_map has the map; SetPlatform the value).
+    bool pt_platform_registers = false;
 };
 
 /// Lateness histogram summary, nanoseconds.
@@ -99,9 +102,13 @@ class LiveServer {
     /// Waits until finished() or the timeout; returns finished().
     bool WaitFinished(std::int64_t timeout_ms) const;
 
-    int m8_port() const;              ///< bound TCP port (0 in UDP mode)
-    int device_info_port() const;     ///< bound HTTP port (0 when not served)
-    int pt_port() const;              ///< bound Modbus/TCP port (0 in RTU mode)
+    int m8_port() const;           ///< bound TCP port (0 in UDP mode)
+    int device_info_port() const;  ///< bound HTTP port (0 when not served)
+    int pt_port() const;           ///< bound Modbus/TCP port (0 in RTU mode)
+    /// The PT simulator's register map (hatchd's pt.registers must match it).
+    const pt::RegisterMapConfig& pt_map() const;
+    /// The platform position the PT server reports (with pt_platform_registers). Thread-safe.
+    void SetPlatform(double x_m, double y_m, double z_m);
     std::string pt_rtu_path() const;  ///< the pty slave hatchd opens (empty in TCP mode)
 
     /// `READY m8_tcp=… device_info=… pt_tcp=…` (or m8_udp=HOST:PORT, pt_rtu=PATH).
