@@ -123,6 +123,8 @@ hatch:                      # the pipeline (paper §5); defaults are the paper's
   refine_band_cells: 3      # ± cells around the chosen line the refinement reads [1, 16]
   safety_margin_m: 0.10     # corners_safe_p: every edge moved inward by this [0, 5] m ...
   margin_sigma_factor: 2.0  # ... plus this many σ of the edge [0, 10]
+  track_window: true        # a confident track narrows the next scan's line search to its walls
+                            # (full search again in the same cycle when that finds no hatch)
   memory_budget_mib: 64.0   # grids + images + accumulators; larger configs are refused
 
 world:

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <cstdint>
+#include <span>
 #include <vector>
 
 namespace hatch {
@@ -16,6 +17,12 @@ struct HoughConfig {
     double rho_min_m = -1.0;         ///< ρ range covered (computed from the geofence)
     double rho_max_m = 1.0;
     uint32_t candidate_votes = 2;  ///< a cell reaching this many votes becomes a candidate
+};
+
+/// A box of accumulator cells, inclusive on both ends (issue 5: the track's window for one wall).
+struct HoughCellWindow {
+    uint32_t theta_lo = 0, theta_hi = 0;  ///< θ bin indices
+    uint32_t rho_lo = 0, rho_hi = 0;      ///< ρ bin indices
 };
 
 struct HoughPeak {
@@ -36,10 +43,13 @@ class HoughAccumulator {
 
     /// Local maxima among the candidate cells: a cell survives when no cell within
     /// ±nms_theta_bins × ±nms_rho_bins has more votes (ties go to the lower index). Sorted by
-    /// votes, descending; at most max_peaks.
+    /// votes, descending; at most max_peaks. With `windows` non-empty only candidate cells
+    /// inside one of them are considered (the maxima test still sees every neighbour), so a
+    /// strong line elsewhere can neither be chosen nor crowd a wall out of max_peaks.
     std::vector<HoughPeak> FindPeaks(uint32_t nms_theta_bins,
                                      uint32_t nms_rho_bins,
-                                     std::size_t max_peaks) const;
+                                     std::size_t max_peaks,
+                                     std::span<const HoughCellWindow> windows = {}) const;
 
     void Clear();
 

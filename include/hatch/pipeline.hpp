@@ -14,11 +14,41 @@
 
 #include <Eigen/Core>
 
+#include <array>
 #include <cstddef>
 #include <span>
 #include <vector>
 
 namespace hatch {
+
+/// Issue 5 ("Tracking across cycles": use the track to narrow the next scan's Hough window).
+/// With a confident track, Finish() looks for each wall only in a box of (θ, ρ) around the wall
+/// the track predicts; when that does not give a hatch of the track's size, the full search runs
+/// in the same cycle (track_window.hpp).
+struct TrackWindowConfig {
+    bool enabled = true;            ///< hatch.track_window: false = always the full search
+    double min_confidence = 0.5;    ///< TrackedHatch::confidence needed to narrow the search
+    double sigma_factor = 4.0;      ///< half-widths: this many σ of the predicted wall ...
+    int floor_rho_cells = 6;        ///< ... but at least this many cells in ρ ...
+    double floor_theta_rad = 0.01;  ///< ... and this in θ (c / a 5 m wall, the θ resolution)
+    /// The narrowed result is kept only when its size agrees with the track's within this.
+    double size_tolerance_m = 0.15;
+
+    /// Throws std::invalid_argument naming the first impossible field.
+    void Validate() const;
+};
+
+/// One wall's box in Eq. (2)'s (θ, ρ), P frame, inclusive. An empty box (lo > hi) finds nothing.
+struct LineWindow {
+    double theta_lo_rad = 0.0, theta_hi_rad = 0.0;
+    double rho_lo_m = 0.0, rho_hi_m = 0.0;
+};
+
+/// The boxes of the four walls, indexed by Side: x_min / x_max are searched in PM^y's
+/// accumulator, y_min / y_max in PM^x's.
+struct HoughWindow {
+    std::array<LineWindow, 4> sides;
+};
 
 /// Parameters of the pipeline, with the paper's values where it gives them (§5.4, §5.3, §6.2).
 struct PipelineConfig {
@@ -50,6 +80,7 @@ struct PipelineConfig {
     double safety_margin_m = 0.10;
     double margin_sigma_factor = 2.0;                         ///< k, in [0, 10]
     std::size_t memory_budget_bytes = std::size_t{64} << 20;  ///< grids + images + accumulators
+    TrackWindowConfig track_window{};  ///< issue 5: the next scan's search narrowed by the track
 
     /// Throws std::invalid_argument naming the first impossible field.
     void Validate() const;
@@ -72,7 +103,11 @@ class HatchPipeline {
     /// Scan end: lines → edges (Eq. (7), then refined) → corners and safe corners. The grids,
     /// images and accumulators stay readable until the next Reset(). Uses the refiner's buffer:
     /// not for concurrent calls on one pipeline (the pipeline is single-threaded, design.md).
-    CycleResult Finish() const;
+    CycleResult Finish() const { return Finish(nullptr); }
+    /// The same, with the line search restricted to `window` (nullptr: the whole accumulator).
+    /// Only peaks inside a wall's box are checked, so lines elsewhere (cargo, the grab, the
+    /// deck) can be neither chosen nor counted as candidates.
+    CycleResult Finish(const HoughWindow* window) const;
 
     const PipelineConfig& config() const { return config_; }
     const PillarBitGrid& occupancy() const { return g_; }

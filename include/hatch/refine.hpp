@@ -81,8 +81,16 @@ class EdgeRefiner {
         double weight;
         uint32_t step;
     };
+    struct StepBand {   // one walk step's band, from pass 1 for pass 2
+        double walk_m;  // walk coordinate of the step's pixel centres in P
+        double af;      // the chosen line's across position, in pixel units
+        int64_t kc;     // the pixel nearest the line
+        uint64_t mask;  // bit o + band: pixel kc + o is set
+        bool valid;     // af is finite and near the image
+    };
     RefineConfig config_;
     std::vector<Pixel> pixels_;
+    std::vector<StepBand> steps_;
 };
 
 /// The line moved parallel to itself by `distance_m` towards the side `inward` (+1: larger ρ).

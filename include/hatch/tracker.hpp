@@ -173,6 +173,19 @@ struct SizePrior {
     std::array<bool, 2> from_config{};     ///< never measured: the configured size
 };
 
+/// The track predicted to a later scan (issue 5: that scan's Hough window, track_window.hpp).
+struct PredictedWalls {
+    double time_s = 0.0;
+    std::array<Line, 4> lines;            ///< indexed by Side, Eq. (2)'s form
+    std::array<double, 4> sigma_rho_m{};  ///< σ of each line's ρ (through the origin)
+    std::array<double, 4> sigma_theta_rad{};
+    /// ∂ρ/∂θ of each wall at its midpoint (the midpoint's along-line coordinate): how far ρ
+    /// moves when the Hough peak's θ is off.
+    std::array<double, 4> along_m{};
+    Eigen::Vector2d size_m = Eigen::Vector2d::Zero();
+    double confidence = 0.0;  ///< as TrackedHatch::confidence, with the predicted σ
+};
+
 class HatchTracker {
   public:
     /// Validates the config (throws std::invalid_argument naming the field).
@@ -181,6 +194,10 @@ class HatchTracker {
     /// One cycle: the raw result (never changed) and its scan time (s, any monotonic clock).
     TrackedHatch Update(const CycleResult& cycle, double time_s);
     TrackedHatch Update(const EdgeObservations& observations, double time_s);
+
+    /// The current track predicted to `time_s` (not changed: Update still predicts itself);
+    /// nullopt without a track. Pure: no state changes.
+    std::optional<PredictedWalls> PredictWalls(double time_s) const;
 
     /// Forgets the track (the next initialisable cycle starts a new one).
     void Reset();

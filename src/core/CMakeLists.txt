@@ -14,3 +14,4 @@ add_library(hatch::core ALIAS hatch_core)
 
 # Tracking across cycles and the exactly full hatch (issue 5).
 target_sources(hatch_core PRIVATE tracker.cpp full_hatch.cpp)
+target_sources(hatch_core PRIVATE track_window.cpp)

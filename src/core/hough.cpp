@@ -69,11 +69,18 @@ void HoughAccumulator::Vote(float x_m, float y_m) {
 
 std::vector<HoughPeak> HoughAccumulator::FindPeaks(uint32_t nms_theta_bins,
                                                    uint32_t nms_rho_bins,
-                                                   std::size_t max_peaks) const {
+                                                   std::size_t max_peaks,
+                                                   std::span<const HoughCellWindow> windows) const {
     std::vector<HoughPeak> peaks;
     for (const uint32_t cell : candidates_) {
         const uint32_t k = cell / n_rho_;
         const uint32_t r = cell % n_rho_;
+        if (!windows.empty() &&
+            std::none_of(windows.begin(), windows.end(), [&](const HoughCellWindow& w) {
+                return k >= w.theta_lo && k <= w.theta_hi && r >= w.rho_lo && r <= w.rho_hi;
+            })) {
+            continue;
+        }
         const uint16_t v = votes_[cell];
         const uint32_t k0 = k >= nms_theta_bins ? k - nms_theta_bins : 0U;
         const uint32_t k1 = std::min(n_theta_ - 1U, k + nms_theta_bins);

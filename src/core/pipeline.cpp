@@ -60,7 +60,46 @@ HoughConfig MakeHough(const PipelineConfig& c, double theta_center_rad, double m
     return h;
 }
 
+// A wall's box in metres and radians as accumulator cells, clamped to the accumulator; false when
+// nothing of it lies inside.
+bool CellWindow(const HoughAccumulator& h, const LineWindow& w, HoughCellWindow& out) {
+    const double step_t = h.config().theta_step_rad, step_r = h.config().rho_step_m;
+    const double k_lo = std::ceil((w.theta_lo_rad - h.Theta(0)) / step_t - 1e-9);
+    const double k_hi = std::floor((w.theta_hi_rad - h.Theta(0)) / step_t + 1e-9);
+    const double r_lo = std::ceil((w.rho_lo_m - h.Rho(0)) / step_r - 1e-9);
+    const double r_hi = std::floor((w.rho_hi_m - h.Rho(0)) / step_r + 1e-9);
+    const double nt = static_cast<double>(h.theta_bins()) - 1.0;
+    const double nr = static_cast<double>(h.rho_bins()) - 1.0;
+    // Written so that NaN fails: a window from a broken prediction selects nothing.
+    if (!(k_lo <= k_hi && r_lo <= r_hi && k_hi >= 0.0 && k_lo <= nt && r_hi >= 0.0 && r_lo <= nr)) {
+        return false;
+    }
+    out.theta_lo = static_cast<uint32_t>(std::max(0.0, k_lo));
+    out.theta_hi = static_cast<uint32_t>(std::min(nt, k_hi));
+    out.rho_lo = static_cast<uint32_t>(std::max(0.0, r_lo));
+    out.rho_hi = static_cast<uint32_t>(std::min(nr, r_hi));
+    return true;
+}
+
 }  // namespace
+
+void TrackWindowConfig::Validate() const {
+    if (!(min_confidence >= 0.0 && min_confidence <= 1.0)) {
+        Invalid("track_window.min_confidence", "must be in [0, 1]");
+    }
+    if (!(sigma_factor >= 0.0 && sigma_factor <= 100.0)) {
+        Invalid("track_window.sigma_factor", "must be in [0, 100]");
+    }
+    if (floor_rho_cells < 1 || floor_rho_cells > 1000) {
+        Invalid("track_window.floor_rho_cells", "must be in [1, 1000]");
+    }
+    if (!(floor_theta_rad > 0.0 && floor_theta_rad <= 1.0)) {
+        Invalid("track_window.floor_theta_rad", "must be in (0, 1] rad");
+    }
+    if (!(size_tolerance_m > 0.0 && size_tolerance_m <= 10.0)) {
+        Invalid("track_window.size_tolerance_m", "must be in (0, 10] m");
+    }
+}
 
 const char* EdgeMethodName(EdgeMethod m) {
     switch (m) {
@@ -132,6 +171,7 @@ void PipelineConfig::Validate() const {
     if (!(margin_sigma_factor >= 0.0 && margin_sigma_factor <= 10.0)) {
         Invalid("margin_sigma_factor", "must be in [0, 10]");
     }
+    track_window.Validate();
     const double cells = (g.x_max_m - g.x_min_m) / cell_size_m * (g.y_max_m - g.y_min_m) /
                          cell_size_m * (g.z_max_m - g.z_min_m) / cell_size_m;
     if (cells > 4.0e9) {
@@ -344,7 +384,7 @@ void HatchPipeline::Rasterise(PillarBitGrid& grid,
     hough.Vote(x, y);
 }
 
-CycleResult HatchPipeline::Finish() const {
+CycleResult HatchPipeline::Finish(const HoughWindow* window) const {
     CycleResult r;
     r.counters = counters_;
     if (counters_.voxels_set == 0) {
@@ -359,9 +399,27 @@ CycleResult HatchPipeline::Finish() const {
     const auto max_peaks = static_cast<std::size_t>(config_.max_candidates);
     const SegmentCheck check_x{config_.min_edge_length_x_m, config_.max_edge_gap_m};
     const SegmentCheck check_y{config_.min_edge_length_y_m, config_.max_edge_gap_m};
+    r.candidates.reserve(2 * max_peaks);  // one allocation, not a doubling per family
     auto check_family = [&](const HoughAccumulator& hough, const BitImage& image, Family family,
                             const SegmentCheck& check) {
-        for (const HoughPeak& pk : hough.FindPeaks(nms_t, nms_r, max_peaks)) {
+        // The track's boxes for this family's two walls (issue 5); none inside: no peaks.
+        std::array<HoughCellWindow, 2> boxes{};
+        std::size_t n_boxes = 0;
+        if (window) {
+            const bool along_x = family == Family::kAlongX;
+            for (const Side s :
+                 {along_x ? Side::kYMin : Side::kXMin, along_x ? Side::kYMax : Side::kXMax}) {
+                n_boxes +=
+                    CellWindow(hough, window->sides[static_cast<std::size_t>(s)], boxes[n_boxes])
+                        ? 1U
+                        : 0U;
+            }
+            if (n_boxes == 0) {
+                return;
+            }
+        }
+        for (const HoughPeak& pk :
+             hough.FindPeaks(nms_t, nms_r, max_peaks, {boxes.data(), n_boxes})) {
             LineCandidate c = TraceLine(image, frame, family, {pk.rho_m, pk.theta_rad}, check);
             c.votes = pk.votes;
             r.candidates.push_back(c);

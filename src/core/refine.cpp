@@ -76,8 +76,12 @@ const char* RefineStatusName(RefineStatus s) {
 EdgeRefiner::EdgeRefiner(const RefineConfig& config, uint32_t max_steps) : config_(config) {
     config_.Validate();
     // At most the chosen face plus one connected cell on each side per step (Refine, pass 2).
-    pixels_.reserve(static_cast<std::size_t>(max_steps) *
-                    static_cast<std::size_t>(2 * config_.band_half_width_cells + 1));
+    // resize, not reserve: the pages are touched here, not in the first cycle's Finish() (the
+    // first-cycle T2 outliers of issue 5).
+    pixels_.resize(static_cast<std::size_t>(max_steps) *
+                   static_cast<std::size_t>(2 * config_.band_half_width_cells + 1));
+    pixels_.clear();
+    steps_.resize(max_steps);
 }
 
 Line OffsetLine(const Line& line, double distance_m, int inward) {
@@ -138,6 +142,9 @@ RefinedLine EdgeRefiner::Refine(const BitImage& across_major,
     }
     const auto i0 = static_cast<uint32_t>(s0);
     const auto i1 = static_cast<uint32_t>(s1);
+    if (static_cast<std::size_t>(i1 - i0) + 1U > steps_.size()) {
+        steps_.resize(static_cast<std::size_t>(i1 - i0) + 1U);  // an image longer than declared
+    }
     // Pixel (across k, walk i) is G's pillar (m, n) = (i, k) along x, (k, i) along y.
     const bool weighted = occupancy != nullptr && occupancy->nx() == (along_x ? steps : across) &&
                           occupancy->ny() == (along_x ? across : steps);
@@ -156,7 +163,9 @@ RefinedLine EdgeRefiner::Refine(const BitImage& across_major,
     };
 
     // Pass 1: the band's pixels per step as a mask (bit o + band ↔ across-offset o from the
-    // pixel nearest the line), and how many steps have a pixel at each offset.
+    // pixel nearest the line), and how many steps have a pixel at each offset. The image rows
+    // the band crosses are read 64 walk steps at a time (BitImage::Bits), and the masks are kept
+    // for pass 2, so every pixel of the band is read from memory once (issue 5, T2).
     std::array<uint32_t, 2 * kMaxBand + 1> profile{};
     uint32_t steps_with_pixels = 0;
     auto centre_of = [&](uint32_t i) {
@@ -164,29 +173,62 @@ RefinedLine EdgeRefiner::Refine(const BitImage& across_major,
         const double af = (a0 + a1 * w - across_origin) / c - 0.5;  // pixel units, centres at k
         return std::make_pair(w, af);
     };
-    auto mask_of = [&](uint32_t i, int64_t kc) {
-        uint64_t mask = 0;
-        for (int o = -band; o <= band; ++o) {
-            const int64_t k = kc + o;
-            if (k >= 0 && k < static_cast<int64_t>(across) &&
-                across_major.Test(static_cast<std::size_t>(k) * steps + i)) {
-                mask |= uint64_t{1} << static_cast<unsigned>(o + band);
+    // Rows one block of 64 steps can touch: the line moves < 1 cell per step (δ < 45°).
+    constexpr std::size_t kMaxRows = 64 + 2 * kMaxBand + 2;
+    std::array<uint64_t, kMaxRows> rows{};
+    const auto across_i = static_cast<int64_t>(across);
+    for (uint32_t b0 = i0; b0 <= i1; b0 += 64U) {
+        const uint32_t len = std::min<uint32_t>(64U, i1 - b0 + 1U);
+        int64_t k_lo = INT64_MAX, k_hi = INT64_MIN;
+        for (uint32_t j = 0; j < len; ++j) {
+            const uint32_t i = b0 + j;
+            const auto [w, af] = centre_of(i);
+            StepBand& sb = steps_[i - i0];
+            sb = {w, af, 0, 0, false};
+            if (!(std::abs(af) < 1e9)) {
+                continue;  // the band lies far outside the image (and the cast below is defined)
             }
+            sb.kc = static_cast<int64_t>(std::floor(af + 0.5));
+            sb.valid = true;
+            k_lo = std::min(k_lo, sb.kc);
+            k_hi = std::max(k_hi, sb.kc);
         }
-        return mask;
-    };
-    for (uint32_t i = i0; i <= i1; ++i) {
-        const double af = centre_of(i).second;
-        if (!(std::abs(af) < 1e9)) {
-            continue;  // the band lies far outside the image (and the cast below is defined)
-        }
-        const uint64_t mask = mask_of(i, static_cast<int64_t>(std::floor(af + 0.5)));
-        if (mask == 0) {
+        if (k_lo > k_hi) {
             continue;
         }
-        ++steps_with_pixels;
-        for (uint64_t m = mask; m != 0; m &= m - 1U) {
-            ++profile[static_cast<std::size_t>(std::countr_zero(m))];
+        const int64_t r0 = std::max<int64_t>(0, k_lo - band);
+        const int64_t r1 = std::min<int64_t>(across_i - 1, k_hi + band);
+        const bool by_words = r1 - r0 + 1 <= static_cast<int64_t>(kMaxRows);
+        if (by_words) {
+            for (int64_t k = r0; k <= r1; ++k) {
+                rows[static_cast<std::size_t>(k - r0)] =
+                    across_major.Bits(static_cast<std::size_t>(k) * steps + b0, len);
+            }
+        }
+        for (uint32_t j = 0; j < len; ++j) {
+            StepBand& sb = steps_[b0 + j - i0];
+            if (!sb.valid) {
+                continue;
+            }
+            uint64_t mask = 0;
+            for (int o = -band; o <= band; ++o) {
+                const int64_t k = sb.kc + o;
+                if (k < r0 || k > r1) {
+                    continue;
+                }
+                const bool set =
+                    by_words ? ((rows[static_cast<std::size_t>(k - r0)] >> j) & 1U) != 0
+                             : across_major.Test(static_cast<std::size_t>(k) * steps + b0 + j);
+                mask |= static_cast<uint64_t>(set) << static_cast<unsigned>(o + band);
+            }
+            sb.mask = mask;
+            if (mask == 0) {
+                continue;
+            }
+            ++steps_with_pixels;
+            for (uint64_t m = mask; m != 0; m &= m - 1U) {
+                ++profile[static_cast<std::size_t>(std::countr_zero(m))];
+            }
         }
     }
     if (steps_with_pixels < static_cast<uint32_t>(config_.min_steps)) {
@@ -230,12 +272,13 @@ RefinedLine EdgeRefiner::Refine(const BitImage& across_major,
     const uint64_t hi_bit = uint64_t{1} << face_hi;
     Fit fit;
     for (uint32_t i = i0; i <= i1; ++i) {
-        const auto [w, af] = centre_of(i);
-        if (!(std::abs(af) < 1e9)) {
+        const StepBand& sb = steps_[i - i0];
+        if (!sb.valid) {
             continue;
         }
-        const auto kc = static_cast<int64_t>(std::floor(af + 0.5));
-        const uint64_t mask = mask_of(i, kc);
+        const double w = sb.walk_m, af = sb.af;
+        const int64_t kc = sb.kc;
+        const uint64_t mask = sb.mask;
         uint64_t take = mask & face_mask;
         if (take == 0) {
             continue;

@@ -314,6 +314,37 @@ void HatchTracker::Predict(Track& t, double time_s) const {
     t.p = f * t.p * f.transpose() + q;
 }
 
+std::optional<PredictedWalls> HatchTracker::PredictWalls(double time_s) const {
+    if (!has_track_) {
+        return std::nullopt;
+    }
+    Track t = track_;
+    Predict(t, time_s);
+    PredictedWalls out;
+    out.time_s = t.time_s;
+    out.size_m = {t.x(kLen), t.x(kWid)};
+    double sigma_max = 0.0;
+    for (const Side s : kSides) {
+        const std::size_t i = Idx(s);
+        Eigen::Vector2d h;
+        Row2 jac;
+        EdgeModel(t.x, s, h, jac);
+        const Eigen::Matrix2d cov = jac * t.p * jac.transpose();
+        out.lines[i] = {h(0), h(1)};
+        out.sigma_rho_m[i] = std::sqrt(std::max(0.0, cov(0, 0)));
+        out.sigma_theta_rad[i] = std::sqrt(std::max(0.0, cov(1, 1)));
+        out.along_m[i] = jac(0, kYaw);  // d_y for x walls, −d_x for y walls (EdgeModel)
+        sigma_max = std::max(sigma_max, out.sigma_rho_m[i]);  // as Report() does
+    }
+    out.confidence = std::exp(-sigma_max / config_.confidence_sigma_m) *
+                     std::pow(0.5, static_cast<double>(t.cycles_since_full) /
+                                       config_.confidence_half_life_cycles);
+    if (!std::isfinite(out.confidence) || !t.x.allFinite()) {
+        out.confidence = 0.0;
+    }
+    return out;
+}
+
 std::optional<HatchTracker::Track> HatchTracker::StartTrack(const EdgeObservations& obs,
                                                             double time_s,
                                                             const Track* velocity_from) const {

@@ -228,6 +228,7 @@ void ReadHatch(YamlSection s, PipelineConfig& c) {
     s.Get("refine_band_cells", c.refine_band_cells);
     s.Get("safety_margin_m", c.safety_margin_m);
     s.Get("margin_sigma_factor", c.margin_sigma_factor);
+    s.Get("track_window", c.track_window.enabled);
     double budget_mib = static_cast<double>(c.memory_budget_bytes) / (1 << 20);
     s.Get("memory_budget_mib", budget_mib);
     if (!(budget_mib > 0.0 && budget_mib < 1e6)) {
@@ -577,6 +578,7 @@ std::string DescribeConfig(const DaemonConfig& c) {
     h["refine_band_cells"] = hc.refine_band_cells;
     h["safety_margin_m"] = hc.safety_margin_m;
     h["margin_sigma_factor"] = hc.margin_sigma_factor;
+    h["track_window"] = hc.track_window.enabled;
     h["memory_budget_mib"] = static_cast<double>(hc.memory_budget_bytes) / (1 << 20);
 
     r["world"]["yaw_deg"] = c.world.yaw_deg;

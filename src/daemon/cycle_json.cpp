@@ -128,6 +128,10 @@ nlohmann::json CycleToJson(const CycleResult& r, const CycleContext& c) {
     if (c.full_hatch) {
         j["full_hatch"] = FullHatchToJson(*c.full_hatch);
     }
+    j["hough_window"] = HoughWindowUseName(c.hough_window);
+    if (c.hough_window == HoughWindowUse::kTrackFallback) {
+        j["hough_window_fallback"] = c.hough_window_fallback;
+    }
     nlohmann::json dropped = nlohmann::json::object();
     for (const auto& [why, n] : c.points_dropped) {
         dropped[why] = n;

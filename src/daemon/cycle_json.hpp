@@ -4,6 +4,7 @@
 
 #include "hatch/full_hatch.hpp"
 #include "hatch/result.hpp"
+#include "hatch/track_window.hpp"
 #include "hatch/tracker.hpp"
 #include "hatch/transform.hpp"
 #include "platform_track.hpp"
@@ -34,6 +35,10 @@ struct CycleContext {
     std::optional<PlatformAtScan> platform;
     std::optional<TrackedHatch> tracked;     ///< the track after this cycle ("tracked")
     std::optional<FullHatchFit> full_hatch;  ///< when the known-size fit ran ("full_hatch")
+    /// How the line search ran (issue 5, track_window.hpp): "hough_window", and why a narrowed
+    /// search was not kept ("hough_window_fallback", only with track_fallback).
+    HoughWindowUse hough_window = HoughWindowUse::kFull;
+    std::string hough_window_fallback;
     uint64_t points_decoded = 0;
     uint64_t points_in_geofence = 0;
     std::map<std::string, uint64_t> points_dropped;  ///< by reason
@@ -46,7 +51,8 @@ struct CycleContext {
 ///  "corners_safe_p"/"corners_safe_w" (the estimate shrunk by the margin and k·σ), "edge_method",
 ///  "safety_margin_m", "margin_sigma_factor", and per edge "sigma_rho_m", "sigma_theta_deg"
 ///  (null when not estimated), "pixels", "refined", "refine_status", "hough_rho_m",
-///  "hough_theta_deg", "safe_offset_m".
+///  "hough_theta_deg", "safe_offset_m", "hough_window" ("full" | "track" | "track_fallback") and
+///  "hough_window_fallback" (the narrowed search's outcome, with track_fallback).
 nlohmann::json CycleToJson(const CycleResult& result, const CycleContext& context);
 
 }  // namespace hatch::daemon

@@ -284,9 +284,17 @@ void ScanEngine::FinishScan() {
     // T2 (paper §6.5): from the moment the scan's end is known to the result. How long the end
     // took to become known after the last ingested firing (PT samples bracketing it, the
     // segmenter's stop confirmation) is reported beside it.
+    // With a confident track, the line search looks near the predicted walls first (issue 5,
+    // track_window.hpp), falling back to the full search in this cycle; inside T2.
     const int64_t finish_start_ns = cpu_clock_ ? cpu_clock_() : 0;
-    CycleResult result = pipeline_->Finish();
+    std::optional<PredictedWalls> prediction;
+    if (config_.track_cycles && config_.hatch.track_window.enabled) {
+        prediction = tracker_.PredictWalls(static_cast<double>(scan.end_ns) * 1e-9);
+    }
+    WindowedCycle windowed = FinishWithTrack(*pipeline_, prediction);
+    CycleResult result = std::move(windowed.result);
     const int64_t finish_end_ns = cpu_clock_ ? cpu_clock_() : 0;
+    ++status_.hough_window[static_cast<std::size_t>(windowed.use)];
     std::optional<TrackedHatch> tracked;
     std::optional<FullHatchFit> full_hatch;
     if (config_.track_cycles) {
@@ -334,6 +342,8 @@ void ScanEngine::FinishScan() {
     ctx.last_firing_wait_ms = static_cast<double>(last_wait_ns_) * 1e-6;
     ctx.tracked = std::move(tracked);
     ctx.full_hatch = std::move(full_hatch);
+    ctx.hough_window = windowed.use;
+    ctx.hough_window_fallback = std::move(windowed.fallback_reason);
     if (cpu_clock_) {
         ctx.t2_ms = static_cast<double>(finish_end_ns - finish_start_ns) * 1e-6;
     }

@@ -11,12 +11,14 @@
 #include "hatch/m8/points.hpp"
 #include "hatch/m8/tracking.hpp"
 #include "hatch/pipeline.hpp"
+#include "hatch/track_window.hpp"
 #include "hatch/pt/angle_track.hpp"
 #include "hatch/tracker.hpp"
 #include "hatch/transform.hpp"
 #include "platform_track.hpp"
 #include "sweep_segmenter.hpp"
 
+#include <array>
 #include <cstdint>
 #include <functional>
 #include <map>
@@ -76,6 +78,8 @@ struct ScanEngineStatus {
     uint64_t cycles = 0;
     uint64_t cycles_found = 0;
     uint64_t scans_discarded = 0;  ///< too short or too long per the segmenter
+    /// Cycles by how their line search ran (HoughWindowUse: full, track, track_fallback).
+    std::array<uint64_t, 3> hough_window{};
     std::size_t waiting_packets = 0;
     int64_t last_cycle_end_ns = 0;
     PlatformTrackStats platform;  ///< world.platform.source modbus only

@@ -79,5 +79,34 @@ TEST(Hough, NoVotesNoPeaks) {
     EXPECT_TRUE(h.FindPeaks(3, 1, 10).empty());
 }
 
+// Issue 5: with a window only the candidates inside it are peaks; a stronger line outside is
+// neither returned nor allowed to take a place among max_peaks.
+TEST(Hough, AWindowKeepsOnlyThePeaksInsideIt) {
+    HoughAccumulator h(AlongX());
+    for (int i = 0; i < 200; ++i) {  // strong: y = 2.0, 200 pixels
+        h.Vote(static_cast<float>(-5.0 + 0.05 * i), 2.0F);
+    }
+    for (int i = 0; i < 120; ++i) {  // weaker: y = −3.0, 120 pixels
+        h.Vote(static_cast<float>(-3.0 + 0.05 * i), -3.0F);
+    }
+    const uint32_t mid = h.theta_bins() / 2;
+    const auto r_of = [](double rho) {
+        return static_cast<uint32_t>(std::lround((rho + 10.0) / 0.05));
+    };
+    const auto all = h.FindPeaks(3, 1, 1);
+    ASSERT_EQ(all.size(), 1U);
+    EXPECT_NEAR(all[0].rho_m, 2.0, 1e-9);  // without a window the strong line takes the one place
+    const HoughCellWindow box{mid - 5, mid + 5, r_of(-3.0) - 6, r_of(-3.0) + 6};
+    const auto in = h.FindPeaks(3, 1, 1, {&box, 1});
+    ASSERT_EQ(in.size(), 1U);
+    EXPECT_NEAR(in[0].rho_m, -3.0, 1e-9);
+    EXPECT_EQ(in[0].votes, 120U);
+    EXPECT_GE(in[0].theta_index, mid - 5);  // a 6 m line is only known to c / 6 m in θ
+    EXPECT_NEAR(in[0].theta_rad, std::numbers::pi / 2, 0.003);
+    // A box holding neither line gives no peaks.
+    const HoughCellWindow empty{mid - 5, mid + 5, r_of(0.0) - 6, r_of(0.0) + 6};
+    EXPECT_TRUE(h.FindPeaks(3, 1, 8, {&empty, 1}).empty());
+}
+
 }  // namespace
 }  // namespace hatch

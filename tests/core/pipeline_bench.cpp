@@ -1,6 +1,7 @@
 // Speed and memory of the core (issue 7): ingest rate for a realistic stream and the worst case,
 // the one-bit-per-point bound, Finish() latency percentiles, and memory per configuration.
 #include "hatch/pipeline.hpp"
+#include "hatch/track_window.hpp"
 
 #include "synthetic_hatch.hpp"
 
@@ -8,6 +9,9 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
+#include <numbers>
+#include <optional>
 #include <random>
 #include <vector>
 
@@ -136,6 +140,7 @@ void BM_Finish(benchmark::State& state) {
         benchmark::DoNotOptimize(r.found);
         us.push_back(std::chrono::duration<double, std::micro>(t1 - t0).count());
     }
+    state.counters["first_us"] = us.front();  // a fresh pipeline's first Finish()
     std::sort(us.begin(), us.end());
     state.counters["median_us"] = us[us.size() / 2];
     state.counters["p99_us"] = us[std::min(us.size() - 1, us.size() * 99 / 100)];
@@ -144,6 +149,48 @@ void BM_Finish(benchmark::State& state) {
     state.counters["found"] = r.found ? 1 : 0;
     state.counters["candidates"] = static_cast<double>(r.candidates.size());
     state.counters["pixels"] = static_cast<double>(r.counters.pixels_x + r.counters.pixels_y);
+}
+
+// Finish() with the track's window (issue 5, track_window.hpp): the walls of the stream's hatch
+// as a settled track predicts them; the first call of a fresh pipeline reported apart
+// (first_us), since T2's outliers were first cycles.
+void BM_FinishTrack(benchmark::State& state) {
+    HatchPipeline p{PipelineConfig{}};
+    p.Reset();
+    p.AddPoints(RealisticStream());
+    hatch::test::SyntheticHatch h;
+    h.yaw_rad = 0.02;
+    hatch::PredictedWalls w;
+    const double c = std::cos(h.yaw_rad), sn = std::sin(h.yaw_rad);
+    const double d_x = h.centre_m.x() * c + h.centre_m.y() * sn;
+    const double d_y = -h.centre_m.x() * sn + h.centre_m.y() * c;
+    w.lines = {hatch::Line{d_x - h.length_x_m / 2, h.yaw_rad},
+               hatch::Line{d_x + h.length_x_m / 2, h.yaw_rad},
+               hatch::Line{d_y - h.width_y_m / 2, h.yaw_rad + std::numbers::pi / 2},
+               hatch::Line{d_y + h.width_y_m / 2, h.yaw_rad + std::numbers::pi / 2}};
+    w.sigma_rho_m.fill(0.003);
+    w.sigma_theta_rad.fill(0.0003);
+    w.along_m = {d_y, d_y, -d_x, -d_x};
+    w.size_m = {h.length_x_m, h.width_y_m};
+    w.confidence = 0.9;
+    const std::optional<hatch::PredictedWalls> prediction = w;
+    std::vector<double> us;
+    for (auto _ : state) {
+        const auto t0 = std::chrono::steady_clock::now();
+        hatch::WindowedCycle r = hatch::FinishWithTrack(p, prediction);
+        const auto t1 = std::chrono::steady_clock::now();
+        benchmark::DoNotOptimize(r.result.found);
+        us.push_back(std::chrono::duration<double, std::micro>(t1 - t0).count());
+    }
+    const double first = us.front();
+    std::sort(us.begin(), us.end());
+    state.counters["first_us"] = first;
+    state.counters["median_us"] = us[us.size() / 2];
+    state.counters["p99_us"] = us[std::min(us.size() - 1, us.size() * 99 / 100)];
+    const hatch::WindowedCycle r = hatch::FinishWithTrack(p, prediction);
+    state.counters["found"] = r.result.found ? 1 : 0;
+    state.counters["narrowed"] = r.use == hatch::HoughWindowUse::kTrack ? 1 : 0;
+    state.counters["candidates"] = static_cast<double>(r.result.candidates.size());
 }
 
 void BM_Reset(benchmark::State& state) {
@@ -177,6 +224,7 @@ BENCHMARK(BM_IngestWorstCase)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_BoundOneBitRealistic)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_BoundOneBitWorstCase)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Finish)->Unit(benchmark::kMicrosecond)->Iterations(300);
+BENCHMARK(BM_FinishTrack)->Unit(benchmark::kMicrosecond)->Iterations(300);
 BENCHMARK(BM_Reset)->Unit(benchmark::kMicrosecond)->Iterations(20);
 BENCHMARK(BM_Memory)->ArgsProduct({{25, 50, 100}, {50, 100, 150}})->Iterations(1);
 BENCHMARK_MAIN();

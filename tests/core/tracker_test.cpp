@@ -501,5 +501,48 @@ TEST(Tracker, ObservationsFromCycleFindMidpoints) {
     EXPECT_NEAR(o.length_m, 15.3 - 1.0, 1e-9);
 }
 
+// Issue 5: the prediction for the next scan's Hough window. At the track's own time it is the
+// tracked edges; later the centre moves by v·Δt and the σ's grow; without a track there is none.
+TEST(Tracker, PredictWallsIsTheTrackMovedOnByItsVelocity) {
+    HatchTracker tracker{TrackerConfig{}};
+    EXPECT_FALSE(tracker.PredictWalls(0.0));
+    TruthHatch h;
+    std::mt19937 rng(7);
+    const Eigen::Vector2d v(0.002, -0.001);  // m/s: a drifting ship
+    TrackedHatch last;
+    for (int k = 0; k < 12; ++k) {
+        TruthHatch moved = h;
+        moved.centre_m += v * (30.0 * k);
+        last = tracker.Update(MakeCycle(moved, rng, 0.005), 30.0 * k);
+    }
+    const auto now = tracker.PredictWalls(last.time_s);
+    ASSERT_TRUE(now);
+    for (const Side s : kSides) {
+        const std::size_t i = static_cast<std::size_t>(s);
+        EXPECT_NEAR(now->lines[i].rho_m, last.edges[i].line.rho_m, 1e-12) << SideName(s);
+        EXPECT_NEAR(now->lines[i].theta_rad, last.edges[i].line.theta_rad, 1e-12);
+        EXPECT_NEAR(now->sigma_rho_m[i], last.edges[i].sigma_m, 1e-12);
+    }
+    EXPECT_NEAR(now->confidence, last.confidence, 1e-12);
+    EXPECT_GT(now->confidence, 0.5);
+    // 30 s on: each wall where the moved truth is (the velocity was learned), wider σ.
+    const auto next = tracker.PredictWalls(last.time_s + 30.0);
+    ASSERT_TRUE(next);
+    TruthHatch truth = h;
+    truth.centre_m += v * (30.0 * 12);
+    for (const Side s : kSides) {
+        const std::size_t i = static_cast<std::size_t>(s);
+        EXPECT_NEAR(next->lines[i].rho_m, truth.EdgeLine(s).rho_m, 0.01) << SideName(s);
+        EXPECT_GE(next->sigma_rho_m[i], now->sigma_rho_m[i]);
+        EXPECT_GT(next->sigma_theta_rad[i], 0.0);
+    }
+    EXPECT_NEAR(next->size_m.x(), h.size_m.x(), 0.01);
+    EXPECT_NEAR(next->size_m.y(), h.size_m.y(), 0.01);
+    // ∂ρ/∂θ of x_min is the centre's coordinate along the wall (d_y of the model).
+    EXPECT_NEAR(
+        next->along_m[0],
+        -truth.centre_m.x() * std::sin(h.yaw_rad) + truth.centre_m.y() * std::cos(h.yaw_rad), 0.05);
+}
+
 }  // namespace
 }  // namespace hatch

@@ -127,6 +127,17 @@ pt:
     EXPECT_EQ(ErrorOf(text + "scan: {trigger: command}\n"), "");
 }
 
+// Issue 5: hatch.track_window (on by default) turns the track-narrowed line search off.
+TEST(Config, TrackWindowIsAHatchKey) {
+    EXPECT_TRUE(ParseConfig(kMinimal, "t").hatch.track_window.enabled);
+    const DaemonConfig off =
+        ParseConfig(std::string(kMinimal) + "hatch: {track_window: false}\n", "t");
+    EXPECT_FALSE(off.hatch.track_window.enabled);
+    EXPECT_NE(DescribeConfig(off).find("track_window: false"), std::string::npos);
+    const std::string e = ErrorOf(std::string(kMinimal) + "hatch: {track_window: maybe}\n");
+    EXPECT_NE(e.find("track_window"), std::string::npos) << e;
+}
+
 TEST(Config, ModbusPlatformNeedsItsRegisters) {
     const std::string modbus = "world: {platform: {source: modbus, max_age_s: 0.5}}\n";
     const std::string e = ErrorOf(std::string(kMinimal) + modbus);

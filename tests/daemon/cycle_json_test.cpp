@@ -144,5 +144,22 @@ TEST(CycleJson, IncompleteScanIsNeverFound) {
     EXPECT_EQ(j.dump().find('\n'), std::string::npos);
 }
 
+// Issue 5: how the line search ran, and why a narrowed search was not kept.
+TEST(CycleJson, HoughWindowSaysHowTheLinesWereSearched) {
+    const CycleResult r = FoundResult();
+    CycleContext c;
+    EXPECT_EQ(CycleToJson(r, c)["hough_window"], "full");
+    EXPECT_FALSE(CycleToJson(r, c).contains("hough_window_fallback"));
+    c.hough_window = HoughWindowUse::kTrack;
+    c.hough_window_fallback = "ignored unless track_fallback";
+    EXPECT_EQ(CycleToJson(r, c)["hough_window"], "track");
+    EXPECT_FALSE(CycleToJson(r, c).contains("hough_window_fallback"));
+    c.hough_window = HoughWindowUse::kTrackFallback;
+    c.hough_window_fallback = "narrowed search: no edge found for x_min";
+    const nlohmann::json j = CycleToJson(r, c);
+    EXPECT_EQ(j["hough_window"], "track_fallback");
+    EXPECT_EQ(j["hough_window_fallback"], "narrowed search: no edge found for x_min");
+}
+
 }  // namespace
 }  // namespace hatch::daemon

@@ -8,6 +8,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <numbers>
 #include <vector>
@@ -23,6 +24,7 @@ using test::MakeTraffic;
 struct Collected {
     std::vector<CycleResult> results;
     std::vector<CycleContext> contexts;
+    std::array<uint64_t, 3> hough_window{};  ///< status: cycles by HoughWindowUse
 };
 
 Collected Feed(const std::vector<Event>& ev,
@@ -45,6 +47,7 @@ Collected Feed(const std::vector<Event>& ev,
         engine.OnTick(e.t_ns);
     }
     engine.Flush();
+    out.hough_window = engine.status().hough_window;
     return out;
 }
 
@@ -233,6 +236,32 @@ TEST(ScanEngine, NoDataNoCycles) {
     const std::vector<uint8_t> junk(100, 0xAB);
     engine.OnPacket(junk, 1);
     EXPECT_EQ(engine.status().packets, 0U);
+}
+
+// Issue 5: the first cycle has no track and searches everything; the second searches near the
+// walls the first one's track predicts, and finds the same corners bit for bit as the full
+// search does with hatch.track_window off (nothing spurious in the box scene).
+TEST_F(ScanEngineTest, TheSecondCycleSearchesNearTheTrackAndFindsTheSameHatch) {
+    ScanEngineConfig cfg = Config();
+    // A track one cycle old is not confident (σ of a single cycle's walls); two sweeps are all
+    // this scene has, so any confidence will do here.
+    cfg.hatch.track_window.min_confidence = 0.0;
+    const Collected on = Feed(*traffic_, {}, cfg);
+    cfg.hatch.track_window.enabled = false;
+    const Collected off = Feed(*traffic_, {}, cfg);
+    ASSERT_EQ(on.results.size(), 2U);
+    ASSERT_EQ(off.results.size(), 2U);
+    EXPECT_EQ(on.contexts[0].hough_window, HoughWindowUse::kFull);
+    EXPECT_EQ(on.contexts[1].hough_window, HoughWindowUse::kTrack)
+        << on.contexts[1].hough_window_fallback;
+    EXPECT_EQ(off.contexts[1].hough_window, HoughWindowUse::kFull);
+    EXPECT_EQ(on.hough_window, (std::array<uint64_t, 3>{1, 1, 0}));
+    EXPECT_EQ(off.hough_window, (std::array<uint64_t, 3>{2, 0, 0}));
+    ExpectCornersOf(on.results[1], BoxScene{}, 0.15);
+    for (std::size_t k = 0; k < 4; ++k) {
+        EXPECT_EQ(on.results[1].corners[k].p_m, off.results[1].corners[k].p_m) << k;
+    }
+    EXPECT_LE(on.results[1].candidates.size(), off.results[1].candidates.size());
 }
 
 }  // namespace

@@ -1,0 +1,51 @@
+// Narrowing a scan's line search with the track (issue 5, "Tracking across cycles": "use the
+// track to narrow the next scan's Hough window"). With a confident track each wall is looked for
+// only in a box of (θ, ρ) around the wall the track predicts for this scan, sized from the
+// track's covariance with a floor in cells, so a stronger or nearer line from a cargo heap, the
+// grab or the deck outside the box cannot be chosen (Eq. (7) picks among the box's lines only),
+// and Finish() traces fewer peaks. It must never make a cycle worse: when the narrowed search
+// does not give a hatch of the track's size (a wall hidden, a rigid move larger than the box:
+// the ship moving on its moorings, a rail car creeping), the full search runs in the same cycle
+// and its result is the cycle's, marked "track_fallback".
+#pragma once
+
+#include "hatch/pipeline.hpp"
+#include "hatch/result.hpp"
+#include "hatch/tracker.hpp"
+
+#include <cstdint>
+#include <optional>
+#include <string>
+
+namespace hatch {
+
+enum class HoughWindowUse : uint8_t {
+    kFull = 0,       ///< no confident track (or track_window off): the whole accumulator
+    kTrack,          ///< the narrowed search gave the cycle's result
+    kTrackFallback,  ///< the narrowed search did not agree with the track: the full search's
+};
+const char* HoughWindowUseName(HoughWindowUse u);
+
+/// The boxes for a prediction, or nullopt when the track is not confident enough (or the
+/// prediction is not finite). Half-widths: θ: max(floor_theta_rad, k·σ_θ) + one θ step;
+/// ρ: max(floor_rho_cells·c, k·σ_ρ) + one cell + |∂ρ/∂θ|·(θ half-width), so a peak at the
+/// box's θ edge still has its ρ inside.
+std::optional<HoughWindow> WindowFromPrediction(const PredictedWalls& prediction,
+                                                const TrackWindowConfig& config,
+                                                double cell_size_m,
+                                                double theta_step_rad);
+
+struct WindowedCycle {
+    CycleResult result;
+    HoughWindowUse use = HoughWindowUse::kFull;
+    std::optional<HoughWindow> window;  ///< the boxes searched first, when narrowed
+    std::string fallback_reason;        ///< kTrackFallback: why the narrowed result was not kept
+};
+
+/// Scan end with the track: the narrowed search when the prediction allows one, the full search
+/// when it does not or when the narrowed result is not found or not of the track's size (within
+/// TrackWindowConfig::size_tolerance_m). Never throws; the pipeline's structures are only read.
+WindowedCycle FinishWithTrack(const HatchPipeline& pipeline,
+                              const std::optional<PredictedWalls>& prediction);
+
+}  // namespace hatch

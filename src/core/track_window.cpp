@@ -1,0 +1,82 @@
+#include "hatch/track_window.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+
+namespace hatch {
+
+const char* HoughWindowUseName(HoughWindowUse u) {
+    switch (u) {
+        case HoughWindowUse::kFull:
+            return "full";
+        case HoughWindowUse::kTrack:
+            return "track";
+        case HoughWindowUse::kTrackFallback:
+            return "track_fallback";
+    }
+    return "?";
+}
+
+std::optional<HoughWindow> WindowFromPrediction(const PredictedWalls& p,
+                                                const TrackWindowConfig& config,
+                                                double cell_size_m,
+                                                double theta_step_rad) {
+    if (!config.enabled || !(p.confidence >= config.min_confidence)) {
+        return std::nullopt;
+    }
+    HoughWindow w;
+    for (std::size_t i = 0; i < 4; ++i) {
+        const Line& l = p.lines[i];
+        const double half_t =
+            std::max(config.floor_theta_rad, config.sigma_factor * p.sigma_theta_rad[i]) +
+            theta_step_rad;
+        const double half_r =
+            std::max(config.floor_rho_cells * cell_size_m, config.sigma_factor * p.sigma_rho_m[i]) +
+            cell_size_m + std::abs(p.along_m[i]) * half_t;
+        if (!(std::isfinite(l.rho_m) && std::isfinite(l.theta_rad) && std::isfinite(half_t) &&
+              std::isfinite(half_r))) {
+            return std::nullopt;
+        }
+        w.sides[i] = {l.theta_rad - half_t, l.theta_rad + half_t, l.rho_m - half_r,
+                      l.rho_m + half_r};
+    }
+    return w;
+}
+
+WindowedCycle FinishWithTrack(const HatchPipeline& pipeline,
+                              const std::optional<PredictedWalls>& prediction) {
+    WindowedCycle out;
+    const PipelineConfig& c = pipeline.config();
+    if (prediction) {
+        out.window =
+            WindowFromPrediction(*prediction, c.track_window, c.cell_size_m, c.theta_step_rad);
+    }
+    if (!out.window) {
+        out.result = pipeline.Finish(nullptr);
+        return out;
+    }
+    out.result = pipeline.Finish(&*out.window);
+    const Eigen::Vector2d dsize = (out.result.size_m - prediction->size_m).cwiseAbs();
+    if (out.result.found && dsize.maxCoeff() <= c.track_window.size_tolerance_m) {
+        out.use = HoughWindowUse::kTrack;
+        return out;
+    }
+    // Not a hatch of the track's size inside the boxes: the track may be wrong or the hatch has
+    // moved past them. The full search decides, as if there were no track.
+    std::ostringstream os;
+    os.precision(3);
+    if (!out.result.found) {
+        os << "narrowed search: " << out.result.reason;
+    } else {
+        os << "narrowed search: size " << out.result.size_m.x() << " x " << out.result.size_m.y()
+           << " m, the track's " << prediction->size_m.x() << " x " << prediction->size_m.y()
+           << " m";
+    }
+    out.fallback_reason = os.str();
+    out.use = HoughWindowUse::kTrackFallback;
+    out.result = pipeline.Finish(nullptr);
+    return out;
+}
+
+}  // namespace hatch

@@ -1,0 +1,191 @@
+// Issue 5: the track narrows the next scan's Hough window (track_window.hpp). Truth: the analytic
+// hatch of synthetic_hatch.hpp, and a plate inside it that the full search's nearest-line rule
+// (Eq. (7)) takes for x_min.
+#include "hatch/track_window.hpp"
+
+#include "synthetic_hatch.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numbers>
+
+namespace hatch {
+namespace {
+
+using test::SyntheticHatch;
+
+// The walls of `h` as a confident track would predict them (yaw 0).
+PredictedWalls PredictionOf(const SyntheticHatch& h, Eigen::Vector2d shift_m = {0, 0}) {
+    PredictedWalls p;
+    const Eigen::Vector2d c = h.centre_m + shift_m;
+    const double hl = h.length_x_m / 2, hw = h.width_y_m / 2;
+    p.lines[0] = {c.x() - hl, 0.0};
+    p.lines[1] = {c.x() + hl, 0.0};
+    p.lines[2] = {c.y() - hw, std::numbers::pi / 2};
+    p.lines[3] = {c.y() + hw, std::numbers::pi / 2};
+    p.sigma_rho_m.fill(0.003);
+    p.sigma_theta_rad.fill(0.0003);
+    p.along_m = {c.y(), c.y(), -c.x(), -c.x()};
+    p.size_m = {h.length_x_m, h.width_y_m};
+    p.confidence = 0.9;
+    return p;
+}
+
+// A vertical plate 1 m inside x_min, 8 m long, from 28 m to the cargo: an accepted line nearer
+// the origin than the wall (the grab's side, a ladder shaft, a heap's steep face).
+std::vector<Eigen::Vector3f> WithPlate(const SyntheticHatch& h) {
+    std::vector<Eigen::Vector3f> pts = h.Points();
+    const double u = -h.length_x_m / 2 + 1.0;
+    for (double z = 28.0; z <= h.cargo_m; z += 0.03) {
+        for (double v = -4.0; v <= 4.0; v += 0.03) {
+            pts.push_back(h.ToP(u, v, z));
+        }
+    }
+    return pts;
+}
+
+class TrackWindowTest : public ::testing::Test {
+  protected:
+    void Run(const std::vector<Eigen::Vector3f>& pts) {
+        pipeline_.Reset();
+        pipeline_.AddPoints(pts);
+    }
+    double CornerError(const CycleResult& r) const {
+        double worst = 0.0;
+        for (const Corner& c : r.corners) {
+            const int su = c.a == Side::kXMin ? -1 : 1;
+            const int sv = c.b == Side::kYMin ? -1 : 1;
+            worst = std::max(worst, (c.p_m - hatch_.Corner(su, sv)).norm());
+        }
+        return worst;
+    }
+    SyntheticHatch hatch_;
+    HatchPipeline pipeline_{PipelineConfig{}};
+};
+
+TEST_F(TrackWindowTest, WindowIsSizedFromSigmaWithAFloorInCells) {
+    const TrackWindowConfig cfg;
+    PredictedWalls p = PredictionOf(hatch_);
+    auto w = WindowFromPrediction(p, cfg, 0.05, 0.002);
+    ASSERT_TRUE(w);
+    // x_min: θ half-width = floor 0.01 + one step; ρ = 6 cells + one cell + |along|·θ half-width.
+    const LineWindow& x0 = w->sides[0];
+    EXPECT_NEAR(x0.theta_hi_rad - x0.theta_lo_rad, 2 * 0.012, 1e-12);
+    EXPECT_NEAR(0.5 * (x0.rho_hi_m - x0.rho_lo_m), 0.30 + 0.05 + 2.2 * 0.012, 1e-12);
+    EXPECT_NEAR(0.5 * (x0.rho_hi_m + x0.rho_lo_m), p.lines[0].rho_m, 1e-12);
+    // A large σ widens it: 4 σ = 0.8 m.
+    p.sigma_rho_m[0] = 0.2;
+    w = WindowFromPrediction(p, cfg, 0.05, 0.002);
+    ASSERT_TRUE(w);
+    EXPECT_NEAR(0.5 * (w->sides[0].rho_hi_m - w->sides[0].rho_lo_m), 0.8 + 0.05 + 2.2 * 0.012,
+                1e-12);
+}
+
+TEST_F(TrackWindowTest, NoWindowWithoutConfidenceWhenOffOrNotFinite) {
+    TrackWindowConfig cfg;
+    PredictedWalls p = PredictionOf(hatch_);
+    p.confidence = 0.49;
+    EXPECT_FALSE(WindowFromPrediction(p, cfg, 0.05, 0.002));
+    p.confidence = 0.9;
+    cfg.enabled = false;
+    EXPECT_FALSE(WindowFromPrediction(p, cfg, 0.05, 0.002));
+    cfg.enabled = true;
+    p.lines[2].rho_m = std::nan("");
+    EXPECT_FALSE(WindowFromPrediction(p, cfg, 0.05, 0.002));
+}
+
+TEST_F(TrackWindowTest, WithoutAPredictionItIsTheFullSearch) {
+    Run(hatch_.Points());
+    const WindowedCycle w = FinishWithTrack(pipeline_, std::nullopt);
+    EXPECT_EQ(w.use, HoughWindowUse::kFull);
+    EXPECT_FALSE(w.window);
+    ASSERT_TRUE(w.result.found) << w.result.reason;
+    EXPECT_LT(CornerError(w.result), 0.03);
+}
+
+// Where nothing spurious is near, the narrowed search gives the full search's result bit for
+// bit (the same peaks win inside the boxes), from fewer candidate lines.
+TEST_F(TrackWindowTest, NarrowedSearchGivesTheSameHatchFromFewerLines) {
+    Run(hatch_.Points());
+    const CycleResult full = pipeline_.Finish();
+    ASSERT_TRUE(full.found) << full.reason;
+    const WindowedCycle w = FinishWithTrack(pipeline_, PredictionOf(hatch_));
+    EXPECT_EQ(w.use, HoughWindowUse::kTrack);
+    ASSERT_TRUE(w.result.found) << w.result.reason;
+    for (std::size_t i = 0; i < 4; ++i) {
+        EXPECT_EQ(w.result.corners[i].p_m, full.corners[i].p_m) << i;
+        EXPECT_EQ(w.result.edges[i].line.rho_m, full.edges[i].line.rho_m) << i;
+    }
+    EXPECT_LE(w.result.candidates.size(), full.candidates.size());
+    EXPECT_GT(w.result.candidates.size(), 0U);
+}
+
+// The point of the window: a line outside it cannot be chosen.
+TEST_F(TrackWindowTest, APlateOutsideTheWindowCannotBeChosen) {
+    Run(WithPlate(hatch_));
+    const CycleResult full = pipeline_.Finish();
+    // The full search takes the plate for x_min (nearest accepted line, Eq. (7)): 1 m short.
+    ASSERT_TRUE(full.found) << full.reason;
+    EXPECT_NEAR(full.edges[0].line.rho_m, hatch_.centre_m.x() - hatch_.length_x_m / 2 + 1.0,
+                0.06);
+    EXPECT_GT(CornerError(full), 0.9);
+    const WindowedCycle w = FinishWithTrack(pipeline_, PredictionOf(hatch_));
+    EXPECT_EQ(w.use, HoughWindowUse::kTrack);
+    ASSERT_TRUE(w.result.found) << w.result.reason;
+    EXPECT_LT(CornerError(w.result), 0.03);
+}
+
+// A rigid move larger than the window (a ship's step on its moorings, §6.4): the narrowed search
+// finds no hatch, the full search runs in the same cycle and finds the moved hatch.
+TEST_F(TrackWindowTest, AMoveLargerThanTheWindowFallsBackToTheFullSearch) {
+    Run(hatch_.Points());
+    const WindowedCycle w = FinishWithTrack(pipeline_, PredictionOf(hatch_, {0.6, 0.0}));
+    EXPECT_EQ(w.use, HoughWindowUse::kTrackFallback);
+    EXPECT_NE(w.fallback_reason.find("narrowed search: no edge found for x_"), std::string::npos)
+        << w.fallback_reason;
+    ASSERT_TRUE(w.result.found) << w.result.reason;
+    EXPECT_LT(CornerError(w.result), 0.03);
+}
+
+// A narrowed result of another size than the track's is not trusted either.
+TEST_F(TrackWindowTest, ANarrowedHatchOfTheWrongSizeFallsBack) {
+    Run(hatch_.Points());
+    PredictedWalls p = PredictionOf(hatch_);
+    p.size_m.x() += 0.5;  // the track believes in a longer hatch
+    const WindowedCycle w = FinishWithTrack(pipeline_, p);
+    EXPECT_EQ(w.use, HoughWindowUse::kTrackFallback);
+    EXPECT_NE(w.fallback_reason.find("the track's"), std::string::npos) << w.fallback_reason;
+    ASSERT_TRUE(w.result.found);
+    EXPECT_LT(CornerError(w.result), 0.03);
+}
+
+TEST(TrackWindowConfig, ImpossibleValuesNameTheField) {
+    auto expect_throw = [](TrackWindowConfig c, const std::string& field) {
+        try {
+            c.Validate();
+            ADD_FAILURE() << field << " accepted";
+        } catch (const std::invalid_argument& e) {
+            EXPECT_NE(std::string(e.what()).find(field), std::string::npos) << e.what();
+        }
+    };
+    TrackWindowConfig c;
+    c.min_confidence = 1.5;
+    expect_throw(c, "track_window.min_confidence");
+    c = {};
+    c.floor_rho_cells = 0;
+    expect_throw(c, "track_window.floor_rho_cells");
+    c = {};
+    c.floor_theta_rad = 0.0;
+    expect_throw(c, "track_window.floor_theta_rad");
+    c = {};
+    c.size_tolerance_m = -1.0;
+    expect_throw(c, "track_window.size_tolerance_m");
+    c = {};
+    c.sigma_factor = std::nan("");
+    expect_throw(c, "track_window.sigma_factor");
+    EXPECT_NO_THROW(TrackWindowConfig{}.Validate());
+}
+
+}  // namespace
+}  // namespace hatch
