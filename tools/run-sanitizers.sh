@@ -4,8 +4,17 @@
 # asan: the whole suite built with HATCH_SANITIZE=address,undefined (-fno-sanitize-recover, so
 #       any UBSan report fails its test) in build-asan, then ctest.
 # tsan: a ThreadSanitizer build (build-tsan) of the tests whose code crosses threads: the PT
-#       poller and commander, the PT simulator, the M8 network client, the JSON server (and the
-#       daemon's live tests once they exist), then ctest on those.
+#       poller and commander, the PT simulator, the M8 network client, the JSON server, the
+#       scan controller and the daemon's live tests (LiveDaemon with the PT poller thread against
+#       hatch-sim's LiveServer threads), then ctest on those.
+# Verdict: every sanitizer report fails the run, also one from a child process whose stderr a
+# test throws away (hatchctl, hatchd, pt-sim): each sanitizer writes to log_path=<dir>/<name>,
+# and any file there is printed and fails the run. A test that fails without a report is run
+# once or twice more, alone (a real-time assertion on a starved 2-core machine); it must pass
+# then. Under TSan (5-15x slower) the daemon's real-time live tests (REALTIME_TSAN below) cannot
+# keep up with the simulator's real-time M8 stream, so there they are race checks only: they
+# must end without a crash, a timeout or a report; their real-time assertions are left to the
+# normal run and the asan run, which assert them in full.
 # Tests named *Measure.* (throughput and memory figures, meaningless under a sanitizer) are
 # excluded. Environment: HATCH_JOBS (2), HATCH_ASAN_BUILD_DIR, HATCH_TSAN_BUILD_DIR,
 # HATCH_SANITIZER_TIMEOUT_S (per test, 900), HATCH_ASAN_TARGETS, HATCH_TSAN_TARGETS (see below).
@@ -26,6 +35,14 @@ ASAN_DIR=${HATCH_ASAN_BUILD_DIR:-build-asan}
 TSAN_DIR=${HATCH_TSAN_BUILD_DIR:-build-tsan}
 TIMEOUT_S=${HATCH_SANITIZER_TIMEOUT_S:-900}
 EXCLUDE='Measure\.|_NOT_BUILT$'
+# The daemon's real-time live tests: under TSan race checks only (see the top).
+REALTIME_TSAN='^Live(Faults)?\.'
+# Not under TSan at all: it waits up to eight good cycles after each of its PT faults, which a
+# TSan build on 2 cores never delivers, so it only ends at the 900 s timeout (measured). The same
+# PT fault paths across the poller thread (drop, exceptions, late replies, frozen and wrong
+# values, reconnect) run under TSan in poller_test's SimTcp / PollerLink / RtuLate cases, and
+# LiveDaemon with the poller thread in the other live tests.
+SKIP_TSAN='^LiveFaults\.PtDropExceptionsLateFrozenWrong'
 
 # Every report stops the process with a stack trace; ctest then counts the test as failed.
 export ASAN_OPTIONS=${ASAN_OPTIONS:-halt_on_error=1:abort_on_error=1:detect_leaks=1:print_stacktrace=1:strict_string_checks=1:detect_stack_use_after_return=1}
@@ -38,23 +55,88 @@ OPT_FLAGS=("-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=-O1 -g1 -DNDEBUG" "-DCMAKE_C_FLAGS_
 
 # The executables the TSan run builds: those whose tests start threads (or talk to a thread).
 # HATCH_TSAN_TARGETS (space-separated) replaces the list, e.g. for a quick run of the PT ones.
-# pt-sim: the PollerLink tests start it as a separate process (poller_test does not depend on it).
+# pt-sim: the PollerLink tests start it as a separate process. live_test builds hatchd itself.
 read -r -a TSAN_TARGETS <<<"${HATCH_TSAN_TARGETS:-poller_test commander_test pt_sim_test m8_net_test json_server_test pt-sim}"
 TSAN_OPTIONAL=(live_test scan_controller_test)
 
+# Sanitizer reports of every process of one ctest run (tests and the children they start) go to
+# files here (log_path), so a report on a child's discarded stderr is not lost.
+REPORT_DIR=$(mktemp -d)
+trap 'rm -rf "$REPORT_DIR"' EXIT
+
+# Prints the reports written so far and fails when there is one.
+check_reports() {
+    local files
+    files=$(find "$REPORT_DIR" -type f | sort)
+    [ -z "$files" ] && return 0
+    for f in $files; do
+        echo "==== sanitizer report: $f" >&2
+        cat "$f" >&2
+    done
+    echo "run-sanitizers: $(wc -l <<<"$files") sanitizer report(s)" >&2
+    return 1
+}
+
+# ctest with the sanitizers' reports sent to REPORT_DIR; prints the log, returns ctest's status.
+ctest_logged() {
+    local log=$1
+    shift
+    set +e
+    ASAN_OPTIONS="$ASAN_OPTIONS:log_path=$REPORT_DIR/asan" \
+        UBSAN_OPTIONS="$UBSAN_OPTIONS:log_path=$REPORT_DIR/ubsan" \
+        TSAN_OPTIONS="$TSAN_OPTIONS:log_path=$REPORT_DIR/tsan" \
+        ctest --output-on-failure --timeout "$TIMEOUT_S" "$@" 2>&1 | tee "$log"
+    local rc=${PIPESTATUS[0]}
+    set -e
+    return "$rc"
+}
+
+# run_ctest DIR [ctest args...]: the tests must pass; a test that fails without a sanitizer
+# report gets up to two more attempts, alone (real-time assertions on a starved machine, e.g.
+# SimTcp.SlowRoundTripsAreFlagged failed 1 run in 3 under TSan at load 6); any report fails.
 run_ctest() {
     local dir=$1
     shift
-    local log
+    local log rc=0
     log=$(mktemp)
-    set +e
-    ctest --test-dir "$dir" --output-on-failure -j "$JOBS" --timeout "$TIMEOUT_S" \
-        -E "${EXCLUDE}" "$@" 2>&1 | tee "$log"
-    local rc=${PIPESTATUS[0]}
-    set -e
+    ctest_logged "$log" --test-dir "$dir" -j "$JOBS" -E "${EXCLUDE}" "$@" || rc=$?
     if grep -q "No tests were found" "$log" || ! grep -qE "tests passed|tests failed" "$log"; then
         echo "run-sanitizers: no test ran in $dir" >&2
         rc=1
+    elif ! check_reports; then
+        rc=1
+    elif [ "$rc" -ne 0 ]; then
+        local attempt
+        for attempt in 2 3; do
+            echo "run-sanitizers: failed without a sanitizer report; attempt $attempt, alone:" >&2
+            grep -E '^[[:space:]]*[0-9]+ - ' "$log" >&2 || true
+            rc=0
+            ctest_logged "$log" --test-dir "$dir" -j 1 --rerun-failed || rc=$?
+            check_reports || rc=1
+            [ "$rc" -eq 0 ] && break
+        done
+    fi
+    rm -f "$log"
+    return "$rc"
+}
+
+# run_race_only DIR REGEX EXCLUDE: the tests must end without a crash, a timeout or a sanitizer report;
+# their own assertions may fail (they are real-time ones, asserted by the other runs).
+run_race_only() {
+    local dir=$1 regex=$2 exclude=$3 log rc=0
+    log=$(mktemp)
+    ctest_logged "$log" --test-dir "$dir" -j 1 -R "$regex" -E "$exclude" || true
+    if grep -q "No tests were found" "$log" || ! grep -qE "tests passed|tests failed" "$log"; then
+        echo "run-sanitizers: no race-only test ran in $dir" >&2
+        rc=1
+    fi
+    if grep -E '^[[:space:]]*[0-9]+ - .*\((Timeout|SEGFAULT|Subprocess aborted|Child aborted|Exception|ILLEGAL|BUS|Failed to start)' "$log" >&2; then
+        echo "run-sanitizers: a race-only test crashed or hung" >&2
+        rc=1
+    fi
+    check_reports || rc=1
+    if grep -qE '^[[:space:]]*[0-9]+ - .*\(Failed\)' "$log"; then
+        echo "run-sanitizers: race-only tests above failed their real-time assertions (no report, no crash)"
     fi
     rm -f "$log"
     return "$rc"
@@ -72,7 +154,16 @@ if [ "$MODE" = asan ] || [ "$MODE" = all ]; then
     # HATCH_ASAN_TARGETS (space-separated): build only those (their tests run, the rest are
     # _NOT_BUILT and skipped), e.g. one CI job per room.
     read -r -a asan_targets <<<"${HATCH_ASAN_TARGETS:-}"
-    cmake --build "$ASAN_DIR" -j "$JOBS" ${asan_targets[@]+--target "${asan_targets[@]}"}
+    if [ ${#asan_targets[@]} -eq 0 ]; then
+        # Every target but the benchmarks (never run by ctest, some rooms build them regardless
+        # of HATCH_BUILD_BENCHMARKS): a few minutes less on 2 cores.
+        mapfile -t every < <(cmake --build "$ASAN_DIR" --target help |
+            sed -n 's/^\([A-Za-z0-9_.+-]*\): phony$/\1/p' |
+            grep -vxE 'all|clean|help|package|package_source|test|edit_cache|rebuild_cache|list_install_components|install|.*_bench')
+        cmake --build "$ASAN_DIR" -j "$JOBS" --target "${every[@]}"
+    else
+        cmake --build "$ASAN_DIR" -j "$JOBS" --target "${asan_targets[@]}"
+    fi
     built=$(date +%s)
     if [ ${#asan_targets[@]} -gt 0 ]; then
         # Only GoogleTest cases (Suite.Case): the script tests need executables not built here.
@@ -101,7 +192,10 @@ if [ "$MODE" = tsan ] || [ "$MODE" = all ]; then
     # Only the executables built above have their tests listed; the rest show as _NOT_BUILT.
     # Only GoogleTest cases (Suite.Case): the script tests (check_unit, ...) run executables not
     # built here; they belong to the asan run.
-    run_ctest "$TSAN_DIR" -R '[.]' "$@" || rc=1
+    run_ctest "$TSAN_DIR" -R '[.]' -E "${EXCLUDE}|${REALTIME_TSAN}|${SKIP_TSAN}" "$@" || rc=1
+    if [ -z "${HATCH_TSAN_TARGETS:-}" ] || grep -qw live_test <<<"${HATCH_TSAN_TARGETS}"; then
+        run_race_only "$TSAN_DIR" "$REALTIME_TSAN" "${EXCLUDE}|${SKIP_TSAN}" || rc=1
+    fi
     echo "run-sanitizers: tsan build $((built - start)) s, tests $(($(date +%s) - built)) s"
 fi
 
