@@ -74,3 +74,17 @@ if(TARGET hatch::sim)
         HATCH_SCENES_DIR="${PROJECT_SOURCE_DIR}/config/scenes" HATCHD_BINARY="$<TARGET_FILE:hatchd>")
     add_dependencies(live_test hatchd)
 endif()
+
+# A short soak through the live path (issue 4 "Soak"; the two-hour run is in docs/soak.md):
+# tools/soak.py runs hatch-sim --live and `hatchd run` for 150 s with a fault every 40 s and
+# checks RSS and fds flat, no seq gap, every cycle found or (near a fault) not found with its
+# reason, never wrong. Serial: it is a real-time run. PT gaps up to 300 ms are bridged, as in the
+# live tests: the test VM stalls threads for 50-100 ms at times (docs/soak.md).
+find_package(Python3 COMPONENTS Interpreter)
+if(Python3_Interpreter_FOUND AND TARGET hatch-sim)
+    add_test(NAME soak_short
+             COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/tools/soak.py
+                     --build-dir ${PROJECT_BINARY_DIR} --duration-s 150 --warmup-s 30
+                     --fault-every-s 40 --pt-max-gap-ms 300 --max-incomplete 1 --check)
+    set_tests_properties(soak_short PROPERTIES RUN_SERIAL TRUE TIMEOUT 400 LABELS soak)
+endif()
