@@ -67,6 +67,22 @@ class WarnLimiter {
         : interval_ns_(static_cast<int64_t>(interval_s * 1e9)) {}
     template <typename... Args>
     void Warn(const std::string& key, int64_t now_ns, fmt::format_string<Args...> f, Args&&... a) {
+        Log(spdlog::level::warn, key, now_ns, f, std::forward<Args>(a)...);
+    }
+    /// Info lines that a flapping peer could repeat many times a second (a sensor that accepts
+    /// and closes while it reboots): the same limit as warnings.
+    template <typename... Args>
+    void Info(const std::string& key, int64_t now_ns, fmt::format_string<Args...> f, Args&&... a) {
+        Log(spdlog::level::info, key, now_ns, f, std::forward<Args>(a)...);
+    }
+
+  private:
+    template <typename... Args>
+    void Log(spdlog::level::level_enum level,
+             const std::string& key,
+             int64_t now_ns,
+             fmt::format_string<Args...> f,
+             Args&&... a) {
         Entry& e = entries_[key];
         if (e.last_ns != INT64_MIN && now_ns - e.last_ns < interval_ns_) {
             ++e.suppressed;
@@ -74,15 +90,14 @@ class WarnLimiter {
         }
         const std::string text = fmt::format(f, std::forward<Args>(a)...);
         if (e.suppressed > 0) {
-            spdlog::warn("{} (and {} more like it)", text, e.suppressed);
+            spdlog::log(level, "{} (and {} more like it)", text, e.suppressed);
         } else {
-            spdlog::warn("{}", text);
+            spdlog::log(level, "{}", text);
         }
         e.last_ns = now_ns;
         e.suppressed = 0;
     }
 
-  private:
     struct Entry {
         int64_t last_ns = INT64_MIN;
         uint64_t suppressed = 0;
@@ -367,7 +382,8 @@ void LiveDaemon::Impl::OnM8Link(m8::LinkState s) {
         warn.Warn("m8.link", Now(), "m8: connection to {}:{} lost; reconnecting",
                   cfg.lidar.tcp.host, cfg.lidar.tcp.port);
     } else if (!was && m8_connected) {
-        spdlog::info("m8: connected to {}:{}", cfg.lidar.tcp.host, cfg.lidar.tcp.port);
+        warn.Info("m8.connected", Now(), "m8: connected to {}:{}", cfg.lidar.tcp.host,
+                  cfg.lidar.tcp.port);
     }
     if (was != m8_connected && opt.on_status) {
         opt.on_status(StatusLine());
@@ -614,11 +630,9 @@ json LiveDaemon::Impl::Status() const {
                 {"writes_failed", p.writes_failed},
                 {"last_errno", p.last_errno}};
     json track = json::object();
-    static constexpr const char* kInsert[] = {"accepted",     "accepted_resync", "non_finite",
-                                              "out_of_range", "too_fast",        "not_increasing",
-                                              "frozen"};
     for (std::size_t i = 0; i < e.track.inserts.size(); ++i) {
-        track[kInsert[i]] = e.track.inserts[i];
+        track[std::string(pt::InsertStatusName(static_cast<pt::InsertStatus>(i)))] =
+            e.track.inserts[i];
     }
     ptj["track_inserts"] = track;
 

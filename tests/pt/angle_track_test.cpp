@@ -9,6 +9,7 @@
 #include <limits>
 #include <numbers>
 #include <random>
+#include <set>
 #include <stdexcept>
 
 namespace hatch::pt {
@@ -43,6 +44,20 @@ TEST(SampleFromReading, CaptureResponseBecomesASample) {
     PtReading partial;
     map.Decode(Table::kHolding, 2, std::span(regs).subspan(2), partial);
     EXPECT_FALSE(SampleFromReading(partial, 0, 0).has_value());
+}
+
+TEST(AngleTrack, InsertStatusNamesAreDistinctSnakeCase) {
+    EXPECT_EQ(InsertStatusName(InsertStatus::kAccepted), "accepted");
+    EXPECT_EQ(InsertStatusName(InsertStatus::kTooFast), "too_fast");
+    EXPECT_EQ(InsertStatusName(InsertStatus::kFrozen), "frozen");
+    std::set<std::string_view> names;
+    for (std::size_t i = 0; i < kInsertStatusCount; ++i) {
+        const std::string_view n = InsertStatusName(static_cast<InsertStatus>(i));
+        EXPECT_NE(n, "?");
+        EXPECT_EQ(n.find_first_not_of("abcdefghijklmnopqrstuvwxyz_"), std::string_view::npos) << n;
+        names.insert(n);
+    }
+    EXPECT_EQ(names.size(), kInsertStatusCount);
 }
 
 TEST(AngleTrack, EmptyAnswersWaitThenNever) {

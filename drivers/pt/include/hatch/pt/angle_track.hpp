@@ -8,6 +8,7 @@
 #include <cstdint>
 #include <numbers>
 #include <optional>
+#include <string_view>
 #include <vector>
 
 #include "hatch/pt/register_map.hpp"
@@ -75,6 +76,8 @@ enum class InsertStatus : std::uint8_t {
     kFrozen,
 };
 inline constexpr std::size_t kInsertStatusCount = 7;
+/// snake_case names for status output ("accepted", "accepted_resync", ..., "frozen").
+std::string_view InsertStatusName(InsertStatus s);
 
 enum class QueryStatus : std::uint8_t { kWait, kOk, kNever };
 enum class NeverReason : std::uint8_t { kNone, kNoData, kTooOld, kGap, kStale };
