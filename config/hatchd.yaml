@@ -125,6 +125,9 @@ hatch:                      # the pipeline (paper §5); defaults are the paper's
   margin_sigma_factor: 2.0  # ... plus this many σ of the edge [0, 10]
   track_window: true        # a confident track narrows the next scan's line search to its walls
                             # (full search again in the same cycle when that finds no hatch)
+  known_length_x_m: 0.0     # the hatch size from the drawings, for the exactly-full-hatch fit
+  known_width_y_m: 0.0      # before a track has one (0 × 0: not known)
+  full_hatch_every_cycle: false  # evaluation: run that fit beside every cycle ("used": false)
   memory_budget_mib: 64.0   # grids + images + accumulators; larger configs are refused
 
 world:

@@ -80,6 +80,12 @@ struct PipelineConfig {
     double safety_margin_m = 0.10;
     double margin_sigma_factor = 2.0;                         ///< k, in [0, 10]
     std::size_t memory_budget_bytes = std::size_t{64} << 20;  ///< grids + images + accumulators
+    /// The exactly full hatch (issue 5, full_hatch.hpp): the hatch size from the drawings, for
+    /// the known-size fit before a track has measured one (0 × 0: not known), ...
+    double known_length_x_m = 0.0;
+    double known_width_y_m = 0.0;
+    /// ... and, for evaluation, the fit run beside every cycle, not only when it is needed.
+    bool full_hatch_every_cycle = false;
     TrackWindowConfig track_window{};  ///< issue 5: the next scan's search narrowed by the track
 
     /// Throws std::invalid_argument naming the first impossible field.

@@ -172,6 +172,12 @@ void PipelineConfig::Validate() const {
         Invalid("margin_sigma_factor", "must be in [0, 10]");
     }
     track_window.Validate();
+    if (!(known_length_x_m >= 0.0 && known_length_x_m <= max_length_x_m && known_width_y_m >= 0.0 &&
+          known_width_y_m <= max_width_y_m) ||
+        (known_length_x_m > 0.0) != (known_width_y_m > 0.0)) {
+        Invalid("known_length_x_m/known_width_y_m",
+                "both 0 (not known) or both > 0 and within max_length_x_m × max_width_y_m");
+    }
     const double cells = (g.x_max_m - g.x_min_m) / cell_size_m * (g.y_max_m - g.y_min_m) /
                          cell_size_m * (g.z_max_m - g.z_min_m) / cell_size_m;
     if (cells > 4.0e9) {

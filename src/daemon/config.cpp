@@ -229,6 +229,9 @@ void ReadHatch(YamlSection s, PipelineConfig& c) {
     s.Get("safety_margin_m", c.safety_margin_m);
     s.Get("margin_sigma_factor", c.margin_sigma_factor);
     s.Get("track_window", c.track_window.enabled);
+    s.Get("known_length_x_m", c.known_length_x_m);
+    s.Get("known_width_y_m", c.known_width_y_m);
+    s.Get("full_hatch_every_cycle", c.full_hatch_every_cycle);
     double budget_mib = static_cast<double>(c.memory_budget_bytes) / (1 << 20);
     s.Get("memory_budget_mib", budget_mib);
     if (!(budget_mib > 0.0 && budget_mib < 1e6)) {
@@ -579,6 +582,9 @@ std::string DescribeConfig(const DaemonConfig& c) {
     h["safety_margin_m"] = hc.safety_margin_m;
     h["margin_sigma_factor"] = hc.margin_sigma_factor;
     h["track_window"] = hc.track_window.enabled;
+    h["known_length_x_m"] = hc.known_length_x_m;
+    h["known_width_y_m"] = hc.known_width_y_m;
+    h["full_hatch_every_cycle"] = hc.full_hatch_every_cycle;
     h["memory_budget_mib"] = static_cast<double>(hc.memory_budget_bytes) / (1 << 20);
 
     r["world"]["yaw_deg"] = c.world.yaw_deg;

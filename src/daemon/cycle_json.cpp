@@ -127,6 +127,7 @@ nlohmann::json CycleToJson(const CycleResult& r, const CycleContext& c) {
     }
     if (c.full_hatch) {
         j["full_hatch"] = FullHatchToJson(*c.full_hatch);
+        j["full_hatch"]["used"] = c.full_hatch_used;
     }
     j["hough_window"] = HoughWindowUseName(c.hough_window);
     if (c.hough_window == HoughWindowUse::kTrackFallback) {

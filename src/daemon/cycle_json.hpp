@@ -35,6 +35,9 @@ struct CycleContext {
     std::optional<PlatformAtScan> platform;
     std::optional<TrackedHatch> tracked;     ///< the track after this cycle ("tracked")
     std::optional<FullHatchFit> full_hatch;  ///< when the known-size fit ran ("full_hatch")
+    /// The fit replaced the cycle's walls for the track ("full_hatch"."used"); false when it ran
+    /// only beside a good cycle (hatch.full_hatch_every_cycle).
+    bool full_hatch_used = true;
     /// How the line search ran (issue 5, track_window.hpp): "hough_window", and why a narrowed
     /// search was not kept ("hough_window_fallback", only with track_fallback).
     HoughWindowUse hough_window = HoughWindowUse::kFull;

@@ -297,6 +297,7 @@ void ScanEngine::FinishScan() {
     ++status_.hough_window[static_cast<std::size_t>(windowed.use)];
     std::optional<TrackedHatch> tracked;
     std::optional<FullHatchFit> full_hatch;
+    bool full_hatch_used = false;
     if (config_.track_cycles) {
         // An incomplete scan's edges are not evidence: the track coasts through it.
         EdgeObservations obs = scan_complete_ ? ObservationsFromCycle(result) : EdgeObservations{};
@@ -305,14 +306,21 @@ void ScanEngine::FinishScan() {
             size = KnownSizeFromTrack(*s_prior);
         } else if (config_.full_hatch.known_size_m) {
             size = KnownSizeFromConfig(*config_.full_hatch.known_size_m);
+        } else if (config_.hatch.known_length_x_m > 0.0) {
+            size = KnownSizeFromConfig(
+                {config_.hatch.known_length_x_m, config_.hatch.known_width_y_m});
         }
-        if (scan_complete_ && size &&
-            (!result.found || (result.size_m - size->size_m).cwiseAbs().maxCoeff() >
-                                  config_.full_hatch.size_tolerance_m)) {
+        // The fit is needed when the cycle is not found or not of the known size; with
+        // hatch.full_hatch_every_cycle (evaluation) it also runs beside a good cycle, reported
+        // with "used": false and not fed to the track.
+        full_hatch_used =
+            size && (!result.found || (result.size_m - size->size_m).cwiseAbs().maxCoeff() >
+                                          config_.full_hatch.size_tolerance_m);
+        if (scan_complete_ && size && (full_hatch_used || config_.hatch.full_hatch_every_cycle)) {
             const FullHatchImages images{&pipeline_->image_x(), &pipeline_->image_y(),
                                          pipeline_->image_frame()};
             full_hatch = FitFullHatch(result, *size, config_.full_hatch, &images);
-            if (full_hatch->found) {
+            if (full_hatch_used && full_hatch->found) {
                 obs = ObservationsFromFit(*full_hatch, result);
             }
         }
@@ -342,6 +350,7 @@ void ScanEngine::FinishScan() {
     ctx.last_firing_wait_ms = static_cast<double>(last_wait_ns_) * 1e-6;
     ctx.tracked = std::move(tracked);
     ctx.full_hatch = std::move(full_hatch);
+    ctx.full_hatch_used = full_hatch_used;
     ctx.hough_window = windowed.use;
     ctx.hough_window_fallback = std::move(windowed.fallback_reason);
     if (cpu_clock_) {

@@ -93,6 +93,14 @@ nlohmann::json FullHatchToJson(const FullHatchFit& f) {
     }
     j["size_m"] = f.found ? Xy(f.size_m) : nlohmann::json(nullptr);
     j["corners_p"] = f.found ? Corners(f.corners, nullptr) : nlohmann::json(nullptr);
+    if (f.found) {
+        // Each corner's two walls, as the cycle's "corner_edges" (frames.md: corners by identity).
+        nlohmann::json names = nlohmann::json::array();
+        for (const Corner& c : f.corners) {
+            names.push_back(std::string(SideName(c.a)) + "/" + SideName(c.b));
+        }
+        j["corner_edges"] = names;
+    }
     j["walls_observed"] = f.walls_observed;
     j["differs_from_cycle"] = f.differs_from_cycle;
     j["candidates_rejected_as_cargo"] = f.candidates_rejected_as_cargo;

@@ -138,6 +138,17 @@ TEST(Config, TrackWindowIsAHatchKey) {
     EXPECT_NE(e.find("track_window"), std::string::npos) << e;
 }
 
+// The exactly full hatch's size from the drawings: both or neither, within the size bounds.
+TEST(Config, KnownHatchSizeIsBothOrNeither) {
+    const DaemonConfig c = ParseConfig(
+        std::string(kMinimal) + "hatch: {known_length_x_m: 23.75, known_width_y_m: 15.3}\n", "t");
+    EXPECT_DOUBLE_EQ(c.hatch.known_length_x_m, 23.75);
+    EXPECT_DOUBLE_EQ(c.hatch.known_width_y_m, 15.3);
+    EXPECT_FALSE(c.hatch.full_hatch_every_cycle);
+    const std::string e = ErrorOf(std::string(kMinimal) + "hatch: {known_length_x_m: 23.75}\n");
+    EXPECT_NE(e.find("known_length_x_m"), std::string::npos) << e;
+}
+
 TEST(Config, ModbusPlatformNeedsItsRegisters) {
     const std::string modbus = "world: {platform: {source: modbus, max_age_s: 0.5}}\n";
     const std::string e = ErrorOf(std::string(kMinimal) + modbus);

@@ -264,5 +264,36 @@ TEST_F(ScanEngineTest, TheSecondCycleSearchesNearTheTrackAndFindsTheSameHatch) {
     EXPECT_LE(on.results[1].candidates.size(), off.results[1].candidates.size());
 }
 
+// Issue 5: the exactly-full-hatch fit with the size from the drawings, run beside every cycle
+// for evaluation: reported with "used" false, its walls all seen on this scene (no cargo over a
+// wall), its corners those of the scene; the cycle and the track are those of a run without it.
+TEST_F(ScanEngineTest, TheFullHatchFitBesideEveryCycleIsReportedNotUsed) {
+    const BoxScene scene;
+    ScanEngineConfig cfg = Config();
+    cfg.hatch.known_length_x_m = scene.x1 - scene.x0;
+    cfg.hatch.known_width_y_m = scene.y1 - scene.y0;
+    cfg.hatch.full_hatch_every_cycle = true;
+    const Collected with = Feed(*traffic_, {}, cfg);
+    const Collected without = Feed(*traffic_);
+    ASSERT_EQ(with.results.size(), 2U);
+    ASSERT_EQ(without.results.size(), 2U);
+    for (std::size_t i = 0; i < 2; ++i) {
+        const CycleContext& c = with.contexts[i];
+        ASSERT_TRUE(c.full_hatch.has_value()) << i;
+        EXPECT_FALSE(c.full_hatch_used);
+        ASSERT_TRUE(c.full_hatch->found) << c.full_hatch->reason;
+        EXPECT_EQ(c.full_hatch->walls_observed, 4U);
+        for (const Corner& k : c.full_hatch->corners) {
+            const double x = k.a == Side::kXMin ? scene.x0 : scene.x1;
+            const double y = k.b == Side::kYMin ? scene.y0 : scene.y1;
+            EXPECT_LT((k.p_m - Eigen::Vector2d(x, y)).norm(), 0.15);
+        }
+        EXPECT_FALSE(without.contexts[i].full_hatch.has_value());
+        ASSERT_TRUE(c.tracked && without.contexts[i].tracked);
+        EXPECT_EQ(c.tracked->centre_m, without.contexts[i].tracked->centre_m);
+        EXPECT_EQ(CycleToJson(with.results[i], c)["full_hatch"]["used"], false);
+    }
+}
+
 }  // namespace
 }  // namespace hatch::daemon

@@ -129,6 +129,62 @@ TEST(EvalTest, CornerOffByExactlyATenthOfAMetre) {
     EXPECT_NEAR(*d.detection_rate, 1.0, kTol);
 }
 
+// Issue 5: the exactly-full-hatch fit scored against truth. Cycle 0: the cycle was not found
+// (cargo over x_max), the fit saw three walls and inferred x_max 0.3 m too far out: both x_max
+// corners 0.3 m off, over the 0.2 m limit. Cycle 1: found, the fit beside it ("used": false)
+// reports y_max seen at 0.25 m from the truth wall: a wall "seen" where there is none.
+TEST(EvalTest, FullHatchFitIsScoredAgainstTruth) {
+    const Box b;
+    auto fit = [&](double x1, double y1, bool x1_seen, bool used) {
+        const char* src = x1_seen ? "accepted" : "inferred";
+        return json{
+            {"found", true},
+            {"used", used},
+            {"corner_edges", {"x_min/y_min", "x_max/y_min", "x_max/y_max", "x_min/y_max"}},
+            {"corners_p", {{b.x0, b.y0}, {x1, b.y0}, {x1, y1}, {b.x0, y1}}},
+            {"walls",
+             {{"x_min",
+               {{"source", "accepted"}, {"observed", true}, {"rho_m", b.x0}, {"theta_deg", 0.0}}},
+              {"x_max",
+               {{"source", src}, {"observed", x1_seen}, {"rho_m", x1}, {"theta_deg", 0.0}}},
+              {"y_min",
+               {{"source", "accepted"}, {"observed", true}, {"rho_m", b.y0}, {"theta_deg", 90.0}}},
+              {"y_max",
+               {{"source", "partial"}, {"observed", true}, {"rho_m", y1}, {"theta_deg", 90.0}}}}}};
+    };
+    json r0 = NotFoundResult(1, 0, "no edge found for x_max");
+    r0["full_hatch"] = fit(b.x1 + 0.3, b.y1, false, true);
+    json r1 = FoundResult(2, 1, b);
+    r1["full_hatch"] = fit(b.x1, b.y1 + 0.25, true, false);
+    json r2 = FoundResult(3, 2, b);  // no fit ran
+    const DatasetEval d = EvaluateText({b, b, b}, {r0, r1, r2});
+    const auto& f = d.full_hatch;
+    EXPECT_EQ(f.fitted, 2U);
+    EXPECT_EQ(f.found, 2U);
+    EXPECT_EQ(f.used, 1U);
+    EXPECT_EQ(f.observed, (std::array<std::size_t, kSides>{2, 1, 2, 2}));
+    EXPECT_EQ(f.inferred, (std::array<std::size_t, kSides>{0, 1, 0, 0}));
+    // Corner errors: cycle 0 {0, 0.3, 0.3, 0}, cycle 1 {0, 0, 0.25, 0.25}: mean 1.1 / 8; p95 the
+    // 8th of 8 sorted = 0.3; four over 0.2 m.
+    EXPECT_EQ(f.corner_error_m.count, 8U);
+    EXPECT_NEAR(*f.corner_error_m.mean, 1.1 / 8, kTol);
+    EXPECT_NEAR(*f.corner_error_m.max, 0.3, kTol);
+    EXPECT_EQ(f.corners_over_limit, 4U);
+    // Only cycle 1's y_max: seen, 0.25 m from truth. Cycle 0's x_max was inferred, not "seen".
+    EXPECT_EQ(f.observed_walls_wrong, 1U);
+    ASSERT_TRUE(d.cycles[0].full_hatch_offset_m[1].has_value());
+    EXPECT_NEAR(*d.cycles[0].full_hatch_offset_m[1], 0.3, kTol);
+    EXPECT_FALSE(d.cycles[2].full_hatch);
+    // The cycle's own statistics are untouched by the fit.
+    EXPECT_EQ(d.found, 2U);
+    EXPECT_NEAR(*d.corner_error_m.max, 0.0, kTol);
+    const std::string md = MarkdownReport({d});
+    EXPECT_NE(md.find("## The exactly full hatch"), std::string::npos);
+    EXPECT_NE(md.find("| test | 2 | 2 | 1 | 2 / 1 / 2 / 2 | 0 / 1 / 0 / 0 |"), std::string::npos)
+        << md;
+    EXPECT_EQ(JsonReport({d})["datasets"][0]["full_hatch"]["observed_walls_wrong"], 1);
+}
+
 TEST(EvalTest, EdgeOffsetIsMeasuredAtTheTruthMidpointAlongTheTruthNormal) {
     json r = FoundResult(1, 0, Box{});
     r["edges"]["x_max"]["rho_m"] = 5.06;  // 6 cm outwards (+x)

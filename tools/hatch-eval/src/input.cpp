@@ -184,6 +184,84 @@ std::optional<double> HatchCargoGap(const json& root) {
     return top - he->get<double>();
 }
 
+// "corner_edges" (["x_min/y_min", ...]) and "corners_p" ([[x, y], ...]) as keyed corners.
+std::vector<ResultCorner> KeyedCorners(const json& corners,
+                                       const json& names,
+                                       const std::string& at,
+                                       const Where& w) {
+    if (!corners.is_array() || !names.is_array() || corners.size() != names.size() ||
+        corners.size() > 4) {
+        w.Fail(at + "corners_p", "expected up to four corners with as many corner_edges");
+    }
+    std::vector<ResultCorner> out;
+    for (std::size_t i = 0; i < corners.size(); ++i) {
+        const std::string p = at + "corner_edges[" + std::to_string(i) + "]";
+        if (!names[i].is_string()) {
+            w.Fail(p, "expected \"a/b\"");
+        }
+        const std::string n = names[i].get<std::string>();
+        const std::size_t slash = n.find('/');
+        if (slash == std::string::npos) {
+            w.Fail(p, "expected \"a/b\", got '" + n + "'");
+        }
+        ResultCorner k;
+        k.key = Key(SideOf(std::string_view(n).substr(0, slash), p, w),
+                    SideOf(std::string_view(n).substr(slash + 1), p, w), p, w);
+        k.xy_m = Xy(corners[i], at + "corners_p[" + std::to_string(i) + "]", w);
+        out.push_back(k);
+    }
+    return out;
+}
+
+// hatchd's "full_hatch" (issue 5): found, used, reason, walls by side, keyed corners.
+ResultFullHatch ParseFullHatch(const json& j, const Where& w) {
+    if (!j.is_object()) {
+        w.Fail("full_hatch", "expected an object");
+    }
+    ResultFullHatch f;
+    const json& found = Member(j, "found", "full_hatch", w);
+    if (!found.is_boolean()) {
+        w.Fail("full_hatch.found", "expected true or false");
+    }
+    f.found = found.get<bool>();
+    const auto used = j.find("used");
+    if (used != j.end() && used->is_boolean()) {
+        f.used = used->get<bool>();
+    }
+    const auto reason = j.find("reason");
+    if (reason != j.end() && reason->is_string()) {
+        f.reason = reason->get<std::string>();
+    }
+    const json& walls = Member(j, "walls", "full_hatch", w);
+    if (!walls.is_object()) {
+        w.Fail("full_hatch.walls", "expected an object");
+    }
+    for (std::size_t s = 0; s < kSides; ++s) {
+        const auto wall = walls.find(kSideNames[s]);
+        if (wall == walls.end() || wall->is_null()) {
+            continue;
+        }
+        const std::string p = std::string("full_hatch.walls.") + kSideNames[s];
+        ResultFullHatchWall& rw = f.walls[s];
+        rw.present = true;
+        rw.line = LineAt(*wall, p, w);
+        const json& observed = Member(*wall, "observed", p, w);
+        if (!observed.is_boolean()) {
+            w.Fail(p + ".observed", "expected true or false");
+        }
+        rw.observed = observed.get<bool>();
+        const auto source = wall->find("source");
+        if (source != wall->end() && source->is_string()) {
+            rw.source = source->get<std::string>();
+        }
+    }
+    if (f.found) {
+        f.corners = KeyedCorners(Member(j, "corners_p", "full_hatch", w),
+                                 Member(j, "corner_edges", "full_hatch", w), "full_hatch.", w);
+    }
+    return f;
+}
+
 ResultCycle ParseResultCycle(const json& j, const Where& w) {
     ResultCycle r;
     r.line = w.line;
@@ -227,32 +305,16 @@ ResultCycle ParseResultCycle(const json& j, const Where& w) {
     if (t2 != j.end() && !t2->is_null()) {
         r.t2_ms = Number(*t2, "t2_ms", w);
     }
+    const auto fh = j.find("full_hatch");
+    if (fh != j.end() && !fh->is_null()) {
+        r.full_hatch = ParseFullHatch(*fh, w);
+    }
     if (!r.found) {
         return r;
     }
     // A found cycle must carry its corners with their edge pairs, and its size.
-    const json& corners = Member(j, "corners_p", "", w);
-    const json& names = Member(j, "corner_edges", "", w);
-    if (!corners.is_array() || !names.is_array() || corners.size() != names.size() ||
-        corners.size() > 4) {
-        w.Fail("corners_p", "expected up to four corners with as many corner_edges");
-    }
-    for (std::size_t i = 0; i < corners.size(); ++i) {
-        const std::string p = "corner_edges[" + std::to_string(i) + "]";
-        if (!names[i].is_string()) {
-            w.Fail(p, "expected \"a/b\"");
-        }
-        const std::string n = names[i].get<std::string>();
-        const std::size_t slash = n.find('/');
-        if (slash == std::string::npos) {
-            w.Fail(p, "expected \"a/b\", got '" + n + "'");
-        }
-        ResultCorner k;
-        k.key = Key(SideOf(std::string_view(n).substr(0, slash), p, w),
-                    SideOf(std::string_view(n).substr(slash + 1), p, w), p, w);
-        k.xy_m = Xy(corners[i], "corners_p[" + std::to_string(i) + "]", w);
-        r.corners.push_back(k);
-    }
+    r.corners =
+        KeyedCorners(Member(j, "corners_p", "", w), Member(j, "corner_edges", "", w), "", w);
     r.size_m = Xy(Member(j, "size_m", "", w), "size_m", w);
     return r;
 }

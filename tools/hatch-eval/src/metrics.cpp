@@ -130,6 +130,34 @@ CycleEval EvaluateCycle(const TruthCycle& t, const ResultCycle* r, double overla
         e.edge_offset_m[s] = EdgeOffset(t.edges[s], *r->edges[s], *mid);
         e.edge_angle_deg[s] = WrapHalfTurn(r->edges[s]->theta_deg - t.edges[s].theta_deg);
     }
+    // The exactly-full-hatch fit (issue 5), found cycle or not: its own corners and walls.
+    if (r->full_hatch) {
+        const ResultFullHatch& f = *r->full_hatch;
+        e.full_hatch = true;
+        e.full_hatch_found = f.found;
+        e.full_hatch_used = f.used;
+        e.full_hatch_corner_error_m.assign(t.corners.size(), std::nullopt);
+        for (std::size_t s = 0; s < kSides; ++s) {
+            const ResultFullHatchWall& fw = f.walls[s];
+            if (!fw.present) {
+                continue;
+            }
+            e.full_hatch_observed[s] = fw.observed;
+            e.full_hatch_inferred[s] = !fw.observed;
+            if (const auto mid = EdgeMidpoint(t, s)) {
+                e.full_hatch_offset_m[s] = EdgeOffset(t.edges[s], fw.line, *mid);
+            }
+        }
+        for (std::size_t i = 0; f.found && i < t.corners.size(); ++i) {
+            for (const ResultCorner& k : f.corners) {
+                if (k.key == t.corners[i].key) {
+                    e.full_hatch_corner_error_m[i] = std::hypot(k.xy_m[0] - t.corners[i].xy_m[0],
+                                                                k.xy_m[1] - t.corners[i].xy_m[1]);
+                    break;
+                }
+            }
+        }
+    }
     if (!r->found) {
         return e;  // counted in detection only, never in the errors
     }
@@ -268,7 +296,7 @@ DatasetEval Evaluate(const TruthDataset& truth,
             best[target[r]] = r;
         }
     }
-    std::vector<double> corner_errors, t2;
+    std::vector<double> corner_errors, t2, fh_corner_errors;
     std::array<std::vector<double>, 2> size_errors;
     for (std::size_t t = 0; t < truth.cycles.size(); ++t) {
         const ResultCycle* r = best[t] == kNone ? nullptr : &results[best[t]];
@@ -292,6 +320,29 @@ DatasetEval Evaluate(const TruthDataset& truth,
         if (e.t2_ms) {
             t2.push_back(*e.t2_ms);
         }
+        if (e.full_hatch) {
+            auto& fh = d.full_hatch;
+            ++fh.fitted;
+            fh.found += e.full_hatch_found ? 1U : 0U;
+            fh.used += e.full_hatch_used ? 1U : 0U;
+            for (std::size_t s = 0; s < kSides; ++s) {
+                fh.observed[s] += e.full_hatch_observed[s] ? 1U : 0U;
+                fh.inferred[s] += e.full_hatch_inferred[s] ? 1U : 0U;
+                const bool out_of_view =
+                    truth.cycles[t].walls_visible && !(*truth.cycles[t].walls_visible)[s];
+                const auto& off = e.full_hatch_offset_m[s];
+                if (e.full_hatch_observed[s] &&
+                    (out_of_view || (off && std::abs(*off) > fh.limit_m))) {
+                    ++fh.observed_walls_wrong;
+                }
+            }
+            for (const auto& c : e.full_hatch_corner_error_m) {
+                if (c) {
+                    fh_corner_errors.push_back(*c);
+                    fh.corners_over_limit += *c > fh.limit_m ? 1U : 0U;
+                }
+            }
+        }
         d.cycles.push_back(std::move(e));
     }
     for (std::size_t r = 0; r < results.size(); ++r) {
@@ -311,6 +362,7 @@ DatasetEval Evaluate(const TruthDataset& truth,
     }
     d.corner_error_m = Summarise(corner_errors, 0.95);
     d.t2_ms = Summarise(t2, 0.99);
+    d.full_hatch.corner_error_m = Summarise(fh_corner_errors, 0.95);
     return d;
 }
 

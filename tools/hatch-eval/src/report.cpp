@@ -139,6 +139,40 @@ json TargetsJson(const std::vector<TargetRow>& rows, const TargetConfig& t) {
     return out;
 }
 
+// Issue 5: the exactly-full-hatch fit against truth, for the datasets whose cycles carry one.
+std::string FullHatchMarkdown(const std::vector<DatasetEval>& datasets) {
+    std::string rows;
+    for (const DatasetEval& d : datasets) {
+        const auto& f = d.full_hatch;
+        if (f.fitted == 0) {
+            continue;
+        }
+        std::string seen, inferred;
+        for (std::size_t s = 0; s < kSides; ++s) {
+            seen += (s ? " / " : "") + std::to_string(f.observed[s]);
+            inferred += (s ? " / " : "") + std::to_string(f.inferred[s]);
+        }
+        rows += "| " + d.name + " | " + std::to_string(f.fitted) + " | " + std::to_string(f.found) +
+                " | " + std::to_string(f.used) + " | " + seen + " | " + inferred + " | " +
+                Fixed(f.corner_error_m.mean) + " | " + Fixed(f.corner_error_m.p) + " | " +
+                Fixed(f.corner_error_m.max) + " | " + std::to_string(f.corners_over_limit) + " | " +
+                std::to_string(f.observed_walls_wrong) + " |\n";
+    }
+    if (rows.empty()) {
+        return "";
+    }
+    return "\n## The exactly full hatch (issue 5: the known-size fit, \"full_hatch\")\n\n"
+           "Cycles whose result carries the fit; walls per side x_min / x_max / y_min / y_max, "
+           "seen (accepted or partial) or inferred from the size; corner error of the fit's own "
+           "corners against truth. It must never be more than 0.2 m wrong, and never report as "
+           "seen a wall that lies more than 0.2 m from the truth wall (or that truth says was out "
+           "of view).\n\n"
+           "| Dataset | Fitted | Found | Used | Walls seen | Walls inferred | Corner mean (m) | "
+           "Corner p95 (m) | Corner max (m) | Corners > 0.2 m | Seen walls wrong |\n"
+           "|---|---:|---:|---:|---|---|---:|---:|---:|---:|---:|\n" +
+           rows;
+}
+
 }  // namespace
 
 std::string MarkdownReport(const std::vector<DatasetEval>& datasets, const TargetConfig& targets) {
@@ -189,6 +223,7 @@ std::string MarkdownReport(const std::vector<DatasetEval>& datasets, const Targe
     if (!why.empty()) {
         md += "\n### Cycles not found\n\n" + why;
     }
+    md += FullHatchMarkdown(datasets);
     md += TargetsMarkdown(CheckTargets(datasets, targets), targets);
     return md;
 }
@@ -218,6 +253,21 @@ json JsonReport(const std::vector<DatasetEval>& datasets, const TargetConfig& ta
         }
         j["corner_error_m"] = SummaryJson(d.corner_error_m, "p95");
         j["t2_ms"] = SummaryJson(d.t2_ms, "p99");
+        {
+            const auto& f = d.full_hatch;
+            json fh = {{"fitted", f.fitted},
+                       {"found", f.found},
+                       {"used", f.used},
+                       {"corner_error_m", SummaryJson(f.corner_error_m, "p95")},
+                       {"corners_over_limit", f.corners_over_limit},
+                       {"observed_walls_wrong", f.observed_walls_wrong},
+                       {"limit_m", f.limit_m}};
+            for (std::size_t s = 0; s < kSides; ++s) {
+                fh["walls_observed"][kSideNames[s]] = f.observed[s];
+                fh["walls_inferred"][kSideNames[s]] = f.inferred[s];
+            }
+            j["full_hatch"] = fh;
+        }
         json cycles = json::array();
         for (const CycleEval& c : d.cycles) {
             cycles.push_back(CycleJson(c));

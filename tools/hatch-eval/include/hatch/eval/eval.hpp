@@ -68,6 +68,23 @@ struct ResultCorner {
     std::array<double, 2> xy_m{};
 };
 
+/// One wall of hatchd's exactly-full-hatch fit ("full_hatch"."walls", issue 5).
+struct ResultFullHatchWall {
+    bool present = false;   ///< the fit placed this wall (not null)
+    bool observed = false;  ///< seen in this cycle (accepted or partial), not inferred
+    std::string source;     ///< accepted, partial, inferred
+    Line line;
+};
+
+/// hatchd's "full_hatch" object of a cycle, when the known-size fit ran.
+struct ResultFullHatch {
+    bool found = false;
+    bool used = true;  ///< its walls replaced the cycle's for the track (false: evaluation only)
+    std::string reason;
+    std::array<ResultFullHatchWall, kSides> walls{};
+    std::vector<ResultCorner> corners;  ///< by edge pair ("corner_edges"), when found
+};
+
 struct ResultCycle {
     std::size_t line = 0;  ///< line in the results file, for messages
     long long seq = 0;
@@ -82,6 +99,7 @@ struct ResultCycle {
     /// Hough votes and segment length of each reported edge, for the shortfall paragraphs.
     std::array<std::optional<double>, kSides> edge_votes{};
     std::array<std::optional<double>, kSides> edge_length_m{};
+    std::optional<ResultFullHatch> full_hatch;
 };
 
 /// Parsing. Each throws InputError naming `source` and the line / JSON path at fault.
@@ -132,6 +150,15 @@ struct CycleEval {
     /// PSTD); empty outside a stretch of two or more found cycles.
     std::array<std::optional<double>, kSides> stretch_deviation_m{};
     std::optional<double> t2_ms;
+    /// The exactly-full-hatch fit against truth (issue 5), when the cycle carried one.
+    bool full_hatch = false;
+    bool full_hatch_found = false;
+    bool full_hatch_used = false;
+    std::array<bool, kSides> full_hatch_observed{};  ///< wall seen (accepted / partial)
+    std::array<bool, kSides> full_hatch_inferred{};  ///< wall placed from the size
+    /// Signed offset of each placed wall from the truth wall at its midpoint.
+    std::array<std::optional<double>, kSides> full_hatch_offset_m{};
+    std::vector<std::optional<double>> full_hatch_corner_error_m;  ///< in the truth's order
 };
 
 struct ExtraResult {
@@ -170,6 +197,18 @@ struct DatasetEval {
     std::array<std::optional<double>, kSides> pstd_m{};
     Summary corner_error_m;  ///< over every matched corner of every found cycle
     Summary t2_ms;           ///< over every matched result that reports T2
+    /// The exactly-full-hatch fit (issue 5): how often it ran and was found, which walls were
+    /// seen or inferred, the error of its corners, and the two things it must never do.
+    struct FullHatch {
+        std::size_t fitted = 0, found = 0, used = 0;
+        std::array<std::size_t, kSides> observed{}, inferred{};
+        Summary corner_error_m;              ///< p95
+        std::size_t corners_over_limit = 0;  ///< fitted corners more than limit_m off truth
+        /// Walls reported seen that lie more than limit_m from the truth wall: a wall "seen"
+        /// where there is none (cargo taken for steel), or one truth says was out of view.
+        std::size_t observed_walls_wrong = 0;
+        double limit_m = 0.2;
+    } full_hatch;
     std::vector<CycleEval> cycles;
     std::vector<ExtraResult> extras;
 };
