@@ -11,10 +11,10 @@
 # test throws away (hatchctl, hatchd, pt-sim): each sanitizer writes to log_path=<dir>/<name>,
 # and any file there is printed and fails the run. A test that fails without a report is run
 # once or twice more, alone (a real-time assertion on a starved 2-core machine); it must pass
-# then. Under TSan (5-15x slower) the daemon's real-time live tests (REALTIME_TSAN below) cannot
-# keep up with the simulator's real-time M8 stream, so there they are race checks only: they
-# must end without a crash, a timeout or a report; their real-time assertions are left to the
-# normal run and the asan run, which assert them in full.
+# then. The real-time live tests (REALTIME below) cannot keep up with the simulator's real-time
+# M8 stream in a sanitizer build on 2 cores, so there they are sanitizer checks only: they must
+# end without a crash, a timeout or a report; their real-time assertions (rates, gaps, cycles
+# found) are the normal run's, which asserts them in full.
 # Tests named *Measure.* (throughput and memory figures, meaningless under a sanitizer) are
 # excluded. Environment: HATCH_JOBS (2), HATCH_ASAN_BUILD_DIR, HATCH_TSAN_BUILD_DIR,
 # HATCH_SANITIZER_TIMEOUT_S (per test, 900), HATCH_ASAN_TARGETS, HATCH_TSAN_TARGETS (see below).
@@ -35,8 +35,11 @@ ASAN_DIR=${HATCH_ASAN_BUILD_DIR:-build-asan}
 TSAN_DIR=${HATCH_TSAN_BUILD_DIR:-build-tsan}
 TIMEOUT_S=${HATCH_SANITIZER_TIMEOUT_S:-900}
 EXCLUDE='Measure\.|_NOT_BUILT$'
-# The daemon's real-time live tests: under TSan race checks only (see the top).
-REALTIME_TSAN='^Live(Faults)?\.'
+# The real-time live tests (the daemon's against hatch-sim's LiveServer, and the LiveServer's
+# own rate and timing tests): under a sanitizer checks for reports only (see the top). Measured:
+# under ASan -O1 the simulator streams 630 of the M8's 1,077 packets/s, under TSan fewer, so
+# their rate, gap and cycle assertions fail for want of CPU, not for a defect.
+REALTIME='^(Live|LiveFaults|SimLive)\.'
 # Not under TSan at all: it waits up to eight good cycles after each of its PT faults, which a
 # TSan build on 2 cores never delivers, so it only ends at the 900 s timeout (measured). The same
 # PT fault paths across the poller thread (drop, exceptions, late replies, frozen and wrong
@@ -120,15 +123,14 @@ run_ctest() {
     return "$rc"
 }
 
-# run_race_only DIR REGEX EXCLUDE: the tests must end without a crash, a timeout or a sanitizer report;
-# their own assertions may fail (they are real-time ones, asserted by the other runs).
+# run_race_only DIR REGEX EXCLUDE: the tests must end without a crash, a timeout or a sanitizer
+# report; their own assertions may fail (real-time ones, asserted in full by the normal run).
 run_race_only() {
     local dir=$1 regex=$2 exclude=$3 log rc=0
     log=$(mktemp)
     ctest_logged "$log" --test-dir "$dir" -j 1 -R "$regex" -E "$exclude" || true
-    if grep -q "No tests were found" "$log" || ! grep -qE "tests passed|tests failed" "$log"; then
-        echo "run-sanitizers: no race-only test ran in $dir" >&2
-        rc=1
+    if grep -q "No tests were found" "$log"; then
+        echo "run-sanitizers: no real-time test built in $dir (partial build)"
     fi
     if grep -E '^[[:space:]]*[0-9]+ - .*\((Timeout|SEGFAULT|Subprocess aborted|Child aborted|Exception|ILLEGAL|BUS|Failed to start)' "$log" >&2; then
         echo "run-sanitizers: a race-only test crashed or hung" >&2
@@ -136,7 +138,7 @@ run_race_only() {
     fi
     check_reports || rc=1
     if grep -qE '^[[:space:]]*[0-9]+ - .*\(Failed\)' "$log"; then
-        echo "run-sanitizers: race-only tests above failed their real-time assertions (no report, no crash)"
+        echo "run-sanitizers: real-time tests above missed their real-time assertions (no report, no crash: not a failure here)"
     fi
     rm -f "$log"
     return "$rc"
@@ -167,10 +169,11 @@ if [ "$MODE" = asan ] || [ "$MODE" = all ]; then
     built=$(date +%s)
     if [ ${#asan_targets[@]} -gt 0 ]; then
         # Only GoogleTest cases (Suite.Case): the script tests need executables not built here.
-        run_ctest "$ASAN_DIR" -R '[.]' "$@" || rc=1
+        run_ctest "$ASAN_DIR" -R '[.]' -E "${EXCLUDE}|${REALTIME}" "$@" || rc=1
     else
-        run_ctest "$ASAN_DIR" "$@" || rc=1
+        run_ctest "$ASAN_DIR" -E "${EXCLUDE}|${REALTIME}" "$@" || rc=1
     fi
+    run_race_only "$ASAN_DIR" "$REALTIME" "${EXCLUDE}" || rc=1
     echo "run-sanitizers: asan build $((built - start)) s, tests $(($(date +%s) - built)) s"
 fi
 
@@ -192,9 +195,9 @@ if [ "$MODE" = tsan ] || [ "$MODE" = all ]; then
     # Only the executables built above have their tests listed; the rest show as _NOT_BUILT.
     # Only GoogleTest cases (Suite.Case): the script tests (check_unit, ...) run executables not
     # built here; they belong to the asan run.
-    run_ctest "$TSAN_DIR" -R '[.]' -E "${EXCLUDE}|${REALTIME_TSAN}|${SKIP_TSAN}" "$@" || rc=1
+    run_ctest "$TSAN_DIR" -R '[.]' -E "${EXCLUDE}|${REALTIME}|${SKIP_TSAN}" "$@" || rc=1
     if [ -z "${HATCH_TSAN_TARGETS:-}" ] || grep -qw live_test <<<"${HATCH_TSAN_TARGETS}"; then
-        run_race_only "$TSAN_DIR" "$REALTIME_TSAN" "${EXCLUDE}|${SKIP_TSAN}" || rc=1
+        run_race_only "$TSAN_DIR" "$REALTIME" "${EXCLUDE}|${SKIP_TSAN}" || rc=1
     fi
     echo "run-sanitizers: tsan build $((built - start)) s, tests $(($(date +%s) - built)) s"
 fi

@@ -23,6 +23,7 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <memory>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
@@ -450,7 +451,14 @@ TEST(SimLive, RtuOnAPtyMovesAsWritten) {
     ASSERT_EQ(server.pt_rtu_path().rfind("/dev/pts/", 0), 0U);
     EXPECT_NE(server.ReadyLine().find("pt_rtu=" + server.pt_rtu_path()), std::string::npos);
     server.Start();
-    modbus_t* ctx = modbus_new_rtu(server.pt_rtu_path().c_str(), c.pt_rtu_baud, 'N', 8, 1);
+    // Owned, so that a failed ASSERT below does not leak the context (LeakSanitizer reported it,
+    // docs/reliability.md "Sanitizers").
+    const std::unique_ptr<modbus_t, void (*)(modbus_t*)> owner(
+        modbus_new_rtu(server.pt_rtu_path().c_str(), c.pt_rtu_baud, 'N', 8, 1), [](modbus_t* m) {
+            modbus_close(m);
+            modbus_free(m);
+        });
+    modbus_t* ctx = owner.get();
     ASSERT_NE(ctx, nullptr);
     modbus_set_slave(ctx, 1);
     modbus_set_response_timeout(ctx, 1, 0);
@@ -469,8 +477,6 @@ TEST(SimLive, RtuOnAPtyMovesAsWritten) {
     ASSERT_TRUE(WaitFor([&] { return std::abs(server.TiltAt(Mono()).pos + 50.0) < 1e-9; }, 3000));
     ASSERT_EQ(modbus_read_registers(ctx, 0, 16, r.data()), 16);
     EXPECT_NEAR(map.DecodeValue(pt::Signal::kTiltPos, std::span(r).subspan(2, 2)), -50.0, 0.01);
-    modbus_close(ctx);
-    modbus_free(ctx);
     EXPECT_GT(server.Stats().pty_bytes, 0U);
 }
 
