@@ -17,7 +17,8 @@
 # found) are the normal run's, which asserts them in full.
 # Tests named *Measure.* (throughput and memory figures, meaningless under a sanitizer) are
 # excluded. Environment: HATCH_JOBS (2), HATCH_ASAN_BUILD_DIR, HATCH_TSAN_BUILD_DIR,
-# HATCH_SANITIZER_TIMEOUT_S (per test, 900), HATCH_ASAN_TARGETS, HATCH_TSAN_TARGETS (see below).
+# HATCH_SANITIZER_TIMEOUT_S (per test, 900), HATCH_ASAN_TARGETS, HATCH_TSAN_TARGETS,
+# HATCH_SANITIZER_FULL (1: also the slow tests SKIP_SLOW leaves out; see below).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -40,12 +41,22 @@ EXCLUDE='Measure\.|_NOT_BUILT$'
 # under ASan -O1 the simulator streams 630 of the M8's 1,077 packets/s, under TSan fewer, so
 # their rate, gap and cycle assertions fail for want of CPU, not for a defect.
 REALTIME='^(Live|LiveFaults|SimLive)\.'
-# Not under TSan at all: it waits up to eight good cycles after each of its PT faults, which a
-# TSan build on 2 cores never delivers, so it only ends at the 900 s timeout (measured). The same
-# PT fault paths across the poller thread (drop, exceptions, late replies, frozen and wrong
-# values, reconnect) run under TSan in poller_test's SimTcp / PollerLink / RtuLate cases, and
-# LiveDaemon with the poller thread in the other live tests.
-SKIP_TSAN='^LiveFaults\.PtDropExceptionsLateFrozenWrong'
+# Left out of both sanitizer runs unless HATCH_SANITIZER_FULL=1, to keep CI near 30 min: the
+# longest tests, which only repeat code paths shorter tests run under the sanitizer too (times
+# under ASan -O1 here):
+# - LiveFaults.PtDrop...: waits up to eight good cycles after each PT fault, which a sanitizer
+#   build on 2 cores never delivers: it ends only at the 900 s timeout (measured under TSan). The
+#   same PT fault paths across the poller thread run in poller_test (SimTcp, PollerLink, RtuLate).
+# - SimLive.PtFaults (433 s): the simulator's PT faults in real time; pt_sim_test has them.
+# - SimulatorTest.EverySampleSceneSeesAllFourInnerFaces (296 s): every scene file through the
+#   simulator; sim_simulator_test's other cases run the same code on one scene.
+# - Calibrate*, CalibrateBidirectional* (526 s): minutes of generated capture through replay;
+#   ReplayFixture.* and sim_replay's unit cases run replay.
+# - Scenes/SimReplay.* (the scenario suite, ~50 s a scene): the normal run has it (and
+#   run-suite.sh); the same pipeline runs under the sanitizer in ReplayFixture.* and scan_engine.
+SKIP_SLOW='^LiveFaults\.PtDrop|^SimLive\.PtFaults$|^SimulatorTest\.EverySampleSceneSeesAllFourInnerFaces$|^Calibrate(Bidirectional)?\.|^Scenes/SimReplay\.'
+[ "${HATCH_SANITIZER_FULL:-0}" = 1 ] && SKIP_SLOW='^$'
+SKIP_TSAN=$SKIP_SLOW
 
 # Every report stops the process with a stack trace; ctest then counts the test as failed.
 export ASAN_OPTIONS=${ASAN_OPTIONS:-halt_on_error=1:abort_on_error=1:detect_leaks=1:print_stacktrace=1:strict_string_checks=1:detect_stack_use_after_return=1}
@@ -169,11 +180,11 @@ if [ "$MODE" = asan ] || [ "$MODE" = all ]; then
     built=$(date +%s)
     if [ ${#asan_targets[@]} -gt 0 ]; then
         # Only GoogleTest cases (Suite.Case): the script tests need executables not built here.
-        run_ctest "$ASAN_DIR" -R '[.]' -E "${EXCLUDE}|${REALTIME}" "$@" || rc=1
+        run_ctest "$ASAN_DIR" -R '[.]' -E "${EXCLUDE}|${REALTIME}|${SKIP_SLOW}" "$@" || rc=1
     else
-        run_ctest "$ASAN_DIR" -E "${EXCLUDE}|${REALTIME}" "$@" || rc=1
+        run_ctest "$ASAN_DIR" -E "${EXCLUDE}|${REALTIME}|${SKIP_SLOW}" "$@" || rc=1
     fi
-    run_race_only "$ASAN_DIR" "$REALTIME" "${EXCLUDE}" || rc=1
+    run_race_only "$ASAN_DIR" "$REALTIME" "${EXCLUDE}|${SKIP_SLOW}" || rc=1
     echo "run-sanitizers: asan build $((built - start)) s, tests $(($(date +%s) - built)) s"
 fi
 
