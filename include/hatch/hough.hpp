@@ -43,9 +43,10 @@ class HoughAccumulator {
 
     /// Local maxima among the candidate cells: a cell survives when no cell within
     /// ±nms_theta_bins × ±nms_rho_bins has more votes (ties go to the lower index). Sorted by
-    /// votes, descending; at most max_peaks. With `windows` non-empty only candidate cells
-    /// inside one of them are considered (the maxima test still sees every neighbour), so a
-    /// strong line elsewhere can neither be chosen nor crowd a wall out of max_peaks.
+    /// votes, descending; at most max_peaks. With `windows` non-empty only peaks inside one of
+    /// them are kept (ρ bin and the middle θ bin of the peak's plateau; the maxima test still
+    /// sees every neighbour), so a strong line elsewhere can neither be chosen nor crowd a wall
+    /// out of max_peaks.
     std::vector<HoughPeak> FindPeaks(uint32_t nms_theta_bins,
                                      uint32_t nms_rho_bins,
                                      std::size_t max_peaks,

@@ -27,9 +27,9 @@ enum class HoughWindowUse : uint8_t {
 const char* HoughWindowUseName(HoughWindowUse u);
 
 /// The boxes for a prediction, or nullopt when the track is not confident enough (or the
-/// prediction is not finite). Half-widths: θ: max(floor_theta_rad, k·σ_θ) + one θ step;
-/// ρ: max(floor_rho_cells·c, k·σ_ρ) + one cell + |∂ρ/∂θ|·(θ half-width), so a peak at the
-/// box's θ edge still has its ρ inside.
+/// prediction is not finite). Half-widths: θ: max(floor_theta_rad, c / wall length, k·σ_θ) + one θ
+/// step (a wall's θ is only known to about c / length); ρ: max(floor_rho_cells·c, k·σ_ρ) + one cell
+/// + |∂ρ/∂θ|·(θ half-width), so a peak at the box's θ edge still has its ρ inside.
 std::optional<HoughWindow> WindowFromPrediction(const PredictedWalls& prediction,
                                                 const TrackWindowConfig& config,
                                                 double cell_size_m,

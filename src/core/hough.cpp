@@ -75,9 +75,11 @@ std::vector<HoughPeak> HoughAccumulator::FindPeaks(uint32_t nms_theta_bins,
     for (const uint32_t cell : candidates_) {
         const uint32_t k = cell / n_rho_;
         const uint32_t r = cell % n_rho_;
+        // ρ first (cheap); θ below, on the plateau's middle: a short wall's plateau spans many θ
+        // bins and its lowest cell, the one that wins here, may lie outside the box.
         if (!windows.empty() &&
             std::none_of(windows.begin(), windows.end(), [&](const HoughCellWindow& w) {
-                return k >= w.theta_lo && k <= w.theta_hi && r >= w.rho_lo && r <= w.rho_hi;
+                return r >= w.rho_lo && r <= w.rho_hi;
             })) {
             continue;
         }
@@ -105,6 +107,14 @@ std::vector<HoughPeak> HoughAccumulator::FindPeaks(uint32_t nms_theta_bins,
             while (k_hi + 1U < n_theta_ &&
                    votes_[static_cast<std::size_t>(k_hi + 1U) * n_rho_ + r] == v) {
                 ++k_hi;
+            }
+            const uint32_t k_mid = k + (k_hi - k) / 2U;
+            if (!windows.empty() &&
+                std::none_of(windows.begin(), windows.end(), [&](const HoughCellWindow& w) {
+                    return k_mid >= w.theta_lo && k_mid <= w.theta_hi && r >= w.rho_lo &&
+                           r <= w.rho_hi;
+                })) {
+                continue;
             }
             const double theta = Theta(k) + 0.5 * (k_hi - k) * config_.theta_step_rad;
             peaks.push_back({k, r, theta, Rho(r), v});

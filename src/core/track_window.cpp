@@ -28,9 +28,13 @@ std::optional<HoughWindow> WindowFromPrediction(const PredictedWalls& p,
     HoughWindow w;
     for (std::size_t i = 0; i < 4; ++i) {
         const Line& l = p.lines[i];
-        const double half_t =
-            std::max(config.floor_theta_rad, config.sigma_factor * p.sigma_theta_rad[i]) +
-            theta_step_rad;
+        // A wall is only known to about c / its length in θ from one scan's pixels (x walls are
+        // as long as the hatch is wide); a short rail-car end needs more than the floor.
+        const double length_m = i < 2 ? p.size_m.y() : p.size_m.x();
+        const double resolution = length_m > 0.0 ? cell_size_m / length_m : 0.0;
+        const double half_t = std::max({config.floor_theta_rad, resolution,
+                                        config.sigma_factor * p.sigma_theta_rad[i]}) +
+                              theta_step_rad;
         const double half_r =
             std::max(config.floor_rho_cells * cell_size_m, config.sigma_factor * p.sigma_rho_m[i]) +
             cell_size_m + std::abs(p.along_m[i]) * half_t;

@@ -74,6 +74,14 @@ TEST_F(TrackWindowTest, WindowIsSizedFromSigmaWithAFloorInCells) {
     EXPECT_NEAR(x0.theta_hi_rad - x0.theta_lo_rad, 2 * 0.012, 1e-12);
     EXPECT_NEAR(0.5 * (x0.rho_hi_m - x0.rho_lo_m), 0.30 + 0.05 + 2.2 * 0.012, 1e-12);
     EXPECT_NEAR(0.5 * (x0.rho_hi_m + x0.rho_lo_m), p.lines[0].rho_m, 1e-12);
+    // A short wall (a rail car's 2.9 m end) is only known to c / 2.9 m in θ: wider than the floor.
+    p.size_m.y() = 2.9;
+    w = WindowFromPrediction(p, cfg, 0.05, 0.002);
+    ASSERT_TRUE(w);
+    EXPECT_NEAR(0.5 * (w->sides[0].theta_hi_rad - w->sides[0].theta_lo_rad), 0.05 / 2.9 + 0.002,
+                1e-12);
+    EXPECT_NEAR(0.5 * (w->sides[2].theta_hi_rad - w->sides[2].theta_lo_rad), 0.012, 1e-12);
+    p.size_m.y() = hatch_.width_y_m;
     // A large σ widens it: 4 σ = 0.8 m.
     p.sigma_rho_m[0] = 0.2;
     w = WindowFromPrediction(p, cfg, 0.05, 0.002);
@@ -127,8 +135,7 @@ TEST_F(TrackWindowTest, APlateOutsideTheWindowCannotBeChosen) {
     const CycleResult full = pipeline_.Finish();
     // The full search takes the plate for x_min (nearest accepted line, Eq. (7)): 1 m short.
     ASSERT_TRUE(full.found) << full.reason;
-    EXPECT_NEAR(full.edges[0].line.rho_m, hatch_.centre_m.x() - hatch_.length_x_m / 2 + 1.0,
-                0.06);
+    EXPECT_NEAR(full.edges[0].line.rho_m, hatch_.centre_m.x() - hatch_.length_x_m / 2 + 1.0, 0.06);
     EXPECT_GT(CornerError(full), 0.9);
     const WindowedCycle w = FinishWithTrack(pipeline_, PredictionOf(hatch_));
     EXPECT_EQ(w.use, HoughWindowUse::kTrack);
