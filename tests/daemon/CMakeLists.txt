@@ -6,6 +6,7 @@ hatch_add_test(platform_track_test SOURCES platform_track_test.cpp LIBS hatch::d
 hatch_add_test(replay_test SOURCES replay_test.cpp LIBS hatch::daemon_lib)
 add_dependencies(replay_test hatchd)
 hatch_add_test(json_server_test SOURCES json_server_test.cpp LIBS hatch::daemon_lib)
+hatch_add_test(json_request_test SOURCES json_request_test.cpp LIBS hatch::daemon_lib)
 if(TARGET hatchctl)
     add_dependencies(json_server_test hatchctl)
 endif()

@@ -8,6 +8,7 @@
 #include "hatch/sim/output.hpp"
 #include "hatch/sim/scene.hpp"
 #include "replay.hpp"
+#include "truth_match.hpp"
 
 #include <gtest/gtest.h>
 
@@ -176,17 +177,11 @@ CornerErrors CornerErrorsOf(const DaemonConfig& config,
             continue;
         }
         ++e.found;
-        for (std::size_t k = 0; k < 4; ++k) {
-            for (const auto& t : truth["cycles"][i]["corners_p"]) {
-                if (t["edges"][0].get<std::string>() + "/" + t["edges"][1].get<std::string>() ==
-                    c["corner_edges"][k].get<std::string>()) {
-                    const double d =
-                        std::hypot(c["corners_p"][k][0].get<double>() - t["xy_m"][0].get<double>(),
-                                   c["corners_p"][k][1].get<double>() - t["xy_m"][1].get<double>());
-                    e.mean_m += d;
-                    e.max_m = std::max(e.max_m, d);
-                    ++e.corners;
-                }
+        for (const double d : test::CornerErrors(c, truth["cycles"][i]["corners_p"])) {
+            if (std::isfinite(d)) {
+                e.mean_m += d;
+                e.max_m = std::max(e.max_m, d);
+                ++e.corners;
             }
         }
     }

@@ -9,6 +9,7 @@
 #include "hatch/sim/scene.hpp"
 #include "live.hpp"
 #include "replay.hpp"
+#include "truth_match.hpp"
 
 #include "../pt/child_process.hpp"
 
@@ -146,23 +147,9 @@ void TweakConfig(DaemonConfig& c) {
     c.scan.pause_s = 0.0;
 }
 
-// Corner error of a found cycle against the served truth (matched by edge pair, frames.md).
+// Corner error of a found cycle against the served truth (one hatch pose: cycle 0).
 double WorstCornerError(const json& cycle, const json& truth) {
-    double worst = 0.0;
-    for (std::size_t k = 0; k < 4; ++k) {
-        const std::string edges = cycle["corner_edges"][k];
-        double best = INFINITY;
-        for (const auto& t : truth["cycles"][0]["corners_p"]) {
-            if (t["edges"][0].get<std::string>() + "/" + t["edges"][1].get<std::string>() ==
-                edges) {
-                best =
-                    std::hypot(cycle["corners_p"][k][0].get<double>() - t["xy_m"][0].get<double>(),
-                               cycle["corners_p"][k][1].get<double>() - t["xy_m"][1].get<double>());
-            }
-        }
-        worst = std::max(worst, best);
-    }
-    return worst;
+    return test::WorstCornerError(cycle, truth["cycles"][0]["corners_p"]);
 }
 
 // One live run: the simulator, the daemon on its own loop thread, a subscribed client.

@@ -4,6 +4,7 @@
 #include "hatch/sim/output.hpp"
 #include "hatch/sim/scene.hpp"
 #include "replay.hpp"
+#include "truth_match.hpp"
 
 #include <gtest/gtest.h>
 
@@ -35,38 +36,18 @@ TEST_P(SimReplay, EveryCycleIsFoundWithinFifteenCentimetresOfTruth) {
     for (std::size_t i = 0; i < cycles.size(); ++i) {
         const nlohmann::json& c = cycles[i];
         ASSERT_TRUE(c["found"]) << c.value("reason", "");
+        const nlohmann::json& truth_corners = truth["cycles"][i]["corners_p"];
+        const std::vector<double> e = test::CornerErrors(c, truth_corners);
         for (std::size_t k = 0; k < 4; ++k) {
-            const std::string edges = c["corner_edges"][k];
-            bool matched = false;
-            for (const auto& t : truth["cycles"][i]["corners_p"]) {
-                if (t["edges"][0].get<std::string>() + "/" + t["edges"][1].get<std::string>() ==
-                    edges) {
-                    const double dx =
-                        c["corners_p"][k][0].get<double>() - t["xy_m"][0].get<double>();
-                    const double dy =
-                        c["corners_p"][k][1].get<double>() - t["xy_m"][1].get<double>();
-                    EXPECT_LT(std::hypot(dx, dy), 0.15)
-                        << GetParam() << " cycle " << i << " " << edges;
-                    matched = true;
-                }
-            }
-            EXPECT_TRUE(matched) << edges;
+            EXPECT_LT(e[k], 0.15) << GetParam() << " cycle " << i << " " << c["corner_edges"][k];
         }
         // The tracked hatch rides along, and agrees with the truth as well (issue 5).
         ASSERT_TRUE(c.contains("tracked")) << c.dump();
         const nlohmann::json& tr = c["tracked"];
+        const std::vector<double> et = test::CornerErrors(tr, truth_corners);
         for (std::size_t k = 0; k < 4; ++k) {
-            const std::string edges = tr["corner_edges"][k];
-            for (const auto& t : truth["cycles"][i]["corners_p"]) {
-                if (t["edges"][0].get<std::string>() + "/" + t["edges"][1].get<std::string>() ==
-                    edges) {
-                    EXPECT_LT(std::hypot(
-                                  tr["corners_p"][k][0].get<double>() - t["xy_m"][0].get<double>(),
-                                  tr["corners_p"][k][1].get<double>() - t["xy_m"][1].get<double>()),
-                              0.15)
-                        << GetParam() << " tracked, cycle " << i << " " << edges;
-                }
-            }
+            EXPECT_LT(et[k], 0.15)
+                << GetParam() << " tracked, cycle " << i << " " << tr["corner_edges"][k];
         }
     }
     fs::remove_all(dir);
