@@ -35,7 +35,9 @@ JOBS=${HATCH_JOBS:-2}
 ASAN_DIR=${HATCH_ASAN_BUILD_DIR:-build-asan}
 TSAN_DIR=${HATCH_TSAN_BUILD_DIR:-build-tsan}
 TIMEOUT_S=${HATCH_SANITIZER_TIMEOUT_S:-900}
-EXCLUDE='Measure\.|_NOT_BUILT$'
+# soak_short (tools/soak.py, 150 s real time) asserts flat RSS, which ASan's quarantine and
+# shadow memory grow by design, like the *Measure.* figures: both belong to the normal run.
+EXCLUDE='Measure\.|_NOT_BUILT$|^soak_short$'
 # The real-time live tests (the daemon's against hatch-sim's LiveServer, and the LiveServer's
 # own rate and timing tests): under a sanitizer checks for reports only (see the top). Measured:
 # under ASan -O1 the simulator streams 630 of the M8's 1,077 packets/s, under TSan fewer, so
