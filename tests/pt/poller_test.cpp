@@ -366,12 +366,18 @@ TEST_F(SimTcp, CommanderSweepIsDone) {
 
 TEST_F(SimTcp, SlowRoundTripsAreFlagged) {
     Poller& poller = StartPoller(PollerConfig{});
-    int flagged_before = 0;  // a loaded machine may show the odd slow loopback reply
-    for (const PtSample& s : col_.Take(20, milliseconds(3000))) {
-        if ((s.flags & kFlagSlowRtt) != 0)
+    // The baseline: the running median is refreshed every 32 polls, and before the first refresh
+    // only the 2 ms floor applies, which a loaded machine's loopback crosses now and then. So
+    // the baseline is counted on the 30 samples after the median has been taken, and allows the
+    // odd slow loopback reply (one in ten).
+    const std::vector<PtSample> before = col_.Take(64, milliseconds(6000));
+    ASSERT_EQ(before.size(), 64u);
+    int flagged_before = 0;
+    for (std::size_t i = before.size() - 30; i < before.size(); ++i) {
+        if ((before[i].flags & kFlagSlowRtt) != 0)
             ++flagged_before;
     }
-    EXPECT_LE(flagged_before, 2);
+    EXPECT_LE(flagged_before, 3);
     sim_->SetReplyDelay(15 * kMs);  // loopback median is ~0.1 ms: 15 ms is > 3× and > 2 ms
     const auto slow = col_.Take(3, milliseconds(3000));
     ASSERT_EQ(slow.size(), 3u);
