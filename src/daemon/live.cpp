@@ -60,6 +60,15 @@ json RejectsJson(const m8::RejectCounters& r) {
     return j;
 }
 
+// Cycles by how their line search ran (issue 5, track_window.hpp): full, track, track_fallback.
+json HoughWindowJson(const std::array<uint64_t, 3>& by_use) {
+    json j = json::object();
+    for (std::size_t i = 0; i < by_use.size(); ++i) {
+        j[std::string(HoughWindowUseName(static_cast<HoughWindowUse>(i)))] = by_use[i];
+    }
+    return j;
+}
+
 // The same warning at most once per interval; how many were held back is said next time.
 class WarnLimiter {
   public:
@@ -662,6 +671,7 @@ json LiveDaemon::Impl::Status() const {
     json pipeline = {{"cycles", e.cycles},
                      {"cycles_found", e.cycles_found},
                      {"scans_discarded", e.scans_discarded},
+                     {"hough_window", HoughWindowJson(e.hough_window)},
                      {"accumulating", engine->accumulating()},
                      {"last_cycle_seq", last_seq},
                      {"last_cycle_age_s",

@@ -277,6 +277,12 @@ TEST(Live, TcpM8ModbusTcpPtEveryCycleNearTruthAndTheRecordingReplaysBitForBit) {
         EXPECT_EQ(st["m8"]["connected"], true) << st.dump();
         EXPECT_EQ(st["pt"]["state"], "connected") << st.dump();
         EXPECT_GE(st["scan"]["sweeps_started"].get<uint64_t>(), 4u);
+        // Every cycle's line search is counted by kind (full, track, track_fallback).
+        uint64_t searched = 0;
+        for (const auto& [kind, n] : st["pipeline"]["hough_window"].items()) {
+            searched += n.get<uint64_t>();
+        }
+        EXPECT_EQ(searched, st["pipeline"]["cycles"].get<uint64_t>()) << st["pipeline"].dump();
         ASSERT_GE(live.size(), 4u);
         // The first cycle may have begun before the sweep reached its speed: skip it.
         live.erase(live.begin());
