@@ -63,7 +63,8 @@ def parse_args():
     ap.add_argument("--speed-deg-s", type=float, default=20.0, help="sweep speed (scene and scan)")
     ap.add_argument("--pause-s", type=float, default=1.0, help="hatchd scan.pause_s between sweeps")
     ap.add_argument("--duration-s", type=float, default=120.0)
-    ap.add_argument("--warmup-s", type=float, default=None, help="default: 10 %% of the run, 20..300 s")
+    ap.add_argument("--warmup-s", type=float, default=None,
+                    help="default: the history's fill time (110 cycles), at least 10 %% of the run, at most half")
     ap.add_argument("--sample-s", type=float, default=5.0)
     ap.add_argument("--status-s", type=float, default=60.0)
     ap.add_argument("--fault-every-s", type=float, default=0.0, help="0: no faults")
@@ -71,6 +72,8 @@ def parse_args():
                     help="cycles ending within this long after a fault may be not found")
     ap.add_argument("--tolerance-m", type=float, default=0.15)
     ap.add_argument("--rss-growth-mib", type=float, default=2.0)
+    ap.add_argument("--outlier-m", type=float, default=0.05,
+                    help="found cycles with a worst corner error above this go whole to outliers.jsonl")
     ap.add_argument("--pt-max-gap-ms", type=float, default=None,
                     help="hatchd pt.max_gap_ms (default: hatchd's 100 ms); a shared test VM "
                     "stalls threads for 50-100 ms at times (docs/soak.md)")
@@ -243,7 +246,11 @@ def run(args, out):
     for exe in (hatchd, sim):
         if not os.access(exe, os.X_OK):
             raise RuntimeError(f"soak: {exe} not built")
-    warmup_s = args.warmup_s if args.warmup_s is not None else min(300.0, max(20.0, 0.1 * args.duration_s))
+    # The history (server.history_cycles, 100) fills in 100 cycle periods: RSS grows until then
+    # (docs/soak.md), so the default warm-up covers it.
+    period_s = 100.0 / args.speed_deg_s + args.pause_s
+    warmup_s = args.warmup_s if args.warmup_s is not None else min(
+        0.5 * args.duration_s, max(20.0, 0.1 * args.duration_s, 110.0 * period_s))
 
     scene = os.path.join(out, "scene.yaml")
     write_scene(args, scene)
@@ -272,6 +279,7 @@ def run(args, out):
         samples, cycles, faults = [], [], []
         status_f = open(os.path.join(out, "status.jsonl"), "w")
         cycles_f = open(os.path.join(out, "cycles.jsonl"), "w")
+        outliers_f = open(os.path.join(out, "outliers.jsonl"), "w")
         # Streamed as they come, so that a run cut short still has its record.
         samples_f = open(os.path.join(out, "samples.csv"), "w", newline="")
         samples_w = csv.DictWriter(samples_f, fieldnames=SAMPLE_FIELDS)
@@ -294,6 +302,11 @@ def run(args, out):
                     slim = {k: msg.get(k) for k in ("seq", "found", "reason", "t2_ms", "_t_s")}
                     slim["err_m"] = worst_corner_error(msg, truth) if msg.get("found") else None
                     cycles_f.write(json.dumps(slim) + "\n")
+                    if slim["err_m"] is not None and slim["err_m"] > args.outlier_m:
+                        # The whole cycle object (edges, lines, σ, track) for a found cycle far
+                        # from the typical error, to be explained afterwards.
+                        outliers_f.write(json.dumps(msg) + "\n")
+                        outliers_f.flush()
                 elif isinstance(msg.get("status"), dict):
                     last_status = msg
                     status_f.write(json.dumps({"t_s": now, "status": msg}) + "\n")
@@ -334,6 +347,7 @@ def run(args, out):
         status_f.close()
         cycles_f.close()
         samples_f.close()
+        outliers_f.close()
         hatchd_rc = d_p.stop()
         procs.remove(d_p)
     finally:
