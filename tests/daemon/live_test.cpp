@@ -359,7 +359,14 @@ TEST(Live, ModbusPlatformPositionMovesCornersWAndTheRecordingReplaysIt) {
         if (start < moved_at_unix_s && moved_at_unix_s < end - 0.2) {
             ++straddling;  // the platform moved inside this scan
             EXPECT_FALSE(c["found"].get<bool>()) << c.dump();
-            EXPECT_NE(reason.find("platform moved"), std::string::npos) << reason;
+            // The travel is measured whatever else went wrong; the reason is the scan's first
+            // problem, which on a starved machine can be a data gap that came before the move.
+            EXPECT_GT(c["platform"]["motion_m"].get<double>(), 0.05) << c["platform"].dump();
+            if (reason.find("platform moved") == std::string::npos) {
+                EXPECT_EQ(reason.rfind("scan incomplete", 0), 0u) << reason;
+                std::cerr << "note: the moved cycle " << c["seq"]
+                          << " had another problem first: " << reason << "\n";
+            }
             continue;
         }
         if (reason.rfind("scan incomplete", 0) == 0) {
