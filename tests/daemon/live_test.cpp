@@ -28,6 +28,7 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <initializer_list>
 #include <iostream>
 #include <optional>
 #include <string>
@@ -252,6 +253,24 @@ void ExpectEveryCycleFoundNearTruth(const std::vector<json>& cycles, const json&
     EXPECT_LE(incomplete, 1);
 }
 
+// Every live cycle has a replayed one with the same scan start, equal in each of `fields`.
+void ExpectReplayedAsLive(const std::vector<json>& live,
+                          const std::vector<json>& replayed,
+                          std::initializer_list<const char*> fields) {
+    std::size_t matched = 0;
+    for (const json& l : live) {
+        for (const json& r : replayed) {
+            if (r["scan"]["start"] == l["scan"]["start"]) {
+                for (const char* f : fields) {
+                    EXPECT_EQ(r[f], l[f]) << f << ", cycle " << l["seq"];
+                }
+                ++matched;
+            }
+        }
+    }
+    EXPECT_EQ(matched, live.size());
+}
+
 fs::path TempDir(const std::string& name) {
     const fs::path d =
         fs::temp_directory_path() / ("hatchd_live_" + std::to_string(::getpid()) + "_" + name);
@@ -294,19 +313,7 @@ TEST(Live, TcpM8ModbusTcpPtEveryCycleNearTruthAndTheRecordingReplaysBitForBit) {
     std::vector<json> replayed;
     (void)Replay(config, {record}, {}, [&](const json& j) { replayed.push_back(j); });
     ASSERT_GE(replayed.size(), live.size());
-    std::size_t matched = 0;
-    for (const json& l : live) {
-        for (const json& r : replayed) {
-            if (r["scan"]["start"] == l["scan"]["start"]) {
-                EXPECT_EQ(r["corners_p"], l["corners_p"]) << l["seq"];
-                EXPECT_EQ(r["edges"], l["edges"]) << l["seq"];
-                EXPECT_EQ(r["size_m"], l["size_m"]) << l["seq"];
-                EXPECT_EQ(r["points"], l["points"]) << l["seq"];
-                ++matched;
-            }
-        }
-    }
-    EXPECT_EQ(matched, live.size());
+    ExpectReplayedAsLive(live, replayed, {"corners_p", "edges", "size_m", "points"});
     fs::remove_all(dir);
 }
 
@@ -389,18 +396,7 @@ TEST(Live, ModbusPlatformPositionMovesCornersWAndTheRecordingReplaysIt) {
     // Replay of the recording decides the same: found or not, and the same W corners.
     std::vector<json> replayed;
     (void)Replay(config, {record}, {}, [&](const json& j) { replayed.push_back(j); });
-    std::size_t matched = 0;
-    for (const json& l : cycles) {
-        for (const json& r : replayed) {
-            if (r["scan"]["start"] == l["scan"]["start"]) {
-                EXPECT_EQ(r["found"], l["found"]) << l["seq"];
-                EXPECT_EQ(r["corners_w"], l["corners_w"]) << l["seq"];
-                EXPECT_EQ(r["platform"], l["platform"]) << l["seq"];
-                ++matched;
-            }
-        }
-    }
-    EXPECT_EQ(matched, cycles.size());
+    ExpectReplayedAsLive(cycles, replayed, {"found", "corners_w", "platform"});
     fs::remove_all(dir);
 }
 
