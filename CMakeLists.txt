@@ -6,6 +6,15 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
     set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
 endif()
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+# ccache where it is installed (tools/install-deps.sh installs it): the normal and sanitizer
+# builds of one CI run, and runs after it, recompile only what changed. HATCH_CCACHE=OFF, or a
+# launcher set by the caller, leaves it out.
+option(HATCH_CCACHE "Compile through ccache when it is installed" ON)
+find_program(HATCH_CCACHE_PROGRAM ccache)
+if(HATCH_CCACHE AND HATCH_CCACHE_PROGRAM AND NOT CMAKE_CXX_COMPILER_LAUNCHER)
+    set(CMAKE_C_COMPILER_LAUNCHER ${HATCH_CCACHE_PROGRAM})
+    set(CMAKE_CXX_COMPILER_LAUNCHER ${HATCH_CCACHE_PROGRAM})
+endif()
 
 option(HATCH_BUILD_TESTS "Build the unit and integration tests" ${PROJECT_IS_TOP_LEVEL})
 option(HATCH_BUILD_BENCHMARKS "Build the Google Benchmark executables" ${PROJECT_IS_TOP_LEVEL})

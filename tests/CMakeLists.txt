@@ -11,3 +11,7 @@ foreach(room core m8 pt capture daemon sim eval integration)
         add_subdirectory(${room})
     endif()
 endforeach()
+
+# Every tracked C++ file is as clang-format writes it (the style rule from the first day).
+add_test(NAME check_format COMMAND ${PROJECT_SOURCE_DIR}/tools/check-format.sh)
+set_tests_properties(check_format PROPERTIES SKIP_RETURN_CODE 77)

@@ -4,14 +4,23 @@
 set -euo pipefail
 
 PACKAGES=(
-    # toolchain
-    build-essential cmake ninja-build pkg-config clang clang-format
+    # toolchain (ccache: used by every build when it is there)
+    build-essential cmake ninja-build pkg-config clang clang-format ccache
+    # libFuzzer, ASan and UBSan runtimes for clang (tools/run-fuzz.sh): Debian only recommends
+    # them beside clang, and recommends are not installed here
+    libclang-rt-14-dev
     # libraries (design card + what the issues justify)
     libeigen3-dev libboost-dev libspdlog-dev libfmt-dev libyaml-cpp-dev libmodbus-dev
     libcli11-dev nlohmann-json3-dev libpcap-dev libsystemd-dev libpng-dev
     # tests and benchmarks
-    libgtest-dev libgmock-dev libbenchmark-dev python3 python3-pymodbus socat tcpdump tshark
-    mbpoll iproute2 procps systemd
+    libgtest-dev libgmock-dev libbenchmark-dev
+    # python3-pymodbus cannot import its server without python3-serial and
+    # python3-serial-asyncio, which Debian lists only as its recommends
+    python3 python3-pymodbus python3-serial python3-serial-asyncio
+    # peers and tools the tests run: socat (pty pairs), tcpdump and tshark (captures), mbpoll (a
+    # PLC's Modbus client), iproute2 (ip), procps (ps), systemd (systemd-analyze), dpkg-dev
+    # (dpkg-shlibdeps) and file (cpack -G DEB with SHLIBDEPS), coreutils' timeout
+    socat tcpdump tshark mbpoll iproute2 procps systemd dpkg-dev file coreutils
     # plots in the scenario report (tools/plot-results.py, Agg backend)
     python3-matplotlib
 )

@@ -9,9 +9,13 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <cerrno>
 #include <chrono>
+#include <cstdlib>
+#include <cstring>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace hatch::pt::testing {
@@ -112,30 +116,51 @@ class ChildProcess {
     std::string err_buf_;
 };
 
-/// A linked pty pair from socat (pt-modbus.md §5): two paths in a fresh temp dir.
+/// Empty when this machine can open a pseudo-terminal; otherwise what is missing. A chroot
+/// without devpts mounted fails every pty test with "No such device", which does not name the
+/// cause: the tests still run (and fail) there, but their message says what to mount.
+inline std::string PtyProblem() {
+    const int fd = posix_openpt(O_RDWR | O_NOCTTY | O_CLOEXEC);
+    if (fd >= 0) {
+        ::close(fd);
+        return {};
+    }
+    const int e = errno;
+    if (e == ENODEV || e == ENOENT || ::access("/dev/pts", F_OK) != 0) {
+        return "no /dev/pts (devpts not mounted): pseudo-terminal tests need it";
+    }
+    return std::string("posix_openpt: ") + std::strerror(e);
+}
+
+/// A linked pty pair from socat (pt-modbus.md §5): two paths in a fresh temp dir. Start()
+/// returns false with error() saying why (a missing /dev/pts named as such).
 class PtyPair {
   public:
     bool Start() {
+        error_ = PtyProblem();
+        if (!error_.empty())
+            return false;
         char tmpl[] = "/tmp/hatch-pt-XXXXXX";
         if (mkdtemp(tmpl) == nullptr)
-            return false;
+            return Fail(std::string("mkdtemp: ") + std::strerror(errno));
         dir_ = tmpl;
         a_ = dir_ + "/a";
         b_ = dir_ + "/b";
         if (!socat_.Start(
                 {"socat", "-d", "-d", "pty,raw,echo=0,link=" + a_, "pty,raw,echo=0,link=" + b_})) {
-            return false;
+            return Fail("socat did not start (is it installed?)");
         }
         // socat logs "starting data transfer loop" once both ptys exist.
         for (int i = 0; i < 10; ++i) {
             const auto line = socat_.ReadLine(std::chrono::milliseconds(5000), true);
             if (!line)
-                return false;
+                return Fail("socat said nothing for 5 s, or exited");
             if (line->find("starting data transfer loop") != std::string::npos)
                 return true;
         }
-        return false;
+        return Fail("socat did not start its transfer loop");
     }
+    const std::string& error() const { return error_; }
     ~PtyPair() {
         socat_.Kill(SIGTERM);
         if (!dir_.empty()) {
@@ -148,7 +173,12 @@ class PtyPair {
     const std::string& b() const { return b_; }
 
   private:
+    bool Fail(std::string why) {
+        error_ = std::move(why);
+        return false;
+    }
     ChildProcess socat_;
+    std::string error_;
     std::string dir_;
     std::string a_;
     std::string b_;

@@ -76,7 +76,7 @@ BENCHMARK(BM_Tcp50HzCpu)->Iterations(1)->Unit(benchmark::kMillisecond);
 void RtuSession(benchmark::State& state, double rate_hz, std::int64_t reply_delay_ns) {
     testing::PtyPair pty;
     if (!pty.Start()) {
-        state.SkipWithError("socat pty pair did not start");
+        state.SkipWithError(("socat pty pair did not start: " + pty.error()).c_str());
         return;
     }
     PtSimConfig sc;

@@ -521,7 +521,7 @@ std::unique_ptr<PtSimServer> StartRtuSim(const PtyPair& pty, PtSimConfig sc = {}
 class RtuLate : public ::testing::Test {
   protected:
     void SetUp() override {
-        ASSERT_TRUE(pty_.Start());
+        ASSERT_TRUE(pty_.Start()) << pty_.error();
         PtSimConfig sc;
         sc.pan0_deg = 100.0;
         sc.reply_delay_ns = 12 * kMs;
@@ -587,7 +587,7 @@ TEST_F(RtuLate, VeryLateReplyCascadeIsBrokenByTheTooFastReplyGuard) {
 
 TEST(PollerRtu, HonoursTheSilentIntervalAtFullSpeed) {
     PtyPair pty;
-    ASSERT_TRUE(pty.Start());
+    ASSERT_TRUE(pty.Start()) << pty.error();
     const auto sim = StartRtuSim(pty);
     Collector col;
     PollerConfig pc = RtuConfig(pty.a());  // 19200 8N1: t3.5 = 3.5 × 10 bits / 19200 = 1.82 ms
@@ -604,7 +604,7 @@ TEST(PollerRtu, HonoursTheSilentIntervalAtFullSpeed) {
 
 TEST(PollerRtu, Rs485ModeOnAPtyFailsToConnectAndIsCounted) {
     PtyPair pty;
-    ASSERT_TRUE(pty.Start());
+    ASSERT_TRUE(pty.Start()) << pty.error();
     Collector col;
     PollerConfig pc = RtuConfig(pty.a());
     pc.rtu.rs485 = true;  // TIOCSRS485 is ENOTTY on a pty (pt-modbus.md §5)
@@ -690,7 +690,7 @@ TEST(PollerPymodbus, TcpSweepAt8DegPerSecondMatchesAnalyticTrajectory) {
 
 TEST(PollerPymodbus, RtuOverPtyMatchesAnalyticTrajectory) {
     PtyPair pty;
-    ASSERT_TRUE(pty.Start());
+    ASSERT_TRUE(pty.Start()) << pty.error();
     RunAgainstPymodbus({"--serial", pty.b()}, "RTU ", RtuConfig(pty.a()), 50, true);
 }
 

@@ -256,8 +256,13 @@ PtyPair OpenPtyPair() {
     PtyPair p;
     p.master_fd = posix_openpt(O_RDWR | O_NOCTTY | O_CLOEXEC);
     if (p.master_fd < 0) {
-        throw std::runtime_error(std::string("--pt-rtu-pty: posix_openpt: ") +
-                                 std::strerror(errno));
+        const int e = errno;
+        // A chroot or container without devpts mounted has /dev/ptmx but no /dev/pts: say so,
+        // since "No such device" alone does not point at the mount.
+        const bool no_devpts = e == ENODEV || e == ENOENT || ::access("/dev/pts", F_OK) != 0;
+        throw std::runtime_error(
+            std::string("--pt-rtu-pty: posix_openpt: ") + std::strerror(e) +
+            (no_devpts ? " (no /dev/pts: devpts is not mounted; a pseudo-terminal needs it)" : ""));
     }
     std::array<char, 128> name{};
     if (grantpt(p.master_fd) != 0 || unlockpt(p.master_fd) != 0 ||
