@@ -5,10 +5,13 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <array>
 #include <cstdio>
 #include <fstream>
 #include <sstream>
+#include <utility>
+#include <vector>
 
 #include "capture_test_util.hpp"
 #include "hatch/capture/packet_decode.hpp"
@@ -117,6 +120,88 @@ TEST(WriteUdp, FragmentsAtTheMtuOnEightByteBoundaries) {
         EXPECT_EQ(frags[i].payload.size(), i < 4 ? 1480u : 720u);
     }
     EXPECT_THROW(WriteUdp(w, 0, M8Server(), M8Client(), M8Stream(1), 1, 20), std::invalid_argument);
+}
+
+TEST(TcpStreamWriter, ASegmentTheCaptureLosesLeavesAJumpInTheSequenceNumbers) {
+    CaptureFileWriter w = CaptureFileWriter::InMemory();
+    TcpWriterConfig cfg;
+    cfg.server_isn = 900;
+    TcpStreamWriter tcp(w, M8Client(), M8Server(), {}, cfg);
+    std::vector<std::pair<uint32_t, std::size_t>> asked;
+    tcp.SetServerSegmentLoss([&](uint32_t seq, std::size_t length) {
+        asked.emplace_back(seq, length);
+        return asked.size() == 2;  // the second data segment
+    });
+    tcp.Open(0);
+    tcp.Send(1, M8Stream(1));
+    tcp.Close(2);
+    EXPECT_EQ(tcp.server_segments_lost(), 1u);
+    ASSERT_EQ(asked.size(), 5u);
+    EXPECT_EQ(asked[1], std::make_pair(901u + 1448u, std::size_t{1448}));
+    std::vector<uint32_t> data_seqs;
+    uint32_t last_ack = 0;
+    for (const Seen& s : DecodeAll(w.bytes())) {
+        if (s.tcp.src_port == 4141 && !s.tcp.payload.empty()) {
+            data_seqs.push_back(s.tcp.seq);
+        } else if (s.tcp.src_port != 4141 && (s.tcp.flags & 0x10) != 0) {
+            last_ack = std::max(last_ack, s.tcp.ack);
+        }
+    }
+    // 901, [2349 missing], 3797, 5245, 6693: the jump is the lost segment's 1448 bytes.
+    EXPECT_EQ(data_seqs,
+              (std::vector<uint32_t>{901u, 901u + 2 * 1448u, 901u + 3 * 1448u, 901u + 4 * 1448u}));
+    // The host did receive it: its ACKs cover the whole stream.
+    EXPECT_EQ(last_ack, 901u + 6633u);
+    EXPECT_EQ(tcp.server_next_seq(), 901u + 6633u);
+}
+
+TEST(WriteUdp, BuildUdpIpv4GivesTheFragmentsWriteUdpWrites) {
+    const auto packets = BuildUdpIpv4(M8Server(), M8Client(), M8Stream(1), 77, 1500);
+    ASSERT_EQ(packets.size(), 5u);
+    CaptureFileWriter w = CaptureFileWriter::InMemory();
+    WriteUdp(w, 0, M8Server(), M8Client(), M8Stream(1), 77, 1500);
+    CaptureFileReader r = CaptureFileReader::FromMemory(w.bytes());
+    CaptureRecord rec;
+    std::size_t i = 0;
+    while (r.Next(rec) == ReadStatus::kRecord) {
+        ASSERT_LT(i, packets.size());
+        std::span<const uint8_t> net;
+        uint16_t et = 0;
+        ASSERT_EQ(DecodeLink(1, rec.data, net, et), DecodeStatus::kOk);
+        EXPECT_TRUE(std::equal(net.begin(), net.end(), packets[i].begin(), packets[i].end()));
+        ++i;
+    }
+    EXPECT_EQ(i, packets.size());
+    // A datagram that fits the MTU is one unfragmented packet.
+    const std::vector<uint8_t> small(100, 0xAB);
+    const auto one = BuildUdpIpv4(M8Server(), M8Client(), small, 78, 1500);
+    ASSERT_EQ(one.size(), 1u);
+    Ipv4Packet p;
+    ASSERT_EQ(DecodeIpv4(one[0], p), DecodeStatus::kOk);
+    EXPECT_FALSE(p.more_fragments);
+    EXPECT_EQ(p.fragment_offset_bytes, 0u);
+}
+
+TEST(ModbusTcpWriter, ReadInTwoHalvesIsTheSameExchange) {
+    const std::vector<uint16_t> regs = {1, 2, 3, 4, 5};
+    CaptureFileWriter whole = CaptureFileWriter::InMemory();
+    {
+        TcpStreamWriter tcp(whole, PtClient(), PtServer());
+        ModbusTcpWriter modbus(tcp);
+        modbus.Read(10, 20, 1, 3, 0, regs);
+        modbus.Read(30, 40, 1, 3, 0, regs);
+    }
+    CaptureFileWriter halves = CaptureFileWriter::InMemory();
+    {
+        TcpStreamWriter tcp(halves, PtClient(), PtServer());
+        ModbusTcpWriter modbus(tcp);
+        const uint16_t t1 = modbus.ReadRequest(10, 1, 3, 0, 5);
+        modbus.ReadResponse(20, t1, 1, 3, regs);
+        const uint16_t t2 = modbus.ReadRequest(30, 1, 3, 0, 5);
+        EXPECT_EQ(t2, t1 + 1);
+        modbus.ReadResponse(40, t2, 1, 3, regs);
+    }
+    EXPECT_EQ(halves.bytes(), whole.bytes());
 }
 
 TEST(CaptureFileWriter, ClassicPcapHasOneInterfaceAndFilesAreFlushed) {

@@ -150,9 +150,10 @@ TEST(SimSceneTest, WrongTypesNameKeyAndLine) {
 }
 
 TEST(SimSceneTest, OutOfRangeNamesKeyAndLine) {
-    std::string e = ParseError("name: x\nhatch:\n  yaw_deg: 5\n");
+    EXPECT_DOUBLE_EQ(ParseSceneYaml("hatch:\n  yaw_deg: -5\n").hatch.yaw_deg, -5.0);
+    std::string e = ParseError("name: x\nhatch:\n  yaw_deg: 5.5\n");
     EXPECT_NE(e.find("'hatch.yaw_deg' (line 3)"), std::string::npos) << e;
-    EXPECT_NE(e.find("[-3, 3]"), std::string::npos) << e;
+    EXPECT_NE(e.find("[-5, 5]"), std::string::npos) << e;
 
     e = ParseError("sensor:\n  dropout_probability: 1.5\n");
     EXPECT_NE(e.find("'sensor.dropout_probability' (line 2)"), std::string::npos) << e;
@@ -162,6 +163,57 @@ TEST(SimSceneTest, OutOfRangeNamesKeyAndLine) {
 
     e = ParseError("sensor:\n  packet_type: 2\n");
     EXPECT_NE(e.find("'sensor.packet_type' (line 2)"), std::string::npos) << e;
+}
+
+TEST(SimSceneTest, ParsesWorstCaseKeys) {
+    const Scene s = ParseSceneYaml(R"(
+pt: {latency_s: 0.04, reply_delay_ms: [2, 5], sample_point: reply}
+capture: {tcp_segment_loss_probability: 0.001, udp_datagram_loss_probability: 0.004,
+          ip_fragment_loss_probability: 0.002}
+config_error: {pt_latency_ms: -3, mount_rpy_deg: [0.2, -0.3, 0.1]}
+)");
+    EXPECT_DOUBLE_EQ(s.pt.reply_delay_ms.x(), 2.0);
+    EXPECT_DOUBLE_EQ(s.pt.reply_delay_ms.y(), 5.0);
+    EXPECT_EQ(s.pt.sample_point, SamplePoint::kReply);
+    EXPECT_DOUBLE_EQ(s.capture.tcp_segment_loss_probability, 0.001);
+    EXPECT_DOUBLE_EQ(s.capture.udp_datagram_loss_probability, 0.004);
+    EXPECT_DOUBLE_EQ(s.capture.ip_fragment_loss_probability, 0.002);
+    EXPECT_DOUBLE_EQ(s.config_error.pt_latency_ms, -3.0);
+    EXPECT_DOUBLE_EQ(s.config_error.mount_rpy_deg.y(), -0.3);
+    // The defaults: what captures had before the keys (0.4 ms centred on the sample, no loss).
+    const Scene d = ParseSceneYaml("");
+    EXPECT_DOUBLE_EQ(d.pt.reply_delay_ms.x(), 0.4);
+    EXPECT_DOUBLE_EQ(d.pt.reply_delay_ms.y(), 0.4);
+    EXPECT_EQ(d.pt.sample_point, SamplePoint::kMidpoint);
+    EXPECT_DOUBLE_EQ(d.capture.tcp_segment_loss_probability, 0.0);
+    EXPECT_TRUE(d.config_error.mount_rpy_deg.isZero());
+}
+
+TEST(SimSceneTest, WorstCaseKeysAreCheckedByName) {
+    std::string e = ParseError("pt:\n  reply_delay_ms: [5, 2]\n");
+    EXPECT_NE(e.find("'pt.reply_delay_ms' (line 2)"), std::string::npos) << e;
+    // 50 Hz polls are 20 ms apart: a reply must come before the next one.
+    e = ParseError("pt:\n  poll_rate_hz: 50\n  reply_delay_ms: [1, 20]\n");
+    EXPECT_NE(e.find("'pt.reply_delay_ms' (line 3)"), std::string::npos) << e;
+    EXPECT_NE(e.find("poll period"), std::string::npos) << e;
+    e = ParseError("pt:\n  sample_point: late\n");
+    EXPECT_NE(e.find("'pt.sample_point' (line 2)"), std::string::npos) << e;
+    EXPECT_NE(e.find("midpoint"), std::string::npos) << e;
+    e = ParseError("capture:\n  tcp_segment_loss_probability: 0.6\n");
+    EXPECT_NE(e.find("'capture.tcp_segment_loss_probability' (line 2)"), std::string::npos) << e;
+    e = ParseError("capture:\n  ip_fragment_loss_probability: -0.1\n");
+    EXPECT_NE(e.find("'capture.ip_fragment_loss_probability' (line 2)"), std::string::npos) << e;
+    e = ParseError("capture:\n  udp_loss: 0.1\n");
+    EXPECT_NE(e.find("'capture.udp_loss' (line 2)"), std::string::npos) << e;
+    EXPECT_NE(e.find("unknown key"), std::string::npos) << e;
+    // A latency error may not make the configured latency negative.
+    e = ParseError("pt: {latency_s: 0.002}\nconfig_error:\n  pt_latency_ms: -3\n");
+    EXPECT_NE(e.find("'config_error.pt_latency_ms' (line 3)"), std::string::npos) << e;
+    EXPECT_NO_THROW(ParseSceneYaml("pt: {latency_s: 0.003}\nconfig_error: {pt_latency_ms: -3}\n"));
+    e = ParseError("config_error:\n  mount_rpy_deg: [0, 12, 0]\n");
+    EXPECT_NE(e.find("'config_error.mount_rpy_deg' (line 2)"), std::string::npos) << e;
+    e = ParseError("config_error:\n  mount_rpy_deg: [0, 1]\n");
+    EXPECT_NE(e.find("'config_error.mount_rpy_deg' (line 2)"), std::string::npos) << e;
 }
 
 TEST(SimSceneTest, CrossFieldRules) {

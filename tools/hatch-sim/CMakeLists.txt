@@ -9,6 +9,7 @@ target_sources(hatch_sim PRIVATE
     src/truth.cpp
     src/simulator.cpp
     src/output.cpp
+    src/visibility.cpp
 )
 target_include_directories(hatch_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(hatch_sim

@@ -402,7 +402,12 @@ void TcpStreamWriter::Send(int64_t time_ns, std::span<const uint8_t> bytes) {
     while (!bytes.empty()) {
         const size_t n = std::min<size_t>(bytes.size(), cfg_.mss);
         const uint8_t flags = n == bytes.size() ? 0x18 : 0x10;  // PSH on the last of a write
-        WriteSegment(time_ns, true, server_next_, flags, bytes.first(n));
+        if (lose_server_segment_ && lose_server_segment_(server_next_, n)) {
+            ++ip_id_;  // the sender used its id: the capture shows the jump
+            ++server_segments_lost_;
+        } else {
+            WriteSegment(time_ns, true, server_next_, flags, bytes.first(n));
+        }
         server_next_ += static_cast<uint32_t>(n);
         bytes = bytes.subspan(n);
         if (++unacked_segments_ >= cfg_.ack_every_segments) {
@@ -431,6 +436,31 @@ void TcpStreamWriter::Close(int64_t time_ns) {
     WriteSegment(time_ns, true, server_next_, 0x10, {});
 }
 
+std::vector<std::vector<uint8_t>> BuildUdpIpv4(const Endpoint& src,
+                                               const Endpoint& dst,
+                                               std::span<const uint8_t> payload,
+                                               uint16_t ip_id,
+                                               uint32_t mtu) {
+    const std::vector<uint8_t> udp = BuildUdp(src, dst, payload);
+    if (mtu < 28)
+        throw std::invalid_argument("capture: mtu below 28 bytes");
+    std::vector<std::vector<uint8_t>> packets;
+    if (udp.size() + 20 <= mtu) {
+        packets.push_back(BuildIpv4(src.addr, dst.addr, kProtoUdp, ip_id, 0, udp));
+        return packets;
+    }
+    // Fragments carry multiples of 8 bytes except the last (RFC 791).
+    const size_t step = ((mtu - 20) / 8) * 8;
+    for (size_t off = 0; off < udp.size(); off += step) {
+        const size_t n = std::min(step, udp.size() - off);
+        const bool more = off + n < udp.size();
+        const auto field = static_cast<uint16_t>((more ? 0x2000u : 0u) | (off / 8));
+        packets.push_back(BuildIpv4(src.addr, dst.addr, kProtoUdp, ip_id, field,
+                                    std::span<const uint8_t>(udp).subspan(off, n)));
+    }
+    return packets;
+}
+
 void WriteUdp(CaptureFileWriter& out,
               int64_t time_ns,
               const Endpoint& src,
@@ -440,22 +470,7 @@ void WriteUdp(CaptureFileWriter& out,
               uint32_t mtu,
               const LinkFraming& link,
               uint32_t interface_id) {
-    const std::vector<uint8_t> udp = BuildUdp(src, dst, payload);
-    if (mtu < 28)
-        throw std::invalid_argument("capture: mtu below 28 bytes");
-    if (udp.size() + 20 <= mtu) {
-        const auto ip = BuildIpv4(src.addr, dst.addr, kProtoUdp, ip_id, 0, udp);
-        out.WriteFrame(time_ns, BuildFrame(link, src.mac, dst.mac, ip), 0, interface_id);
-        return;
-    }
-    // Fragments carry multiples of 8 bytes except the last (RFC 791).
-    const size_t step = ((mtu - 20) / 8) * 8;
-    for (size_t off = 0; off < udp.size(); off += step) {
-        const size_t n = std::min(step, udp.size() - off);
-        const bool more = off + n < udp.size();
-        const auto field = static_cast<uint16_t>((more ? 0x2000u : 0u) | (off / 8));
-        const auto ip = BuildIpv4(src.addr, dst.addr, kProtoUdp, ip_id, field,
-                                  std::span<const uint8_t>(udp).subspan(off, n));
+    for (const std::vector<uint8_t>& ip : BuildUdpIpv4(src, dst, payload, ip_id, mtu)) {
         out.WriteFrame(time_ns, BuildFrame(link, src.mac, dst.mac, ip), 0, interface_id);
     }
 }
@@ -488,11 +503,26 @@ void ModbusTcpWriter::Read(int64_t request_ns,
                            uint8_t function_code,
                            uint16_t start,
                            std::span<const uint16_t> values) {
+    const uint16_t tid =
+        ReadRequest(request_ns, unit, function_code, start, static_cast<uint16_t>(values.size()));
+    ReadResponse(response_ns, tid, unit, function_code, values);
+}
+
+uint16_t ModbusTcpWriter::ReadRequest(
+    int64_t request_ns, uint8_t unit, uint8_t function_code, uint16_t start, uint16_t quantity) {
     const uint16_t tid = next_transaction_id++;
     uint8_t req[5] = {function_code, 0, 0, 0, 0};
     StoreBe16(req + 1, start);
-    StoreBe16(req + 3, static_cast<uint16_t>(values.size()));
+    StoreBe16(req + 3, quantity);
     Request(request_ns, tid, unit, req);
+    return tid;
+}
+
+void ModbusTcpWriter::ReadResponse(int64_t response_ns,
+                                   uint16_t tid,
+                                   uint8_t unit,
+                                   uint8_t function_code,
+                                   std::span<const uint16_t> values) {
     std::vector<uint8_t> resp{function_code, static_cast<uint8_t>(2 * values.size())};
     for (const uint16_t v : values)
         PushBe16(resp, v);
@@ -506,11 +536,7 @@ void ModbusTcpWriter::ReadException(int64_t request_ns,
                                     uint16_t start,
                                     uint16_t quantity,
                                     uint8_t code) {
-    const uint16_t tid = next_transaction_id++;
-    uint8_t req[5] = {function_code, 0, 0, 0, 0};
-    StoreBe16(req + 1, start);
-    StoreBe16(req + 3, quantity);
-    Request(request_ns, tid, unit, req);
+    const uint16_t tid = ReadRequest(request_ns, unit, function_code, start, quantity);
     const uint8_t resp[2] = {static_cast<uint8_t>(function_code | 0x80u), code};
     Response(response_ns, tid, unit, resp);
 }

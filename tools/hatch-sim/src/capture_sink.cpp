@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <sstream>
 
 namespace hatch::sim {
@@ -26,11 +27,18 @@ CaptureSink::CaptureSink(const Scene& scene,
     : scene_(scene),
       config_(config),
       writer_(capture::CaptureFileWriter::Create(path.string(), WriterConfig(config))),
-      map_(pt::DefaultRegisterMapConfig()) {
+      map_(pt::DefaultRegisterMapConfig()),
+      loss_rng_(DeriveSeed(scene.seed, 1)),
+      delay_rng_(DeriveSeed(scene.seed, 2)) {
     capture::TcpWriterConfig tc;
     tc.mss = config_.mss;
     m8_tcp_ = std::make_unique<capture::TcpStreamWriter>(writer_, kHostM8, kSensor,
                                                          capture::LinkFraming{}, tc);
+    const double p_segment = scene.capture.tcp_segment_loss_probability;
+    if (p_segment > 0.0) {
+        m8_tcp_->SetServerSegmentLoss(
+            [this, p_segment](uint32_t, std::size_t) { return loss_rng_.Uniform() < p_segment; });
+    }
     capture::TcpWriterConfig pc;
     pc.client_isn = 7000;
     pc.server_isn = 9000;
@@ -40,9 +48,76 @@ CaptureSink::CaptureSink(const Scene& scene,
     spec_.type = static_cast<uint8_t>(scene.sensor.packet_type);
     spec_.body_version = static_cast<uint16_t>(scene.sensor.body_version);
     spec_.return_id = static_cast<uint8_t>(scene.sensor.return_id);
+    hold_ns_ = std::llround(scene.pt.reply_delay_ms.y() * 1e6);
 }
 
 CaptureSink::~CaptureSink() = default;
+
+CaptureLossStats CaptureSink::loss() const {
+    CaptureLossStats s = loss_;
+    s.tcp_segments_lost = m8_tcp_->server_segments_lost();
+    return s;
+}
+
+void CaptureSink::Queue(Pending p) {
+    p.order = next_order_++;
+    pending_.push(std::move(p));
+}
+
+void CaptureSink::WriteUntil(int64_t before_ns) {
+    while (!pending_.empty() && pending_.top().time_ns < before_ns) {
+        Write(pending_.top());
+        pending_.pop();
+    }
+}
+
+void CaptureSink::Write(const Pending& p) {
+    last_written_ns_ = std::max(last_written_ns_, p.time_ns);
+    switch (p.kind) {
+        case Pending::Kind::kM8:
+            if (config_.m8_udp) {
+                WriteM8Udp(p.time_ns, p.m8);
+            } else {
+                m8_tcp_->Send(p.time_ns, p.m8);
+                loss_.tcp_segments += (p.m8.size() + config_.mss - 1) / config_.mss;
+            }
+            break;
+        case Pending::Kind::kRequest:
+            last_tid_ = modbus_->ReadRequest(p.time_ns, config_.pt_unit_id, 3, 0,
+                                             static_cast<uint16_t>(p.regs.size()));
+            break;
+        case Pending::Kind::kResponse:
+            modbus_->ReadResponse(p.time_ns, last_tid_, config_.pt_unit_id, 3, p.regs);
+            break;
+    }
+}
+
+void CaptureSink::WriteM8Udp(int64_t time_ns, const std::vector<uint8_t>& packet) {
+    const uint16_t id = ip_id_++;  // the sensor used the id whether or not the capture has it
+    ++loss_.udp_datagrams;
+    const CaptureLossConfig& c = scene_.capture;
+    if (c.udp_datagram_loss_probability > 0.0 &&
+        loss_rng_.Uniform() < c.udp_datagram_loss_probability) {
+        ++loss_.udp_datagrams_lost;
+        return;
+    }
+    const auto ips = capture::BuildUdpIpv4(kSensor, kHostM8, packet, id, config_.mtu);
+    bool whole = true;
+    for (const std::vector<uint8_t>& ip : ips) {
+        if (ips.size() > 1) {
+            ++loss_.ip_fragments;
+            if (c.ip_fragment_loss_probability > 0.0 &&
+                loss_rng_.Uniform() < c.ip_fragment_loss_probability) {
+                ++loss_.ip_fragments_lost;
+                whole = false;
+                continue;
+            }
+        }
+        writer_.WriteFrame(
+            time_ns, capture::BuildFrame(capture::LinkFraming{}, kSensor.mac, kHostM8.mac, ip));
+    }
+    loss_.datagrams_lost_by_fragment += whole ? 0U : 1U;
+}
 
 void CaptureSink::OnFiring(const SimFiring& f) {
     if (!opened_) {
@@ -54,6 +129,7 @@ void CaptureSink::OnFiring(const SimFiring& f) {
         pt_tcp_->Open(t);
         opened_ = true;
     }
+    WriteUntil(f.host_time_ns - hold_ns_);
     // §2.2: 10 µm from body version 5 (and always for type 0x04), 10 mm below.
     const bool fine = spec_.type != m8::kTypeM8Full || spec_.body_version >= 5;
     const double unit = fine ? 1e-5 : 1e-2;
@@ -76,13 +152,11 @@ void CaptureSink::OnFiring(const SimFiring& f) {
     spec_.stamp_nanoseconds = static_cast<uint32_t>(s % 1'000'000'000);
     std::array<uint8_t, m8::kMaxPacketBytes> buf{};
     const std::size_t n = m8::EncodePacket(spec_, buf);
-    const std::span<const uint8_t> bytes(buf.data(), n);
-    const int64_t t = f.host_time_ns + config_.m8_delay_ns;
-    if (config_.m8_udp) {
-        capture::WriteUdp(writer_, t, kSensor, kHostM8, bytes, ip_id_++, config_.mtu);
-    } else {
-        m8_tcp_->Send(t, bytes);
-    }
+    Pending p;
+    p.kind = Pending::Kind::kM8;
+    p.time_ns = f.host_time_ns + config_.m8_delay_ns;
+    p.m8.assign(buf.begin(), buf.begin() + static_cast<std::ptrdiff_t>(n));
+    Queue(std::move(p));
     ++packets_;
     m8_bytes_ += n;
 }
@@ -91,31 +165,52 @@ void CaptureSink::OnPtSample(const PtSample& s) {
     if (!opened_) {
         return;  // the connections open with the first firing
     }
-    std::vector<uint16_t> regs(5, 0);
+    WriteUntil(s.host_time_ns - hold_ns_);
+    Pending response;
+    response.kind = Pending::Kind::kResponse;
     std::array<uint16_t, 2> w{};
     map_.EncodeValue(pt::Signal::kPanPos, s.pan_deg, w);
-    regs[0] = w[0];
-    regs[1] = w[1];
+    response.regs[0] = w[0];
+    response.regs[1] = w[1];
     map_.EncodeValue(pt::Signal::kTiltPos, s.tilt_deg, w);
-    regs[2] = w[0];
-    regs[3] = w[1];
+    response.regs[2] = w[0];
+    response.regs[3] = w[1];
     const bool moving = have_last_ && (std::abs(s.tilt_deg - last_tilt_deg_) > 1e-6 ||
                                        std::abs(s.pan_deg - last_pan_deg_) > 1e-6);
-    regs[4] = static_cast<uint16_t>(moving ? 0x1 : 0x2);  // bit 0 moving, bit 1 in position
+    response.regs[4] = static_cast<uint16_t>(moving ? 0x1 : 0x2);  // bit 0 moving, 1 in position
     last_tilt_deg_ = s.tilt_deg;
     last_pan_deg_ = s.pan_deg;
     have_last_ = true;
-    const int64_t half = config_.modbus_rtt_ns / 2;
-    modbus_->Read(s.host_time_ns - half, s.host_time_ns + half, config_.pt_unit_id, 3, 0, regs);
+    // The sample's time is the instant the PT read its angle; where that instant lies within
+    // the exchange is the scene's (pt.sample_point), the reply delay is drawn per exchange.
+    const Eigen::Vector2d& d_ms = scene_.pt.reply_delay_ms;
+    const double delay_ms =
+        d_ms.y() > d_ms.x() ? d_ms.x() + (d_ms.y() - d_ms.x()) * delay_rng_.Uniform() : d_ms.x();
+    const int64_t delay_ns = std::llround(delay_ms * 1e6);
+    int64_t request_ns = s.host_time_ns - delay_ns / 2;
+    if (scene_.pt.sample_point == SamplePoint::kRequest) {
+        request_ns = s.host_time_ns;
+    } else if (scene_.pt.sample_point == SamplePoint::kReply) {
+        request_ns = s.host_time_ns - delay_ns;
+    }
+    Pending request;
+    request.kind = Pending::Kind::kRequest;
+    request.time_ns = request_ns;
+    response.time_ns = request_ns + delay_ns;
+    Queue(std::move(request));
+    Queue(std::move(response));
     ++samples_;
 }
 
 void CaptureSink::Finish(int64_t end_ns) {
+    WriteUntil(std::numeric_limits<int64_t>::max());
     if (opened_) {
+        // After the last data: a FIN stamped before a held packet would close the stream early.
+        const int64_t t = std::max(end_ns, last_written_ns_);
         if (!config_.m8_udp) {
-            m8_tcp_->Close(end_ns);
+            m8_tcp_->Close(t);
         }
-        pt_tcp_->Close(end_ns);
+        pt_tcp_->Close(t);
     }
     writer_.Flush();
 }
@@ -139,6 +234,9 @@ std::string HatchdConfigYaml(const Scene& s, const HatchdYamlOptions& opt) {
     const double hx = h.length_m / 2 + margin, hy = h.width_m / 2 + margin;
     const double z0 = std::min(h.depth_m, s.surround.depth_m) - 1.5;
     const double z1 = std::min(h.depth_m + 14.0, z0 + 16.0);
+    // The scene's config_error: what the commissioning measured wrong (the physics has the
+    // truth).
+    const Eigen::Vector3d rpy = s.pt.mount_rpy_deg + s.config_error.mount_rpy_deg;
     std::ostringstream o;
     o.precision(10);
     o << "# hatchd config for scene '" << s.name << "', written by hatch-sim.\n"
@@ -151,8 +249,8 @@ std::string HatchdConfigYaml(const Scene& s, const HatchdYamlOptions& opt) {
     o << "  returns: \""
       << (s.sensor.packet_type == 0x04 ? std::to_string(s.sensor.return_id) : "0") << "\"\n"
       << "  mount:\n    xyz_m: [" << s.pt.mount_xyz_m.x() << ", " << s.pt.mount_xyz_m.y() << ", "
-      << s.pt.mount_xyz_m.z() << "]\n    rpy_deg: [" << s.pt.mount_rpy_deg.x() << ", "
-      << s.pt.mount_rpy_deg.y() << ", " << s.pt.mount_rpy_deg.z() << "]\n"
+      << s.pt.mount_xyz_m.z() << "]\n    rpy_deg: [" << rpy.x() << ", " << rpy.y() << ", "
+      << rpy.z() << "]\n"
       << "pt:\n";
     if (opt.pt_rtu) {
         // A pty has no wire: the live PT simulator emulates the wire time of each exchange in
@@ -164,7 +262,9 @@ std::string HatchdConfigYaml(const Scene& s, const HatchdYamlOptions& opt) {
     }
     o << "  unit_id: 1\n"
       << "  poll_rate_hz: " << s.pt.poll_rate_hz << "\n"
-      << "  latency_ms: " << (opt.pt_latency_ms >= 0.0 ? opt.pt_latency_ms : s.pt.latency_s * 1e3)
+      << "  latency_ms: "
+      << (opt.pt_latency_ms >= 0.0 ? opt.pt_latency_ms : s.pt.latency_s * 1e3) +
+             s.config_error.pt_latency_ms
       << "\n";
     if (opt.live_scan) {
         o << "  travel_speed_deg_s: " << std::min(30.0, s.pt.return_speed_deg_s) << "\n";
@@ -195,6 +295,10 @@ std::string HatchdConfigYaml(const Scene& s, const HatchdYamlOptions& opt) {
       << "  min_edge_length_y_m: " << std::min(5.0, 0.6 * h.width_m) << "\n"
       << "  max_length_x_m: " << h.length_m + 2.0 << "\n"
       << "  max_width_y_m: " << h.width_m + 2.0 << "\n";
+    // δ must leave room around the yaw (the window is open); the default 5° does up to 3°.
+    if (std::abs(h.yaw_deg) > 3.0) {
+        o << "  hough_half_range_deg: " << std::ceil(std::abs(h.yaw_deg)) + 2.0 << "\n";
+    }
     return o.str();
 }
 

@@ -220,6 +220,7 @@ struct LiveServer::Impl : public SimSink {
     bool drop_next_ = false;
     int garbage_next_ = 0;
     Rng garbage_rng_;
+    Rng loss_rng_;  // capture.udp_datagram_loss_probability, its own stream of the seed
 
     std::thread thread_;
     std::atomic<bool> stop_{false};
@@ -243,6 +244,7 @@ LiveServer::Impl::Impl(Scene scene, LiveConfig config)
     scene_ = LiveScene(scene_orig_, cfg_, unix_ns);
     sim_ = std::make_unique<Simulator>(scene_);
     garbage_rng_ = Rng(scene_.seed ^ 0x9e3779b97f4a7c15ULL);
+    loss_rng_ = Rng(DeriveSeed(scene_.seed, 1));
 
     spec_.type = static_cast<std::uint8_t>(scene_.sensor.packet_type);
     spec_.body_version = static_cast<std::uint16_t>(scene_.sensor.body_version);
@@ -414,6 +416,11 @@ void LiveServer::Impl::Emit(std::span<const std::uint8_t> bytes, std::int64_t la
         garbage_next_ = 0;
     }
     if (cfg_.m8_udp) {
+        const double p_lost = scene_.capture.udp_datagram_loss_probability;
+        if (p_lost > 0.0 && loss_rng_.Uniform() < p_lost) {
+            ++stats_.udp_lost;  // the scene's loss: the network ate it
+            return;
+        }
         const ssize_t r = ::sendto(udp_fd_, bytes.data(), bytes.size(), MSG_DONTWAIT,
                                    reinterpret_cast<const sockaddr*>(&udp_dest_), sizeof udp_dest_);
         if (r == static_cast<ssize_t>(bytes.size())) {
@@ -855,8 +862,9 @@ std::string LiveServer::SummaryLine() const {
       << " packets_sent=" << s.packets_sent << " packets_unsent=" << s.packets_unsent
       << " bytes_sent=" << s.bytes_sent << " clients=" << s.clients
       << " clients_slow=" << s.clients_slow << " clients_refused=" << s.clients_refused
-      << " udp_errors=" << s.udp_errors << " device_info_requests=" << s.device_info_requests
-      << " chunks=" << s.chunks << " late_chunks=" << s.late_chunks
+      << " udp_errors=" << s.udp_errors << " udp_lost=" << s.udp_lost
+      << " device_info_requests=" << s.device_info_requests << " chunks=" << s.chunks
+      << " late_chunks=" << s.late_chunks
       << " chunk_late_p50_ms=" << static_cast<double>(s.chunk_lateness.p50_ns) * 1e-6
       << " chunk_late_p99_ms=" << static_cast<double>(s.chunk_lateness.p99_ns) * 1e-6
       << " chunk_late_max_ms=" << static_cast<double>(s.chunk_lateness.max_ns) * 1e-6

@@ -194,6 +194,19 @@ int main(int argc, char** argv) {
                      static_cast<unsigned long long>(s.stats.dust_echoes),
                      static_cast<unsigned long long>(s.stats.pt_samples),
                      static_cast<unsigned long long>(s.stats.cycles), wall.count());
+        const hatch::sim::CaptureLossStats& l = s.capture_loss;
+        if (l.tcp_segments_lost + l.udp_datagrams_lost + l.ip_fragments_lost > 0) {
+            std::fprintf(stderr,
+                         "hatch-sim: the capture lost %llu of %llu M8 TCP segments, %llu of %llu "
+                         "datagrams whole and %llu of %llu fragments (%llu datagrams)\n",
+                         static_cast<unsigned long long>(l.tcp_segments_lost),
+                         static_cast<unsigned long long>(l.tcp_segments),
+                         static_cast<unsigned long long>(l.udp_datagrams_lost),
+                         static_cast<unsigned long long>(l.udp_datagrams),
+                         static_cast<unsigned long long>(l.ip_fragments_lost),
+                         static_cast<unsigned long long>(l.ip_fragments),
+                         static_cast<unsigned long long>(l.datagrams_lost_by_fragment));
+        }
         for (const auto& f : s.files) {
             std::fprintf(stderr, "hatch-sim: wrote %s\n", f.string().c_str());
         }

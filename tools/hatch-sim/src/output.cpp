@@ -10,6 +10,8 @@
 #include <stdexcept>
 #include <system_error>
 
+#include <nlohmann/json.hpp>
+
 namespace hatch::sim {
 
 PointsCsvSink::PointsCsvSink(const Simulator& sim, std::ostream& out) : sim_(sim), out_(out) {
@@ -87,6 +89,7 @@ OutputSummary WriteSimulation(const Scene& scene,
     sim.Run(fan);
     if (capture) {
         capture->Finish(sim.end_ns());
+        summary.capture_loss = capture->loss();
         summary.files.push_back(capture_path);
         const std::filesystem::path yaml = dir / "hatchd.yaml";
         std::ofstream y(yaml);
@@ -103,7 +106,20 @@ OutputSummary WriteSimulation(const Scene& scene,
         summary.files.push_back(csv_path);
     }
     const std::filesystem::path truth = dir / "truth.json";
-    WriteTruthJson(truth.string(), sim.scene(), sim.truth());
+    nlohmann::json truth_json = TruthToJson(sim.scene(), sim.truth());
+    if (capture) {
+        // What this capture lost, for the evaluation's per-condition figures.
+        const CaptureLossStats& l = summary.capture_loss;
+        truth_json["capture"] = {{"m8_transport", options.m8_udp ? "udp" : "tcp"},
+                                 {"tcp_segments", l.tcp_segments},
+                                 {"tcp_segments_lost", l.tcp_segments_lost},
+                                 {"udp_datagrams", l.udp_datagrams},
+                                 {"udp_datagrams_lost", l.udp_datagrams_lost},
+                                 {"ip_fragments", l.ip_fragments},
+                                 {"ip_fragments_lost", l.ip_fragments_lost},
+                                 {"datagrams_lost_by_fragment", l.datagrams_lost_by_fragment}};
+    }
+    WriteJsonFile(truth.string(), truth_json);
     summary.files.push_back(truth);
     summary.stats = sim.stats();
     return summary;

@@ -45,7 +45,7 @@ void ValidateHatch(const Scene& s) {
     Above("hatch.width_m", h.width_m, 0.5, 200.0);
     Range("hatch.centre_xy_m", h.centre_xy_m.x(), -100.0, 100.0);
     Range("hatch.centre_xy_m", h.centre_xy_m.y(), -100.0, 100.0);
-    Range("hatch.yaw_deg", h.yaw_deg, -3.0, 3.0);
+    Range("hatch.yaw_deg", h.yaw_deg, -5.0, 5.0);
     Above("hatch.depth_m", h.depth_m, 0.5, 200.0);
     Above("hatch.wall_thickness_m", h.wall_thickness_m, 0.001, 5.0);
     Above("hatch.wall_depth_m", h.wall_depth_m, 0.0, 200.0);
@@ -141,6 +141,12 @@ void ValidatePt(const Scene& s) {
     Range("pt.accel_deg_s2", p.accel_deg_s2, 0.0, 10000.0);
     Range("pt.poll_rate_hz", p.poll_rate_hz, 1.0, 1000.0);
     Range("pt.latency_s", p.latency_s, 0.0, 1.0);
+    // The poller has one request outstanding at a time: a reply must come before the next poll.
+    const double poll_period_ms = 1e3 / p.poll_rate_hz;
+    Range("pt.reply_delay_ms", p.reply_delay_ms.x(), 0.0, 100.0);
+    Range("pt.reply_delay_ms", p.reply_delay_ms.y(), p.reply_delay_ms.x(), 100.0);
+    Require(p.reply_delay_ms.y() < poll_period_ms, "pt.reply_delay_ms",
+            "must stay below the poll period (" + Num(poll_period_ms) + " ms at pt.poll_rate_hz)");
 
     // The sensor must stay above every surface in every pose, or rays would start inside steel.
     const double reach_m = p.mount_xyz_m.norm() + p.tilt_axis_offset_m.norm();
@@ -150,6 +156,23 @@ void ValidatePt(const Scene& s) {
     }
     Require(shallowest_m > reach_m + 0.1, "pt.mount.xyz_m",
             "puts the sensor within 0.1 m of the shallowest surface (" + Num(shallowest_m) + " m)");
+}
+
+void ValidateCaptureAndConfig(const Scene& s) {
+    // Half the data lost is already far beyond anything a capture should be evaluated on.
+    const CaptureLossConfig& c = s.capture;
+    Range("capture.tcp_segment_loss_probability", c.tcp_segment_loss_probability, 0.0, 0.5);
+    Range("capture.udp_datagram_loss_probability", c.udp_datagram_loss_probability, 0.0, 0.5);
+    Range("capture.ip_fragment_loss_probability", c.ip_fragment_loss_probability, 0.0, 0.5);
+    const ConfigErrorConfig& e = s.config_error;
+    Range("config_error.pt_latency_ms", e.pt_latency_ms, -1000.0, 1000.0);
+    // hatchd's latency is the age of a reading: it cannot be negative.
+    Require(s.pt.latency_s * 1e3 + e.pt_latency_ms >= 0.0, "config_error.pt_latency_ms",
+            "makes the configured latency negative (pt.latency_s is " + Num(s.pt.latency_s * 1e3) +
+                " ms)");
+    for (int k = 0; k < 3; ++k) {
+        Range("config_error.mount_rpy_deg", e.mount_rpy_deg[k], -10.0, 10.0);
+    }
 }
 
 void ValidateCycles(const Scene& s) {
@@ -242,6 +265,7 @@ void Validate(const Scene& scene) {
     ValidateSensor(scene);
     ValidatePt(scene);
     ValidateCycles(scene);
+    ValidateCaptureAndConfig(scene);
 }
 
 }  // namespace hatch::sim

@@ -268,6 +268,11 @@ void ReadPt(MapReader r, PtConfig& p) {
     r.Num("fixed_deg", p.fixed_deg);
     r.Num("poll_rate_hz", p.poll_rate_hz);
     r.Num("latency_s", p.latency_s);
+    r.Vec("reply_delay_ms", p.reply_delay_ms);
+    r.Enum("sample_point", p.sample_point,
+           std::map<std::string, SamplePoint>{{"request", SamplePoint::kRequest},
+                                              {"midpoint", SamplePoint::kMidpoint},
+                                              {"reply", SamplePoint::kReply}});
     r.Finish();
 }
 
@@ -296,6 +301,19 @@ void ReadCycles(MapReader r, CyclesConfig& c) {
     r.Finish();
 }
 
+void ReadCapture(MapReader r, CaptureLossConfig& c) {
+    r.Num("tcp_segment_loss_probability", c.tcp_segment_loss_probability);
+    r.Num("udp_datagram_loss_probability", c.udp_datagram_loss_probability);
+    r.Num("ip_fragment_loss_probability", c.ip_fragment_loss_probability);
+    r.Finish();
+}
+
+void ReadConfigError(MapReader r, ConfigErrorConfig& e) {
+    r.Num("pt_latency_ms", e.pt_latency_ms);
+    r.Vec("mount_rpy_deg", e.mount_rpy_deg);
+    r.Finish();
+}
+
 }  // namespace
 
 Scene ParseSceneYaml(const std::string& text, const std::string& source_name) {
@@ -318,6 +336,8 @@ Scene ParseSceneYaml(const std::string& text, const std::string& source_name) {
     ReadSensor(Child(r, "sensor"), s.sensor);
     ReadPt(Child(r, "pt"), s.pt);
     ReadCycles(Child(r, "cycles"), s.cycles);
+    ReadCapture(Child(r, "capture"), s.capture);
+    ReadConfigError(Child(r, "config_error"), s.config_error);
     r.Finish();
 
     try {

@@ -2,6 +2,8 @@
 // the hatch frame → returns filled as m8-protocol.md §4 describes → sink, in time order.
 #include "hatch/sim/simulator.hpp"
 
+#include "hatch/sim/visibility.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -73,6 +75,13 @@ Simulator::Simulator(Scene scene)
         t.scan_start_ns = start_ns_ + SecondsToNs(s);
         t.scan_end_ns = start_ns_ + SecondsToNs(s + sweep_s);
         t.direction = SweepDirection(scene_.pt, i);
+        // The walls the scan can see; a hatch that did not move sees what it saw before.
+        if (!truth_.empty() && truth_.back().pose.centre_xy_m == t.pose.centre_xy_m &&
+            truth_.back().pose.yaw_rad == t.pose.yaw_rad) {
+            t.walls = truth_.back().walls;
+        } else {
+            t.walls = ComputeWallVisibility(scene_, mount_, t.pose, world_);
+        }
         truth_.push_back(t);
     }
     end_ns_ = truth_.back().scan_end_ns + SecondsToNs(c.lead_out_s);

@@ -23,6 +23,17 @@ nlohmann::json Vec(const Eigen::Vector3d& v) {
 double Seconds(std::int64_t ns) {
     return static_cast<double>(ns) * 1e-9;
 }
+const char* SamplePointName(SamplePoint p) {
+    switch (p) {
+        case SamplePoint::kRequest:
+            return "request";
+        case SamplePoint::kMidpoint:
+            return "midpoint";
+        case SamplePoint::kReply:
+            return "reply";
+    }
+    return "midpoint";
+}
 
 }  // namespace
 
@@ -172,6 +183,23 @@ nlohmann::json SceneToJson(const Scene& s) {
     if (p.bidirectional) {
         scene["pt"]["bidirectional"] = true;
     }
+    const PtConfig defaults;
+    if (p.reply_delay_ms != defaults.reply_delay_ms || p.sample_point != defaults.sample_point) {
+        scene["pt"]["reply_delay_ms"] = Vec(p.reply_delay_ms);
+        scene["pt"]["sample_point"] = SamplePointName(p.sample_point);
+    }
+    const CaptureLossConfig& c = s.capture;
+    if (c.tcp_segment_loss_probability > 0.0 || c.udp_datagram_loss_probability > 0.0 ||
+        c.ip_fragment_loss_probability > 0.0) {
+        scene["capture"] = {{"tcp_segment_loss_probability", c.tcp_segment_loss_probability},
+                            {"udp_datagram_loss_probability", c.udp_datagram_loss_probability},
+                            {"ip_fragment_loss_probability", c.ip_fragment_loss_probability}};
+    }
+    const ConfigErrorConfig& e = s.config_error;
+    if (e.pt_latency_ms != 0.0 || !e.mount_rpy_deg.isZero()) {
+        scene["config_error"] = {{"pt_latency_ms", e.pt_latency_ms},
+                                 {"mount_rpy_deg", Vec(e.mount_rpy_deg)}};
+    }
     return scene;
 }
 
@@ -199,7 +227,7 @@ nlohmann::json TruthToJson(const Scene& scene, const std::vector<CycleTruth>& cy
         if (scene.pt.bidirectional) {
             scan["direction"] = c.direction;
         }
-        out_cycles.push_back({
+        json cycle = {
             {"index", c.index},
             {"scan", scan},
             {"hatch_centre_xy_m", Vec(c.pose.centre_xy_m)},
@@ -209,23 +237,41 @@ nlohmann::json TruthToJson(const Scene& scene, const std::vector<CycleTruth>& cy
             {"size_m", Vec(c.size_m)},
             {"h_e_m", scene.hatch.depth_m},
             {"h_o_m", scene.surround.depth_m},
-        });
+        };
+        if (c.walls) {
+            // In view or not (what the detection target counts), and how much of each top edge.
+            json in_view = json::object(), fraction = json::object(), longest = json::object();
+            for (std::size_t k = 0; k < c.edges.size(); ++k) {
+                const char* side = EdgeNameString(c.edges[k].name);
+                in_view[side] = (*c.walls)[k].in_view;
+                fraction[side] = (*c.walls)[k].fraction;
+                longest[side] = (*c.walls)[k].longest_m;
+            }
+            cycle["walls_visible"] = in_view;
+            cycle["walls_visible_fraction"] = fraction;
+            cycle["walls_visible_longest_m"] = longest;
+        }
+        out_cycles.push_back(cycle);
     }
     return {
         {"frames", "shared/docs/frames.md"}, {"scene", SceneToJson(scene)}, {"cycles", out_cycles}};
 }
 
-void WriteTruthJson(const std::string& path,
-                    const Scene& scene,
-                    const std::vector<CycleTruth>& cycles) {
+void WriteJsonFile(const std::string& path, const nlohmann::json& j) {
     std::ofstream out(path);
     if (!out) {
         throw std::runtime_error("cannot write truth file '" + path + "'");
     }
-    out << TruthToJson(scene, cycles).dump(2) << '\n';
+    out << j.dump(2) << '\n';
     if (!out) {
         throw std::runtime_error("error while writing truth file '" + path + "'");
     }
+}
+
+void WriteTruthJson(const std::string& path,
+                    const Scene& scene,
+                    const std::vector<CycleTruth>& cycles) {
+    WriteJsonFile(path, TruthToJson(scene, cycles));
 }
 
 }  // namespace hatch::sim

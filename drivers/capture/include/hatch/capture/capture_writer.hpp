@@ -6,6 +6,7 @@
 
 #include <array>
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <span>
 #include <string>
@@ -140,6 +141,12 @@ class TcpStreamWriter {
                       std::span<const uint8_t> payload);
     /// Moves the server's sequence number on without writing (bytes the capture lost).
     void SkipServerBytes(uint32_t count) { server_next_ += count; }
+    /// Decides, for each data segment Send() makes, whether the capture loses it: tcpdump's
+    /// "dropped by kernel". The segment is absent from the file, but the host received it, so
+    /// the sequence numbers jump and the client's ACKs cover it. Empty (the default): none lost.
+    using SegmentLoss = std::function<bool(uint32_t seq, std::size_t length)>;
+    void SetServerSegmentLoss(SegmentLoss lose) { lose_server_segment_ = std::move(lose); }
+    uint64_t server_segments_lost() const { return server_segments_lost_; }
 
     uint32_t server_next_seq() const { return server_next_; }
     uint32_t client_next_seq() const { return client_next_; }
@@ -155,7 +162,18 @@ class TcpStreamWriter {
     uint32_t client_next_;
     uint32_t unacked_segments_ = 0;
     uint16_t ip_id_ = 1;
+    SegmentLoss lose_server_segment_;
+    uint64_t server_segments_lost_ = 0;
 };
+
+/// The IPv4 packets of a UDP datagram, in order: one, or its fragments (RFC 791) when it does
+/// not fit the MTU. WriteUdp frames and writes them all; a writer that models a capture losing
+/// single fragments writes the others.
+std::vector<std::vector<uint8_t>> BuildUdpIpv4(const Endpoint& src,
+                                               const Endpoint& dst,
+                                               std::span<const uint8_t> payload,
+                                               uint16_t ip_id,
+                                               uint32_t mtu = 1500);
 
 /// A UDP datagram, fragmented at the IPv4 level when it does not fit the MTU.
 void WriteUdp(CaptureFileWriter& out,
@@ -180,6 +198,15 @@ class ModbusTcpWriter {
               uint8_t function_code,
               uint16_t start,
               std::span<const uint16_t> values);
+    /// Read() in two halves, for a writer that emits them at their own times: the request
+    /// (returns its transaction id), and later the normal response to it.
+    uint16_t ReadRequest(
+        int64_t request_ns, uint8_t unit, uint8_t function_code, uint16_t start, uint16_t quantity);
+    void ReadResponse(int64_t response_ns,
+                      uint16_t tid,
+                      uint8_t unit,
+                      uint8_t function_code,
+                      std::span<const uint16_t> values);
     /// A request and an exception response with `code`.
     void ReadException(int64_t request_ns,
                        int64_t response_ns,

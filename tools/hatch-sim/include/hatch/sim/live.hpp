@@ -68,6 +68,7 @@ struct LiveStats {
     std::uint64_t clients_slow = 0;     ///< dropped: more than client_buffer_bytes unsent
     std::uint64_t clients_closed = 0;   ///< gone by the peer (EOF, reset)
     std::uint64_t udp_errors = 0;       ///< sendto failures (no receiver yet, buffer full)
+    std::uint64_t udp_lost = 0;         ///< not sent: capture.udp_datagram_loss_probability
     std::uint64_t device_info_requests = 0;
     std::uint64_t chunks = 0;
     std::uint64_t late_chunks = 0;  ///< woke more than one chunk period after their deadline

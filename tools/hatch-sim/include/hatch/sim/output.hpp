@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "hatch/sim/capture_sink.hpp"
 #include "hatch/sim/simulator.hpp"
 
 namespace hatch::sim {
@@ -38,6 +39,7 @@ struct OutputOptions {
 
 struct OutputSummary {
     SimStats stats;
+    CaptureLossStats capture_loss;             ///< zero without a capture
     std::vector<std::filesystem::path> files;  ///< what was written
 };
 

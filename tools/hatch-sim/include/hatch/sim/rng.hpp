@@ -10,6 +10,15 @@
 
 namespace hatch::sim {
 
+/// A seed for an independent stream of `seed` (SplitMix64 of the pair), so that drawing more from
+/// one purpose (capture loss, reply delays) never shifts the numbers of another (the physics).
+inline std::uint64_t DeriveSeed(std::uint64_t seed, std::uint64_t stream) {
+    std::uint64_t z = seed + 0x9e3779b97f4a7c15ULL * (stream + 1);
+    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
+    z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
+    return z ^ (z >> 31);
+}
+
 class Rng {
   public:
     explicit Rng(std::uint64_t seed = 1) : engine_(seed) {}

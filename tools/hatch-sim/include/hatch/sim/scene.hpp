@@ -25,7 +25,7 @@ struct HatchConfig {
     double length_m = 23.75;                ///< inner opening along H x (≈ P x)
     double width_m = 15.3;                  ///< inner opening along H y (≈ P y)
     Eigen::Vector2d centre_xy_m{4.0, 2.0};  ///< centre of the opening in P, cycle 0
-    double yaw_deg = 0.0;                   ///< about P z (x towards y), |yaw| ≤ 3
+    double yaw_deg = 0.0;                   ///< about P z (x towards y), |yaw| ≤ 5
     double depth_m = 28.0;                  ///< h_e: coaming top below the PT
     double wall_thickness_m = 0.2;          ///< plate thickness = width of the top face
     double wall_depth_m = 12.0;             ///< how far the plates reach below h_e
@@ -95,6 +95,11 @@ struct SensorConfig {
 
 enum class ScanPattern { kSwipe, kCircular };
 
+/// Where within a Modbus exchange the PT reads the angle it reports: when the request arrives,
+/// halfway, or as it sends the reply. hatchd stamps a sample at the exchange's midpoint
+/// (frames.md "Time"), so anything but the midpoint shifts the apparent latency by ±delay/2.
+enum class SamplePoint { kRequest, kMidpoint, kReply };
+
 /// The pan-tilt unit and its scripted sweep (paper §6.1; frames.md "Transform").
 struct PtConfig {
     Eigen::Vector3d mount_xyz_m = Eigen::Vector3d::Zero();         ///< t_TL
@@ -112,6 +117,26 @@ struct PtConfig {
     double fixed_deg = 0.0;      ///< the other axis: pan in swipe, tilt in circular
     double poll_rate_hz = 50.0;  ///< reported samples per second
     double latency_s = 0.02;     ///< a reported angle was true this long before its time
+    /// Each reply comes this long after its request, uniform in [min, max], from the seed.
+    Eigen::Vector2d reply_delay_ms{0.4, 0.4};
+    SamplePoint sample_point = SamplePoint::kMidpoint;
+};
+
+/// What the capture loses on the capturing host (tcpdump's "dropped by kernel"), not what the
+/// network loses: a lost TCP segment is absent from the file while the host received and
+/// acknowledged it, so the sequence numbers jump. Probabilities per M8 segment, datagram or IPv4
+/// fragment, drawn from the scene's seed. UDP datagram loss also applies to --live.
+struct CaptureLossConfig {
+    double tcp_segment_loss_probability = 0.0;   ///< M8 TCP data segments (--out, TCP)
+    double udp_datagram_loss_probability = 0.0;  ///< whole M8 datagrams (--out --udp, --live UDP)
+    double ip_fragment_loss_probability = 0.0;   ///< single fragments of M8 datagrams (--out --udp)
+};
+
+/// Errors in the hatchd.yaml hatch-sim writes (never in the physics): a commissioning engineer's
+/// measured PT latency and mount that are slightly off the truth.
+struct ConfigErrorConfig {
+    double pt_latency_ms = 0.0;                               ///< added to pt.latency_ms
+    Eigen::Vector3d mount_rpy_deg = Eigen::Vector3d::Zero();  ///< added to lidar.mount.rpy_deg
 };
 
 /// How the hatch moves relative to P between cycles (paper §6.4), never during a scan.
@@ -151,6 +176,8 @@ struct Scene {
     SensorConfig sensor;
     PtConfig pt;
     CyclesConfig cycles;
+    CaptureLossConfig capture;
+    ConfigErrorConfig config_error;
 };
 
 /// Cross-field and range checks. Throws std::invalid_argument naming the field.

@@ -5,6 +5,7 @@
 
 #include <array>
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -33,6 +34,20 @@ struct CornerTruth {
     EdgeName edge_b = EdgeName::kYMin;  ///< the y edge meeting here
 };
 
+/// How much of one wall's top edge (the inner top edge of the coaming) a scan could see: the
+/// points of it that no cargo covers, that some beam of the sweep points at (within the laser
+/// fan and the range limits), and that the sensor sees without anything in the way.
+struct WallVisibility {
+    double fraction = 0.0;   ///< of the edge's length
+    double longest_m = 0.0;  ///< the longest visible stretch in one piece
+    bool in_view = false;    ///< longest_m ≥ kWallInViewMinLengthM
+};
+
+/// A wall counts as in view (truth.json `walls_visible`) when at least this much of its top edge
+/// is visible in one piece: enough for a line to be drawn through it, well short of any
+/// configured minimum edge length (a rail car's 2.6 m end wall half under a heap still counts).
+inline constexpr double kWallInViewMinLengthM = 1.0;
+
 struct CycleTruth {
     int index = 0;
     std::int64_t scan_start_ns = 0;  ///< host clock (UNIX ns), sweep begins
@@ -42,6 +57,8 @@ struct CycleTruth {
     std::array<EdgeTruth, 4> edges{};      ///< x_min, x_max, y_min, y_max, in that order
     std::array<CornerTruth, 4> corners{};  ///< c0..c3
     Eigen::Vector2d size_m = Eigen::Vector2d::Zero();  ///< [along x, along y]
+    /// Per side, in `edges` order; the Simulator fills it, ComputeHatchTruth leaves it empty.
+    std::optional<std::array<WallVisibility, 4>> walls;
 };
 
 /// Edges and corners of the opening for one hatch pose (timing left zero).
@@ -55,6 +72,8 @@ std::array<CornerTruth, 4> OrderCorners(const std::array<CornerTruth, 4>& corner
 nlohmann::json SceneToJson(const Scene& scene);
 /// {"scene": ..., "cycles": [...]} with times as UNIX seconds and angles in degrees.
 nlohmann::json TruthToJson(const Scene& scene, const std::vector<CycleTruth>& cycles);
+/// Writes `j` (indented) to `path`. Throws std::runtime_error when the file cannot be written.
+void WriteJsonFile(const std::string& path, const nlohmann::json& j);
 /// Writes TruthToJson to `path`. Throws std::runtime_error when the file cannot be written.
 void WriteTruthJson(const std::string& path,
                     const Scene& scene,
