@@ -55,4 +55,11 @@ std::optional<Eigen::Vector2d> Intersect(const Line& a, const Line& b);
 /// atan2 about the hatch centre. nullopt when two edges do not meet.
 std::optional<std::array<Corner, 4>> CornersFromEdges(const std::array<Edge, 4>& edges);
 
+/// The outline with every edge (indexed by Side) moved `inward_m[side]` towards the hatch's
+/// interior (x_min, y_min to larger ρ; x_max, y_max to smaller), its corners listed in the order
+/// of `order` (the same edge pair at each index). nullopt when the shrunk outline vanishes.
+std::optional<std::array<Corner, 4>> ShrunkOutline(const std::array<Line, 4>& lines,
+                                                   const std::array<double, 4>& inward_m,
+                                                   const std::array<Corner, 4>& order);
+
 }  // namespace hatch

@@ -64,10 +64,14 @@ struct PipelineConfig {
     double max_edge_gap_m = 0.5;        ///< longest gap a segment may bridge along its line
     double max_length_x_m = 40.0;       ///< upper bound of the hatch size along x (Assumption 5)
     double max_width_y_m = 30.0;        ///< upper bound along y
-    double hough_min_fill = 0.3;        ///< candidate votes = fill · min length / c
-    int nms_theta_bins = 3;             ///< non-maximum suppression half-window in θ bins
-    int nms_rho_cells = 1;              ///< and in ρ cells
-    int max_candidates = 64;            ///< peaks checked per family at scan end
+    /// Lower bounds of the size: a smaller outline is a line on the cargo or a stiffener, not
+    /// the opening (set them a little below the smallest carrier the crane serves).
+    double min_length_x_m = 1.0;
+    double min_width_y_m = 1.0;
+    double hough_min_fill = 0.3;  ///< candidate votes = fill · min length / c
+    int nms_theta_bins = 3;       ///< non-maximum suppression half-window in θ bins
+    int nms_rho_cells = 1;        ///< and in ρ cells
+    int max_candidates = 64;      ///< peaks checked per family at scan end
     /// Drop accepted lines that run within (nms_rho_cells + 1) cells of a stronger one along
     /// their whole segment (see SuppressDuplicates). false = the paper's plain nearest rule.
     bool suppress_duplicate_lines = true;
@@ -75,6 +79,12 @@ struct PipelineConfig {
     /// kRefined fits each chosen edge's pixels to a sub-cell line with σ (refine.hpp).
     EdgeMethod edge_method = EdgeMethod::kRefined;
     int refine_band_cells = 3;  ///< refinement band: ± cells around the chosen line, [1, 16]
+    /// kRefined: the four walls share one orientation (rectangle.hpp), each weighted by how well
+    /// its own pixels and length fix it; false keeps each wall's own θ.
+    bool rectangle_fit = true;
+    /// How far a wall may depart from a straight line over its segment (plate, weld, grid): its
+    /// direction is known no better than this / the segment length, in [0, 1] m.
+    double wall_straightness_m = 0.01;
     /// corners_safe: every edge moved inward by safety_margin_m + margin_sigma_factor · σ_ρ.
     /// The margin the paper got implicitly from the nearest rule (§7.3), stated, in [0, 5] m.
     double safety_margin_m = 0.10;
@@ -106,14 +116,26 @@ class HatchPipeline {
     void AddPoints(std::span<const Eigen::Vector3f> points_P);
     void AddPoint(const Eigen::Vector3f& p_P) { AddPoints({&p_P, 1}); }
 
-    /// Scan end: lines → edges (Eq. (7), then refined) → corners and safe corners. The grids,
-    /// images and accumulators stay readable until the next Reset(). Uses the refiner's buffer:
-    /// not for concurrent calls on one pipeline (the pipeline is single-threaded, design.md).
+    /// Scan end: lines → edges (Eq. (7), then refined, then one rectangle) → corners and safe
+    /// corners. The grids, images and accumulators stay readable until the next Reset(). Uses
+    /// the refiner's buffer: not for concurrent calls on one pipeline (the pipeline is
+    /// single-threaded, design.md).
     CycleResult Finish() const { return Finish(nullptr); }
     /// The same, with the line search restricted to `window` (nullptr: the whole accumulator).
     /// Only peaks inside a wall's box are checked, so lines elsewhere (cargo, the grab, the
     /// deck) can be neither chosen nor counted as candidates.
-    CycleResult Finish(const HoughWindow* window) const;
+    CycleResult Finish(const HoughWindow* window) const {
+        return EdgesFromLines(FindLines(window));
+    }
+
+    /// Finish() in its two halves, so that the estimator (estimator.hpp) can accept short walls
+    /// where they are expected in between. §5.3: the Hough peaks (inside `window` when given)
+    /// traced along their image; accepted when the segment reaches the minimum edge length;
+    /// weaker lines along a stronger one marked duplicates. Empty without points.
+    std::vector<LineCandidate> FindLines(const HoughWindow* window) const;
+    /// Eq. (7) among the accepted candidates, each chosen edge refined, the rectangle fit,
+    /// corners, size bounds and the safe outline.
+    CycleResult EdgesFromLines(std::vector<LineCandidate> candidates) const;
 
     const PipelineConfig& config() const { return config_; }
     const PillarBitGrid& occupancy() const { return g_; }
@@ -136,6 +158,13 @@ class HatchPipeline {
     static std::size_t MemoryFor(const PipelineConfig& config);
 
   private:
+    // The steps of EdgesFromLines.
+    bool SelectEdges(CycleResult& r, std::array<std::size_t, 4>& chosen) const;
+    void RefineEdges(CycleResult& r, const std::array<std::size_t, 4>& chosen) const;
+    void FitRectangleToEdges(CycleResult& r) const;
+    bool OutlineFromEdges(CycleResult& r) const;
+    void SafeOutline(CycleResult& r) const;
+
     void OnNewVoxel(uint32_t m, uint32_t n, uint32_t q, std::size_t pillar);
     void Rasterise(PillarBitGrid& grid,
                    std::size_t grid_pillar,

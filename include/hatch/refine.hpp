@@ -14,10 +14,16 @@
 #include "hatch/edges.hpp"
 #include "hatch/result.hpp"
 
+#include <Eigen/Core>
+
+#include <array>
 #include <cstdint>
 #include <vector>
 
 namespace hatch {
+
+/// The widest refinement band, ± cells (2·16 + 1 offsets fit one 64-bit step mask).
+inline constexpr int kRefineMaxBand = 16;
 
 struct RefineConfig {
     int band_half_width_cells = 3;  ///< pixels within ± this many cells of the chosen line
@@ -45,6 +51,12 @@ struct RefinedLine {
     int face_offset_lo = 0;        ///< the face chosen, as across-offsets from the input line
     int face_offset_hi = 0;
     uint32_t faces = 0;  ///< faces supported in the band (2+ = plate faces, stiffener, ...)
+    /// The fitted line at the pixels' centroid, and σ across the line there: at the centroid
+    /// the position and the direction of a least-squares line are uncorrelated, which is what
+    /// the rectangle fit and the tracker need.
+    Eigen::Vector2d centroid_m = Eigen::Vector2d::Zero();
+    double sigma_offset_m = 0.0;
+    double length_m = 0.0;  ///< extent of the fitted pixels along the walk axis
 };
 
 /// Refines one chosen edge. Holds its working buffer, sized once at construction for the
@@ -75,6 +87,32 @@ class EdgeRefiner {
     const RefineConfig& config() const { return config_; }
 
   private:
+    // The steps of Refine (each a stage of the sub-cell fit, docs/beyond-paper.md).
+    struct Walk;
+    struct FaceBand;
+    struct LsqFit;
+    bool PrepareWalk(const BitImage& across_major,
+                     const ImageFrame& frame,
+                     Family family,
+                     const LineCandidate& chosen,
+                     Walk& walk,
+                     RefinedLine& out);
+    uint32_t ReadBand(const BitImage& across_major,
+                      const Walk& walk,
+                      std::array<uint32_t, 2 * kRefineMaxBand + 1>& profile);
+    static bool ChooseFace(const std::array<uint32_t, 2 * kRefineMaxBand + 1>& profile,
+                           uint32_t steps_with_pixels,
+                           int band,
+                           double min_face_fraction,
+                           int inward,
+                           FaceBand& face,
+                           RefinedLine& out);
+    void CollectFacePixels(const Walk& walk,
+                           const FaceBand& face,
+                           const PillarBitGrid* occupancy,
+                           LsqFit& fit);
+    bool FitWithoutOutliers(const Walk& walk, const LsqFit& first, RefinedLine& out);
+
     struct Pixel {
         double walk_m;    // walk coordinate of the pixel centre in P
         double across_m;  // across distance of the pixel centre from the chosen line

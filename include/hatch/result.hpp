@@ -35,6 +35,16 @@ enum class RefineStatus : uint8_t {
 };
 const char* RefineStatusName(RefineStatus s);
 
+/// Why a candidate line counts as a wall (§5.3 and its extension, docs/beyond-paper.md).
+enum class Acceptance : uint8_t {
+    kNone = 0,  ///< not accepted (too short, or a duplicate of a stronger line)
+    kAbsolute,  ///< its segment reaches the minimum edge length of its family (§5.3)
+    /// A shorter segment at the place and of the length that a confident track, or the known
+    /// size with the opposite wall, expects (acceptance.hpp): a wall partly hidden by cargo.
+    kExpected,
+};
+const char* AcceptanceName(Acceptance a);
+
 struct Line {
     double rho_m = 0.0;      ///< signed, Eq. (2)
     double theta_rad = 0.0;  ///< within the family's Hough window
@@ -51,6 +61,7 @@ struct LineCandidate {
     Eigen::Vector2d segment_end_m = Eigen::Vector2d::Zero();
     bool accepted = false;   ///< long enough with bounded gaps, and not a duplicate
     bool duplicate = false;  ///< runs along a stronger accepted line's segment
+    Acceptance acceptance = Acceptance::kNone;  ///< why accepted (kNone when not)
 };
 
 struct Edge {
@@ -73,6 +84,18 @@ struct EdgeFit {
     double sigma_theta_rad = 0.0;
     uint32_t pixels = 0;         ///< pixels in the fit (refined), or on the segment (Eq. (7))
     double safe_offset_m = 0.0;  ///< how far corners_safe's line lies inside: margin + k·σ_ρ
+    Acceptance acceptance = Acceptance::kNone;  ///< how the chosen line was accepted
+    /// The wall's own line from its pixels, before the rectangle fit turned it to the shared
+    /// orientation (equal to Edge::line when no rectangle fit ran).
+    Line own_line;
+    /// Where the wall's evidence is centred (on its own line), and σ across the line there: at
+    /// that point its position and direction errors are uncorrelated (least squares).
+    Eigen::Vector2d centroid_m = Eigen::Vector2d::Zero();
+    double sigma_offset_m = 0.0;
+    /// σ of the wall's own direction: the fit's, with the wall's straightness over its segment
+    /// (PipelineConfig::wall_straightness_m / length) added; it weighs the wall in the
+    /// rectangle fit.
+    double sigma_own_theta_rad = 0.0;
 };
 
 struct Corner {
@@ -85,7 +108,7 @@ enum class NotFound : uint8_t {
     kNone = 0,
     kNoPoints,         ///< nothing inside the geofence
     kMissingEdge,      ///< no accepted line on one side of the origin
-    kSizeOutOfBounds,  ///< the edges found make a hatch larger than the configured bound
+    kSizeOutOfBounds,  ///< the edges found make a hatch larger or smaller than the bounds
     kDegenerate,       ///< edges do not intersect into a proper quadrilateral
 };
 
@@ -101,7 +124,8 @@ struct PipelineCounters {
     uint64_t edges_refined = 0;  ///< edges whose line is the sub-cell fit
     /// Edges that kept their Eq. (7) line under kRefined, by RefineStatus.
     uint64_t refine_too_few_pixels = 0, refine_no_face = 0, refine_degenerate = 0;
-    uint64_t safe_degenerate = 0;  ///< found cycles whose safe outline vanished (margin too big)
+    uint64_t safe_degenerate = 0;    ///< found cycles whose safe outline vanished (margin too big)
+    uint64_t accepted_expected = 0;  ///< edges accepted from a segment shorter than the minimum
 };
 
 struct CycleResult {
@@ -120,6 +144,14 @@ struct CycleResult {
     double safety_margin_m = 0.0;
     double margin_sigma_factor = 0.0;
     Eigen::Vector2d size_m = Eigen::Vector2d::Zero();  ///< [along x, along y]
+    /// The rectangle fit (rectangle.hpp): the four walls share one orientation, each weighted by
+    /// how well its own pixels fix it. Set when it ran (kRefined with rectangle_fit).
+    bool rectangle_fitted = false;
+    double yaw_rad = 0.0;  ///< the shared orientation: x walls' θ; y walls' θ is yaw + π/2
+    double sigma_yaw_rad = 0.0;
+    /// Standard uncertainty of each corner (√ trace of its covariance), in corners' order; 0
+    /// when not estimated (kNearest).
+    std::array<double, 4> corner_sigma_m{};
     PipelineCounters counters;
     std::vector<LineCandidate> candidates;  ///< every peak checked, for debug images
 };

@@ -9,6 +9,7 @@
 // and its result is the cycle's, marked "track_fallback".
 #pragma once
 
+#include "hatch/acceptance.hpp"
 #include "hatch/pipeline.hpp"
 #include "hatch/result.hpp"
 #include "hatch/tracker.hpp"
@@ -30,10 +31,15 @@ const char* HoughWindowUseName(HoughWindowUse u);
 /// prediction is not finite). Half-widths: θ: max(floor_theta_rad, c / wall length, k·σ_θ) + one θ
 /// step (a wall's θ is only known to about c / length); ρ: max(floor_rho_cells·c, k·σ_ρ) + one cell
 /// + |∂ρ/∂θ|·(θ half-width), so a peak at the box's θ edge still has its ρ inside.
+/// `min_visible_fraction`: the box must also hold the peak of a wall seen over only this
+/// fraction of its length (its θ is known to c / that length), so that a wall partly hidden by
+/// cargo can still be accepted where it is expected (acceptance.hpp); 1 sizes the box for whole
+/// walls.
 std::optional<HoughWindow> WindowFromPrediction(const PredictedWalls& prediction,
                                                 const TrackWindowConfig& config,
                                                 double cell_size_m,
-                                                double theta_step_rad);
+                                                double theta_step_rad,
+                                                double min_visible_fraction = 1.0);
 
 struct WindowedCycle {
     CycleResult result;
@@ -42,10 +48,22 @@ struct WindowedCycle {
     std::string fallback_reason;        ///< kTrackFallback: why the narrowed result was not kept
 };
 
+/// What lets a short wall count where it is expected (acceptance.hpp), for FinishWithTrack.
+struct ExpectedAcceptance {
+    AcceptanceConfig config;
+    /// The hatch size to expect a wall opposite a seen one by (drawings, or the track's), and
+    /// how close to it the wall must be.
+    std::optional<Eigen::Vector2d> known_size_m;
+    double size_tolerance_m = 0.15;
+};
+
 /// Scan end with the track: the narrowed search when the prediction allows one, the full search
 /// when it does not or when the narrowed result is not found or not of the track's size (within
-/// TrackWindowConfig::size_tolerance_m). Never throws; the pipeline's structures are only read.
+/// TrackWindowConfig::size_tolerance_m). With `acceptance`, each search also accepts short walls
+/// where the prediction or the known size expects them (AcceptExpected) before Eq. (7) chooses.
+/// Never throws; the pipeline's structures are only read.
 WindowedCycle FinishWithTrack(const HatchPipeline& pipeline,
-                              const std::optional<PredictedWalls>& prediction);
+                              const std::optional<PredictedWalls>& prediction,
+                              const ExpectedAcceptance* acceptance = nullptr);
 
 }  // namespace hatch

@@ -121,7 +121,10 @@ struct TrackedEdge {
     double innovation_m = 0.0;    ///< measured − predicted, across the line at its midpoint
     double mahalanobis_sq = 0.0;  ///< d² of the innovation (ρ, θ)
     uint32_t cycles_since_observed = 0;
-    std::string note;  ///< "y_max carried from the track (size 15.30 m, 3 cycles old)"
+    /// Seen in some cycle of this track (false: only ever placed from the size, never seen).
+    bool ever_observed = false;
+    double last_observed_s = 0.0;  ///< scan time when it was last used (when ever_observed)
+    std::string note;              ///< "y_max carried from the track (size 15.30 m, 3 cycles old)"
 };
 
 struct TrackedHatch {
@@ -140,8 +143,14 @@ struct TrackedHatch {
     Eigen::Vector2d size_sigma_m = Eigen::Vector2d::Zero();
     Eigen::Vector2d velocity_sigma_m_s = Eigen::Vector2d::Zero();
     std::array<TrackedEdge, 4> edges;  ///< indexed by Side
+    /// This cycle's walls disagreed with the track (two or more gated, or every one measured)
+    /// and the track did not restart from them: the state is the prediction, and this scan
+    /// says something else is there.
+    bool rejected = false;
     bool corners_valid = false;
-    std::array<Corner, 4> corners;               ///< c0..c3 (frames.md), from the tracked edges
+    std::array<Corner, 4> corners;  ///< c0..c3 (frames.md), from the tracked edges
+    /// σ of each corner (√ trace of its 2 × 2 covariance, from the state's covariance).
+    std::array<double, 4> corner_sigma_m{};
     double confidence = 0.0;                     ///< in [0, 1]
     uint32_t edges_observed = 0;                 ///< used this cycle
     uint32_t cycles_since_full_observation = 0;  ///< 0: all four walls were used this cycle
@@ -217,6 +226,8 @@ class HatchTracker {
         Covariance p = Covariance::Zero();
         double time_s = 0.0;
         std::array<uint32_t, 4> cycles_since_observed{};
+        std::array<bool, 4> ever_observed{};
+        std::array<double, 4> last_observed_s{};
         std::array<uint32_t, 2> axis_cycles_old{};  // since both walls of an axis were used
         std::array<bool, 2> axis_from_config{};
         uint32_t cycles_since_full = 0;
@@ -230,6 +241,30 @@ class HatchTracker {
     TrackedHatch Report(const Track& t,
                         TrackStatus status,
                         const std::array<TrackedEdge, 4>& edges) const;
+
+    // The steps of Update (see tracker.cpp).
+    struct Gating;
+    EdgeObservations UsableObservations(const EdgeObservations& in);
+    void DropStaleTrack(double time_s, uint64_t*& start_counter, std::string& start_note);
+    TrackedHatch StartNew(const Track& t,
+                          uint64_t* counter,
+                          const std::string& note,
+                          std::array<TrackedEdge, 4>& edges);
+    Gating GateEdges(const Track& prior,
+                     const EdgeObservations& obs,
+                     std::array<TrackedEdge, 4>& edges);
+    std::optional<TrackedHatch> RestartOnMove(const Track& prior,
+                                              const EdgeObservations& obs,
+                                              double time_s,
+                                              const Gating& gating,
+                                              std::array<TrackedEdge, 4>& edges);
+    std::optional<TrackedHatch> RestartOnPersistentGating(const EdgeObservations& obs,
+                                                          double time_s,
+                                                          std::array<TrackedEdge, 4>& edges);
+    TrackedHatch ApplyEdges(const Track& prior,
+                            const EdgeObservations& obs,
+                            bool rejected,
+                            std::array<TrackedEdge, 4>& edges);
 
     TrackerConfig config_;
     bool has_track_ = false;

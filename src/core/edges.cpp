@@ -21,6 +21,18 @@ const char* SideName(Side s) {
     return "?";
 }
 
+const char* AcceptanceName(Acceptance a) {
+    switch (a) {
+        case Acceptance::kNone:
+            return "none";
+        case Acceptance::kAbsolute:
+            return "absolute";
+        case Acceptance::kExpected:
+            return "expected";
+    }
+    return "?";
+}
+
 LineCandidate TraceLine(const BitImage& across_major,
                         const ImageFrame& frame,
                         Family family,
@@ -128,6 +140,7 @@ LineCandidate TraceLine(const BitImage& across_major,
         out.segment_start_m = at(best_first);
         out.segment_end_m = at(best_last);
         out.accepted = out.segment_length_m >= check.min_length_m;
+        out.acceptance = out.accepted ? Acceptance::kAbsolute : Acceptance::kNone;
     }
     return out;
 }
@@ -154,6 +167,7 @@ void SuppressDuplicates(std::span<LineCandidate> candidates, double tolerance_m)
                 distance(strong.line, c.segment_start_m) <= tolerance_m &&
                 distance(strong.line, c.segment_end_m) <= tolerance_m) {
                 c.accepted = false;
+                c.acceptance = Acceptance::kNone;
                 c.duplicate = true;
                 break;
             }
@@ -230,6 +244,29 @@ std::optional<std::array<Corner, 4>> CornersFromEdges(const std::array<Edge, 4>&
     std::rotate(corners.begin(), corners.begin() + static_cast<std::ptrdiff_t>(nearest),
                 corners.end());
     return corners;
+}
+
+std::optional<std::array<Corner, 4>> ShrunkOutline(const std::array<Line, 4>& lines,
+                                                   const std::array<double, 4>& inward_m,
+                                                   const std::array<Corner, 4>& order) {
+    std::array<Edge, 4> moved;
+    for (std::size_t s = 0; s < 4; ++s) {
+        const double sign = (s == 0 || s == 2) ? 1.0 : -1.0;  // the interior lies that way
+        moved[s] = {true, {lines[s].rho_m + sign * inward_m[s], lines[s].theta_rad}, 0U, 0.0};
+    }
+    const auto shrunk = CornersFromEdges(moved);
+    if (!shrunk) {
+        return std::nullopt;
+    }
+    std::array<Corner, 4> out = order;
+    for (std::size_t i = 0; i < 4; ++i) {
+        for (const Corner& c : *shrunk) {
+            if (c.a == order[i].a && c.b == order[i].b) {
+                out[i] = c;
+            }
+        }
+    }
+    return out;
 }
 
 }  // namespace hatch

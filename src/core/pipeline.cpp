@@ -1,5 +1,7 @@
 #include "hatch/pipeline.hpp"
 
+#include "hatch/rectangle.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <numbers>
@@ -149,6 +151,15 @@ void PipelineConfig::Validate() const {
     }
     if (!(max_width_y_m > 0.0)) {
         Invalid("max_width_y_m", "must be > 0");
+    }
+    if (!(min_length_x_m >= 0.0 && min_length_x_m < max_length_x_m)) {
+        Invalid("min_length_x_m", "must be in [0, max_length_x_m)");
+    }
+    if (!(min_width_y_m >= 0.0 && min_width_y_m < max_width_y_m)) {
+        Invalid("min_width_y_m", "must be in [0, max_width_y_m)");
+    }
+    if (!(wall_straightness_m >= 0.0 && wall_straightness_m <= 1.0)) {
+        Invalid("wall_straightness_m", "must be in [0, 1] m");
     }
     if (!(hough_min_fill > 0.0 && hough_min_fill <= 1.0)) {
         Invalid("hough_min_fill", "must be in (0, 1]");
@@ -390,25 +401,21 @@ void HatchPipeline::Rasterise(PillarBitGrid& grid,
     hough.Vote(x, y);
 }
 
-CycleResult HatchPipeline::Finish(const HoughWindow* window) const {
-    CycleResult r;
-    r.counters = counters_;
+std::vector<LineCandidate> HatchPipeline::FindLines(const HoughWindow* window) const {
+    std::vector<LineCandidate> candidates;
     if (counters_.voxels_set == 0) {
-        r.reason_code = NotFound::kNoPoints;
-        r.reason = "no points inside the geofence";
-        return r;
+        return candidates;
     }
-
     const ImageFrame frame = image_frame();
     const auto nms_t = static_cast<uint32_t>(config_.nms_theta_bins);
     const auto nms_r = static_cast<uint32_t>(config_.nms_rho_cells);
     const auto max_peaks = static_cast<std::size_t>(config_.max_candidates);
     const SegmentCheck check_x{config_.min_edge_length_x_m, config_.max_edge_gap_m};
     const SegmentCheck check_y{config_.min_edge_length_y_m, config_.max_edge_gap_m};
-    r.candidates.reserve(2 * max_peaks);  // one allocation, not a doubling per family
+    candidates.reserve(2 * max_peaks);  // one allocation, not a doubling per family
     auto check_family = [&](const HoughAccumulator& hough, const BitImage& image, Family family,
                             const SegmentCheck& check) {
-        // The track's boxes for this family's two walls (issue 5); none inside: no peaks.
+        // The track's boxes for this family's two walls; none inside: no peaks.
         std::array<HoughCellWindow, 2> boxes{};
         std::size_t n_boxes = 0;
         if (window) {
@@ -428,35 +435,60 @@ CycleResult HatchPipeline::Finish(const HoughWindow* window) const {
              hough.FindPeaks(nms_t, nms_r, max_peaks, {boxes.data(), n_boxes})) {
             LineCandidate c = TraceLine(image, frame, family, {pk.rho_m, pk.theta_rad}, check);
             c.votes = pk.votes;
-            r.candidates.push_back(c);
+            candidates.push_back(c);
         }
     };
     check_family(hough_x_, pmx_rows_, Family::kAlongX, check_x);
     check_family(hough_y_, pmy_, Family::kAlongY, check_y);
     if (config_.suppress_duplicate_lines) {
-        SuppressDuplicates(r.candidates, (config_.nms_rho_cells + 1) * config_.cell_size_m);
+        SuppressDuplicates(candidates, (config_.nms_rho_cells + 1) * config_.cell_size_m);
     }
+    return candidates;
+}
+
+CycleResult HatchPipeline::EdgesFromLines(std::vector<LineCandidate> candidates) const {
+    CycleResult r;
+    r.counters = counters_;
+    if (counters_.voxels_set == 0) {
+        r.reason_code = NotFound::kNoPoints;
+        r.reason = "no points inside the geofence";
+        return r;
+    }
+    r.candidates = std::move(candidates);
     for (const LineCandidate& c : r.candidates) {
         const bool along_x = c.family == Family::kAlongX;
         (along_x ? r.counters.candidates_x : r.counters.candidates_y) += 1U;
         (along_x ? r.counters.accepted_x : r.counters.accepted_y) += c.accepted ? 1U : 0U;
     }
+    std::array<std::size_t, 4> chosen{};
+    if (!SelectEdges(r, chosen)) {
+        return r;
+    }
+    RefineEdges(r, chosen);
+    FitRectangleToEdges(r);
+    if (!OutlineFromEdges(r)) {
+        return r;
+    }
+    r.found = true;
+    SafeOutline(r);
+    return r;
+}
 
-    // Eq. (7): the nearest accepted line on each side of the origin.
+// Eq. (7): the nearest accepted line on each side of the origin.
+bool HatchPipeline::SelectEdges(CycleResult& r, std::array<std::size_t, 4>& chosen) const {
     const NearestPair px = SelectNearest(r.candidates, Family::kAlongX);
     const NearestPair py = SelectNearest(r.candidates, Family::kAlongY);
-    auto set_edge = [&](Side s, const std::optional<std::size_t>& idx) {
-        Edge& e = r.edges[static_cast<std::size_t>(s)];
-        if (idx) {
-            const LineCandidate& c = r.candidates[*idx];
-            e = {true, c.line, c.votes, c.segment_length_m};
+    const std::array<std::optional<std::size_t>, 4> pick = {py.negative, py.positive, px.negative,
+                                                            px.positive};
+    for (std::size_t s = 0; s < 4; ++s) {
+        if (pick[s]) {
+            const LineCandidate& c = r.candidates[*pick[s]];
+            r.edges[s] = {true, c.line, c.votes, c.segment_length_m};
+            r.edge_fits[s].acceptance = c.acceptance;
+            r.counters.accepted_expected += c.acceptance == Acceptance::kExpected ? 1U : 0U;
+            chosen[s] = *pick[s];
         }
-    };
-    set_edge(Side::kXMin, py.negative);
-    set_edge(Side::kXMax, py.positive);
-    set_edge(Side::kYMin, px.negative);
-    set_edge(Side::kYMax, px.positive);
-
+    }
     for (Side s : {Side::kXMin, Side::kXMax, Side::kYMin, Side::kYMax}) {
         if (r.edges[static_cast<std::size_t>(s)].valid) {
             continue;
@@ -476,25 +508,30 @@ CycleResult HatchPipeline::Finish(const HoughWindow* window) const {
         os.precision(3);
         os << "no edge found for " << SideName(s) << " (" << (along_y ? "PM^y" : "PM^x") << ": "
            << n << " candidate line(s) on that side, longest segment " << longest << " m, "
-           << "minimum " << (along_y ? check_y.min_length_m : check_x.min_length_m) << " m)";
+           << "minimum " << (along_y ? config_.min_edge_length_y_m : config_.min_edge_length_x_m)
+           << " m)";
         r.reason_code = NotFound::kMissingEdge;
         r.reason = os.str();
-        return r;
+        return false;
     }
+    return true;
+}
 
-    // Issue 5: each chosen edge refined from its own pixels (refine.hpp); the Eq. (7) line is
-    // kept, with the Hough cell's resolution as its uncertainty, when a refinement fails.
+// Each chosen edge refined from its own pixels (refine.hpp); the Eq. (7) line is kept, with the
+// Hough cell's resolution as its uncertainty, when a refinement fails.
+void HatchPipeline::RefineEdges(CycleResult& r, const std::array<std::size_t, 4>& chosen) const {
     r.edge_method = config_.edge_method;
     r.safety_margin_m = config_.safety_margin_m;
     r.margin_sigma_factor = config_.margin_sigma_factor;
-    const std::array<std::optional<std::size_t>, 4> chosen = {py.negative, py.positive, px.negative,
-                                                              px.positive};
+    const ImageFrame frame = image_frame();
     for (std::size_t s = 0; s < 4; ++s) {
         Edge& e = r.edges[s];
         EdgeFit& fit = r.edge_fits[s];
-        const LineCandidate& c = r.candidates[*chosen[s]];
+        const LineCandidate& c = r.candidates[chosen[s]];
         fit.hough_line = e.line;
+        fit.own_line = e.line;
         fit.pixels = c.segment_hits;
+        fit.centroid_m = 0.5 * (c.segment_start_m + c.segment_end_m);
         if (config_.edge_method != EdgeMethod::kRefined) {
             continue;
         }
@@ -504,27 +541,73 @@ CycleResult HatchPipeline::Finish(const HoughWindow* window) const {
         const RefinedLine rl =
             refiner_.Refine(along_x ? pmx_rows_ : pmy_, frame, c.family, c, inward, &g_);
         fit.status = rl.status;
+        // How straight a wall is over its segment limits how well its direction is known, on
+        // top of what its pixels say (a bent plate, the grid): a short wall is weak in θ.
+        const double length = rl.status == RefineStatus::kOk && rl.length_m > 0.0
+                                  ? rl.length_m
+                                  : std::max(c.segment_length_m, config_.cell_size_m);
+        const double straight = config_.wall_straightness_m / length;
         if (rl.status == RefineStatus::kOk) {
             e.line = rl.line;
+            fit.own_line = rl.line;
             fit.refined = true;
             fit.sigma_rho_m = rl.sigma_rho_m;
             fit.sigma_theta_rad = rl.sigma_theta_rad;
             fit.pixels = rl.pixels;
+            fit.centroid_m = rl.centroid_m;
+            fit.sigma_offset_m = rl.sigma_offset_m;
+            fit.sigma_own_theta_rad = std::hypot(rl.sigma_theta_rad, straight);
             ++r.counters.edges_refined;
         } else {
             fit.sigma_rho_m = config_.cell_size_m;
             fit.sigma_theta_rad = config_.theta_step_rad;
+            fit.sigma_offset_m = config_.cell_size_m;
+            fit.sigma_own_theta_rad = std::hypot(config_.theta_step_rad, straight);
+            // The segment's midpoint, projected onto the Eq. (7) line.
+            const double off = fit.centroid_m.x() * std::cos(e.line.theta_rad) +
+                               fit.centroid_m.y() * std::sin(e.line.theta_rad) - e.line.rho_m;
+            fit.centroid_m -=
+                off * Eigen::Vector2d(std::cos(e.line.theta_rad), std::sin(e.line.theta_rad));
             ++(rl.status == RefineStatus::kNoFace         ? r.counters.refine_no_face
                : rl.status == RefineStatus::kTooFewPixels ? r.counters.refine_too_few_pixels
                                                           : r.counters.refine_degenerate);
         }
     }
+}
 
+// The walls as one rectangle (rectangle.hpp): one orientation for all four, each wall turned to
+// it about its own centroid. Only for refined edges: kNearest stays the paper's Eq. (7) rule.
+void HatchPipeline::FitRectangleToEdges(CycleResult& r) const {
+    if (config_.edge_method != EdgeMethod::kRefined || !config_.rectangle_fit) {
+        return;
+    }
+    std::array<WallEvidence, 4> walls;
+    for (std::size_t s = 0; s < 4; ++s) {
+        const EdgeFit& f = r.edge_fits[s];
+        walls[s] = {true, f.own_line, f.centroid_m, f.sigma_offset_m, f.sigma_own_theta_rad};
+    }
+    const RectangleFit fit = FitRectangle(walls);
+    if (!fit.ok) {
+        return;
+    }
+    r.rectangle_fitted = true;
+    r.yaw_rad = fit.yaw_rad;
+    r.sigma_yaw_rad = fit.sigma_yaw_rad;
+    for (std::size_t s = 0; s < 4; ++s) {
+        r.edges[s].line = fit.lines[s];
+        r.edge_fits[s].sigma_rho_m = fit.sigma_rho_m[s];
+        r.edge_fits[s].sigma_theta_rad = fit.sigma_yaw_rad;
+    }
+}
+
+// Corners (frames.md order), size, and the size bounds (Assumption 5 above, the configured
+// minimum below).
+bool HatchPipeline::OutlineFromEdges(CycleResult& r) const {
     const auto corners = CornersFromEdges(r.edges);
     if (!corners) {
         r.reason_code = NotFound::kDegenerate;
         r.reason = "the four edges do not form a hatch outline around the origin";
-        return r;
+        return false;
     }
     r.corners = *corners;
     // Size along x and y: the mean length of the two opposite sides of the quadrilateral.
@@ -542,40 +625,53 @@ CycleResult HatchPipeline::Finish(const HoughWindow* window) const {
     const Eigen::Vector2d c01 = corner_at(Side::kXMin, Side::kYMax);
     r.size_m = {0.5 * ((c10 - c00).norm() + (c11 - c01).norm()),
                 0.5 * ((c01 - c00).norm() + (c11 - c10).norm())};
-    if (r.size_m.x() > config_.max_length_x_m || r.size_m.y() > config_.max_width_y_m) {
+    if (r.rectangle_fitted) {
+        std::array<WallEvidence, 4> walls;
+        for (std::size_t s = 0; s < 4; ++s) {
+            const EdgeFit& f = r.edge_fits[s];
+            walls[s] = {true, f.own_line, f.centroid_m, f.sigma_offset_m, f.sigma_own_theta_rad};
+        }
+        for (std::size_t i = 0; i < 4; ++i) {
+            r.corner_sigma_m[i] =
+                CornerSigma(walls, r.yaw_rad, r.sigma_yaw_rad, r.corners[i].a, r.corners[i].b);
+        }
+    }
+    const bool too_large =
+        r.size_m.x() > config_.max_length_x_m || r.size_m.y() > config_.max_width_y_m;
+    const bool too_small =
+        r.size_m.x() < config_.min_length_x_m || r.size_m.y() < config_.min_width_y_m;
+    if (too_large || too_small) {
         std::ostringstream os;
         os.precision(4);
-        os << "hatch size " << r.size_m.x() << " × " << r.size_m.y()
-           << " m exceeds the upper bound " << config_.max_length_x_m << " × "
-           << config_.max_width_y_m << " m";
+        os << "hatch size " << r.size_m.x() << " × " << r.size_m.y() << " m is "
+           << (too_large ? "larger than the upper bound " : "smaller than the lower bound ")
+           << (too_large ? config_.max_length_x_m : config_.min_length_x_m) << " × "
+           << (too_large ? config_.max_width_y_m : config_.min_width_y_m) << " m";
         r.reason_code = NotFound::kSizeOutOfBounds;
         r.reason = os.str();
-        return r;
+        return false;
     }
-    r.found = true;
+    return true;
+}
 
-    // The safe outline: every edge moved inward by the stated margin plus k·σ_ρ, intersected
-    // again, and listed in the estimate's corner order (the same edge pair at each index).
-    std::array<Edge, 4> safe = r.edges;
+// The safe outline: every edge moved inward by the stated margin plus k·σ_ρ, intersected
+// again, and listed in the estimate's corner order (the same edge pair at each index).
+void HatchPipeline::SafeOutline(CycleResult& r) const {
+    std::array<Line, 4> lines;
+    std::array<double, 4> inward{};
     for (std::size_t s = 0; s < 4; ++s) {
         EdgeFit& fit = r.edge_fits[s];
         fit.safe_offset_m = config_.safety_margin_m + config_.margin_sigma_factor * fit.sigma_rho_m;
-        safe[s].line = OffsetLine(r.edges[s].line, fit.safe_offset_m, (s == 0 || s == 2) ? 1 : -1);
+        lines[s] = r.edges[s].line;
+        inward[s] = fit.safe_offset_m;
     }
-    const auto safe_corners = CornersFromEdges(safe);
-    if (!safe_corners) {
+    const auto safe = ShrunkOutline(lines, inward, r.corners);
+    if (!safe) {
         ++r.counters.safe_degenerate;
-        return r;
+        return;
     }
-    for (std::size_t i = 0; i < 4; ++i) {
-        for (const Corner& k : *safe_corners) {
-            if (k.a == r.corners[i].a && k.b == r.corners[i].b) {
-                r.corners_safe[i] = k;
-            }
-        }
-    }
+    r.corners_safe = *safe;
     r.safe_valid = true;
-    return r;
 }
 
 }  // namespace hatch

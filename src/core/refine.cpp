@@ -8,42 +8,8 @@
 
 namespace hatch {
 
-namespace {
-
-constexpr int kMaxBand = 16;  // 2·16 + 1 offsets fit one 64-bit step mask
-
-// Sums for an ordinary least-squares fit of d = α + β·(w − w̄). The lines are within δ < 45° of
-// the walk axis, and the error is in the across coordinate (the pixel grid), so regressing
-// across on walk is the right model; total least squares would only differ at large slopes.
-struct Fit {
-    double n = 0, sw = 0, sd = 0, sww = 0, swd = 0, sdd = 0;  // weighted sums
-    double pixels = 0;                                        // unweighted count
-    void Add(double w, double d, double weight) {
-        n += weight;
-        sw += weight * w;
-        sd += weight * d;
-        sww += weight * w * w;
-        swd += weight * w * d;
-        sdd += weight * d * d;
-        pixels += 1;
-    }
-    double MeanW() const { return sw / n; }
-    double Sxx() const { return sww - sw * sw / n; }
-    double Alpha() const { return sd / n; }  // at w̄
-    double Beta() const { return (swd - sw * sd / n) / Sxx(); }
-    double Residual(double w, double d) const { return d - Alpha() - Beta() * (w - MeanW()); }
-    // Residual variance per pixel (weighted), with two fitted parameters.
-    double S2() const {
-        const double syy = sdd - sd * sd / n;
-        const double sxy = swd - sw * sd / n;
-        return std::max(0.0, (syy - sxy * sxy / Sxx()) / n * pixels / std::max(1.0, pixels - 2));
-    }
-};
-
-}  // namespace
-
 void RefineConfig::Validate() const {
-    if (band_half_width_cells < 1 || band_half_width_cells > kMaxBand) {
+    if (band_half_width_cells < 1 || band_half_width_cells > kRefineMaxBand) {
         throw std::invalid_argument("hatch.refine_band_cells: must be in [1, 16]");
     }
     if (!(min_face_fraction > 0.0 && min_face_fraction <= 1.0)) {
@@ -88,6 +54,51 @@ Line OffsetLine(const Line& line, double distance_m, int inward) {
     return {line.rho_m + (inward >= 0 ? distance_m : -distance_m), line.theta_rad};
 }
 
+// The chosen line and the part of the image the refinement reads (step 1).
+struct EdgeRefiner::Walk {
+    double c = 0.0;  // cell size
+    int band = 0;
+    bool along_x = false;
+    uint32_t across = 0, steps = 0;
+    double walk_origin = 0.0, across_origin = 0.0;
+    // The chosen line as across = a0 + a1·walk (Eq. (2) solved for the across coordinate).
+    double a0 = 0.0, a1 = 0.0;
+    uint32_t i0 = 0, i1 = 0;  // the walk steps read
+};
+
+// The face chosen in the band (step 3), as bits of the per-step masks.
+struct EdgeRefiner::FaceBand {
+    int lo = 0, hi = -1;
+};
+
+// Sums for an ordinary least-squares fit of d = α + β·(w − w̄). The lines are within δ < 45° of
+// the walk axis, and the error is in the across coordinate (the pixel grid), so regressing
+// across on walk is the right model; total least squares would only differ at large slopes.
+struct EdgeRefiner::LsqFit {
+    double n = 0, sw = 0, sd = 0, sww = 0, swd = 0, sdd = 0;  // weighted sums
+    double pixels = 0;                                        // unweighted count
+    void Add(double w, double d, double weight) {
+        n += weight;
+        sw += weight * w;
+        sd += weight * d;
+        sww += weight * w * w;
+        swd += weight * w * d;
+        sdd += weight * d * d;
+        pixels += 1;
+    }
+    double MeanW() const { return sw / n; }
+    double Sxx() const { return sww - sw * sw / n; }
+    double Alpha() const { return sd / n; }  // at w̄
+    double Beta() const { return (swd - sw * sd / n) / Sxx(); }
+    double Residual(double w, double d) const { return d - Alpha() - Beta() * (w - MeanW()); }
+    // Residual variance per pixel (weighted), with two fitted parameters.
+    double S2() const {
+        const double syy = sdd - sd * sd / n;
+        const double sxy = swd - sw * sd / n;
+        return std::max(0.0, (syy - sxy * sxy / Sxx()) / n * pixels / std::max(1.0, pixels - 2));
+    }
+};
+
 RefinedLine EdgeRefiner::Refine(const BitImage& across_major,
                                 const ImageFrame& frame,
                                 Family family,
@@ -97,93 +108,113 @@ RefinedLine EdgeRefiner::Refine(const BitImage& across_major,
     RefinedLine out;
     out.line = chosen.line;
     pixels_.clear();
-
-    const double c = frame.cell_m;
-    const int band = config_.band_half_width_cells;
-    const bool along_x = family == Family::kAlongX;
-    const uint32_t across = across_major.nx();
-    const uint32_t steps = across_major.ny();
-    if (steps == 0 || across == 0 || !(c > 0.0)) {
+    Walk walk;
+    if (!PrepareWalk(across_major, frame, family, chosen, walk, out)) {
         return out;
     }
-    const double cos_t = std::cos(chosen.line.theta_rad);
-    const double sin_t = std::sin(chosen.line.theta_rad);
-    const double denom = along_x ? sin_t : cos_t;  // ≥ cos δ > 0.7 inside the Hough window
-    const double along_coef = along_x ? cos_t : sin_t;
-    if (!(denom > 0.5)) {
+    std::array<uint32_t, 2 * kRefineMaxBand + 1> profile{};
+    const uint32_t steps_with_pixels = ReadBand(across_major, walk, profile);
+    if (steps_with_pixels < static_cast<uint32_t>(config_.min_steps)) {
+        return out;
+    }
+    FaceBand face;
+    if (!ChooseFace(profile, steps_with_pixels, walk.band, config_.min_face_fraction, inward, face,
+                    out)) {
+        return out;
+    }
+    LsqFit fit;
+    CollectFacePixels(walk, face, occupancy, fit);
+    if (fit.pixels < 3 || !(fit.Sxx() > 0.0)) {
         out.status = RefineStatus::kDegenerate;
         return out;
     }
-    const double walk_origin = along_x ? frame.origin_x_m : frame.origin_y_m;
-    const double across_origin = along_x ? frame.origin_y_m : frame.origin_x_m;
-    // The chosen line as across = a0 + a1·walk (Eq. (2) solved for the across coordinate).
-    const double a0 = chosen.line.rho_m / denom;
-    const double a1 = -along_coef / denom;
+    (void)FitWithoutOutliers(walk, fit, out);
+    return out;
+}
 
-    // The supporting segment's walk steps (TraceLine's pixel centres), less `band` steps at each
-    // end: there the perpendicular wall's pixels cross the band.
+// Step 1: the chosen line across the image and the supporting segment's walk steps
+// (TraceLine's pixel centres), less `band` steps at each end: there the perpendicular wall's
+// pixels cross the band.
+bool EdgeRefiner::PrepareWalk(const BitImage& across_major,
+                              const ImageFrame& frame,
+                              Family family,
+                              const LineCandidate& chosen,
+                              Walk& walk,
+                              RefinedLine& out) {
+    walk.c = frame.cell_m;
+    walk.band = config_.band_half_width_cells;
+    walk.along_x = family == Family::kAlongX;
+    walk.across = across_major.nx();
+    walk.steps = across_major.ny();
+    const double c = walk.c;
+    if (walk.steps == 0 || walk.across == 0 || !(c > 0.0)) {
+        return false;
+    }
+    const double cos_t = std::cos(chosen.line.theta_rad);
+    const double sin_t = std::sin(chosen.line.theta_rad);
+    const double denom = walk.along_x ? sin_t : cos_t;  // ≥ cos δ > 0.7 inside the Hough window
+    const double along_coef = walk.along_x ? cos_t : sin_t;
+    if (!(denom > 0.5)) {
+        out.status = RefineStatus::kDegenerate;
+        return false;
+    }
+    walk.walk_origin = walk.along_x ? frame.origin_x_m : frame.origin_y_m;
+    walk.across_origin = walk.along_x ? frame.origin_y_m : frame.origin_x_m;
+    walk.a0 = chosen.line.rho_m / denom;
+    walk.a1 = -along_coef / denom;
     auto step_of = [&](const Eigen::Vector2d& p) {
-        const double w = along_x ? p.x() : p.y();
-        return std::floor((w - walk_origin) / c);
+        const double w = walk.along_x ? p.x() : p.y();
+        return std::floor((w - walk.walk_origin) / c);
     };
     double s0 = std::min(step_of(chosen.segment_start_m), step_of(chosen.segment_end_m));
     double s1 = std::max(step_of(chosen.segment_start_m), step_of(chosen.segment_end_m));
     if (!std::isfinite(s0) || !std::isfinite(s1)) {
-        return out;
+        return false;
     }
     s0 = std::max(0.0, s0);
-    s1 = std::min(static_cast<double>(steps) - 1.0, s1);
-    if (s1 - s0 > 4.0 * band) {
-        s0 += band;
-        s1 -= band;
+    s1 = std::min(static_cast<double>(walk.steps) - 1.0, s1);
+    if (s1 - s0 > 4.0 * walk.band) {
+        s0 += walk.band;
+        s1 -= walk.band;
     }
     if (s1 < s0) {
-        return out;
+        return false;
     }
-    const auto i0 = static_cast<uint32_t>(s0);
-    const auto i1 = static_cast<uint32_t>(s1);
-    if (static_cast<std::size_t>(i1 - i0) + 1U > steps_.size()) {
-        steps_.resize(static_cast<std::size_t>(i1 - i0) + 1U);  // an image longer than declared
+    walk.i0 = static_cast<uint32_t>(s0);
+    walk.i1 = static_cast<uint32_t>(s1);
+    if (static_cast<std::size_t>(walk.i1 - walk.i0) + 1U > steps_.size()) {
+        steps_.resize(static_cast<std::size_t>(walk.i1 - walk.i0) + 1U);  // a longer image
     }
-    // Pixel (across k, walk i) is G's pillar (m, n) = (i, k) along x, (k, i) along y.
-    const bool weighted = occupancy != nullptr && occupancy->nx() == (along_x ? steps : across) &&
-                          occupancy->ny() == (along_x ? across : steps);
-    auto weight_of = [&](int64_t k, uint32_t i) {
-        if (!weighted) {
-            return 1.0;
-        }
-        const auto kk = static_cast<uint32_t>(k);
-        const uint64_t* words = occupancy->Pillar(along_x ? occupancy->PillarIndex(i, kk)
-                                                          : occupancy->PillarIndex(kk, i));
-        int cells = 0;
-        for (uint32_t wi = 0; wi < occupancy->words_per_pillar(); ++wi) {
-            cells += std::popcount(words[wi]);
-        }
-        return static_cast<double>(cells);
-    };
+    return true;
+}
 
-    // Pass 1: the band's pixels per step as a mask (bit o + band ↔ across-offset o from the
-    // pixel nearest the line), and how many steps have a pixel at each offset. The image rows
-    // the band crosses are read 64 walk steps at a time (BitImage::Bits), and the masks are kept
-    // for pass 2, so every pixel of the band is read from memory once (issue 5, T2).
-    std::array<uint32_t, 2 * kMaxBand + 1> profile{};
+// Step 2 (pass 1): the band's pixels per step as a mask (bit o + band ↔ across-offset o from the
+// pixel nearest the line), and how many steps have a pixel at each offset. The image rows the
+// band crosses are read 64 walk steps at a time (BitImage::Bits), and the masks are kept for
+// pass 2, so every pixel of the band is read from memory once. Returns the steps with a pixel.
+uint32_t EdgeRefiner::ReadBand(const BitImage& across_major,
+                               const Walk& walk,
+                               std::array<uint32_t, 2 * kRefineMaxBand + 1>& profile) {
+    const double c = walk.c;
+    const int band = walk.band;
+    const uint32_t steps = walk.steps;
     uint32_t steps_with_pixels = 0;
     auto centre_of = [&](uint32_t i) {
-        const double w = walk_origin + (i + 0.5) * c;
-        const double af = (a0 + a1 * w - across_origin) / c - 0.5;  // pixel units, centres at k
+        const double w = walk.walk_origin + (i + 0.5) * c;
+        const double af = (walk.a0 + walk.a1 * w - walk.across_origin) / c - 0.5;  // centres at k
         return std::make_pair(w, af);
     };
     // Rows one block of 64 steps can touch: the line moves < 1 cell per step (δ < 45°).
-    constexpr std::size_t kMaxRows = 64 + 2 * kMaxBand + 2;
+    constexpr std::size_t kMaxRows = 64 + 2 * kRefineMaxBand + 2;
     std::array<uint64_t, kMaxRows> rows{};
-    const auto across_i = static_cast<int64_t>(across);
-    for (uint32_t b0 = i0; b0 <= i1; b0 += 64U) {
-        const uint32_t len = std::min<uint32_t>(64U, i1 - b0 + 1U);
+    const auto across_i = static_cast<int64_t>(walk.across);
+    for (uint32_t b0 = walk.i0; b0 <= walk.i1; b0 += 64U) {
+        const uint32_t len = std::min<uint32_t>(64U, walk.i1 - b0 + 1U);
         int64_t k_lo = INT64_MAX, k_hi = INT64_MIN;
         for (uint32_t j = 0; j < len; ++j) {
             const uint32_t i = b0 + j;
             const auto [w, af] = centre_of(i);
-            StepBand& sb = steps_[i - i0];
+            StepBand& sb = steps_[i - walk.i0];
             sb = {w, af, 0, 0, false};
             if (!(std::abs(af) < 1e9)) {
                 continue;  // the band lies far outside the image (and the cast below is defined)
@@ -206,7 +237,7 @@ RefinedLine EdgeRefiner::Refine(const BitImage& across_major,
             }
         }
         for (uint32_t j = 0; j < len; ++j) {
-            StepBand& sb = steps_[b0 + j - i0];
+            StepBand& sb = steps_[b0 + j - walk.i0];
             if (!sb.valid) {
                 continue;
             }
@@ -231,15 +262,20 @@ RefinedLine EdgeRefiner::Refine(const BitImage& across_major,
             }
         }
     }
-    if (steps_with_pixels < static_cast<uint32_t>(config_.min_steps)) {
-        return out;
-    }
+    return steps_with_pixels;
+}
 
-    // Faces: runs of offsets each supported on ≥ min_face_fraction of those steps. Keep the one
-    // nearest the interior (largest offsets when inward = +1: across grows with ρ since
-    // denom > 0).
-    const double need = config_.min_face_fraction * steps_with_pixels;
-    int face_lo = 0, face_hi = -1;
+// Step 3: faces are runs of offsets each supported on ≥ min_face_fraction of the steps. Keep the
+// one nearest the interior (largest offsets when inward = +1: across grows with ρ since
+// denom > 0): frames.md's edge is the inner top edge of the coaming.
+bool EdgeRefiner::ChooseFace(const std::array<uint32_t, 2 * kRefineMaxBand + 1>& profile,
+                             uint32_t steps_with_pixels,
+                             int band,
+                             double min_face_fraction,
+                             int inward,
+                             FaceBand& face,
+                             RefinedLine& out) {
+    const double need = min_face_fraction * steps_with_pixels;
     for (int b = 0; b <= 2 * band;) {
         if (static_cast<double>(profile[static_cast<std::size_t>(b)]) < need) {
             ++b;
@@ -251,28 +287,54 @@ RefinedLine EdgeRefiner::Refine(const BitImage& across_major,
             ++e;
         }
         ++out.faces;
-        if (face_hi < 0 || inward > 0) {
-            face_lo = b;  // inward > 0: the later (larger) run wins; otherwise the first one
-            face_hi = e;
+        if (face.hi < 0 || inward > 0) {
+            face.lo = b;  // inward > 0: the later (larger) run wins; otherwise the first one
+            face.hi = e;
         }
         b = e + 1;
     }
-    if (face_hi < 0) {
+    if (face.hi < 0) {
         out.status = RefineStatus::kNoFace;
-        return out;
+        return false;
     }
-    out.face_offset_lo = face_lo - band;
-    out.face_offset_hi = face_hi - band;
+    out.face_offset_lo = face.lo - band;
+    out.face_offset_hi = face.hi - band;
+    return true;
+}
 
-    // Pass 2: per step, the pixels on the face's offsets, and one more on each side when it
-    // continues the same run of set pixels (the noise spreads a face over the cells it touches).
+// Step 4 (pass 2): per step, the pixels on the face's offsets, and one more on each side when it
+// continues the same run of set pixels (the noise spreads a face over the cells it touches).
+// `occupancy` (G, unblurred) weights each pixel by the occupied cells of its pillar.
+void EdgeRefiner::CollectFacePixels(const Walk& walk,
+                                    const FaceBand& face,
+                                    const PillarBitGrid* occupancy,
+                                    LsqFit& fit) {
+    const double c = walk.c;
+    const int band = walk.band;
+    const bool along_x = walk.along_x;
+    // Pixel (across k, walk i) is G's pillar (m, n) = (i, k) along x, (k, i) along y.
+    const bool weighted = occupancy != nullptr &&
+                          occupancy->nx() == (along_x ? walk.steps : walk.across) &&
+                          occupancy->ny() == (along_x ? walk.across : walk.steps);
+    auto weight_of = [&](int64_t k, uint32_t i) {
+        if (!weighted) {
+            return 1.0;
+        }
+        const auto kk = static_cast<uint32_t>(k);
+        const uint64_t* words = occupancy->Pillar(along_x ? occupancy->PillarIndex(i, kk)
+                                                          : occupancy->PillarIndex(kk, i));
+        int cells = 0;
+        for (uint32_t wi = 0; wi < occupancy->words_per_pillar(); ++wi) {
+            cells += std::popcount(words[wi]);
+        }
+        return static_cast<double>(cells);
+    };
     const auto face_mask =
-        static_cast<uint64_t>(((uint64_t{1} << (face_hi - face_lo + 1)) - 1U) << face_lo);
-    const uint64_t lo_bit = uint64_t{1} << face_lo;
-    const uint64_t hi_bit = uint64_t{1} << face_hi;
-    Fit fit;
-    for (uint32_t i = i0; i <= i1; ++i) {
-        const StepBand& sb = steps_[i - i0];
+        static_cast<uint64_t>(((uint64_t{1} << (face.hi - face.lo + 1)) - 1U) << face.lo);
+    const uint64_t lo_bit = uint64_t{1} << face.lo;
+    const uint64_t hi_bit = uint64_t{1} << face.hi;
+    for (uint32_t i = walk.i0; i <= walk.i1; ++i) {
+        const StepBand& sb = steps_[i - walk.i0];
         if (!sb.valid) {
             continue;
         }
@@ -283,16 +345,16 @@ RefinedLine EdgeRefiner::Refine(const BitImage& across_major,
         if (take == 0) {
             continue;
         }
-        if ((take & lo_bit) != 0 && face_lo > 0) {
+        if ((take & lo_bit) != 0 && face.lo > 0) {
             take |= mask & (lo_bit >> 1U);
         }
-        if ((take & hi_bit) != 0 && face_hi < 2 * band) {
+        if ((take & hi_bit) != 0 && face.hi < 2 * band) {
             take |= mask & (hi_bit << 1U);
         }
         // Each step weighs one in the fit (the steps, not the pixels, are the observations);
         // a step spread over several pixels shares that weight by their pillars' occupancy.
         // A lone pixel needs no weight, which saves most of the reads of G.
-        std::array<double, 2 * kMaxBand + 1> weight{};
+        std::array<double, 2 * kRefineMaxBand + 1> weight{};
         double total = 0.0;
         const bool lone = std::has_single_bit(take);
         for (uint64_t m = take; m != 0; m &= m - 1U) {
@@ -314,14 +376,15 @@ RefinedLine EdgeRefiner::Refine(const BitImage& across_major,
             fit.Add(w, d, weight[b] / total);
         }
     }
-    if (fit.pixels < 3 || !(fit.Sxx() > 0.0)) {
-        out.status = RefineStatus::kDegenerate;
-        return out;
-    }
+}
 
-    // Robust second pass: drop pixels far from the first fit (a stray blob joined to the face).
+// Step 5: a robust second pass (pixels farther than max(outlier_sigma · s, one cell) from the
+// first fit are dropped: a stray blob joined to the face), the refined line in Eq. (2) form, and
+// its uncertainty.
+bool EdgeRefiner::FitWithoutOutliers(const Walk& walk, const LsqFit& fit, RefinedLine& out) {
+    const double c = walk.c;
     const double limit = std::max(config_.outlier_sigma * std::sqrt(fit.S2()), c);
-    Fit fit2;
+    LsqFit fit2;
     uint32_t used_steps = 0, single_steps = 0;
     uint32_t last_step = 0, last_step_pixels = 0;
     bool any = false;
@@ -345,20 +408,20 @@ RefinedLine EdgeRefiner::Refine(const BitImage& across_major,
     single_steps += (any && last_step_pixels == 1) ? 1U : 0U;
     if (used_steps < static_cast<uint32_t>(config_.min_steps) || !(fit2.Sxx() > 0.0)) {
         out.status = RefineStatus::kDegenerate;
-        return out;
+        return false;
     }
 
     // The refined line: across = a0 + α − β·w̄ + (a1 + β)·walk, back to Eq. (2) form.
     const double alpha = fit2.Alpha(), beta = fit2.Beta(), wbar = fit2.MeanW();
-    const double slope = a1 + beta;
-    const double intercept = a0 + alpha - beta * wbar;
+    const double slope = walk.a1 + beta;
+    const double intercept = walk.a0 + alpha - beta * wbar;
     const double norm = std::sqrt(1.0 + slope * slope);
     if (!std::isfinite(intercept) || !(std::abs(slope) < 1.0)) {
         out.status = RefineStatus::kDegenerate;
-        return out;
+        return false;
     }
     // along_x: −slope·x + y = intercept; along_y: x − slope·y = intercept.
-    out.line.theta_rad = along_x ? std::atan2(1.0, -slope) : std::atan2(-slope, 1.0);
+    out.line.theta_rad = walk.along_x ? std::atan2(1.0, -slope) : std::atan2(-slope, 1.0);
     out.line.rho_m = intercept / norm;
 
     // Uncertainty. The pixels of one step are not independent observations, so the residual
@@ -380,10 +443,16 @@ RefinedLine EdgeRefiner::Refine(const BitImage& across_major,
     out.sigma_rho_m = std::sqrt(var_c) / norm;
     const double var_slope = var_beta + (length > 0 ? 8.0 * var_q / (length * length) : 0.0);
     out.sigma_theta_rad = std::sqrt(var_slope) / (norm * norm);
+    // At the centroid (walk w̄) the intercept's error is α's alone (and the grid's).
+    const double across_bar = intercept + slope * wbar;
+    out.centroid_m =
+        walk.along_x ? Eigen::Vector2d(wbar, across_bar) : Eigen::Vector2d(across_bar, wbar);
+    out.sigma_offset_m = std::sqrt(var_alpha + var_q) / norm;
+    out.length_m = length * norm;
     out.pixels = static_cast<uint32_t>(fit2.pixels);
     out.steps = used_steps;
     out.status = RefineStatus::kOk;
-    return out;
+    return true;
 }
 
 }  // namespace hatch

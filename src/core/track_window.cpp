@@ -21,7 +21,8 @@ const char* HoughWindowUseName(HoughWindowUse u) {
 std::optional<HoughWindow> WindowFromPrediction(const PredictedWalls& p,
                                                 const TrackWindowConfig& config,
                                                 double cell_size_m,
-                                                double theta_step_rad) {
+                                                double theta_step_rad,
+                                                double min_visible_fraction) {
     if (!config.enabled || !(p.confidence >= config.min_confidence)) {
         return std::nullopt;
     }
@@ -30,7 +31,8 @@ std::optional<HoughWindow> WindowFromPrediction(const PredictedWalls& p,
         const Line& l = p.lines[i];
         // A wall is only known to about c / its length in θ from one scan's pixels (x walls are
         // as long as the hatch is wide); a short rail-car end needs more than the floor.
-        const double length_m = i < 2 ? p.size_m.y() : p.size_m.x();
+        const double length_m =
+            (i < 2 ? p.size_m.y() : p.size_m.x()) * std::clamp(min_visible_fraction, 0.05, 1.0);
         const double resolution = length_m > 0.0 ? cell_size_m / length_m : 0.0;
         const double half_t = std::max({config.floor_theta_rad, resolution,
                                         config.sigma_factor * p.sigma_theta_rad[i]}) +
@@ -48,26 +50,58 @@ std::optional<HoughWindow> WindowFromPrediction(const PredictedWalls& p,
     return w;
 }
 
+namespace {
+
+// One search: lines (inside the window when given), short walls accepted where expected, then
+// Eq. (7) and the rest of the edge step.
+CycleResult Search(const HatchPipeline& pipeline,
+                   const HoughWindow* window,
+                   const std::optional<PredictedWalls>& prediction,
+                   const ExpectedAcceptance* acceptance) {
+    std::vector<LineCandidate> lines = pipeline.FindLines(window);
+    if (acceptance != nullptr && acceptance->config.enabled) {
+        const double c = pipeline.config().cell_size_m;
+        if (prediction) {
+            (void)AcceptExpected(lines, ExpectedFromPrediction(*prediction, acceptance->config),
+                                 acceptance->config, c);
+        }
+        if (acceptance->known_size_m) {
+            (void)AcceptExpected(lines,
+                                 ExpectedFromKnownSize(lines, *acceptance->known_size_m,
+                                                       acceptance->size_tolerance_m),
+                                 acceptance->config, c);
+        }
+    }
+    return pipeline.EdgesFromLines(std::move(lines));
+}
+
+}  // namespace
+
 WindowedCycle FinishWithTrack(const HatchPipeline& pipeline,
-                              const std::optional<PredictedWalls>& prediction) {
+                              const std::optional<PredictedWalls>& prediction,
+                              const ExpectedAcceptance* acceptance) {
     WindowedCycle out;
     const PipelineConfig& c = pipeline.config();
     if (prediction) {
-        out.window =
-            WindowFromPrediction(*prediction, c.track_window, c.cell_size_m, c.theta_step_rad);
+        const double visible = acceptance != nullptr && acceptance->config.enabled
+                                   ? acceptance->config.min_expected_fraction
+                                   : 1.0;
+        out.window = WindowFromPrediction(*prediction, c.track_window, c.cell_size_m,
+                                          c.theta_step_rad, visible);
     }
     if (!out.window) {
-        out.result = pipeline.Finish(nullptr);
+        out.result = Search(pipeline, nullptr, prediction, acceptance);
         return out;
     }
-    out.result = pipeline.Finish(&*out.window);
+    out.result = Search(pipeline, &*out.window, prediction, acceptance);
     const Eigen::Vector2d dsize = (out.result.size_m - prediction->size_m).cwiseAbs();
     if (out.result.found && dsize.maxCoeff() <= c.track_window.size_tolerance_m) {
         out.use = HoughWindowUse::kTrack;
         return out;
     }
     // Not a hatch of the track's size inside the boxes: the track may be wrong or the hatch has
-    // moved past them. The full search decides, as if there were no track.
+    // moved past them. The full search decides; a short wall is still accepted only inside its
+    // tight gate around the prediction, which a moved hatch does not meet.
     std::ostringstream os;
     os.precision(3);
     if (!out.result.found) {
@@ -79,7 +113,7 @@ WindowedCycle FinishWithTrack(const HatchPipeline& pipeline,
     }
     out.fallback_reason = os.str();
     out.use = HoughWindowUse::kTrackFallback;
-    out.result = pipeline.Finish(nullptr);
+    out.result = Search(pipeline, nullptr, prediction, acceptance);
     return out;
 }
 

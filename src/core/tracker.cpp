@@ -8,6 +8,7 @@
 #include <cmath>
 #include <cstdio>
 #include <numbers>
+#include <optional>
 #include <stdexcept>
 
 namespace hatch {
@@ -130,6 +131,44 @@ void ApplyUpdate(State& x, Covariance& p, const Innovation& in) {
     p = 0.5 * (p + p.transpose());
 }
 
+// σ of each corner from the state's covariance: the corner is where its two walls' lines
+// (EdgeModel) meet; J = ∂corner/∂x numerically, Σ = J P Jᵀ, σ = √ trace Σ.
+std::array<double, 4> CornerSigmas(const State& x,
+                                   const Covariance& p,
+                                   const std::array<Corner, 4>& corners) {
+    std::array<double, 4> out{};
+    auto corner_at = [](const State& xs, const Corner& k) -> std::optional<Eigen::Vector2d> {
+        Eigen::Vector2d ha, hb;
+        Row2 ja, jb;
+        EdgeModel(xs, k.a, ha, ja);
+        EdgeModel(xs, k.b, hb, jb);
+        return Intersect({ha(0), ha(1)}, {hb(0), hb(1)});
+    };
+    for (std::size_t i = 0; i < 4; ++i) {
+        const std::optional<Eigen::Vector2d> p0 = corner_at(x, corners[i]);
+        if (!p0) {
+            continue;
+        }
+        Eigen::Matrix<double, 2, HatchTracker::kStateSize> jac;
+        bool ok = true;
+        for (int k = 0; k < HatchTracker::kStateSize && ok; ++k) {
+            const double h = k == kYaw ? 1e-7 : 1e-5;
+            State xk = x;
+            xk(k) += h;
+            const std::optional<Eigen::Vector2d> pk = corner_at(xk, corners[i]);
+            ok = pk.has_value();
+            if (ok) {
+                jac.col(k) = (*pk - *p0) / h;
+            }
+        }
+        if (ok) {
+            const double trace = (jac * p * jac.transpose()).trace();
+            out[i] = std::sqrt(std::max(0.0, trace));
+        }
+    }
+    return out;
+}
+
 // Fixed-point numbers for the notes (literal formats only: -Wformat-nonliteral).
 std::string Num(double v, int decimals) {
     char buf[48];
@@ -167,8 +206,23 @@ EdgeObservations ObservationsFromCycle(const CycleResult& cycle) {
         o.present = true;
         o.line = e.line;
         o.length_m = e.length_m;
-        // σ's of the sub-cell refinement, when the pipeline estimated them (0 = not run).
         const EdgeFit& fit = cycle.edge_fits[Idx(s)];
+        if (fit.status != RefineStatus::kNotRun && fit.sigma_offset_m > 0.0 &&
+            std::isfinite(fit.sigma_offset_m) && fit.centroid_m.allFinite() &&
+            std::isfinite(fit.own_line.rho_m) && std::isfinite(fit.own_line.theta_rad)) {
+            // The wall's own line, not the rectangle fit's: the tracker takes the four walls as
+            // independent measurements and shares the orientation itself. Its σ's are those at
+            // the evidence's centroid, where position and direction errors are uncorrelated,
+            // and σ_θ includes the wall's straightness over its length.
+            o.line = fit.own_line;
+            o.sigma_m = fit.sigma_offset_m;
+            o.sigma_theta_rad =
+                fit.sigma_own_theta_rad > 0.0 ? fit.sigma_own_theta_rad : fit.sigma_theta_rad;
+            o.has_midpoint = true;
+            o.midpoint_m = fit.centroid_m;
+            continue;
+        }
+        // σ's of the sub-cell refinement, when the pipeline estimated them (0 = not run).
         if (std::isfinite(fit.sigma_rho_m) && fit.sigma_rho_m > 0.0) {
             o.sigma_m = fit.sigma_rho_m;
         }
@@ -415,6 +469,8 @@ std::optional<HatchTracker::Track> HatchTracker::StartTrack(const EdgeObservatio
     }
     for (const Side s : kSides) {
         t.cycles_since_observed[Idx(s)] = e[Idx(s)].present ? 0U : 1U;
+        t.ever_observed[Idx(s)] = e[Idx(s)].present;
+        t.last_observed_s[Idx(s)] = e[Idx(s)].present ? time_s : 0.0;
     }
     t.axis_from_config = from_config;
     t.axis_cycles_old = {from_config[0] ? 1U : 0U, from_config[1] ? 1U : 0U};
@@ -427,10 +483,74 @@ TrackedHatch HatchTracker::Update(const CycleResult& cycle, double time_s) {
     return Update(ObservationsFromCycle(cycle), time_s);
 }
 
+// The gate's verdict on one cycle's edges against the prediction.
+struct HatchTracker::Gating {
+    std::array<Innovation, 4> inn;
+    int n_meas = 0;
+    int n_gated = 0;
+    /// Two or more walls off the track (a move or a new hatch), or every wall this cycle
+    /// measured. One wall off alone is an outlier (cargo, the grab) and is just gated.
+    bool rejected = false;
+};
+
+// One cycle (tracker.hpp): drop a stale track, start one, or predict, gate each wall (χ²),
+// restart on a move, and update with the walls that passed.
 TrackedHatch HatchTracker::Update(const EdgeObservations& obs_in, double time_s) {
     ++counters_.cycles;
-    // A measurement the filter cannot use (NaN) is treated as not measured.
-    EdgeObservations obs = obs_in;
+    const EdgeObservations obs = UsableObservations(obs_in);
+    if (!std::isfinite(time_s)) {
+        ++counters_.no_track;
+        TrackedHatch out;
+        out.note = "scan time is not finite";
+        return out;
+    }
+    uint64_t* start_counter = &counters_.started_first;
+    std::string start_note = "first track";
+    DropStaleTrack(time_s, start_counter, start_note);
+
+    std::array<TrackedEdge, 4> edges;
+    for (const Side s : kSides) {
+        TrackedEdge& te = edges[Idx(s)];
+        te.side = s;
+        te.measured = obs.edges[Idx(s)].present;
+        te.measured_line = obs.edges[Idx(s)].line;
+        te.use = te.measured ? EdgeUse::kObserved : EdgeUse::kMissing;
+    }
+    if (!has_track_) {
+        const std::optional<Track> t = StartTrack(obs, time_s, nullptr);
+        if (!t) {
+            ++counters_.no_track;
+            TrackedHatch out;
+            out.edges = edges;
+            out.note = "no track: " + std::to_string(obs.Count()) +
+                       " of 4 walls in this cycle (a track starts from four making a plausible "
+                       "hatch, or from three and a known size)";
+            return out;
+        }
+        return StartNew(*t, start_counter, start_note, edges);
+    }
+
+    Track prior = track_;
+    Predict(prior, time_s);
+    const Gating gating = GateEdges(prior, obs, edges);
+    if (gating.rejected) {
+        if (std::optional<TrackedHatch> moved = RestartOnMove(prior, obs, time_s, gating, edges)) {
+            return *moved;
+        }
+    } else {
+        rejected_in_row_ = 0;
+        pending_.reset();
+        pending_cycles_ = 0;
+    }
+    if (std::optional<TrackedHatch> restarted = RestartOnPersistentGating(obs, time_s, edges)) {
+        return *restarted;
+    }
+    return ApplyEdges(prior, obs, gating.rejected, edges);
+}
+
+// A measurement the filter cannot use (NaN) is treated as not measured.
+EdgeObservations HatchTracker::UsableObservations(const EdgeObservations& in) {
+    EdgeObservations obs = in;
     for (EdgeObservation& o : obs.edges) {
         if (o.present &&
             !(std::isfinite(o.line.rho_m) && std::isfinite(o.line.theta_rad) &&
@@ -443,210 +563,207 @@ TrackedHatch HatchTracker::Update(const EdgeObservations& obs_in, double time_s)
             ++counters_.edges_missing[Idx(s)];
         }
     }
+    return obs;
+}
 
-    // Reasons to drop the track before this cycle (each counted when a new one starts).
-    uint64_t* start_counter = &counters_.started_first;
-    std::string start_note = "first track";
-    if (!std::isfinite(time_s)) {
-        ++counters_.no_track;
-        TrackedHatch out;
-        out.note = "scan time is not finite";
-        return out;
-    }
-    if (has_track_) {
-        if (time_s < track_.time_s) {
-            Reset();
-            start_counter = &counters_.started_time_backwards;
-            start_note = "scan time went back by " + Num(track_.time_s - time_s, 1) +
-                         " s (a new replay pass?)";
-        } else if (time_s - track_.time_s > config_.max_gap_s) {
-            Reset();
-            start_counter = &counters_.started_gap;
-            start_note = Num(time_s - track_.time_s, 0) + " s since the last scan (more than " +
-                         Num(config_.max_gap_s, 0) + " s)";
-        } else if (track_.cycles_since_used > static_cast<uint32_t>(config_.max_coast_cycles)) {
-            Reset();
-            start_counter = &counters_.started_lost;
-            start_note =
-                "track lost: " + Num(track_.cycles_since_used) + " cycles without a usable wall";
-        }
-    }
-
-    std::array<TrackedEdge, 4> edges;
-    for (const Side s : kSides) {
-        TrackedEdge& te = edges[Idx(s)];
-        te.side = s;
-        te.measured = obs.edges[Idx(s)].present;
-        te.measured_line = obs.edges[Idx(s)].line;
-        te.use = te.measured ? EdgeUse::kObserved : EdgeUse::kMissing;
-    }
-    auto mark_started = [&](const Track& t, uint64_t* counter, const std::string& note) {
-        track_ = t;
-        has_track_ = true;
-        ++track_id_;
-        ++*counter;
-        pending_.reset();
-        pending_cycles_ = 0;
-        rejected_in_row_ = 0;
-        gated_in_row_ = {};
-        for (const Side s : kSides) {
-            if (edges[Idx(s)].use == EdgeUse::kObserved) {
-                ++counters_.edges_used[Idx(s)];
-            }
-        }
-        TrackedHatch out = Report(track_, TrackStatus::kStarted, edges);
-        out.note = "track started: " + note;
-        return out;
-    };
-
+// Reasons to drop the track before this cycle (each counted when a new one starts): time went
+// back (a new replay pass), a long gap between scans, or too many cycles without a usable wall.
+void HatchTracker::DropStaleTrack(double time_s,
+                                  uint64_t*& start_counter,
+                                  std::string& start_note) {
     if (!has_track_) {
-        const std::optional<Track> t = StartTrack(obs, time_s, nullptr);
-        if (!t) {
-            ++counters_.no_track;
-            TrackedHatch out;
-            out.edges = edges;
-            out.note = "no track: " + std::to_string(obs.Count()) +
-                       " of 4 walls in this cycle (a track starts from four making a plausible "
-                       "hatch, or from three and a known size)";
-            return out;
-        }
-        return mark_started(*t, start_counter, start_note);
+        return;
     }
+    if (time_s < track_.time_s) {
+        Reset();
+        start_counter = &counters_.started_time_backwards;
+        start_note =
+            "scan time went back by " + Num(track_.time_s - time_s, 1) + " s (a new replay pass?)";
+    } else if (time_s - track_.time_s > config_.max_gap_s) {
+        Reset();
+        start_counter = &counters_.started_gap;
+        start_note = Num(time_s - track_.time_s, 0) + " s since the last scan (more than " +
+                     Num(config_.max_gap_s, 0) + " s)";
+    } else if (track_.cycles_since_used > static_cast<uint32_t>(config_.max_coast_cycles)) {
+        Reset();
+        start_counter = &counters_.started_lost;
+        start_note =
+            "track lost: " + Num(track_.cycles_since_used) + " cycles without a usable wall";
+    }
+}
 
-    // Predict to this scan, then gate every measured edge on the prediction (per edge, χ²).
-    Track prior = track_;
-    Predict(prior, time_s);
-    std::array<Innovation, 4> inn;
-    int n_meas = 0, n_gated = 0;
+TrackedHatch HatchTracker::StartNew(const Track& t,
+                                    uint64_t* counter,
+                                    const std::string& note,
+                                    std::array<TrackedEdge, 4>& edges) {
+    track_ = t;
+    has_track_ = true;
+    ++track_id_;
+    ++*counter;
+    pending_.reset();
+    pending_cycles_ = 0;
+    rejected_in_row_ = 0;
+    gated_in_row_ = {};
+    for (const Side s : kSides) {
+        if (edges[Idx(s)].use == EdgeUse::kObserved) {
+            ++counters_.edges_used[Idx(s)];
+        }
+    }
+    TrackedHatch out = Report(track_, TrackStatus::kStarted, edges);
+    out.note = "track started: " + note;
+    return out;
+}
+
+// The per-wall gate: the innovation of each measured wall against the prediction, d² against
+// χ²(2 dof) (tracker.hpp).
+HatchTracker::Gating HatchTracker::GateEdges(const Track& prior,
+                                             const EdgeObservations& obs,
+                                             std::array<TrackedEdge, 4>& edges) {
+    Gating g;
     for (const Side s : kSides) {
         TrackedEdge& te = edges[Idx(s)];
         if (!te.measured) {
+            gated_in_row_[Idx(s)] = 0;  // "in a row" means measured and gated each time
             continue;
         }
-        ++n_meas;
-        inn[Idx(s)] = ComputeInnovation(config_, prior.x, prior.p, s, obs.edges[Idx(s)]);
-        te.innovation_m = inn[Idx(s)].offset_m;
-        te.mahalanobis_sq = inn[Idx(s)].d2;
-        if (!inn[Idx(s)].ok || inn[Idx(s)].d2 > config_.gate_chi2) {
+        ++g.n_meas;
+        g.inn[Idx(s)] = ComputeInnovation(config_, prior.x, prior.p, s, obs.edges[Idx(s)]);
+        te.innovation_m = g.inn[Idx(s)].offset_m;
+        te.mahalanobis_sq = g.inn[Idx(s)].d2;
+        if (!g.inn[Idx(s)].ok || g.inn[Idx(s)].d2 > config_.gate_chi2) {
             te.use = EdgeUse::kGated;
-            ++n_gated;
+            ++g.n_gated;
             ++counters_.edges_gated[Idx(s)];
             ++gated_in_row_[Idx(s)];
         } else {
             gated_in_row_[Idx(s)] = 0;
         }
     }
-    for (const Side s : kSides) {
-        if (!edges[Idx(s)].measured) {
-            gated_in_row_[Idx(s)] = 0;  // "in a row" means measured and gated each time
+    g.rejected = g.n_meas > 0 && (g.n_gated >= 2 || g.n_gated == g.n_meas);
+    return g;
+}
+
+// A rejected cycle may be the same hatch moved (§6.4: a ship's step on its moorings): at once
+// when the walls moved rigidly (both walls of an axis gated by the same offset: the size is
+// unchanged), or after move_confirm_cycles rejected cycles that agree with each other.
+std::optional<TrackedHatch> HatchTracker::RestartOnMove(const Track& prior,
+                                                        const EdgeObservations& obs,
+                                                        double time_s,
+                                                        const Gating& gating,
+                                                        std::array<TrackedEdge, 4>& edges) {
+    ++counters_.rejected;
+    ++rejected_in_row_;
+    auto all_observed = [&] {
+        for (TrackedEdge& te : edges) {
+            te.use = te.measured ? EdgeUse::kObserved : EdgeUse::kMissing;
+        }
+    };
+    // A rigid move: on some axis both walls are gated, and on every axis with both walls
+    // measured their offsets agree (the size is unchanged) within the innovations' σ.
+    bool rigid = config_.restart_on_rigid_move;
+    bool axis_moved = false;
+    std::string moved_walls;
+    for (std::size_t a = 0; a < 2 && rigid; ++a) {
+        const Side lo = a == 0 ? Side::kXMin : Side::kYMin;
+        const Side hi = Opposite(lo);
+        if (!edges[Idx(lo)].measured || !edges[Idx(hi)].measured) {
+            continue;
+        }
+        const Innovation& il = gating.inn[Idx(lo)];
+        const Innovation& ih = gating.inn[Idx(hi)];
+        const double sd = std::sqrt(il.s(0, 0) + ih.s(0, 0));
+        rigid = rigid && il.ok && ih.ok &&
+                std::abs(ih.offset_m - il.offset_m) <= config_.rigid_move_sigmas * sd;
+        if (edges[Idx(lo)].use == EdgeUse::kGated && edges[Idx(hi)].use == EdgeUse::kGated) {
+            axis_moved = true;
+            moved_walls += std::string(moved_walls.empty() ? "" : ", ") + SideName(lo) + " " +
+                           Num(il.offset_m, 2) + " m and " + SideName(hi) + " " +
+                           Num(ih.offset_m, 2) + " m";
         }
     }
-
-    // A rejected cycle: two or more walls off the track (a move or a new hatch), or every wall
-    // this cycle measured. One wall off alone is an outlier (cargo, the grab) and is just gated.
-    const bool rejected = n_meas > 0 && (n_gated >= 2 || n_gated == n_meas);
-    if (rejected) {
-        ++counters_.rejected;
-        ++rejected_in_row_;
-        // A rigid move: on some axis both walls are gated, and on every axis with both walls
-        // measured their offsets agree (the size is unchanged) within the innovations' σ.
-        bool rigid = config_.restart_on_rigid_move;
-        bool axis_moved = false;
-        std::string moved_walls;
-        for (std::size_t a = 0; a < 2 && rigid; ++a) {
-            const Side lo = a == 0 ? Side::kXMin : Side::kYMin;
-            const Side hi = Opposite(lo);
-            if (!edges[Idx(lo)].measured || !edges[Idx(hi)].measured) {
-                continue;
-            }
-            const Innovation& il = inn[Idx(lo)];
-            const Innovation& ih = inn[Idx(hi)];
-            const double sd = std::sqrt(il.s(0, 0) + ih.s(0, 0));
-            rigid = rigid && il.ok && ih.ok &&
-                    std::abs(ih.offset_m - il.offset_m) <= config_.rigid_move_sigmas * sd;
-            if (edges[Idx(lo)].use == EdgeUse::kGated && edges[Idx(hi)].use == EdgeUse::kGated) {
-                axis_moved = true;
-                moved_walls += std::string(moved_walls.empty() ? "" : ", ") + SideName(lo) + " " +
-                               Num(il.offset_m, 2) + " m and " + SideName(hi) + " " +
-                               Num(ih.offset_m, 2) + " m";
+    if (rigid && axis_moved) {
+        if (const std::optional<Track> t = StartTrack(obs, time_s, &prior)) {
+            const Eigen::Vector2d moved = t->x.segment<2>(kCx) - prior.x.segment<2>(kCx);
+            all_observed();
+            return StartNew(*t, &counters_.started_moved,
+                            "a rigid move: " + moved_walls +
+                                " off the track with the size unchanged; the hatch moved by [" +
+                                Num(moved.x(), 2) + ", " + Num(moved.y(), 2) + "] m",
+                            edges);
+        }
+    }
+    // Does this cycle agree with the previous rejected ones? Then the hatch has moved.
+    bool agrees = false;
+    if (pending_) {
+        Predict(*pending_, time_s);
+        agrees = true;
+        for (const Side s : kSides) {
+            if (obs.edges[Idx(s)].present) {
+                const Innovation in =
+                    ComputeInnovation(config_, pending_->x, pending_->p, s, obs.edges[Idx(s)]);
+                agrees = agrees && in.ok && in.d2 <= config_.gate_chi2;
             }
         }
-        if (rigid && axis_moved) {
-            if (const std::optional<Track> t = StartTrack(obs, time_s, &prior)) {
-                const Eigen::Vector2d moved = t->x.segment<2>(kCx) - prior.x.segment<2>(kCx);
-                for (TrackedEdge& te : edges) {
-                    te.use = te.measured ? EdgeUse::kObserved : EdgeUse::kMissing;
-                }
-                return mark_started(*t, &counters_.started_moved,
-                                    "a rigid move: " + moved_walls +
-                                        " off the track with the size unchanged; the hatch "
-                                        "moved by [" +
-                                        Num(moved.x(), 2) + ", " + Num(moved.y(), 2) + "] m");
+        agrees = agrees && gating.n_meas >= 2;
+    }
+    if (agrees) {
+        for (const Side s : kSides) {
+            if (obs.edges[Idx(s)].present) {
+                ApplyUpdate(
+                    pending_->x, pending_->p,
+                    ComputeInnovation(config_, pending_->x, pending_->p, s, obs.edges[Idx(s)]));
+                pending_->ever_observed[Idx(s)] = true;
+                pending_->last_observed_s[Idx(s)] = time_s;
             }
         }
-        // Does this cycle agree with the previous rejected ones? Then the hatch has moved.
-        bool agrees = false;
-        if (pending_) {
-            Predict(*pending_, time_s);
-            agrees = true;
-            for (const Side s : kSides) {
-                if (obs.edges[Idx(s)].present) {
-                    const Innovation in =
-                        ComputeInnovation(config_, pending_->x, pending_->p, s, obs.edges[Idx(s)]);
-                    agrees = agrees && in.ok && in.d2 <= config_.gate_chi2;
-                }
-            }
-            agrees = agrees && n_meas >= 2;
-        }
-        if (agrees) {
-            for (const Side s : kSides) {
-                if (obs.edges[Idx(s)].present) {
-                    ApplyUpdate(
-                        pending_->x, pending_->p,
-                        ComputeInnovation(config_, pending_->x, pending_->p, s, obs.edges[Idx(s)]));
-                }
-            }
-            ++pending_cycles_;
-        } else {
-            pending_ = StartTrack(obs, time_s, &prior);
-            pending_cycles_ = pending_ ? 1 : 0;
-        }
-        if (pending_ && pending_cycles_ >= config_.move_confirm_cycles) {
-            Track t = *pending_;
-            t.cycles = static_cast<uint32_t>(pending_cycles_);
-            const Eigen::Vector2d moved = t.x.segment<2>(kCx) - prior.x.segment<2>(kCx);
-            for (TrackedEdge& te : edges) {
-                te.use = te.measured ? EdgeUse::kObserved : EdgeUse::kMissing;
-            }
-            return mark_started(
-                t, &counters_.started_moved,
-                std::to_string(pending_cycles_) +
-                    " rejected cycles in a row agree with each other: the hatch moved by [" +
-                    Num(moved.x(), 2) + ", " + Num(moved.y(), 2) + "] m");
-        }
+        ++pending_cycles_;
     } else {
-        rejected_in_row_ = 0;
-        pending_.reset();
-        pending_cycles_ = 0;
+        pending_ = StartTrack(obs, time_s, &prior);
+        pending_cycles_ = pending_ ? 1 : 0;
     }
-    // Persistent gating: the track no longer describes what is measured (a new rail car, or a
-    // start from a wrong wall). Start again from this cycle when it can start a track.
-    const int worst_gated = *std::max_element(gated_in_row_.begin(), gated_in_row_.end());
-    if (rejected_in_row_ >= config_.max_rejected_cycles ||
-        worst_gated >= config_.max_rejected_cycles) {
-        const std::optional<Track> t = StartTrack(obs, time_s, nullptr);
-        if (t) {
-            for (TrackedEdge& te : edges) {
-                te.use = te.measured ? EdgeUse::kObserved : EdgeUse::kMissing;
-            }
-            return mark_started(*t, &counters_.started_persistent,
-                                "gated for " +
-                                    std::to_string(std::max(rejected_in_row_, worst_gated)) +
-                                    " cycles in a row");
-        }
+    if (pending_ && pending_cycles_ >= config_.move_confirm_cycles) {
+        Track t = *pending_;
+        t.cycles = static_cast<uint32_t>(pending_cycles_);
+        const Eigen::Vector2d moved = t.x.segment<2>(kCx) - prior.x.segment<2>(kCx);
+        all_observed();
+        return StartNew(
+            t, &counters_.started_moved,
+            std::to_string(pending_cycles_) +
+                " rejected cycles in a row agree with each other: the hatch moved by [" +
+                Num(moved.x(), 2) + ", " + Num(moved.y(), 2) + "] m",
+            edges);
     }
+    return std::nullopt;
+}
 
-    // Update with the edges that passed the gate, one at a time (independent measurements).
+// Persistent gating: the track no longer describes what is measured (a new rail car, or a
+// start from a wrong wall). Start again from this cycle when it can start a track.
+std::optional<TrackedHatch> HatchTracker::RestartOnPersistentGating(
+    const EdgeObservations& obs, double time_s, std::array<TrackedEdge, 4>& edges) {
+    const int worst_gated = *std::max_element(gated_in_row_.begin(), gated_in_row_.end());
+    if (rejected_in_row_ < config_.max_rejected_cycles &&
+        worst_gated < config_.max_rejected_cycles) {
+        return std::nullopt;
+    }
+    const std::optional<Track> t = StartTrack(obs, time_s, nullptr);
+    if (!t) {
+        return std::nullopt;
+    }
+    for (TrackedEdge& te : edges) {
+        te.use = te.measured ? EdgeUse::kObserved : EdgeUse::kMissing;
+    }
+    return StartNew(
+        *t, &counters_.started_persistent,
+        "gated for " + std::to_string(std::max(rejected_in_row_, worst_gated)) + " cycles in a row",
+        edges);
+}
+
+// The Kalman update with the walls that passed the gate, one at a time (independent
+// measurements), and the bookkeeping of what was seen when.
+TrackedHatch HatchTracker::ApplyEdges(const Track& prior,
+                                      const EdgeObservations& obs,
+                                      bool rejected,
+                                      std::array<TrackedEdge, 4>& edges) {
     track_ = prior;
     uint32_t used = 0;
     for (const Side s : kSides) {
@@ -658,6 +775,8 @@ TrackedHatch HatchTracker::Update(const EdgeObservations& obs_in, double time_s)
         ApplyUpdate(track_.x, track_.p,
                     ComputeInnovation(config_, track_.x, track_.p, s, obs.edges[i]));
         track_.cycles_since_observed[i] = 0;
+        track_.ever_observed[i] = true;
+        track_.last_observed_s[i] = track_.time_s;
         ++counters_.edges_used[i];
         ++used;
     }
@@ -679,7 +798,10 @@ TrackedHatch HatchTracker::Update(const EdgeObservations& obs_in, double time_s)
     } else {
         ++counters_.coasted;
     }
-    return Report(track_, used > 0 ? TrackStatus::kUpdated : TrackStatus::kCoasting, edges);
+    TrackedHatch out =
+        Report(track_, used > 0 ? TrackStatus::kUpdated : TrackStatus::kCoasting, edges);
+    out.rejected = rejected;
+    return out;
 }
 
 TrackedHatch HatchTracker::Report(const Track& t,
@@ -715,6 +837,8 @@ TrackedHatch HatchTracker::Report(const Track& t,
         te.sigma_m = std::sqrt(std::max(0.0, (jac.row(0) * t.p * jac.row(0).transpose())(0)));
         te.observed = te.use == EdgeUse::kObserved;
         te.cycles_since_observed = t.cycles_since_observed[i];
+        te.ever_observed = t.ever_observed[i];
+        te.last_observed_s = t.last_observed_s[i];
         lines[i] = {true, te.line, 0U, 0.0};
         sigma_max = std::max(sigma_max, te.sigma_m);
         out.edges_observed += te.observed ? 1U : 0U;
@@ -748,6 +872,7 @@ TrackedHatch HatchTracker::Report(const Track& t,
     if (const auto corners = CornersFromEdges(lines)) {
         out.corners = *corners;
         out.corners_valid = true;
+        out.corner_sigma_m = CornerSigmas(t.x, t.p, out.corners);
     }
     out.confidence = std::exp(-sigma_max / config_.confidence_sigma_m) *
                      std::pow(0.5, static_cast<double>(t.cycles_since_full) /

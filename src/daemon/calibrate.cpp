@@ -65,8 +65,11 @@ CycleMeasure MeasureCycle(const nlohmann::json& c, Measure measure) {
     m.start_s = scan.value("start", 0.0);
     m.direction = scan.value("direction", 0);
     m.found = c.value("found", false);
-    if (!scan.value("complete", true)) {
-        return m;  // a scan with holes in its data is no evidence
+    // A scan the loss policy did not evaluate is no evidence (older cycle objects, without
+    // "loss", say it with "complete").
+    const nlohmann::json& loss = c.value("loss", nlohmann::json::object());
+    if (!loss.value("evaluated", scan.value("complete", true))) {
+        return m;
     }
     const nlohmann::json& edges = c.value("edges", nlohmann::json::object());
     for (std::size_t e = 0; e < kEdgeNames.size(); ++e) {

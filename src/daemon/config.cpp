@@ -181,6 +181,8 @@ void ReadScan(YamlSection s, ScanSection& c) {
     s.Get("max_scan_s", c.segmenter.max_scan_s);
     s.Get("max_sample_gap_s", c.segmenter.max_sample_gap_s);
     s.Get("speed_tolerance", c.segmenter.speed_tolerance);
+    s.Get("max_lost_fraction", c.loss.max_lost_fraction);
+    s.Get("max_hole_deg", c.loss.max_hole_deg);
     c.segmenter.axis = c.mode == ScanMode::kSwipe ? ScanAxis::kTilt : ScanAxis::kPan;
     // Only sweeps near the scan speed are scans; the return to the start is travel.
     c.segmenter.expected_speed_deg_s = c.speed_deg_s;
@@ -206,7 +208,34 @@ void ReadGeofence(YamlSection s, Geofence& g) {
     s.Finish();
 }
 
-void ReadHatch(YamlSection s, PipelineConfig& c) {
+void ReadAcceptance(YamlSection s, AcceptanceConfig& c) {
+    s.Get("enabled", c.enabled);
+    s.Get("min_expected_fraction", c.min_expected_fraction);
+    s.Get("min_segment_m", c.min_segment_m);
+    s.Get("min_confidence", c.min_confidence);
+    s.Get("gate_sigmas", c.gate_sigmas);
+    s.Get("gate_floor_m", c.gate_floor_m);
+    double floor_deg = c.gate_floor_theta_rad / kDegToRad;
+    s.Get("gate_floor_theta_deg", floor_deg);
+    c.gate_floor_theta_rad = floor_deg * kDegToRad;
+    s.Finish();
+}
+
+void ReadResult(YamlSection s, ResultConfig& c) {
+    s.Get("max_corner_sigma_m", c.max_corner_sigma_m);
+    s.Get("max_carried_cycles", c.max_carried_cycles);
+    s.Get("max_size_jump_m", c.max_size_jump_m);
+    s.Get("allow_inferred", c.allow_inferred);
+    s.Finish();
+}
+
+void ReadHatch(YamlSection s, PipelineConfig& c, EstimatorConfig& e) {
+    s.Get("track_cycles", e.track_cycles);
+    ReadAcceptance(s.Child("acceptance"), e.acceptance);
+    s.Get("rectangle_fit", c.rectangle_fit);
+    s.Get("wall_straightness_m", c.wall_straightness_m);
+    s.Get("min_length_x_m", c.min_length_x_m);
+    s.Get("min_width_y_m", c.min_width_y_m);
     s.Get("cell_size_m", c.cell_size_m);
     s.Get("blur_cells", c.blur_cells);
     s.Get("gap_cells", c.gap_cells);
@@ -327,6 +356,9 @@ void Validate(const DaemonConfig& c) {
     };
     wrap("hatch", [&] { c.hatch.Validate(); });
     wrap("scan", [&] { c.scan.segmenter.Validate(); });
+    wrap("scan", [&] { c.scan.loss.Validate(); });
+    wrap("hatch", [&] { c.estimator.acceptance.Validate(); });
+    wrap("result", [&] { c.estimator.result.Validate(); });
     wrap("lidar", [&] { m8::PacketDecoder d(c.lidar.decoder); });
     wrap("lidar", [&] { m8::PointProjector p(c.lidar.points); });
     wrap("lidar", [&] {
@@ -401,7 +433,8 @@ DaemonConfig ParseConfig(const std::string& yaml_text, const std::string& source
     ReadPt(top.Child("pt"), c.pt);
     ReadScan(top.Child("scan"), c.scan);
     ReadGeofence(top.Child("geofence"), c.hatch.geofence);
-    ReadHatch(top.Child("hatch"), c.hatch);
+    ReadHatch(top.Child("hatch"), c.hatch, c.estimator);
+    ReadResult(top.Child("result"), c.estimator.result);
     ReadWorld(top.Child("world"), c.world);
     ReadServer(top.Child("server"), c.server);
     ReadLog(top.Child("log"), c.log);
@@ -553,6 +586,8 @@ std::string DescribeConfig(const DaemonConfig& c) {
     s["max_scan_s"] = c.scan.segmenter.max_scan_s;
     s["max_sample_gap_s"] = c.scan.segmenter.max_sample_gap_s;
     s["speed_tolerance"] = c.scan.segmenter.speed_tolerance;
+    s["max_lost_fraction"] = c.scan.loss.max_lost_fraction;
+    s["max_hole_deg"] = c.scan.loss.max_hole_deg;
 
     const Geofence& g = c.hatch.geofence;
     r["geofence"]["x_m"] = Seq({g.x_min_m, g.x_max_m});
@@ -572,6 +607,8 @@ std::string DescribeConfig(const DaemonConfig& c) {
     h["max_edge_gap_m"] = hc.max_edge_gap_m;
     h["max_length_x_m"] = hc.max_length_x_m;
     h["max_width_y_m"] = hc.max_width_y_m;
+    h["min_length_x_m"] = hc.min_length_x_m;
+    h["min_width_y_m"] = hc.min_width_y_m;
     h["hough_min_fill"] = hc.hough_min_fill;
     h["nms_theta_bins"] = hc.nms_theta_bins;
     h["nms_rho_cells"] = hc.nms_rho_cells;
@@ -585,6 +622,23 @@ std::string DescribeConfig(const DaemonConfig& c) {
     h["known_length_x_m"] = hc.known_length_x_m;
     h["known_width_y_m"] = hc.known_width_y_m;
     h["full_hatch_every_cycle"] = hc.full_hatch_every_cycle;
+    h["rectangle_fit"] = hc.rectangle_fit;
+    h["wall_straightness_m"] = hc.wall_straightness_m;
+    const EstimatorConfig& ec = c.estimator;
+    h["track_cycles"] = ec.track_cycles;
+    YAML::Node ha = h["acceptance"];
+    ha["enabled"] = ec.acceptance.enabled;
+    ha["min_expected_fraction"] = ec.acceptance.min_expected_fraction;
+    ha["min_segment_m"] = ec.acceptance.min_segment_m;
+    ha["min_confidence"] = ec.acceptance.min_confidence;
+    ha["gate_sigmas"] = ec.acceptance.gate_sigmas;
+    ha["gate_floor_m"] = ec.acceptance.gate_floor_m;
+    ha["gate_floor_theta_deg"] = ec.acceptance.gate_floor_theta_rad / kDegToRad;
+    YAML::Node rs = r["result"];
+    rs["max_corner_sigma_m"] = ec.result.max_corner_sigma_m;
+    rs["max_carried_cycles"] = ec.result.max_carried_cycles;
+    rs["max_size_jump_m"] = ec.result.max_size_jump_m;
+    rs["allow_inferred"] = ec.result.allow_inferred;
     h["memory_budget_mib"] = static_cast<double>(hc.memory_budget_bytes) / (1 << 20);
 
     r["world"]["yaw_deg"] = c.world.yaw_deg;

@@ -2,6 +2,7 @@
 // made of the modules' own config structs, so every module gets only its fields.
 #pragma once
 
+#include "hatch/estimator.hpp"
 #include "hatch/m8/codec.hpp"
 #include "hatch/m8/net.hpp"
 #include "hatch/m8/points.hpp"
@@ -12,6 +13,7 @@
 #include "hatch/pt/register_map.hpp"
 #include "hatch/transform.hpp"
 #include "platform_track.hpp"
+#include "scan_engine.hpp"
 #include "sweep_segmenter.hpp"
 
 #include <Eigen/Core>
@@ -56,6 +58,8 @@ struct ScanSection {
     /// also exposes a wrong PT latency (issue 5). false: travel back to `from` between scans.
     bool bidirectional = false;
     SweepSegmenterConfig segmenter;
+    /// Lost M8 data: when a scan is still evaluated (max_lost_fraction, max_hole_deg).
+    LossPolicyConfig loss;
 };
 
 enum class PlatformSource : uint8_t { kStatic, kJson, kModbus };
@@ -102,6 +106,9 @@ struct DaemonConfig {
     PtSection pt;
     ScanSection scan;
     PipelineConfig hatch;  ///< with the geofence section folded in
+    /// What happens at a scan's end: hatch.track_cycles, hatch.acceptance, and the `result`
+    /// section (when the answer is valid).
+    EstimatorConfig estimator;
     WorldSection world;
     ServerSection server;
     LogSection log;

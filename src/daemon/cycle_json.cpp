@@ -17,7 +17,93 @@ nlohmann::json Xy(const Eigen::Vector2d& p) {
 nlohmann::json Sigma(const EdgeFit& f, double value) {
     return f.status == RefineStatus::kNotRun ? nlohmann::json(nullptr) : nlohmann::json(value);
 }
+nlohmann::json Corners(const std::array<Corner, 4>& corners, const TransformWP* T_W_P) {
+    nlohmann::json out = nlohmann::json::array();
+    for (const Corner& k : corners) {
+        out.push_back(Xy(T_W_P != nullptr ? T_W_P->Apply2(k.p_m) : k.p_m));
+    }
+    return out;
+}
+
 }  // namespace
+
+nlohmann::json ResultToJson(const HatchResult& r, const TransformWP* T_W_P) {
+    nlohmann::json j;
+    j["valid"] = r.valid;
+    j["reason"] = r.valid ? nlohmann::json(nullptr) : nlohmann::json(r.reason);
+    j["source"] = ResultSourceName(r.source);
+    if (!r.has_corners) {
+        for (const char* k : {"corners_p", "corners_w", "corners_safe_p", "corners_safe_w",
+                              "size_m", "corner_sigma_m"}) {
+            j[k] = nullptr;
+        }
+        j["walls"] = nullptr;
+        j["walls_seen"] = 0;
+        return j;
+    }
+    j["corners_p"] = Corners(r.corners, nullptr);
+    j["corners_w"] = T_W_P != nullptr ? Corners(r.corners, T_W_P) : nlohmann::json(nullptr);
+    nlohmann::json names = nlohmann::json::array();
+    for (const Corner& k : r.corners) {
+        names.push_back(std::string(SideName(k.a)) + "/" + SideName(k.b));
+    }
+    j["corner_edges"] = names;
+    // 0 means not estimated (the paper's Eq. (7) lines without tracking): null, never zero.
+    nlohmann::json sig = nlohmann::json::array();
+    for (const double v : r.corner_sigma_m) {
+        sig.push_back(v > 0.0 ? nlohmann::json(v) : nlohmann::json(nullptr));
+    }
+    j["corner_sigma_m"] = sig;
+    j["corners_safe_p"] = r.safe_valid ? Corners(r.corners_safe, nullptr) : nlohmann::json(nullptr);
+    j["corners_safe_w"] =
+        r.safe_valid && T_W_P != nullptr ? Corners(r.corners_safe, T_W_P) : nlohmann::json(nullptr);
+    j["size_m"] = Xy(r.size_m);
+    j["size_sigma_m"] = Xy(r.size_sigma_m);
+    j["yaw_deg"] = r.yaw_rad * kRadToDeg;
+    nlohmann::json walls = nlohmann::json::object();
+    for (Side s : {Side::kXMin, Side::kXMax, Side::kYMin, Side::kYMax}) {
+        const ResultWall& w = r.walls[static_cast<std::size_t>(s)];
+        walls[SideName(s)] = {{"state", WallStateName(w.state)},
+                              {"cycles_since_seen", w.cycles_since_seen},
+                              {"rho_m", w.line.rho_m},
+                              {"theta_deg", w.line.theta_rad * kRadToDeg},
+                              {"sigma_m", w.sigma_m}};
+    }
+    j["walls"] = walls;
+    j["walls_seen"] = r.walls_seen;
+    j["age_s"] = r.age_s;
+    j["age_cycles"] = r.age_cycles;
+    j["track_id"] = r.track_id;
+    return j;
+}
+
+nlohmann::json LossToJson(const ScanLoss& l) {
+    nlohmann::json by = nlohmann::json::object();
+    for (std::size_t i = 1; i < kLossCauses; ++i) {
+        if (static_cast<LossCause>(i) != LossCause::kNoData) {
+            by[LossCauseName(static_cast<LossCause>(i))] = l.lost_by_cause[i];
+        }
+    }
+    nlohmann::json j = {{"evaluated", l.evaluated},
+                        {"firings_received", l.firings_received},
+                        {"firings_lost", l.firings_lost},
+                        {"fraction", l.fraction},
+                        {"lost_by_cause", by},
+                        {"largest_hole",
+                         {{"deg", l.largest_hole.deg},
+                          {"s", l.largest_hole.s},
+                          {"from_deg", l.largest_hole.from_deg},
+                          {"to_deg", l.largest_hole.to_deg},
+                          {"cause", LossCauseName(l.largest_hole.cause)}}},
+                        {"stream_gaps", l.stream_gaps},
+                        {"gap_bytes", l.gap_bytes},
+                        {"max_fraction", l.max_fraction},
+                        {"max_hole_deg", l.max_hole_deg}};
+    if (!l.evaluated) {
+        j["reason"] = l.reason;
+    }
+    return j;
+}
 
 nlohmann::json CycleToJson(const CycleResult& r, const CycleContext& c) {
     nlohmann::json j;
@@ -32,14 +118,12 @@ nlohmann::json CycleToJson(const CycleResult& r, const CycleContext& c) {
     if (!c.complete) {
         j["scan"]["incomplete_reason"] = c.incomplete_reason;
     }
-    // A cycle whose data was incomplete is never reported as found: the corners could be wrong.
-    const bool found = r.found && c.complete;
+    // The estimator never reports a scan that was not evaluated (loss over the limits, the
+    // platform moved) as found: its reason then names the data's problem first.
+    const bool found = r.found;
     j["found"] = found;
     if (!found) {
-        // The data's own problem comes first: it is the cause when both apply.
-        j["reason"] = c.complete ? r.reason
-                                 : "scan incomplete: " + c.incomplete_reason +
-                                       (r.found ? std::string() : "; " + r.reason);
+        j["reason"] = r.reason;
     }
     nlohmann::json edges = nlohmann::json::object();
     for (Side s : {Side::kXMin, Side::kXMax, Side::kYMin, Side::kYMax}) {
@@ -62,7 +146,9 @@ nlohmann::json CycleToJson(const CycleResult& r, const CycleContext& c) {
                               {"sigma_rho_m", Sigma(f, f.sigma_rho_m)},
                               {"sigma_theta_deg", Sigma(f, f.sigma_theta_rad * kRadToDeg)},
                               {"pixels", f.pixels},
-                              {"safe_offset_m", f.safe_offset_m}};
+                              {"safe_offset_m", f.safe_offset_m},
+                              {"acceptance", AcceptanceName(f.acceptance)},
+                              {"own_theta_deg", f.own_line.theta_rad * kRadToDeg}};
     }
     j["edges"] = edges;
     if (found) {
@@ -116,6 +202,14 @@ nlohmann::json CycleToJson(const CycleResult& r, const CycleContext& c) {
         }
     }
     j["platform"] = platform;
+    j["result"] = c.result ? ResultToJson(*c.result, w_known ? &c.T_W_P : nullptr)
+                           : ResultToJson(HatchResult{}, nullptr);
+    j["loss"] = LossToJson(c.loss);
+    if (r.rectangle_fitted) {
+        j["rectangle"] = {{"yaw_deg", r.yaw_rad * kRadToDeg},
+                          {"sigma_yaw_deg", r.sigma_yaw_rad * kRadToDeg},
+                          {"corner_sigma_m", r.corner_sigma_m}};
+    }
     j["edge_method"] = EdgeMethodName(r.edge_method);
     j["safety_margin_m"] = r.safety_margin_m;
     j["margin_sigma_factor"] = r.margin_sigma_factor;

@@ -2,6 +2,7 @@
 // history all carry. One function builds it from the pipeline's result and the cycle's context.
 #pragma once
 
+#include "hatch/estimator.hpp"
 #include "hatch/full_hatch.hpp"
 #include "hatch/result.hpp"
 #include "hatch/track_window.hpp"
@@ -11,12 +12,47 @@
 
 #include <nlohmann/json.hpp>
 
+#include <array>
 #include <cstdint>
 #include <map>
 #include <optional>
 #include <string>
 
 namespace hatch::daemon {
+
+/// What lost firings of a scan (docs/cycle-object.md "loss").
+enum class LossCause : uint8_t {
+    kNone = 0,
+    kStreamGap,      ///< the transport lost bytes (a capture's missing TCP segment, a reconnect)
+    kPacketLoss,     ///< packets missing by the sensor's stamps (UDP datagrams, IPv4 fragments)
+    kNoPtAngle,      ///< no PT sample brackets the firing
+    kQueueOverflow,  ///< the firing waited too long for its PT sample
+    kNoData,         ///< nothing came, and nothing says why
+};
+inline constexpr std::size_t kLossCauses = 6;
+const char* LossCauseName(LossCause c);
+
+/// The widest stretch of a scan with no firing received.
+struct ScanHole {
+    double s = 0.0;    ///< its duration
+    double deg = 0.0;  ///< how far the scan axis moved meanwhile
+    double from_deg = 0.0, to_deg = 0.0;
+    LossCause cause = LossCause::kNone;
+};
+
+struct ScanLoss {
+    bool evaluated = true;  ///< within the loss policy's limits (and no other data problem)
+    std::string reason;     ///< when not evaluated: the figures behind it
+    uint64_t firings_received = 0;
+    uint64_t firings_lost = 0;
+    double fraction = 0.0;  ///< lost / (received + lost)
+    std::array<uint64_t, kLossCauses> lost_by_cause{};
+    ScanHole largest_hole;
+    uint64_t stream_gaps = 0;
+    uint64_t gap_bytes = 0;
+    double max_fraction = 0.0;  ///< the limits in force
+    double max_hole_deg = 0.0;
+};
 
 struct CycleContext {
     uint64_t seq = 0;  ///< increases by one per emitted cycle, never reused
@@ -47,6 +83,9 @@ struct CycleContext {
     std::map<std::string, uint64_t> points_dropped;  ///< by reason
     bool complete = true;                            ///< no data lost during the scan
     std::string incomplete_reason;
+    ScanLoss loss;  ///< what the scan lost, and whether it was evaluated
+    /// The answer for the PLC (estimator.hpp), set by the engine.
+    std::optional<HatchResult> result;
 };
 
 /// {"type":"cycle", "seq", "scan", "found", "reason", "corners_p", "corners_w", "edges",
@@ -57,5 +96,10 @@ struct CycleContext {
 ///  "hough_theta_deg", "safe_offset_m", "hough_window" ("full" | "track" | "track_fallback") and
 ///  "hough_window_fallback" (the narrowed search's outcome, with track_fallback).
 nlohmann::json CycleToJson(const CycleResult& result, const CycleContext& context);
+
+/// The cycle object's "result" (docs/cycle-object.md): W coordinates only with `T_W_P`.
+nlohmann::json ResultToJson(const HatchResult& result, const TransformWP* T_W_P);
+/// The cycle object's "loss".
+nlohmann::json LossToJson(const ScanLoss& loss);
 
 }  // namespace hatch::daemon

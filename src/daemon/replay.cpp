@@ -30,8 +30,12 @@ ScanEngineConfig EngineConfigFrom(const DaemonConfig& c) {
     if (c.world.platform_source == PlatformSource::kModbus) {
         e.platform_modbus = c.world.platform_track;
     }
-    // A track larger than the pipeline's own size bound is no hatch either.
-    e.tracker.max_size_m = Eigen::Vector2d(c.hatch.max_length_x_m, c.hatch.max_width_y_m);
+    e.estimator = c.estimator;
+    e.loss_policy = c.scan.loss;
+    // A track outside the pipeline's own size bounds is no hatch either.
+    e.estimator.tracker.max_size_m = Eigen::Vector2d(c.hatch.max_length_x_m, c.hatch.max_width_y_m);
+    e.estimator.tracker.min_size_m = Eigen::Vector2d(std::max(c.hatch.min_length_x_m, 0.1),
+                                                     std::max(c.hatch.min_width_y_m, 0.1));
     return e;
 }
 
@@ -182,7 +186,7 @@ ReplayReport Replay(const DaemonConfig& config,
                                            "cycle_" + std::to_string(ctx.seq));
                 }
                 ++report.cycles;
-                report.cycles_found += (r.found && c.complete) ? 1U : 0U;
+                report.cycles_found += r.found ? 1U : 0U;
                 emit(CycleToJson(r, ctx));
             },
             [] {

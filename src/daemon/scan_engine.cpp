@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <numbers>
 #include <sstream>
+#include <stdexcept>
 
 namespace hatch::daemon {
 
@@ -31,8 +32,38 @@ struct ScanEngine::Waiting {
     std::size_t next = 0;     // next firing to process
     bool gap_before = false;  // data was lost just before this packet
     uint64_t gap_bytes = 0;
+    uint64_t missing_firings = 0;  // firings lost just before it, by the sensor's stamps
+    LossCause cause = LossCause::kNone;
+    bool clock_jump = false;  // the sensor's time base changed at this packet
     int64_t rx_ns = 0;
 };
+
+void LossPolicyConfig::Validate() const {
+    if (!(max_lost_fraction >= 0.0 && max_lost_fraction <= 1.0)) {
+        throw std::invalid_argument("scan.max_lost_fraction: must be in [0, 1]");
+    }
+    if (!(max_hole_deg > 0.0 && max_hole_deg <= 360.0)) {
+        throw std::invalid_argument("scan.max_hole_deg: must be in (0, 360]");
+    }
+}
+
+const char* LossCauseName(LossCause c) {
+    switch (c) {
+        case LossCause::kNone:
+            return "none";
+        case LossCause::kStreamGap:
+            return "stream_gap";
+        case LossCause::kPacketLoss:
+            return "packet_loss";
+        case LossCause::kNoPtAngle:
+            return "no_pt_angle";
+        case LossCause::kQueueOverflow:
+            return "queue_overflow";
+        case LossCause::kNoData:
+            return "no_data";
+    }
+    return "?";
+}
 
 ScanEngine::ScanEngine(const ScanEngineConfig& config, CycleSink sink, Clock cpu_clock)
     : config_(config),
@@ -45,9 +76,10 @@ ScanEngine::ScanEngine(const ScanEngineConfig& config, CycleSink sink, Clock cpu
       track_(config.track),
       segmenter_(config.segmenter),
       pipeline_(std::make_unique<HatchPipeline>(config.hatch)),
-      tracker_(config.tracker),
+      estimator_(config.estimator, config.hatch),
       ring_(std::max<std::size_t>(config.max_waiting_packets, 1)),
       points_(m8::PointProjector::kMaxPointsPerFiring) {
+    config_.loss_policy.Validate();
     pipeline_->Reset();
     if (config_.platform_modbus) {
         platform_.emplace(*config_.platform_modbus);
@@ -84,6 +116,7 @@ void ScanEngine::OnPacket(std::span<const uint8_t> bytes, int64_t host_rx_ns) {
         if (current_) {
             scan_dropped_ += lost;
             scan_firings_ += lost;
+            CountLost(lost, LossCause::kQueueOverflow);
         }
         head_ = (head_ + 1) % ring_.size();
         --size_;
@@ -94,18 +127,22 @@ void ScanEngine::OnPacket(std::span<const uint8_t> bytes, int64_t host_rx_ns) {
     }
     ++status_.packets;
     status_.firings += m8::kFiringsPerPacket;
-    if (loss_.Observe(w.packet) > 0) {
-        pending_gap_ = true;
-    }
-    if (clock_.Stamp(w.packet, host_rx_ns) == m8::ClockEstimator::Event::kJump) {
-        pending_gap_ = true;  // the sensor's time base changed: times near it are not trusted
-    }
+    // The stamps say how many packets went missing before this one, across a transport gap too
+    // (the sensor's clock runs on); a step beyond the jump threshold is no count but a hole.
+    const uint64_t missing = loss_.Observe(w.packet);
+    pending_gap_ = pending_gap_ || missing > 0;
+    w.clock_jump = clock_.Stamp(w.packet, host_rx_ns) == m8::ClockEstimator::Event::kJump;
     w.next = 0;
-    w.gap_before = pending_gap_;
+    w.gap_before = pending_gap_ || w.clock_jump;
     w.gap_bytes = pending_gap_bytes_;
+    w.missing_firings = missing * m8::kFiringsPerPacket;
+    w.cause = pending_stream_gap_ ? LossCause::kStreamGap
+              : missing > 0       ? LossCause::kPacketLoss
+                                  : LossCause::kNone;
     w.rx_ns = host_rx_ns;
     pending_gap_ = false;
     pending_gap_bytes_ = 0;
+    pending_stream_gap_ = false;
     ++size_;
     Process(host_rx_ns);
 }
@@ -115,8 +152,13 @@ void ScanEngine::OnStreamGap(uint64_t bytes, int64_t host_ns) {
     status_.stream_gap_bytes += bytes;
     pending_gap_ = true;
     pending_gap_bytes_ += bytes;
+    pending_stream_gap_ = true;
+    if (current_) {
+        ++scan_stream_gaps_;
+        scan_gap_bytes_ += bytes;
+    }
     decoder_.Reset();
-    loss_.Reset();
+    // The loss tracker keeps its continuity: the next packet's stamp says how many were lost.
     Process(host_ns);
 }
 
@@ -140,12 +182,8 @@ void ScanEngine::OnTick(int64_t now_ns) {
     }
     const ScanInterval* s = segmenter_.ScanAt(current_->start_ns);
     if (s && !s->open && s->id == current_->id && now_ns - s->end_ns > config_.finish_timeout_ns) {
-        if (last_firing_ns_ < s->end_ns - 2'000'000) {
-            std::ostringstream os;
-            os << "M8 data stopped " << static_cast<double>(s->end_ns - last_firing_ns_) * 1e-6
-               << " ms before the scan ended";
-            MarkIncomplete(os.str());
-        }
+        // M8 data that stopped before the scan's end leaves a hole at its end: the loss policy
+        // judges it (FinishScan closes it).
         FinishScan();
     }
 }
@@ -183,36 +221,47 @@ void ScanEngine::Process(int64_t now_ns) {
             }
             const bool after_gap = w.gap_before && w.next == 0;
             const ScanInterval* scan = segmenter_.ScanAt(t);
-            // Firings come in time order: one outside the current scan means it is over.
+            // Firings come in time order: one outside the current scan means it is over. Data
+            // lost at its end is the hole FinishScan closes.
             if (current_ && (!scan || scan->id != current_->id)) {
-                const ScanInterval* ending = segmenter_.ScanAt(current_->start_ns);
-                if (after_gap && ending && last_firing_ns_ < ending->end_ns) {
-                    MarkIncomplete("M8 stream gap at the end of the scan");
+                if (after_gap && w.cause != LossCause::kNone) {
+                    hole_cause_ = w.cause;
                 }
                 FinishScan();
             }
             if (scan && !current_ && scan->id > last_finished_id_) {
                 BeginScan(*scan);
-                if (after_gap && last_firing_ns_ != INT64_MIN) {
-                    MarkIncomplete("M8 stream gap at the start of the scan");
+                if (after_gap) {
+                    // Firings lost just before the scan's first one: those after its start are
+                    // the scan's (the stamps say how many, the start bounds them).
+                    const double period_ns = 1e9 / m8::kFiringRateHz;
+                    const auto in_scan = static_cast<uint64_t>(
+                        std::max(0.0, static_cast<double>(t - scan->start_ns) / period_ns));
+                    CountLost(std::min(w.missing_firings, in_scan), w.cause);
                 }
             } else if (current_ && after_gap) {
-                std::ostringstream os;
-                os << "M8 stream gap during the scan";
-                if (w.gap_bytes > 0) {
-                    os << " (" << w.gap_bytes << " bytes lost)";
-                }
-                MarkIncomplete(os.str());
+                CountLost(w.missing_firings,
+                          w.cause != LossCause::kNone ? w.cause : LossCause::kNoData);
+            }
+            if (current_ && after_gap && w.clock_jump) {
+                // The sensor's time base changed inside the scan: the firings' times, and so
+                // their PT angles, are not trusted near it.
+                MarkIncomplete("the M8's clock jumped during the scan (a reboot or a GPS lock)");
             }
             if (current_) {
                 ++scan_firings_;
                 if (q.status == pt::QueryStatus::kOk) {
+                    const double angle_rad =
+                        config_.segmenter.axis == ScanAxis::kTilt ? q.tilt_rad : q.pan_rad;
+                    CloseHole(t, angle_rad * kRadToDeg, LossCause::kNoData);
                     Ingest(w.packet, w.next, q);
+                    ++scan_received_;
                     last_wait_ns_ = now_ns == INT64_MAX ? 0 : now_ns - w.rx_ns;
                     last_ingest_rx_ns_ = w.rx_ns;
                 } else {
                     ++scan_dropped_;
                     ++status_.firings_dropped_pt[NeverName(q.reason)];
+                    CountLost(1, LossCause::kNoPtAngle);
                 }
             } else {
                 // Between scans a missing angle costs nothing (e.g. past the last PT sample at
@@ -247,6 +296,73 @@ void ScanEngine::BeginScan(const ScanInterval& scan) {
     scan_incomplete_.clear();
     last_ingest_rx_ns_ = INT64_MIN;
     last_wait_ns_ = 0;
+    scan_lost_ = {};
+    scan_received_ = 0;
+    scan_stream_gaps_ = scan_gap_bytes_ = 0;
+    hole_cause_ = LossCause::kNone;
+    // The first hole runs from the scan's start (the sample that confirmed the motion).
+    last_received_ns_ = scan.start_ns;
+    last_received_deg_ = scan.from_deg;
+    largest_hole_ = {};
+}
+
+void ScanEngine::CountLost(uint64_t firings, LossCause cause) {
+    if (firings == 0) {
+        return;
+    }
+    scan_lost_[static_cast<std::size_t>(cause)] += firings;
+    if (hole_cause_ == LossCause::kNone) {
+        hole_cause_ = cause;  // the first cause since the last firing received names the hole
+    }
+}
+
+void ScanEngine::CloseHole(int64_t t_ns, double angle_deg, LossCause cause_if_none) {
+    const double s = static_cast<double>(t_ns - last_received_ns_) * 1e-9;
+    const double deg = std::abs(angle_deg - last_received_deg_);
+    if (s > largest_hole_.s) {
+        largest_hole_ = {s, deg, last_received_deg_, angle_deg,
+                         hole_cause_ != LossCause::kNone ? hole_cause_ : cause_if_none};
+    }
+    last_received_ns_ = std::max(last_received_ns_, t_ns);
+    last_received_deg_ = angle_deg;
+    hole_cause_ = LossCause::kNone;
+}
+
+ScanLoss ScanEngine::LossOfScan(const ScanInterval& scan) const {
+    ScanLoss l;
+    l.firings_received = scan_received_;
+    l.lost_by_cause = scan_lost_;
+    for (const uint64_t n : scan_lost_) {
+        l.firings_lost += n;
+    }
+    const uint64_t all = l.firings_received + l.firings_lost;
+    l.fraction = all == 0 ? 0.0 : static_cast<double>(l.firings_lost) / static_cast<double>(all);
+    l.largest_hole = largest_hole_;
+    l.stream_gaps = scan_stream_gaps_;
+    l.gap_bytes = scan_gap_bytes_;
+    l.max_fraction = config_.loss_policy.max_lost_fraction;
+    l.max_hole_deg = config_.loss_policy.max_hole_deg;
+    std::ostringstream os;
+    os.precision(3);
+    if (l.fraction > l.max_fraction) {
+        std::size_t worst = 0;
+        for (std::size_t i = 1; i < kLossCauses; ++i) {
+            worst = scan_lost_[i] > scan_lost_[worst] ? i : worst;
+        }
+        os << 100.0 * l.fraction << " % of the scan's firings lost (" << l.firings_lost
+           << ", mostly " << LossCauseName(static_cast<LossCause>(worst)) << "; limit "
+           << 100.0 * l.max_fraction << " %)";
+    }
+    if (l.largest_hole.deg > l.max_hole_deg) {
+        os << (os.tellp() > 0 ? "; " : "") << "a hole of " << l.largest_hole.deg
+           << " deg of the sweep (" << l.largest_hole.s << " s, "
+           << LossCauseName(l.largest_hole.cause) << ") from " << l.largest_hole.from_deg << " to "
+           << l.largest_hole.to_deg << " deg (limit " << l.max_hole_deg << " deg)";
+    }
+    (void)scan;
+    l.reason = os.str();
+    l.evaluated = l.reason.empty();
+    return l;
 }
 
 void ScanEngine::FinishScan() {
@@ -262,16 +378,11 @@ void ScanEngine::FinishScan() {
         ++status_.scans_discarded;  // a jiggle or a runaway sweep: no cycle
         return;
     }
-    if (scan_firings_ > 0 &&
-        static_cast<double>(scan_dropped_) >
-            config_.max_dropped_fraction * static_cast<double>(scan_firings_)) {
-        std::ostringstream os;
-        os.precision(3);
-        os << "no PT angle for "
-           << 100.0 * static_cast<double>(scan_dropped_) / static_cast<double>(scan_firings_)
-           << " % of the scan's firings";
-        MarkIncomplete(os.str());
+    // The last hole runs to the scan's end; M8 data that stopped early leaves it open.
+    if (scan.end_ns > last_received_ns_) {
+        CloseHole(scan.end_ns, scan.to_deg, LossCause::kNoData);
     }
+    ScanLoss loss = LossOfScan(scan);
     // The platform must have held still: the scan's points share one P frame only if it did.
     std::optional<PlatformAtScan> platform;
     if (platform_) {
@@ -280,52 +391,25 @@ void ScanEngine::FinishScan() {
             MarkIncomplete(platform->reason);
         }
     }
+    ScanEvidence evidence;
+    evidence.time_s = static_cast<double>(scan.end_ns) * 1e-9;
+    evidence.evaluated = scan_complete_ && loss.evaluated;
+    evidence.not_evaluated_reason = !scan_complete_ ? scan_incomplete_ : loss.reason;
+    if (!scan_complete_) {
+        loss.evaluated = false;
+        loss.reason = scan_incomplete_ + (loss.reason.empty() ? "" : "; " + loss.reason);
+    }
 
-    // T2 (paper §6.5): from the moment the scan's end is known to the result. How long the end
-    // took to become known after the last ingested firing (PT samples bracketing it, the
-    // segmenter's stop confirmation) is reported beside it.
-    // With a confident track, the line search looks near the predicted walls first (issue 5,
-    // track_window.hpp), falling back to the full search in this cycle; inside T2.
+    // T2 (paper §6.5): from the moment the scan's end is known to the answer: lines, edges,
+    // the track and the result (estimator.hpp). How long the end took to become known after
+    // the last ingested firing (PT samples bracketing it, the segmenter's stop confirmation) is
+    // reported beside it.
     const int64_t finish_start_ns = cpu_clock_ ? cpu_clock_() : 0;
-    std::optional<PredictedWalls> prediction;
-    if (config_.track_cycles && config_.hatch.track_window.enabled) {
-        prediction = tracker_.PredictWalls(static_cast<double>(scan.end_ns) * 1e-9);
-    }
-    WindowedCycle windowed = FinishWithTrack(*pipeline_, prediction);
-    CycleResult result = std::move(windowed.result);
+    HatchEstimate estimate = estimator_.Estimate(*pipeline_, evidence);
     const int64_t finish_end_ns = cpu_clock_ ? cpu_clock_() : 0;
-    ++status_.hough_window[static_cast<std::size_t>(windowed.use)];
-    std::optional<TrackedHatch> tracked;
-    std::optional<FullHatchFit> full_hatch;
-    bool full_hatch_used = false;
-    if (config_.track_cycles) {
-        // An incomplete scan's edges are not evidence: the track coasts through it.
-        EdgeObservations obs = scan_complete_ ? ObservationsFromCycle(result) : EdgeObservations{};
-        std::optional<KnownSize> size;
-        if (const std::optional<SizePrior> s_prior = tracker_.Size()) {
-            size = KnownSizeFromTrack(*s_prior);
-        } else if (config_.full_hatch.known_size_m) {
-            size = KnownSizeFromConfig(*config_.full_hatch.known_size_m);
-        } else if (config_.hatch.known_length_x_m > 0.0) {
-            size = KnownSizeFromConfig(
-                {config_.hatch.known_length_x_m, config_.hatch.known_width_y_m});
-        }
-        // The fit is needed when the cycle is not found or not of the known size; with
-        // hatch.full_hatch_every_cycle (evaluation) it also runs beside a good cycle, reported
-        // with "used": false and not fed to the track.
-        full_hatch_used =
-            size && (!result.found || (result.size_m - size->size_m).cwiseAbs().maxCoeff() >
-                                          config_.full_hatch.size_tolerance_m);
-        if (scan_complete_ && size && (full_hatch_used || config_.hatch.full_hatch_every_cycle)) {
-            const FullHatchImages images{&pipeline_->image_x(), &pipeline_->image_y(),
-                                         pipeline_->image_frame()};
-            full_hatch = FitFullHatch(result, *size, config_.full_hatch, &images);
-            if (full_hatch_used && full_hatch->found) {
-                obs = ObservationsFromFit(*full_hatch, result);
-            }
-        }
-        tracked = tracker_.Update(obs, static_cast<double>(scan.end_ns) * 1e-9);
-    }
+    ++status_.hough_window[static_cast<std::size_t>(estimate.hough_window)];
+    CycleResult& result = estimate.measurement;
+
     CycleContext ctx;
     ctx.seq = ++seq_;
     ctx.scan_id = scan.id;
@@ -345,14 +429,23 @@ void ScanEngine::FinishScan() {
                           {"duplicate", scan_points_.duplicate},
                           {"out_of_fence", scan_points_.out_of_fence},
                           {"firings_without_pt", scan_dropped_}};
-    ctx.complete = scan_complete_;
-    ctx.incomplete_reason = scan_incomplete_;
+    ctx.complete = scan_complete_ && loss.firings_lost == 0;
+    if (!scan_complete_) {
+        ctx.incomplete_reason = scan_incomplete_;
+    } else if (loss.firings_lost > 0) {
+        std::ostringstream os;
+        os.precision(3);
+        os << loss.firings_lost << " firings lost (" << 100.0 * loss.fraction << " %)";
+        ctx.incomplete_reason = os.str();
+    }
+    ctx.loss = loss;
     ctx.last_firing_wait_ms = static_cast<double>(last_wait_ns_) * 1e-6;
-    ctx.tracked = std::move(tracked);
-    ctx.full_hatch = std::move(full_hatch);
-    ctx.full_hatch_used = full_hatch_used;
-    ctx.hough_window = windowed.use;
-    ctx.hough_window_fallback = std::move(windowed.fallback_reason);
+    ctx.tracked = std::move(estimate.tracked);
+    ctx.full_hatch = std::move(estimate.full_hatch);
+    ctx.full_hatch_used = estimate.full_hatch_used;
+    ctx.hough_window = estimate.hough_window;
+    ctx.hough_window_fallback = std::move(estimate.hough_window_fallback);
+    ctx.result = std::move(estimate.result);
     if (cpu_clock_) {
         ctx.t2_ms = static_cast<double>(finish_end_ns - finish_start_ns) * 1e-6;
     }
@@ -362,7 +455,10 @@ void ScanEngine::FinishScan() {
         ctx.end_known_after_ms = static_cast<double>(process_now_ns_ - last_ingest_rx_ns_) * 1e-6;
     }
     ++status_.cycles;
-    status_.cycles_found += (result.found && ctx.complete) ? 1U : 0U;
+    status_.cycles_found += result.found ? 1U : 0U;
+    status_.cycles_valid += ctx.result->valid ? 1U : 0U;
+    status_.scans_not_evaluated += evidence.evaluated ? 0U : 1U;
+    status_.scans_with_loss += (evidence.evaluated && loss.firings_lost > 0) ? 1U : 0U;
     status_.last_cycle_end_ns = scan.end_ns;
     sink_(result, ctx);
 }

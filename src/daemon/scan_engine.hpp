@@ -6,6 +6,7 @@
 #pragma once
 
 #include "cycle_json.hpp"
+#include "hatch/estimator.hpp"
 #include "hatch/full_hatch.hpp"
 #include "hatch/m8/codec.hpp"
 #include "hatch/m8/points.hpp"
@@ -30,6 +31,18 @@
 
 namespace hatch::daemon {
 
+/// When lost M8 data stops a scan from counting (docs/cycle-object.md "loss").
+struct LossPolicyConfig {
+    /// Lost firings (never arrived, or arrived without a PT angle) over received + lost.
+    double max_lost_fraction = 0.05;
+    /// The widest contiguous hole in the scan's firings, in degrees of the scan axis. The M8's
+    /// eight beams span about 21° across the scan plane's motion, so a hole narrower than the
+    /// beams' spacing is seen by the other beams; a much wider one can hide a wall.
+    double max_hole_deg = 2.0;
+
+    void Validate() const;  ///< throws std::invalid_argument naming the field
+};
+
 struct ScanEngineConfig {
     PipelineConfig hatch;
     PtMount mount;
@@ -44,18 +57,17 @@ struct ScanEngineConfig {
     /// checked per scan (stale → no corners_w; moved during the scan → not found).
     std::optional<PlatformTrackConfig> platform_modbus;
     const char* platform_source = "static";  ///< for the cycle object's "platform"
-    /// Tracking across cycles and the exactly full hatch (issue 5): the raw cycle stays as it is;
-    /// the tracked hatch rides along in the cycle object ("tracked", "full_hatch").
-    bool track_cycles = true;
-    TrackerConfig tracker;
-    FullHatchConfig full_hatch;
+    /// What happens at a scan's end (estimator.hpp): acceptance, rectangle fit, tracking, the
+    /// exactly full hatch and the answer for the PLC.
+    EstimatorConfig estimator;
+    /// The loss policy: lost firings cost only themselves; a scan is evaluated unless too much
+    /// was lost or one hole is wide enough to hide a wall.
+    LossPolicyConfig loss_policy;
     /// Packets that may wait for a PT sample after their firings (≈ 0.93 ms each); beyond, the
     /// oldest is dropped and counted (the PT link is late or dead).
     std::size_t max_waiting_packets = 1024;
     /// After a scan's end, how long to wait for M8 firings past it before finishing anyway.
     int64_t finish_timeout_ns = 300'000'000;
-    /// A scan that lost more than this fraction of its firings to missing PT angles is incomplete.
-    double max_dropped_fraction = 0.01;
     /// Added to engine times to give UNIX seconds in the cycle object: 0 in replay (capture
     /// time is UNIX time); realtime − monotonic, live.
     int64_t unix_offset_ns = 0;
@@ -77,7 +89,10 @@ struct ScanEngineStatus {
     uint64_t stream_gap_bytes = 0;
     uint64_t cycles = 0;
     uint64_t cycles_found = 0;
-    uint64_t scans_discarded = 0;  ///< too short or too long per the segmenter
+    uint64_t cycles_valid = 0;         ///< cycles whose answer for the PLC was valid
+    uint64_t scans_not_evaluated = 0;  ///< over the loss limits, or another data problem
+    uint64_t scans_with_loss = 0;      ///< evaluated, but with some firings lost
+    uint64_t scans_discarded = 0;      ///< too short or too long per the segmenter
     /// Cycles by how their line search ran (HoughWindowUse: full, track, track_fallback).
     std::array<uint64_t, 3> hough_window{};
     std::size_t waiting_packets = 0;
@@ -106,6 +121,7 @@ class ScanEngine {
     void OnPlatformSample(int64_t t_ns, const Eigen::Vector3d& xyz_m);
     /// The platform readings (modbus source), else null.
     const PlatformTrack* platform_track() const { return platform_ ? &*platform_ : nullptr; }
+    const HatchEstimator& estimator() const { return estimator_; }
     /// Time passes (live: a timer; replay: each record's time): finishes a scan whose M8 data
     /// stopped coming.
     void OnTick(int64_t now_ns);
@@ -125,6 +141,9 @@ class ScanEngine {
     void BeginScan(const ScanInterval& scan);
     void FinishScan();
     void MarkIncomplete(const std::string& why);
+    void CountLost(uint64_t firings, LossCause cause);
+    void CloseHole(int64_t t_ns, double angle_deg, LossCause cause_if_none);
+    ScanLoss LossOfScan(const ScanInterval& scan) const;
 
     ScanEngineConfig config_;
     CycleSink sink_;
@@ -136,7 +155,7 @@ class ScanEngine {
     pt::AngleTrack track_;
     SweepSegmenter segmenter_;
     std::unique_ptr<HatchPipeline> pipeline_;
-    HatchTracker tracker_;
+    HatchEstimator estimator_;
     std::optional<PlatformTrack> platform_;
 
     std::vector<Waiting> ring_;
@@ -152,11 +171,20 @@ class ScanEngine {
     uint64_t last_finished_id_ = 0;
     bool pending_gap_ = false;
     uint64_t pending_gap_bytes_ = 0;
+    bool pending_stream_gap_ = false;  // the transport lost bytes before the next packet
     // Per scan:
     m8::PointCounters scan_points_;
     uint64_t scan_firings_ = 0, scan_dropped_ = 0;
-    bool scan_complete_ = true;
+    bool scan_complete_ = true;  // no problem besides lost firings
     std::string scan_incomplete_;
+    // Loss accounting of the scan (docs/cycle-object.md "loss").
+    std::array<uint64_t, kLossCauses> scan_lost_{};
+    uint64_t scan_received_ = 0;
+    uint64_t scan_stream_gaps_ = 0, scan_gap_bytes_ = 0;
+    LossCause hole_cause_ = LossCause::kNone;  // what lost the firings since the last received
+    int64_t last_received_ns_ = INT64_MIN;     // newest firing of the scan that was received
+    double last_received_deg_ = 0.0;
+    ScanHole largest_hole_;
     uint64_t seq_ = 0;
     mutable ScanEngineStatus status_;
 };

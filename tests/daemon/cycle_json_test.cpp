@@ -130,18 +130,95 @@ TEST(CycleJson, NotFoundCarriesTheReasonAndNoCorners) {
     EXPECT_TRUE(j["edges"]["x_min"].is_null());
 }
 
-TEST(CycleJson, IncompleteScanIsNeverFound) {
-    const CycleResult r = FoundResult();
+TEST(CycleJson, LossIsReportedAndAScanNotEvaluatedIsNotFound) {
+    // The estimator marks a scan the loss policy refused as not found, with the figures first.
+    CycleResult r = FoundResult();
+    r.found = false;
+    r.reason = "scan not evaluated: a hole of 3.1 deg of the sweep (0.39 s, stream_gap)";
     CycleContext c;
     c.complete = false;
-    c.incomplete_reason = "M8 stream gap of 13264 bytes";
+    c.incomplete_reason = "20000 firings lost (3.1 %)";
+    c.loss.evaluated = false;
+    c.loss.reason = "a hole of 3.1 deg of the sweep (0.39 s, stream_gap)";
+    c.loss.firings_received = 620000;
+    c.loss.firings_lost = 20000;
+    c.loss.fraction = 20000.0 / 640000.0;
+    c.loss.lost_by_cause[static_cast<std::size_t>(LossCause::kStreamGap)] = 20000;
+    c.loss.largest_hole = {0.39, 3.1, 10.0, 13.1, LossCause::kStreamGap};
+    c.loss.max_fraction = 0.05;
+    c.loss.max_hole_deg = 2.0;
     const nlohmann::json j = CycleToJson(r, c);
     EXPECT_FALSE(j["found"]);
-    EXPECT_NE(j["reason"].get<std::string>().find("13264"), std::string::npos);
+    EXPECT_NE(j["reason"].get<std::string>().find("3.1 deg"), std::string::npos);
     EXPECT_TRUE(j["corners_p"].is_null());
     EXPECT_TRUE(j["corners_safe_p"].is_null());
+    EXPECT_FALSE(j["scan"]["complete"]);
+    const nlohmann::json& l = j["loss"];
+    EXPECT_FALSE(l["evaluated"]);
+    EXPECT_EQ(l["firings_lost"], 20000);
+    EXPECT_EQ(l["lost_by_cause"]["stream_gap"], 20000);
+    EXPECT_EQ(l["lost_by_cause"]["packet_loss"], 0);
+    EXPECT_EQ(l["largest_hole"]["cause"], "stream_gap");
+    EXPECT_DOUBLE_EQ(l["largest_hole"]["deg"].get<double>(), 3.1);
+    EXPECT_DOUBLE_EQ(l["fraction"].get<double>(), 20000.0 / 640000.0);
+    EXPECT_NE(l["reason"].get<std::string>().find("hole"), std::string::npos);
+    // No answer was given to the cycle: the result object says so, never absent.
+    EXPECT_FALSE(j["result"]["valid"]);
+    EXPECT_EQ(j["result"]["source"], "none");
+    EXPECT_TRUE(j["result"]["corners_p"].is_null());
     // The dump is one line: newline-delimited JSON.
     EXPECT_EQ(j.dump().find('\n'), std::string::npos);
+}
+
+TEST(CycleJson, ResultCarriesTheAnswerWithWallStatesAndW) {
+    const CycleResult r = FoundResult();
+    CycleContext c;
+    c.T_W_P.t_WP_m = {100.0, 200.0, 0.0};
+    HatchResult a;
+    a.valid = false;
+    a.reason = "x_min not seen for 4 cycles (limit 3)";
+    a.source = ResultSource::kTrack;
+    a.has_corners = true;
+    a.corners = r.corners;
+    a.corner_sigma_m = {0.01, 0.02, 0.03, 0.04};
+    a.safe_valid = true;
+    a.corners_safe = r.corners;
+    a.size_m = {12.0, 8.0};
+    a.walls[0] = {WallState::kCarried, 4U, {-6.0, 0.0}, 0.02};
+    a.walls[1] = {WallState::kSeen, 0U, {6.0, 0.0}, 0.01};
+    a.walls[2] = {WallState::kInferred, 2U, {-4.0, 1.5707963}, 0.03};
+    a.walls[3] = {WallState::kSeen, 0U, {4.0, 1.5707963}, 0.01};
+    a.walls_seen = 2;
+    a.age_cycles = 4;
+    a.track_id = 7;
+    c.result = a;
+    const nlohmann::json j = CycleToJson(r, c)["result"];
+    EXPECT_FALSE(j["valid"]);
+    EXPECT_EQ(j["reason"], "x_min not seen for 4 cycles (limit 3)");
+    EXPECT_EQ(j["source"], "track");
+    EXPECT_EQ(j["walls"]["x_min"]["state"], "carried");
+    EXPECT_EQ(j["walls"]["x_min"]["cycles_since_seen"], 4);
+    EXPECT_EQ(j["walls"]["y_min"]["state"], "inferred");
+    EXPECT_EQ(j["walls"]["x_max"]["state"], "seen");
+    EXPECT_EQ(j["walls_seen"], 2);
+    EXPECT_EQ(j["track_id"], 7);
+    ASSERT_EQ(j["corners_p"].size(), 4U);
+    for (std::size_t i = 0; i < 4; ++i) {
+        const Eigen::Vector2d p = r.corners[i].p_m;
+        EXPECT_DOUBLE_EQ(j["corners_p"][i][0].get<double>(), p.x());
+        EXPECT_DOUBLE_EQ(j["corners_w"][i][0].get<double>(), p.x() + 100.0);
+        EXPECT_DOUBLE_EQ(j["corners_w"][i][1].get<double>(), p.y() + 200.0);
+        EXPECT_DOUBLE_EQ(j["corner_sigma_m"][i].get<double>(), 0.01 * static_cast<double>(i + 1));
+        EXPECT_EQ(j["corner_edges"][i],
+                  std::string(SideName(r.corners[i].a)) + "/" + SideName(r.corners[i].b));
+    }
+    // An unknown platform position: no W at all, never a guessed one.
+    c.platform = PlatformAtScan{};
+    c.platform->known = false;
+    const nlohmann::json k = CycleToJson(r, c)["result"];
+    EXPECT_TRUE(k["corners_w"].is_null());
+    EXPECT_TRUE(k["corners_safe_w"].is_null());
+    EXPECT_FALSE(k["corners_p"].is_null());
 }
 
 // Issue 5: how the line search ran, and why a narrowed search was not kept.

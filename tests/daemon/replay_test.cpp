@@ -387,8 +387,11 @@ TEST_F(ReplayFixture, ATruncatedCaptureEndsWithAnIncompleteCycleNotACrash) {
     const auto cycles = ReplayFile(path);
     ASSERT_EQ(cycles.size(), 1U);
     EXPECT_FALSE(cycles[0]["found"]);
-    EXPECT_NE(cycles[0]["reason"].get<std::string>().find("incomplete"), std::string::npos)
-        << cycles[0].dump();
+    const std::string reason = cycles[0]["reason"].get<std::string>();
+    EXPECT_NE(reason.find("not evaluated"), std::string::npos) << cycles[0].dump();
+    EXPECT_NE(reason.find("ended before the scan"), std::string::npos) << reason;
+    EXPECT_FALSE(cycles[0]["loss"]["evaluated"]);
+    EXPECT_FALSE(cycles[0]["result"]["valid"]);
 }
 
 TEST_F(ReplayFixture, ACaptureWithoutM8TrafficSaysSo) {

@@ -114,8 +114,24 @@ TEST_F(ScanEngineTest, TheSameTrafficInAnotherInterleavingGivesTheSameCycles) {
     }
 }
 
-TEST_F(ScanEngineTest, AStreamGapMakesThatCycleNotFoundAndTheNextOneIsGood) {
+// The largest distance between a cycle's corners and the same corners (by edge pair) of
+// another run of the same scan.
+double CornerShift(const CycleResult& a, const CycleResult& b) {
+    double worst = 0.0;
+    for (const Corner& ca : a.corners) {
+        for (const Corner& cb : b.corners) {
+            if (ca.a == cb.a && ca.b == cb.b) {
+                worst = std::max(worst, (ca.p_m - cb.p_m).norm());
+            }
+        }
+    }
+    return worst;
+}
+
+// The loss policy: lost data costs only the firings that were lost.
+TEST_F(ScanEngineTest, AStreamGapCostsOnlyItsFiringsAndIsReported) {
     int packets = 0;
+    const Collected clean = Feed(*traffic_);
     const Collected c = Feed(*traffic_, [&](const Event& e, ScanEngine& engine) {
         if (e.is_packet && ++packets >= 2000 && packets < 2010) {  // ~1.9 s in: mid-sweep
             if (packets == 2000) {
@@ -126,22 +142,93 @@ TEST_F(ScanEngineTest, AStreamGapMakesThatCycleNotFoundAndTheNextOneIsGood) {
         return false;
     });
     ASSERT_EQ(c.results.size(), 2U);
-    EXPECT_FALSE(c.contexts[0].complete);
-    EXPECT_NE(c.contexts[0].incomplete_reason.find("gap"), std::string::npos)
-        << c.contexts[0].incomplete_reason;
+    const ScanLoss& l = c.contexts[0].loss;
+    EXPECT_TRUE(l.evaluated) << l.reason;
+    // The stamps say ten packets of 50 firings went missing, and why.
+    EXPECT_EQ(l.firings_lost, 500U);
+    EXPECT_EQ(l.lost_by_cause[static_cast<std::size_t>(LossCause::kStreamGap)], 500U);
+    EXPECT_EQ(l.stream_gaps, 1U);
+    EXPECT_EQ(l.gap_bytes, 10U * 6632U);
+    EXPECT_EQ(l.largest_hole.cause, LossCause::kStreamGap);
+    // Ten packets are 500 firings: the hole between the firings around them is 501 firing
+    // periods, 9.3 ms; at 20 deg/s, 0.19 deg of the sweep.
+    EXPECT_NEAR(l.largest_hole.s, 501 / 53828.0, 1e-5);
+    EXPECT_NEAR(l.largest_hole.deg, 20.0 * 501 / 53828.0, 0.005);
+    EXPECT_FALSE(c.contexts[0].complete);  // something was lost, and the scan still counts
+    ExpectCornersOf(c.results[0], BoxScene{}, 0.15);
+    EXPECT_LT(CornerShift(c.results[0], clean.results[0]), 0.01);
+    ASSERT_TRUE(c.contexts[0].result.has_value());
+    EXPECT_TRUE(c.contexts[0].result->valid) << c.contexts[0].result->reason;
     EXPECT_TRUE(c.contexts[1].complete);
+    EXPECT_EQ(c.contexts[1].loss.firings_lost, 0U);
     ExpectCornersOf(c.results[1], BoxScene{}, 0.15);
 }
 
-TEST_F(ScanEngineTest, MissingPtSamplesMakeTheCycleIncomplete) {
+TEST_F(ScanEngineTest, OnePercentRandomPacketLossMovesNoCornerByACentimetre) {
+    // UDP-like loss: datagrams vanish without the transport saying so; the stamps tell.
+    const Collected clean = Feed(*traffic_);
+    uint64_t dropped_in_first = 0;
+    uint32_t state = 12345;
+    const int64_t first_end_ns =
+        static_cast<int64_t>(clean.contexts[0].scan_end_unix_s * 1e9);  // box traffic: t = UNIX
+    const Collected c = Feed(*traffic_, [&](const Event& e, ScanEngine&) {
+        if (!e.is_packet) {
+            return false;
+        }
+        state = state * 1664525U + 1013904223U;
+        const bool drop = (state >> 8) % 100U == 0U;
+        dropped_in_first += (drop && e.t_ns < first_end_ns) ? 1U : 0U;
+        return drop;
+    });
+    ASSERT_EQ(c.results.size(), 2U);
+    for (std::size_t i = 0; i < 2; ++i) {
+        const ScanLoss& l = c.contexts[i].loss;
+        EXPECT_TRUE(l.evaluated) << l.reason;
+        EXPECT_GT(l.fraction, 0.005) << i;
+        EXPECT_LT(l.fraction, 0.02) << i;
+        EXPECT_EQ(l.lost_by_cause[static_cast<std::size_t>(LossCause::kPacketLoss)],
+                  l.firings_lost);
+        ASSERT_TRUE(c.results[i].found) << c.results[i].reason;
+        EXPECT_LT(CornerShift(c.results[i], clean.results[i]), 0.01) << i;
+        EXPECT_TRUE(c.contexts[i].result->valid) << c.contexts[i].result->reason;
+    }
+    EXPECT_GT(dropped_in_first, 0U);
+}
+
+TEST_F(ScanEngineTest, AHoleWiderThanTheLimitMakesThatCycleNotFoundWithItsFigures) {
+    int packets = 0;
+    const Collected c = Feed(*traffic_, [&](const Event& e, ScanEngine&) {
+        // 300 packets (0.28 s, 5.6 deg at 20 deg/s) lost mid-sweep, silently.
+        return e.is_packet && ++packets >= 2000 && packets < 2300;
+    });
+    ASSERT_EQ(c.results.size(), 2U);
+    const ScanLoss& l = c.contexts[0].loss;
+    EXPECT_FALSE(l.evaluated);
+    EXPECT_NEAR(l.largest_hole.deg, 20.0 * (300 * 50 + 1) / 53828.0, 0.05);
+    EXPECT_EQ(l.largest_hole.cause, LossCause::kPacketLoss);
+    EXPECT_NE(l.reason.find("hole"), std::string::npos) << l.reason;
+    EXPECT_FALSE(c.results[0].found);
+    EXPECT_NE(c.results[0].reason.find("not evaluated"), std::string::npos) << c.results[0].reason;
+    ASSERT_TRUE(c.contexts[0].result.has_value());
+    EXPECT_FALSE(c.contexts[0].result->valid);
+    EXPECT_NE(c.contexts[0].result->reason.find("hole"), std::string::npos);
+    // The next sweep is whole again, and the track's answer valid.
+    ExpectCornersOf(c.results[1], BoxScene{}, 0.15);
+    EXPECT_TRUE(c.contexts[1].loss.evaluated);
+}
+
+TEST_F(ScanEngineTest, MissingPtSamplesAreLostFiringsAndAWideHoleIsNotEvaluated) {
     const Collected c = Feed(*traffic_, [&](const Event& e, ScanEngine&) {
         // 0.5 s without PT samples in the middle of the first sweep.
         return !e.is_packet && e.t_ns > 7'000'000'000 && e.t_ns < 7'500'000'000;
     });
     ASSERT_GE(c.results.size(), 1U);
-    EXPECT_FALSE(c.contexts[0].complete);
-    EXPECT_NE(c.contexts[0].incomplete_reason.find("PT"), std::string::npos)
-        << c.contexts[0].incomplete_reason;
+    const ScanLoss& l = c.contexts[0].loss;
+    EXPECT_FALSE(l.evaluated);
+    EXPECT_GT(l.lost_by_cause[static_cast<std::size_t>(LossCause::kNoPtAngle)], 10000U);
+    EXPECT_EQ(l.largest_hole.cause, LossCause::kNoPtAngle);
+    EXPECT_GT(l.largest_hole.deg, 5.0);
+    EXPECT_FALSE(c.results[0].found);
 }
 
 TEST_F(ScanEngineTest, DataEndingMidScanFlushesAnIncompleteCycle) {

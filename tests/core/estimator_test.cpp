@@ -1,0 +1,237 @@
+// The estimator (estimator.hpp): one answer per scan with an honest `valid`, on the analytic
+// hatch of synthetic_hatch.hpp (its corners are the truth).
+#include "hatch/estimator.hpp"
+
+#include "synthetic_hatch.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <string>
+
+namespace hatch {
+namespace {
+
+using test::SyntheticHatch;
+
+// An open rail car, 14 × 2.9 m: its ends are short walls.
+SyntheticHatch RailCar() {
+    SyntheticHatch h;
+    h.length_x_m = 14.0;
+    h.width_y_m = 2.9;
+    h.centre_m = {1.012, 0.318};  // walls off the 5 cm cell boundaries
+    return h;
+}
+
+PipelineConfig RailCarPipeline() {
+    PipelineConfig c;
+    c.min_edge_length_x_m = 5.0;
+    c.min_edge_length_y_m = 2.0;  // config/hatchd.yaml's advice for a rail car's 2.9 m ends
+    return c;
+}
+
+double WorstCornerError(const std::array<Corner, 4>& corners, const SyntheticHatch& h) {
+    double worst = 0.0;
+    for (const Corner& c : corners) {
+        const int su = c.a == Side::kXMin ? -1 : 1;
+        const int sv = c.b == Side::kYMin ? -1 : 1;
+        worst = std::max(worst, (c.p_m - h.Corner(su, sv)).norm());
+    }
+    return worst;
+}
+
+class EstimatorTest : public ::testing::Test {
+  protected:
+    void Make(const PipelineConfig& pc = RailCarPipeline(), const EstimatorConfig& ec = {}) {
+        pipeline_ = std::make_unique<HatchPipeline>(pc);
+        estimator_ = std::make_unique<HatchEstimator>(ec, pc);
+    }
+    HatchEstimate Scan(const SyntheticHatch& h, double t_s, bool evaluated = true) {
+        pipeline_->Reset();
+        pipeline_->AddPoints(h.Points());
+        ScanEvidence ev;
+        ev.time_s = t_s;
+        ev.evaluated = evaluated;
+        ev.not_evaluated_reason = evaluated ? "" : "a hole of 3 deg";
+        return estimator_->Estimate(*pipeline_, ev);
+    }
+    std::unique_ptr<HatchPipeline> pipeline_;
+    std::unique_ptr<HatchEstimator> estimator_;
+};
+
+TEST_F(EstimatorTest, EveryFullScanGivesAValidAnswerNearTruth) {
+    Make();
+    const SyntheticHatch h = RailCar();
+    for (int k = 0; k < 3; ++k) {
+        const HatchEstimate e = Scan(h, 30.0 * k);
+        ASSERT_TRUE(e.measurement.found) << e.measurement.reason;
+        EXPECT_TRUE(e.measurement.rectangle_fitted);
+        const HatchResult& r = e.result;
+        EXPECT_TRUE(r.valid) << r.reason;
+        EXPECT_EQ(r.source, ResultSource::kTrack);
+        EXPECT_EQ(r.walls_seen, 4U);
+        EXPECT_EQ(r.age_cycles, 0U);
+        EXPECT_LT(WorstCornerError(r.corners, h), 0.03) << k;
+        for (const double s : r.corner_sigma_m) {
+            EXPECT_GT(s, 0.0);
+            EXPECT_LE(s, 0.05);
+        }
+        EXPECT_TRUE(r.safe_valid);
+    }
+}
+
+TEST_F(EstimatorTest, AShortEndWallIsAcceptedWhereTheTrackExpectsIt) {
+    Make();
+    SyntheticHatch h = RailCar();
+    ASSERT_TRUE(Scan(h, 0.0).result.valid);
+    ASSERT_TRUE(Scan(h, 30.0).result.valid);
+    h.wall_extent_m[1] = 1.0;  // cargo over x_max but for 1.0 m: the minimum is 2 m
+    for (int k = 2; k < 8; ++k) {
+        const HatchEstimate e = Scan(h, 30.0 * k);
+        ASSERT_TRUE(e.measurement.found) << k << ": " << e.measurement.reason;
+        EXPECT_EQ(e.measurement.edge_fits[1].acceptance, Acceptance::kExpected);
+        EXPECT_EQ(e.measurement.edge_fits[0].acceptance, Acceptance::kAbsolute);
+        EXPECT_TRUE(e.result.valid) << e.result.reason;
+        EXPECT_EQ(e.result.walls[1].state, WallState::kSeen);
+        EXPECT_LT(WorstCornerError(e.result.corners, h), 0.03) << k;
+        EXPECT_LT(WorstCornerError(e.measurement.corners, h), 0.03) << k;
+    }
+}
+
+TEST_F(EstimatorTest, WithoutAcceptanceTheWallIsCarriedAndGoesStale) {
+    EstimatorConfig ec;
+    ec.acceptance.enabled = false;
+    Make(RailCarPipeline(), ec);
+    SyntheticHatch h = RailCar();
+    ASSERT_TRUE(Scan(h, 0.0).result.valid);
+    h.wall_extent_m[1] = 1.0;
+    for (int k = 1; k <= 4; ++k) {
+        const HatchEstimate e = Scan(h, 30.0 * k);
+        EXPECT_FALSE(e.measurement.found);
+        EXPECT_EQ(e.result.walls[1].state, WallState::kCarried);
+        EXPECT_EQ(e.result.walls[1].cycles_since_seen, static_cast<uint32_t>(k));
+        EXPECT_LT(WorstCornerError(e.result.corners, h), 0.03);
+        // Carried for at most result.max_carried_cycles (3): never valid on a staler wall.
+        EXPECT_EQ(e.result.valid, k <= 3) << k << ": " << e.result.reason;
+        if (k > 3) {
+            EXPECT_NE(e.result.reason.find("x_max not seen for 4 cycles"), std::string::npos)
+                << e.result.reason;
+        }
+        EXPECT_EQ(e.result.age_cycles, static_cast<uint32_t>(k));
+        EXPECT_NEAR(e.result.age_s, 30.0 * k, 1e-9);
+    }
+}
+
+TEST_F(EstimatorTest, TheFirstCycleKeepsTheAbsoluteMinimumUnlessTheSizeIsKnown) {
+    SyntheticHatch h = RailCar();
+    h.wall_extent_m[1] = 1.0;
+    Make();
+    HatchEstimate e = Scan(h, 0.0);
+    EXPECT_FALSE(e.measurement.found);
+    EXPECT_FALSE(e.result.valid);
+    EXPECT_EQ(e.result.source, ResultSource::kNone);
+    EXPECT_FALSE(e.result.reason.empty());
+    // The drawings' size: x_max is expected 14 m from x_min.
+    PipelineConfig pc = RailCarPipeline();
+    pc.known_length_x_m = 14.0;
+    pc.known_width_y_m = 2.9;
+    Make(pc);
+    e = Scan(h, 0.0);
+    ASSERT_TRUE(e.measurement.found) << e.measurement.reason;
+    EXPECT_EQ(e.measurement.edge_fits[1].acceptance, Acceptance::kExpected);
+    EXPECT_TRUE(e.result.valid) << e.result.reason;
+    EXPECT_LT(WorstCornerError(e.result.corners, h), 0.03);
+}
+
+TEST_F(EstimatorTest, AnAxisWithNeitherWallSeenIsNotValid) {
+    Make();
+    SyntheticHatch h = RailCar();
+    ASSERT_TRUE(Scan(h, 0.0).result.valid);
+    h.walls[0] = h.walls[1] = false;
+    const HatchEstimate e = Scan(h, 30.0);
+    EXPECT_FALSE(e.result.valid);
+    EXPECT_NE(e.result.reason.find("neither x wall seen"), std::string::npos) << e.result.reason;
+    EXPECT_EQ(e.result.walls[0].state, WallState::kCarried);
+    EXPECT_EQ(e.result.walls[2].state, WallState::kSeen);
+}
+
+TEST_F(EstimatorTest, AScanNotEvaluatedIsNoEvidenceAndNoValidAnswer) {
+    Make();
+    const SyntheticHatch h = RailCar();
+    ASSERT_TRUE(Scan(h, 0.0).result.valid);
+    const HatchEstimate e = Scan(h, 30.0, false);
+    EXPECT_FALSE(e.measurement.found);
+    EXPECT_EQ(e.measurement.reason.rfind("scan not evaluated: a hole of 3 deg", 0), 0U)
+        << e.measurement.reason;
+    EXPECT_FALSE(e.result.valid);
+    EXPECT_EQ(e.result.reason.rfind("scan not evaluated", 0), 0U) << e.result.reason;
+    ASSERT_TRUE(e.tracked);
+    EXPECT_EQ(e.tracked->status, TrackStatus::kCoasting);
+    EXPECT_EQ(e.result.walls_seen, 0U);
+    // The next good scan is valid again.
+    EXPECT_TRUE(Scan(h, 60.0).result.valid);
+}
+
+TEST_F(EstimatorTest, AHatchSmallerThanTheLowerBoundIsNotFound) {
+    PipelineConfig pc = RailCarPipeline();
+    pc.min_length_x_m = 20.0;
+    pc.max_length_x_m = 30.0;
+    Make(pc);
+    const HatchEstimate e = Scan(RailCar(), 0.0);
+    EXPECT_FALSE(e.measurement.found);
+    EXPECT_EQ(e.measurement.reason_code, NotFound::kSizeOutOfBounds);
+    EXPECT_NE(e.measurement.reason.find("smaller than the lower bound"), std::string::npos)
+        << e.measurement.reason;
+    EXPECT_FALSE(e.result.valid);
+}
+
+TEST_F(EstimatorTest, AScanThatDisagreesWithTheTrackIsNotValid) {
+    Make();
+    SyntheticHatch h = RailCar();
+    for (int k = 0; k < 3; ++k) {
+        ASSERT_TRUE(Scan(h, 30.0 * k).result.valid);
+    }
+    // Two walls 0.8 m and 0.5 m off in different directions: not the same hatch moved rigidly.
+    SyntheticHatch other = h;
+    other.length_x_m += 0.8;
+    other.width_y_m -= 0.5;
+    const HatchEstimate e = Scan(other, 90.0);
+    ASSERT_TRUE(e.measurement.found) << e.measurement.reason;
+    ASSERT_TRUE(e.tracked);
+    EXPECT_TRUE(e.tracked->rejected);
+    EXPECT_FALSE(e.result.valid);
+    EXPECT_NE(e.result.reason.find("disagrees with the track"), std::string::npos)
+        << e.result.reason;
+}
+
+TEST_F(EstimatorTest, WithoutTrackingTheAnswerIsTheScanAlone) {
+    EstimatorConfig ec;
+    ec.track_cycles = false;
+    Make(RailCarPipeline(), ec);
+    SyntheticHatch h = RailCar();
+    HatchEstimate e = Scan(h, 0.0);
+    EXPECT_FALSE(e.tracked);
+    EXPECT_TRUE(e.result.valid) << e.result.reason;
+    EXPECT_EQ(e.result.source, ResultSource::kMeasurement);
+    EXPECT_EQ(e.result.corners[0].p_m, e.measurement.corners[0].p_m);
+    h.walls[3] = false;
+    e = Scan(h, 30.0);
+    EXPECT_FALSE(e.result.valid);
+    EXPECT_EQ(e.result.source, ResultSource::kNone);
+    EXPECT_NE(e.result.reason.find("y_max"), std::string::npos) << e.result.reason;
+}
+
+TEST(EstimatorConfig, IsValidated) {
+    EstimatorConfig c;
+    c.result.max_corner_sigma_m = 0.0;
+    EXPECT_THROW(HatchEstimator(c, PipelineConfig{}), std::invalid_argument);
+    c = {};
+    c.result.max_carried_cycles = -1;
+    EXPECT_THROW(HatchEstimator(c, PipelineConfig{}), std::invalid_argument);
+    c = {};
+    c.acceptance.min_segment_m = 0.0;
+    EXPECT_THROW(HatchEstimator(c, PipelineConfig{}), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace hatch
