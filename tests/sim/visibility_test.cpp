@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <utility>
 
 #include <nlohmann/json.hpp>
 
@@ -75,6 +76,46 @@ TEST(SimVisibilityTest, TheSweepEndsWhereItsPlaneMeetsTheTopEdge) {
     EXPECT_DOUBLE_EQ(w[kXMin].fraction, 0.0);
     EXPECT_DOUBLE_EQ(w[kXMax].fraction, 1.0);
     EXPECT_NEAR(w[kYMin].fraction, 0.75, 0.003);
+}
+
+TEST(SimVisibilityTest, TheBeamsTheSweepCarriesOverAWallAreCounted) {
+    // Beams 1° apart, elevations −7° … 0°. In the x–z plane a beam of elevation e at tilt β
+    // points φ = β + e from the vertical (frames.md's sign check), and the middle of x_max's top
+    // face (x = 10.1 m, 10 m down; the opening is 0.8 m wide, so y barely matters) is at
+    // φ = 45.28°: a sweep to 47.8° carries the beams e ≥ −2.5° over it (three), one to 49.8°
+    // e ≥ −4.5° (five), one to 44.8° none.
+    Scene s = Car();
+    s.hatch.width_m = 0.8;
+    s.sensor.vertical_angles_deg = {-7, -6, -5, -4, -3, -2, -1, 0};
+    s.pt.sweep_to_deg = 47.8;
+    EXPECT_DOUBLE_EQ(Visibility(s)[kXMax].fraction, 1.0);  // one beam is enough by default
+    s.pt.sweep_to_deg = 44.8;
+    EXPECT_DOUBLE_EQ(Visibility(s)[kXMax].fraction, 0.0);
+    EXPECT_DOUBLE_EQ(Visibility(s)[kXMin].fraction, 1.0);  // −45.28° − e: inside for every e
+    // Asking for four beams.
+    World world(s);
+    const PtMount mount = PtMount::FromXyzRpy(s.pt.mount_xyz_m, s.pt.mount_rpy_deg, {});
+    VisibilityConfig four;
+    four.min_beams = 4;
+    for (const auto& [to_deg, fraction] : {std::pair{47.8, 0.0}, std::pair{49.8, 1.0}}) {
+        s.pt.sweep_to_deg = to_deg;
+        EXPECT_DOUBLE_EQ(
+            ComputeWallVisibility(s, mount, {s.hatch.centre_xy_m, 0.0}, world, four)[kXMax]
+                .fraction,
+            fraction)
+            << to_deg;
+    }
+}
+
+TEST(SimVisibilityTest, TheFaceIsWhatTheCargoLeavesOfTheWallAboveIt) {
+    Scene s = Car();
+    EXPECT_DOUBLE_EQ(Visibility(s)[kYMin].face_m, 3.0);  // 5 m to the cargo, the plate 3 m deep
+    s.cargo.level_depth_m = 10.3;
+    for (const WallVisibility& w : Visibility(s)) {
+        EXPECT_NEAR(w.face_m, 0.3, 1e-9);
+    }
+    s.cargo.level_depth_m = 9.0;  // above the top: nothing left, nothing visible
+    EXPECT_DOUBLE_EQ(Visibility(s)[kYMin].face_m, 0.0);
 }
 
 TEST(SimVisibilityTest, ACargoConeOverAWallHidesTheStretchItCovers) {
@@ -148,6 +189,7 @@ TEST(SimVisibilityTest, TruthCarriesItPerCycleAndFollowsTheHatch) {
     EXPECT_EQ(c1["walls_visible"]["x_min"], true);
     EXPECT_NEAR(c1["walls_visible_fraction"]["y_min"].get<double>(), 0.8, 0.003);
     EXPECT_NEAR(c1["walls_visible_longest_m"]["y_min"].get<double>(), 16.0, 0.06);
+    EXPECT_NEAR(c1["walls_face_m"]["x_min"].get<double>(), 3.0, 1e-9);
     // Truth made without the simulator says nothing about visibility.
     EXPECT_FALSE(ComputeHatchTruth(s.hatch, {}).walls.has_value());
     EXPECT_FALSE(

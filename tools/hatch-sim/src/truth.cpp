@@ -240,16 +240,19 @@ nlohmann::json TruthToJson(const Scene& scene, const std::vector<CycleTruth>& cy
         };
         if (c.walls) {
             // In view or not (what the detection target counts), and how much of each top edge.
-            json in_view = json::object(), fraction = json::object(), longest = json::object();
+            json in_view = json::object(), fraction = json::object(), longest = json::object(),
+                 face = json::object();
             for (std::size_t k = 0; k < c.edges.size(); ++k) {
                 const char* side = EdgeNameString(c.edges[k].name);
                 in_view[side] = (*c.walls)[k].in_view;
                 fraction[side] = (*c.walls)[k].fraction;
                 longest[side] = (*c.walls)[k].longest_m;
+                face[side] = (*c.walls)[k].face_m;
             }
             cycle["walls_visible"] = in_view;
             cycle["walls_visible_fraction"] = fraction;
             cycle["walls_visible_longest_m"] = longest;
+            cycle["walls_face_m"] = face;
         }
         out_cycles.push_back(cycle);
     }

@@ -51,6 +51,10 @@ std::array<WallVisibility, 4> ComputeWallVisibility(const Scene& scene,
         std::minmax_element(m.vertical_angles_deg.begin(), m.vertical_angles_deg.end());
     const double sin_lo = std::sin(*v_lo * kDegToRad), sin_hi = std::sin(*v_hi * kDegToRad);
     const double sin_mid = 0.5 * (sin_lo + sin_hi);
+    std::array<double, 8> sin_beam{};
+    for (std::size_t l = 0; l < sin_beam.size(); ++l) {
+        sin_beam[l] = std::sin(m.vertical_angles_deg[l] * kDegToRad);
+    }
 
     const Eigen::Vector2d ex(std::cos(pose.yaw_rad), std::sin(pose.yaw_rad));  // H x in P
     const Eigen::Vector2d ey(-ex.y(), ex.x());                                 // H y in P
@@ -70,26 +74,35 @@ std::array<WallVisibility, 4> ComputeWallVisibility(const Scene& scene,
         {0.0, w2, l2, 0.0, 0.0, 1.0, h.length_m},    // y_max
     }};
     std::array<WallVisibility, 4> out{};
+    std::vector<double> faces;
     for (std::size_t side = 0; side < sides.size(); ++side) {
         const Side& sd = sides[side];
         const int n = std::max(1, static_cast<int>(std::ceil(sd.length / config.sample_spacing_m)));
         const double spacing = sd.length / n;
         int visible = 0, run = 0, longest = 0;
+        faces.clear();
         for (int i = 0; i < n; ++i) {
             const double u = -1.0 + (2.0 * i + 1.0) / n;
             const double x = sd.x0 + sd.dx * u, y = sd.y0 + sd.dy * u;
             // Buried: the cargo just inside the edge reaches the coaming top ('OL').
             const double inward_m = 0.01;
-            bool seen = world.CargoDepthAt(x - sd.nx * inward_m, y - sd.ny * inward_m) > h.depth_m;
-            // Some beam of the sweep points at the middle of the top face: between two
-            // neighbouring angles its elevation enters the fan (the sweep is continuous, so a
-            // fan as thin as one beam still passes over it). Of those angles, the one nearest
-            // the fan's middle is where the sight line is tried.
+            const double cargo_m = std::min(
+                world.CargoDepthAt(x - sd.nx * inward_m, y - sd.ny * inward_m), h.floor_depth_m);
+            bool seen = cargo_m > h.depth_m;
+            if (seen) {
+                faces.push_back(std::min(cargo_m - h.depth_m, h.wall_depth_m));
+            }
+            // In the sweep: enough beams pass over the middle of the top face. A beam passes
+            // when, between two neighbouring angles, the elevation of the point in L crosses the
+            // beam's (the sweep is continuous, so a fan as thin as one beam still passes over
+            // it). The sight line is tried at the angle whose elevation lies nearest the fan's
+            // middle.
             const double half_t = h.wall_thickness_m / 2;
             const Eigen::Vector3d target = to_p(x + sd.nx * half_t, y + sd.ny * half_t);
             const SensorPose* best = nullptr;
             double best_off = 0.0, prev_sin = 0.0;
             bool prev_ok = false;
+            std::array<bool, 8> crossed{};
             for (const SensorPose& sp : sweep) {
                 if (!seen) {
                     break;
@@ -98,8 +111,11 @@ std::array<WallVisibility, 4> ComputeWallVisibility(const Scene& scene,
                 const double r = d.norm();
                 const bool ok = r >= m.min_range_m && r <= m.max_range_m;
                 const double sin_el = d.z() / r;
-                const double lo = prev_ok ? std::min(prev_sin, sin_el) : sin_el;
-                const double hi = prev_ok ? std::max(prev_sin, sin_el) : sin_el;
+                const double lo = ok && prev_ok ? std::min(prev_sin, sin_el) : sin_el;
+                const double hi = ok && prev_ok ? std::max(prev_sin, sin_el) : sin_el;
+                for (std::size_t l = 0; ok && l < crossed.size(); ++l) {
+                    crossed[l] = crossed[l] || (lo <= sin_beam[l] && sin_beam[l] <= hi);
+                }
                 if (ok && lo <= sin_hi && hi >= sin_lo &&
                     (best == nullptr || std::abs(sin_el - sin_mid) < best_off)) {
                     best = &sp;
@@ -108,7 +124,8 @@ std::array<WallVisibility, 4> ComputeWallVisibility(const Scene& scene,
                 prev_sin = sin_el;
                 prev_ok = ok;
             }
-            seen = seen && best != nullptr;
+            const int beams = static_cast<int>(std::count(crossed.begin(), crossed.end(), true));
+            seen = seen && best != nullptr && beams >= config.min_beams;
             if (seen) {
                 const Eigen::Vector3d to = target - best->origin_P;
                 const double dist = to.norm();
@@ -124,6 +141,12 @@ std::array<WallVisibility, 4> ComputeWallVisibility(const Scene& scene,
         w.fraction = static_cast<double>(visible) / n;
         w.longest_m = longest * spacing;
         w.in_view = w.longest_m >= kWallInViewMinLengthM;
+        if (!faces.empty()) {
+            std::nth_element(faces.begin(),
+                             faces.begin() + static_cast<std::ptrdiff_t>(faces.size() / 2),
+                             faces.end());
+            w.face_m = faces[faces.size() / 2];
+        }
     }
     return out;
 }

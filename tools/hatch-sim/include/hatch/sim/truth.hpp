@@ -35,12 +35,15 @@ struct CornerTruth {
 };
 
 /// How much of one wall's top edge (the inner top edge of the coaming) a scan could see: the
-/// points of it that no cargo covers, that some beam of the sweep points at (within the laser
-/// fan and the range limits), and that the sensor sees without anything in the way.
+/// points of it that no cargo covers, that enough beams of the sweep pass over (within the range
+/// limits), and that the sensor sees without anything in the way.
 struct WallVisibility {
     double fraction = 0.0;   ///< of the edge's length
     double longest_m = 0.0;  ///< the longest visible stretch in one piece
     bool in_view = false;    ///< longest_m ≥ kWallInViewMinLengthM
+    /// The median height of the wall's inner face above the cargo (or the floor) along the part
+    /// of the edge not buried, capped at the plate's depth: what a pillar at the wall can hold.
+    double face_m = 0.0;
 };
 
 /// A wall counts as in view (truth.json `walls_visible`) when at least this much of its top edge

@@ -18,14 +18,18 @@ struct VisibilityConfig {
     double angle_step_deg = 0.1;     ///< scan-axis angles tried over the sweep
     /// A sight line counts as clear when it ends this close to the top face or beyond it.
     double sight_tolerance_m = 0.05;
+    /// Beams (of the M8's 8) that must pass over a point for it to be in the sweep. One: how
+    /// many scanlines a wall needs depends on its distance and on how much of its face the cargo
+    /// leaves (WallVisibility::face_m), which is the estimator's business, not the truth's.
+    int min_beams = 1;
 };
 
 /// Per side (x_min, x_max, y_min, y_max) for the hatch at `pose`: a point of the top edge is
-/// visible when the cargo just inside it lies deeper than h_e, some scan-axis angle of the sweep
-/// puts it within the laser fan (between the lowest and highest beam elevation) and the range
-/// limits, and a ray from the sensor at that angle to the middle of the coaming's top face
-/// meets nothing before it. Moves `world` to `pose` and hides the grab (it hangs in view only
-/// around a scan's start).
+/// visible when the cargo just inside it lies deeper than h_e, the sweep carries at least
+/// `min_beams` beams over the middle of the coaming's top face there (within the range limits),
+/// and a ray from the sensor to it meets nothing before it. Also the height of the wall's inner
+/// face left above the cargo (the pillar the paper's method needs). Moves `world` to `pose` and
+/// hides the grab (it hangs in view only around a scan's start).
 std::array<WallVisibility, 4> ComputeWallVisibility(const Scene& scene,
                                                     const PtMount& mount,
                                                     const HatchPose& pose,
