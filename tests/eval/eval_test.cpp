@@ -15,6 +15,7 @@
 #include <nlohmann/json.hpp>
 
 #include "hatch/eval/eval.hpp"
+#include "hatch/eval/suite.hpp"
 
 namespace hatch::eval {
 namespace {
@@ -694,6 +695,361 @@ TEST(EvalTest, CommandOnAGeneratedPair) {
     EXPECT_NE(std::system(bad.c_str()), 0);
     EXPECT_NE(ReadFile(dir / "err.txt").find("bad.ndjson:2:"), std::string::npos)
         << ReadFile(dir / "err.txt");
+}
+
+// ---- The PLC's answer (`result`, docs/cycle-object.md) and the randomized suite (issue 16) ----
+
+/// hatchd's `result` for box `b`: valid or not, source, corners by edge pair with a σ each.
+json Answer(bool valid, const Box& b, const std::string& reason = "") {
+    json a = {{"valid", valid},
+              {"reason", reason.empty() ? json(nullptr) : json(reason)},
+              {"source", "track"},
+              {"corner_edges", {"x_min/y_min", "x_max/y_min", "x_max/y_max", "x_min/y_max"}},
+              {"corners_p", {{b.x0, b.y0}, {b.x1, b.y0}, {b.x1, b.y1}, {b.x0, b.y1}}},
+              {"corner_sigma_m", {0.01, 0.02, 0.03, 0.04}},
+              {"walls",
+               {{"x_min", {{"state", "seen"}}},
+                {"x_max", {{"state", "carried"}}},
+                {"y_min", {{"state", "seen"}}},
+                {"y_max", {{"state", "seen"}}}}}};
+    return a;
+}
+
+TEST(EvalAnswerTest, TheResultIsTheAnswerWhereACycleHasOne) {
+    // Cycle 0: measured exactly, but the answer (the track) has x_max 0.2 m out: its x_max
+    // corners are 0.2 m off while the measured ones are right. Cycle 1: not found this scan,
+    // but the answer carries the hatch and is valid, 0.05 m off along y.
+    json r0 = FoundResult(1, 0, Box{});
+    Box out;
+    out.x1 = 5.2;
+    r0["result"] = Answer(true, out);
+    json r1 = NotFoundResult(2, 1, "no edge found for x_max");
+    Box shifted;
+    shifted.y0 = -2.95;
+    shifted.y1 = 3.05;
+    r1["result"] = Answer(true, shifted);
+    const DatasetEval d = EvaluateText({Box{}, Box{}}, {r0, r1});
+    const CycleEval& c0 = d.cycles[0];
+    EXPECT_TRUE(c0.result_object);
+    EXPECT_TRUE(c0.valid);
+    EXPECT_EQ(c0.result_source, "track");
+    EXPECT_EQ(c0.result_wall_state[static_cast<std::size_t>(Side::kXMax)], "carried");
+    ASSERT_EQ(c0.corner_keys[1], Key(Side::kXMax, Side::kYMin));
+    EXPECT_NEAR(*c0.result_corner_error_m[1], 0.2, kTol);
+    EXPECT_NEAR(*c0.result_corner_error_m[0], 0.0, kTol);
+    EXPECT_NEAR(*c0.result_corner_sigma_m[1], 0.02, kTol);
+    EXPECT_NEAR(*c0.corner_error_m[1], 0.0, kTol);  // the measurement keeps its own errors
+    const CycleEval& c1 = d.cycles[1];
+    EXPECT_FALSE(c1.found);
+    EXPECT_TRUE(c1.valid);
+    for (const auto& e : c1.result_corner_error_m) {
+        EXPECT_NEAR(*e, 0.05, kTol);
+    }
+    // An invalid answer keeps its reason; its corners are scored but it is not valid.
+    json r2 = FoundResult(3, 0, Box{});
+    r2["result"] = Answer(false, Box{}, "corner sigma 0.31 m above 0.20 m");
+    const CycleEval c2 = EvaluateText({Box{}}, {r2}).cycles[0];
+    EXPECT_FALSE(c2.valid);
+    EXPECT_EQ(c2.valid_reason, "corner sigma 0.31 m above 0.20 m");
+    // A null corners_p (source none) is a valid-false answer with no corners.
+    json r3 = NotFoundResult(4, 0, "no points");
+    r3["result"] = {{"valid", false},
+                    {"reason", "no points"},
+                    {"source", "none"},
+                    {"corners_p", nullptr},
+                    {"corner_edges", nullptr}};
+    const CycleEval c3 = EvaluateText({Box{}}, {r3}).cycles[0];
+    EXPECT_FALSE(c3.valid);
+    EXPECT_FALSE(c3.result_corner_error_m[0].has_value());
+}
+
+TEST(EvalAnswerTest, WithoutAResultTheMeasurementIsTheAnswer) {
+    json r = FoundResult(1, 0, Box{});
+    r["corners_p"][2] = {5.06, 3.08};  // 0.1 m off
+    const DatasetEval d =
+        EvaluateText({Box{}, Box{}}, {r, NotFoundResult(2, 1, "no edge found for y_min")});
+    EXPECT_FALSE(d.cycles[0].result_object);
+    EXPECT_TRUE(d.cycles[0].valid);
+    EXPECT_EQ(d.cycles[0].result_source, "measurement");
+    EXPECT_NEAR(*d.cycles[0].result_corner_error_m[2], 0.1, kTol);
+    EXPECT_FALSE(d.cycles[1].valid);
+    EXPECT_EQ(d.cycles[1].valid_reason, "no edge found for y_min");
+    EXPECT_FALSE(d.cycles[1].result_corner_error_m[0].has_value());
+    // A truth cycle no result overlaps is not valid either.
+    const DatasetEval none = EvaluateText({Box{}}, {});
+    EXPECT_FALSE(none.cycles[0].valid);
+    EXPECT_NE(none.cycles[0].valid_reason.find("missing"), std::string::npos);
+}
+
+TEST(EvalAnswerTest, MalformedResultsAndVisibilityNameThePath) {
+    const auto error = [](const std::string& truth, const json& result) {
+        std::istringstream in(result.dump() + "\n");
+        try {
+            (void)Evaluate(ParseTruth(truth, "truth.json"), ParseResults(in, "r.ndjson"), {}, "t");
+        } catch (const InputError& e) {
+            return std::string(e.what());
+        }
+        return std::string();
+    };
+    const std::string truth = TruthText({Box{}});
+    json r = FoundResult(1, 0, Box{});
+    r["result"] = {{"valid", "yes"}};
+    EXPECT_NE(error(truth, r).find("r.ndjson:1: result.valid"), std::string::npos);
+    r["result"] = {{"valid", true}, {"corners_p", nullptr}};
+    EXPECT_NE(error(truth, r).find("result.corners_p: a valid result needs four corners"),
+              std::string::npos);
+    r["result"] = Answer(true, Box{});
+    r["result"]["corner_sigma_m"] = {0.1};
+    EXPECT_NE(error(truth, r).find("result.corner_sigma_m"), std::string::npos);
+    r["result"] = Answer(true, Box{});
+    r["result"]["corner_edges"][0] = "x_min/x_max";
+    EXPECT_NE(error(truth, r).find("result.corner_edges[0]"), std::string::npos);
+    r["result"] = Answer(true, Box{});
+    EXPECT_EQ(error(truth, r), "");
+    // truth.json's visibility: four sides, numbers ≥ 0.
+    json t = json::parse(truth);
+    t["cycles"][0]["walls_visible_fraction"] = {
+        {"x_min", 1.0}, {"x_max", 0.5}, {"y_min", 1.0}, {"y_max", -0.1}};
+    EXPECT_NE(error(t.dump(), FoundResult(1, 0, Box{}))
+                  .find("cycles[0].walls_visible_fraction.y_max: must be >= 0"),
+              std::string::npos);
+    t["cycles"][0]["walls_visible_fraction"] = {{"x_min", 1.0}};
+    EXPECT_NE(error(t.dump(), FoundResult(1, 0, Box{})).find("walls_visible_fraction.x_max"),
+              std::string::npos);
+    t["cycles"][0]["walls_visible_fraction"] = {
+        {"x_min", 1.0}, {"x_max", 0.5}, {"y_min", 1.0}, {"y_max", 1.0}};
+    t["cycles"][0]["walls_face_m"] = {
+        {"x_min", 0.2}, {"x_max", 3.0}, {"y_min", 3.0}, {"y_max", 3.0}};
+    std::istringstream in(FoundResult(1, 0, Box{}).dump() + "\n");
+    const DatasetEval d =
+        Evaluate(ParseTruth(t.dump(), "truth.json"), ParseResults(in, "r.ndjson"), {}, "t");
+    EXPECT_NEAR((*d.cycles[0].walls_visible_fraction)[1], 0.5, kTol);
+    EXPECT_NEAR((*d.cycles[0].walls_face_m)[0], 0.2, kTol);
+}
+
+/// A truth cycle with its visibility: every wall in view and whole, unless changed.
+json VisibleTruthCycle(std::size_t i, const Box& b) {
+    json c = TruthCycleJson(i, b);
+    c["walls_visible"] = {{"x_min", true}, {"x_max", true}, {"y_min", true}, {"y_max", true}};
+    c["walls_visible_fraction"] = {{"x_min", 1.0}, {"x_max", 1.0}, {"y_min", 1.0}, {"y_max", 1.0}};
+    c["walls_visible_longest_m"] = {{"x_min", b.y1 - b.y0},
+                                    {"x_max", b.y1 - b.y0},
+                                    {"y_min", b.x1 - b.x0},
+                                    {"y_max", b.x1 - b.x0}};
+    c["walls_face_m"] = {{"x_min", 2.0}, {"x_max", 2.0}, {"y_min", 2.0}, {"y_max", 2.0}};
+    return c;
+}
+
+/// Two scenes, two methods, every figure known:
+/// - ship "s1" (conditions a, b), three cycles in view. hatchd: valid, valid 0.12 m off at
+///   x_max/y_max (wrong), not valid ("no x_max"). paper: valid 0.03 m off, valid, valid.
+/// - railcar "r1" (condition a), two cycles: cycle 0 in view but its x_min visible over 1.5 m
+///   only (under the 2 m minimum) and its y_max face 0.3 m (under b_e 0.5 m), cycle 1 with x_max
+///   out of view. hatchd: not valid ("x_min too short"), valid (out of view, exact). paper:
+///   valid 0.05 m off, not valid.
+std::vector<SuiteScene> TwoScenes() {
+    std::vector<SuiteScene> scenes(2);
+    json ts = {
+        {"cycles",
+         {VisibleTruthCycle(0, Box{}), VisibleTruthCycle(1, Box{}), VisibleTruthCycle(2, Box{})}}};
+    const TruthDataset ship = ParseTruth(ts.dump(), "s1/truth.json");
+    json tr = {{"cycles", {VisibleTruthCycle(0, Box{}), VisibleTruthCycle(1, Box{})}}};
+    tr["cycles"][0]["walls_visible_fraction"]["x_min"] = 0.25;
+    tr["cycles"][0]["walls_visible_longest_m"]["x_min"] = 1.5;
+    tr["cycles"][0]["walls_face_m"]["y_max"] = 0.3;
+    tr["cycles"][1]["walls_visible"]["x_max"] = false;
+    tr["cycles"][1]["walls_visible_fraction"]["x_max"] = 0.0;
+    const TruthDataset car = ParseTruth(tr.dump(), "r1/truth.json");
+    const auto eval = [](const TruthDataset& t, const std::vector<json>& results) {
+        std::istringstream in(Ndjson(results));
+        return Evaluate(t, ParseResults(in, "r.ndjson"), {}, "x");
+    };
+    json wrong = FoundResult(2, 1, Box{});
+    wrong["corners_p"][2] = {5.072, 3.096};  // 0.12 m: 3-4-5 scaled by 0.024
+    json close = FoundResult(1, 0, Box{});
+    close["corners_p"][0] = {-5.03, -3.0};
+    json near = FoundResult(1, 0, Box{});
+    near["corners_p"][3] = {-5.0, 3.05};
+    scenes[0].name = "s1";
+    scenes[0].carrier_class = "ship";
+    scenes[0].conditions = {"a", "b"};
+    scenes[0].methods["project"] =
+        eval(ship, {FoundResult(1, 0, Box{}), wrong, NotFoundResult(3, 2, "no x_max")});
+    scenes[0].methods["paper"] =
+        eval(ship, {close, FoundResult(2, 1, Box{}), FoundResult(3, 2, Box{})});
+    scenes[1].name = "r1";
+    scenes[1].carrier_class = "railcar";
+    scenes[1].conditions = {"a"};
+    scenes[1].min_edge_length_m = std::array<double, 2>{5.0, 2.0};
+    scenes[1].b_e_m = 0.5;
+    scenes[1].methods["project"] =
+        eval(car, {NotFoundResult(1, 0, "x_min too short"), FoundResult(2, 1, Box{})});
+    scenes[1].methods["paper"] = eval(car, {near, NotFoundResult(2, 1, "no x_max")});
+    return scenes;
+}
+
+const SuiteGroup& Group(const SuiteReport& r, const std::string& kind, const std::string& name) {
+    for (const SuiteGroup& g : r.groups) {
+        if (g.kind == kind && g.name == name) {
+            return g;
+        }
+    }
+    throw std::runtime_error("no group " + kind + " " + name);
+}
+
+const std::vector<SuiteMethod> kMethods = {{"project", "hatchd"}, {"paper", "paper's method"}};
+
+TEST(EvalSuiteTest, PoolsByClassConditionAndViewWithKnownFigures) {
+    const SuiteReport r = EvaluateSuite(TwoScenes(), kMethods);
+    EXPECT_EQ(r.scenes, 2U);
+    const SuiteGroup& all = Group(r, "all", "all scenes");
+    EXPECT_EQ(all.scenes, 2U);
+    const SuiteMethodStats& p = all.methods.at("project");
+    // Five cycles, four in view (r1's cycle 1 is not); valid in view: s1 0 and 1 → 2 of 4.
+    EXPECT_EQ(p.cycles, 5U);
+    EXPECT_EQ(p.in_view, 4U);
+    EXPECT_EQ(p.valid_in_view, 2U);
+    EXPECT_EQ(p.valid, 3U);  // and r1's cycle 1, out of view
+    EXPECT_NEAR(*p.valid_fraction, 0.5, kTol);
+    EXPECT_EQ(p.wrong, 1U);
+    // 12 corners of valid answers: eleven at 0, one at 0.12. Mean 0.01; p95 rank ceil(11.4) =
+    // 12th → 0.12; max 0.12.
+    EXPECT_EQ(p.corner_error_m.count, 12U);
+    EXPECT_NEAR(*p.corner_error_m.mean, 0.01, kTol);
+    EXPECT_NEAR(*p.corner_error_m.p, 0.12, kTol);
+    const SuiteMethodStats& q = all.methods.at("paper");
+    // Valid in view: s1 all three, r1 cycle 0: 4 of 4. Errors 0.03, 0.05 and ten zeros.
+    EXPECT_EQ(q.valid_in_view, 4U);
+    EXPECT_NEAR(*q.valid_fraction, 1.0, kTol);
+    EXPECT_EQ(q.wrong, 0U);
+    EXPECT_NEAR(*q.corner_error_m.max, 0.05, kTol);
+    EXPECT_NEAR(*q.corner_error_m.p, 0.05, kTol);  // rank 16 of 16
+    EXPECT_NEAR(*q.corner_error_m.mean, 0.08 / 16.0, kTol);
+    // Classes and conditions.
+    EXPECT_EQ(Group(r, "class", "ship").methods.at("project").valid_in_view, 2U);
+    EXPECT_EQ(Group(r, "class", "railcar").methods.at("project").in_view, 1U);
+    EXPECT_EQ(Group(r, "condition", "a").scenes, 2U);
+    EXPECT_EQ(Group(r, "condition", "b").scenes, 1U);
+    EXPECT_EQ(Group(r, "condition", "b").methods.at("paper").cycles, 3U);
+    // Views, by cycle: three whole (s1), r1 cycle 0 partly hidden, short and shallow, r1 cycle
+    // 1 out of view.
+    EXPECT_EQ(Group(r, "view", "four walls whole in view").methods.at("project").cycles, 3U);
+    EXPECT_EQ(Group(r, "view", "four in view, some partly hidden").methods.at("paper").cycles, 1U);
+    const SuiteGroup& shorter =
+        Group(r, "view", "four in view, one shorter than the minimum edge length");
+    EXPECT_EQ(shorter.scenes, 1U);
+    EXPECT_EQ(shorter.methods.at("project").valid_in_view, 0U);
+    EXPECT_EQ(shorter.methods.at("paper").valid_in_view, 1U);
+    EXPECT_EQ(Group(r, "view", "four in view, one face less than b_e above the cargo")
+                  .methods.at("paper")
+                  .cycles,
+              1U);
+    EXPECT_EQ(Group(r, "view", "four in view, none short or shallow").methods.at("project").in_view,
+              3U);
+    const SuiteGroup& out = Group(r, "view", "a wall out of view");
+    EXPECT_EQ(out.methods.at("project").cycles, 1U);
+    EXPECT_EQ(out.methods.at("project").in_view, 0U);
+    EXPECT_FALSE(out.methods.at("project").valid_fraction.has_value());
+    // The cycles named: one wrong valid answer, three in-view cycles without one.
+    ASSERT_EQ(r.wrong.size(), 1U);
+    EXPECT_EQ(r.wrong[0].scene, "s1");
+    EXPECT_EQ(r.wrong[0].truth_index, 1U);
+    EXPECT_EQ(r.wrong[0].seq, 2);
+    EXPECT_EQ(r.wrong[0].corner, "x_max/y_max");
+    EXPECT_NEAR(r.wrong[0].error_m, 0.12, kTol);
+    ASSERT_EQ(r.not_valid_in_view.size(), 2U);
+    EXPECT_EQ(r.not_valid_in_view[0].reason, "no x_max");
+    EXPECT_EQ(r.not_valid_in_view[1].scene, "r1");
+    EXPECT_EQ(r.not_valid_in_view[1].reason, "x_min too short");
+}
+
+TEST(EvalSuiteTest, MarkdownJudgesTheTargetsAndNamesTheCycles) {
+    const std::vector<SuiteScene> scenes = TwoScenes();
+    const SuiteReport r = EvaluateSuite(scenes, kMethods);
+    const std::string md = SuiteMarkdown(r, "Randomized suite: seed 7, N = 2", 1);
+    EXPECT_EQ(md.rfind("# Randomized suite: seed 7, N = 2\n", 0), 0U) << md;
+    EXPECT_NE(md.find("| valid answers among cycles with four walls in view ≥ 99.0 % | "
+                      "2 / 4 (50.0 %), **not met** | 4 / 4 (100.0 %), met |"),
+              std::string::npos)
+        << md;
+    EXPECT_NE(md.find("0 of 4, met"), std::string::npos) << md;
+    EXPECT_NE(md.find("1 of 3, **not met**"), std::string::npos) << md;
+    EXPECT_NE(md.find("| s1 | 1 (2) | hatchd | x_max/y_max | 0.120 |"), std::string::npos) << md;
+    // max_listed 1: one of the two in-view cycles without a valid answer is listed.
+    EXPECT_NE(md.find("2 in all; the first 1"), std::string::npos) << md;
+    EXPECT_NE(md.find("| s1 | 2 (3) | hatchd | no x_max |"), std::string::npos) << md;
+    EXPECT_EQ(md.find("x_min too short"), std::string::npos) << md;
+    EXPECT_NE(md.find("| railcar | 1 | 2 | 1 |"), std::string::npos) << md;
+    const json j = SuiteJson(r, "t", {{"seed", 7}}, scenes);
+    EXPECT_EQ(j["info"]["seed"], 7);
+    EXPECT_EQ(j["groups"][0]["methods"]["project"]["valid_in_view"], 2);
+    EXPECT_NEAR(j["groups"][0]["methods"]["paper"]["corner_error_m"]["max"].get<double>(), 0.05,
+                kTol);
+    EXPECT_EQ(j["not_valid_in_view"].size(), 2U);
+    EXPECT_EQ(j["scenes"][1]["methods"]["project"]["cycles"][1]["in_view"], false);
+    EXPECT_NEAR(
+        j["scenes"][0]["methods"]["project"]["cycles"][1]["corners"][2]["error_m"].get<double>(),
+        0.12, kTol);
+}
+
+TEST(EvalSuiteTest, CommandReadsAManifestAndNamesWhatIsMissing) {
+    const TempDir dir;
+    std::filesystem::create_directories(dir / "s1");
+    json t = {{"cycles", {VisibleTruthCycle(0, Box{}), VisibleTruthCycle(1, Box{})}}};
+    Write(dir / "s1/truth.json", t.dump());
+    Write(dir / "s1/tags.json", json({{"class", "ship"},
+                                      {"conditions", {"dust"}},
+                                      {"min_edge_length_x_m", 5.0},
+                                      {"min_edge_length_y_m", 5.0},
+                                      {"b_e_m", 0.5}})
+                                    .dump());
+    json r = FoundResult(1, 0, Box{});
+    r["result"] = Answer(true, Box{});
+    Write(dir / "s1/project.ndjson", Ndjson({r, NotFoundResult(2, 1, "no wall")}));
+    Write(dir / "s1/paper.ndjson", Ndjson({FoundResult(1, 0, Box{}), FoundResult(2, 1, Box{})}));
+    json m = {{"title", "Randomized suite: seed 3, N = 1"},
+              {"info", {{"seed", 3}, {"count", 1}}},
+              {"methods",
+               {{{"key", "project"}, {"label", "hatchd"}},
+                {{"key", "paper"}, {"label", "paper's method"}}}},
+              {"scenes",
+               {{{"name", "s1"},
+                 {"truth", "s1/truth.json"},
+                 {"tags", "s1/tags.json"},
+                 {"results", {{"project", "s1/project.ndjson"}, {"paper", "s1/paper.ndjson"}}}}}}};
+    Write(dir / "manifest.json", m.dump());
+    const std::string exe = std::string(HATCH_EVAL_EXE);
+    const std::string cmd = exe + " --suite " + (dir / "manifest.json") + " --markdown " +
+                            (dir / "out.md") + " --json " + (dir / "out.json") + " > /dev/null";
+    ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
+    const std::string md = ReadFile(dir / "out.md");
+    EXPECT_EQ(md.rfind("# Randomized suite: seed 3, N = 1\n", 0), 0U) << md;
+    EXPECT_NE(md.find("| dust | 1 | 2 | 2 | 1 / 2 (50.0 %)"), std::string::npos) << md;
+    const json j = json::parse(ReadFile(dir / "out.json"));
+    EXPECT_EQ(j["info"]["count"], 1);
+    EXPECT_EQ(j["scenes"][0]["methods"]["project"]["cycles"][0]["from_result"], true);
+    EXPECT_EQ(j["scenes"][0]["methods"]["paper"]["cycles"][1]["valid"], true);
+    // A file the manifest names that is not there; a method it does not declare.
+    const auto fails_with = [&](const json& manifest, const std::string& what) {
+        Write(dir / "bad.json", manifest.dump());
+        const std::string c =
+            exe + " --suite " + (dir / "bad.json") + " > /dev/null 2> " + (dir / "err.txt");
+        EXPECT_NE(std::system(c.c_str()), 0);
+        EXPECT_NE(ReadFile(dir / "err.txt").find(what), std::string::npos)
+            << ReadFile(dir / "err.txt");
+    };
+    json missing = m;
+    missing["scenes"][0]["results"]["paper"] = "s1/nothing.ndjson";
+    fails_with(missing, "s1/nothing.ndjson: cannot open");
+    json unknown = m;
+    unknown["scenes"][0]["results"]["other"] = "s1/paper.ndjson";
+    fails_with(unknown, "scenes[0].results.other: no such method");
+    json no_class = m;
+    Write(dir / "s1/tags.json", json({{"conditions", {"dust"}}}).dump());
+    fails_with(no_class, "tags.class");
+    const std::string both =
+        exe + " --suite " + (dir / "manifest.json") + " --truth x y 2>/dev/null";
+    EXPECT_NE(std::system(both.c_str()), 0);
 }
 
 }  // namespace

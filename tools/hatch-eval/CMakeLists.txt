@@ -6,6 +6,8 @@ target_sources(hatch_eval PRIVATE
     src/metrics.cpp
     src/report.cpp
     src/targets.cpp
+    src/suite.cpp
+    src/suite_report.cpp
 )
 target_include_directories(hatch_eval PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(hatch_eval PUBLIC nlohmann_json::nlohmann_json)

@@ -97,6 +97,33 @@ void ScanTimes(
     }
 }
 
+/// An optional {"x_min": number, ...} with all four sides, each ≥ 0.
+std::optional<std::array<double, kSides>> SideNumbers(const json& c,
+                                                      const char* key,
+                                                      const std::string& path,
+                                                      const Where& w) {
+    const auto it = c.find(key);
+    if (it == c.end() || it->is_null()) {
+        return std::nullopt;
+    }
+    const std::string p = path + "." + key;
+    if (!it->is_object()) {
+        w.Fail(p, "expected an object of edge name: number");
+    }
+    std::array<double, kSides> v{};
+    for (std::size_t s = 0; s < kSides; ++s) {
+        v[s] = Number(Member(*it, kSideNames[s], p, w), p + "." + kSideNames[s], w);
+        if (v[s] < 0.0) {
+            w.Fail(p + "." + kSideNames[s], "must be >= 0");
+        }
+    }
+    for (const auto& [name, value] : it->items()) {
+        (void)value;
+        (void)SideOf(name, p + "." + name, w);
+    }
+    return v;
+}
+
 TruthCycle ParseTruthCycle(const json& c, const std::string& path, const Where& w) {
     TruthCycle t;
     const json& index = Member(c, "index", path, w);
@@ -150,6 +177,9 @@ TruthCycle ParseTruthCycle(const json& c, const std::string& path, const Where& 
         }
         t.walls_visible = v;
     }
+    t.walls_visible_fraction = SideNumbers(c, "walls_visible_fraction", path, w);
+    t.walls_visible_longest_m = SideNumbers(c, "walls_visible_longest_m", path, w);
+    t.walls_face_m = SideNumbers(c, "walls_face_m", path, w);
     return t;
 }
 
@@ -262,6 +292,67 @@ ResultFullHatch ParseFullHatch(const json& j, const Where& w) {
     return f;
 }
 
+// hatchd's "result" (docs/cycle-object.md): valid, reason, source, keyed corners with their σ,
+// the state of each wall.
+ResultAnswer ParseAnswer(const json& j, const Where& w) {
+    if (!j.is_object()) {
+        w.Fail("result", "expected an object");
+    }
+    ResultAnswer a;
+    const json& valid = Member(j, "valid", "result", w);
+    if (!valid.is_boolean()) {
+        w.Fail("result.valid", "expected true or false");
+    }
+    a.valid = valid.get<bool>();
+    const auto reason = j.find("reason");
+    if (reason != j.end() && reason->is_string()) {
+        a.reason = reason->get<std::string>();
+    }
+    const auto source = j.find("source");
+    if (source != j.end() && source->is_string()) {
+        a.source = source->get<std::string>();
+    }
+    const auto corners = j.find("corners_p");
+    if (corners != j.end() && !corners->is_null()) {
+        a.corners = KeyedCorners(*corners, Member(j, "corner_edges", "result", w), "result.", w);
+        const auto sigma = j.find("corner_sigma_m");
+        a.corner_sigma_m.assign(a.corners.size(), std::nullopt);
+        if (sigma != j.end() && !sigma->is_null()) {
+            if (!sigma->is_array() || sigma->size() != a.corners.size()) {
+                w.Fail("result.corner_sigma_m", "expected one number per corner");
+            }
+            for (std::size_t i = 0; i < a.corners.size(); ++i) {
+                if (!(*sigma)[i].is_null()) {
+                    a.corner_sigma_m[i] = Number((*sigma)[i], "result.corner_sigma_m", w);
+                }
+            }
+        }
+    }
+    // An answer the PLC may act on must say where the corners are.
+    if (a.valid && a.corners.size() != 4) {
+        w.Fail("result.corners_p", "a valid result needs four corners");
+    }
+    const auto walls = j.find("walls");
+    if (walls != j.end() && !walls->is_null()) {
+        if (!walls->is_object()) {
+            w.Fail("result.walls", "expected an object");
+        }
+        for (std::size_t s = 0; s < kSides; ++s) {
+            const auto wall = walls->find(kSideNames[s]);
+            if (wall == walls->end() || wall->is_null()) {
+                continue;
+            }
+            const std::string p = std::string("result.walls.") + kSideNames[s];
+            const json& state = Member(*wall, "state", p, w);
+            if (!state.is_string()) {
+                w.Fail(p + ".state", "expected a string");
+            }
+            a.wall_state[s] = state.get<std::string>();
+        }
+    }
+    return a;
+}
+
 ResultCycle ParseResultCycle(const json& j, const Where& w) {
     ResultCycle r;
     r.line = w.line;
@@ -308,6 +399,10 @@ ResultCycle ParseResultCycle(const json& j, const Where& w) {
     const auto fh = j.find("full_hatch");
     if (fh != j.end() && !fh->is_null()) {
         r.full_hatch = ParseFullHatch(*fh, w);
+    }
+    const auto answer = j.find("result");
+    if (answer != j.end() && !answer->is_null()) {
+        r.result = ParseAnswer(*answer, w);
     }
     if (!r.found) {
         return r;

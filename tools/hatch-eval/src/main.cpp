@@ -1,7 +1,9 @@
 // hatch-eval --truth truth.json RESULTS.ndjson [--truth t2.json r2.ndjson ...] [--name NAME ...]
 //            [--markdown FILE] [--json FILE]
-// The i-th --truth goes with the i-th results file (issue 3). The Markdown report is printed on
-// stdout and, with --markdown, also written to FILE. Malformed input: message, exit 1.
+// hatch-eval --suite MANIFEST.json [--title TITLE] [--markdown FILE] [--json FILE]
+// The i-th --truth goes with the i-th results file (issue 3); --suite reads a randomized suite's
+// manifest instead (issue 16, suite.hpp). The Markdown report is printed on stdout and, with
+// --markdown, also written to FILE. Malformed input: message, exit 1.
 #include <fstream>
 #include <iostream>
 #include <sstream>
@@ -9,6 +11,7 @@
 #include <CLI/CLI.hpp>
 
 #include "hatch/eval/eval.hpp"
+#include "hatch/eval/suite.hpp"
 
 namespace {
 
@@ -44,10 +47,13 @@ int main(int argc, char** argv) {
     std::vector<std::string> truths, results, names;
     std::string markdown_path, json_path;
     hatch::eval::EvalConfig cfg;
+    std::string suite_path, title;
     app.add_option("--truth", truths, "truth.json from hatch-sim (one per results file)")
-        ->allow_extra_args(false)
-        ->required();
-    app.add_option("results", results, "results.ndjson from hatchd replay")->required();
+        ->allow_extra_args(false);
+    app.add_option("results", results, "results.ndjson from hatchd replay");
+    app.add_option("--suite", suite_path,
+                   "a randomized suite's manifest (tools/random-suite.py) instead of --truth");
+    app.add_option("--title", title, "--suite: the report's heading (default: the manifest's)");
     app.add_option("--name", names, "dataset names, in order (default: the results file's stem)")
         ->allow_extra_args(false);
     app.add_option("--markdown", markdown_path, "also write the Markdown report here");
@@ -60,6 +66,36 @@ int main(int argc, char** argv) {
         ->check(CLI::NonNegativeNumber);
     CLI11_PARSE(app, argc, argv);
 
+    if (!suite_path.empty()) {
+        if (!truths.empty() || !results.empty()) {
+            std::cerr << "hatch-eval: --suite takes no --truth or results files\n";
+            return 2;
+        }
+        try {
+            const hatch::eval::SuiteInput in = hatch::eval::LoadSuite(suite_path, cfg);
+            const std::string heading =
+                !title.empty() ? title : (in.title.empty() ? "Randomized suite" : in.title);
+            const auto report = hatch::eval::EvaluateSuite(in.scenes, in.methods);
+            const std::string md = hatch::eval::SuiteMarkdown(report, heading);
+            std::cout << md;
+            if (!markdown_path.empty()) {
+                WriteAll(markdown_path, md);
+            }
+            if (!json_path.empty()) {
+                WriteAll(
+                    json_path,
+                    hatch::eval::SuiteJson(report, heading, in.info, in.scenes).dump(2) + "\n");
+            }
+        } catch (const std::exception& e) {
+            std::cerr << "hatch-eval: " << e.what() << "\n";
+            return 1;
+        }
+        return 0;
+    }
+    if (truths.empty() || results.empty()) {
+        std::cerr << "hatch-eval: give --truth and results files, or --suite\n";
+        return 2;
+    }
     if (truths.size() != results.size()) {
         std::cerr << "hatch-eval: " << truths.size() << " --truth for " << results.size()
                   << " results files; give one --truth per results file\n";

@@ -80,16 +80,46 @@ std::optional<double> SampleStd(const std::vector<double>& v) {
     return std::sqrt(ss / static_cast<double>(v.size() - 1));
 }
 
-Summary Summarise(const std::vector<double>& v, double q) {
-    Summary s;
-    s.count = v.size();
-    if (v.empty()) {
-        return s;
+/// The error of each truth corner's namesake among `corners` (by edge pair, never by index).
+void CornerErrors(const TruthCycle& t,
+                  const std::vector<ResultCorner>& corners,
+                  std::vector<std::optional<double>>& out) {
+    for (std::size_t i = 0; i < t.corners.size(); ++i) {
+        for (const ResultCorner& k : corners) {
+            if (k.key == t.corners[i].key) {
+                out[i] =
+                    std::hypot(k.xy_m[0] - t.corners[i].xy_m[0], k.xy_m[1] - t.corners[i].xy_m[1]);
+                break;
+            }
+        }
     }
-    s.mean = Mean(v);
-    s.p = Percentile(v, q);
-    s.max = *std::max_element(v.begin(), v.end());
-    return s;
+}
+
+/// The PLC's answer: `result` when the cycle has it, else the measurement (valid = found).
+void EvaluateAnswer(const TruthCycle& t, const ResultCycle& r, CycleEval& e) {
+    if (!r.result) {
+        e.valid = r.found;
+        e.valid_reason = r.reason;
+        e.result_source = "measurement";
+        if (r.found) {
+            CornerErrors(t, r.corners, e.result_corner_error_m);
+        }
+        return;
+    }
+    const ResultAnswer& a = *r.result;
+    e.result_object = true;
+    e.valid = a.valid;
+    e.valid_reason = a.reason;
+    e.result_source = a.source;
+    e.result_wall_state = a.wall_state;
+    CornerErrors(t, a.corners, e.result_corner_error_m);
+    for (std::size_t i = 0; i < t.corners.size(); ++i) {
+        for (std::size_t k = 0; k < a.corners.size(); ++k) {
+            if (a.corners[k].key == t.corners[i].key && k < a.corner_sigma_m.size()) {
+                e.result_corner_sigma_m[i] = a.corner_sigma_m[k];
+            }
+        }
+    }
 }
 
 CycleEval EvaluateCycle(const TruthCycle& t, const ResultCycle* r, double overlap_s) {
@@ -108,10 +138,17 @@ CycleEval EvaluateCycle(const TruthCycle& t, const ResultCycle* r, double overla
         e.corner_keys.push_back(c.key);
     }
     e.corner_error_m.assign(t.corners.size(), std::nullopt);
+    e.result_corner_error_m.assign(t.corners.size(), std::nullopt);
+    e.result_corner_sigma_m.assign(t.corners.size(), std::nullopt);
+    e.walls_visible_fraction = t.walls_visible_fraction;
+    e.walls_visible_longest_m = t.walls_visible_longest_m;
+    e.walls_face_m = t.walls_face_m;
     if (r == nullptr) {
         e.reason = "missing: no result overlaps this scan";
+        e.valid_reason = e.reason;
         return e;
     }
+    EvaluateAnswer(t, *r, e);
     e.matched = true;
     e.seq = r->seq;
     e.overlap_s = overlap_s;
@@ -148,29 +185,15 @@ CycleEval EvaluateCycle(const TruthCycle& t, const ResultCycle* r, double overla
                 e.full_hatch_offset_m[s] = EdgeOffset(t.edges[s], fw.line, *mid);
             }
         }
-        for (std::size_t i = 0; f.found && i < t.corners.size(); ++i) {
-            for (const ResultCorner& k : f.corners) {
-                if (k.key == t.corners[i].key) {
-                    e.full_hatch_corner_error_m[i] = std::hypot(k.xy_m[0] - t.corners[i].xy_m[0],
-                                                                k.xy_m[1] - t.corners[i].xy_m[1]);
-                    break;
-                }
-            }
+        if (f.found) {
+            CornerErrors(t, f.corners, e.full_hatch_corner_error_m);
         }
     }
     if (!r->found) {
         return e;  // counted in detection only, never in the errors
     }
     // Corners by their edge pair, never by index (frames.md "Edges and corners").
-    for (std::size_t i = 0; i < t.corners.size(); ++i) {
-        for (const ResultCorner& k : r->corners) {
-            if (k.key == t.corners[i].key) {
-                e.corner_error_m[i] =
-                    std::hypot(k.xy_m[0] - t.corners[i].xy_m[0], k.xy_m[1] - t.corners[i].xy_m[1]);
-                break;
-            }
-        }
-    }
+    CornerErrors(t, r->corners, e.corner_error_m);
     for (std::size_t s = 0; s < kSides; ++s) {
         if (r->edges[s] && EdgeMidpoint(t, s)) {
             e.found_edges[s] = r->edges[s];
@@ -260,6 +283,18 @@ std::optional<double> Percentile(std::vector<double> values, double q) {
     const double rank = std::ceil(std::clamp(q, 0.0, 1.0) * static_cast<double>(values.size()));
     const std::size_t k = rank < 1.0 ? 0U : static_cast<std::size_t>(rank) - 1U;
     return values[std::min(k, values.size() - 1U)];
+}
+
+Summary Summarise(const std::vector<double>& v, double q) {
+    Summary s;
+    s.count = v.size();
+    if (v.empty()) {
+        return s;
+    }
+    s.mean = Mean(v);
+    s.p = Percentile(v, q);
+    s.max = *std::max_element(v.begin(), v.end());
+    return s;
 }
 
 DatasetEval Evaluate(const TruthDataset& truth,

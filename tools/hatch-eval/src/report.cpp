@@ -74,6 +74,34 @@ json CycleJson(const CycleEval& c) {
     j["found_size_m"] = c.found_size_m ? Pair(*c.found_size_m) : json(nullptr);
     j["size_error_m"] = {Opt(c.size_error_m[0]), Opt(c.size_error_m[1])};
     j["t2_ms"] = Opt(c.t2_ms);
+    // The PLC's answer (`result`, or the measurement when the cycle has none).
+    json answer = {
+        {"from_result", c.result_object}, {"valid", c.valid}, {"source", c.result_source}};
+    if (!c.valid_reason.empty()) {
+        answer["reason"] = c.valid_reason;
+    }
+    json answer_corners = json::array();
+    for (std::size_t i = 0; i < c.corner_keys.size(); ++i) {
+        answer_corners.push_back({{"edges", CornerName(c.corner_keys[i])},
+                                  {"error_m", Opt(c.result_corner_error_m[i])},
+                                  {"sigma_m", Opt(c.result_corner_sigma_m[i])}});
+    }
+    answer["corners"] = answer_corners;
+    json walls = json::object();
+    for (std::size_t s = 0; s < kSides; ++s) {
+        if (!c.result_wall_state[s].empty()) {
+            walls[kSideNames[s]] = c.result_wall_state[s];
+        }
+    }
+    answer["walls"] = walls;
+    j["answer"] = answer;
+    if (c.walls_visible_fraction) {
+        json f = json::object();
+        for (std::size_t s = 0; s < kSides; ++s) {
+            f[kSideNames[s]] = (*c.walls_visible_fraction)[s];
+        }
+        j["walls_visible_fraction"] = f;
+    }
     return j;
 }
 

@@ -54,6 +54,12 @@ struct TruthCycle {
     /// Which walls the scan saw (truth.json `walls_visible`, per side), when hatch-sim says; the
     /// detection target (issue 3) counts only cycles with all four walls visible.
     std::optional<std::array<bool, kSides>> walls_visible;
+    /// How much of each wall's top edge was visible (`walls_visible_fraction`) and its longest
+    /// visible stretch (`walls_visible_longest_m`), when hatch-sim says.
+    std::optional<std::array<double, kSides>> walls_visible_fraction;
+    std::optional<std::array<double, kSides>> walls_visible_longest_m;
+    /// How much of each wall's inner face stands above the cargo (`walls_face_m`).
+    std::optional<std::array<double, kSides>> walls_face_m;
 };
 
 struct TruthDataset {
@@ -85,6 +91,16 @@ struct ResultFullHatch {
     std::vector<ResultCorner> corners;  ///< by edge pair ("corner_edges"), when found
 };
 
+/// hatchd's `result` of a cycle (docs/cycle-object.md): the one answer the PLC acts on.
+struct ResultAnswer {
+    bool valid = false;
+    std::string reason;                 ///< why not valid
+    std::string source;                 ///< track, measurement, none
+    std::vector<ResultCorner> corners;  ///< by `corner_edges`; empty when `corners_p` is null
+    std::vector<std::optional<double>> corner_sigma_m;  ///< parallel to `corners`
+    std::array<std::string, kSides> wall_state{};       ///< seen, carried, inferred ("": absent)
+};
+
 struct ResultCycle {
     std::size_t line = 0;  ///< line in the results file, for messages
     long long seq = 0;
@@ -100,6 +116,9 @@ struct ResultCycle {
     std::array<std::optional<double>, kSides> edge_votes{};
     std::array<std::optional<double>, kSides> edge_length_m{};
     std::optional<ResultFullHatch> full_hatch;
+    /// The cycle's `result`; empty when the cycle has none (a daemon from before it), and then
+    /// the answer is the measurement: valid = found, its corners.
+    std::optional<ResultAnswer> result;
 };
 
 /// Parsing. Each throws InputError naming `source` and the line / JSON path at fault.
@@ -159,6 +178,20 @@ struct CycleEval {
     /// Signed offset of each placed wall from the truth wall at its midpoint.
     std::array<std::optional<double>, kSides> full_hatch_offset_m{};
     std::vector<std::optional<double>> full_hatch_corner_error_m;  ///< in the truth's order
+    /// The PLC's answer: the cycle's `result`, or (no `result`) the measurement itself.
+    bool result_object = false;  ///< the cycle carried a `result`
+    bool valid = false;
+    std::string valid_reason;   ///< `result.reason`, or the measurement's reason
+    std::string result_source;  ///< `result.source` ("measurement" without a `result`)
+    std::array<std::string, kSides> result_wall_state{};
+    /// Per truth corner, in the truth's order: the answer's corner with the same edge pair, valid
+    /// or not (statistics take only valid ones).
+    std::vector<std::optional<double>> result_corner_error_m;
+    std::vector<std::optional<double>> result_corner_sigma_m;
+    /// From truth.json, when it says (see TruthCycle).
+    std::optional<std::array<double, kSides>> walls_visible_fraction;
+    std::optional<std::array<double, kSides>> walls_visible_longest_m;
+    std::optional<std::array<double, kSides>> walls_face_m;
 };
 
 struct ExtraResult {
@@ -223,6 +256,8 @@ DatasetEval Evaluate(const TruthDataset& truth,
 
 /// Nearest-rank percentile (the smallest value with at least q·n values ≤ it); empty input → empty.
 std::optional<double> Percentile(std::vector<double> values, double q);
+/// Count, mean, the q percentile (nearest rank) and max of `values`; empty fields for none.
+Summary Summarise(const std::vector<double>& values, double q);
 
 /// The targets of issue 3 "What to measure and report" (reported, never asserted).
 struct TargetConfig {
