@@ -95,6 +95,12 @@ scan:
   confirm_samples: 2
   max_scan_s: 120.0
   max_sample_gap_s: 0.5     # PT silence this long closes an open scan as incomplete
+  # The loss policy: lost M8 data (a capture's missing TCP segment, UDP datagrams, firings
+  # without a PT angle) costs only the firings lost. A scan is evaluated unless either limit is
+  # passed; each cycle's "loss" says what was lost (docs/cycle-object.md). Defaults from
+  # tools/measure-loss.py (docs/beyond-paper.md "The loss policy").
+  max_lost_fraction: 0.05   # lost / (received + lost) firings of the scan, [0, 1]
+  max_hole_deg: 2.0         # widest stretch of the sweep with no firing, degrees of the scan axis
 
 geofence:                   # Eq. (1), P frame; required: the volume the hatch can be in
   x_m: [-20.0, 20.0]
@@ -113,6 +119,8 @@ hatch:                      # the pipeline (paper §5); defaults are the paper's
   max_edge_gap_m: 0.5       # longest gap a segment may bridge along its line
   max_length_x_m: 40.0      # upper bounds of the hatch size (Assumption 5); larger: not found
   max_width_y_m: 30.0
+  min_length_x_m: 1.0       # lower bounds: a smaller outline is cargo or a stiffener, not the
+  min_width_y_m: 1.0        # opening (set a little below the smallest carrier served)
   hough_min_fill: 0.3       # a Hough cell becomes a candidate at fill · min length / c votes
   nms_theta_bins: 3         # non-maximum suppression half-window, θ bins
   nms_rho_cells: 1          # ... and ρ cells
@@ -128,7 +136,28 @@ hatch:                      # the pipeline (paper §5); defaults are the paper's
   known_length_x_m: 0.0     # the hatch size from the drawings, for the exactly-full-hatch fit
   known_width_y_m: 0.0      # before a track has one (0 × 0: not known)
   full_hatch_every_cycle: false  # evaluation: run that fit beside every cycle ("used": false)
+  rectangle_fit: true       # refined: the four walls share one orientation, each weighted by how
+                            # well its pixels and length fix it (a short wall no longer tilts it)
+  wall_straightness_m: 0.01 # how far a wall departs from a line over its segment [0, 1] m
+  track_cycles: true        # track the hatch across cycles; false: every scan on its own (the
+                            # paper's method), "result" is then the scan's own measurement
+  acceptance:               # a wall partly hidden is accepted where a confident track, or the
+                            # drawings' size with the opposite wall, expects it; the minimum
+                            # edge lengths above stay for the first cycle and a lost track
+    enabled: true
+    min_expected_fraction: 0.25  # the segment covers at least this part of the wall's length
+    min_segment_m: 0.6      # ... and is at least this long
+    min_confidence: 0.5     # the track's confidence needed to expect anything
+    gate_sigmas: 4.0        # the segment within max(gate_floor_m, this × σ) of the expected wall
+    gate_floor_m: 0.10
+    gate_floor_theta_deg: 0.573  # (0.01 rad) and turned from it by at most max(this, 4 σ_θ) + c / length
   memory_budget_mib: 64.0   # grids + images + accumulators; larger configs are refused
+
+result:                     # when the cycle's answer ("result") is valid for the PLC to act on
+  max_corner_sigma_m: 0.05  # any corner's σ above this: not valid
+  max_carried_cycles: 3     # a wall not seen for more cycles than this: not valid
+  max_size_jump_m: 0.3      # a new track this much off a confident one's size: not valid then
+  allow_inferred: false     # true: a wall never seen, placed from the drawings' size, counts
 
 world:
   yaw_deg: 0.0              # ψ_W: W is P turned by this about z

@@ -174,6 +174,8 @@ struct LiveDaemon::Impl : std::enable_shared_from_this<Impl> {
     int64_t last_cycle_ns = 0;
     bool last_found = false;
     std::string last_reason;
+    bool last_valid = false;  // the last cycle's answer for the PLC
+    std::string last_result_reason;
     uint64_t debug_written = 0, debug_failed = 0;
     // Counters seen by the previous health check (warnings only on increases).
     uint64_t seen_dropped_pt = 0, seen_overflow = 0, seen_rejects = 0, seen_gaps = 0;
@@ -433,15 +435,19 @@ void LiveDaemon::Impl::OnCycle(const CycleResult& r, const CycleContext& c) {
     last_cycle_ns = Now();
     last_found = cycle.value("found", false);
     last_reason = cycle.value("reason", std::string());
+    last_valid = ctx.result && ctx.result->valid;
+    last_result_reason = ctx.result ? ctx.result->reason : std::string("no answer");
     if (server) {
         server->Publish(cycle);
     }
+    const std::string answer =
+        last_valid ? std::string("answer valid") : "answer not valid: " + last_result_reason;
     if (last_found) {
-        spdlog::info("cycle {}: found, size {:.2f} x {:.2f} m, t2 {:.3f} ms", ctx.seq,
+        spdlog::info("cycle {}: found, size {:.2f} x {:.2f} m, t2 {:.3f} ms; {}", ctx.seq,
                      cycle["size_m"][0].get<double>(), cycle["size_m"][1].get<double>(),
-                     cycle["t2_ms"].get<double>());
+                     cycle["t2_ms"].get<double>(), answer);
     } else {
-        spdlog::info("cycle {}: not found: {}", ctx.seq, last_reason);
+        spdlog::info("cycle {}: not found: {}; {}", ctx.seq, last_reason, answer);
     }
     if (opt.on_cycle) {
         opt.on_cycle(cycle);
@@ -670,6 +676,9 @@ json LiveDaemon::Impl::Status() const {
     }
     json pipeline = {{"cycles", e.cycles},
                      {"cycles_found", e.cycles_found},
+                     {"cycles_valid", e.cycles_valid},
+                     {"scans_not_evaluated", e.scans_not_evaluated},
+                     {"scans_with_loss", e.scans_with_loss},
                      {"scans_discarded", e.scans_discarded},
                      {"hough_window", HoughWindowJson(e.hough_window)},
                      {"accumulating", engine->accumulating()},
@@ -686,6 +695,10 @@ json LiveDaemon::Impl::Status() const {
                      {"debug_images_failed", debug_failed}};
     if (!last_reason.empty()) {
         pipeline["last_reason"] = last_reason;
+    }
+    pipeline["last_valid"] = last_valid;
+    if (!last_valid && last_seq > 0) {
+        pipeline["last_result_reason"] = last_result_reason;
     }
     json out = {{"uptime_s", static_cast<double>(now - started_ns) * 1e-9},
                 {"m8", m8j},

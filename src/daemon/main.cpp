@@ -160,13 +160,19 @@ int Replay(const std::string& config_path,
             }
             std::fputs((cycle.dump() + "\n").c_str(), stdout);
             std::fflush(stdout);
+            const nlohmann::json& result = cycle["result"];
+            const std::string answer =
+                result.value("valid", false)
+                    ? std::string("answer valid")
+                    : "answer not valid: " + result.value("reason", std::string("?"));
             if (cycle.value("found", false)) {
-                spdlog::info("cycle {}: found, size {:.2f} x {:.2f} m, t2 {:.3f} ms",
+                spdlog::info("cycle {}: found, size {:.2f} x {:.2f} m, t2 {:.3f} ms; {}",
                              cycle["seq"].get<uint64_t>(), cycle["size_m"][0].get<double>(),
-                             cycle["size_m"][1].get<double>(), cycle["t2_ms"].get<double>());
+                             cycle["size_m"][1].get<double>(), cycle["t2_ms"].get<double>(),
+                             answer);
             } else {
-                spdlog::info("cycle {}: not found: {}", cycle["seq"].get<uint64_t>(),
-                             cycle.value("reason", std::string("?")));
+                spdlog::info("cycle {}: not found: {}; {}", cycle["seq"].get<uint64_t>(),
+                             cycle.value("reason", std::string("?")), answer);
             }
         });
     for (const std::string& n : report.notes) {
@@ -174,11 +180,12 @@ int Replay(const std::string& config_path,
     }
     const auto& e = report.engine;
     spdlog::info(
-        "replay: {} file(s), {} cycle(s), {} found; {} packets, {} firings between scans, "
-        "{} stream gaps ({} bytes), {} scans discarded, modbus: {} exceptions, {} undecodable",
-        report.files, report.cycles, report.cycles_found, e.packets, e.firings_between_scans,
-        e.stream_gaps, e.stream_gap_bytes, e.scans_discarded, report.modbus_exceptions,
-        report.modbus_not_decoded);
+        "replay: {} file(s), {} cycle(s), {} found, {} valid answers; {} scans not evaluated, "
+        "{} with some loss; {} packets, {} firings between scans, {} stream gaps ({} bytes), {} "
+        "scans discarded, modbus: {} exceptions, {} undecodable",
+        report.files, report.cycles, report.cycles_found, e.cycles_valid, e.scans_not_evaluated,
+        e.scans_with_loss, e.packets, e.firings_between_scans, e.stream_gaps, e.stream_gap_bytes,
+        e.scans_discarded, report.modbus_exceptions, report.modbus_not_decoded);
     for (const auto& [why, n] : e.firings_dropped_pt) {
         spdlog::warn("replay: {} firings of scans without a PT angle ({})", n, why);
     }
