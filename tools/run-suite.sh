@@ -3,9 +3,14 @@
 # through hatchd, evaluate against truth with hatch-eval, plot with tools/plot-results.py, and
 # write the report (its images beside it, in images/).
 # Usage: tools/run-suite.sh [--reduced] [--out DIR] [--report FILE]
-#   (environment: HATCH_BUILD_DIR, HATCH_JOBS, HATCH_PYTHON, HATCH_SUITE_NO_BUILD=1)
+#        tools/run-suite.sh --random N [--seed S] [--max-cycles K] [--out DIR] [--report FILE]
+#   (environment: HATCH_BUILD_DIR, HATCH_JOBS, HATCH_PYTHON, HATCH_SUITE_NO_BUILD=1, and for
+#   --random HATCH_HATCHD: another hatchd than the build's)
 #   --reduced   the CI suite: one rail car and one ship scene, one cycle each;
 #               report in out/suite/results.md, plots in out/suite/images/
+#   --random N  N scenes drawn from docs/random-suite.md's distributions with seed S (default 1),
+#               each replayed with its commissioned config and with the paper's method
+#               (tools/random-suite.py); report in out/suite-random/results.md
 #   default     every scene with its own cycle count; report in docs/results.md, plots and the
 #               debug images of two scenes (DEBUG_SCENES) in docs/images/
 set -euo pipefail
@@ -14,19 +19,35 @@ BUILD_DIR=${HATCH_BUILD_DIR:-build}
 OUT=out/suite
 REPORT=docs/results.md
 REDUCED=0
+RANDOM_N=""
+SEED=1
+MAX_CYCLES=""
+OUT_GIVEN=0
+REPORT_GIVEN=0
 # Full mode: these scenes are replayed with --debug-dir, and cycle DEBUG_SEQ's images are copied
 # next to the report (the paper's Figures 8-10).
 DEBUG_SCENES=(demo ship-s4-full)
 DEBUG_SEQ=1
 while [ $# -gt 0 ]; do
     case "$1" in
-        --reduced) REDUCED=1; REPORT=out/suite/results.md ;;
-        --out) OUT=$2; shift ;;
-        --report) REPORT=$2; shift ;;
+        --reduced) REDUCED=1; [ "$REPORT_GIVEN" = 1 ] || REPORT=out/suite/results.md ;;
+        --random) RANDOM_N=${2:?--random takes a count}; shift ;;
+        --seed) SEED=${2:?--seed takes a number}; shift ;;
+        --max-cycles) MAX_CYCLES=${2:?--max-cycles takes a count}; shift ;;
+        --out) OUT=$2; OUT_GIVEN=1; shift ;;
+        --report) REPORT=$2; REPORT_GIVEN=1; shift ;;
         *) echo "run-suite: unknown argument $1" >&2; exit 2 ;;
     esac
     shift
 done
+if [ -n "$RANDOM_N" ] && [ "$REDUCED" = 1 ]; then
+    echo "run-suite: --random and --reduced exclude each other" >&2
+    exit 2
+fi
+if [ -z "$RANDOM_N" ] && { [ "$SEED" != 1 ] || [ -n "$MAX_CYCLES" ]; }; then
+    echo "run-suite: --seed and --max-cycles go with --random" >&2
+    exit 2
+fi
 
 tools/install-deps.sh
 # HATCH_SUITE_NO_BUILD=1: use the binaries already in BUILD_DIR (a caller that has just built,
@@ -34,6 +55,17 @@ tools/install-deps.sh
 if [ "${HATCH_SUITE_NO_BUILD:-0}" != 1 ]; then
     cmake -S . -B "$BUILD_DIR" -G Ninja -DCMAKE_BUILD_TYPE=Release >/dev/null
     cmake --build "$BUILD_DIR" -j "${HATCH_JOBS:-2}" --target hatchd hatch-sim hatch-eval
+fi
+
+# The randomized suite: its own script (generation, simulation, two replays a scene, report).
+if [ -n "$RANDOM_N" ]; then
+    [ "$OUT_GIVEN" = 1 ] || OUT=out/suite-random
+    [ "$REPORT_GIVEN" = 1 ] || REPORT="$OUT/results.md"
+    args=(run --count "$RANDOM_N" --seed "$SEED" --out "$OUT" --report "$REPORT"
+        --build-dir "$BUILD_DIR")
+    [ -z "$MAX_CYCLES" ] || args+=(--max-cycles "$MAX_CYCLES")
+    [ -z "${HATCH_HATCHD:-}" ] || args+=(--hatchd "$HATCH_HATCHD")
+    exec python3 tools/random-suite.py "${args[@]}"
 fi
 
 # The interpreter that has Debian's python3-matplotlib (a python3 first on PATH, e.g. pyenv's,

@@ -13,6 +13,11 @@ cmake --build "$BUILD_DIR" -j "$JOBS"
 # The scenario suite on its reduced set first (simulate, replay, evaluate end to end), so that
 # ctest's summary is the run's closing line.
 HATCH_BUILD_DIR="$BUILD_DIR" tools/run-suite.sh --reduced
+# A fixed-seed sample of the randomized suite (docs/random-suite.md): four scenes of two cycles.
+# It fails only when a step crashes or writes malformed output; its targets are reported in
+# out/suite-random-ci/results.md, not asserted.
+HATCH_BUILD_DIR="$BUILD_DIR" HATCH_SUITE_NO_BUILD=1 tools/run-suite.sh --random 4 --seed 11 \
+    --max-cycles 2 --out out/suite-random-ci
 
 log=$(mktemp)
 trap 'rm -f "$log"' EXIT
