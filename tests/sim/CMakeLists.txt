@@ -11,3 +11,13 @@ hatch_add_test(sim_live_test SOURCES live_test.cpp LIBS hatch::sim hatch::m8 Pkg
 target_compile_definitions(sim_live_test PRIVATE HATCH_SIM_BIN="$<TARGET_FILE:hatch-sim>"
                                                  HATCHD_BIN="$<TARGET_FILE:hatchd>")
 add_dependencies(sim_live_test hatch-sim hatchd)
+# tools/random-suite.py (issue 16): deterministic per seed, draws in their documented ranges,
+# every scene and config accepted by hatch-sim and hatchd.
+find_package(Python3 COMPONENTS Interpreter)
+if(Python3_Interpreter_FOUND)
+    add_test(NAME random_suite_test
+             COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/random_suite_test.py
+                     ${CMAKE_SOURCE_DIR}/tools/random-suite.py $<TARGET_FILE:hatch-sim>
+                     $<TARGET_FILE:hatchd>)
+    set_tests_properties(random_suite_test PROPERTIES TIMEOUT 120)
+endif()
