@@ -162,8 +162,15 @@ EdgeObservations HatchEstimator::FallBack(const HatchPipeline& pipeline,
         const FullHatchImages images{&pipeline.image_x(), &pipeline.image_y(),
                                      pipeline.image_frame()};
         out.full_hatch = FitFullHatch(m, *size, config_.full_hatch, &images);
-        if (out.full_hatch_used && out.full_hatch->found) {
+        // A found scan of another size is replaced only by a fit that saw all four walls at
+        // the known size (a cargo line taken for a wall, the wall itself seen in part). A fit
+        // that has to infer a wall would hide a real change (the next carrier is shorter):
+        // then the scan's own walls go to the track, whose gate judges them.
+        if (out.full_hatch_used && out.full_hatch->found &&
+            (!m.found || out.full_hatch->walls_observed == 4)) {
             obs = ObservationsFromFit(*out.full_hatch, m);
+        } else if (m.found) {
+            out.full_hatch_used = false;
         }
     }
     return obs;

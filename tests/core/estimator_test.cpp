@@ -204,6 +204,33 @@ TEST_F(EstimatorTest, AScanThatDisagreesWithTheTrackIsNotValid) {
         << e.result.reason;
 }
 
+TEST_F(EstimatorTest, ANewCarrierOfAnotherSizeIsValidOnlyOnceItsTrackIsConfirmed) {
+    Make();
+    const SyntheticHatch a = RailCar();
+    for (int k = 0; k < 4; ++k) {
+        ASSERT_TRUE(Scan(a, 30.0 * k).result.valid) << k;
+    }
+    // The next car: 1.5 m shorter, 3 m further along x. Its x walls move by different amounts
+    // (no rigid move): the first scan disagrees, the second confirms a new track whose size
+    // jumps against the confident old one, the third is valid.
+    SyntheticHatch b = a;
+    b.length_x_m = 12.5;
+    b.centre_m.x() += 3.0;
+    HatchEstimate e = Scan(b, 120.0);
+    EXPECT_FALSE(e.result.valid);
+    EXPECT_NE(e.result.reason.find("disagrees with the track"), std::string::npos)
+        << e.result.reason;
+    e = Scan(b, 150.0);
+    ASSERT_TRUE(e.tracked);
+    EXPECT_EQ(e.tracked->status, TrackStatus::kStarted) << e.tracked->note;
+    EXPECT_FALSE(e.result.valid);
+    EXPECT_NE(e.result.reason.find("the size jumped by [1.50"), std::string::npos)
+        << e.result.reason;
+    e = Scan(b, 180.0);
+    EXPECT_TRUE(e.result.valid) << e.result.reason;
+    EXPECT_LT(WorstCornerError(e.result.corners, b), 0.03);
+}
+
 TEST_F(EstimatorTest, WithoutTrackingTheAnswerIsTheScanAlone) {
     EstimatorConfig ec;
     ec.track_cycles = false;

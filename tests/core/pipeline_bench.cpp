@@ -1,5 +1,6 @@
 // Speed and memory of the core (issue 7): ingest rate for a realistic stream and the worst case,
 // the one-bit-per-point bound, Finish() latency percentiles, and memory per configuration.
+#include "hatch/estimator.hpp"
 #include "hatch/pipeline.hpp"
 #include "hatch/track_window.hpp"
 
@@ -10,6 +11,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <memory>
 #include <numbers>
 #include <optional>
 #include <random>
@@ -193,6 +195,52 @@ void BM_FinishTrack(benchmark::State& state) {
     state.counters["candidates"] = static_cast<double>(r.result.candidates.size());
 }
 
+// The whole scan end as the daemon runs it (estimator.hpp, inside T2): lines, acceptance, edges,
+// the rectangle, the tracker and the answer. `tracked`: a settled track (four earlier scans of
+// the same stream, 30 s apart), so the narrowed search runs; otherwise every call is the first
+// cycle of a fresh estimator (the full search, no track).
+void EstimateBench(benchmark::State& state, bool tracked) {
+    const PipelineConfig pc;
+    HatchPipeline p{pc};
+    p.Reset();
+    p.AddPoints(RealisticStream());
+    std::unique_ptr<hatch::HatchEstimator> est;
+    double t_s = 0.0;
+    auto fresh = [&] {
+        est = std::make_unique<hatch::HatchEstimator>(hatch::EstimatorConfig{}, pc);
+        t_s = 0.0;
+        for (int k = 0; tracked && k < 4; ++k) {
+            (void)est->Estimate(p, {t_s += 30.0, true, {}});
+        }
+    };
+    fresh();
+    std::vector<double> us;
+    hatch::HatchEstimate last;
+    for (auto _ : state) {
+        if (!tracked) {
+            state.PauseTiming();
+            fresh();
+            state.ResumeTiming();
+        }
+        const auto t0 = std::chrono::steady_clock::now();
+        last = est->Estimate(p, {t_s += 30.0, true, {}});
+        const auto t1 = std::chrono::steady_clock::now();
+        benchmark::DoNotOptimize(last.result.valid);
+        us.push_back(std::chrono::duration<double, std::micro>(t1 - t0).count());
+    }
+    std::sort(us.begin(), us.end());
+    state.counters["median_us"] = us[us.size() / 2];
+    state.counters["p99_us"] = us[std::min(us.size() - 1, us.size() * 99 / 100)];
+    state.counters["valid"] = last.result.valid ? 1 : 0;
+    state.counters["narrowed"] = last.hough_window == hatch::HoughWindowUse::kTrack ? 1 : 0;
+}
+void BM_EstimateFirstCycle(benchmark::State& state) {
+    EstimateBench(state, false);
+}
+void BM_EstimateTracked(benchmark::State& state) {
+    EstimateBench(state, true);
+}
+
 void BM_Reset(benchmark::State& state) {
     HatchPipeline p{PipelineConfig{}};
     for (auto _ : state) {
@@ -225,6 +273,8 @@ BENCHMARK(BM_BoundOneBitRealistic)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_BoundOneBitWorstCase)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Finish)->Unit(benchmark::kMicrosecond)->Iterations(300);
 BENCHMARK(BM_FinishTrack)->Unit(benchmark::kMicrosecond)->Iterations(300);
+BENCHMARK(BM_EstimateFirstCycle)->Unit(benchmark::kMicrosecond)->Iterations(100);
+BENCHMARK(BM_EstimateTracked)->Unit(benchmark::kMicrosecond)->Iterations(300);
 BENCHMARK(BM_Reset)->Unit(benchmark::kMicrosecond)->Iterations(20);
 BENCHMARK(BM_Memory)->ArgsProduct({{25, 50, 100}, {50, 100, 150}})->Iterations(1);
 BENCHMARK_MAIN();
