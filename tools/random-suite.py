@@ -576,15 +576,16 @@ def how_it_was_made(args, supported, wall_s, timings, failures):
     def total(key):
         return sum(t.get(key, 0.0) for t in timings)
     md = ["", "## How this report was made", ""]
-    md.append("`tools/run-suite.sh --random %d --seed %d` (generator version %d%s): the "
+    md.append("`tools/run-suite.sh --random %d --seed %d%s` (generator version %d): the "
               "distributions of docs/random-suite.md; each scene simulated by hatch-sim, replayed "
               "by `hatchd replay` with its commissioned config (**hatchd**) and with the paper's "
               "method (**paper's method**: `hatch.edge_method: nearest`, "
               "`suppress_duplicate_lines: false`, `track_window: false`%s), evaluated by "
               "`hatch-eval --suite`. Per-cycle figures: `%s/results.json`; scenes, tags and "
               "configs in `%s/`." % (
-                  args.count, args.seed, GENERATOR_VERSION,
-                  ", at most %d cycles a scene" % args.max_cycles if args.max_cycles else "",
+                  args.count, args.seed,
+                  " --max-cycles %d" % args.max_cycles if args.max_cycles else "",
+                  GENERATOR_VERSION,
                   ", `track_cycles: false`" if "track_cycles" in supported else
                   "; this hatchd has no `track_cycles`, and without `result` each scan is judged "
                   "on its own measurement anyway",
