@@ -32,7 +32,6 @@ struct ScanEngine::Waiting {
     std::size_t next = 0;     // next firing to process
     bool gap_before = false;  // data was lost just before this packet
     uint64_t gap_bytes = 0;
-    uint64_t missing_firings = 0;  // firings lost just before it, by the sensor's stamps
     LossCause cause = LossCause::kNone;
     bool clock_jump = false;  // the sensor's time base changed at this packet
     int64_t rx_ns = 0;
@@ -116,7 +115,7 @@ void ScanEngine::OnPacket(std::span<const uint8_t> bytes, int64_t host_rx_ns) {
         if (current_) {
             scan_dropped_ += lost;
             scan_firings_ += lost;
-            CountLost(lost, LossCause::kQueueOverflow);
+            NoteLoss(LossCause::kQueueOverflow);
         }
         head_ = (head_ + 1) % ring_.size();
         --size_;
@@ -135,7 +134,6 @@ void ScanEngine::OnPacket(std::span<const uint8_t> bytes, int64_t host_rx_ns) {
     w.next = 0;
     w.gap_before = pending_gap_ || w.clock_jump;
     w.gap_bytes = pending_gap_bytes_;
-    w.missing_firings = missing * m8::kFiringsPerPacket;
     w.cause = pending_stream_gap_ ? LossCause::kStreamGap
               : missing > 0       ? LossCause::kPacketLoss
                                   : LossCause::kNone;
@@ -232,16 +230,10 @@ void ScanEngine::Process(int64_t now_ns) {
             if (scan && !current_ && scan->id > last_finished_id_) {
                 BeginScan(*scan);
                 if (after_gap) {
-                    // Firings lost just before the scan's first one: those after its start are
-                    // the scan's (the stamps say how many, the start bounds them).
-                    const double period_ns = 1e9 / m8::kFiringRateHz;
-                    const auto in_scan = static_cast<uint64_t>(
-                        std::max(0.0, static_cast<double>(t - scan->start_ns) / period_ns));
-                    CountLost(std::min(w.missing_firings, in_scan), w.cause);
+                    NoteLoss(w.cause);  // data lost before the scan's first firing
                 }
             } else if (current_ && after_gap) {
-                CountLost(w.missing_firings,
-                          w.cause != LossCause::kNone ? w.cause : LossCause::kNoData);
+                NoteLoss(w.cause);
             }
             if (current_ && after_gap && w.clock_jump) {
                 // The sensor's time base changed inside the scan: the firings' times, and so
@@ -261,7 +253,7 @@ void ScanEngine::Process(int64_t now_ns) {
                 } else {
                     ++scan_dropped_;
                     ++status_.firings_dropped_pt[NeverName(q.reason)];
-                    CountLost(1, LossCause::kNoPtAngle);
+                    NoteLoss(LossCause::kNoPtAngle);
                 }
             } else {
                 // Between scans a missing angle costs nothing (e.g. past the last PT sample at
@@ -306,11 +298,7 @@ void ScanEngine::BeginScan(const ScanInterval& scan) {
     largest_hole_ = {};
 }
 
-void ScanEngine::CountLost(uint64_t firings, LossCause cause) {
-    if (firings == 0) {
-        return;
-    }
-    scan_lost_[static_cast<std::size_t>(cause)] += firings;
+void ScanEngine::NoteLoss(LossCause cause) {
     if (hole_cause_ == LossCause::kNone) {
         hole_cause_ = cause;  // the first cause since the last firing received names the hole
     }
@@ -319,9 +307,19 @@ void ScanEngine::CountLost(uint64_t firings, LossCause cause) {
 void ScanEngine::CloseHole(int64_t t_ns, double angle_deg, LossCause cause_if_none) {
     const double s = static_cast<double>(t_ns - last_received_ns_) * 1e-9;
     const double deg = std::abs(angle_deg - last_received_deg_);
+    const LossCause cause = hole_cause_ != LossCause::kNone ? hole_cause_ : cause_if_none;
+    // The firings that should have come between the last one received and this one, whatever
+    // lost them (the sensor's stamps, the transport, the PT): none between consecutive
+    // firings. Counted from the hole, so a loss longer than the stamps' jump threshold (a
+    // second of data) is counted too.
+    const double period_ns = config_.loss.packet_period_ns / m8::kFiringsPerPacket;
+    const long long missing =
+        std::llround(static_cast<double>(t_ns - last_received_ns_) / period_ns) - 1;
+    if (missing > 0) {
+        scan_lost_[static_cast<std::size_t>(cause)] += static_cast<uint64_t>(missing);
+    }
     if (s > largest_hole_.s) {
-        largest_hole_ = {s, deg, last_received_deg_, angle_deg,
-                         hole_cause_ != LossCause::kNone ? hole_cause_ : cause_if_none};
+        largest_hole_ = {s, deg, last_received_deg_, angle_deg, cause};
     }
     last_received_ns_ = std::max(last_received_ns_, t_ns);
     last_received_deg_ = angle_deg;

@@ -141,7 +141,7 @@ class ScanEngine {
     void BeginScan(const ScanInterval& scan);
     void FinishScan();
     void MarkIncomplete(const std::string& why);
-    void CountLost(uint64_t firings, LossCause cause);
+    void NoteLoss(LossCause cause);
     void CloseHole(int64_t t_ns, double angle_deg, LossCause cause_if_none);
     ScanLoss LossOfScan(const ScanInterval& scan) const;
 

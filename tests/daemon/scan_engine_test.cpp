@@ -217,6 +217,21 @@ TEST_F(ScanEngineTest, AHoleWiderThanTheLimitMakesThatCycleNotFoundWithItsFigure
     EXPECT_TRUE(c.contexts[1].loss.evaluated);
 }
 
+TEST_F(ScanEngineTest, ALossLongerThanTheStampsJumpThresholdIsStillCounted) {
+    // 1,300 packets (1.21 s): the stamps' step passes for a clock jump (> 1 s), not a count.
+    // The hole still says how many firings should have come.
+    int packets = 0;
+    const Collected c = Feed(*traffic_, [&](const Event& e, ScanEngine&) {
+        return e.is_packet && ++packets >= 1500 && packets < 2800;
+    });
+    ASSERT_GE(c.results.size(), 1U);
+    const ScanLoss& l = c.contexts[0].loss;
+    EXPECT_FALSE(l.evaluated);
+    EXPECT_NEAR(static_cast<double>(l.firings_lost), 1300.0 * 50.0, 2.0);
+    EXPECT_NEAR(l.largest_hole.s, (1300 * 50 + 1) / 53828.0, 1e-4);
+    EXPECT_GT(l.fraction, 0.25);
+}
+
 TEST_F(ScanEngineTest, MissingPtSamplesAreLostFiringsAndAWideHoleIsNotEvaluated) {
     const Collected c = Feed(*traffic_, [&](const Event& e, ScanEngine&) {
         // 0.5 s without PT samples in the middle of the first sweep.
