@@ -599,7 +599,9 @@ TEST(SimulatorTest, InnerFacePointsLieOnTheTruthEdges) {
 }
 
 // Every sample scene's sweep covers the whole hatch: its first scan returns points on all four
-// inner faces (the paper's Assumption 4: the scanner must see every edge plane).
+// inner faces (the paper's Assumption 4: the scanner must see every edge plane), except where
+// the scene buries part of a wall on purpose (truth's walls_visible_fraction says so): such a
+// wall, in view, still shows some face.
 TEST(SimulatorTest, EverySampleSceneSeesAllFourInnerFaces) {
     struct FaceCounter : SimSink {
         const Simulator* sim = nullptr;
@@ -637,10 +639,15 @@ TEST(SimulatorTest, EverySampleSceneSeesAllFourInnerFaces) {
         counter.sim = &sim;
         counter.world = &world;
         sim.Advance(sim.truth().front().scan_end_ns + 1, counter);  // the first scan only
+        ASSERT_TRUE(sim.truth().front().walls.has_value());
         for (std::size_t k = 0; k < 4; ++k) {
             // The full hatches show only ~1 m of face above the cargo: > 1000 points there,
-            // > 5000 on the empty ones (seen when this test was written).
-            EXPECT_GT(counter.faces[k], 500) << EdgeNameString(static_cast<EdgeName>(k));
+            // > 5000 on the empty ones (seen when this test was written); railcar-heap-end's
+            // x_max, 41 % visible, about 400.
+            const WallVisibility& v = (*sim.truth().front().walls)[k];
+            ASSERT_TRUE(v.in_view) << EdgeNameString(static_cast<EdgeName>(k));
+            EXPECT_GT(counter.faces[k], v.fraction > 0.99 ? 500 : 100)
+                << EdgeNameString(static_cast<EdgeName>(k));
         }
         ++scenes;
     }
