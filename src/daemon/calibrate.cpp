@@ -3,6 +3,7 @@
 // value; from its cycle objects we read, per cycle, where the edges across the sweep lie.
 #include "calibrate.hpp"
 
+#include "hatch/capture/file_reader.hpp"
 #include "replay.hpp"
 
 #include <algorithm>
@@ -20,6 +21,12 @@ namespace hatch::daemon {
 namespace {
 
 constexpr std::array<const char*, 4> kEdgeNames = {"x_min", "x_max", "y_min", "y_max"};
+/// The polish runs only where the shift between the estimate and the nearest trial across zero
+/// is at least this many times steeper than the fit's line: an edge jumping across a cell there.
+/// On the rail car (no such jump) chasing the residual moved the estimate 0.1–0.2 ms the wrong
+/// way; on ship-latency (x edges jumping within ±1 ms, 3.5–4.5 times the line's slope) it
+/// removed a 0.5–0.7 ms error.
+constexpr double kPolishSteepness = 2.0;
 /// A cycle of one trial is the same scan as a cycle of the first trial when their starts are
 /// this close: the segmenter's boundaries move only by the latency difference.
 constexpr double kMatchToleranceS = 1.0;
@@ -158,6 +165,52 @@ double Median(std::vector<double> v) {
     return n % 2 == 1 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
 }
 
+/// The q-quantile of sorted values, linearly interpolated between ranks.
+double Quantile(const std::vector<double>& sorted, double q) {
+    const double at = q * static_cast<double>(sorted.size() - 1);
+    const auto lo = static_cast<std::size_t>(std::floor(at));
+    const std::size_t hi = std::min(lo + 1, sorted.size() - 1);
+    return sorted[lo] + (at - static_cast<double>(lo)) * (sorted[hi] - sorted[lo]);
+}
+
+/// One pass over the captures for their PT read exchanges alone (the trials' replays give
+/// cycle objects only): the PT read its angle somewhere between the request and the response,
+/// and hatchd's stamp is their midpoint, so the round trip bounds how far apart they can be.
+CalibrationRoundTrip MeasureRoundTrips(const DaemonConfig& config,
+                                       const std::vector<std::string>& files) {
+    std::vector<double> rtt_ms;
+    capture::CaptureSinks sinks;
+    sinks.on_modbus = [&](const capture::ModbusExchange& x) {
+        // FC16 writes are commands, not samples; an exception carries no angle.
+        if ((x.function_code == 3 || x.function_code == 4) && !x.IsException() &&
+            x.response_time_ns >= x.request_time_ns) {
+            rtt_ms.push_back(static_cast<double>(x.response_time_ns - x.request_time_ns) * 1e-6);
+        }
+    };
+    for (const std::string& path : files) {
+        capture::CaptureReplayer replayer(CaptureConfigFrom(config), sinks);
+        capture::CaptureFileReader reader = capture::CaptureFileReader::Open(path);
+        (void)replayer.Run(reader);
+    }
+    CalibrationRoundTrip r;
+    r.exchanges = rtt_ms.size();
+    if (rtt_ms.empty()) {
+        return r;
+    }
+    std::sort(rtt_ms.begin(), rtt_ms.end());
+    double sum = 0.0;
+    for (double v : rtt_ms) {
+        sum += v;
+    }
+    r.mean_ms = sum / static_cast<double>(rtt_ms.size());
+    r.median_ms = Quantile(rtt_ms, 0.5);
+    r.p05_ms = Quantile(rtt_ms, 0.05);
+    r.p95_ms = Quantile(rtt_ms, 0.95);
+    r.min_ms = rtt_ms.front();
+    r.max_ms = rtt_ms.back();
+    return r;
+}
+
 class Calibrator {
   public:
     Calibrator(const DaemonConfig& config,
@@ -174,6 +227,7 @@ class Calibrator {
             r.trials.push_back(trials_.at(std::llround(l * 1e3)).summary);
         }
         r.pairs = pairs_;
+        r.m8_clock_offset_ms = m8_offset_ms_;
         return r;
     }
 
@@ -196,6 +250,9 @@ class Calibrator {
     /// Mean and scatter of the measurable pairs' shifts in trial t (only `use` pairs).
     std::pair<std::size_t, std::pair<double, double>> Pooled(const TrialData& t,
                                                              const std::vector<bool>& use) const;
+    /// The mean of the two groups' mean shifts (forward first, backward first) in trial t: a
+    /// steady drift cancels in it as in the estimate; the plain mean when one group is empty.
+    std::optional<double> Balanced(const TrialData& t, const std::vector<bool>& use) const;
 
     const DaemonConfig& config_;
     const std::vector<std::string>& files_;
@@ -205,6 +262,7 @@ class Calibrator {
     std::vector<double> order_;              // latencies in the order they were run
     std::vector<CalibrationPair> pairs_;
     const TrialData* reference_ = nullptr;
+    std::optional<double> m8_offset_ms_;
 };
 
 const TrialData& Calibrator::Trial(double latency_ms) {
@@ -216,11 +274,14 @@ const TrialData& Calibrator::Trial(double latency_ms) {
     c.pt.track.latency_ns = static_cast<int64_t>(std::llround(latency_ms * 1e6));
     TrialData t;
     t.summary.latency_ms = latency_ms;
-    (void)Replay(c, files_, {}, [&](const nlohmann::json& j) {
+    const ReplayReport report = Replay(c, files_, {}, [&](const nlohmann::json& j) {
         t.cycles.push_back(MeasureCycle(j, measure_));
         ++t.summary.cycles;
         t.summary.cycles_found += t.cycles.back().found ? 1U : 0U;
     });
+    if (report.engine.clock.samples > 0) {
+        m8_offset_ms_ = report.engine.clock.offset_ns * 1e-6;  // the same in every trial
+    }
     // Which of this trial's cycles is which of the first trial's (the same scan, same way).
     if (reference_ != nullptr) {
         t.ref_to_trial.assign(reference_->cycles.size(), std::nullopt);
@@ -362,6 +423,16 @@ void Calibrator::Estimate(CalibrationResult& r) {
     }
     const double probe_slope =
         common > 0 && l1 != l0 ? num / static_cast<double>(common) / (l1 - l0) : 0.0;
+    if (common == 0) {
+        // Which scans the loss policy evaluates can depend on the latency (a hole at a sweep's
+        // end is judged against the shifted PT track), so a pair of one trial may be missing
+        // from the other.
+        r.reason = "no pair was measured at both trial latencies " + Fixed(l0, 1) + " and " +
+                   Fixed(l1, 1) + " ms (" + std::to_string(probe.summary.cycles_found) + " of " +
+                   std::to_string(probe.summary.cycles) +
+                   " cycles found at the second; see their loss.evaluated)";
+        return;
+    }
     if (!(std::abs(probe_slope) > 0.0) || !std::isfinite(probe_slope)) {
         r.reason = "the edges across the sweep did not move between trial latencies " +
                    Fixed(l0, 1) + " and " + Fixed(l1, 1) + " ms (" + std::to_string(common) +
@@ -547,10 +618,55 @@ void Calibrator::Estimate(CalibrationResult& r) {
         return;
     }
 
-    // 5. The residual at the estimate: replayed, or from the fit.
+    // 5. The residual at the estimate: replayed, or from the fit. The edges are quantised to
+    // the cell, so the shift is a staircase in L that the fit's line only averages: where the
+    // walls sit near a cell boundary it jumps across zero within a millisecond or two, and a
+    // window not centred on that jump puts the line's crossing off it (0.5–0.7 ms on
+    // ship-latency, docs/beyond-paper.md). The shift is zero at the right latency whatever its
+    // shape, so a verification residual beyond the pairs' scatter is polished away: a secant
+    // step towards the nearest trial on the other side of zero, a few times.
     if (options_.verify) {
+        const std::vector<bool>& use = kept.empty() ? all : keep;
+        double estimate = r.latency_ms;
+        for (int step = 0;; ++step) {
+            const TrialData& here = Trial(estimate);
+            const std::optional<double> at = Balanced(here, use);
+            // A residual within the pairs' own scatter is noise: chasing it would only trade
+            // the fit's averaging for one trial's noise (two standard errors; one pair has no
+            // scatter to judge by, and its residual is all there is).
+            const auto [n, ms] = Pooled(here, use);
+            const double noise = n > 1 ? 2.0 * ms.second / std::sqrt(static_cast<double>(n)) : 0.0;
+            if (!at || step == options_.polish_steps || std::abs(*at) <= noise) {
+                break;
+            }
+            std::optional<std::pair<double, double>> other;  // (latency, shift) across zero
+            for (const double l : order_) {
+                if (const auto d = Balanced(Trial(l), use);
+                    d && (*d > 0.0) != (*at > 0.0) && *d != 0.0 &&
+                    (!other || std::abs(l - estimate) < std::abs(other->first - estimate))) {
+                    other.emplace(l, *d);
+                }
+            }
+            if (!other) {
+                break;
+            }
+            // Where the staircase is as smooth as the line near the crossing, the line's
+            // average over the window is the better estimate; the polish is for a jump.
+            const double local_slope = (other->second - *at) / (other->first - estimate);
+            if (step == 0 && std::abs(local_slope) < kPolishSteepness * std::abs(pooled.b)) {
+                break;
+            }
+            const double next =
+                Clamp(estimate - *at * (other->first - estimate) / (other->second - *at));
+            if (std::abs(next - estimate) < options_.polish_tolerance_ms) {
+                break;
+            }
+            r.polish_ms += next - estimate;
+            estimate = next;
+        }
+        r.latency_ms = estimate;
         const TrialData& v = Trial(r.latency_ms);
-        const auto [n, ms] = Pooled(v, kept.empty() ? all : keep);
+        const auto [n, ms] = Pooled(v, use);
         r.residual_pairs = n;
         r.residual_shift = ms.first;
         r.residual_sd = ms.second;
@@ -558,6 +674,26 @@ void Calibrator::Estimate(CalibrationResult& r) {
     } else {
         r.residual_shift = pooled.a + pooled.b * r.latency_ms;
     }
+}
+
+std::optional<double> Calibrator::Balanced(const TrialData& t, const std::vector<bool>& use) const {
+    std::array<double, 2> sum{}, n{};
+    for (std::size_t k = 0; k < pairs_.size(); ++k) {
+        if (use[k]) {
+            if (const auto d = PairShiftIn(t, pairs_[k])) {
+                const std::size_t g = pairs_[k].forward_first ? 1 : 0;
+                sum[g] += *d;
+                n[g] += 1.0;
+            }
+        }
+    }
+    if (n[0] > 0.0 && n[1] > 0.0) {
+        return 0.5 * (sum[0] / n[0] + sum[1] / n[1]);
+    }
+    if (n[0] + n[1] > 0.0) {
+        return (sum[0] + sum[1]) / (n[0] + n[1]);
+    }
+    return std::nullopt;
 }
 
 }  // namespace
@@ -585,6 +721,12 @@ void CalibrateOptions::Validate() const {
     if (fine_steps < 1 || fine_steps > 20) {
         bad("fine_steps", "must be in [1, 20] (at least three fine trials)");
     }
+    if (polish_steps < 0 || polish_steps > 10) {
+        bad("polish_steps", "must be in [0, 10]");
+    }
+    if (!(polish_tolerance_ms > 0.0) || !std::isfinite(polish_tolerance_ms)) {
+        bad("polish_tolerance_ms", "must be > 0");
+    }
     if (max_recentres < 0 || max_recentres > 10) {
         bad("max_recentres", "must be in [0, 10]");
     }
@@ -600,6 +742,18 @@ CalibrationResult CalibrateLatency(const DaemonConfig& config,
     const auto t0 = std::chrono::steady_clock::now();
     Calibrator calibrator(config, files, options);
     CalibrationResult r = calibrator.Run();
+    r.round_trip = MeasureRoundTrips(config, files);
+    // The estimate holds for hatchd's midpoint stamps whatever the sample point; the PT's own
+    // latency is the estimate shifted by up to half the round trip, the sign unknown: a uniform
+    // ±h adds h/√3 to σ. The mean round trip, not the median: the estimate averages the
+    // samples' offsets, and a fixed sample point offsets each by its own half round trip.
+    const double h = 0.5 * r.round_trip.mean_ms;
+    r.sample_point_half_range_ms = h;
+    r.latency_if_read_at_request_ms = r.latency_ms - h;
+    r.latency_if_read_at_reply_ms = r.latency_ms + h;
+    r.datasheet_low_ms = r.latency_ms - h - 2.0 * r.sigma_ms;
+    r.datasheet_high_ms = r.latency_ms + h + 2.0 * r.sigma_ms;
+    r.datasheet_sigma_ms = std::hypot(r.sigma_ms, h / std::sqrt(3.0));
     r.elapsed_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     return r;
 }
@@ -634,15 +788,33 @@ nlohmann::json CalibrationToJson(const CalibrationResult& r) {
                         {"pairs_used", r.pairs_used},
                         {"pairs_rejected", r.pairs_rejected},
                         {"shift_at_start", r.shift_at_start},
+                        {"round_trip_ms",
+                         {{"exchanges", r.round_trip.exchanges},
+                          {"mean", r.round_trip.mean_ms},
+                          {"median", r.round_trip.median_ms},
+                          {"p05", r.round_trip.p05_ms},
+                          {"p95", r.round_trip.p95_ms},
+                          {"min", r.round_trip.min_ms},
+                          {"max", r.round_trip.max_ms}}},
                         {"trials", trials},
                         {"pairs", pairs},
                         {"elapsed_s", r.elapsed_s}};
     if (r.ok) {
         j["latency_ms"] = r.latency_ms;
+        // frames.md "Time": the stamps the estimate applies to.
+        j["latency_reference"] = "exchange_midpoint";
         j["sigma_ms"] = r.sigma_ms;
+        j["sample_point_half_range_ms"] = r.sample_point_half_range_ms;
+        j["latency_if_read_at_request_ms"] = r.latency_if_read_at_request_ms;
+        j["latency_if_read_at_reply_ms"] = r.latency_if_read_at_reply_ms;
+        j["datasheet_interval_ms"] = {r.datasheet_low_ms, r.datasheet_high_ms};
+        j["datasheet_sigma_ms"] = r.datasheet_sigma_ms;
+        j["m8_clock_offset_ms"] =
+            r.m8_clock_offset_ms ? nlohmann::json(*r.m8_clock_offset_ms) : nlohmann::json(nullptr);
         j["sigma_scatter_ms"] = r.sigma_scatter_ms;
         j["sigma_fit_ms"] = r.sigma_fit_ms;
         j["alternation_ms"] = r.alternation_ms;
+        j["polish_ms"] = r.polish_ms;
         j["slope_per_ms"] = r.slope_per_ms;
         j["residual_shift"] = r.residual_shift;
         j["residual_sd"] = r.residual_sd;
@@ -668,10 +840,27 @@ int RunCalibrateCommand(const std::string& config_path,
     const CalibrationResult r = CalibrateLatency(config, files, o);
     if (r.ok) {
         std::fprintf(stderr,
-                     "calibrate: PT latency %.1f ± %.1f ms (started from %.1f ms; %zu pairs used, "
-                     "%zu rejected; %zu cycles: %zu forward, %zu backward)\n",
+                     "calibrate: PT latency %.1f ± %.1f ms relative to the midpoint of each PT "
+                     "request and response, hatchd's sample time (started from %.1f ms; %zu "
+                     "pairs used, %zu rejected; %zu cycles: %zu forward, %zu backward)\n",
                      r.latency_ms, r.sigma_ms, r.start_latency_ms, r.pairs_used, r.pairs_rejected,
                      r.cycles, r.forward_cycles, r.backward_cycles);
+        std::fprintf(stderr,
+                     "calibrate: PT round trip (response − request) median %.2f ms, mean %.2f ms, "
+                     "5–95 %% %.2f–%.2f ms over %zu exchanges: a latency defined at the PT's own "
+                     "read is %.1f ms if it reads as the request arrives, %.1f ms if as it "
+                     "replies; datasheet-comparable %.1f–%.1f ms (± half the round trip ± 2σ)\n",
+                     r.round_trip.median_ms, r.round_trip.mean_ms, r.round_trip.p05_ms,
+                     r.round_trip.p95_ms, r.round_trip.exchanges, r.latency_if_read_at_request_ms,
+                     r.latency_if_read_at_reply_ms, r.datasheet_low_ms, r.datasheet_high_ms);
+        if (r.m8_clock_offset_ms && std::abs(*r.m8_clock_offset_ms) < 1000.0) {
+            // Only a GPS-timed M8 and a synchronised capturing host make this a delay.
+            std::fprintf(stderr,
+                         "calibrate: the M8's packets arrived %.2f ms after their stamps (at the "
+                         "fastest): with a GPS-timed M8 and a synchronised host that delay is in "
+                         "the estimate too, and a datasheet latency is that much above it\n",
+                         *r.m8_clock_offset_ms);
+        }
         std::fprintf(stderr,
                      "calibrate: forward-minus-backward %s: %.4f %s at %.1f ms, %.4f ± %.4f %s at "
                      "the estimate (slope %.5f %s/ms); %.1f s\n",

@@ -5,6 +5,12 @@
 // whose sweeps alternate with a few trial latencies and watching the forward-minus-backward
 // difference of the edges across the sweep gives a nearly linear function of L whose zero
 // crossing is the latency.
+//
+// What the estimate is relative to: hatchd stamps a PT sample at the midpoint of its Modbus
+// request and response (frames.md "Time"), and the estimate is the latency that, applied to
+// those stamps, puts the walls right: the value pt.latency_ms needs. A PT that reads its angle
+// as the request arrives, or as it sends the reply, has its own (datasheet) latency half a round
+// trip below or above that; the round trips seen in the captures bound the difference.
 #pragma once
 
 #include "config.hpp"
@@ -40,6 +46,11 @@ struct CalibrateOptions {
     double outlier_gate = 3.5;
     /// Replay once more at the estimate, for the residual and the cycles found there.
     bool verify = true;
+    /// With verify: up to this many secant steps from the estimate towards the nearest trial
+    /// whose shift has the other sign (each one replay), until a step is below
+    /// polish_tolerance_ms. 0: the fit's crossing as it is.
+    int polish_steps = 3;
+    double polish_tolerance_ms = 0.05;
     /// A progress line per trial (the command prints it on stderr); may be empty.
     std::function<void(const std::string&)> progress;
 
@@ -56,6 +67,15 @@ struct CalibrationTrial {
     double sd_shift = 0.0;         ///< its scatter over the pairs (0 with one pair)
 };
 
+/// The PT read exchanges of the captures: response time minus request time, in ms.
+struct CalibrationRoundTrip {
+    std::size_t exchanges = 0;  ///< FC 3/4 reads answered without an exception
+    double mean_ms = 0.0;       ///< what a fixed sample point shifts the estimate by, halved
+    double median_ms = 0.0;
+    double p05_ms = 0.0, p95_ms = 0.0;  ///< the spread (per-sample jitter of the stamp)
+    double min_ms = 0.0, max_ms = 0.0;
+};
+
 /// Two adjacent cycles of opposite directions (indices into the first trial's cycles).
 struct CalibrationPair {
     std::size_t first = 0;
@@ -68,17 +88,38 @@ struct CalibrationPair {
 };
 
 struct CalibrationResult {
-    bool ok = false;          ///< an estimate was made
-    std::string reason;       ///< why not, when !ok (e.g. "needs sweeps in both directions: ...")
-    double latency_ms = 0.0;  ///< the estimate
-    double sigma_ms = 0.0;    ///< its standard uncertainty (pair scatter and fit, combined)
+    bool ok = false;     ///< an estimate was made
+    std::string reason;  ///< why not, when !ok (e.g. "needs sweeps in both directions: ...")
+    /// The estimate, relative to hatchd's sample stamp (the midpoint of each PT request and
+    /// response): the value for pt.latency_ms.
+    double latency_ms = 0.0;
+    double sigma_ms = 0.0;  ///< its standard uncertainty (pair scatter and fit, combined)
     double sigma_scatter_ms = 0.0;
     double sigma_fit_ms = 0.0;
     /// Half the difference between the pairs whose forward scan came first and the others: a
     /// hatch moving along the sweep by v per cycle gives about v / |slope_per_ms| here. The
     /// estimate is the mean of the two groups, so a steady drift cancels in it.
     double alternation_ms = 0.0;
+    /// How far the polish (CalibrateOptions::polish_steps) moved the fit's crossing.
+    double polish_ms = 0.0;
     double start_latency_ms = 0.0;
+    /// The round trips of the captures' PT exchanges; with them, where a latency defined at the
+    /// PT's own read of its angle lies: latency_ms − h if it reads as the request arrives,
+    /// latency_ms + h if as it sends the reply (h = half the mean round trip), anywhere between
+    /// otherwise. The datasheet interval is [latency_ms − h − 2σ, latency_ms + h + 2σ] and
+    /// datasheet_sigma_ms its standard uncertainty (σ and h/√3, an unknown point in ±h).
+    CalibrationRoundTrip round_trip;
+    double sample_point_half_range_ms = 0.0;
+    double latency_if_read_at_request_ms = 0.0;
+    double latency_if_read_at_reply_ms = 0.0;
+    double datasheet_low_ms = 0.0;
+    double datasheet_high_ms = 0.0;
+    double datasheet_sigma_ms = 0.0;
+    /// The M8 clock fit's offset (host receive − sensor stamp, its lower envelope): firings are
+    /// placed that late on hatchd's clock, so the estimate absorbs it. A delivery delay only
+    /// when the M8 keeps GPS time and the capturing host is synchronised (else the clocks'
+    /// difference); not in the datasheet interval. Unset when no M8 packet was stamped.
+    std::optional<double> m8_clock_offset_ms;
     /// What is measured across the sweep: "x_m" (swipe: mean ρ of x_min and x_max, metres) or
     /// "yaw_deg" (circular: mean θ of the edges, degrees).
     std::string measure;

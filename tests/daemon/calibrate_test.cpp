@@ -1,6 +1,9 @@
 // PT latency self-calibration (calibrate.hpp, issue 5) against hatch-sim captures whose true
 // latency is known: a bidirectional rail car with 40 ms, calibrated from a config that says 0;
-// a one-direction capture, which cannot be calibrated; and the option checks.
+// the same with a PT that replies 2–5 ms after each request and reads its angle at the reply or
+// at the request (the estimate is relative to hatchd's midpoint stamp, issue 16 item 6); a short
+// ship whose edges jump across the cell within a millisecond of the truth (the polish); a
+// one-direction capture, which cannot be calibrated; and the option checks.
 #include "calibrate.hpp"
 
 #include "config.hpp"
@@ -42,6 +45,34 @@ sim::Scene RailCarLatency() {
 double EffectiveLatencyMs(const sim::Scene& scene) {
     return scene.pt.latency_s * 1e3 -
            static_cast<double>(sim::CaptureSinkConfig{}.m8_delay_ns) * 1e-6;
+}
+
+/// hatch-sim's PT (pt.sample_point) reads its angle at the request, halfway or at the reply, and
+/// hatchd stamps the sample at the midpoint of request and response (frames.md "Time"): the
+/// angle was true at read − L = stamp − (L + offset), offset = +d/2 when the PT reads as the
+/// request arrives (the stamp is d/2 after the read), −d/2 when it reads as it replies. With
+/// delays uniform in [2, 5] ms the mean d is 3.5 ms.
+constexpr double kReplyDelayMinMs = 2.0;
+constexpr double kReplyDelayMaxMs = 5.0;
+constexpr double kMeanReplyDelayMs = 0.5 * (kReplyDelayMinMs + kReplyDelayMaxMs);
+
+double StampOffsetMs(sim::SamplePoint point) {
+    switch (point) {
+        case sim::SamplePoint::kRequest:
+            return 0.5 * kMeanReplyDelayMs;
+        case sim::SamplePoint::kReply:
+            return -0.5 * kMeanReplyDelayMs;
+        case sim::SamplePoint::kMidpoint:
+            break;
+    }
+    return 0.0;
+}
+
+sim::Scene RailCarReplyDelay(sim::SamplePoint point) {
+    sim::Scene scene = RailCarLatency();
+    scene.pt.reply_delay_ms = {kReplyDelayMinMs, kReplyDelayMaxMs};
+    scene.pt.sample_point = point;
+    return scene;
 }
 
 /// Simulates `scene` into `dir` and returns its hatchd.yaml with the PT latency set to
@@ -189,6 +220,159 @@ CornerErrors CornerErrorsOf(const DaemonConfig& config,
     return e;
 }
 
+TEST(Calibrate, AReplyTimedPtIsCalibratedForTheMidpointStamp) {
+    // The PT reads its angle as it sends the reply, 2–5 ms after the request: hatchd's midpoint
+    // stamps are half the delay early, so the latency that puts the walls right on them is the
+    // PT's own less 1.75 ms (and less the M8's 0.5 ms delivery delay). The command says so, and
+    // the round trips it saw bound where the PT's own latency lies.
+    const sim::Scene scene = RailCarReplyDelay(sim::SamplePoint::kReply);
+    const fs::path dir = TempDir("reply");
+    DaemonConfig config = Simulate(scene, dir, 0.0);
+    const std::string capture = (dir / "capture.pcapng").string();
+    CalibrateOptions options;
+    options.start_latency_ms = 0.0;  // hatchd.yaml says the PT's own 40 ms
+    options.progress = [](const std::string&) {};
+    ::testing::internal::CaptureStdout();
+    ::testing::internal::CaptureStderr();
+    const int rc = RunCalibrateCommand((dir / "hatchd.yaml").string(), {capture}, options);
+    const std::string out = ::testing::internal::GetCapturedStdout();
+    const std::string err = ::testing::internal::GetCapturedStderr();
+    ASSERT_EQ(rc, 0) << err;
+    const nlohmann::json j = nlohmann::json::parse(out);
+    const double estimate_ms = j["latency_ms"].get<double>();
+    const double sigma_ms = j["sigma_ms"].get<double>();
+    const double pt_ms = EffectiveLatencyMs(scene);  // the PT's own latency on hatchd's clock
+    const double truth_ms = pt_ms + StampOffsetMs(scene.pt.sample_point);
+    std::printf(
+        "reply-timed: estimate %.2f ± %.2f ms (truth for the midpoint stamp %.2f, PT's own "
+        "%.2f), round trip mean %.2f ms\n",
+        estimate_ms, sigma_ms, truth_ms, pt_ms, j["round_trip_ms"]["mean"].get<double>());
+    EXPECT_EQ(j["latency_reference"], "exchange_midpoint");
+    EXPECT_LT(std::abs(estimate_ms - truth_ms), 3.0 * sigma_ms);
+    EXPECT_LT(std::abs(estimate_ms - truth_ms), 0.5);
+    // Not the PT's own latency: that is 1.75 ms (12σ) away.
+    EXPECT_GT(pt_ms - estimate_ms, 1.0);
+
+    // The round trips: every exchange of the 30 s capture at 50 Hz, uniform in [2, 5] ms.
+    const nlohmann::json& rt = j["round_trip_ms"];
+    EXPECT_GT(rt["exchanges"].get<std::size_t>(), 1400U);
+    EXPECT_GE(rt["min"].get<double>(), kReplyDelayMinMs - 1e-6);
+    EXPECT_LE(rt["max"].get<double>(), kReplyDelayMaxMs + 1e-6);
+    EXPECT_NEAR(rt["mean"].get<double>(), kMeanReplyDelayMs, 0.1);
+    EXPECT_NEAR(rt["median"].get<double>(), kMeanReplyDelayMs, 0.15);
+    EXPECT_NEAR(rt["p05"].get<double>(), 2.15, 0.1);
+    EXPECT_NEAR(rt["p95"].get<double>(), 4.85, 0.1);
+    const double h_ms = j["sample_point_half_range_ms"].get<double>();
+    EXPECT_DOUBLE_EQ(h_ms, 0.5 * rt["mean"].get<double>());
+    // Read at the reply: the PT's own latency is the estimate plus half the round trip.
+    EXPECT_LT(std::abs(j["latency_if_read_at_reply_ms"].get<double>() - pt_ms),
+              3.0 * sigma_ms + 0.1);
+    EXPECT_DOUBLE_EQ(j["latency_if_read_at_request_ms"].get<double>(), estimate_ms - h_ms);
+    // The M8's delivery delay is in the estimate too (its clock fit places every firing that
+    // late): with it added, the PT's datasheet latency itself.
+    const double m8_delay_ms = static_cast<double>(sim::CaptureSinkConfig{}.m8_delay_ns) * 1e-6;
+    EXPECT_NEAR(j["m8_clock_offset_ms"].get<double>(), m8_delay_ms, 0.01);
+    EXPECT_LT(std::abs(j["latency_if_read_at_reply_ms"].get<double>() +
+                       j["m8_clock_offset_ms"].get<double>() - scene.pt.latency_s * 1e3),
+              3.0 * sigma_ms + 0.1);
+    const double low_ms = j["datasheet_interval_ms"][0].get<double>();
+    const double high_ms = j["datasheet_interval_ms"][1].get<double>();
+    EXPECT_LT(low_ms, pt_ms);
+    EXPECT_GT(high_ms, pt_ms);
+    EXPECT_NEAR(high_ms - low_ms, 2.0 * (h_ms + 2.0 * sigma_ms), 1e-9);
+    EXPECT_GT(j["datasheet_sigma_ms"].get<double>(), h_ms / std::sqrt(3.0) - 1e-9);
+    EXPECT_NE(err.find("relative to the midpoint of each PT request and response"),
+              std::string::npos)
+        << err;
+    EXPECT_NE(err.find("PT round trip (response − request) median"), std::string::npos) << err;
+
+    // The corners: as good with the estimate as with the exact mean latency of the stamps, and
+    // better than with the PT's own latency.
+    std::ifstream in(dir / "truth.json");
+    const nlohmann::json truth = nlohmann::json::parse(in);
+    auto corners_at = [&](double latency_ms) {
+        config.pt.track.latency_ns = static_cast<int64_t>(std::llround(latency_ms * 1e6));
+        return CornerErrorsOf(config, capture, truth);
+    };
+    const CornerErrors at_estimate = corners_at(estimate_ms);
+    const CornerErrors at_truth = corners_at(truth_ms);
+    const CornerErrors at_pt = corners_at(pt_ms);
+    fs::remove_all(dir);
+    std::printf(
+        "corner mean / max: %.4f / %.4f m at the estimate, %.4f / %.4f at %.2f ms, "
+        "%.4f / %.4f at %.2f ms\n",
+        at_estimate.mean_m, at_estimate.max_m, at_truth.mean_m, at_truth.max_m, truth_ms,
+        at_pt.mean_m, at_pt.max_m, pt_ms);
+    EXPECT_EQ(at_estimate.found, 4U);
+    EXPECT_LT(at_estimate.mean_m, at_truth.mean_m + 0.0005);
+    EXPECT_LT(at_estimate.max_m, at_truth.max_m + 0.001);
+    EXPECT_LT(at_estimate.mean_m, at_pt.mean_m);
+}
+
+TEST(Calibrate, APtReadingAtTheRequestShiftsTheEstimateTheOtherWay) {
+    // The same PT reading as the request arrives: its stamps are half the delay late, and the
+    // estimate lies 1.75 ms above its own latency.
+    const sim::Scene scene = RailCarReplyDelay(sim::SamplePoint::kRequest);
+    const fs::path dir = TempDir("request");
+    const DaemonConfig config = Simulate(scene, dir, 0.0);
+    CalibrateOptions options;
+    options.fine_steps = 1;  // fewer trials: precision is the reply test's business
+    const CalibrationResult r =
+        CalibrateLatency(config, {(dir / "capture.pcapng").string()}, options);
+    fs::remove_all(dir);
+    ASSERT_TRUE(r.ok) << r.reason;
+    const double pt_ms = EffectiveLatencyMs(scene);
+    const double truth_ms = pt_ms + StampOffsetMs(scene.pt.sample_point);
+    std::printf("request-timed: estimate %.2f ± %.2f ms (truth %.2f), read at the request %.2f\n",
+                r.latency_ms, r.sigma_ms, truth_ms, r.latency_if_read_at_request_ms);
+    EXPECT_LT(std::abs(r.latency_ms - truth_ms), 3.0 * r.sigma_ms);
+    EXPECT_LT(std::abs(r.latency_ms - truth_ms), 0.5);
+    EXPECT_GT(r.latency_ms - pt_ms, 1.0);
+    EXPECT_NEAR(r.round_trip.mean_ms, kMeanReplyDelayMs, 0.1);
+    EXPECT_LT(std::abs(r.latency_if_read_at_request_ms - pt_ms), 3.0 * r.sigma_ms + 0.1);
+    EXPECT_LT(r.datasheet_low_ms, pt_ms);
+    EXPECT_GT(r.datasheet_high_ms, pt_ms);
+}
+
+TEST(Calibrate, EdgesThatJumpAcrossTheCellArePolishedToTheirCrossing) {
+    // The ship of ship-latency, two sweeps: at 28 m its x edges, aligned with the grid, move
+    // from one cell to the next within a millisecond or two of the right latency, and the
+    // forward-minus-backward shift is flat (±one cell) on either side. The fine trials' line
+    // crosses zero 0.3–0.7 ms off the jump (docs/beyond-paper.md); the polish finds the jump.
+    sim::Scene scene = sim::LoadSceneFile(std::string(HATCH_SCENES_DIR) + "/ship-latency.yaml");
+    scene.pt.sweep_from_deg = -20.0;  // both x edges (−15.5° and 29.7°) and their walls in view
+    scene.pt.sweep_to_deg = 42.0;
+    scene.cycles.count = 2;
+    scene.cycles.period_s = 8.0;
+    scene.pt.reply_delay_ms = {kReplyDelayMinMs, kReplyDelayMaxMs};
+    scene.pt.sample_point = sim::SamplePoint::kReply;
+    const fs::path dir = TempDir("polish");
+    DaemonConfig config = Simulate(scene, dir, 20.0);
+    const std::string capture = (dir / "capture.pcapng").string();
+    const CalibrationResult r = CalibrateLatency(config, {capture}, {});
+    ASSERT_TRUE(r.ok) << r.reason;
+    const double truth_ms = EffectiveLatencyMs(scene) + StampOffsetMs(scene.pt.sample_point);
+    std::ifstream in(dir / "truth.json");
+    const nlohmann::json truth = nlohmann::json::parse(in);
+    config.pt.track.latency_ns = static_cast<int64_t>(std::llround(r.latency_ms * 1e6));
+    const CornerErrors at_estimate = CornerErrorsOf(config, capture, truth);
+    config.pt.track.latency_ns = static_cast<int64_t>(std::llround(truth_ms * 1e6));
+    const CornerErrors at_truth = CornerErrorsOf(config, capture, truth);
+    fs::remove_all(dir);
+    std::printf(
+        "polish: estimate %.2f ± %.2f ms (the fit's crossing %.2f), truth %.2f; corner "
+        "mean %.4f m at the estimate, %.4f m at the truth\n",
+        r.latency_ms, r.sigma_ms, r.latency_ms - r.polish_ms, truth_ms, at_estimate.mean_m,
+        at_truth.mean_m);
+    EXPECT_EQ(r.pairs_used, 1U);
+    EXPECT_LT(std::abs(r.latency_ms - truth_ms), 0.2);
+    EXPECT_LT(std::abs(r.latency_ms - truth_ms), 3.0 * r.sigma_ms);
+    // At the estimate the shift is gone: well within the one-cell (0.05 m) plateaus around it.
+    EXPECT_LT(std::abs(r.residual_shift), 0.005);
+    EXPECT_EQ(at_estimate.found, 2U);
+    EXPECT_LT(at_estimate.mean_m, at_truth.mean_m + 0.002);
+}
+
 // The full ship-latency scene (60 ms), calibrated from a config that says 20 ms; prints the
 // figures of the calibration report. Long (about a minute): run it by hand with
 //   calibrate_test --gtest_also_run_disabled_tests --gtest_filter=*ShipLatency*
@@ -299,6 +483,12 @@ TEST(Calibrate, BadOptionsNameTheField) {
     o = {};
     o.max_latency_ms = 0.0;
     EXPECT_NE(message(o).find("calibrate.max_latency_ms"), std::string::npos);
+    o = {};
+    o.polish_steps = -1;
+    EXPECT_NE(message(o).find("calibrate.polish_steps"), std::string::npos);
+    o = {};
+    o.polish_tolerance_ms = 0.0;
+    EXPECT_NE(message(o).find("calibrate.polish_tolerance_ms"), std::string::npos);
     o = {};
     o.start_latency_ms = std::nan("");
     EXPECT_NE(message(o).find("calibrate.start_latency_ms"), std::string::npos);
