@@ -150,7 +150,11 @@ hatch:                      # the pipeline (paper §5); defaults are the paper's
     min_confidence: 0.5     # the track's confidence needed to expect anything
     gate_sigmas: 4.0        # the segment within max(gate_floor_m, this × σ) of the expected wall
     gate_floor_m: 0.10
-    gate_floor_theta_deg: 0.573  # (0.01 rad) and turned from it by at most max(this, 4 σ_θ) + c / length
+    gate_floor_theta_deg: 0.5  # and turned from it by at most max(this, 4 σ_θ) + c / its length
+    check_tops: true        # the wall-top check: a coaming is level, so a chosen wall topping out
+    top_tolerance_m: 0.3    # more than this from the other walls (a surround's face, a cargo
+                            # ridge) is refused, and a line that does top out there, parallel to
+                            # its opposite wall, over min_expected_fraction of the span, is taken
   memory_budget_mib: 64.0   # grids + images + accumulators; larger configs are refused
 
 result:                     # when the cycle's answer ("result") is valid for the PLC to act on

@@ -8,12 +8,15 @@
 // stays for the first cycle and for a lost track, where nothing is expected.
 #pragma once
 
+#include "hatch/pipeline.hpp"
 #include "hatch/result.hpp"
 #include "hatch/tracker.hpp"
 
 #include <Eigen/Core>
 
 #include <array>
+#include <numbers>
+#include <optional>
 #include <span>
 #include <string>
 
@@ -32,7 +35,11 @@ struct AcceptanceConfig {
     /// line, and its θ within max(gate_floor_theta_rad, gate_sigmas · σ_θ) + c / its length.
     double gate_sigmas = 4.0;
     double gate_floor_m = 0.10;
-    double gate_floor_theta_rad = 0.01;
+    double gate_floor_theta_rad = 0.5 * std::numbers::pi / 180.0;  ///< 0.5°
+    /// The wall-top check (CheckWallTops): the chosen walls must top out within this of each
+    /// other (a coaming, a rail car's top chord, is level).
+    bool check_tops = true;
+    double top_tolerance_m = 0.3;
 
     /// Throws std::invalid_argument naming the first impossible field.
     void Validate() const;
@@ -59,6 +66,30 @@ ExpectedWalls ExpectedFromPrediction(const PredictedWalls& prediction,
 ExpectedWalls ExpectedFromKnownSize(std::span<const LineCandidate> candidates,
                                     const Eigen::Vector2d& size_m,
                                     double tolerance_m);
+
+/// What CheckWallTops did.
+struct WallTops {
+    bool judged = false;       ///< three or more chosen walls had a measurable top
+    double reference_m = 0.0;  ///< the depth most chosen walls top out at
+    std::array<std::optional<double>, 4> top_m;  ///< of each side's chosen wall, after the check
+    int refused = 0;                             ///< chosen walls refused for their top
+    int accepted = 0;  ///< walls accepted from the other three (kOtherWalls)
+    std::string note;  ///< what and why, for the cycle's reason
+};
+
+/// The wall-top check (beyond the paper). Eq. (7) takes the nearest long line on each side; but
+/// with the coaming hidden in part by cargo, the nearest long line can be a surround's face
+/// beyond it (hatch covers, a quay: scenarios 3 and 4 of §4.1, the surround above the coaming
+/// top) or a ridge of cargo inside it. The coaming's walls all top out at one depth. So the
+/// four walls Eq. (7) would choose are measured (HatchPipeline::WallTopDepth) and the depth most
+/// of them share is the reference; a chosen wall topping out more than top_tolerance_m away from
+/// it is refused, and on its side, as on a side without any wall, the nearest line that does top
+/// out there, runs parallel to the opposite wall and covers at least min_expected_fraction of
+/// the span between the two walls across it is accepted (Acceptance::kOtherWalls). Walls that
+/// split into two groups of equal size are all refused: which is the coaming is not clear.
+WallTops CheckWallTops(const HatchPipeline& pipeline,
+                       std::span<LineCandidate> candidates,
+                       const AcceptanceConfig& config);
 
 /// For each side with no accepted candidate and a known expected wall: among the candidates on
 /// that side (not duplicates), those inside the gate and long enough (see AcceptanceConfig);

@@ -16,6 +16,7 @@
 
 #include <array>
 #include <cstddef>
+#include <optional>
 #include <span>
 #include <vector>
 
@@ -136,6 +137,12 @@ class HatchPipeline {
     /// Eq. (7) among the accepted candidates, each chosen edge refined, the rectangle fit,
     /// corners, size bounds and the safe outline.
     CycleResult EdgesFromLines(std::vector<LineCandidate> candidates) const;
+
+    /// How deep a candidate wall's top lies (m below the PT): over the steps of its segment with
+    /// a pixel on the line, the shallowest occupied cell of that pixel's pillar in G, the
+    /// median. A hatch's coaming (a rail car's top chord) is level, so its four walls top out
+    /// at one depth; a surround's face or a cargo ridge does not. nullopt without a pixel.
+    std::optional<double> WallTopDepth(const LineCandidate& c) const;
 
     const PipelineConfig& config() const { return config_; }
     const PillarBitGrid& occupancy() const { return g_; }

@@ -5,6 +5,7 @@
 
 #include <array>
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -42,6 +43,10 @@ enum class Acceptance : uint8_t {
     /// A shorter segment at the place and of the length that a confident track, or the known
     /// size with the opposite wall, expects (acceptance.hpp): a wall partly hidden by cargo.
     kExpected,
+    /// A shorter segment where the cycle's other three walls expect it: topping out at their
+    /// depth (the coaming is level), parallel to its opposite wall, over a fair part of the
+    /// span between the walls across it (acceptance.hpp, CheckWallTops).
+    kOtherWalls,
 };
 const char* AcceptanceName(Acceptance a);
 
@@ -62,6 +67,9 @@ struct LineCandidate {
     bool accepted = false;   ///< long enough with bounded gaps, and not a duplicate
     bool duplicate = false;  ///< runs along a stronger accepted line's segment
     Acceptance acceptance = Acceptance::kNone;  ///< why accepted (kNone when not)
+    /// Refused although long enough: it tops out away from the cycle's other walls (a
+    /// surround's face, a cargo ridge), so it is not the coaming.
+    bool top_mismatch = false;
 };
 
 struct Edge {
@@ -96,6 +104,8 @@ struct EdgeFit {
     /// (PipelineConfig::wall_straightness_m / length) added; it weighs the wall in the
     /// rectangle fit.
     double sigma_own_theta_rad = 0.0;
+    /// Depth of the wall's top (HatchPipeline::WallTopDepth), when the wall-top check ran.
+    std::optional<double> top_depth_m;
 };
 
 struct Corner {
@@ -154,6 +164,8 @@ struct CycleResult {
     std::array<double, 4> corner_sigma_m{};
     PipelineCounters counters;
     std::vector<LineCandidate> candidates;  ///< every peak checked, for debug images
+    /// What the acceptance steps did (acceptance.hpp), for the reason when not found.
+    std::string acceptance_note;
 };
 
 }  // namespace hatch

@@ -39,6 +39,7 @@ void AcceptanceConfig::Validate() const {
     in(gate_sigmas, 0.5, 100.0, "gate_sigmas");
     in(gate_floor_m, 0.01, 10.0, "gate_floor_m");
     in(gate_floor_theta_rad, 0.0001, 0.5, "gate_floor_theta_rad");
+    in(top_tolerance_m, 0.05, 10.0, "top_tolerance_m");
 }
 
 ExpectedWalls ExpectedFromPrediction(const PredictedWalls& p, const AcceptanceConfig& config) {
@@ -151,6 +152,155 @@ int AcceptExpected(std::span<LineCandidate> candidates,
         }
     }
     return accepted;
+}
+
+WallTops CheckWallTops(const HatchPipeline& pipeline,
+                       std::span<LineCandidate> candidates,
+                       const AcceptanceConfig& config) {
+    WallTops out;
+    if (!config.enabled || !config.check_tops) {
+        return out;
+    }
+    const double cell = pipeline.config().cell_size_m;
+    const double tol = config.top_tolerance_m;
+    const NearestPair py = SelectNearest(candidates, Family::kAlongY);
+    const NearestPair px = SelectNearest(candidates, Family::kAlongX);
+    const std::array<std::optional<std::size_t>, 4> pick = {py.negative, py.positive, px.negative,
+                                                            px.positive};
+    std::vector<double> tops;
+    for (std::size_t s = 0; s < 4; ++s) {
+        if (pick[s]) {
+            out.top_m[s] = pipeline.WallTopDepth(candidates[*pick[s]]);
+            if (out.top_m[s]) {
+                tops.push_back(*out.top_m[s]);
+            }
+        }
+    }
+    if (tops.size() < 3) {
+        return out;  // too few walls to say which depth is the coaming's
+    }
+    // The depths the walls top out at, in groups within the tolerance: the largest is the
+    // coaming's.
+    std::sort(tops.begin(), tops.end());
+    std::size_t best_lo = 0, best_n = 0, second_n = 0;
+    for (std::size_t lo = 0; lo < tops.size();) {
+        std::size_t hi = lo;
+        while (hi + 1 < tops.size() && tops[hi + 1] - tops[hi] <= tol) {
+            ++hi;
+        }
+        const std::size_t n = hi - lo + 1;
+        if (n > best_n) {
+            second_n = best_n;
+            best_n = n;
+            best_lo = lo;
+        } else if (n > second_n) {
+            second_n = n;
+        }
+        lo = hi + 1;
+    }
+    out.judged = true;
+    double sum = 0.0;
+    for (std::size_t i = best_lo; i < best_lo + best_n; ++i) {
+        sum += tops[i];
+    }
+    out.reference_m = sum / static_cast<double>(best_n);
+    char buf[160];
+    if (best_n == second_n) {
+        for (std::size_t s = 0; s < 4; ++s) {
+            if (pick[s]) {
+                candidates[*pick[s]].accepted = false;
+                candidates[*pick[s]].acceptance = Acceptance::kNone;
+                candidates[*pick[s]].top_mismatch = true;
+                ++out.refused;
+            }
+        }
+        std::snprintf(buf, sizeof buf,
+                      "the walls top out at two depths (%.2f and %.2f m below the PT), two "
+                      "walls each: which is the coaming is not clear",
+                      tops.front(), tops.back());
+        out.note = buf;
+        return out;
+    }
+    auto consistent = [&](std::size_t s) {
+        return pick[s] && out.top_m[s] && std::abs(*out.top_m[s] - out.reference_m) <= tol;
+    };
+    for (std::size_t s = 0; s < 4; ++s) {
+        if (consistent(s)) {
+            continue;
+        }
+        const Family fam = FamilyOf(s);
+        const bool negative = Negative(s);
+        // The walls across this one (the other family) bound its span.
+        const std::size_t across0 = s < 2 ? 2 : 0, across1 = across0 + 1;
+        const std::size_t opposite = s ^ 1U;
+        if (!consistent(across0) || !consistent(across1)) {
+            continue;
+        }
+        const Line& a0 = candidates[*pick[across0]].line;
+        const Line& a1 = candidates[*pick[across1]].line;
+        const double span = std::abs(a1.rho_m - a0.rho_m);
+        const double need = std::max(config.min_segment_m, config.min_expected_fraction * span);
+        const bool have_opposite = consistent(opposite);
+        const double opp_theta = have_opposite ? candidates[*pick[opposite]].line.theta_rad : 0.0;
+        // Along this side's line, the span runs between the walls across it (their ρ is the
+        // along coordinate for near-axis-aligned walls, within the Hough window's δ).
+        const double lo = std::min(a0.rho_m, a1.rho_m), hi = std::max(a0.rho_m, a1.rho_m);
+        int best = -1;
+        std::optional<double> best_top;
+        for (std::size_t i = 0; i < candidates.size(); ++i) {
+            LineCandidate& c = candidates[i];
+            if (c.family != fam || (c.line.rho_m < 0.0) != negative || c.line.rho_m == 0.0 ||
+                c.duplicate || !Finite(c) || c.segment_length_m < need ||
+                (pick[s] && i == *pick[s])) {
+                continue;
+            }
+            const Eigen::Vector2d mid = 0.5 * (c.segment_start_m + c.segment_end_m);
+            const double along = fam == Family::kAlongY ? mid.y() : mid.x();
+            if (along < lo - 0.5 || along > hi + 0.5) {
+                continue;
+            }
+            if (have_opposite) {
+                const double gate = config.gate_floor_theta_rad + cell / c.segment_length_m;
+                if (std::abs(std::remainder(c.line.theta_rad - opp_theta, 2.0 * std::numbers::pi)) >
+                    gate) {
+                    continue;
+                }
+            }
+            if (best >= 0 && std::abs(c.line.rho_m) >=
+                                 std::abs(candidates[static_cast<std::size_t>(best)].line.rho_m)) {
+                continue;  // Eq. (7): the nearest of those that qualify
+            }
+            const std::optional<double> top = pipeline.WallTopDepth(c);
+            if (!top || std::abs(*top - out.reference_m) > tol) {
+                continue;
+            }
+            best = static_cast<int>(i);
+            best_top = top;
+        }
+        if (pick[s] && out.top_m[s]) {
+            LineCandidate& refused = candidates[*pick[s]];
+            refused.accepted = false;
+            refused.acceptance = Acceptance::kNone;
+            refused.top_mismatch = true;
+            ++out.refused;
+            std::snprintf(buf, sizeof buf,
+                          "%s: the nearest long line (rho %.2f m) tops out at %.2f m, %.2f m from "
+                          "the other walls' %.2f m: not the coaming",
+                          SideName(static_cast<Side>(s)), refused.line.rho_m, *out.top_m[s],
+                          *out.top_m[s] - out.reference_m, out.reference_m);
+            out.note += (out.note.empty() ? "" : "; ") + std::string(buf);
+        }
+        if (best >= 0) {
+            LineCandidate& c = candidates[static_cast<std::size_t>(best)];
+            c.accepted = true;
+            c.acceptance = Acceptance::kOtherWalls;
+            out.top_m[s] = best_top;
+            ++out.accepted;
+        } else if (pick[s]) {
+            out.top_m[s].reset();
+        }
+    }
+    return out;
 }
 
 }  // namespace hatch

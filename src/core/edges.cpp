@@ -29,6 +29,8 @@ const char* AcceptanceName(Acceptance a) {
             return "absolute";
         case Acceptance::kExpected:
             return "expected";
+        case Acceptance::kOtherWalls:
+            return "other_walls";
     }
     return "?";
 }

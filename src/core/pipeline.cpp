@@ -3,6 +3,7 @@
 #include "hatch/rectangle.hpp"
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <numbers>
 #include <sstream>
@@ -474,6 +475,67 @@ CycleResult HatchPipeline::EdgesFromLines(std::vector<LineCandidate> candidates)
     return r;
 }
 
+std::optional<double> HatchPipeline::WallTopDepth(const LineCandidate& c) const {
+    const double cell = config_.cell_size_m;
+    const bool along_x = c.family == Family::kAlongX;  // PM^x: walk m (x), across n (y)
+    const BitImage& image = along_x ? pmx_ : pmy_;
+    const double cos_t = std::cos(c.line.theta_rad), sin_t = std::sin(c.line.theta_rad);
+    const double denom = along_x ? sin_t : cos_t;
+    const double coef = along_x ? cos_t : sin_t;
+    if (!(std::abs(denom) > 0.5) || !c.segment_start_m.allFinite() ||
+        !c.segment_end_m.allFinite()) {
+        return std::nullopt;
+    }
+    const double walk_o = along_x ? config_.geofence.x_min_m : config_.geofence.y_min_m;
+    const double across_o = along_x ? config_.geofence.y_min_m : config_.geofence.x_min_m;
+    const auto walk_n = static_cast<int64_t>(along_x ? nx_ : ny_);
+    const auto across_n = static_cast<int64_t>(along_x ? ny_ : nx_);
+    const double w0 = along_x ? c.segment_start_m.x() : c.segment_start_m.y();
+    const double w1 = along_x ? c.segment_end_m.x() : c.segment_end_m.y();
+    const int64_t first =
+        std::clamp(static_cast<int64_t>(std::floor((std::min(w0, w1) - walk_o) / cell)), int64_t{0},
+                   walk_n - 1);
+    const int64_t last =
+        std::clamp(static_cast<int64_t>(std::floor((std::max(w0, w1) - walk_o) / cell)), int64_t{0},
+                   walk_n - 1);
+    const uint32_t wpp = g_.words_per_pillar();
+    std::vector<uint32_t> tops;
+    tops.reserve(static_cast<std::size_t>(last - first + 1));
+    for (int64_t w = first; w <= last; ++w) {
+        const double walk = walk_o + (static_cast<double>(w) + 0.5) * cell;
+        const double across = (c.line.rho_m - walk * coef) / denom;
+        const auto a0 = static_cast<int64_t>(std::floor((across - across_o) / cell - 0.5));
+        uint32_t best = UINT32_MAX;
+        for (int64_t a = a0; a <= a0 + 1; ++a) {  // the two pixels whose centres bracket the line
+            if (a < 0 || a >= across_n) {
+                continue;
+            }
+            const auto m = static_cast<uint32_t>(along_x ? w : a);
+            const auto n = static_cast<uint32_t>(along_x ? a : w);
+            if (!image.Test(m, n)) {
+                continue;
+            }
+            const uint64_t* words = g_.Pillar(g_.PillarIndex(m, n));
+            for (uint32_t k = 0; k < wpp; ++k) {
+                if (words[k] != 0) {
+                    best =
+                        std::min(best, 64U * k + static_cast<uint32_t>(std::countr_zero(words[k])));
+                    break;
+                }
+            }
+        }
+        if (best != UINT32_MAX) {
+            tops.push_back(best);
+        }
+    }
+    if (tops.empty()) {
+        return std::nullopt;
+    }
+    auto mid = tops.begin() + static_cast<std::ptrdiff_t>(tops.size() / 2);
+    std::nth_element(tops.begin(), mid, tops.end());
+    return config_.geofence.z_min_m + (static_cast<double>(*mid) + 0.5) * cell;
+}
+
 // Eq. (7): the nearest accepted line on each side of the origin.
 bool HatchPipeline::SelectEdges(CycleResult& r, std::array<std::size_t, 4>& chosen) const {
     const NearestPair px = SelectNearest(r.candidates, Family::kAlongX);
@@ -485,6 +547,7 @@ bool HatchPipeline::SelectEdges(CycleResult& r, std::array<std::size_t, 4>& chos
             const LineCandidate& c = r.candidates[*pick[s]];
             r.edges[s] = {true, c.line, c.votes, c.segment_length_m};
             r.edge_fits[s].acceptance = c.acceptance;
+            r.edge_fits[s].top_depth_m = WallTopDepth(c);
             r.counters.accepted_expected += c.acceptance == Acceptance::kExpected ? 1U : 0U;
             chosen[s] = *pick[s];
         }

@@ -59,7 +59,11 @@ CycleResult Search(const HatchPipeline& pipeline,
                    const std::optional<PredictedWalls>& prediction,
                    const ExpectedAcceptance* acceptance) {
     std::vector<LineCandidate> lines = pipeline.FindLines(window);
-    if (acceptance != nullptr && acceptance->config.enabled) {
+    // The paper's Eq. (7) lines (kNearest) stay the paper's rule: nothing is accepted beyond it.
+    const bool extend = acceptance != nullptr && acceptance->config.enabled &&
+                        pipeline.config().edge_method == EdgeMethod::kRefined;
+    WallTops tops;
+    if (extend) {
         const double c = pipeline.config().cell_size_m;
         if (prediction) {
             (void)AcceptExpected(lines, ExpectedFromPrediction(*prediction, acceptance->config),
@@ -71,8 +75,14 @@ CycleResult Search(const HatchPipeline& pipeline,
                                                        acceptance->size_tolerance_m),
                                  acceptance->config, c);
         }
+        tops = CheckWallTops(pipeline, lines, acceptance->config);
     }
-    return pipeline.EdgesFromLines(std::move(lines));
+    CycleResult r = pipeline.EdgesFromLines(std::move(lines));
+    r.acceptance_note = tops.note;
+    if (!r.found && !tops.note.empty()) {
+        r.reason += "; " + tops.note;
+    }
+    return r;
 }
 
 }  // namespace

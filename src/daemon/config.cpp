@@ -218,6 +218,8 @@ void ReadAcceptance(YamlSection s, AcceptanceConfig& c) {
     double floor_deg = c.gate_floor_theta_rad / kDegToRad;
     s.Get("gate_floor_theta_deg", floor_deg);
     c.gate_floor_theta_rad = floor_deg * kDegToRad;
+    s.Get("check_tops", c.check_tops);
+    s.Get("top_tolerance_m", c.top_tolerance_m);
     s.Finish();
 }
 
@@ -634,6 +636,8 @@ std::string DescribeConfig(const DaemonConfig& c) {
     ha["gate_sigmas"] = ec.acceptance.gate_sigmas;
     ha["gate_floor_m"] = ec.acceptance.gate_floor_m;
     ha["gate_floor_theta_deg"] = ec.acceptance.gate_floor_theta_rad / kDegToRad;
+    ha["check_tops"] = ec.acceptance.check_tops;
+    ha["top_tolerance_m"] = ec.acceptance.top_tolerance_m;
     YAML::Node rs = r["result"];
     rs["max_corner_sigma_m"] = ec.result.max_corner_sigma_m;
     rs["max_carried_cycles"] = ec.result.max_carried_cycles;

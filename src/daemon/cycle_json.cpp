@@ -148,6 +148,8 @@ nlohmann::json CycleToJson(const CycleResult& r, const CycleContext& c) {
                               {"pixels", f.pixels},
                               {"safe_offset_m", f.safe_offset_m},
                               {"acceptance", AcceptanceName(f.acceptance)},
+                              {"top_depth_m", f.top_depth_m ? nlohmann::json(*f.top_depth_m)
+                                                            : nlohmann::json(nullptr)},
                               {"own_theta_deg", f.own_line.theta_rad * kRadToDeg}};
     }
     j["edges"] = edges;

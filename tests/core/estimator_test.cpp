@@ -122,25 +122,101 @@ TEST_F(EstimatorTest, WithoutAcceptanceTheWallIsCarriedAndGoesStale) {
     }
 }
 
-TEST_F(EstimatorTest, TheFirstCycleKeepsTheAbsoluteMinimumUnlessTheSizeIsKnown) {
+TEST_F(EstimatorTest, AFirstCycleAcceptsAShortWallWhereTheOtherThreeExpectIt) {
     SyntheticHatch h = RailCar();
-    h.wall_extent_m[1] = 1.0;
+    h.wall_extent_m[1] = 1.0;  // x_max seen over 1.0 m: the minimum is 2 m, and no track yet
     Make();
     HatchEstimate e = Scan(h, 0.0);
+    ASSERT_TRUE(e.measurement.found) << e.measurement.reason;
+    // The other three walls top out at one depth and bound its span (2.9 m): 1.0 m of a line
+    // there, parallel to x_min and at their depth, is the end wall.
+    EXPECT_EQ(e.measurement.edge_fits[1].acceptance, Acceptance::kOtherWalls);
+    ASSERT_TRUE(e.measurement.edge_fits[1].top_depth_m);
+    EXPECT_NEAR(*e.measurement.edge_fits[1].top_depth_m, h.coaming_top_m, 0.06);
+    EXPECT_TRUE(e.result.valid) << e.result.reason;
+    EXPECT_LT(WorstCornerError(e.result.corners, h), 0.03);
+    // Without the wall-top check the paper's absolute minimum stays: not found, no answer.
+    EstimatorConfig ec;
+    ec.acceptance.check_tops = false;
+    Make(RailCarPipeline(), ec);
+    e = Scan(h, 0.0);
     EXPECT_FALSE(e.measurement.found);
     EXPECT_FALSE(e.result.valid);
     EXPECT_EQ(e.result.source, ResultSource::kNone);
     EXPECT_FALSE(e.result.reason.empty());
-    // The drawings' size: x_max is expected 14 m from x_min.
+    // The drawings' size gives the same wall without the check.
     PipelineConfig pc = RailCarPipeline();
     pc.known_length_x_m = 14.0;
     pc.known_width_y_m = 2.9;
-    Make(pc);
+    Make(pc, ec);
     e = Scan(h, 0.0);
     ASSERT_TRUE(e.measurement.found) << e.measurement.reason;
     EXPECT_EQ(e.measurement.edge_fits[1].acceptance, Acceptance::kExpected);
     EXPECT_TRUE(e.result.valid) << e.result.reason;
     EXPECT_LT(WorstCornerError(e.result.corners, h), 0.03);
+}
+
+// A ship hatch whose surround stands above the coaming top (hatch covers, a quay: §4.1
+// scenarios 3 and 4), its face 2 m beyond x_min, while cargo hides all but 4.5 m of x_min.
+// Eq. (7) takes the surround's long face for the wall (the opening 2 m too wide); the wall-top
+// check refuses it (it tops out 1 m above the other walls) and takes the coaming's 4.5 m.
+TEST_F(EstimatorTest, ASurroundFaceBeyondAPartlyHiddenWallIsRefusedByItsTop) {
+    SyntheticHatch h;  // the paper's 23.75 × 15.3 m hatch, coaming top at 25 m
+    h.centre_m = {4.12, 2.21};
+    h.wall_extent_m[0] = 4.5;  // under the 5 m minimum, over a quarter of the 15.3 m span
+    std::vector<Eigen::Vector3f> pts = h.Points();
+    const double u = -h.length_x_m / 2 - 2.0;
+    for (double z = h.coaming_top_m - 1.0; z <= h.outer_m; z += 0.03) {
+        for (double v = -h.width_y_m / 2 - 2.0; v <= h.width_y_m / 2 + 2.0; v += 0.03) {
+            pts.push_back(h.ToP(u, v, z));
+        }
+    }
+    auto scan = [&](double t_s) {
+        pipeline_->Reset();
+        pipeline_->AddPoints(pts);
+        ScanEvidence ev;
+        ev.time_s = t_s;
+        return estimator_->Estimate(*pipeline_, ev);
+    };
+    EstimatorConfig off;
+    off.acceptance.check_tops = false;
+    Make(PipelineConfig{}, off);
+    HatchEstimate e = scan(0.0);
+    ASSERT_TRUE(e.measurement.found) << e.measurement.reason;
+    EXPECT_GT(WorstCornerError(e.measurement.corners, h), 1.5);  // the surround, taken for x_min
+    Make(PipelineConfig{});
+    e = scan(0.0);
+    ASSERT_TRUE(e.measurement.found) << e.measurement.reason;
+    EXPECT_EQ(e.measurement.edge_fits[0].acceptance, Acceptance::kOtherWalls);
+    EXPECT_LT(WorstCornerError(e.measurement.corners, h), 0.03);
+    EXPECT_TRUE(e.result.valid) << e.result.reason;
+    EXPECT_LT(WorstCornerError(e.result.corners, h), 0.03);
+    int refused = 0;
+    for (const LineCandidate& c : e.measurement.candidates) {
+        refused += c.top_mismatch ? 1 : 0;
+    }
+    EXPECT_GE(refused, 1);
+}
+
+// A plate 1 m inside x_min from 28 m (3 m below the coaming top) down to the cargo: the nearest
+// long line, which Eq. (7) takes; it tops out 3 m below the other walls and is refused.
+TEST_F(EstimatorTest, ALineInsideThatTopsOutBelowTheCoamingIsRefused) {
+    SyntheticHatch h;
+    h.centre_m = {4.12, 2.21};
+    std::vector<Eigen::Vector3f> pts = h.Points();
+    const double u = -h.length_x_m / 2 + 1.0;
+    for (double z = 28.0; z <= h.cargo_m; z += 0.03) {
+        for (double v = -4.0; v <= 4.0; v += 0.03) {
+            pts.push_back(h.ToP(u, v, z));
+        }
+    }
+    Make(PipelineConfig{});
+    pipeline_->Reset();
+    pipeline_->AddPoints(pts);
+    const HatchEstimate e = estimator_->Estimate(*pipeline_, ScanEvidence{});
+    ASSERT_TRUE(e.measurement.found) << e.measurement.reason;
+    EXPECT_LT(WorstCornerError(e.measurement.corners, h), 0.03);
+    EXPECT_TRUE(e.result.valid) << e.result.reason;
 }
 
 TEST_F(EstimatorTest, AnAxisWithNeitherWallSeenIsNotValid) {
