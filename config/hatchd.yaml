@@ -99,7 +99,7 @@ scan:
   # without a PT angle) costs only the firings lost. A scan is evaluated unless either limit is
   # passed; each cycle's "loss" says what was lost (docs/cycle-object.md). Defaults from
   # tools/measure-loss.py (docs/beyond-paper.md "The loss policy").
-  max_lost_fraction: 0.05   # lost / (received + lost) firings of the scan, [0, 1]
+  max_lost_fraction: 0.2    # lost / (received + lost) firings of the scan, [0, 1]
   max_hole_deg: 2.0         # widest stretch of the sweep with no firing, degrees of the scan axis
 
 geofence:                   # Eq. (1), P frame; required: the volume the hatch can be in

@@ -34,10 +34,14 @@ namespace hatch::daemon {
 /// When lost M8 data stops a scan from counting (docs/cycle-object.md "loss").
 struct LossPolicyConfig {
     /// Lost firings (never arrived, or arrived without a PT angle) over received + lost.
-    double max_lost_fraction = 0.05;
+    /// Measured (tools/measure-loss.py, docs/beyond-paper.md): random loss of 20 % of the
+    /// datagrams moved no corner by more than 2.8 mm on a rail car, a ship swipe and a circular
+    /// scan; 30 %, 3.9 mm.
+    double max_lost_fraction = 0.2;
     /// The widest contiguous hole in the scan's firings, in degrees of the scan axis. The M8's
-    /// eight beams span about 21° across the scan plane's motion, so a hole narrower than the
-    /// beams' spacing is seen by the other beams; a much wider one can hide a wall.
+    /// eight beams fan out over 21° and each sees a wall over only part of it, so a hole costs
+    /// some beams' view of a wall; measured, holes up to 2° moved no corner by more than 3.3 mm
+    /// and hid no wall, while 4° hid part of a ship's wall and 8° moved a rail car's by 11 mm.
     double max_hole_deg = 2.0;
 
     void Validate() const;  ///< throws std::invalid_argument naming the field
