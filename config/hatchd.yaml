@@ -145,7 +145,7 @@ hatch:                      # the pipeline (paper §5); defaults are the paper's
                             # drawings' size with the opposite wall, expects it; the minimum
                             # edge lengths above stay for the first cycle and a lost track
     enabled: true
-    min_expected_fraction: 0.25  # the segment covers at least this part of the wall's length
+    min_expected_fraction: 0.2  # the segment covers at least this part of the wall's length
     min_segment_m: 0.6      # ... and is at least this long
     min_confidence: 0.5     # the track's confidence needed to expect anything
     gate_sigmas: 4.0        # the segment within max(gate_floor_m, this × σ) of the expected wall

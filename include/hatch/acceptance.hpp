@@ -26,7 +26,7 @@ struct AcceptanceConfig {
     bool enabled = true;  ///< false: the absolute minimum only (the paper's §5.3)
     /// A segment at the expected place is accepted when it covers at least this fraction of the
     /// wall's expected length ...
-    double min_expected_fraction = 0.25;
+    double min_expected_fraction = 0.2;
     /// ... and is at least this long (a few pixels are no wall).
     double min_segment_m = 0.6;
     /// The track must be this confident (TrackedHatch::confidence) to expect anything.

@@ -152,6 +152,30 @@ TEST(TcpReassembly, HoleReportedWhenTheTimeBoundIsExceeded) {
     EXPECT_EQ(h.stats.retransmissions, 1u);
 }
 
+TEST(TcpReassembly, AHoleThePeerAcknowledgedIsGivenUpAtOnce) {
+    // tcpdump dropped bytes 1000..2000 that the client did receive: its ACK of 2500 says so.
+    // An ACK that stops short of the held data (a real loss, a retransmission to come) does not.
+    Harness h;  // max_hold_ns 1 s: the time bound alone would hold the data that long
+    const auto d = Data(4000);
+    h.r.Add(0, 0, kSyn, {}, h.sink);
+    h.Seg(0, 0, d, 0, 1000);
+    h.Seg(10, 0, d, 2000, 3000);
+    h.r.OnPeerAck(20, 1 + 1000, h.sink);  // only up to the hole
+    EXPECT_TRUE(h.holes.empty());
+    EXPECT_EQ(h.bytes.size(), 1000u);
+    h.r.OnPeerAck(30, 1 + 2500, h.sink);
+    ASSERT_EQ(h.holes.size(), 1u);
+    EXPECT_EQ(h.holes[0], 1000u);
+    EXPECT_EQ(h.hole_at[0], 1000u);
+    EXPECT_EQ(h.bytes.size(), 2000u);
+    EXPECT_EQ(h.stats.holes_acked, 1u);
+    // The stream goes on in order after it.
+    h.Seg(40, 0, d, 3000, 4000);
+    EXPECT_EQ(h.bytes.size(), 3000u);
+    EXPECT_EQ(std::vector<uint8_t>(h.bytes.begin() + 1000, h.bytes.end()),
+              std::vector<uint8_t>(d.begin() + 2000, d.end()));
+}
+
 TEST(TcpReassembly, SequenceNumbersWrapAround) {
     Harness h;
     const auto d = Data(8000);

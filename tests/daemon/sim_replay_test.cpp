@@ -8,8 +8,11 @@
 
 #include <gtest/gtest.h>
 
+#include <array>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <map>
 
 namespace hatch::daemon {
 namespace {
@@ -49,6 +52,54 @@ TEST_P(SimReplay, EveryCycleIsFoundWithinFifteenCentimetresOfTruth) {
             EXPECT_LT(et[k], 0.15)
                 << GetParam() << " tracked, cycle " << i << " " << tr["corner_edges"][k];
         }
+    }
+    fs::remove_all(dir);
+}
+
+// A capture that lost TCP segments (tcpdump's "dropped by kernel": the client's ACKs still cover
+// them) costs only the M8 packets those bytes belonged to: every scan is still evaluated, the
+// loss is counted to the firing, and the corners are those of the same scene without loss (the
+// loss has its own random stream: the physics is the same).
+TEST(SimReplayLoss, MissingTcpSegmentsCostOnlyTheirPackets) {
+    const fs::path dir =
+        fs::temp_directory_path() / ("hatchd_sim_replay_loss_" + std::to_string(::getpid()));
+    sim::Scene scene = sim::LoadSceneFile(std::string(HATCH_TEST_DATA_DIR) +
+                                          "/../../config/scenes/railcar-s1-empty.yaml");
+    scene.cycles.count = 1;
+    auto run = [&](double p, const fs::path& d) {
+        scene.capture.tcp_segment_loss_probability = p;
+        (void)sim::WriteSimulation(scene, d, {});
+        std::vector<nlohmann::json> cycles;
+        (void)Replay(LoadConfig((d / "hatchd.yaml").string()), {(d / "capture.pcapng").string()},
+                     {}, [&](const nlohmann::json& j) { cycles.push_back(j); });
+        return cycles;
+    };
+    const std::vector<nlohmann::json> clean = run(0.0, dir / "clean");
+    const std::vector<nlohmann::json> lossy = run(0.003, dir / "lossy");
+    ASSERT_EQ(clean.size(), 1U);
+    ASSERT_EQ(lossy.size(), 1U);
+    const nlohmann::json& l = lossy[0]["loss"];
+    ASSERT_TRUE(l["evaluated"]) << l.dump();
+    const uint64_t gaps = l["stream_gaps"].get<uint64_t>();
+    const uint64_t lost = l["firings_lost"].get<uint64_t>();
+    EXPECT_GT(gaps, 10U);
+    // One lost segment breaks the packet it lay in, or two when it straddled their boundary.
+    EXPECT_GE(lost, 50U * gaps);
+    EXPECT_LE(lost, 100U * gaps);
+    EXPECT_EQ(l["lost_by_cause"]["stream_gap"].get<uint64_t>(), lost);
+    EXPECT_LT(l["largest_hole"]["s"].get<double>(), 3 * 50 / 53828.0);  // never the scan's end
+    ASSERT_TRUE(lossy[0]["found"]) << lossy[0].dump();
+    EXPECT_TRUE(lossy[0]["result"]["valid"]) << lossy[0]["result"].dump();
+    std::map<std::string, std::array<double, 2>> ref;
+    for (std::size_t k = 0; k < 4; ++k) {
+        ref[clean[0]["corner_edges"][k].get<std::string>()] = {clean[0]["corners_p"][k][0],
+                                                               clean[0]["corners_p"][k][1]};
+    }
+    for (std::size_t k = 0; k < 4; ++k) {
+        const std::array<double, 2> r = ref.at(lossy[0]["corner_edges"][k].get<std::string>());
+        const double dx = lossy[0]["corners_p"][k][0].get<double>() - r[0];
+        const double dy = lossy[0]["corners_p"][k][1].get<double>() - r[1];
+        EXPECT_LT(std::hypot(dx, dy), 0.01) << lossy[0]["corner_edges"][k];
     }
     fs::remove_all(dir);
 }

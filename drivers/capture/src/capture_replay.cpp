@@ -218,8 +218,18 @@ struct CaptureReplayer::Impl {
             ++stats.tcp_other;
             return;
         }
-        if (f->role == Role::kM8Client)
+        if (f->role == Role::kM8Client) {
+            // The client's ACKs tell which of the sensor's bytes reached it: a hole they cover
+            // was the capture's loss, and the data held behind it can go at once.
+            if ((seg.flags & TcpSegment::kAck) != 0) {
+                const auto it = flows.find(
+                    FlowEnds{ends.dst_addr, ends.src_addr, ends.dst_port, ends.src_port});
+                if (it != flows.end() && it->second->role == Role::kM8 && it->second->tcp) {
+                    it->second->tcp->OnPeerAck(time_ns, seg.ack, sinks.on_m8_stream);
+                }
+            }
             return;
+        }
         if (cfg.verify_transport_checksums &&
             TransportChecksum(ip.src_addr, ip.dst_addr, kProtoTcp, l4) != 0) {
             ++stats.tcp_bad_checksum;  // kept: TX offload leaves outgoing checksums unset

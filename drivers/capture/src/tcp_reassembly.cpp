@@ -209,6 +209,14 @@ void TcpStreamReassembler::Expire(int64_t now_ns, const Sink& sink) {
     CheckFin(now_ns, sink);
 }
 
+void TcpStreamReassembler::OnPeerAck(int64_t time_ns, uint32_t ack, const Sink& sink) {
+    while (state_ == State::kOpen && !held_.empty() && SeqDiff(ack, held_.front().seq) >= 0) {
+        ++stats_->holes_acked;
+        SkipToHeld(time_ns, sink);
+    }
+    CheckFin(time_ns, sink);
+}
+
 void TcpStreamReassembler::Finish(int64_t time_ns, const Sink& sink) {
     while (!held_.empty())
         SkipToHeld(time_ns, sink);

@@ -28,6 +28,7 @@ struct TcpReassemblyStats {
     uint64_t out_of_order = 0;     ///< segments held because an earlier one was missing
     uint64_t holes = 0;
     uint64_t hole_bytes = 0;
+    uint64_t holes_acked = 0;  ///< holes given up at once: the peer's ACK covered them
     uint64_t after_close = 0;  ///< data after FIN/RST, ignored
 };
 
@@ -50,6 +51,11 @@ class TcpStreamReassembler {
              const Sink& sink);
     /// Gives up on holes whose held data is older than max_hold_ns.
     void Expire(int64_t now_ns, const Sink& sink);
+    /// The receiver acknowledged everything before `ack`: a hole before held data that the ACK
+    /// covers reached the receiving host and was lost by the capture alone (tcpdump's "dropped
+    /// by kernel"). No retransmission will fill it: it is given up at once rather than holding
+    /// the data behind it (for max_hold_ns, by when the scan it belongs to is over).
+    void OnPeerAck(int64_t time_ns, uint32_t ack, const Sink& sink);
     /// End of capture: delivers what is held (reporting the holes before it) and closes.
     void Finish(int64_t time_ns, const Sink& sink);
 
