@@ -143,6 +143,8 @@ class HatchPipeline {
     /// median. A hatch's coaming (a rail car's top chord) is level, so its four walls top out
     /// at one depth; a surround's face or a cargo ridge does not. nullopt without a pixel.
     std::optional<double> WallTopDepth(const LineCandidate& c) const;
+    /// The same, measured once per candidate (kept in it).
+    std::optional<double> MeasuredTop(LineCandidate& c) const;
 
     const PipelineConfig& config() const { return config_; }
     const PillarBitGrid& occupancy() const { return g_; }

@@ -70,6 +70,10 @@ struct LineCandidate {
     /// Refused although long enough: it tops out away from the cycle's other walls (a
     /// surround's face, a cargo ridge), so it is not the coaming.
     bool top_mismatch = false;
+    /// Its top's depth, once measured (HatchPipeline::WallTopDepth): kept so that no step
+    /// measures a line twice.
+    std::optional<double> top_depth_m;
+    bool top_measured = false;
 };
 
 struct Edge {

@@ -170,7 +170,7 @@ WallTops CheckWallTops(const HatchPipeline& pipeline,
     std::vector<double> tops;
     for (std::size_t s = 0; s < 4; ++s) {
         if (pick[s]) {
-            out.top_m[s] = pipeline.WallTopDepth(candidates[*pick[s]]);
+            out.top_m[s] = pipeline.MeasuredTop(candidates[*pick[s]]);
             if (out.top_m[s]) {
                 tops.push_back(*out.top_m[s]);
             }
@@ -270,7 +270,7 @@ WallTops CheckWallTops(const HatchPipeline& pipeline,
                                  std::abs(candidates[static_cast<std::size_t>(best)].line.rho_m)) {
                 continue;  // Eq. (7): the nearest of those that qualify
             }
-            const std::optional<double> top = pipeline.WallTopDepth(c);
+            const std::optional<double> top = pipeline.MeasuredTop(c);
             if (!top || std::abs(*top - out.reference_m) > tol) {
                 continue;
             }

@@ -499,9 +499,11 @@ std::optional<double> HatchPipeline::WallTopDepth(const LineCandidate& c) const 
         std::clamp(static_cast<int64_t>(std::floor((std::max(w0, w1) - walk_o) / cell)), int64_t{0},
                    walk_n - 1);
     const uint32_t wpp = g_.words_per_pillar();
-    std::vector<uint32_t> tops;
-    tops.reserve(static_cast<std::size_t>(last - first + 1));
-    for (int64_t w = first; w <= last; ++w) {
+    // A median needs no more than ~64 of the segment's steps: every k-th, evenly spread.
+    const int64_t stride = std::max<int64_t>(1, (last - first + 1) / 64);
+    std::array<uint32_t, 80> tops{};
+    std::size_t n_tops = 0;
+    for (int64_t w = first; w <= last && n_tops < tops.size(); w += stride) {
         const double walk = walk_o + (static_cast<double>(w) + 0.5) * cell;
         const double across = (c.line.rho_m - walk * coef) / denom;
         const auto a0 = static_cast<int64_t>(std::floor((across - across_o) / cell - 0.5));
@@ -525,15 +527,24 @@ std::optional<double> HatchPipeline::WallTopDepth(const LineCandidate& c) const 
             }
         }
         if (best != UINT32_MAX) {
-            tops.push_back(best);
+            tops[n_tops++] = best;
         }
     }
-    if (tops.empty()) {
+    if (n_tops == 0) {
         return std::nullopt;
     }
-    auto mid = tops.begin() + static_cast<std::ptrdiff_t>(tops.size() / 2);
-    std::nth_element(tops.begin(), mid, tops.end());
+    const auto begin = tops.begin(), end = tops.begin() + static_cast<std::ptrdiff_t>(n_tops);
+    const auto mid = begin + static_cast<std::ptrdiff_t>(n_tops / 2);
+    std::nth_element(begin, mid, end);
     return config_.geofence.z_min_m + (static_cast<double>(*mid) + 0.5) * cell;
+}
+
+std::optional<double> HatchPipeline::MeasuredTop(LineCandidate& c) const {
+    if (!c.top_measured) {
+        c.top_depth_m = WallTopDepth(c);
+        c.top_measured = true;
+    }
+    return c.top_depth_m;
 }
 
 // Eq. (7): the nearest accepted line on each side of the origin.
@@ -544,10 +555,10 @@ bool HatchPipeline::SelectEdges(CycleResult& r, std::array<std::size_t, 4>& chos
                                                             px.positive};
     for (std::size_t s = 0; s < 4; ++s) {
         if (pick[s]) {
-            const LineCandidate& c = r.candidates[*pick[s]];
+            LineCandidate& c = r.candidates[*pick[s]];
             r.edges[s] = {true, c.line, c.votes, c.segment_length_m};
             r.edge_fits[s].acceptance = c.acceptance;
-            r.edge_fits[s].top_depth_m = WallTopDepth(c);
+            r.edge_fits[s].top_depth_m = MeasuredTop(r.candidates[*pick[s]]);
             r.counters.accepted_expected += c.acceptance == Acceptance::kExpected ? 1U : 0U;
             chosen[s] = *pick[s];
         }
