@@ -49,11 +49,11 @@ TEST(Acceptance, NothingIsExpectedFromAnUnconfidentTrack) {
 
 TEST(Acceptance, AShortSegmentAtTheExpectedWallIsAccepted) {
     // The car's x_max end is under cargo but for 1.0 m; min_edge_length would want 2 m. The
-    // fraction needed: max(0.6 m, 0.25 · 2.9 m) = 0.725 m.
+    // length needed: max(min_segment_m 0.6 m, 0.2 · 2.9 m) = 0.6 m.
     std::vector<LineCandidate> c = {
         XWall(8.02, -0.8, 0.2),  // at the wall (2 cm off), 1.0 m: accepted
         XWall(7.60, -1.0, 1.5),  // a longer line 0.4 m inside (a cargo face): outside the gate
-        XWall(8.00, 1.0, 1.6),   // 0.6 m at the wall: shorter than 0.725 m
+        XWall(8.00, 1.05, 1.6),  // 0.55 m at the wall: shorter than 0.6 m
         XWall(-6.0, -1.1, 1.7, 0.0, true),  // x_min, accepted by the absolute rule
     };
     const AcceptanceConfig cfg;
