@@ -11,13 +11,11 @@ mapfile -t files < <(git ls-files '*.cpp' '*.hpp' '*.h' 2>/dev/null || true)
 if [ ${#files[@]} -eq 0 ]; then
     mapfile -t files < <(find include src drivers tools tests -name '*.cpp' -o -name '*.hpp')
 fi
-bad=()
-for f in "${files[@]}"; do
-    [ -f "$f" ] || continue
-    if ! clang-format --dry-run -Werror "$f" >/dev/null 2>&1; then
-        bad+=("$f")
-    fi
-done
+# One clang-format per batch of files, two at a time (one process per file took 30 s): the
+# files it would change are those it names in its diagnostics.
+mapfile -t bad < <(printf '%s\0' "${files[@]}" |
+    xargs -0 -n 40 -P 2 clang-format --dry-run -Werror 2>&1 |
+    sed -n 's/^\([^:]*\):[0-9]*:[0-9]*: error: code should be clang-formatted.*/\1/p' | sort -u)
 if [ ${#bad[@]} -gt 0 ]; then
     echo "check-format: ${#bad[@]} file(s) not as clang-format writes them (run clang-format -i):"
     printf '  %s\n' "${bad[@]}"
