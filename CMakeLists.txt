@@ -60,6 +60,8 @@ hatch_room_enabled(daemon _on)
 if(_on AND EXISTS ${PROJECT_SOURCE_DIR}/src/daemon/CMakeLists.txt)
     add_subdirectory(src/daemon)
 endif()
+# The PT simulator first: hatch-sim's live mode serves it.
+add_subdirectory(tools/pt-sim)
 foreach(tool hatch-sim hatch-eval hatchctl)
     string(REPLACE "hatch-" "" _room ${tool})
     string(REPLACE "hatchctl" "ctl" _room ${_room})

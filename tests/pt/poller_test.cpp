@@ -441,7 +441,7 @@ TEST(PollerMaps, UnusualMapTwoReadsAndHeartbeatFreeze) {
 // ------------------------------------------------------------------ link loss, process level
 
 std::string PtSimPath() {
-    return std::string(HATCH_BINARY_DIR) + "/drivers/pt/pt-sim";
+    return std::string(HATCH_BINARY_DIR) + "/tools/pt-sim/pt-sim";
 }
 
 int StartPtSim(ChildProcess& p, int port) {
