@@ -42,3 +42,7 @@ target_sources(hatch_daemon_lib PRIVATE calibrate.cpp)
 
 # The tracked hatch and the full-hatch fit as JSON (issue 5).
 target_sources(hatch_daemon_lib PRIVATE track_json.cpp)
+
+# The PLC's Modbus/TCP register block (docs/plc.md): the pure map, and the server thread.
+target_sources(hatch_daemon_lib PRIVATE plc_registers.cpp plc_modbus.cpp)
+target_link_libraries(hatch_daemon_lib PRIVATE PkgConfig::MODBUS)

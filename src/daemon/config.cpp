@@ -6,7 +6,10 @@
 
 #include <boost/asio/io_context.hpp>
 
+#include <cerrno>
 #include <cmath>
+#include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <numbers>
 #include <sstream>
@@ -16,22 +19,32 @@ namespace hatch::daemon {
 namespace {
 
 constexpr double kDegToRad = std::numbers::pi / 180.0;
+// Upper bounds of what costs memory (every count that sizes a buffer or a table has one).
+constexpr int kMaxSocketBufferBytes = 256 << 20;
+constexpr std::size_t kMaxHistoryCycles = 2000;     // ~20 KiB a cycle: at most ~40 MiB
+constexpr std::size_t kMaxClientQueueLines = 4096;  // pointers to shared lines, per client
+constexpr double kMaxMemoryBudgetMib = 4096.0;      // the unit's MemoryMax is 512M
+
+// Where the keys that set the grids' size are, for the memory-budget message.
+struct GridKeys {
+    std::string x, y, z, cell, budget;
+};
 
 void ReadLidar(YamlSection s, LidarSection& c) {
     s.GetEnum("transport", c.transport,
               {{"tcp", LidarTransport::kTcp}, {"udp", LidarTransport::kUdp}});
-    s.Get("host", c.tcp.host);
+    s.GetHost("host", c.tcp.host);
     s.Get("port", c.tcp.port);
     c.udp.port = c.tcp.port;
     s.Get("connect_timeout_ms", c.tcp.connect_timeout_ms);
     s.Get("silence_timeout_ms", c.tcp.silence_timeout_ms);
     s.Get("backoff_initial_ms", c.tcp.backoff_initial_ms);
     s.Get("backoff_max_ms", c.tcp.backoff_max_ms);
-    s.Get("receive_buffer_bytes", c.tcp.receive_buffer_bytes);
+    s.GetBounded("receive_buffer_bytes", c.tcp.receive_buffer_bytes, 0, kMaxSocketBufferBytes);
     YamlSection udp = s.Child("udp");
-    udp.Get("bind", c.udp.bind_address);
+    udp.GetAddress("bind", c.udp.bind_address);
     udp.Get("port", c.udp.port);
-    udp.Get("receive_buffer_bytes", c.udp.receive_buffer_bytes);
+    udp.GetBounded("receive_buffer_bytes", c.udp.receive_buffer_bytes, 0, kMaxSocketBufferBytes);
     udp.Finish();
     m8::ReturnSelection sel = m8::ReturnSelection::kReturn0;
     s.GetEnum("returns", sel,
@@ -96,7 +109,7 @@ void ReadSignal(YamlSection s, pt::Signal signal, pt::SignalSpec& spec) {
 void ReadPt(YamlSection s, PtSection& c) {
     s.GetEnum("link", c.poller.link, {{"tcp", pt::LinkKind::kTcp}, {"rtu", pt::LinkKind::kRtu}});
     YamlSection tcp = s.Child("tcp");
-    tcp.Get("host", c.poller.tcp.host);
+    tcp.GetHost("host", c.poller.tcp.host);
     tcp.Get("port", c.poller.tcp.port);
     tcp.Finish();
     YamlSection rtu = s.Child("rtu");
@@ -183,6 +196,11 @@ void ReadScan(YamlSection s, ScanSection& c) {
     s.Get("speed_tolerance", c.segmenter.speed_tolerance);
     s.Get("max_lost_fraction", c.loss.max_lost_fraction);
     s.Get("max_hole_deg", c.loss.max_hole_deg);
+    c.has_park = s.Has("park_deg");
+    std::array<double, 2> park{c.park_pan_deg, c.park_tilt_deg};
+    s.Get("park_deg", park);
+    c.park_pan_deg = park[0];
+    c.park_tilt_deg = park[1];
     c.segmenter.axis = c.mode == ScanMode::kSwipe ? ScanAxis::kTilt : ScanAxis::kPan;
     // Only sweeps near the scan speed are scans; the return to the start is travel.
     c.segmenter.expected_speed_deg_s = c.speed_deg_s;
@@ -195,7 +213,7 @@ void ReadScan(YamlSection s, ScanSection& c) {
     s.Finish();
 }
 
-void ReadGeofence(YamlSection s, Geofence& g) {
+void ReadGeofence(YamlSection s, Geofence& g, GridKeys& where) {
     // The geofence is the one thing no default can know: where this site's hatches can be.
     for (const char* k : {"x_m", "y_m", "z_m"}) {
         if (!s.Has(k)) {
@@ -205,6 +223,9 @@ void ReadGeofence(YamlSection s, Geofence& g) {
     s.GetRange("x_m", g.x_min_m, g.x_max_m);
     s.GetRange("y_m", g.y_min_m, g.y_max_m);
     s.GetRange("z_m", g.z_min_m, g.z_max_m);
+    where.x = s.Where("x_m");
+    where.y = s.Where("y_m");
+    where.z = s.Where("z_m");
     s.Finish();
 }
 
@@ -231,7 +252,7 @@ void ReadResult(YamlSection s, ResultConfig& c) {
     s.Finish();
 }
 
-void ReadHatch(YamlSection s, PipelineConfig& c, EstimatorConfig& e) {
+void ReadHatch(YamlSection s, PipelineConfig& c, EstimatorConfig& e, GridKeys& where) {
     s.Get("track_cycles", e.track_cycles);
     ReadAcceptance(s.Child("acceptance"), e.acceptance);
     s.Get("rectangle_fit", c.rectangle_fit);
@@ -252,7 +273,7 @@ void ReadHatch(YamlSection s, PipelineConfig& c, EstimatorConfig& e) {
     s.Get("hough_min_fill", c.hough_min_fill);
     s.Get("nms_theta_bins", c.nms_theta_bins);
     s.Get("nms_rho_cells", c.nms_rho_cells);
-    s.Get("max_candidates", c.max_candidates);
+    s.GetBounded("max_candidates", c.max_candidates, 1, 4096);
     s.Get("suppress_duplicate_lines", c.suppress_duplicate_lines);
     s.GetEnum("edge_method", c.edge_method,
               {{"nearest", EdgeMethod::kNearest}, {"refined", EdgeMethod::kRefined}});
@@ -265,10 +286,12 @@ void ReadHatch(YamlSection s, PipelineConfig& c, EstimatorConfig& e) {
     s.Get("full_hatch_every_cycle", c.full_hatch_every_cycle);
     double budget_mib = static_cast<double>(c.memory_budget_bytes) / (1 << 20);
     s.Get("memory_budget_mib", budget_mib);
-    if (!(budget_mib > 0.0 && budget_mib < 1e6)) {
-        s.Invalid("memory_budget_mib", "must be in (0, 1e6)");
+    if (!(budget_mib > 0.0 && budget_mib <= kMaxMemoryBudgetMib)) {
+        s.Invalid("memory_budget_mib", "must be in (0, 4096]");
     }
     c.memory_budget_bytes = static_cast<std::size_t>(budget_mib * (1 << 20));
+    where.cell = s.Where("cell_size_m");
+    where.budget = s.Where("memory_budget_mib");
     s.Finish();
 }
 
@@ -300,26 +323,45 @@ void ReadWorld(YamlSection s, WorldSection& c) {
 
 void ReadServer(YamlSection s, ServerSection& c) {
     s.Get("enabled", c.enabled);
-    s.Get("bind", c.bind);
+    s.GetAddress("bind", c.bind);
     s.Get("port", c.port);
-    s.Get("max_clients", c.max_clients);
-    s.Get("max_line_bytes", c.max_line_bytes);
-    s.Get("client_queue_lines", c.client_queue_lines);
-    s.Get("history_cycles", c.history_cycles);
+    s.GetBounded("max_clients", c.max_clients, 1, 1024);
+    s.GetBounded("max_control_clients", c.max_control_clients, 1, 16);
+    s.GetBounded("max_line_bytes", c.max_line_bytes, 256, std::size_t{16} << 20);
+    s.GetBounded("client_queue_lines", c.client_queue_lines, 1, kMaxClientQueueLines);
+    s.GetBounded("history_cycles", c.history_cycles, 1, kMaxHistoryCycles);
     s.Get("control_token", c.control_token);
-    s.Get("max_requests_per_s", c.max_requests_per_s);
-    if (c.max_clients < 1 || c.max_clients > 1024) {
-        s.Invalid("max_clients", "must be in [1, 1024]");
+    s.GetBounded("max_requests_per_s", c.max_requests_per_s, 0.1, 10000.0);
+    s.GetBounded("first_request_timeout_s", c.first_request_timeout_s, 0.05, 3600.0);
+    s.GetBounded("idle_timeout_s", c.idle_timeout_s, 0.05, 86400.0);
+    s.GetBounded("tcp_keepalive_s", c.tcp_keepalive_s, 0.0, 7200.0);
+    if (c.tcp_keepalive_s > 0.0 && c.tcp_keepalive_s < 1.0) {
+        s.Invalid("tcp_keepalive_s", "0 (off) or at least 1 s (the kernel counts whole seconds)");
     }
-    if (c.max_line_bytes < 256 || c.max_line_bytes > (std::size_t{16} << 20)) {
-        s.Invalid("max_line_bytes", "must be in [256, 16 MiB]");
+    s.GetBounded("auth_log_interval_s", c.auth_log_interval_s, 0.0, 86400.0);
+    if (c.control_token.find_first_of("\r\n") != std::string::npos) {
+        s.Invalid("control_token", "must not contain a line break");
     }
-    if (c.client_queue_lines < 1 || c.history_cycles < 1) {
-        s.Invalid("client_queue_lines", "client_queue_lines and history_cycles must be >= 1");
+    s.Finish();
+}
+
+void ReadPlc(YamlSection s, PlcSection& c) {
+    YamlSection m = s.Child("modbus");
+    PlcModbusConfig& p = c.modbus;
+    m.Get("enabled", p.enabled);
+    m.GetAddress("bind", p.bind);
+    m.Get("port", p.port);
+    m.Get("unit_id", p.unit_id);
+    if (p.unit_id < 1 || p.unit_id > 255) {
+        m.Invalid("unit_id", "must be in [1, 255]");
     }
-    if (!(c.max_requests_per_s > 0.0)) {
-        s.Invalid("max_requests_per_s", "must be > 0");
-    }
+    m.GetEnum("word_order", p.word_order,
+              {{"big", plc::WordOrder::kBig}, {"little", plc::WordOrder::kLittle}});
+    m.Get("allow_control", p.allow_control);
+    m.GetBounded("max_clients", p.max_clients, 1, 64);
+    m.GetBounded("idle_timeout_s", p.idle_timeout_s, 0.05, 86400.0);
+    m.GetBounded("frame_timeout_s", p.frame_timeout_s, 0.05, 60.0);
+    m.Finish();
     s.Finish();
 }
 
@@ -343,6 +385,35 @@ void ReadLog(YamlSection s, LogSection& c) {
     s.Finish();
 }
 
+// The grids' memory against hatch.memory_budget_mib, naming every key that sets it.
+void CheckMemoryBudget(const DaemonConfig& c, const GridKeys& where) {
+    const PipelineConfig& h = c.hatch;
+    const Geofence& g = h.geofence;
+    if (!(h.cell_size_m > 0.0)) {
+        return;  // Validate names cell_size_m itself
+    }
+    const double cells = (g.x_max_m - g.x_min_m) / h.cell_size_m * (g.y_max_m - g.y_min_m) /
+                         h.cell_size_m * (g.z_max_m - g.z_min_m) / h.cell_size_m;
+    if (!(cells <= 4.0e9)) {
+        return;  // Validate's own message: more cells than the grids can index
+    }
+    const std::size_t bytes = HatchPipeline::MemoryFor(h);
+    if (bytes <= h.memory_budget_bytes) {
+        return;
+    }
+    std::ostringstream os;
+    os.precision(4);
+    os << c.source << ": " << where.budget << ": the grids need "
+       << static_cast<double>(bytes) / (1 << 20) << " MiB for the geofence ("
+       << (where.x.empty() ? "geofence.x_m" : where.x) << ", "
+       << (where.y.empty() ? "geofence.y_m" : where.y) << ", "
+       << (where.z.empty() ? "geofence.z_m" : where.z) << ") at "
+       << (where.cell.empty() ? "hatch.cell_size_m" : where.cell) << " = " << h.cell_size_m
+       << " m, over the budget of " << static_cast<double>(h.memory_budget_bytes) / (1 << 20)
+       << " MiB: raise hatch.memory_budget_mib, enlarge hatch.cell_size_m or shrink the geofence";
+    throw ConfigError(os.str());
+}
+
 // Constructs what validates itself, so a bad value fails at start-up, not in the data path.
 void Validate(const DaemonConfig& c) {
     auto wrap = [&](const char* section, auto&& fn) {
@@ -361,6 +432,7 @@ void Validate(const DaemonConfig& c) {
     wrap("scan", [&] { c.scan.loss.Validate(); });
     wrap("hatch", [&] { c.estimator.acceptance.Validate(); });
     wrap("result", [&] { c.estimator.result.Validate(); });
+    wrap("plc", [&] { c.plc.modbus.Validate(); });
     wrap("lidar", [&] { m8::PacketDecoder d(c.lidar.decoder); });
     wrap("lidar", [&] { m8::PointProjector p(c.lidar.points); });
     wrap("lidar", [&] {
@@ -428,19 +500,23 @@ DaemonConfig ParseConfig(const std::string& yaml_text, const std::string& source
     } catch (const YAML::Exception& e) {
         throw ConfigError(source_name + ": not valid YAML: " + e.what());
     }
+    RejectDuplicateKeys(root, source_name);
     DaemonConfig c;
     c.source = source_name;
+    GridKeys grid;
     YamlSection top(root, "", source_name);
     ReadLidar(top.Child("lidar"), c.lidar);
     ReadPt(top.Child("pt"), c.pt);
     ReadScan(top.Child("scan"), c.scan);
-    ReadGeofence(top.Child("geofence"), c.hatch.geofence);
-    ReadHatch(top.Child("hatch"), c.hatch, c.estimator);
+    ReadGeofence(top.Child("geofence"), c.hatch.geofence, grid);
+    ReadHatch(top.Child("hatch"), c.hatch, c.estimator, grid);
     ReadResult(top.Child("result"), c.estimator.result);
     ReadWorld(top.Child("world"), c.world);
     ReadServer(top.Child("server"), c.server);
+    ReadPlc(top.Child("plc"), c.plc);
     ReadLog(top.Child("log"), c.log);
     top.Finish();
+    CheckMemoryBudget(c, grid);
     Validate(c);
     return c;
 }
@@ -590,6 +666,13 @@ std::string DescribeConfig(const DaemonConfig& c) {
     s["speed_tolerance"] = c.scan.segmenter.speed_tolerance;
     s["max_lost_fraction"] = c.scan.loss.max_lost_fraction;
     s["max_hole_deg"] = c.scan.loss.max_hole_deg;
+    if (c.scan.has_park) {
+        YAML::Node park(YAML::NodeType::Sequence);
+        park.push_back(c.scan.park_pan_deg);
+        park.push_back(c.scan.park_tilt_deg);
+        park.SetStyle(YAML::EmitterStyle::Flow);
+        s["park_deg"] = park;
+    }
 
     const Geofence& g = c.hatch.geofence;
     r["geofence"]["x_m"] = Seq({g.x_min_m, g.x_max_m});
@@ -663,6 +746,23 @@ std::string DescribeConfig(const DaemonConfig& c) {
     sv["history_cycles"] = c.server.history_cycles;
     sv["control_token"] = c.server.control_token.empty() ? "" : "(set)";
     sv["max_requests_per_s"] = c.server.max_requests_per_s;
+    sv["max_control_clients"] = c.server.max_control_clients;
+    sv["first_request_timeout_s"] = c.server.first_request_timeout_s;
+    sv["idle_timeout_s"] = c.server.idle_timeout_s;
+    sv["tcp_keepalive_s"] = c.server.tcp_keepalive_s;
+    sv["auth_log_interval_s"] = c.server.auth_log_interval_s;
+
+    YAML::Node mb = r["plc"]["modbus"];
+    const PlcModbusConfig& pm = c.plc.modbus;
+    mb["enabled"] = pm.enabled;
+    mb["bind"] = pm.bind;
+    mb["port"] = pm.port;
+    mb["unit_id"] = pm.unit_id;
+    mb["word_order"] = pm.word_order == plc::WordOrder::kBig ? "big" : "little";
+    mb["allow_control"] = pm.allow_control;
+    mb["max_clients"] = pm.max_clients;
+    mb["idle_timeout_s"] = pm.idle_timeout_s;
+    mb["frame_timeout_s"] = pm.frame_timeout_s;
 
     r["log"]["level"] = c.log.level;
     r["log"]["sink"] = c.log.sink == LogSink::kStderr ? "stderr" : "journal";
@@ -681,12 +781,22 @@ std::string DescribeConfig(const DaemonConfig& c) {
 }
 
 DaemonConfig LoadConfig(const std::string& path) {
+    std::error_code ec;
+    if (std::filesystem::is_directory(path, ec)) {
+        // An ifstream opens a directory and then reads nothing: say what is wrong instead of
+        // reporting the empty text's missing geofence.
+        throw ConfigError(path + ": is a directory; --config takes the YAML file itself (e.g. " +
+                          (std::filesystem::path(path) / "hatchd.yaml").string() + ")");
+    }
     std::ifstream in(path);
     if (!in) {
-        throw ConfigError(path + ": cannot open the config file");
+        throw ConfigError(path + ": cannot open the config file: " + std::strerror(errno));
     }
     std::stringstream ss;
     ss << in.rdbuf();
+    if (in.bad()) {
+        throw ConfigError(path + ": cannot read the config file");
+    }
     return ParseConfig(ss.str(), path);
 }
 

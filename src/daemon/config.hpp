@@ -13,6 +13,7 @@
 #include "hatch/pt/register_map.hpp"
 #include "hatch/transform.hpp"
 #include "platform_track.hpp"
+#include "plc_modbus.hpp"
 #include "scan_engine.hpp"
 #include "sweep_segmenter.hpp"
 
@@ -60,6 +61,11 @@ struct ScanSection {
     SweepSegmenterConfig segmenter;
     /// Lost M8 data: when a scan is still evaluated (max_lost_fraction, max_hole_deg).
     LossPolicyConfig loss;
+    /// Where `stop` (JSON, or the PLC's stop-and-park bit) sends the PT: pan, tilt in degrees.
+    /// Unset: the sweep's start (scan.from_deg, with hold_deg on the other axis).
+    bool has_park = false;
+    double park_pan_deg = 0.0;
+    double park_tilt_deg = 0.0;
 };
 
 enum class PlatformSource : uint8_t { kStatic, kJson, kModbus };
@@ -80,12 +86,30 @@ struct ServerSection {
     bool enabled = true;
     std::string bind = "127.0.0.1";  ///< loopback by default; expose deliberately (README)
     uint16_t port = 4242;
-    int max_clients = 16;
+    int max_clients = 16;  ///< anonymous clients (no token presented)
+    /// Slots only a client that has presented the control token can hold, so anonymous
+    /// clients can never lock the PLC gateway out (json_server.hpp "Capacity").
+    int max_control_clients = 2;
     std::size_t max_line_bytes = 64 * 1024;
     std::size_t client_queue_lines = 256;  ///< a subscriber further behind is dropped
     std::size_t history_cycles = 100;
     std::string control_token;         ///< empty: scan / set_platform need no token
     double max_requests_per_s = 50.0;  ///< per client
+    /// A connection that has sent no complete request line by then is closed.
+    double first_request_timeout_s = 10.0;
+    /// A connection that has sent nothing (a blank line counts) and, subscribed, been sent no
+    /// cycle for this long is closed.
+    double idle_timeout_s = 300.0;
+    /// TCP keepalive: probes after this much silence (then every third of it, 3 probes), so a
+    /// peer that vanished without a FIN is noticed. 0: off.
+    double tcp_keepalive_s = 30.0;
+    /// Refused tokens are logged at most once per interval (with how many were held back).
+    double auth_log_interval_s = 10.0;
+};
+
+/// The PLC side besides the JSON socket (docs/plc.md).
+struct PlcSection {
+    PlcModbusConfig modbus;
 };
 
 enum class LogSink : uint8_t { kStderr, kJournal };
@@ -111,6 +135,7 @@ struct DaemonConfig {
     EstimatorConfig estimator;
     WorldSection world;
     ServerSection server;
+    PlcSection plc;
     LogSection log;
 
     PtMount Mount() const;
@@ -119,6 +144,7 @@ struct DaemonConfig {
 
 /// Parses and validates. @throw ConfigError naming the key and its line.
 DaemonConfig ParseConfig(const std::string& yaml_text, const std::string& source_name);
+/// @throw ConfigError also when the file cannot be read or `path` is a directory.
 DaemonConfig LoadConfig(const std::string& path);
 
 /// The resolved configuration as YAML (check-config prints it; the log records it).

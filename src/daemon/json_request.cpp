@@ -38,6 +38,13 @@ ParsedRequest ParseRequest(std::string_view text, bool allowed, double max_reque
         return allowed ? Error(json(), "bad_utf8", "request is not valid UTF-8")
                        : Error(json(), "rate_limited", "too many requests");
     }
+    // nlohmann's parser takes a NUL byte for the end of its input, so `{"cmd":"status"}\0junk`
+    // would pass as one request: a request is its JSON value and nothing after it (a raw NUL is
+    // never part of a JSON text, not even inside a string).
+    if (text.find('\0') != std::string_view::npos) {
+        return allowed ? Error(json(), "bad_json", "bytes after the JSON value (a NUL byte)")
+                       : Error(json(), "rate_limited", "too many requests");
+    }
     bool too_deep = false;
     const json::parser_callback_t depth_guard = [&too_deep](int depth, json::parse_event_t, json&) {
         if (depth > kMaxRequestDepth) {
@@ -66,7 +73,8 @@ ParsedRequest ParseRequest(std::string_view text, bool allowed, double max_reque
                      "nested deeper than " + std::to_string(kMaxRequestDepth));
     }
     if (req.is_discarded()) {
-        return Error(std::move(id), "bad_json", "not a JSON text");
+        return Error(std::move(id), "bad_json",
+                     "not one JSON text (malformed, or bytes after the JSON value)");
     }
     if (!req.is_object()) {
         return Error(std::move(id), "bad_request", "a request is a JSON object");

@@ -1,5 +1,9 @@
 #include "json_server.hpp"
 
+#include <netinet/in.h>
+#include <netinet/tcp.h>
+#include <sys/socket.h>
+
 #include <algorithm>
 #include <array>
 #include <chrono>
@@ -94,10 +98,22 @@ struct JsonServer::Impl : std::enable_shared_from_this<Impl> {
     };
 
     Impl(asio::io_context& io_in, const ServerSection& c)
-        : io(io_in), config(c), acceptor(io_in), retry_timer(io_in) {}
+        : io(io_in), config(c), acceptor(io_in), retry_timer(io_in), sweep_timer(io_in) {}
 
     void Accept();
+    void Admit(tcp::socket socket);
     void Refuse(tcp::socket& socket);
+    /// Sessions open and not on their way out, in the anonymous or the control pool.
+    std::size_t PoolSize(bool control) const;
+    /// Closes the oldest connection that has not sent a request yet (a slow or idle one);
+    /// false when there is none.
+    bool EvictOldestSilent();
+    /// Moves `id` into the control pool (making room there by closing the pool's least
+    /// recently active other member when it is full).
+    void Authenticate(uint64_t id);
+    void Sweep();
+    void ArmSweep();
+    void AuthFailed(const std::string& peer, const std::string& cmd);
     void Publish(const json& cycle);
     void Stop();
     void Closed(uint64_t id) { sessions.erase(id); }
@@ -109,7 +125,11 @@ struct JsonServer::Impl : std::enable_shared_from_this<Impl> {
     ServerSection config;
     tcp::acceptor acceptor;
     asio::steady_timer retry_timer;
+    asio::steady_timer sweep_timer;  // first-request and idle timeouts
     uint16_t bound_port = 0;
+    LogHandler log_handler;
+    std::chrono::steady_clock::time_point last_auth_log{};
+    uint64_t auth_log_held = 0;  // refusals not logged since the last line
     bool running = false;
     std::map<uint64_t, std::shared_ptr<Session>> sessions;
     uint64_t next_id = 1;
@@ -131,17 +151,73 @@ struct JsonServer::Impl : std::enable_shared_from_this<Impl> {
 
 class Session : public std::enable_shared_from_this<Session> {
   public:
-    Session(JsonServer::Impl& server, tcp::socket socket, uint64_t id)
+    Session(JsonServer::Impl& server, tcp::socket socket, uint64_t id, bool probation)
         : server_(&server),
           socket_(std::move(socket)),
           linger_(server.io),
           rx_(kReadChunkBytes),
           id_(id),
           tokens_(Burst()),
-          last_refill_(std::chrono::steady_clock::now()) {}
+          last_refill_(std::chrono::steady_clock::now()),
+          connected_at_(last_refill_),
+          last_activity_(last_refill_),
+          control_pool_(probation) {
+        boost::system::error_code ec;
+        const tcp::endpoint peer = socket_.remote_endpoint(ec);
+        peer_ =
+            ec ? std::string("?") : peer.address().to_string() + ":" + std::to_string(peer.port());
+    }
 
     void Start() { Read(); }
     bool subscribed() const { return subscribed_ && !closing_ && !closed_; }
+    /// Still counted against a pool: open and not being dropped.
+    bool live() const { return !closing_ && !closed_; }
+    bool control_pool() const { return control_pool_; }
+    bool authenticated() const { return authenticated_; }
+    bool got_request() const { return got_request_; }
+    std::chrono::steady_clock::time_point connected_at() const { return connected_at_; }
+    std::chrono::steady_clock::time_point last_activity() const { return last_activity_; }
+    void JoinControlPool() {
+        control_pool_ = true;
+        authenticated_ = true;
+    }
+
+    /// Timeouts, checked by the server's sweep.
+    void CheckTimeouts(std::chrono::steady_clock::time_point now) {
+        if (!live()) {
+            return;
+        }
+        const auto since = [&](std::chrono::steady_clock::time_point t) {
+            return std::chrono::duration<double>(now - t).count();
+        };
+        const ServerSection& c = server_->config;
+        if (!got_request_ && since(connected_at_) > c.first_request_timeout_s) {
+            Drop("first_request_timeout", "timeout",
+                 "no request within " + Seconds(c.first_request_timeout_s));
+        } else if (since(last_activity_) > c.idle_timeout_s) {
+            Drop("idle_timeout", "timeout",
+                 "nothing received for " + Seconds(c.idle_timeout_s) +
+                     " (send a request or a blank line to stay connected)");
+        }
+    }
+
+    /// Closed to make room for a newer connection: one line if it fits at once, then closed.
+    void Evict(const std::string& reason, const std::string& message) {
+        if (!live()) {
+            return;
+        }
+        ++server_->stats.dropped[reason];
+        if (!writing_) {
+            const std::string line =
+                Dump({{"ok", false},
+                      {"error", {{"code", "too_many_clients"}, {"message", message}}}}) +
+                "\n";
+            boost::system::error_code ignored;
+            socket_.non_blocking(true, ignored);
+            socket_.write_some(asio::buffer(line), ignored);
+        }
+        Close(true);
+    }
 
     /// Queue a published cycle; a client whose queue is full is dropped (issue 8: "a slow
     /// client has a bounded queue and is dropped when it overflows, never stalling the loop").
@@ -271,20 +347,69 @@ class Session : public std::enable_shared_from_this<Session> {
         return true;
     }
 
+    static std::string Seconds(double s) {
+        char buf[32];
+        std::snprintf(buf, sizeof buf, "%g s", s);
+        return buf;
+    }
+
     void HandleLine(std::string_view line) {
+        last_activity_ = std::chrono::steady_clock::now();
         const std::optional<std::string_view> text = RequestText(line);
         if (!text) {
             return;  // blank lines are keep-alives, not requests
         }
+        const bool first = !got_request_;
+        got_request_ = true;
         ++server_->stats.requests;
         const bool allowed = TakeToken();
         const ParsedRequest parsed =
             ParseRequest(*text, allowed, server_->config.max_requests_per_s);
         if (!parsed.ok) {
+            if (first && control_pool_ && !authenticated_) {
+                Probation(parsed.id);
+                return;
+            }
             ReplyError(parsed.id, parsed.error_code, parsed.error_message);
             return;
         }
+        // A token in any request authenticates the connection (or is refused): that is how a
+        // client earns a slot no anonymous client can take.
+        if (parsed.request.contains("token")) {
+            if (!TokenMatches(parsed.request)) {
+                server_->AuthFailed(peer_, parsed.cmd);
+                if (first && control_pool_ && !authenticated_) {
+                    Probation(parsed.id);
+                    return;
+                }
+                ReplyError(parsed.id, "unauthorized",
+                           "wrong \"token\" (or none is configured: server.control_token)");
+                return;
+            }
+            if (!authenticated_) {
+                server_->Authenticate(id_);
+            }
+        } else if (first && control_pool_ && !authenticated_) {
+            Probation(parsed.id);
+            return;
+        }
         Dispatch(parsed.cmd, parsed.request, parsed.id);
+    }
+
+    /// A connection admitted to the control pool while the server was full must show the
+    /// token with its first request; otherwise it is told so and closed.
+    void Probation(const json& id) {
+        (void)id;
+        Drop("probation", "too_many_clients",
+             "server full: " + std::to_string(server_->config.max_clients) +
+                 " clients connected; only a request carrying the control token is taken now");
+    }
+
+    bool TokenMatches(const json& req) const {
+        const std::string& want = server_->config.control_token;
+        const auto it = req.find("token");
+        return !want.empty() && it != req.end() && it->is_string() &&
+               ConstantTimeEquals(it->get_ref<const std::string&>(), want);
     }
 
     void Dispatch(const std::string& cmd, const json& req, const json& id) {
@@ -299,6 +424,14 @@ class Session : public std::enable_shared_from_this<Session> {
             ReplyOk(id, json::object());
         } else if (cmd == "status") {
             Status(id);
+        } else if (cmd == "auth") {
+            if (server_->config.control_token.empty()) {
+                ReplyError(id, "unavailable", "no server.control_token is configured");
+            } else if (!authenticated_) {
+                ReplyError(id, "unauthorized", "\"auth\" needs the configured \"token\"");
+            } else {
+                ReplyOk(id, {{"authenticated", true}});
+            }
         } else if (cmd == "scan") {
             if (Authorised(req, id)) {
                 Control(id, [&](ControlReply& out) {
@@ -422,10 +555,10 @@ class Session : public std::enable_shared_from_this<Session> {
         if (want.empty()) {
             return true;
         }
-        const auto it = req.find("token");
-        const bool ok = it != req.end() && it->is_string() &&
-                        ConstantTimeEquals(it->get_ref<const std::string&>(), want);
+        // A wrong token was refused (and logged) before dispatch: here it is only absent.
+        const bool ok = TokenMatches(req);
         if (!ok) {
+            server_->AuthFailed(peer_, req.value("cmd", std::string("?")));
             ReplyError(id, "unauthorized", "control commands need the configured \"token\"");
         }
         return ok;
@@ -503,13 +636,17 @@ class Session : public std::enable_shared_from_this<Session> {
     /// Stop serving this client: count it, replace what it has not been sent with one final
     /// error line, and close once that is written or after kDropLinger, whichever is first.
     void Drop(const std::string& reason, const std::string& message) {
+        Drop(reason, reason, message);
+    }
+    /// `reason` counts it (dropped.<reason>); `code` is the final line's error code.
+    void Drop(const std::string& reason, const std::string& code, const std::string& message) {
         if (closing_ || closed_) {
             return;
         }
         closing_ = true;
         ++server_->stats.dropped[reason];
         Forget(in_flight_, queue_.size());
-        Push(MakeLine({{"ok", false}, {"error", {{"code", reason}, {"message", message}}}}));
+        Push(MakeLine({{"ok", false}, {"error", {{"code", code}, {"message", message}}}}));
         linger_.expires_after(kDropLinger);
         linger_.async_wait([self = shared_from_this()](boost::system::error_code ec) {
             if (!ec) {
@@ -544,6 +681,9 @@ class Session : public std::enable_shared_from_this<Session> {
             return;
         }
         server_->stats.lines_sent += in_flight_;
+        if (subscribed_) {
+            last_activity_ = std::chrono::steady_clock::now();  // the cycles keep it alive
+        }
         Forget(0, in_flight_);
         in_flight_ = 0;
         if (queue_.empty() && (closing_ || peer_gone_)) {
@@ -572,6 +712,12 @@ class Session : public std::enable_shared_from_this<Session> {
     uint64_t id_;
     double tokens_;
     std::chrono::steady_clock::time_point last_refill_;
+    std::chrono::steady_clock::time_point connected_at_;
+    std::chrono::steady_clock::time_point last_activity_;  // a line received, or cycles sent
+    std::string peer_;
+    bool control_pool_ = false;  // counted against max_control_clients
+    bool authenticated_ = false;
+    bool got_request_ = false;
     bool reading_ = false;
     bool writing_ = false;
     bool paused_ = false;
@@ -603,18 +749,155 @@ void JsonServer::Impl::Accept() {
                 return;
             }
             ++self->stats.accepted;
-            if (self->sessions.size() >= static_cast<std::size_t>(self->config.max_clients)) {
-                self->Refuse(socket);
-            } else {
-                boost::system::error_code ignored;
-                socket.set_option(tcp::no_delay(true), ignored);
-                const uint64_t id = self->next_id++;
-                auto session = std::make_shared<Session>(*self, std::move(socket), id);
-                self->sessions.emplace(id, session);
-                session->Start();
-            }
+            self->Admit(std::move(socket));
             self->Accept();
         });
+}
+
+std::size_t JsonServer::Impl::PoolSize(bool control) const {
+    return static_cast<std::size_t>(
+        std::count_if(sessions.begin(), sessions.end(), [control](const auto& entry) {
+            return entry.second->live() && entry.second->control_pool() == control;
+        }));
+}
+
+// Capacity. Anonymous clients share max_clients slots; max_control_clients more are held by
+// clients that have shown the control token. When the anonymous slots are full, a newcomer is
+// let into a free control slot on probation: its first request must carry the token. And a
+// newcomer, when every slot is taken, first closes the oldest connection that has not sent a
+// request yet. So idle or slow-loris connections can never keep the gateway out: they hold no
+// slot a newcomer cannot take, and a connection holding the token cannot be taken over by
+// anyone without it.
+void JsonServer::Impl::Admit(tcp::socket socket) {
+    const auto place = [this]() -> std::optional<bool> {
+        if (PoolSize(false) < static_cast<std::size_t>(config.max_clients)) {
+            return false;
+        }
+        if (!config.control_token.empty() &&
+            PoolSize(true) < static_cast<std::size_t>(config.max_control_clients)) {
+            return true;
+        }
+        return std::nullopt;
+    };
+    std::optional<bool> probation = place();
+    if (!probation && EvictOldestSilent()) {
+        probation = place();
+    }
+    if (!probation) {
+        Refuse(socket);
+        return;
+    }
+    boost::system::error_code ignored;
+    socket.set_option(tcp::no_delay(true), ignored);
+    if (config.tcp_keepalive_s > 0.0) {
+        // A peer that vanished without a FIN (a cut cable, a PLC powered off) holds its slot
+        // only until the probes fail.
+        const int idle = std::max(1, static_cast<int>(std::lround(config.tcp_keepalive_s)));
+        const int interval = std::max(1, idle / 3);
+        const int count = 3;
+        socket.set_option(asio::socket_base::keep_alive(true), ignored);
+        const int fd = socket.native_handle();
+        ::setsockopt(fd, IPPROTO_TCP, TCP_KEEPIDLE, &idle, sizeof idle);
+        ::setsockopt(fd, IPPROTO_TCP, TCP_KEEPINTVL, &interval, sizeof interval);
+        ::setsockopt(fd, IPPROTO_TCP, TCP_KEEPCNT, &count, sizeof count);
+    }
+    const uint64_t id = next_id++;
+    auto session = std::make_shared<Session>(*this, std::move(socket), id, *probation);
+    sessions.emplace(id, session);
+    session->Start();
+}
+
+bool JsonServer::Impl::EvictOldestSilent() {
+    std::shared_ptr<Session> oldest;
+    for (const auto& [id, s] : sessions) {
+        if (s->live() && !s->got_request() && !s->authenticated() &&
+            (!oldest || s->connected_at() < oldest->connected_at())) {
+            oldest = s;
+        }
+    }
+    if (!oldest) {
+        return false;
+    }
+    oldest->Evict("evicted",
+                  "server full: closed for a newer connection (this one sent no request)");
+    return true;
+}
+
+void JsonServer::Impl::Authenticate(uint64_t id) {
+    const auto me = sessions.find(id);
+    if (me == sessions.end()) {
+        return;
+    }
+    const std::shared_ptr<Session> self = me->second;
+    if (!self->control_pool() &&
+        PoolSize(true) >= static_cast<std::size_t>(config.max_control_clients)) {
+        // Only token holders are in this pool: the one heard from least recently (a gateway's
+        // connection from before it restarted, say) makes room.
+        std::shared_ptr<Session> stale;
+        for (const auto& [other_id, s] : sessions) {
+            if (other_id != id && s->live() && s->control_pool() &&
+                (!stale || s->last_activity() < stale->last_activity())) {
+                stale = s;
+            }
+        }
+        if (stale) {
+            stale->Evict("evicted_control",
+                         "closed for a newer connection presenting the control token");
+        }
+    }
+    self->JoinControlPool();
+}
+
+void JsonServer::Impl::ArmSweep() {
+    const double shortest = std::min(config.first_request_timeout_s, config.idle_timeout_s);
+    const double period_s = std::clamp(shortest / 4.0, 0.01, 0.5);
+    sweep_timer.expires_after(std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+        std::chrono::duration<double>(period_s)));
+    sweep_timer.async_wait([weak = weak_from_this()](boost::system::error_code ec) {
+        const auto self = weak.lock();
+        if (!ec && self && self->running) {
+            self->Sweep();
+        }
+    });
+}
+
+void JsonServer::Impl::Sweep() {
+    const auto now = std::chrono::steady_clock::now();
+    // CheckTimeouts may close a session, which erases it from the table: walk a copy.
+    std::vector<std::shared_ptr<Session>> all;
+    all.reserve(sessions.size());
+    for (const auto& [id, s] : sessions) {
+        all.push_back(s);
+    }
+    for (const auto& s : all) {
+        s->CheckTimeouts(now);
+    }
+    ArmSweep();
+}
+
+void JsonServer::Impl::AuthFailed(const std::string& peer, const std::string& cmd) {
+    ++stats.auth_failures;
+    if (!log_handler) {
+        return;
+    }
+    const auto now = std::chrono::steady_clock::now();
+    const bool first = last_auth_log == std::chrono::steady_clock::time_point{};
+    if (!first &&
+        std::chrono::duration<double>(now - last_auth_log).count() < config.auth_log_interval_s) {
+        ++auth_log_held;
+        return;
+    }
+    std::string line = "json: control token refused from " + peer + " (cmd \"" + cmd + "\")";
+    if (auth_log_held > 0) {
+        line += "; " + std::to_string(auth_log_held) + " more since the last report";
+    }
+    line += "; " + std::to_string(stats.auth_failures) + " in all";
+    auth_log_held = 0;
+    last_auth_log = now;
+    try {
+        log_handler(line);
+    } catch (...) {  // logging must never cost a client its reply
+    }
 }
 
 void JsonServer::Impl::Refuse(tcp::socket& socket) {
@@ -661,6 +944,7 @@ void JsonServer::Impl::Stop() {
     boost::system::error_code ignored;
     acceptor.close(ignored);
     retry_timer.cancel();
+    sweep_timer.cancel();
     const auto all = std::exchange(sessions, {});
     for (const auto& [id, session] : all) {
         session->Close(false);
@@ -673,6 +957,9 @@ JsonServerStats JsonServer::Impl::Stats() const {
     s.subscribers = static_cast<uint64_t>(
         std::count_if(sessions.begin(), sessions.end(),
                       [](const auto& entry) { return entry.second->subscribed(); }));
+    s.authenticated = static_cast<uint64_t>(std::count_if(
+        sessions.begin(), sessions.end(),
+        [](const auto& entry) { return entry.second->live() && entry.second->authenticated(); }));
     return s;
 }
 
@@ -680,6 +967,10 @@ json JsonServer::Impl::ClientsJson() const {
     const JsonServerStats s = Stats();
     return {{"connected", s.connected},
             {"max_clients", config.max_clients},
+            {"control_clients", PoolSize(true)},
+            {"max_control_clients", config.max_control_clients},
+            {"authenticated", s.authenticated},
+            {"auth_failures", s.auth_failures},
             {"subscribers", s.subscribers},
             {"accepted", s.accepted},
             {"requests", s.requests},
@@ -700,6 +991,13 @@ JsonServer::JsonServer(asio::io_context& io, const ServerSection& config) {
     }
     if (config.client_queue_lines < 1) {
         throw std::invalid_argument("server.client_queue_lines: must be >= 1");
+    }
+    if (config.max_control_clients < 1) {
+        throw std::invalid_argument("server.max_control_clients: must be >= 1");
+    }
+    if (!(config.first_request_timeout_s > 0.0) || !(config.idle_timeout_s > 0.0)) {
+        throw std::invalid_argument(
+            "server.first_request_timeout_s/idle_timeout_s: must be positive");
     }
     if (!(config.max_requests_per_s > 0.0) || !std::isfinite(config.max_requests_per_s)) {
         throw std::invalid_argument("server.max_requests_per_s: must be a positive number");
@@ -744,9 +1042,14 @@ void JsonServer::SetPlatformHandler(PlatformHandler handler) {
     impl_->platform_handler = std::move(handler);
 }
 
+void JsonServer::SetLogHandler(LogHandler handler) {
+    impl_->log_handler = std::move(handler);
+}
+
 void JsonServer::SetCommandHandler(const std::string& cmd, CommandHandler handler, bool control) {
-    static const std::array<std::string_view, 8> kBuiltIn = {
-        "latest", "history", "subscribe", "unsubscribe", "status", "scan", "set_platform", ""};
+    static const std::array<std::string_view, 9> kBuiltIn = {"latest",       "history", "subscribe",
+                                                             "unsubscribe",  "status",  "scan",
+                                                             "set_platform", "auth",    ""};
     if (std::find(kBuiltIn.begin(), kBuiltIn.end(), cmd) != kBuiltIn.end() || !handler) {
         throw std::invalid_argument("JsonServer: cannot register command \"" + cmd + "\"");
     }
@@ -759,6 +1062,7 @@ void JsonServer::Start() {
     }
     impl_->running = true;
     impl_->Accept();
+    impl_->ArmSweep();
 }
 
 void JsonServer::Stop() {

@@ -6,6 +6,15 @@
 // every client has a bounded queue, and a client that falls too far behind is dropped rather
 // than waited for. Errors on the wire are replies, never exceptions; the connection survives
 // every one of them except a queue overflow.
+//
+// Capacity (unattended years on a PLC network): connections that never send a request are
+// closed after server.first_request_timeout_s, silent ones after server.idle_timeout_s (a
+// subscriber is kept alive by the cycles it is sent), vanished peers by TCP keepalive. A
+// client that shows the control token (in any request, or `auth`) moves to a pool of
+// server.max_control_clients slots that no anonymous client can take; when every anonymous
+// slot is full, a newcomer closes the oldest connection that has sent nothing yet, or is let
+// into a free control slot on probation (its first request must carry the token). So no
+// number of idle or slow clients can keep the PLC gateway out (json_server_test.cpp).
 #pragma once
 
 // Boost 1.74 asio uses std::exchange without including <utility> under C++20.
@@ -42,6 +51,8 @@ using ScanHandler = std::function<ControlReply(const nlohmann::json& request)>;
 using PlatformHandler = std::function<ControlReply(const PlatformUpdate& update)>;
 /// Any further command (e.g. `debug_images`): gets the whole request, answers like a control.
 using CommandHandler = std::function<ControlReply(const nlohmann::json& request)>;
+/// A line for the daemon's log (refused tokens, already rate-limited by the server).
+using LogHandler = std::function<void(const std::string& line)>;
 
 /// The server's own counters (the "clients" section of `status`).
 struct JsonServerStats {
@@ -53,6 +64,8 @@ struct JsonServerStats {
     std::map<std::string, uint64_t> errors;   ///< error replies, by code
     uint64_t published = 0;                   ///< cycles given to Publish
     uint64_t lines_sent = 0;                  ///< lines fully written to clients
+    uint64_t authenticated = 0;               ///< open connections that showed the token
+    uint64_t auth_failures = 0;               ///< wrong or missing tokens
 };
 
 class JsonServer {
@@ -72,6 +85,8 @@ class JsonServer {
     void SetPlatformHandler(PlatformHandler handler);
     /// Registers `cmd` (not one of the built-in ones); `control` commands need the token.
     void SetCommandHandler(const std::string& cmd, CommandHandler handler, bool control);
+    /// Where refused tokens are reported (at most once per server.auth_log_interval_s).
+    void SetLogHandler(LogHandler handler);
 
     /// Begin accepting. Call once, on (or before running) the io_context thread.
     void Start();

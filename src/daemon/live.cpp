@@ -4,6 +4,8 @@
 #include "debug_images.hpp"
 #include "hatch/m8/net.hpp"
 #include "hatch/pt/poller.hpp"
+#include "plc_modbus.hpp"
+#include "plc_registers.hpp"
 #include "record.hpp"
 #include "replay.hpp"
 #include "scan_controller.hpp"
@@ -16,6 +18,7 @@
 #include <ctime>
 #include <map>
 #include <optional>
+#include <random>
 #include <vector>
 
 namespace hatch::daemon {
@@ -115,6 +118,20 @@ class WarnLimiter {
     std::map<std::string, Entry> entries_;
 };
 
+// A PLC tells a restart from a repeat by this: new at every start, never 0.
+uint32_t NewRunId() {
+    std::random_device rd;
+    uint32_t id = 0;
+    while (id == 0) {
+        id = static_cast<uint32_t>(rd());
+    }
+    return id;
+}
+
+ControlReply Refused(const ScanRequestReply& r) {
+    return ControlReply{false, r.code, r.message, json::object()};
+}
+
 }  // namespace
 
 struct LiveDaemon::Impl : std::enable_shared_from_this<Impl> {
@@ -124,7 +141,8 @@ struct LiveDaemon::Impl : std::enable_shared_from_this<Impl> {
           opt(std::move(options)),
           offset_ns(RealtimeNs() - pt::MonotonicNowNs()),
           tick(io_),
-          warn(config.log.warn_interval_s) {}
+          warn(config.log.warn_interval_s),
+          run_id(NewRunId()) {}
 
     int64_t Now() const { return pt::MonotonicNowNs() + offset_ns; }
 
@@ -140,6 +158,13 @@ struct LiveDaemon::Impl : std::enable_shared_from_this<Impl> {
     void CheckHealth(int64_t now);
     json Status() const;
     ControlReply DebugImages();
+    ControlReply StopCommand();
+    ControlReply ControllerReply() const;
+    void OnPlcCommand(const PlcCommand& c);
+    void PublishPlc();
+    uint16_t PlcStatusBits() const;
+    bool M8Ok() const;
+    bool PtOk() const;
     std::string StatusLine() const;
 
     asio::io_context& io;
@@ -158,9 +183,13 @@ struct LiveDaemon::Impl : std::enable_shared_from_this<Impl> {
     std::shared_ptr<m8::UdpReceiver> udp;
     uint16_t udp_port = 0;
     std::unique_ptr<JsonServer> server;
+    std::unique_ptr<PlcModbusServer> plc;
+    plc::RegisterImage plc_image;  // the loop's master copy; the PLC thread serves copies
+    uint16_t heartbeat = 0;
     std::unique_ptr<Recorder> recorder;
     asio::steady_timer tick;
     WarnLimiter warn;
+    uint32_t run_id;
 
     bool running = false;
     bool m8_connected = false;
@@ -294,7 +323,144 @@ void LiveDaemon::Impl::Build() {
         // Writes files on the host: a control command (token-gated when a token is set).
         server->SetCommandHandler(
             "debug_images", [this](const json&) { return DebugImages(); }, true);
+        // Motion control, token-gated: the same controller calls the PLC's command word makes.
+        server->SetCommandHandler(
+            "stop", [this](const json&) { return StopCommand(); }, true);
+        server->SetCommandHandler(
+            "inhibit",
+            [this](const json&) {
+                controller->Inhibit(true);
+                PublishPlc();
+                return ControllerReply();
+            },
+            true);
+        server->SetCommandHandler(
+            "resume",
+            [this](const json&) {
+                controller->Resume(Now());
+                PublishPlc();
+                return ControllerReply();
+            },
+            true);
+        server->SetLogHandler(
+            [this](const std::string& line) { warn.Warn("json.auth", Now(), "{}", line); });
     }
+
+    if (cfg.plc.modbus.enabled) {
+        // The PLC thread only posts: the command runs on the loop like a JSON one.
+        plc =
+            std::make_unique<PlcModbusServer>(cfg.plc.modbus, [this, alive_w](const PlcCommand& c) {
+                asio::post(io, [this, alive_w, c] {
+                    if (auto a = alive_w.lock(); a && *a) {
+                        OnPlcCommand(c);
+                    }
+                });
+            });
+        plc::EncodeCycle(json::object(), run_id, cfg.plc.modbus.word_order, plc_image);
+    }
+}
+
+ControlReply LiveDaemon::Impl::ControllerReply() const {
+    ControlReply ok;
+    ok.data = {{"state", ControllerStateName(controller->state())},
+               {"stopped", controller->stopped()},
+               {"inhibited", controller->inhibited()}};
+    return ok;
+}
+
+ControlReply LiveDaemon::Impl::StopCommand() {
+    std::optional<pt::PtCommand> command;
+    const ScanRequestReply r = controller->Stop(Now(), command);
+    const bool parking = command.has_value();
+    Submit(std::move(command));
+    PublishPlc();
+    if (!r.accepted) {
+        return Refused(r);
+    }
+    spdlog::info("scan: stopped by command{}", parking ? "; parking the PT" : "");
+    ControlReply ok = ControllerReply();
+    ok.data["parking"] = parking;
+    return ok;
+}
+
+void LiveDaemon::Impl::OnPlcCommand(const PlcCommand& c) {
+    using plc::CommandResult;
+    CommandResult result = CommandResult::kOk;
+    const uint16_t w = c.word;
+    if ((w & ~plc::kCommandBits) != 0 || ((w & plc::kCmdStop) != 0 && (w & plc::kCmdScan) != 0)) {
+        result = CommandResult::kBadCommand;
+    } else {
+        // The word is the PLC's whole wish: bit 2 is the inhibit it wants, whatever else is set.
+        controller->Inhibit((w & plc::kCmdInhibit) != 0);
+        if ((w & plc::kCmdStop) != 0) {
+            (void)StopCommand();
+        } else {
+            if ((w & plc::kCmdAck) != 0) {
+                controller->Acknowledge(Now());
+            }
+            if ((w & plc::kCmdScan) != 0) {
+                std::optional<pt::PtCommand> command;
+                const ScanRequestReply r = controller->Request(Now(), command);
+                Submit(std::move(command));
+                if (!r.accepted) {
+                    result = r.code == "busy"      ? CommandResult::kBusy
+                             : r.code == "stopped" ? CommandResult::kStopped
+                                                   : CommandResult::kUnavailable;
+                }
+            }
+        }
+    }
+    spdlog::info("plc: command {:#06x} (seq {}): result {}", w, c.seq, static_cast<int>(result));
+    plc::EncodeCommandDone(c.seq, result, plc_image);
+    PublishPlc();
+}
+
+bool LiveDaemon::Impl::M8Ok() const {
+    if (tcp) {
+        return tcp->status().state == m8::LinkState::kConnected;
+    }
+    return last_packet_ns != 0 && Now() - last_packet_ns < 1'000'000'000;
+}
+
+bool LiveDaemon::Impl::PtOk() const {
+    return poller->Stats().state == pt::LinkState::kConnected;
+}
+
+uint16_t LiveDaemon::Impl::PlcStatusBits() const {
+    const bool m8_ok = M8Ok();
+    const bool pt_ok = PtOk();
+    const ControllerState st = controller->state();
+    uint16_t bits = 0;
+    const auto set = [&bits](bool on, uint16_t bit) {
+        if (on) {
+            bits = static_cast<uint16_t>(bits | bit);
+        }
+    };
+    set(running, plc::kRunning);
+    set(m8_ok, plc::kM8Ok);
+    set(pt_ok, plc::kPtOk);
+    set(engine->accumulating() || st == ControllerState::kSweeping, plc::kScanActive);
+    set(last_valid, plc::kResultValid);
+    // Something a person must look at: a link down, or sweeps that fail.
+    set(!m8_ok || !pt_ok || st == ControllerState::kBackoff, plc::kFault);
+    set(controller->stopped(), plc::kStopped);
+    set(controller->inhibited(), plc::kInhibited);
+    set(cfg.plc.modbus.allow_control, plc::kControlAllowed);
+    return bits;
+}
+
+void LiveDaemon::Impl::PublishPlc() {
+    if (!plc) {
+        return;
+    }
+    plc::HeaderState h;
+    h.heartbeat = heartbeat;
+    h.status_bits = PlcStatusBits();
+    h.controller_state = static_cast<uint16_t>(controller->state());
+    h.run_id = run_id;
+    h.uptime_s = static_cast<uint32_t>(std::max<int64_t>(0, Now() - started_ns) / 1'000'000'000);
+    plc::EncodeHeader(h, cfg.plc.modbus.word_order, plc_image);
+    plc->Publish(plc_image);
 }
 
 void LiveDaemon::Impl::Start() {
@@ -305,6 +471,10 @@ void LiveDaemon::Impl::Start() {
     started_ns = Now();
     if (server) {
         server->Start();
+    }
+    if (plc) {
+        PublishPlc();
+        plc->Start();
     }
     if (tcp) {
         tcp->Start();
@@ -332,6 +502,9 @@ void LiveDaemon::Impl::Stop() {
     if (server) {
         server->Stop();
     }
+    if (plc) {
+        plc->Stop();
+    }
     if (recorder) {
         recorder->Close(Now());
         const RecorderStats& r = recorder->stats();
@@ -352,6 +525,9 @@ void LiveDaemon::Impl::OnTick() {
     engine->OnTick(now);
     Submit(controller->OnTick(now));
     CheckHealth(now);
+    // The heartbeat counts loop ticks: it stops when the loop does, not just the PLC thread.
+    ++heartbeat;
+    PublishPlc();
     if (recorder) {
         recorder->Flush();
     }
@@ -429,7 +605,9 @@ void LiveDaemon::Impl::OnCycle(const CycleResult& r, const CycleContext& c) {
             warn.Warn("debug_images", Now(), "debug images: {}", e.what());
         }
     }
-    const json cycle = CycleToJson(r, ctx);
+    json cycle = CycleToJson(r, ctx);
+    // Beside seq: a PLC that sees seq go back to 1 with a new run_id knows hatchd restarted.
+    cycle["run_id"] = run_id;
     last_result = r;
     last_seq = ctx.seq;
     last_cycle_ns = Now();
@@ -437,6 +615,12 @@ void LiveDaemon::Impl::OnCycle(const CycleResult& r, const CycleContext& c) {
     last_reason = cycle.value("reason", std::string());
     last_valid = ctx.result && ctx.result->valid;
     last_result_reason = ctx.result ? ctx.result->reason : std::string("no answer");
+    // The PLC's registers first, from this very object: by the time the JSON line is on its
+    // way the same answer is on Modbus.
+    if (plc) {
+        plc::EncodeCycle(cycle, run_id, cfg.plc.modbus.word_order, plc_image);
+        PublishPlc();
+    }
     if (server) {
         server->Publish(cycle);
     }
@@ -700,12 +884,16 @@ json LiveDaemon::Impl::Status() const {
     if (!last_valid && last_seq > 0) {
         pipeline["last_result_reason"] = last_result_reason;
     }
-    json out = {{"uptime_s", static_cast<double>(now - started_ns) * 1e-9},
+    json out = {{"run_id", run_id},
+                {"uptime_s", static_cast<double>(now - started_ns) * 1e-9},
                 {"m8", m8j},
                 {"pt", ptj},
                 {"scan", controller->StatusJson()},
                 {"platform", platform},
                 {"pipeline", pipeline}};
+    if (plc) {
+        out["plc"] = {{"modbus", plc->StatsJson()}};
+    }
     if (recorder) {
         const RecorderStats& r = recorder->stats();
         out["record"] = {{"path", recorder->path()},
@@ -750,6 +938,14 @@ uint16_t LiveDaemon::json_port() const {
 
 uint16_t LiveDaemon::m8_udp_port() const {
     return impl_->udp_port;
+}
+
+uint16_t LiveDaemon::plc_port() const {
+    return impl_->plc ? impl_->plc->port() : 0;
+}
+
+uint32_t LiveDaemon::run_id() const {
+    return impl_->run_id;
 }
 
 }  // namespace hatch::daemon

@@ -58,6 +58,10 @@ class LiveDaemon {
     uint16_t json_port() const;
     /// The bound M8 UDP port (useful with lidar.udp.port 0); 0 for TCP.
     uint16_t m8_udp_port() const;
+    /// The bound Modbus/TCP port of plc.modbus; 0 when it is disabled.
+    uint16_t plc_port() const;
+    /// This start's run id (in every cycle object, `status` and the PLC's registers).
+    uint32_t run_id() const;
 
     struct Impl;
 

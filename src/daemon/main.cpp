@@ -28,6 +28,8 @@
 #include <iostream>
 #include <map>
 #include <memory>
+#include <random>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -36,9 +38,10 @@ namespace {
 using hatch::daemon::ConfigError;
 using hatch::daemon::DaemonConfig;
 
+// Exit codes (docs/deployment.md "Exit codes"; systemd/hatchd.service RestartPreventExitStatus).
 constexpr int kExitOk = 0;
-constexpr int kExitConfig = 1;   // the config (or an argument) is wrong: nothing started
-constexpr int kExitRuntime = 2;  // a file could not be read, or the run failed
+constexpr int kExitConfig = 1;   // the config or the command line is wrong: nothing started
+constexpr int kExitRuntime = 2;  // a run-time failure (a port in use, a capture unreadable)
 
 void SetUpLogging() {
     auto logger = spdlog::stderr_color_mt("hatchd");
@@ -66,11 +69,45 @@ void ApplyLogConfig(const DaemonConfig& c) {
     spdlog::set_level(spdlog::level::from_str(c.log.level));
 }
 
+// SIGHUP (a reload, by convention; its default action would kill the daemon). What is safe to
+// change under a running crane is the log level: that is applied. Everything else (sockets,
+// the PT's sweep, the geometry) needs a restart; the file is re-read so the log says whether it
+// is valid and that a restart is needed. Under systemd the file is a credential copied at start,
+// so an edit of /etc/hatchd/hatchd.yaml reaches it only with `systemctl restart hatchd`.
+void WaitForHangup(boost::asio::signal_set& hup,
+                   const std::string& config_path,
+                   const DaemonConfig& running) {
+    hup.async_wait([&hup, config_path, &running](const boost::system::error_code& ec, int) {
+        if (ec) {
+            return;  // cancelled: stopping
+        }
+        try {
+            const DaemonConfig fresh = hatch::daemon::LoadConfig(config_path);
+            spdlog::set_level(spdlog::level::from_str(fresh.log.level));
+            DaemonConfig same_level = fresh;
+            same_level.log.level = running.log.level;
+            const bool other_changes =
+                hatch::daemon::DescribeConfig(same_level) != hatch::daemon::DescribeConfig(running);
+            spdlog::info(
+                "SIGHUP: {} re-read and valid; log.level is now {}{}", config_path, fresh.log.level,
+                other_changes
+                    ? "; other changes need a restart (systemctl restart hatchd) and are not "
+                      "applied"
+                    : "; nothing else changed");
+        } catch (const std::exception& e) {
+            spdlog::warn("SIGHUP: {} not applied: {}; running on with the config of the start",
+                         config_path, e.what());
+        }
+        WaitForHangup(hup, config_path, running);
+    });
+}
+
 // run and record: the live graph until SIGINT or SIGTERM.
 int Run(const std::string& config_path, const std::string& record_path) {
     const DaemonConfig c = hatch::daemon::LoadConfig(config_path);
     ApplyLogConfig(c);
     boost::asio::io_context io;
+    boost::asio::signal_set hup(io, SIGHUP);
     // systemd (Type=notify): READY once everything listens, STATUS after cycles and link
     // changes, WATCHDOG from the loop's own tick (a stuck loop stops the pings: systemd
     // restarts it), STOPPING on SIGTERM. No-ops outside systemd.
@@ -93,9 +130,11 @@ int Run(const std::string& config_path, const std::string& record_path) {
         if (!ec) {
             spdlog::info("signal {}: stopping", signo);
             (void)notify.Stopping("stopping on signal " + std::to_string(signo));
+            hup.cancel();
             daemon.Stop();
         }
     });
+    WaitForHangup(hup, config_path, c);
     daemon.Start();
     (void)notify.Ready("started; waiting for the M8 and the PT");
     spdlog::info("hatchd run: {} (M8 {} {}, PT {} , JSON {}:{}){}", config_path,
@@ -153,8 +192,12 @@ int Replay(const std::string& config_path,
     }
     opt.loops = loop ? 0 : 1;
     opt.debug_dir = debug_dir;
+    // A replay is a run of its own: its cycles carry a run id too (docs/cycle-object.md).
+    const auto run_id = static_cast<uint32_t>(std::random_device{}() | 1U);
     const hatch::daemon::ReplayReport report =
-        hatch::daemon::Replay(c, files, opt, [&server](const nlohmann::json& cycle) {
+        hatch::daemon::Replay(c, files, opt, [&server, run_id](const nlohmann::json& emitted) {
+            nlohmann::json cycle = emitted;
+            cycle["run_id"] = run_id;
             if (server) {
                 server->Publish(cycle);
             }
@@ -317,7 +360,11 @@ int main(int argc, char** argv) {
     try {
         app.parse(argc, argv);
     } catch (const CLI::ParseError& e) {
-        return app.exit(e);
+        // --help and --version print and exit 0; every other usage error is the command line's
+        // fault, like a config error: 1 (CLI11's own codes, 106 and up, would make systemd
+        // restart a unit whose ExecStart= can never work).
+        const int code = app.exit(e);
+        return code == 0 ? kExitOk : kExitConfig;
     }
     try {
         if (*check) {
@@ -344,6 +391,11 @@ int main(int argc, char** argv) {
             return Run(config_path, out_path);
         }
     } catch (const ConfigError& e) {
+        spdlog::error("config: {}", e.what());
+        return kExitConfig;
+    } catch (const std::invalid_argument& e) {
+        // A module's own check of its config field (the message names the key), second to the
+        // loader's: still the config's fault.
         spdlog::error("config: {}", e.what());
         return kExitConfig;
     } catch (const std::exception& e) {

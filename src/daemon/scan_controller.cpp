@@ -26,6 +26,8 @@ const char* ControllerStateName(ControllerState s) {
             return "pausing";
         case ControllerState::kBackoff:
             return "backoff";
+        case ControllerState::kStopped:
+            return "stopped";
     }
     return "?";
 }
@@ -34,7 +36,11 @@ ScanController::ScanController(const pt::RegisterMapConfig& map,
                                const ScanSection& scan,
                                const pt::CommanderConfig& commander,
                                int64_t stale_after_ns)
-    : map_(map), scan_(scan), commander_(map_, commander), stale_after_ns_(stale_after_ns) {
+    : map_(map),
+      scan_(scan),
+      commander_(map_, commander),
+      travel_speed_deg_s_(commander.travel_speed_deg_s),
+      stale_after_ns_(stale_after_ns) {
     if (!(scan_.speed_deg_s > 0.0) || !(scan_.pause_s >= 0.0)) {
         throw std::invalid_argument("scan.speed_deg_s/pause_s: need speed > 0 and pause >= 0");
     }
@@ -48,6 +54,17 @@ ScanController::ScanController(const pt::RegisterMapConfig& map,
                                         ": the PT refuses it: " + o.reason);
         }
     }
+    const pt::CommandOutcome park = probe.MoveTo(ParkPose(), travel_speed_deg_s_, 0);
+    if (!park.accepted) {
+        throw std::invalid_argument("scan.park_deg: the PT refuses it: " + park.reason);
+    }
+}
+
+pt::Pose ScanController::ParkPose() const {
+    if (scan_.has_park) {
+        return pt::Pose{scan_.park_pan_deg, scan_.park_tilt_deg};
+    }
+    return PoseAt(scan_.from_deg);
 }
 
 pt::Pose ScanController::PoseAt(double scan_axis_deg) const {
@@ -92,12 +109,22 @@ bool ScanController::Alive(int64_t now_ns) const {
 std::optional<pt::PtCommand> ScanController::OnTick(int64_t now_ns) {
     const bool alive = Alive(now_ns);
     commander_.Tick(now_ns);
+    const bool automatic = scan_.trigger == ScanTrigger::kAuto && !inhibited_;
     switch (state_) {
+        case ControllerState::kStopped:
+            // Parking, or parked: the park move ends like any move; nothing else starts.
+            if (commander_.phase() == pt::CommandPhase::kTimedOut) {
+                stats_.last_problem = "stopped: the PT did not reach the park pose in time";
+                commander_.Cancel();
+            } else if (commander_.phase() == pt::CommandPhase::kDone) {
+                commander_.Cancel();
+            }
+            return std::nullopt;
         case ControllerState::kWaitingForPt:
             if (!alive) {
                 return std::nullopt;
             }
-            if (scan_.trigger == ScanTrigger::kAuto || requested_) {
+            if (automatic || requested_) {
                 return StartSweep(now_ns);
             }
             state_ = ControllerState::kIdle;
@@ -107,7 +134,7 @@ std::optional<pt::PtCommand> ScanController::OnTick(int64_t now_ns) {
                 state_ = ControllerState::kWaitingForPt;
                 return std::nullopt;
             }
-            return requested_ ? StartSweep(now_ns) : std::nullopt;
+            return requested_ || automatic ? StartSweep(now_ns) : std::nullopt;
         case ControllerState::kSweeping:
             if (commander_.phase() == pt::CommandPhase::kDone) {
                 ++stats_.sweeps_done;
@@ -140,8 +167,9 @@ std::optional<pt::PtCommand> ScanController::OnTick(int64_t now_ns) {
                 state_ = ControllerState::kWaitingForPt;
                 return std::nullopt;
             }
-            if (scan_.trigger == ScanTrigger::kCommand && !requested_) {
-                state_ = ControllerState::kIdle;  // a command-mode retry waits for a new request
+            if (!automatic && !requested_) {
+                // A command-mode retry waits for a new request; an inhibited one for Resume.
+                state_ = ControllerState::kIdle;
                 return std::nullopt;
             }
             return StartSweep(now_ns);
@@ -153,6 +181,12 @@ ScanRequestReply ScanController::Request(int64_t now_ns, std::optional<pt::PtCom
     ++stats_.requests;
     ScanRequestReply r;
     const double sweep_s = std::fabs(scan_.to_deg - scan_.from_deg) / scan_.speed_deg_s;
+    if (stopped_) {
+        ++stats_.requests_refused;
+        r.code = "stopped";
+        r.message = "stopped by a stop command: resume (or acknowledge on Modbus) first";
+        return r;
+    }
     if (!Alive(now_ns)) {
         ++stats_.requests_refused;
         r.code = "unavailable";
@@ -180,6 +214,52 @@ ScanRequestReply ScanController::Request(int64_t now_ns, std::optional<pt::PtCom
     return r;
 }
 
+ScanRequestReply ScanController::Stop(int64_t now_ns, std::optional<pt::PtCommand>& command) {
+    ++stats_.stops;
+    if (state_ == ControllerState::kSweeping) {
+        ++stats_.sweeps_aborted;
+    }
+    commander_.Cancel();
+    stopped_ = true;
+    requested_ = false;
+    state_ = ControllerState::kStopped;
+    stats_.last_problem = "stopped by command";
+    ScanRequestReply r;
+    r.accepted = true;
+    if (Alive(now_ns)) {
+        pt::CommandOutcome o = commander_.MoveTo(ParkPose(), travel_speed_deg_s_, now_ns);
+        if (o.accepted) {
+            command = std::move(o.command);
+        } else {
+            stats_.last_problem = "stopped; the park pose was refused: " + o.reason;
+        }
+    } else {
+        stats_.last_problem = "stopped; no fresh PT samples, so no park move was sent";
+    }
+    return r;
+}
+
+void ScanController::Inhibit(bool inhibited) {
+    inhibited_ = inhibited;
+}
+
+void ScanController::Acknowledge(int64_t now_ns) {
+    if (!stopped_) {
+        return;
+    }
+    stopped_ = false;
+    commander_.Cancel();
+    forward_ = true;  // the PT is parked, not at the end of a sweep
+    state_ = ControllerState::kWaitingForPt;
+    stats_.last_problem.clear();
+    (void)now_ns;
+}
+
+void ScanController::Resume(int64_t now_ns) {
+    inhibited_ = false;
+    Acknowledge(now_ns);
+}
+
 void ScanController::OnCommandResult(uint64_t id, bool ok, int error) {
     (void)id;
     if (!ok) {
@@ -202,6 +282,11 @@ nlohmann::json ScanController::StatusJson() const {
             {"requests", stats_.requests},
             {"requests_refused", stats_.requests_refused},
             {"commands_failed", stats_.commands_failed},
+            {"stopped", stopped_},
+            {"inhibited", inhibited_},
+            {"stops", stats_.stops},
+            {"sweeps_aborted", stats_.sweeps_aborted},
+            {"park_deg", {ParkPose().pan_deg, ParkPose().tilt_deg}},
             {"last_problem", stats_.last_problem}};
 }
 

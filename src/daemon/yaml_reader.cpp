@@ -1,8 +1,12 @@
 #include "yaml_reader.hpp"
 
+#include <arpa/inet.h>
+
 #include <charconv>
 #include <cmath>
 #include <limits>
+#include <map>
+#include <sstream>
 
 namespace hatch::daemon {
 
@@ -11,7 +15,71 @@ std::string Line(const YAML::Node& n) {
     const YAML::Mark m = n.Mark();
     return m.line >= 0 ? " (line " + std::to_string(m.line + 1) + ")" : "";
 }
+void WalkForDuplicates(const YAML::Node& n, const std::string& path, const std::string& source) {
+    if (n.IsSequence()) {
+        for (std::size_t i = 0; i < n.size(); ++i) {
+            WalkForDuplicates(n[i], path + "[" + std::to_string(i) + "]", source);
+        }
+        return;
+    }
+    if (!n.IsMap()) {
+        return;
+    }
+    // Iterating a mapping yields every pair the parser saw, the dropped duplicates included.
+    std::map<std::string, int> first_line;
+    for (const auto& kv : n) {
+        const std::string key = kv.first.IsScalar() ? kv.first.Scalar() : std::string("?");
+        const std::string where = path.empty() ? key : path + "." + key;
+        const int line = kv.first.Mark().line + 1;
+        const auto [it, inserted] = first_line.emplace(key, line);
+        if (!inserted) {
+            throw ConfigError(source + ": duplicate key '" + where + "' at line " +
+                              std::to_string(line) + " (first at line " +
+                              std::to_string(it->second) +
+                              "): YAML keeps only one of them; merge the two");
+        }
+        WalkForDuplicates(kv.second, where, source);
+    }
+}
+
 }  // namespace
+
+void RejectDuplicateKeys(const YAML::Node& root, const std::string& source) {
+    WalkForDuplicates(root, "", source);
+}
+
+bool IsIpLiteral(const std::string& text) {
+    in6_addr buf{};
+    return ::inet_pton(AF_INET, text.c_str(), &buf) == 1 ||
+           ::inet_pton(AF_INET6, text.c_str(), &buf) == 1;
+}
+
+bool IsHostName(const std::string& text) {
+    if (text.empty() || text.size() > 253) {
+        return false;
+    }
+    std::size_t label = 0;
+    char prev = '.';
+    for (const char c : text) {
+        if (c == '.') {
+            if (label == 0 || prev == '-') {
+                return false;
+            }
+            label = 0;
+        } else {
+            const bool alnum =
+                (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9');
+            if (!alnum && !(c == '-' && label > 0)) {
+                return false;
+            }
+            if (++label > 63) {
+                return false;
+            }
+        }
+        prev = c;
+    }
+    return prev != '-' && prev != '.';
+}
 
 YamlSection::YamlSection(YAML::Node node, std::string path, std::string source)
     : node_(std::move(node)), path_(std::move(path)), source_(std::move(source)) {
@@ -157,6 +225,53 @@ void YamlSection::Get(const char* key, Eigen::Vector3d& out) {
     std::array<double, 3> a{out.x(), out.y(), out.z()};
     Get(key, a);
     out = {a[0], a[1], a[2]};
+}
+
+void YamlSection::GetAddress(const char* key, std::string& out) {
+    if (const YAML::Node n = Take(key)) {
+        const std::string s = Scalar(key, n);
+        if (!IsIpLiteral(s)) {
+            Fail(key, n,
+                 "expected an IPv4 or IPv6 address literal (e.g. 127.0.0.1, 0.0.0.0, ::1), got '" +
+                     s + "'");
+        }
+        out = s;
+    }
+}
+
+void YamlSection::GetHost(const char* key, std::string& out) {
+    if (const YAML::Node n = Take(key)) {
+        const std::string s = Scalar(key, n);
+        if (!IsIpLiteral(s) && !IsHostName(s)) {
+            Fail(key, n, "expected an IP address literal or a host name, got '" + s + "'");
+        }
+        out = s;
+    }
+}
+
+void YamlSection::GetBounded(const char* key, std::size_t& out, std::size_t lo, std::size_t hi) {
+    if (const YAML::Node n = Take(key)) {
+        out = static_cast<std::size_t>(
+            Integer(key, n, static_cast<long long>(lo), static_cast<long long>(hi)));
+    }
+}
+
+void YamlSection::GetBounded(const char* key, int& out, int lo, int hi) {
+    if (const YAML::Node n = Take(key)) {
+        out = static_cast<int>(Integer(key, n, lo, hi));
+    }
+}
+
+void YamlSection::GetBounded(const char* key, double& out, double lo, double hi) {
+    if (const YAML::Node n = Take(key)) {
+        const double v = Number(key, n);
+        if (v < lo || v > hi) {
+            std::ostringstream os;
+            os << "out of range [" << lo << ", " << hi << "]: " << n.Scalar();
+            Fail(key, n, os.str());
+        }
+        out = v;
+    }
 }
 
 void YamlSection::GetRange(const char* key, double& lo, double& hi) {

@@ -23,6 +23,16 @@ class ConfigError : public std::runtime_error {
     using std::runtime_error::runtime_error;
 };
 
+/// yaml-cpp 0.7 keeps the first of two equal keys in a mapping and drops the second without a
+/// word, so a second `server:` block (or a key repeated inside one) would be silently ignored.
+/// Walks every mapping of the document and throws naming the key path and both lines.
+void RejectDuplicateKeys(const YAML::Node& root, const std::string& source);
+
+/// An IPv4 or IPv6 literal (inet_pton), the form every bind address must have.
+bool IsIpLiteral(const std::string& text);
+/// A host name as RFC 1123 allows it (labels of letters, digits and '-', dot-separated).
+bool IsHostName(const std::string& text);
+
 class YamlSection {
   public:
     /// `node` may be undefined or null (an absent or empty section: every key keeps its default).
@@ -60,6 +70,16 @@ class YamlSection {
     /// Durations in config are seconds (or milliseconds where the key says so); inside, ns.
     void GetSeconds(const char* key, int64_t& out_ns);
     void GetMillis(const char* key, int64_t& out_ns);
+    /// An IPv4 or IPv6 address literal (what a socket binds: a name would be resolved at run
+    /// time, to whatever the resolver says then).
+    void GetAddress(const char* key, std::string& out);
+    /// A peer to connect to: an IP literal or a host name that is well formed (RFC 1123).
+    void GetHost(const char* key, std::string& out);
+    /// An integer in [lo, hi]: every count that sizes a buffer or a table has an upper bound.
+    void GetBounded(const char* key, std::size_t& out, std::size_t lo, std::size_t hi);
+    void GetBounded(const char* key, int& out, int lo, int hi);
+    /// A number in [lo, hi].
+    void GetBounded(const char* key, double& out, double lo, double hi);
     /// One of a fixed set of words.
     template <class E>
     void GetEnum(const char* key, E& out, std::initializer_list<std::pair<const char*, E>> words) {

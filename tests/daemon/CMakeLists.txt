@@ -89,3 +89,12 @@ if(Python3_Interpreter_FOUND AND TARGET hatch-sim)
                      --fault-every-s 40 --pt-max-gap-ms 300 --max-incomplete 1 --check)
     set_tests_properties(soak_short PROPERTIES RUN_SERIAL TRUE TIMEOUT 400 LABELS soak)
 endif()
+
+# The binary's exit codes and signals as systemd sees them (config and usage errors 1, run-time
+# failures 2, SIGHUP never kills), and the unit's RestartPreventExitStatus matching them.
+if(TARGET hatchd)
+    hatch_add_test(hatchd_cli_test SOURCES hatchd_cli_test.cpp)
+    target_compile_definitions(hatchd_cli_test PRIVATE
+        HATCHD_BINARY="$<TARGET_FILE:hatchd>" HATCH_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+    add_dependencies(hatchd_cli_test hatchd)
+endif()

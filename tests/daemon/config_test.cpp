@@ -196,5 +196,131 @@ pt:
               std::string::npos);
 }
 
+// A second `server:` block used to be dropped without a word (yaml-cpp keeps the first), leaving
+// the control token empty while check-config said "valid".
+TEST(Config, DuplicateKeysAreErrorsNamingBothLines) {
+    const std::string twice = std::string(kMinimal) +
+                              "server:\n  port: 4243\n"              // lines 6-7
+                              "server:\n  control_token: s3cret\n";  // lines 8-9
+    const std::string e = ErrorOf(twice);
+    EXPECT_NE(e.find("duplicate key 'server' at line 8 (first at line 6)"), std::string::npos) << e;
+    // Inside one block, and deeper down.
+    const std::string inner =
+        std::string(kMinimal) + "server:\n  control_token: a\n  port: 1\n  control_token: b\n";
+    const std::string ei = ErrorOf(inner);
+    EXPECT_NE(ei.find("duplicate key 'server.control_token' at line 9 (first at line 7)"),
+              std::string::npos)
+        << ei;
+    const std::string deep =
+        std::string(kMinimal) +
+        "pt:\n  registers:\n    signals:\n      pan_pos: {address: 0, address: 4}\n";
+    EXPECT_NE(ErrorOf(deep).find("'pt.registers.signals.pan_pos.address' at line 9"),
+              std::string::npos)
+        << ErrorOf(deep);
+    // The same key in two different blocks is no duplicate.
+    EXPECT_EQ(ErrorOf(std::string(kMinimal) + "lidar: {port: 1}\npt: {tcp: {port: 2}}\n"), "");
+}
+
+// Addresses a socket binds must be IP literals (a name would be whatever the resolver says at
+// start, or nothing: `run` then failed with exit 2 and no line).
+TEST(Config, BindAddressesAreIpLiteralsWithTheirLine) {
+    for (const char* bad : {"not-an-ip", "localhost", "127.0.0.1:80", "1.2.3", ""}) {
+        const std::string text = std::string(kMinimal) + "server:\n  bind: '" + bad + "'\n";
+        const std::string e = ErrorOf(text);
+        EXPECT_NE(e.find("server.bind (line 7)"), std::string::npos) << bad << ": " << e;
+        EXPECT_NE(e.find("address literal"), std::string::npos) << e;
+    }
+    EXPECT_EQ(ErrorOf(std::string(kMinimal) + "server: {bind: '::1'}\n"), "");
+    EXPECT_EQ(ErrorOf(std::string(kMinimal) + "server: {bind: 0.0.0.0}\n"), "");
+    EXPECT_NE(ErrorOf(std::string(kMinimal) + "lidar: {udp: {bind: any}}\n").find("lidar.udp.bind"),
+              std::string::npos);
+    EXPECT_NE(ErrorOf(std::string(kMinimal) + "plc: {modbus: {bind: plc.local}}\n")
+                  .find("plc.modbus.bind"),
+              std::string::npos);
+    // Peers may be names (they are resolved at each connect), but well-formed ones.
+    EXPECT_EQ(ErrorOf(std::string(kMinimal) + "lidar: {host: m8-1.site}\n"), "");
+    EXPECT_NE(ErrorOf(std::string(kMinimal) + "lidar: {host: 'not an ip!'}\n").find("lidar.host"),
+              std::string::npos);
+    EXPECT_NE(ErrorOf(std::string(kMinimal) + "pt: {tcp: {host: '-bad-'}}\n").find("pt.tcp.host"),
+              std::string::npos);
+}
+
+// Every count and size that costs memory has an upper bound, named with its line.
+TEST(Config, CountsThatCostMemoryHaveUpperBounds) {
+    auto has = [](const std::string& text, const std::string& what) {
+        const std::string e = ErrorOf(std::string(kMinimal) + text);
+        EXPECT_NE(e.find(what), std::string::npos) << "for " << text << ": " << e;
+        EXPECT_NE(e.find("(line 6)"), std::string::npos) << "for " << text << ": " << e;
+    };
+    has("server: {history_cycles: 2001}\n", "server.history_cycles");
+    has("server: {client_queue_lines: 4097}\n", "server.client_queue_lines");
+    has("server: {max_clients: 1025}\n", "server.max_clients");
+    has("server: {max_control_clients: 17}\n", "server.max_control_clients");
+    has("server: {max_line_bytes: 20000000}\n", "server.max_line_bytes");
+    has("server: {max_requests_per_s: 1e9}\n", "server.max_requests_per_s");
+    has("lidar: {receive_buffer_bytes: 1000000000}\n", "lidar.receive_buffer_bytes");
+    has("lidar: {udp: {receive_buffer_bytes: 1000000000}}\n", "lidar.udp.receive_buffer_bytes");
+    has("hatch: {max_candidates: 100000}\n", "hatch.max_candidates");
+    has("hatch: {memory_budget_mib: 5000}\n", "hatch.memory_budget_mib");
+    has("plc: {modbus: {max_clients: 65}}\n", "plc.modbus.max_clients");
+    has("plc: {modbus: {unit_id: 0}}\n", "plc.modbus.unit_id");
+    has("server: {idle_timeout_s: 0}\n", "server.idle_timeout_s");
+    EXPECT_EQ(ErrorOf(std::string(kMinimal) + "server: {history_cycles: 2000}\n"), "");
+}
+
+// The budget error names the key to raise and the lines that make the grids that big.
+TEST(Config, MemoryBudgetErrorNamesTheBudgetTheGeofenceAndTheCellSize) {
+    const std::string text = std::string(kMinimal) + "hatch:\n  cell_size_m: 0.02\n";
+    const std::string e = ErrorOf(text);
+    EXPECT_NE(e.find("hatch.memory_budget_mib"), std::string::npos) << e;
+    EXPECT_NE(e.find("geofence.x_m (line 3)"), std::string::npos) << e;
+    EXPECT_NE(e.find("geofence.y_m (line 4)"), std::string::npos) << e;
+    EXPECT_NE(e.find("geofence.z_m (line 5)"), std::string::npos) << e;
+    EXPECT_NE(e.find("hatch.cell_size_m (line 7)"), std::string::npos) << e;
+    EXPECT_NE(e.find("MiB"), std::string::npos) << e;
+}
+
+TEST(Config, ADirectoryIsNotAConfigFile) {
+    try {
+        (void)LoadConfig("/tmp");
+        FAIL() << "a directory loaded";
+    } catch (const ConfigError& e) {
+        EXPECT_NE(std::string(e.what()).find("/tmp: is a directory"), std::string::npos)
+            << e.what();
+    }
+}
+
+TEST(Config, PlcModbusSectionAndParkPoseRoundTrip) {
+    const DaemonConfig def = ParseConfig(kMinimal, "t");
+    EXPECT_FALSE(def.plc.modbus.enabled);
+    EXPECT_EQ(def.plc.modbus.bind, "127.0.0.1");
+    EXPECT_FALSE(def.plc.modbus.allow_control);
+    const std::string text = std::string(kMinimal) +
+                             "plc: {modbus: {enabled: true, bind: '::1', port: 1503, unit_id: 7, "
+                             "word_order: little, allow_control: true}}\n"
+                             "scan: {park_deg: [10, -20]}\n"
+                             "server: {first_request_timeout_s: 2, idle_timeout_s: 30, "
+                             "tcp_keepalive_s: 5, max_control_clients: 3}\n";
+    const DaemonConfig c = ParseConfig(text, "t");
+    EXPECT_TRUE(c.plc.modbus.enabled);
+    EXPECT_EQ(c.plc.modbus.bind, "::1");
+    EXPECT_EQ(c.plc.modbus.port, 1503);
+    EXPECT_EQ(c.plc.modbus.unit_id, 7);
+    EXPECT_EQ(c.plc.modbus.word_order, plc::WordOrder::kLittle);
+    EXPECT_TRUE(c.plc.modbus.allow_control);
+    EXPECT_TRUE(c.scan.has_park);
+    EXPECT_DOUBLE_EQ(c.scan.park_tilt_deg, -20.0);
+    EXPECT_DOUBLE_EQ(c.server.first_request_timeout_s, 2.0);
+    EXPECT_EQ(c.server.max_control_clients, 3);
+    const DaemonConfig again = ParseConfig(DescribeConfig(c), "described");
+    EXPECT_EQ(DescribeConfig(again), DescribeConfig(c));
+    EXPECT_NE(ErrorOf(std::string(kMinimal) + "plc: {modbus: {word_order: middle}}\n")
+                  .find("plc.modbus.word_order"),
+              std::string::npos);
+    EXPECT_NE(ErrorOf(std::string(kMinimal) + "plc: {modbus: {enable: true}}\n")
+                  .find("unknown key 'plc.modbus.enable'"),
+              std::string::npos);
+}
+
 }  // namespace
 }  // namespace hatch::daemon

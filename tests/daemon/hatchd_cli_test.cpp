@@ -1,0 +1,214 @@
+// The hatchd binary's exit codes and signals, as systemd sees them: every start-up failure
+// caused by the config or the command line exits 1 (which the unit's RestartPreventExitStatus
+// names, so a broken config fails once instead of restart-looping), run-time failures exit 2,
+// SIGHUP never kills it. Each run is a child stopped by its PID.
+#include <fcntl.h>
+#include <netinet/in.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/socket.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <future>
+#include <optional>
+#include <regex>
+#include <sstream>
+#include <string>
+#include <vector>
+
+extern char** environ;
+
+namespace {
+
+namespace fs = std::filesystem;
+using namespace std::chrono_literals;
+
+const std::string kHatchd = HATCHD_BINARY;
+
+std::string Slurp(const fs::path& p) {
+    std::ifstream in(p);
+    std::stringstream ss;
+    ss << in.rdbuf();
+    return ss.str();
+}
+
+class HatchdCli : public ::testing::Test {
+  protected:
+    void SetUp() override {
+        dir_ = fs::temp_directory_path() /
+               ("hatchd_cli_" + std::to_string(::getpid()) + "_" +
+                ::testing::UnitTest::GetInstance()->current_test_info()->name());
+        fs::create_directories(dir_);
+    }
+    void TearDown() override {
+        if (pid_ > 0) {
+            ::kill(pid_, SIGKILL);  // our own child, by its PID
+            (void)exited_.wait_for(10s);
+        }
+        fs::remove_all(dir_);
+    }
+
+    /// A config from the documented file with an ephemeral JSON port, plus `extra` lines.
+    fs::path WriteConfig(const std::string& extra, const std::string& name = "hatchd.yaml") {
+        std::string text = Slurp(fs::path(HATCH_SOURCE_DIR) / "config/hatchd.yaml");
+        const std::string port_line = "  port: 4242";
+        const auto at = text.find(port_line);
+        EXPECT_NE(at, std::string::npos);
+        text.replace(at, port_line.size(), "  port: 0");
+        const fs::path p = dir_ / name;
+        std::ofstream(p) << text << extra;
+        return p;
+    }
+
+    /// Starts hatchd with `args`; its stdout and stderr go to a log file.
+    void Spawn(const std::vector<std::string>& args) {
+        log_ = dir_ / "out.log";
+        std::vector<std::string> all = {kHatchd};
+        all.insert(all.end(), args.begin(), args.end());
+        std::vector<char*> argv;
+        for (auto& a : all) {
+            argv.push_back(a.data());
+        }
+        argv.push_back(nullptr);
+        posix_spawn_file_actions_t actions;
+        posix_spawn_file_actions_init(&actions);
+        posix_spawn_file_actions_addopen(&actions, 1, log_.c_str(), O_WRONLY | O_CREAT | O_TRUNC,
+                                         0600);
+        posix_spawn_file_actions_adddup2(&actions, 1, 2);
+        const int rc = posix_spawn(&pid_, kHatchd.c_str(), &actions, nullptr, argv.data(), environ);
+        posix_spawn_file_actions_destroy(&actions);
+        ASSERT_EQ(rc, 0) << std::strerror(rc);
+        const pid_t pid = pid_;
+        exited_ = std::async(std::launch::async, [pid] {
+            int status = 0;
+            return ::waitpid(pid, &status, 0) == pid ? status : -1;
+        });
+    }
+
+    /// The exit status within `timeout`, or nullopt (the child is then still running).
+    std::optional<int> Wait(std::chrono::seconds timeout) {
+        if (exited_.wait_for(timeout) != std::future_status::ready) {
+            return std::nullopt;
+        }
+        pid_ = -1;
+        const int status = exited_.get();
+        return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+    }
+
+    /// Runs to the end: the exit code.
+    int Run(const std::vector<std::string>& args) {
+        Spawn(args);
+        const auto code = Wait(30s);
+        EXPECT_TRUE(code.has_value()) << "hatchd did not exit\n" << Log();
+        return code.value_or(-1);
+    }
+
+    /// Waits until the log holds `what` (the child writes it; each check reads the file anew,
+    /// woken every few ms by nothing but the file growing).
+    bool WaitForLog(const std::string& what, std::chrono::seconds timeout) {
+        const auto end = std::chrono::steady_clock::now() + timeout;
+        while (std::chrono::steady_clock::now() < end) {
+            if (Log().find(what) != std::string::npos) {
+                return true;
+            }
+            if (exited_.wait_for(20ms) == std::future_status::ready) {
+                return Log().find(what) != std::string::npos;
+            }
+        }
+        return false;
+    }
+
+    std::string Log() const { return Slurp(log_); }
+
+    fs::path dir_;
+    fs::path log_;
+    pid_t pid_ = -1;
+    std::future<int> exited_;
+};
+
+TEST_F(HatchdCli, ConfigErrorsExitOneNamingKeyAndLine) {
+    const fs::path bad = WriteConfig("plc:\n  modbus:\n    bind: not-an-ip\n");
+    EXPECT_EQ(Run({"check-config", "--config", bad.string()}), 1);
+    EXPECT_NE(Log().find("plc.modbus.bind (line"), std::string::npos) << Log();
+    EXPECT_EQ(Run({"run", "--config", bad.string()}), 1);
+    EXPECT_NE(Log().find("plc.modbus.bind (line"), std::string::npos) << Log();
+
+    // A second server block with the token: an error naming both lines, not "valid".
+    const fs::path twice = WriteConfig("server:\n  control_token: s3cret\n");
+    EXPECT_EQ(Run({"check-config", "--config", twice.string()}), 1);
+    EXPECT_TRUE(std::regex_search(Log(), std::regex("duplicate key 'server' at line [0-9]+ "
+                                                    "\\(first at line [0-9]+\\)")))
+        << Log();
+}
+
+TEST_F(HatchdCli, ADirectoryAsConfigSaysSoAndExitsOne) {
+    EXPECT_EQ(Run({"run", "--config", dir_.string()}), 1);
+    EXPECT_NE(Log().find("is a directory"), std::string::npos) << Log();
+    EXPECT_EQ(Run({"check-config", "--config", dir_.string()}), 1);
+}
+
+TEST_F(HatchdCli, UsageErrorsExitOneAndHelpExitsZero) {
+    EXPECT_EQ(Run({"run"}), 1);  // --config is required
+    EXPECT_EQ(Run({"run", "--config", "x.yaml", "--no-such-flag"}), 1);
+    EXPECT_EQ(Run({"frobnicate"}), 1);
+    EXPECT_EQ(Run({}), 1);
+    EXPECT_EQ(Run({"--help"}), 0);
+}
+
+// A JSON port already in use is a run-time failure (another process may free it): exit 2.
+TEST_F(HatchdCli, APortInUseExitsTwo) {
+    const int fd = ::socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
+    ASSERT_GE(fd, 0);
+    sockaddr_in a{};
+    a.sin_family = AF_INET;
+    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    ASSERT_EQ(::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a), 0);
+    ASSERT_EQ(::listen(fd, 1), 0);
+    socklen_t len = sizeof a;
+    ::getsockname(fd, reinterpret_cast<sockaddr*>(&a), &len);
+    const fs::path busy = WriteConfig("");
+    std::string text = Slurp(busy);
+    const auto at = text.find("  port: 0");
+    text.replace(at, 9, "  port: " + std::to_string(ntohs(a.sin_port)));
+    std::ofstream(busy) << text;
+    EXPECT_EQ(Run({"run", "--config", busy.string()}), 2);
+    EXPECT_NE(Log().find("cannot listen"), std::string::npos) << Log();
+    ::close(fd);
+}
+
+TEST_F(HatchdCli, SighupIsLoggedAndNeverKills) {
+    const fs::path config = WriteConfig("");
+    Spawn({"run", "--config", config.string()});
+    ASSERT_TRUE(WaitForLog("hatchd run:", 20s)) << Log();
+    ::kill(pid_, SIGHUP);
+    ASSERT_TRUE(WaitForLog("SIGHUP:", 20s)) << Log();
+    EXPECT_NE(Log().find("re-read and valid"), std::string::npos) << Log();
+    // A broken file on the next SIGHUP: logged, and the daemon runs on.
+    std::ofstream(config, std::ios::app) << "server:\n  port: 1\n";
+    ::kill(pid_, SIGHUP);
+    ASSERT_TRUE(WaitForLog("not applied", 20s)) << Log();
+    EXPECT_FALSE(Wait(0s).has_value()) << "hatchd died on SIGHUP\n" << Log();
+    ::kill(pid_, SIGTERM);
+    const auto code = Wait(15s);
+    ASSERT_TRUE(code.has_value()) << Log();
+    EXPECT_EQ(*code, 0) << Log();
+}
+
+// The unit must not restart what exit 1 means (a config or command line that cannot work) and
+// must restart the rest.
+TEST(HatchdUnit, RestartPreventExitStatusIsTheConfigExitCode) {
+    const std::string unit = Slurp(fs::path(HATCH_SOURCE_DIR) / "systemd/hatchd.service");
+    std::smatch m;
+    ASSERT_TRUE(std::regex_search(unit, m, std::regex("\\nRestartPreventExitStatus=([^\\n]*)")));
+    EXPECT_EQ(m[1].str(), "1");
+    EXPECT_NE(unit.find("\nRestart=on-failure"), std::string::npos);
+}
+
+}  // namespace
