@@ -831,17 +831,23 @@ void JsonServer::Impl::Authenticate(uint64_t id) {
     const std::shared_ptr<Session> self = me->second;
     if (!self->control_pool() &&
         PoolSize(true) >= static_cast<std::size_t>(config.max_control_clients)) {
-        // Only token holders are in this pool: the one heard from least recently (a gateway's
-        // connection from before it restarted, say) makes room.
+        // Room is made by a connection on probation first (it has shown no token), else by
+        // the token holder heard from least recently (a gateway's connection from before it
+        // restarted, say).
         std::shared_ptr<Session> stale;
+        const auto worse = [](const Session& a, const Session& b) {
+            if (a.authenticated() != b.authenticated()) {
+                return !a.authenticated();
+            }
+            return a.last_activity() < b.last_activity();
+        };
         for (const auto& [other_id, s] : sessions) {
-            if (other_id != id && s->live() && s->control_pool() &&
-                (!stale || s->last_activity() < stale->last_activity())) {
+            if (other_id != id && s->live() && s->control_pool() && (!stale || worse(*s, *stale))) {
                 stale = s;
             }
         }
         if (stale) {
-            stale->Evict("evicted_control",
+            stale->Evict(stale->authenticated() ? "evicted_control" : "evicted",
                          "closed for a newer connection presenting the control token");
         }
     }

@@ -66,6 +66,16 @@ TEST(JsonRequest, RefusalsCarryTheirCodeAndTheIdWhenThereIsOne) {
     }
 }
 
+// nlohmann's parser stops at a NUL byte; a request is its JSON value and nothing after it.
+TEST(JsonRequest, BytesAfterTheJsonValueAreRefused) {
+    const std::string with_nul = std::string(R"({"cmd":"status"})") + '\0' + "garbage";
+    EXPECT_EQ(Parse(with_nul).error_code, "bad_json") << Parse(with_nul).error_message;
+    EXPECT_EQ(Parse(std::string(R"({"cmd":"status"})") + '\0').error_code, "bad_json");
+    EXPECT_EQ(Parse(R"({"cmd":"status"} {"cmd":"latest"})").error_code, "bad_json");
+    EXPECT_EQ(Parse(R"({"cmd":"status"}])").error_code, "bad_json");
+    EXPECT_TRUE(Parse(R"({"cmd":"status"}   )").ok);  // trailing white space is no value
+}
+
 TEST(JsonRequest, TooDeepIsRefusedBeforeAnythingDumpsIt) {
     std::string deep = R"({"cmd":"status","x":)";
     for (int i = 0; i < kMaxRequestDepth + 4; ++i) {

@@ -1138,6 +1138,250 @@ long RssKiB() {
     return -1;
 }
 
+// ---------------------------------------------------------------- unattended years
+
+// `{"cmd":"status"}` followed by a NUL and more bytes used to be answered as a valid status.
+TEST(JsonServer, BytesAfterTheJsonValueAreRefused) {
+    LoopServer s(TestConfig());
+    s.Start();
+    Client c;
+    ASSERT_TRUE(c.Connect(s.port()));
+    ASSERT_TRUE(c.Send(std::string("{\"cmd\":\"status\"}") + '\0' + "garbage\n"));
+    EXPECT_EQ(ErrorCode(c.ReadJson()), "bad_json");
+    EXPECT_EQ(ErrorCode(c.Ask(json::parse(R"({"cmd":"status"})"))), "");
+    ASSERT_TRUE(c.Send("{\"cmd\":\"status\"} {\"cmd\":\"status\"}\n"));
+    EXPECT_EQ(ErrorCode(c.ReadJson()), "bad_json");
+    ASSERT_TRUE(c.Send("{\"cmd\":\"status\"}x\n"));
+    EXPECT_EQ(ErrorCode(c.ReadJson()), "bad_json");
+}
+
+// A connection that never completes a request (idle, or a slow-loris trickling bytes) is told
+// and closed after first_request_timeout_s.
+TEST(JsonServer, FirstRequestTimeoutClosesSilentAndTricklingClients) {
+    ServerSection cfg = TestConfig();
+    cfg.first_request_timeout_s = 0.3;
+    LoopServer s(cfg);
+    s.Start();
+    Client idle, loris, good;
+    ASSERT_TRUE(idle.Connect(s.port()));
+    ASSERT_TRUE(loris.Connect(s.port()));
+    ASSERT_TRUE(good.Connect(s.port()));
+    EXPECT_EQ(good.Ask({{"cmd", "latest"}})["ok"], true);
+    const auto start = Clock::now();
+    // The slow-loris sends a byte at a time and never a newline: bytes are no request.
+    std::string told;
+    for (int i = 0; i < 200 && told.empty() && !loris.eof(); ++i) {
+        if (!loris.Send("{")) {
+            break;
+        }
+        told = loris.ReadLine(std::chrono::milliseconds(20)).value_or("");
+    }
+    EXPECT_NE(told.find("\"timeout\""), std::string::npos) << told;
+    EXPECT_TRUE(loris.WaitEof());
+    std::string last;
+    EXPECT_TRUE(idle.WaitEof(&last));
+    EXPECT_NE(last.find("\"timeout\""), std::string::npos) << last;
+    const double waited_s = std::chrono::duration<double>(Clock::now() - start).count();
+    EXPECT_GT(waited_s, 0.25);
+    EXPECT_LT(waited_s, 5.0);
+    const JsonServerStats st = s.Stats();
+    EXPECT_EQ(st.dropped.at("first_request_timeout"), 2U);
+    // The one that asked is not subject to it.
+    EXPECT_EQ(good.Ask({{"cmd", "latest"}})["ok"], true);
+}
+
+// Silence closes a client after idle_timeout_s; a blank line, a request, or (subscribed) the
+// cycles it is sent keep it.
+TEST(JsonServer, IdleTimeoutSparesKeepAlivesAndSubscribers) {
+    ServerSection cfg = TestConfig();
+    cfg.idle_timeout_s = 0.4;
+    LoopServer s(cfg);
+    s.Start();
+    Client quiet, keeper, subscriber;
+    ASSERT_TRUE(quiet.Connect(s.port()));
+    ASSERT_TRUE(keeper.Connect(s.port()));
+    ASSERT_TRUE(subscriber.Connect(s.port()));
+    EXPECT_EQ(quiet.Ask({{"cmd", "latest"}})["ok"], true);
+    EXPECT_EQ(keeper.Ask({{"cmd", "latest"}})["ok"], true);
+    EXPECT_EQ(subscriber.Ask({{"cmd", "subscribe"}})["ok"], true);
+    // 1.2 s (three timeouts) of keep-alives and cycles, paced by the subscriber's reads.
+    const auto end = Clock::now() + std::chrono::milliseconds(1200);
+    uint64_t seq = 1;
+    while (Clock::now() < end) {
+        ASSERT_TRUE(keeper.Send("\n"));
+        s.Publish(MakeCycle(seq++));
+        const std::optional<std::string> line = subscriber.ReadLine();
+        ASSERT_TRUE(line) << "the subscriber lost its connection";
+        // Pace: wait for a line that will not come within 100 ms (nothing else is sent).
+        EXPECT_FALSE(keeper.ReadLine(std::chrono::milliseconds(100)));
+    }
+    std::string last;
+    EXPECT_TRUE(quiet.WaitEof(&last));
+    EXPECT_NE(last.find("\"timeout\""), std::string::npos) << last;
+    EXPECT_EQ(keeper.Ask({{"cmd", "latest"}})["ok"], true);
+    EXPECT_FALSE(subscriber.eof());
+    EXPECT_EQ(s.Stats().dropped.at("idle_timeout"), 1U);
+}
+
+// Every accepted connection has TCP keepalive on, with the configured idle time.
+TEST(JsonServer, AcceptedConnectionsHaveTcpKeepalive) {
+    if (::system("command -v ss >/dev/null 2>&1") != 0) {
+        GTEST_SKIP() << "ss (iproute2) is not installed";
+    }
+    ServerSection cfg = TestConfig();
+    cfg.tcp_keepalive_s = 7;
+    LoopServer s(cfg);
+    s.Start();
+    Client c;
+    ASSERT_TRUE(c.Connect(s.port()));
+    EXPECT_EQ(c.Ask({{"cmd", "latest"}})["ok"], true);
+    const std::string cmd =
+        "ss -tnoH state established '( sport = :" + std::to_string(s.port()) + " )' 2>&1";
+    FILE* p = ::popen(cmd.c_str(), "r");
+    ASSERT_NE(p, nullptr);
+    std::string out;
+    char buf[512];
+    while (std::fgets(buf, sizeof buf, p) != nullptr) {
+        out += buf;
+    }
+    ::pclose(p);
+    // ss shows the server side's timer: "timer:(keepalive,6.9sec,0)".
+    EXPECT_NE(out.find("timer:(keepalive,"), std::string::npos) << out;
+}
+
+// The issue's numbers: 200 idle connections and 50 slow-loris clients cannot keep the PLC
+// gateway's token-bearing client from being served within 1 s, whether it was connected before
+// the flood or connects during it; nor can anonymous clients take its slot.
+TEST(JsonServer, IdleAndSlowLorisFloodCannotLockOutTheTokenClient) {
+    ServerSection cfg = TestConfig();
+    cfg.max_clients = 16;
+    cfg.max_control_clients = 2;
+    cfg.control_token = "s3cret";
+    LoopServer s(cfg);
+    s.Start();
+    const json with_token = {{"cmd", "status"}, {"token", "s3cret"}};
+    Client before;
+    ASSERT_TRUE(before.Connect(s.port()));
+    EXPECT_EQ(before.Ask(with_token)["ok"], true);
+
+    std::vector<std::unique_ptr<Client>> idle, loris;
+    for (int i = 0; i < 200; ++i) {
+        idle.push_back(std::make_unique<Client>());
+        ASSERT_TRUE(idle.back()->Connect(s.port()));
+    }
+    for (int i = 0; i < 50; ++i) {
+        loris.push_back(std::make_unique<Client>());
+        ASSERT_TRUE(loris.back()->Connect(s.port()));
+        (void)loris.back()->Send("{\"cmd\":");
+    }
+    // The slow-loris clients go on trickling while the gateway is served (bounded: 100 rounds).
+    std::atomic<bool> done{false};
+    std::thread trickle([&] {
+        for (int round = 0; round < 100 && !done.load(); ++round) {
+            for (auto& c : loris) {
+                (void)c->Send("\"");
+            }
+            std::this_thread::yield();
+        }
+    });
+    const auto t0 = Clock::now();
+    Client during;
+    ASSERT_TRUE(during.Connect(s.port()));
+    const json r = during.Ask(with_token);
+    const double served_s = std::chrono::duration<double>(Clock::now() - t0).count();
+    EXPECT_EQ(r["ok"], true) << r.dump();
+    EXPECT_LT(served_s, 1.0);
+    const auto t1 = Clock::now();
+    const json r_before = before.Ask(with_token);
+    EXPECT_EQ(r_before["ok"], true) << r_before.dump();
+    EXPECT_LT(std::chrono::duration<double>(Clock::now() - t1).count(), 1.0);
+    // More anonymous connections, even ones that then ask something, cannot take the slots.
+    std::vector<std::unique_ptr<Client>> more;
+    for (int i = 0; i < 40; ++i) {
+        more.push_back(std::make_unique<Client>());
+        ASSERT_TRUE(more.back()->Connect(s.port()));
+        (void)more.back()->SendJson({{"cmd", "latest"}});
+    }
+    EXPECT_EQ(during.Ask(with_token)["ok"], true);
+    EXPECT_EQ(before.Ask(with_token)["ok"], true);
+    done = true;
+    trickle.join();
+    const JsonServerStats st = s.Stats();
+    EXPECT_EQ(st.authenticated, 2U);
+    EXPECT_LE(st.connected, 2U + 16U + 2U);  // the pools, plus lines still on their way out
+    EXPECT_GT(st.dropped.at("evicted"), 200U);
+}
+
+// Anonymous slots full of clients that have asked something: a newcomer gets a control slot on
+// probation, so the token gets in and nothing else does.
+TEST(JsonServer, WhenFullOnlyARequestWithTheTokenIsTaken) {
+    ServerSection cfg = TestConfig();
+    cfg.max_clients = 2;
+    cfg.max_control_clients = 1;
+    cfg.control_token = "s3cret";
+    LoopServer s(cfg);
+    s.Start();
+    Client a, b, stranger, gateway;
+    ASSERT_TRUE(a.Connect(s.port()));
+    ASSERT_TRUE(b.Connect(s.port()));
+    EXPECT_EQ(a.Ask({{"cmd", "latest"}})["ok"], true);
+    EXPECT_EQ(b.Ask({{"cmd", "latest"}})["ok"], true);
+    ASSERT_TRUE(stranger.Connect(s.port()));
+    EXPECT_EQ(ErrorCode(stranger.Ask({{"cmd", "latest"}})), "too_many_clients");
+    EXPECT_TRUE(stranger.WaitEof());
+    ASSERT_TRUE(gateway.Connect(s.port()));
+    const json r = gateway.Ask({{"cmd", "auth"}, {"token", "s3cret"}});
+    EXPECT_EQ(r["ok"], true) << r.dump();
+    EXPECT_EQ(r["authenticated"], true);
+    EXPECT_EQ(s.Stats().dropped.at("probation"), 1U);
+    // Without a configured token there is no way in, and `auth` says why.
+    LoopServer open(TestConfig());
+    open.Start();
+    Client c;
+    ASSERT_TRUE(c.Connect(open.port()));
+    EXPECT_EQ(ErrorCode(c.Ask({{"cmd", "auth"}})), "unavailable");
+    EXPECT_EQ(ErrorCode(c.Ask({{"cmd", "auth"}, {"token", "x"}})), "unauthorized");
+}
+
+// Refused tokens reach the daemon's log, at most once per interval, with the count held back.
+TEST(JsonServer, RefusedTokensAreLoggedRateLimited) {
+    ServerSection cfg = TestConfig();
+    cfg.control_token = "s3cret";
+    cfg.auth_log_interval_s = 3600.0;
+    LoopServer s(cfg);
+    std::vector<std::string> lines;
+    s.server().SetLogHandler([&](const std::string& l) { lines.push_back(l); });
+    s.Start();
+    Client c;
+    ASSERT_TRUE(c.Connect(s.port()));
+    for (int i = 0; i < 5; ++i) {
+        EXPECT_EQ(ErrorCode(c.Ask({{"cmd", "scan"}, {"token", "guess" + std::to_string(i)}})),
+                  "unauthorized");
+    }
+    EXPECT_EQ(ErrorCode(c.Ask({{"cmd", "scan"}})), "unauthorized");  // no token at all
+    const std::vector<std::string> got = s.Run([&] { return lines; });
+    ASSERT_EQ(got.size(), 1U);
+    EXPECT_NE(got[0].find("127.0.0.1:"), std::string::npos) << got[0];
+    EXPECT_NE(got[0].find("\"scan\""), std::string::npos) << got[0];
+    EXPECT_EQ(s.Stats().auth_failures, 6U);
+
+    // Interval 0: each one is a line, and the count says how many in all.
+    ServerSection every = cfg;
+    every.auth_log_interval_s = 0.0;
+    LoopServer s2(every);
+    std::vector<std::string> lines2;
+    s2.server().SetLogHandler([&](const std::string& l) { lines2.push_back(l); });
+    s2.Start();
+    Client d;
+    ASSERT_TRUE(d.Connect(s2.port()));
+    for (int i = 0; i < 3; ++i) {
+        (void)d.Ask({{"cmd", "status"}, {"token", "nope"}});
+    }
+    const std::vector<std::string> got2 = s2.Run([&] { return lines2; });
+    ASSERT_EQ(got2.size(), 3U);
+    EXPECT_NE(got2[2].find("3 in all"), std::string::npos) << got2[2];
+}
+
 TEST(JsonServerMeasure, RepliesPerSecondAndMemoryWith64Clients) {
     ServerSection cfg = TestConfig();
     cfg.max_clients = 64;

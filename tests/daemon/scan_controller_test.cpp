@@ -87,6 +87,14 @@ class Harness {
             tilts_.push_back(pt_.tilt.pos);
         }
     }
+    ScanRequestReply Stop() {
+        std::optional<pt::PtCommand> c;
+        const ScanRequestReply r = ctl_.Stop(t_, c);
+        if (c) {
+            pt_.Apply(*c);
+        }
+        return r;
+    }
     ScanRequestReply Request() {
         std::optional<pt::PtCommand> c;
         const ScanRequestReply r = ctl_.Request(t_, c);
@@ -212,6 +220,93 @@ TEST(ScanController, SweepEndsTheMapRefusesAreStartupErrors) {
     no_targets.signals[static_cast<std::size_t>(pt::Signal::kTiltTarget)].enabled = false;
     EXPECT_THROW(ScanController(no_targets, Swipe(ScanTrigger::kAuto), pt::CommanderConfig{}, 1),
                  std::invalid_argument);
+}
+
+// Stop and park: the sweep is abandoned at once, the PT goes to the park pose, and nothing moves
+// it again (no automatic sweep, no requested one) until Resume.
+TEST(ScanController, StopAbandonsTheSweepParksAndLatchesUntilResume) {
+    ScanSection scan = Swipe(ScanTrigger::kAuto);
+    scan.has_park = true;
+    scan.park_pan_deg = 0.0;
+    scan.park_tilt_deg = 5.0;
+    Harness h(scan);
+    // Into the first sweep: travel to (30, -10) takes 1.5 s, then tilt moves at 10 deg/s.
+    h.Run(2.5);
+    ASSERT_EQ(h.ctl_.state(), ControllerState::kSweeping);
+    const double tilt_at_stop = h.pt_.tilt.pos;
+    ASSERT_GT(tilt_at_stop, -10.0);
+    ASSERT_LT(tilt_at_stop, 20.0);
+    const ScanRequestReply r = h.Stop();
+    EXPECT_TRUE(r.accepted);
+    EXPECT_EQ(h.ctl_.state(), ControllerState::kStopped);
+    EXPECT_TRUE(h.ctl_.stopped());
+    h.Run(8.0);
+    EXPECT_NEAR(h.pt_.pan.pos, 0.0, 1e-9);  // parked
+    EXPECT_NEAR(h.pt_.tilt.pos, 5.0, 1e-9);
+    EXPECT_EQ(h.ctl_.state(), ControllerState::kStopped);
+    // The sweep cut short is the only one, and it never reached its end.
+    ASSERT_EQ(h.Sweeps().size(), 1u);
+    EXPECT_NEAR(h.Sweeps()[0].second, tilt_at_stop, 0.21) << "the sweep ran on after the stop";
+    EXPECT_EQ(h.ctl_.stats().sweeps_aborted, 1u);
+    EXPECT_EQ(h.ctl_.stats().sweeps_done, 0u);
+    const ScanRequestReply refused = h.Request();
+    EXPECT_FALSE(refused.accepted);
+    EXPECT_EQ(refused.code, "stopped");
+    h.ctl_.Resume(h.t_);
+    h.Run(8.0);
+    EXPECT_FALSE(h.ctl_.stopped());
+    // (The travel from the park pose to the start can look like a sweep here: 10 deg/s too.)
+    ASSERT_GE(h.Sweeps().size(), 2u);
+    EXPECT_NEAR(h.Sweeps().back().first, -10.0, 0.21);  // from the first end again
+    EXPECT_NEAR(h.Sweeps().back().second, 20.0, 1e-9);
+}
+
+TEST(ScanController, WithoutAParkPoseStopGoesToTheSweepStart) {
+    Harness h(Swipe(ScanTrigger::kAuto));
+    h.Run(2.5);
+    (void)h.Stop();
+    h.Run(6.0);
+    EXPECT_NEAR(h.pt_.pan.pos, 30.0, 1e-9);
+    EXPECT_NEAR(h.pt_.tilt.pos, -10.0, 1e-9);
+    // Acknowledge clears the stop as Resume does, but keeps an inhibit.
+    h.ctl_.Inhibit(true);
+    h.ctl_.Acknowledge(h.t_);
+    EXPECT_FALSE(h.ctl_.stopped());
+    EXPECT_TRUE(h.ctl_.inhibited());
+    const std::size_t before = h.Sweeps().size();
+    h.Run(6.0);
+    EXPECT_EQ(h.Sweeps().size(), before);
+}
+
+// Inhibit: the running sweep finishes, no automatic one follows; a requested one still runs.
+TEST(ScanController, InhibitStopsAutomaticSweepsButNotRequestedOnes) {
+    Harness h(Swipe(ScanTrigger::kAuto));
+    h.Run(2.5);
+    ASSERT_EQ(h.ctl_.state(), ControllerState::kSweeping);
+    h.ctl_.Inhibit(true);
+    h.Run(10.0);
+    EXPECT_EQ(h.Sweeps().size(), 1u);  // the one that was running
+    EXPECT_EQ(h.ctl_.state(), ControllerState::kIdle);
+    const ScanRequestReply r = h.Request();
+    ASSERT_TRUE(r.accepted) << r.message;
+    h.Run(10.0);
+    EXPECT_EQ(h.Sweeps().size(), 2u);
+    h.ctl_.Inhibit(false);
+    h.Run(10.0);
+    EXPECT_GE(h.Sweeps().size(), 4u);
+}
+
+// The park pose is checked at start-up like the sweep's ends.
+TEST(ScanController, AParkPoseThePtRefusesIsAStartupError) {
+    ScanSection scan = Swipe(ScanTrigger::kAuto);
+    scan.has_park = true;
+    scan.park_tilt_deg = 170.0;
+    try {
+        ScanController c(pt::DefaultRegisterMapConfig(), scan, pt::CommanderConfig{}, 200 * kMs);
+        FAIL() << "accepted";
+    } catch (const std::invalid_argument& e) {
+        EXPECT_NE(std::string(e.what()).find("scan.park_deg"), std::string::npos) << e.what();
+    }
 }
 
 }  // namespace
