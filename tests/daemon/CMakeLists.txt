@@ -98,3 +98,7 @@ if(TARGET hatchd)
         HATCHD_BINARY="$<TARGET_FILE:hatchd>" HATCH_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
     add_dependencies(hatchd_cli_test hatchd)
 endif()
+
+# The PLC's Modbus/TCP register block against pymodbus (tests/daemon/plc_client.py) and mbpoll.
+hatch_add_test(plc_modbus_test SOURCES plc_modbus_test.cpp LIBS hatch::daemon_lib)
+target_compile_definitions(plc_modbus_test PRIVATE HATCH_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
