@@ -257,7 +257,9 @@ def draw_scene(seed, index, max_cycles=None, supported=frozenset()):
     # The commissioning's errors: a latency measured a few ms off, a mount a few tenths of a
     # degree off.
     latency_error = clip(r.gauss(0.0, 2.0), -5.0, 5.0)
-    latency_error = max(latency_error, -latency_ms)
+    # Never below zero as hatch-sim reads it: the scene keeps the latency to 1 µs (latency_s to
+    # six decimals), so the error stops 1 µs short of cancelling that.
+    latency_error = max(latency_error, -round(latency_ms, 3) + 0.001)
     mount_error = [clip(r.gauss(0.0, 0.1), -0.3, 0.3) for _ in range(3)]
     if abs(latency_error) > 2.0:
         conditions.append("latency-error>2ms")
@@ -293,7 +295,12 @@ def draw_scene(seed, index, max_cycles=None, supported=frozenset()):
                       "mount_error_deg": [r3(v) for v in mount_error], "cycles": count}}
     config = commissioning_config(cls, udp, expected_centre, expected_depth, expected_size,
                                   pt, latency_ms + latency_error, mount_error, supported)
-    return scene, tags, config
+    # The same commissioning without its errors: what the estimator does when the config is
+    # right. A mount or latency error moves every corner by what no scan can show (a pitch of
+    # 0.2 deg at 30 m is 0.1 m); this run tells the estimator's own errors from the config's.
+    exact = commissioning_config(cls, udp, expected_centre, expected_depth, expected_size,
+                                 pt, latency_ms, [0.0, 0.0, 0.0], supported)
+    return scene, tags, config, exact
 
 
 def commissioning_config(cls, udp, centre, depth, size, pt, latency_ms, mount_error, supported):
@@ -401,7 +408,7 @@ def scene_yaml(scene, tags):
 def write_scenes(count, seed, out, max_cycles, supported):
     entries = []
     for i in range(count):
-        scene, tags, config = draw_scene(seed, i, max_cycles, supported)
+        scene, tags, config, exact = draw_scene(seed, i, max_cycles, supported)
         d = os.path.join(out, scene["name"])
         os.makedirs(d, exist_ok=True)
         with open(os.path.join(d, "scene.yaml"), "w") as f:
@@ -413,6 +420,8 @@ def write_scenes(count, seed, out, max_cycles, supported):
             f.write(config)
         with open(os.path.join(d, "paper.yaml"), "w") as f:
             f.write(paper_config(config, supported))
+        with open(os.path.join(d, "exact.yaml"), "w") as f:
+            f.write(exact)
         entries.append((scene["name"], d, tags))
     return entries
 
@@ -490,7 +499,7 @@ def run(args):
     for k, (name, d, tags) in enumerate(entries, 1):
         t = {"scene": name}
         ok = True
-        for cfg in ("hatchd.yaml", "paper.yaml"):
+        for cfg in ("hatchd.yaml", "paper.yaml", "exact.yaml"):
             good, _, why = run_step([hatchd, "check-config", "--config", os.path.join(d, cfg)],
                                     os.path.join(d, "check-config.log"), args.timeout_s)
             if not good:
@@ -508,7 +517,8 @@ def run(args):
         capture = os.path.join(d, "sim", "capture.pcapng")
         if ok:
             t["capture_mb"] = round(os.path.getsize(capture) / 1e6, 1)
-            for method, cfg in (("project", "hatchd.yaml"), ("paper", "paper.yaml")):
+            for method, cfg in (("project", "hatchd.yaml"), ("paper", "paper.yaml"),
+                                ("exact", "exact.yaml")):
                 results = os.path.join(d, method + ".ndjson")
                 good, t[method + "_replay_s"], why = run_step(
                     [hatchd, "replay", "--config", os.path.join(d, cfg), capture],
@@ -524,7 +534,8 @@ def run(args):
             manifest_scenes.append({"name": name, "truth": os.path.join(name, "truth.json"),
                                     "tags": os.path.join(name, "tags.json"),
                                     "results": {"project": os.path.join(name, "project.ndjson"),
-                                                "paper": os.path.join(name, "paper.ndjson")}})
+                                                "paper": os.path.join(name, "paper.ndjson"),
+                                                "exact": os.path.join(name, "exact.ndjson")}})
         timings.append(t)
         print("random-suite: %d/%d %s (%s, %s)%s" % (
             k, len(entries), name, tags["class"], ", ".join(tags["conditions"]),
@@ -536,7 +547,8 @@ def run(args):
     title = "Randomized suite: seed %d, N = %d" % (args.seed, args.count)
     manifest = {"title": title, "info": info,
                 "methods": [{"key": "project", "label": "hatchd"},
-                            {"key": "paper", "label": "paper's method"}],
+                            {"key": "paper", "label": "paper's method"},
+                            {"key": "exact", "label": "hatchd, config without its errors"}],
                 "scenes": manifest_scenes}
     manifest_path = os.path.join(args.out, "manifest.json")
     with open(manifest_path, "w") as f:

@@ -66,7 +66,7 @@ struct TrackerConfig {
     double accel_sigma_m_s2 = 1e-6;
     double yaw_rate_sigma_rad_s = 1e-5;     ///< random walk of ψ
     double size_rate_sigma_m_s = 5e-6;      ///< random walk of L and W (a hatch does not grow)
-    double init_velocity_sigma_m_s = 0.05;  ///< prior on the velocity of a new track
+    double init_velocity_sigma_m_s = 0.01;  ///< prior on the velocity of a new track
     double init_sigma_m = 10.0;             ///< prior on anything a new track's edges do not fix
     // Gate: an edge whose innovation has d² = νᵀ S⁻¹ ν above this is an outlier.
     double gate_chi2 = 11.62;  ///< χ²(2 dof), p = 0.997

@@ -24,6 +24,154 @@ bool Finite(const LineCandidate& c) {
            c.segment_end_m.allFinite();
 }
 
+std::size_t SideOf(const LineCandidate& c) {
+    const bool negative = c.line.rho_m < 0.0;
+    return c.family == Family::kAlongY ? (negative ? 0U : 1U) : (negative ? 2U : 3U);
+}
+
+// A level frame: on each side the innermost line that tops out at one depth.
+struct Frame {
+    std::array<int, 4> wall{-1, -1, -1, -1};
+    int sides = 0;  ///< sides with a wall
+    double depth_m = 0.0;
+    double area_m2 = 0.0;
+    bool complete = false;  ///< four walls making an outline within the size bounds
+};
+
+// `a` lies inside `b`: on every side both have (two at least), a's wall is nearer the origin.
+bool Inside(const Frame& a, const Frame& b, std::span<const LineCandidate> c) {
+    int common = 0;
+    for (std::size_t s = 0; s < 4; ++s) {
+        if (a.wall[s] < 0 || b.wall[s] < 0) {
+            continue;
+        }
+        ++common;
+        if (!(std::abs(c[static_cast<std::size_t>(a.wall[s])].line.rho_m) <
+              std::abs(c[static_cast<std::size_t>(b.wall[s])].line.rho_m) - 0.2)) {
+            return false;
+        }
+    }
+    return common >= 2;
+}
+
+// The frame at `depth_m` among `pool` (candidates whose top is known): per side the innermost
+// line topping out within the tolerance of it, parallel to the opposite side's, lying between
+// the two sides across it and covering min_expected_fraction of their span. Three passes, as
+// each side's span depends on the sides across it.
+Frame BuildFrame(const HatchPipeline& pipeline,
+                 std::span<LineCandidate> c,
+                 const std::vector<std::size_t>& pool,
+                 double depth_m,
+                 const AcceptanceConfig& cfg) {
+    Frame f;
+    f.depth_m = depth_m;
+    std::array<std::vector<std::size_t>, 4> members;
+    for (const std::size_t i : pool) {
+        if (std::abs(*c[i].top_depth_m - depth_m) <= cfg.top_tolerance_m) {
+            members[SideOf(c[i])].push_back(i);
+        }
+    }
+    for (auto& m : members) {
+        std::sort(m.begin(), m.end(), [&](std::size_t a, std::size_t b) {
+            return std::abs(c[a].line.rho_m) < std::abs(c[b].line.rho_m);
+        });
+    }
+    for (std::size_t s = 0; s < 4; ++s) {
+        f.wall[s] = members[s].empty() ? -1 : static_cast<int>(members[s].front());
+    }
+    const double cell = pipeline.config().cell_size_m;
+    for (int pass = 0; pass < 3; ++pass) {
+        for (std::size_t s = 0; s < 4; ++s) {
+            const std::size_t a0 = s < 2 ? 2 : 0, a1 = a0 + 1, opp = s ^ 1U;
+            const bool spanned = f.wall[a0] >= 0 && f.wall[a1] >= 0;
+            double need = cfg.min_segment_m, lo = -1e300, hi = 1e300;
+            if (spanned) {
+                const double r0 = c[static_cast<std::size_t>(f.wall[a0])].line.rho_m;
+                const double r1 = c[static_cast<std::size_t>(f.wall[a1])].line.rho_m;
+                need = std::max(need, cfg.min_expected_fraction * std::abs(r1 - r0));
+                lo = std::min(r0, r1) - 0.5;
+                hi = std::max(r0, r1) + 0.5;
+            }
+            f.wall[s] = -1;
+            for (const std::size_t i : members[s]) {
+                const LineCandidate& w = c[i];
+                if (w.segment_length_m < need) {
+                    continue;
+                }
+                const Eigen::Vector2d mid = 0.5 * (w.segment_start_m + w.segment_end_m);
+                const double along = w.family == Family::kAlongY ? mid.y() : mid.x();
+                if (along < lo || along > hi) {
+                    continue;
+                }
+                if (f.wall[opp] >= 0) {
+                    const double gate = cfg.gate_floor_theta_rad + cell / w.segment_length_m;
+                    const double dt = std::remainder(
+                        w.line.theta_rad - c[static_cast<std::size_t>(f.wall[opp])].line.theta_rad,
+                        2.0 * std::numbers::pi);
+                    if (std::abs(dt) > gate) {
+                        continue;
+                    }
+                }
+                f.wall[s] = static_cast<int>(i);
+                break;
+            }
+        }
+    }
+    // The last pass chose each side against the others' choices of that pass or the one
+    // before: check every wall against the frame as it stands, and drop what no longer fits.
+    for (std::size_t s = 0; s < 4; ++s) {
+        if (f.wall[s] < 0) {
+            continue;
+        }
+        const LineCandidate& w = c[static_cast<std::size_t>(f.wall[s])];
+        const std::size_t a0 = s < 2 ? 2 : 0, a1 = a0 + 1, opp = s ^ 1U;
+        bool fits = true;
+        if (f.wall[a0] >= 0 && f.wall[a1] >= 0) {
+            const double r0 = c[static_cast<std::size_t>(f.wall[a0])].line.rho_m;
+            const double r1 = c[static_cast<std::size_t>(f.wall[a1])].line.rho_m;
+            const Eigen::Vector2d mid = 0.5 * (w.segment_start_m + w.segment_end_m);
+            const double along = w.family == Family::kAlongY ? mid.y() : mid.x();
+            fits = w.segment_length_m >=
+                       std::max(cfg.min_segment_m, cfg.min_expected_fraction * std::abs(r1 - r0)) &&
+                   along >= std::min(r0, r1) - 0.5 && along <= std::max(r0, r1) + 0.5;
+        }
+        if (fits && f.wall[opp] >= 0) {
+            const double gate = cfg.gate_floor_theta_rad + cell / w.segment_length_m;
+            fits = std::abs(std::remainder(
+                       w.line.theta_rad - c[static_cast<std::size_t>(f.wall[opp])].line.theta_rad,
+                       2.0 * std::numbers::pi)) <= gate;
+        }
+        if (!fits) {
+            f.wall[s] = -1;
+        }
+    }
+    for (std::size_t s = 0; s < 4; ++s) {
+        f.sides += f.wall[s] >= 0 ? 1 : 0;
+    }
+    std::array<Edge, 4> edges;
+    for (std::size_t s = 0; s < 4; ++s) {
+        if (f.wall[s] < 0) {
+            return f;
+        }
+        edges[s] = {true, c[static_cast<std::size_t>(f.wall[s])].line, 0U, 0.0};
+    }
+    const auto corners = CornersFromEdges(edges);
+    if (!corners) {
+        return f;
+    }
+    Eigen::Vector2d lo_c = corners->front().p_m, hi_c = lo_c;
+    for (const Corner& k : *corners) {
+        lo_c = lo_c.cwiseMin(k.p_m);
+        hi_c = hi_c.cwiseMax(k.p_m);
+    }
+    const Eigen::Vector2d size = hi_c - lo_c;
+    const PipelineConfig& pc = pipeline.config();
+    f.complete = size.x() >= pc.min_length_x_m && size.y() >= pc.min_width_y_m &&
+                 size.x() <= pc.max_length_x_m && size.y() <= pc.max_width_y_m;
+    f.area_m2 = size.x() * size.y();
+    return f;
+}
+
 }  // namespace
 
 void AcceptanceConfig::Validate() const {
@@ -176,6 +324,110 @@ WallTops CheckWallTops(const HatchPipeline& pipeline,
             }
         }
     }
+    char buf[200];
+    // The level frames: Eq. (7)'s nearest-line rule for the whole frame. Where cargo hides the
+    // coaming in part, the nearest long line on a side may be a surround's face beyond it (the
+    // surround above the coaming: §4.1 scenarios 3 and 4), or all four sides may be. But the
+    // coaming's own lines, short or broken, still top out at one depth of their own, inside.
+    // So the lines are grouped by the depth they top out at, each group makes a frame, and the
+    // innermost frame with three sides or more is the coaming's. A side it has no wall on is
+    // not found: a line there at another depth belongs to another frame.
+    {
+        std::vector<std::size_t> pool;
+        std::vector<double> depths;
+        for (std::size_t i = 0; i < candidates.size(); ++i) {
+            LineCandidate& c = candidates[i];
+            if (c.duplicate || !Finite(c) || c.line.rho_m == 0.0 ||
+                c.segment_length_m < config.min_segment_m || !pipeline.MeasuredTop(c)) {
+                continue;
+            }
+            pool.push_back(i);
+            depths.push_back(*c.top_depth_m);
+        }
+        std::sort(depths.begin(), depths.end());
+        std::vector<Frame> frames;
+        for (std::size_t lo = 0; lo < depths.size();) {
+            std::size_t hi = lo;
+            while (hi + 1 < depths.size() && depths[hi + 1] - depths[hi] <= tol) {
+                ++hi;
+            }
+            Frame f =
+                BuildFrame(pipeline, candidates, pool, 0.5 * (depths[lo] + depths[hi]), config);
+            if (f.sides >= 3) {
+                frames.push_back(f);
+            }
+            lo = hi + 1;
+        }
+        // The innermost: no other frame lies inside it. More than one (frames that cross) is
+        // ambiguous unless one has more sides.
+        std::vector<const Frame*> inner;
+        for (const Frame& f : frames) {
+            bool has_inside = false;
+            for (const Frame& g : frames) {
+                has_inside = has_inside || (&g != &f && Inside(g, f, candidates));
+            }
+            if (!has_inside) {
+                inner.push_back(&f);
+            }
+        }
+        std::sort(inner.begin(), inner.end(),
+                  [](const Frame* a, const Frame* b) { return a->sides > b->sides; });
+        const bool chosen =
+            !inner.empty() && (inner.size() == 1 || inner[0]->sides > inner[1]->sides);
+        if (chosen && (frames.size() > 1 || inner[0]->complete)) {
+            const Frame& best = *inner[0];
+            out.judged = true;
+            out.reference_m = best.depth_m;
+            for (std::size_t s = 0; s < 4; ++s) {
+                if (best.wall[s] < 0) {
+                    // No wall of the coaming's frame here: whatever else is accepted on this
+                    // side tops out elsewhere.
+                    for (LineCandidate& c : candidates) {
+                        if (c.accepted && SideOf(c) == s) {
+                            c.accepted = false;
+                            c.acceptance = Acceptance::kNone;
+                            c.top_mismatch = true;
+                            ++out.refused;
+                        }
+                    }
+                    std::snprintf(buf, sizeof buf,
+                                  "%s: no line tops out at the coaming's %.2f m (the innermost "
+                                  "level frame)",
+                                  SideName(static_cast<Side>(s)), best.depth_m);
+                    out.note += (out.note.empty() ? "" : "; ") + std::string(buf);
+                    out.top_m[s].reset();
+                    continue;
+                }
+                const auto w = static_cast<std::size_t>(best.wall[s]);
+                // Accepted lines nearer the origin than the frame's wall are not the coaming.
+                for (std::size_t i = 0; i < candidates.size(); ++i) {
+                    LineCandidate& c = candidates[i];
+                    if (i != w && c.accepted && SideOf(c) == s &&
+                        std::abs(c.line.rho_m) < std::abs(candidates[w].line.rho_m)) {
+                        c.accepted = false;
+                        c.acceptance = Acceptance::kNone;
+                        c.top_mismatch = true;
+                        ++out.refused;
+                    }
+                }
+                if (!candidates[w].accepted) {
+                    candidates[w].accepted = true;
+                    candidates[w].acceptance = Acceptance::kOtherWalls;
+                    ++out.accepted;
+                }
+                if (pick[s] && *pick[s] != w) {
+                    std::snprintf(buf, sizeof buf,
+                                  "%s: the line at rho %.2f m (topping out at %.2f m) is not the "
+                                  "innermost level frame's; its wall at rho %.2f m is",
+                                  SideName(static_cast<Side>(s)), candidates[*pick[s]].line.rho_m,
+                                  out.top_m[s] ? *out.top_m[s] : 0.0, candidates[w].line.rho_m);
+                    out.note += (out.note.empty() ? "" : "; ") + std::string(buf);
+                }
+                out.top_m[s] = candidates[w].top_depth_m;
+            }
+            return out;
+        }
+    }
     if (tops.size() < 3) {
         return out;  // too few walls to say which depth is the coaming's
     }
@@ -204,13 +456,14 @@ WallTops CheckWallTops(const HatchPipeline& pipeline,
         sum += tops[i];
     }
     out.reference_m = sum / static_cast<double>(best_n);
-    char buf[160];
     if (best_n == second_n) {
-        for (std::size_t s = 0; s < 4; ++s) {
-            if (pick[s]) {
-                candidates[*pick[s]].accepted = false;
-                candidates[*pick[s]].acceptance = Acceptance::kNone;
-                candidates[*pick[s]].top_mismatch = true;
+        // Nothing here is known to be the coaming: no line of this scan counts as a wall (the
+        // next ones out would be taken by Eq. (7) otherwise, and go to the track).
+        for (LineCandidate& c : candidates) {
+            if (c.accepted) {
+                c.accepted = false;
+                c.acceptance = Acceptance::kNone;
+                c.top_mismatch = true;
                 ++out.refused;
             }
         }
@@ -279,6 +532,18 @@ WallTops CheckWallTops(const HatchPipeline& pipeline,
         }
         if (pick[s] && out.top_m[s]) {
             LineCandidate& refused = candidates[*pick[s]];
+            // Every long line of this side goes with it: the next one out would be Eq. (7)'s
+            // choice otherwise, and it did not top out at the coaming's depth either (the search
+            // above would have taken it).
+            for (std::size_t i = 0; i < candidates.size(); ++i) {
+                LineCandidate& c = candidates[i];
+                if (c.accepted && SideOf(c) == s && i != *pick[s]) {
+                    c.accepted = false;
+                    c.acceptance = Acceptance::kNone;
+                    c.top_mismatch = true;
+                    ++out.refused;
+                }
+            }
             refused.accepted = false;
             refused.acceptance = Acceptance::kNone;
             refused.top_mismatch = true;
