@@ -102,3 +102,11 @@ endif()
 # The PLC's Modbus/TCP register block against pymodbus (tests/daemon/plc_client.py) and mbpoll.
 hatch_add_test(plc_modbus_test SOURCES plc_modbus_test.cpp LIBS hatch::daemon_lib)
 target_compile_definitions(plc_modbus_test PRIVATE HATCH_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+if(TARGET hatch::sim)
+    # Real time against hatch-sim, like live_test: never beside another test.
+    hatch_add_test(plc_live_test SOURCES plc_live_test.cpp
+        LIBS hatch::daemon_lib hatch::sim PkgConfig::MODBUS PROPERTIES RUN_SERIAL TRUE)
+    target_compile_definitions(plc_live_test PRIVATE
+        HATCH_SCENES_DIR="${PROJECT_SOURCE_DIR}/config/scenes"
+        HATCH_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+endif()
