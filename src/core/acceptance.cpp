@@ -333,16 +333,30 @@ WallTops CheckWallTops(const HatchPipeline& pipeline,
     // innermost frame with three sides or more is the coaming's. A side it has no wall on is
     // not found: a line there at another depth belongs to another frame.
     {
+        // The longest lines of each side: a wall is among them, and measuring every cargo
+        // ripple's top would cost more than the rest of the scan's end.
+        constexpr std::size_t kPerSide = 12;
+        std::array<std::vector<std::size_t>, 4> by_side;
+        for (std::size_t i = 0; i < candidates.size(); ++i) {
+            const LineCandidate& c = candidates[i];
+            if (!c.duplicate && Finite(c) && c.line.rho_m != 0.0 &&
+                c.segment_length_m >= config.min_segment_m) {
+                by_side[SideOf(c)].push_back(i);
+            }
+        }
         std::vector<std::size_t> pool;
         std::vector<double> depths;
-        for (std::size_t i = 0; i < candidates.size(); ++i) {
-            LineCandidate& c = candidates[i];
-            if (c.duplicate || !Finite(c) || c.line.rho_m == 0.0 ||
-                c.segment_length_m < config.min_segment_m || !pipeline.MeasuredTop(c)) {
-                continue;
+        for (std::vector<std::size_t>& side : by_side) {
+            std::sort(side.begin(), side.end(), [&](std::size_t a, std::size_t b) {
+                return candidates[a].segment_length_m > candidates[b].segment_length_m;
+            });
+            side.resize(std::min(side.size(), kPerSide));
+            for (const std::size_t i : side) {
+                if (pipeline.MeasuredTop(candidates[i])) {
+                    pool.push_back(i);
+                    depths.push_back(*candidates[i].top_depth_m);
+                }
             }
-            pool.push_back(i);
-            depths.push_back(*c.top_depth_m);
         }
         std::sort(depths.begin(), depths.end());
         std::vector<Frame> frames;

@@ -499,9 +499,9 @@ std::optional<double> HatchPipeline::WallTopDepth(const LineCandidate& c) const 
         std::clamp(static_cast<int64_t>(std::floor((std::max(w0, w1) - walk_o) / cell)), int64_t{0},
                    walk_n - 1);
     const uint32_t wpp = g_.words_per_pillar();
-    // A median needs no more than ~64 of the segment's steps: every k-th, evenly spread.
-    const int64_t stride = std::max<int64_t>(1, (last - first + 1) / 64);
-    std::array<uint32_t, 80> tops{};
+    // A median needs no more than ~32 of the segment's steps: every k-th, evenly spread.
+    const int64_t stride = std::max<int64_t>(1, (last - first + 1) / 32);
+    std::array<uint32_t, 48> tops{};
     std::size_t n_tops = 0;
     for (int64_t w = first; w <= last && n_tops < tops.size(); w += stride) {
         const double walk = walk_o + (static_cast<double>(w) + 0.5) * cell;
