@@ -58,6 +58,12 @@ install(FILES ${PROJECT_SOURCE_DIR}/config/hatchd.yaml DESTINATION ${CMAKE_INSTA
         RENAME hatchd.yaml.example)
 install(DIRECTORY ${PROJECT_SOURCE_DIR}/docs/ DESTINATION ${CMAKE_INSTALL_DOCDIR}
         FILES_MATCHING PATTERN "*.md" PATTERN "*.png" PATTERN "*.svg")
+# The JSON socket's contract as JSON Schemas (requests, replies, the cycle object), for a PLC
+# gateway's own tests; and the Modbus gateway example of docs/plc.md.
+install(DIRECTORY ${PROJECT_SOURCE_DIR}/docs/json-schema/ DESTINATION ${CMAKE_INSTALL_DOCDIR}/json-schema
+        FILES_MATCHING PATTERN "*.schema.json")
+install(PROGRAMS ${PROJECT_SOURCE_DIR}/tools/hatchctl/plc-gateway.py
+        DESTINATION ${CMAKE_INSTALL_DOCDIR}/examples)
 
 # ---------------------------------------------------------------- the .deb (CPack)
 set(HATCH_PACKAGE_MAINTAINER "hatchd maintainers <hatchd@example.invalid>"

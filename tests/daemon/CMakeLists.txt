@@ -110,3 +110,13 @@ if(TARGET hatch::sim)
         HATCH_SCENES_DIR="${PROJECT_SOURCE_DIR}/config/scenes"
         HATCH_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 endif()
+
+# docs/json-schema/ against real cycle objects (hatch-sim, then hatchd replay) and every reply a
+# real JsonServer gives.
+if(TARGET hatchd AND TARGET hatch-sim)
+    hatch_add_test(json_schema_test SOURCES json_schema_test.cpp LIBS hatch::daemon_lib)
+    target_compile_definitions(json_schema_test PRIVATE
+        HATCHD_BINARY="$<TARGET_FILE:hatchd>" HATCH_SIM_BINARY="$<TARGET_FILE:hatch-sim>"
+        HATCH_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+    add_dependencies(json_schema_test hatchd hatch-sim)
+endif()

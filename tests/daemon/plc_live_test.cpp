@@ -5,6 +5,7 @@
 // stops the sweep and is acknowledged, and a 100 Hz poll of the whole block costs under 1 % of
 // a core. Clients: pymodbus (tests/daemon/plc_client.py), the documented gateway example
 // (tools/hatchctl/plc-gateway.py), and libmodbus for the sub-millisecond timing.
+#include "json_schema.hpp"
 #include "live_harness.hpp"
 #include "plc_registers.hpp"
 
@@ -142,9 +143,32 @@ json CornerMm(const json& result, const char* key, const std::string& edges) {
     return nullptr;
 }
 
+// Every reply and cycle of the live daemon is checked against docs/json-schema/.
+void ExpectSchema(const json& value, const std::string& def) {
+    static const test::SchemaSet schemas(kSource + "/docs/json-schema");
+    const std::string ref =
+        def == "cycle" ? "cycle.schema.json" : "reply.schema.json#/$defs/" + def;
+    std::string errors;
+    for (const std::string& e : schemas.Validate(value, ref)) {
+        errors += "\n  " + e;
+    }
+    EXPECT_TRUE(errors.empty()) << def << ": " << value.dump().substr(0, 400) << errors;
+}
+
 json Status(LiveRun& run) {
     const std::optional<json> r = run.Ask({{"cmd", "status"}});
+    if (r) {
+        ExpectSchema(*r, "status");
+    }
     return r ? (*r)["status"] : json();
+}
+
+std::optional<json> AskChecked(LiveRun& run, const json& request, const std::string& def) {
+    std::optional<json> r = run.Ask(request);
+    if (r) {
+        ExpectSchema(*r, def);
+    }
+    return r;
 }
 
 TEST(PlcLive, ModbusSaysWhatTheJsonSaysWithinAMillisecondAndAStopHoldsTheSweeps) {
@@ -172,6 +196,7 @@ TEST(PlcLive, ModbusSaysWhatTheJsonSaysWithinAMillisecondAndAStopHoldsTheSweeps)
         const auto got = NextCycle(json_client, std::chrono::seconds(40));
         ASSERT_TRUE(got.has_value()) << "no cycle";
         last = got->first;
+        ExpectSchema(last, "cycle");
         const uint32_t seq = last["seq"].get<uint32_t>();
         std::optional<Clock::time_point> seen;
         for (int k = 0; k < 1000 && !seen; ++k) {
@@ -232,7 +257,8 @@ TEST(PlcLive, ModbusSaysWhatTheJsonSaysWithinAMillisecondAndAStopHoldsTheSweeps)
         (void)json_client.Read(std::chrono::milliseconds(200));
     }
     EXPECT_EQ(Status(run)["scan"]["sweeps_started"].get<uint64_t>(), started);
-    const std::optional<json> refused = run.Ask({{"cmd", "scan"}, {"token", kToken}});
+    const std::optional<json> refused =
+        AskChecked(run, {{"cmd", "scan"}, {"token", kToken}}, "error");
     ASSERT_TRUE(refused.has_value());
     EXPECT_EQ((*refused)["error"]["code"], "stopped") << refused->dump();
     // Acknowledge: sweeps again, and cycles come.
@@ -248,15 +274,22 @@ TEST(PlcLive, ModbusSaysWhatTheJsonSaysWithinAMillisecondAndAStopHoldsTheSweeps)
     EXPECT_EQ(Status(run)["scan"]["stopped"], false);
 
     // The same over JSON, token-gated: inhibit, stop, resume.
-    const std::optional<json> no_token = run.Ask({{"cmd", "inhibit"}});
+    const std::optional<json> no_token = AskChecked(run, {{"cmd", "inhibit"}}, "error");
     EXPECT_EQ((*no_token)["error"]["code"], "unauthorized");
-    const std::optional<json> inhibit = run.Ask({{"cmd", "inhibit"}, {"token", kToken}});
+    const std::optional<json> inhibit =
+        AskChecked(run, {{"cmd", "inhibit"}, {"token", kToken}}, "inhibit");
     EXPECT_EQ((*inhibit)["inhibited"], true) << inhibit->dump();
     EXPECT_NE(Python("read" + P)["header"]["status"].get<int>() & p::kInhibited, 0);
-    const std::optional<json> jstop = run.Ask({{"cmd", "stop"}, {"token", kToken}});
+    const std::optional<json> jstop = AskChecked(run, {{"cmd", "stop"}, {"token", kToken}}, "stop");
     EXPECT_EQ((*jstop)["stopped"], true) << jstop->dump();
     EXPECT_EQ((*jstop)["parking"], true);
-    const std::optional<json> resume = run.Ask({{"cmd", "resume"}, {"token", kToken}});
+    const std::optional<json> resume =
+        AskChecked(run, {{"cmd", "resume"}, {"token", kToken}}, "resume");
+    (void)AskChecked(run, {{"cmd", "latest"}}, "latest");
+    (void)AskChecked(run, {{"cmd", "history"}, {"n", 3}}, "history");
+    (void)AskChecked(run, {{"cmd", "set_platform"}, {"x_m", 1}, {"y_m", 2}, {"token", kToken}},
+                     "error");  // world.platform.source is static here: unavailable
+    (void)AskChecked(run, {{"cmd", "debug_images"}, {"token", kToken}}, "error");
     EXPECT_EQ((*resume)["stopped"], false) << resume->dump();
     EXPECT_EQ((*resume)["inhibited"], false);
 }
