@@ -19,6 +19,7 @@
 #include <filesystem>
 #include <fstream>
 #include <future>
+#include <set>
 #include <sstream>
 #include <string>
 #include <thread>
@@ -71,6 +72,35 @@ TEST(JsonSchema, TheValidatorRefusesWhatTheSchemasForbid) {
         set.Validate(json::parse(R"({"ok":true})"), "reply.schema.json#/$defs/latest").empty());
     EXPECT_FALSE(
         set.Validate(json::parse(R"({"type":"cycle","seq":0})"), "cycle.schema.json").empty());
+}
+
+// hatchctl's README lists every error code the schema allows, and no other.
+TEST(JsonSchema, TheReadmeErrorTableListsEveryCode) {
+    std::ifstream in(std::string(HATCH_SOURCE_DIR) + "/tools/hatchctl/README.md");
+    std::stringstream ss;
+    ss << in.rdbuf();
+    const std::string text = ss.str();
+    const auto table = text.find("### Error codes");
+    ASSERT_NE(table, std::string::npos);
+    std::set<std::string> documented;
+    std::istringstream lines(text.substr(table, text.find("###", table + 4) - table));
+    std::string line;
+    while (std::getline(lines, line)) {
+        if (line.rfind("| `", 0) == 0) {
+            documented.insert(line.substr(3, line.find('`', 3) - 3));
+        }
+    }
+    std::ifstream schema_in(kSchemas / "reply.schema.json");
+    const json schema = json::parse(schema_in);
+    std::set<std::string> allowed;
+    for (const json& c :
+         schema["$defs"]["error"]["properties"]["error"]["properties"]["code"]["enum"]) {
+        allowed.insert(c.get<std::string>());
+    }
+    EXPECT_EQ(documented, allowed);
+    for (const char* code : {"busy", "failed", "stopped", "timeout", "too_many_clients"}) {
+        EXPECT_EQ(documented.count(code), 1U) << code;
+    }
 }
 
 // ---------------------------------------------------------------- real cycles

@@ -1092,6 +1092,60 @@ TEST(Hatchctl, TalksToTheServer) {
     EXPECT_EQ(rc, 0) << out;
 }
 
+// Every request of the socket has its hatchctl command, and each sends what the contract says.
+TEST(Hatchctl, CoversEveryRequest) {
+    ServerSection cfg = TestConfig();
+    cfg.control_token = "tok";
+    LoopServer s(cfg);
+    std::vector<json> seen;  // what the handlers were asked, in order
+    auto record = [&seen](const char* answer) {
+        return [&seen, answer](const json& req) {
+            seen.push_back(req);
+            ControlReply r;
+            r.data = {{"answer", answer}};
+            return r;
+        };
+    };
+    s.server().SetScanHandler(record("scan"));
+    s.server().SetPlatformHandler([&seen](const PlatformUpdate& u) {
+        seen.push_back({{"x_m", u.x_m}, {"y_m", u.y_m}, {"z_m", u.z_m.value_or(-1.0)}});
+        return ControlReply{};
+    });
+    for (const char* cmd : {"stop", "inhibit", "resume", "debug_images"}) {
+        s.server().SetCommandHandler(cmd, record(cmd), true);
+    }
+    s.Start();
+    const std::string port = std::to_string(s.port());
+    const std::vector<std::vector<std::string>> commands = {
+        {"auth"},
+        {"scan"},
+        {"set-platform", "--x-m", "1.5", "--y-m", "-2", "--z-m", "3"},
+        {"stop"},
+        {"inhibit"},
+        {"resume"},
+        {"debug-images"},
+        {"unsubscribe"}};
+    for (const auto& args : commands) {
+        std::vector<std::string> all = {"--port", port, "--token", "tok"};
+        all.insert(all.end(), args.begin(), args.end());
+        const auto [rc, out] = RunHatchctl(all);
+        EXPECT_EQ(rc, 0) << args[0] << ": " << out;
+        EXPECT_EQ(json::parse(out, nullptr, false)["ok"], true) << out;
+    }
+    const std::vector<json> asked = s.Run([&] { return seen; });
+    ASSERT_EQ(asked.size(), 6U);
+    EXPECT_EQ(asked[0]["cmd"], "scan");
+    EXPECT_EQ(asked[1], (json{{"x_m", 1.5}, {"y_m", -2.0}, {"z_m", 3.0}}));
+    EXPECT_EQ(asked[2]["cmd"], "stop");
+    EXPECT_EQ(asked[3]["cmd"], "inhibit");
+    EXPECT_EQ(asked[4]["cmd"], "resume");
+    EXPECT_EQ(asked[5]["cmd"], "debug_images");
+    // Without the token the control commands are refused (exit 1), a usage error is exit 3.
+    EXPECT_EQ(RunHatchctl({"--port", port, "stop"}).first, 1);
+    EXPECT_EQ(RunHatchctl({"--port", port, "set-platform", "--x-m", "1"}).first, 3);
+    EXPECT_EQ(RunHatchctl({"--port", port, "frobnicate"}).first, 3);
+}
+
 TEST(Hatchctl, WatchPrintsEachCycleUntilInterrupted) {
     LoopServer s(TestConfig());
     s.Start();

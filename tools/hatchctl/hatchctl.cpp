@@ -1,10 +1,12 @@
 // hatchctl: the JSON socket from a shell (design.md "Command line" and "JSON over TCP").
 //
-//   hatchctl [--host H --port P] status|latest|watch|scan|history [--n N] [--token T]
+//   hatchctl [--host H --port P] [--token T] COMMAND [ARGS]
 //
-// Sends one request, prints the reply as pretty JSON. `watch` subscribes and prints every cycle
-// until interrupted. Exit codes: 0 ok, 1 the daemon answered with an error, 2 no connection, a
-// timeout or a reply that is not JSON.
+// One subcommand per request of the socket (tools/hatchctl/README.md): status, latest,
+// history, watch (subscribe), unsubscribe, auth, scan, set-platform, stop, inhibit, resume,
+// debug-images. Sends one request, prints the reply as pretty JSON. `watch` subscribes and
+// prints every cycle until interrupted. Exit codes: 0 ok, 1 the daemon answered with an error,
+// 2 no connection, a timeout or a reply that is not JSON, 3 a usage error.
 #include <netdb.h>
 #include <poll.h>
 #include <sys/socket.h>
@@ -25,6 +27,7 @@ namespace {
 constexpr int kExitOk = 0;
 constexpr int kExitErrorReply = 1;
 constexpr int kExitConnection = 2;
+constexpr int kExitUsage = 3;
 constexpr std::size_t kMaxReplyBytes = std::size_t{256} << 20;  // a whole history fits easily
 
 volatile std::sig_atomic_t g_interrupted = 0;
@@ -206,7 +209,9 @@ int main(int argc, char** argv) {
     int timeout_ms = 5000;
     app.add_option("--host", host, "daemon address or name")->capture_default_str();
     app.add_option("--port", port, "daemon port")->capture_default_str();
-    app.add_option("--token", token, "control token (scan), when the daemon has one");
+    app.add_option("--token", token,
+                   "control token (scan, set-platform, stop, inhibit, resume, debug-images, "
+                   "auth), when the daemon has one");
     app.add_option("--timeout-ms", timeout_ms, "wait this long for a reply")
         ->capture_default_str()
         ->check(CLI::Range(1, 3600000));
@@ -220,15 +225,33 @@ int main(int argc, char** argv) {
     auto* history = app.add_subcommand("history", "the last cycles, oldest first");
     uint64_t n = 10;
     history->add_option("--n", n, "how many")->capture_default_str();
+    app.add_subcommand("unsubscribe", "stop a subscription (on this connection: a no-op check)");
+    app.add_subcommand("auth", "check the control token (it reserves a control slot)");
+    auto* platform = app.add_subcommand(
+        "set-platform", "where the carrier has put the PT, in W (world.platform.source json)");
+    double x_m = 0.0, y_m = 0.0, z_m = 0.0, yaw_deg = 0.0;
+    platform->add_option("--x-m", x_m, "x in W, metres")->required();
+    platform->add_option("--y-m", y_m, "y in W, metres")->required();
+    auto* z_opt = platform->add_option("--z-m", z_m, "z in W, metres (default: unchanged)");
+    auto* yaw_opt = platform->add_option("--yaw-deg", yaw_deg, "ψ_W (default: unchanged)");
+    app.add_subcommand("stop", "stop and park the PT; no sweep until resume");
+    app.add_subcommand("inhibit", "no automatic sweeps until resume");
+    app.add_subcommand("resume", "clear a stop and the inhibit");
+    app.add_subcommand("debug-images", "PM^x/PM^y/Hough PNGs and the cloud of the last cycle");
 
     try {
         app.parse(argc, argv);
     } catch (const CLI::ParseError& e) {
-        return app.exit(e);
+        const int code = app.exit(e);
+        return code == 0 ? kExitOk : kExitUsage;
     }
 
     const CLI::App* cmd = app.get_subcommands().front();
-    nlohmann::json request = {{"cmd", cmd->get_name()}, {"id", 1}};
+    std::string name = cmd->get_name();
+    for (char& c : name) {
+        c = c == '-' ? '_' : c;  // set-platform -> set_platform, debug-images -> debug_images
+    }
+    nlohmann::json request = {{"cmd", name}, {"id", 1}};
     if (cmd == watch) {
         request["cmd"] = "subscribe";
         if (*from_opt) {
@@ -236,6 +259,15 @@ int main(int argc, char** argv) {
         }
     } else if (cmd == history) {
         request["n"] = n;
+    } else if (cmd == platform) {
+        request["x_m"] = x_m;
+        request["y_m"] = y_m;
+        if (*z_opt) {
+            request["z_m"] = z_m;
+        }
+        if (*yaw_opt) {
+            request["yaw_deg"] = yaw_deg;
+        }
     }
     if (!token.empty()) {
         request["token"] = token;
