@@ -101,6 +101,8 @@ scan:
   # tools/measure-loss.py (docs/beyond-paper.md "The loss policy").
   max_lost_fraction: 0.2    # lost / (received + lost) firings of the scan, [0, 1]
   max_hole_deg: 2.0         # widest stretch of the sweep with no firing, degrees of the scan axis
+  # park_deg: [0.0, -5.0]   # [pan, tilt] where "stop" (JSON, or the PLC's stop bit) sends the PT;
+                            # unset: the sweep's start (from_deg, with hold_deg on the other axis)
 
 geofence:                   # Eq. (1), P frame; required: the volume the hatch can be in
   x_m: [-20.0, 20.0]
@@ -176,14 +178,33 @@ world:
 
 server:                     # newline-delimited JSON over TCP for the PLC gateway
   enabled: true
-  bind: 127.0.0.1           # loopback only; docs/deployment.md "Exposing the socket to the PLC network"
+  bind: 127.0.0.1           # an IP literal; loopback only: docs/deployment.md "Exposing the socket"
   port: 4242
-  max_clients: 16
-  max_line_bytes: 65536     # a longer request line gets an error and is discarded
-  client_queue_lines: 256   # a subscriber further behind than this is dropped
-  history_cycles: 100       # cycles kept for "history" and "latest"
-  control_token: ""         # when set, "scan" and "set_platform" must carry it
-  max_requests_per_s: 50.0  # per client; more are refused with an error
+  max_clients: 16           # anonymous clients, [1, 1024]
+  max_control_clients: 2    # more slots, only for clients that showed the control token, [1, 16]
+  max_line_bytes: 65536     # a longer request line gets an error and is discarded, [256, 16 MiB]
+  client_queue_lines: 256   # a subscriber further behind than this is dropped, [1, 4096]
+  history_cycles: 100       # cycles kept for "history" and "latest", [1, 2000]
+  control_token: ""         # when set, scan, set_platform, stop, inhibit, resume, debug_images
+                            # must carry it (and a client showing it gets a control slot)
+  max_requests_per_s: 50.0  # per client; more are refused with an error, (0, 10000]
+  first_request_timeout_s: 10.0  # no complete request this long after connecting: closed
+  idle_timeout_s: 300.0     # nothing received this long (a blank line counts; a subscriber is
+                            # kept alive by its cycles): closed
+  tcp_keepalive_s: 30.0     # TCP keepalive probes after this much silence; 0 = off
+  auth_log_interval_s: 10.0 # refused tokens are logged at most once per interval
+
+plc:                        # the PLC's Modbus/TCP register block (docs/plc.md)
+  modbus:
+    enabled: false          # true: serve the register map of docs/plc.md
+    bind: 127.0.0.1         # an IP literal; loopback unless exposed on purpose
+    port: 1502              # 502 needs CAP_NET_BIND_SERVICE (docs/plc.md "Port 502")
+    unit_id: 1              # [1, 255]; requests for another unit get exception 0x0B
+    word_order: big         # 32-bit values: big = high word first (ABCD), little = CDAB
+    allow_control: false    # true: the PLC may write the control block (scan, stop, inhibit, ack)
+    max_clients: 8          # [1, 64]; more connections are closed at once
+    idle_timeout_s: 60.0    # a client silent this long is closed
+    frame_timeout_s: 1.0    # a request begun must be complete within this
 
 log:
   level: info               # trace, debug, info, warn, error

@@ -18,7 +18,9 @@
 #include <condition_variable>
 #include <cstdio>
 #include <cstdlib>
+#include <fstream>
 #include <mutex>
+#include <sstream>
 #include <string>
 #include <thread>
 #include <vector>
@@ -168,6 +170,38 @@ TEST(PlcRegisters, MissingValuesAreMarkedNeverZero) {
     EXPECT_LE(p::kFloatBlockLength, 125);
     EXPECT_EQ(p::kISeqEnd + 2, p::kIntBlock + p::kIntBlockLength);
     EXPECT_EQ(p::kFSeqEnd + 2, p::kFloatBlock + p::kFloatBlockLength);
+}
+
+// docs/plc.md carries the gateway example verbatim (the file the live test runs) and the map's
+// numbers as this build has them.
+TEST(PlcDocs, TheDocumentedGatewayIsTheTestedFileAndTheMapMatches) {
+    auto slurp = [](const std::string& path) {
+        std::ifstream in(path);
+        std::stringstream ss;
+        ss << in.rdbuf();
+        return ss.str();
+    };
+    const std::string doc = slurp(std::string(HATCH_SOURCE_DIR) + "/docs/plc.md");
+    const std::string gateway =
+        slurp(std::string(HATCH_SOURCE_DIR) + "/tools/hatchctl/plc-gateway.py");
+    ASSERT_FALSE(gateway.empty());
+    EXPECT_NE(doc.find("```python\n" + gateway + "```"), std::string::npos)
+        << "docs/plc.md's Python block differs from tools/hatchctl/plc-gateway.py";
+    EXPECT_NE(doc.find("## The register map (map version " + std::to_string(p::kMapVersion) + ")"),
+              std::string::npos);
+    EXPECT_NE(doc.find("### Result block, integers, 16–119 (read-only): one FC03 request of " +
+                       std::to_string(p::kIntBlockLength) + " registers"),
+              std::string::npos);
+    EXPECT_NE(doc.find("### Result block, float32, 128–219 (read-only): one FC03 request of " +
+                       std::to_string(p::kFloatBlockLength) + " registers"),
+              std::string::npos);
+    for (const uint16_t a : {p::kICornersW, p::kICornersP, p::kICornersSafeW, p::kICornersSafeP}) {
+        EXPECT_NE(doc.find("| " + std::to_string(a) + "–" + std::to_string(a + 15) + " | 8 × i32"),
+                  std::string::npos)
+            << a;
+    }
+    EXPECT_NE(doc.find("| " + std::to_string(p::kCommand) + " | u16 | command |"),
+              std::string::npos);
 }
 
 // ---------------------------------------------------------------- the server
