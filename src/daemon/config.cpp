@@ -6,6 +6,7 @@
 
 #include <boost/asio/io_context.hpp>
 
+#include <cctype>
 #include <cerrno>
 #include <cmath>
 #include <cstring>
@@ -28,6 +29,10 @@ constexpr double kMaxMemoryBudgetMib = 4096.0;      // the unit's MemoryMax is 5
 // Where the keys that set the grids' size are, for the memory-budget message.
 struct GridKeys {
     std::string x, y, z, cell, budget;
+};
+// Where the poses the scan controller commands are ("scan.to_deg (line 12)").
+struct ScanKeys {
+    std::string from, to, park;
 };
 
 void ReadLidar(YamlSection s, LidarSection& c) {
@@ -177,7 +182,7 @@ void ReadPt(YamlSection s, PtSection& c) {
     s.Finish();
 }
 
-void ReadScan(YamlSection s, ScanSection& c) {
+void ReadScan(YamlSection s, ScanSection& c, ScanKeys& where) {
     s.GetEnum("mode", c.mode, {{"swipe", ScanMode::kSwipe}, {"circular", ScanMode::kCircular}});
     s.GetEnum("trigger", c.trigger,
               {{"auto", ScanTrigger::kAuto}, {"command", ScanTrigger::kCommand}});
@@ -201,6 +206,9 @@ void ReadScan(YamlSection s, ScanSection& c) {
     s.Get("park_deg", park);
     c.park_pan_deg = park[0];
     c.park_tilt_deg = park[1];
+    where.from = s.Where("from_deg");
+    where.to = s.Where("to_deg");
+    where.park = s.Where("park_deg");
     c.segmenter.axis = c.mode == ScanMode::kSwipe ? ScanAxis::kTilt : ScanAxis::kPan;
     // Only sweeps near the scan speed are scans; the return to the start is travel.
     c.segmenter.expected_speed_deg_s = c.speed_deg_s;
@@ -414,17 +422,69 @@ void CheckMemoryBudget(const DaemonConfig& c, const GridKeys& where) {
     throw ConfigError(os.str());
 }
 
+// The line of `path` ("hatch.acceptance.gate_sigmas") in the file, or -1 when it is not there
+// (a default was refused).
+int LineOf(const YAML::Node& node, const std::string& path) {
+    // Recursion, not `n = n[key]`: assigning a YAML::Node writes into the node it refers to.
+    const std::size_t dot = path.find('.');
+    const std::string key = path.substr(0, dot);
+    if (!node.IsMap() || !node[key].IsDefined()) {
+        return -1;
+    }
+    const YAML::Node child = node[key];
+    if (dot == std::string::npos) {
+        return child.Mark().line >= 0 ? child.Mark().line + 1 : -1;
+    }
+    return LineOf(child, path.substr(dot + 1));
+}
+
+// A module's own message names its key ("hatch.cell_size_m: ..." or "lidar: ... min_range_m"):
+// the key's line is added, so every config error says where to look.
+std::string WithLine(const YAML::Node& root, const std::string& section, const std::string& what) {
+    std::size_t end = 0;
+    while (end < what.size() && (std::isalnum(static_cast<unsigned char>(what[end])) != 0 ||
+                                 what[end] == '_' || what[end] == '.')) {
+        ++end;
+    }
+    const std::string lead = what.substr(0, end);
+    const std::string path = lead.rfind(section + ".", 0) == 0 ? lead : section + "." + lead;
+    if (const int line = LineOf(root, path); line > 0 && lead != section) {
+        return path + " (line " + std::to_string(line) + ")" + what.substr(end);
+    }
+    // Else the first key of the section the message names.
+    const YAML::Node sec = root.IsMap() ? root[section] : YAML::Node();
+    std::size_t best = std::string::npos;
+    std::string best_key;
+    int best_line = -1;
+    if (sec.IsMap()) {
+        for (const auto& kv : sec) {
+            const std::string k = kv.first.Scalar();
+            const std::size_t at = what.find(k);
+            if (at != std::string::npos && at < best) {
+                best = at;
+                best_key = k;
+                best_line = kv.first.Mark().line + 1;
+            }
+        }
+    }
+    const std::string head =
+        lead == section || lead.rfind(section + ".", 0) == 0 ? "" : section + ": ";
+    if (best_line > 0) {
+        return head + what + " (" + section + "." + best_key + ", line " +
+               std::to_string(best_line) + ")";
+    }
+    return head + what;
+}
+
 // Constructs what validates itself, so a bad value fails at start-up, not in the data path.
-void Validate(const DaemonConfig& c) {
+void Validate(const DaemonConfig& c, const YAML::Node& root, const ScanKeys& scan_keys) {
     auto wrap = [&](const char* section, auto&& fn) {
         try {
             fn();
         } catch (const ConfigError&) {
             throw;
         } catch (const std::exception& e) {
-            const std::string what = e.what();
-            const bool named = what.rfind(std::string(section) + ".", 0) == 0;
-            throw ConfigError(c.source + ": " + (named ? "" : std::string(section) + ": ") + what);
+            throw ConfigError(c.source + ": " + WithLine(root, section, e.what()));
         }
     };
     wrap("hatch", [&] { c.hatch.Validate(); });
@@ -463,7 +523,27 @@ void Validate(const DaemonConfig& c) {
                               "tilt_target in pt.registers.signals");
         }
         if (can_command) {
+            // The sweep's ends and the park pose, as the scan controller will command them:
+            // a pose the PT's limits refuse is a config error now, not a refused sweep later.
             pt::Commander commander(map, c.pt.commander);
+            const ScanSection& sc = c.scan;
+            const auto pose = [&sc](double axis_deg) {
+                return sc.mode == ScanMode::kSwipe ? pt::Pose{sc.hold_pan_deg, axis_deg}
+                                                   : pt::Pose{axis_deg, sc.hold_pan_deg};
+            };
+            const auto check = [&](const pt::Pose& p, const std::string& key,
+                                   const std::string& where) {
+                const pt::CommandOutcome o =
+                    commander.MoveTo(p, c.pt.commander.travel_speed_deg_s, 0);
+                if (!o.accepted) {
+                    throw ConfigError(c.source + ": " + (where.empty() ? key : where) +
+                                      ": the PT's limits refuse it: " + o.reason);
+                }
+            };
+            check(pose(sc.from_deg), "scan.from_deg", scan_keys.from);
+            check(pose(sc.to_deg), "scan.to_deg", scan_keys.to);
+            check(sc.has_park ? pt::Pose{sc.park_pan_deg, sc.park_tilt_deg} : pose(sc.from_deg),
+                  "scan.park_deg", scan_keys.park);
         }
     });
 }
@@ -504,10 +584,11 @@ DaemonConfig ParseConfig(const std::string& yaml_text, const std::string& source
     DaemonConfig c;
     c.source = source_name;
     GridKeys grid;
+    ScanKeys scan_keys;
     YamlSection top(root, "", source_name);
     ReadLidar(top.Child("lidar"), c.lidar);
     ReadPt(top.Child("pt"), c.pt);
-    ReadScan(top.Child("scan"), c.scan);
+    ReadScan(top.Child("scan"), c.scan, scan_keys);
     ReadGeofence(top.Child("geofence"), c.hatch.geofence, grid);
     ReadHatch(top.Child("hatch"), c.hatch, c.estimator, grid);
     ReadResult(top.Child("result"), c.estimator.result);
@@ -517,7 +598,7 @@ DaemonConfig ParseConfig(const std::string& yaml_text, const std::string& source
     ReadLog(top.Child("log"), c.log);
     top.Finish();
     CheckMemoryBudget(c, grid);
-    Validate(c);
+    Validate(c, root, scan_keys);
     return c;
 }
 

@@ -280,6 +280,24 @@ TEST(Config, MemoryBudgetErrorNamesTheBudgetTheGeofenceAndTheCellSize) {
     EXPECT_NE(e.find("MiB"), std::string::npos) << e;
 }
 
+// Every start-up failure caused by the config names the key and its line: also the checks the
+// modules make themselves, and the poses the scan controller would command.
+TEST(Config, ModuleChecksAndCommandedPosesNameTheLine) {
+    auto has = [](const std::string& text, const std::string& what) {
+        const std::string e = ErrorOf(std::string(kMinimal) + text);
+        EXPECT_NE(e.find(what), std::string::npos) << "for " << text << ": " << e;
+    };
+    has("hatch:\n  hough_half_range_deg: 50\n", "hatch.hough_half_range_deg (line 7)");
+    has("pt:\n  poll_rate_hz: 0\n", "pt.poll_rate_hz (line 7)");
+    has("scan:\n  max_lost_fraction: 2\n", "scan.max_lost_fraction (line 7)");
+    has("hatch:\n  acceptance:\n    gate_sigmas: -1\n", "hatch.acceptance.gate_sigmas (line 8)");
+    has("lidar:\n  min_range_m: 10\n  max_range_m: 5\n", "lidar.min_range_m, line 7");
+    // The PT's limits (tilt_target [-60, 60] in the default map) refuse these at start-up.
+    has("scan:\n  to_deg: 200\n", "scan.to_deg (line 7): the PT's limits refuse it");
+    has("scan:\n  park_deg: [0, 170]\n", "scan.park_deg (line 7): the PT's limits refuse it");
+    EXPECT_EQ(ErrorOf(std::string(kMinimal) + "scan: {park_deg: [0, 10]}\n"), "");
+}
+
 TEST(Config, ADirectoryIsNotAConfigFile) {
     try {
         (void)LoadConfig("/tmp");

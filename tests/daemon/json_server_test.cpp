@@ -1345,6 +1345,7 @@ TEST(JsonServer, IdleAndSlowLorisFloodCannotLockOutTheTokenClient) {
     const double served_s = std::chrono::duration<double>(Clock::now() - t0).count();
     EXPECT_EQ(r["ok"], true) << r.dump();
     EXPECT_LT(served_s, 1.0);
+    std::printf("token client connected during the flood, served in %.3f ms\n", served_s * 1e3);
     const auto t1 = Clock::now();
     const json r_before = before.Ask(with_token);
     EXPECT_EQ(r_before["ok"], true) << r_before.dump();
