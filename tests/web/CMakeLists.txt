@@ -1,0 +1,9 @@
+# The web room's tests (src/daemon/web/README.md): one executable per module, the servers on
+if(NOT TARGET hatch::web)
+    return()
+endif()
+# loopback only, real clients (Python's http.client, curl, Prometheus, headless Chromium).
+find_package(Python3 COMPONENTS Interpreter)
+hatch_add_test(http_server_test SOURCES http_server_test.cpp LIBS hatch::web)
+target_compile_definitions(http_server_test PRIVATE
+    HATCH_WEB_TEST_DIR="${CMAKE_CURRENT_SOURCE_DIR}" PYTHON3="${Python3_EXECUTABLE}")
