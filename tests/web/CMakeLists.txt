@@ -7,3 +7,4 @@ find_package(Python3 COMPONENTS Interpreter)
 hatch_add_test(http_server_test SOURCES http_server_test.cpp LIBS hatch::web)
 target_compile_definitions(http_server_test PRIVATE
     HATCH_WEB_TEST_DIR="${CMAKE_CURRENT_SOURCE_DIR}" PYTHON3="${Python3_EXECUTABLE}")
+hatch_add_test(metrics_test SOURCES metrics_test.cpp LIBS hatch::web)

@@ -4,6 +4,7 @@
 add_library(hatch_web STATIC)
 target_sources(hatch_web PRIVATE
     http_server.cpp
+    metrics.cpp
 )
 target_include_directories(hatch_web PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(hatch_web PUBLIC hatch::core nlohmann_json::nlohmann_json Boost::headers
