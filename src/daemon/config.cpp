@@ -22,9 +22,7 @@ namespace {
 constexpr double kDegToRad = std::numbers::pi / 180.0;
 // Upper bounds of what costs memory (every count that sizes a buffer or a table has one).
 constexpr int kMaxSocketBufferBytes = 256 << 20;
-constexpr std::size_t kMaxHistoryCycles = 2000;     // ~20 KiB a cycle: at most ~40 MiB
-constexpr std::size_t kMaxClientQueueLines = 4096;  // pointers to shared lines, per client
-constexpr double kMaxMemoryBudgetMib = 4096.0;      // the unit's MemoryMax is 512M
+constexpr double kMaxMemoryBudgetMib = 4096.0;  // the unit's MemoryMax is 512M
 
 // Where the keys that set the grids' size are, for the memory-budget message.
 struct GridKeys {

@@ -82,6 +82,11 @@ struct WorldSection {
     PlatformTrackConfig platform_track;
 };
 
+/// Upper bounds of what the JSON server's history and queues may cost (the loader and the
+/// server both enforce them): a cycle line is ~20 KiB, so the history holds at most ~40 MiB.
+inline constexpr std::size_t kMaxHistoryCycles = 2000;
+inline constexpr std::size_t kMaxClientQueueLines = 4096;
+
 struct ServerSection {
     bool enabled = true;
     std::string bind = "127.0.0.1";  ///< loopback by default; expose deliberately (README)

@@ -995,8 +995,13 @@ JsonServer::JsonServer(asio::io_context& io, const ServerSection& config) {
     if (config.max_line_bytes < 16) {
         throw std::invalid_argument("server.max_line_bytes: must be >= 16");
     }
-    if (config.client_queue_lines < 1) {
-        throw std::invalid_argument("server.client_queue_lines: must be >= 1");
+    if (config.client_queue_lines < 1 || config.client_queue_lines > kMaxClientQueueLines) {
+        throw std::invalid_argument("server.client_queue_lines: must be in [1, " +
+                                    std::to_string(kMaxClientQueueLines) + "]");
+    }
+    if (config.history_cycles > kMaxHistoryCycles) {
+        throw std::invalid_argument("server.history_cycles: at most " +
+                                    std::to_string(kMaxHistoryCycles));
     }
     if (config.max_control_clients < 1) {
         throw std::invalid_argument("server.max_control_clients: must be >= 1");

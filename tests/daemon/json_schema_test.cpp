@@ -189,8 +189,11 @@ TEST_F(ReplayedCycles, EveryCycleObjectMatchesTheCycleSchema) {
     }
     EXPECT_GE(found, 2);
     EXPECT_GE(without_answer, 1);
-    // One run id for a replay's cycles.
+    // One run id for a replay's cycles, another for the next run: a restart shows.
     EXPECT_EQ(found_.front()["run_id"], found_.back()["run_id"]);
+    EXPECT_NE(found_.front()["run_id"], not_found_.front()["run_id"]);
+    EXPECT_EQ(found_.front()["seq"], 1);
+    EXPECT_EQ(not_found_.front()["seq"], 1);
 }
 
 // ---------------------------------------------------------------- real replies

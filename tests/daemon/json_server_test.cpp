@@ -309,6 +309,14 @@ TEST(JsonServerConfig, RejectsBadValuesNamingTheField) {
     c = TestConfig();
     c.client_queue_lines = 0;
     EXPECT_THROW((JsonServer{io, c}), std::invalid_argument);
+    c.client_queue_lines = kMaxClientQueueLines + 1;
+    EXPECT_THROW((JsonServer{io, c}), std::invalid_argument);
+    c = TestConfig();
+    c.history_cycles = kMaxHistoryCycles + 1;
+    EXPECT_THROW((JsonServer{io, c}), std::invalid_argument);
+    c = TestConfig();
+    c.idle_timeout_s = 0.0;
+    EXPECT_THROW((JsonServer{io, c}), std::invalid_argument);
     // A port already taken: runtime_error, not a crash.
     c = TestConfig();
     JsonServer first(io, c);

@@ -43,11 +43,11 @@ namespace fs = std::filesystem;
 using nlohmann::json;
 using Clock = std::chrono::steady_clock;
 
+using test::ErrorVsTruth;
 using test::FreeUdpPort;
 using test::JsonClient;
 using test::LiveRun;
 using test::TestScene;
-using test::ErrorVsTruth;
 
 // Every complete cycle is found within 0.15 m, in seq order. A cycle the daemon itself marks
 // incomplete (a PT or M8 data gap: the machine running the test was starved) must say so and

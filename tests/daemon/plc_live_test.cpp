@@ -4,7 +4,9 @@
 // `result` says, a new result is on Modbus within 1 ms of the JSON cycle object, a PLC's stop
 // stops the sweep and is acknowledged, and a 100 Hz poll of the whole block costs under 1 % of
 // a core. Clients: pymodbus (tests/daemon/plc_client.py), the documented gateway example
-// (tools/hatchctl/plc-gateway.py), and libmodbus for the sub-millisecond timing.
+// (tools/hatchctl/plc-gateway.py), and libmodbus for the sub-millisecond timing. The suite is
+// `Live` like live_test's: under a sanitizer these real-time runs are checked for reports only
+// (tools/run-sanitizers.sh), their timing is asserted in the normal run.
 #include "json_schema.hpp"
 #include "live_harness.hpp"
 #include "plc_registers.hpp"
@@ -171,7 +173,7 @@ std::optional<json> AskChecked(LiveRun& run, const json& request, const std::str
     return r;
 }
 
-TEST(PlcLive, ModbusSaysWhatTheJsonSaysWithinAMillisecondAndAStopHoldsTheSweeps) {
+TEST(Live, PlcModbusSaysWhatTheJsonSaysWithinAMillisecondAndAStopHoldsTheSweeps) {
     if (!HavePymodbus()) {
         GTEST_SKIP() << "python3-pymodbus is not installed (tools/install-deps.sh)";
     }
@@ -296,7 +298,7 @@ TEST(PlcLive, ModbusSaysWhatTheJsonSaysWithinAMillisecondAndAStopHoldsTheSweeps)
 
 // The target: a PLC polling the whole result block at 100 Hz costs the daemon under 1 %
 // of one core (the PLC thread's own CPU time, from /proc).
-TEST(PlcLive, APollOfTheWholeBlockAt100HzCostsUnderOnePercentOfACore) {
+TEST(Live, PlcPollOfTheWholeBlockAt100HzCostsUnderOnePercentOfACore) {
     if (!HavePymodbus()) {
         GTEST_SKIP() << "python3-pymodbus is not installed";
     }
@@ -314,7 +316,7 @@ TEST(PlcLive, APollOfTheWholeBlockAt100HzCostsUnderOnePercentOfACore) {
 
 // The gateway example of docs/plc.md, run as documented: it prints the corners of each valid
 // cycle, which are the JSON result's.
-TEST(PlcLive, TheDocumentedPythonGatewayHandsOnTheJsonCorners) {
+TEST(Live, PlcTheDocumentedPythonGatewayHandsOnTheJsonCorners) {
     if (!HavePymodbus()) {
         GTEST_SKIP() << "python3-pymodbus is not installed";
     }
