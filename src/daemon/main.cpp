@@ -137,16 +137,22 @@ int Run(const std::string& config_path, const std::string& record_path) {
     WaitForHangup(hup, config_path, c);
     daemon.Start();
     (void)notify.Ready("started; waiting for the M8 and the PT");
-    spdlog::info("hatchd run: {} (M8 {} {}, PT {} , JSON {}:{}){}", config_path,
-                 c.lidar.transport == hatch::daemon::LidarTransport::kTcp ? "tcp" : "udp",
-                 c.lidar.transport == hatch::daemon::LidarTransport::kTcp
-                     ? c.lidar.tcp.host + ":" + std::to_string(c.lidar.tcp.port)
-                     : "port " + std::to_string(daemon.m8_udp_port()),
-                 c.pt.poller.link == hatch::pt::LinkKind::kTcp
-                     ? c.pt.poller.tcp.host + ":" + std::to_string(c.pt.poller.tcp.port)
-                     : c.pt.poller.rtu.device,
-                 c.server.bind, daemon.json_port(),
-                 record_path.empty() ? "" : ", recording to " + record_path);
+    spdlog::info(
+        "hatchd run: {} (M8 {} {}, PT {} , JSON {}:{}{}){}", config_path,
+        c.lidar.transport == hatch::daemon::LidarTransport::kTcp ? "tcp" : "udp",
+        c.lidar.transport == hatch::daemon::LidarTransport::kTcp
+            ? c.lidar.tcp.host + ":" + std::to_string(c.lidar.tcp.port)
+            : "port " + std::to_string(daemon.m8_udp_port()),
+        c.pt.poller.link == hatch::pt::LinkKind::kTcp
+            ? c.pt.poller.tcp.host + ":" + std::to_string(c.pt.poller.tcp.port)
+            : c.pt.poller.rtu.device,
+        c.server.bind, daemon.json_port(),
+        c.plc.modbus.enabled
+            ? fmt::format(", PLC Modbus {}:{} unit {}{}", c.plc.modbus.bind, daemon.plc_port(),
+                          c.plc.modbus.unit_id, c.plc.modbus.allow_control ? " with control" : "")
+            : std::string(),
+        record_path.empty() ? "" : ", recording to " + record_path);
+    spdlog::info("run id {}", daemon.run_id());
     io.run();
     spdlog::info("hatchd: stopped");
     return kExitOk;
