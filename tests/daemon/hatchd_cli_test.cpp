@@ -134,7 +134,13 @@ class HatchdCli : public ::testing::Test {
 };
 
 TEST_F(HatchdCli, ConfigErrorsExitOneNamingKeyAndLine) {
-    const fs::path bad = WriteConfig("plc:\n  modbus:\n    bind: not-an-ip\n");
+    // plc.modbus.bind is the only key indented by four spaces with that name.
+    const fs::path bad = WriteConfig("");
+    std::string text = Slurp(bad);
+    const auto at = text.find("\n    bind: 127.0.0.1");
+    ASSERT_NE(at, std::string::npos);
+    text.replace(at, 20, "\n    bind: not-an-ip");
+    std::ofstream(bad) << text;
     EXPECT_EQ(Run({"check-config", "--config", bad.string()}), 1);
     EXPECT_NE(Log().find("plc.modbus.bind (line"), std::string::npos) << Log();
     EXPECT_EQ(Run({"run", "--config", bad.string()}), 1);
