@@ -8,3 +8,4 @@ hatch_add_test(http_server_test SOURCES http_server_test.cpp LIBS hatch::web)
 target_compile_definitions(http_server_test PRIVATE
     HATCH_WEB_TEST_DIR="${CMAKE_CURRENT_SOURCE_DIR}" PYTHON3="${Python3_EXECUTABLE}")
 hatch_add_test(metrics_test SOURCES metrics_test.cpp LIBS hatch::web)
+hatch_add_test(scan_view_test SOURCES scan_view_test.cpp LIBS hatch::web PNG::PNG)

@@ -5,10 +5,12 @@ add_library(hatch_web STATIC)
 target_sources(hatch_web PRIVATE
     http_server.cpp
     metrics.cpp
+    png_encode.cpp
+    scan_view.cpp
 )
 target_include_directories(hatch_web PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(hatch_web PUBLIC hatch::core nlohmann_json::nlohmann_json Boost::headers
-    Threads::Threads)
+    Threads::Threads PRIVATE PNG::PNG)
 hatch_set_target_defaults(hatch_web)
 add_library(hatch::web ALIAS hatch_web)
 

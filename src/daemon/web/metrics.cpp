@@ -125,10 +125,10 @@ std::string FormatValue(double v) {
     // Plain decimals where they stay short (bucket bounds read as written: 0.0001, not 1e-04).
     std::array<char, 64> buf{};
     const double a = std::abs(v);
-    const auto r = a == 0.0 || (a >= 1e-6 && a < 1e15)
-                       ? std::to_chars(buf.data(), buf.data() + buf.size(), v,
-                                       std::chars_format::fixed)
-                       : std::to_chars(buf.data(), buf.data() + buf.size(), v);
+    const auto r =
+        a == 0.0 || (a >= 1e-6 && a < 1e15)
+            ? std::to_chars(buf.data(), buf.data() + buf.size(), v, std::chars_format::fixed)
+            : std::to_chars(buf.data(), buf.data() + buf.size(), v);
     return std::string(buf.data(), r.ptr);
 }
 
@@ -167,8 +167,8 @@ void PrometheusText::HistogramSamples(const std::string& name,
     for (std::size_t i = 0; i <= h.upper_bounds.size(); ++i) {
         cumulative += i < h.counts.size() ? h.counts[i] : 0;
         Labels with_le = labels;
-        with_le.emplace_back("le", i < h.upper_bounds.size() ? FormatValue(h.upper_bounds[i])
-                                                             : std::string("+Inf"));
+        with_le.emplace_back(
+            "le", i < h.upper_bounds.size() ? FormatValue(h.upper_bounds[i]) : std::string("+Inf"));
         Line(name + "_bucket", with_le, std::to_string(cumulative));
     }
     Line(name + "_sum", labels, FormatValue(h.sum));
@@ -364,8 +364,7 @@ std::string RenderMetrics(const MetricsSnapshot& m) {
     counter("hatchd_pt_polls_total", "PT polls sent.", m.pt_polls);
     counter("hatchd_pt_samples_total", "PT samples decoded.", m.pt_samples);
     counter("hatchd_pt_timeouts_total", "PT polls without a reply in time.", m.pt_timeouts);
-    counter("hatchd_pt_exceptions_total", "Modbus exception replies from the PT.",
-            m.pt_exceptions);
+    counter("hatchd_pt_exceptions_total", "Modbus exception replies from the PT.", m.pt_exceptions);
     counter("hatchd_pt_link_errors_total", "PT link errors.", m.pt_link_errors);
     counter("hatchd_pt_protocol_errors_total", "PT replies that broke the protocol.",
             m.pt_protocol_errors);
