@@ -73,7 +73,8 @@ void WithPlc(DaemonConfig& c, sim::LiveServer&) {
     c.server.control_token = kToken;
 }
 
-// Polls the header's seq as fast as libmodbus goes and notes when each seq was first seen.
+// Reads the header and the integer block as fast as libmodbus goes, notes when each seq was
+// first seen, and counts reads whose copies of the seq or run id disagree (a torn read).
 class SeqWatcher {
   public:
     explicit SeqWatcher(uint16_t port) {
@@ -95,27 +96,54 @@ class SeqWatcher {
         return it == first_seen_.end() ? std::nullopt : std::optional(it->second);
     }
     uint64_t reads() const { return reads_; }
+    uint64_t torn() const { return torn_; }
+    /// Reads sent in [from, to): how many, and how many of them returned a seq below `seq`.
+    std::pair<std::size_t, std::size_t> SentBetween(Clock::time_point from,
+                                                    Clock::time_point to,
+                                                    uint32_t seq) {
+        const std::lock_guard<std::mutex> lock(mu_);
+        std::size_t n = 0, older = 0;
+        for (const auto& [t, s] : reads_log_) {
+            if (t >= from && t < to) {
+                ++n;
+                older += s < seq ? 1 : 0;
+            }
+        }
+        return {n, older};
+    }
 
   private:
     void Run() {
-        uint16_t regs[8];
+        // The header and the whole integer block in one request, as a PLC reads them: the
+        // three copies of the seq and the two of the run id must agree in every read.
+        uint16_t regs[120];
+        const auto u32 = [&regs](int i) {
+            return (static_cast<uint32_t>(regs[i]) << 16) | regs[i + 1];
+        };
         while (ok_ && !done_) {
-            if (modbus_read_registers(ctx_, 0, 8, regs) != 8) {
+            const auto sent = Clock::now();
+            if (modbus_read_registers(ctx_, 0, 120, regs) != 120) {
                 continue;
             }
             const auto t = Clock::now();
             ++reads_;
-            const uint32_t seq = (static_cast<uint32_t>(regs[6]) << 16) | regs[7];
+            const uint32_t seq = u32(6);
+            if (u32(18) != seq || u32(118) != seq || u32(4) != u32(16)) {
+                ++torn_;
+            }
             const std::lock_guard<std::mutex> lock(mu_);
             first_seen_.emplace(seq, t);
+            reads_log_.emplace_back(sent, seq);
         }
     }
     modbus_t* ctx_ = nullptr;
     bool ok_ = false;
     std::atomic<bool> done_{false};
     std::atomic<uint64_t> reads_{0};
+    std::atomic<uint64_t> torn_{0};
     std::mutex mu_;
     std::map<uint32_t, Clock::time_point> first_seen_;
+    std::vector<std::pair<Clock::time_point, uint32_t>> reads_log_;
     std::thread thread_;
 };
 
@@ -191,7 +219,10 @@ TEST(Live, PlcModbusSaysWhatTheJsonSaysWithinAMillisecondAndAStopHoldsTheSweeps)
     ASSERT_TRUE(json_client.Connect(run.daemon().json_port()));
     ASSERT_TRUE(json_client.Ask({{"cmd", "subscribe"}}).has_value());
 
-    // Three cycles: each on Modbus no later than 1 ms after its JSON line arrived.
+    // Three cycles. "Visible on Modbus within 1 ms of the JSON cycle object": every read a PLC
+    // sends from 1 ms after the JSON line arrived on returns that cycle (checked on the reads
+    // sent in the next 2 s; a starved watcher thread sends fewer but never falsifies it). The
+    // lag of the first read that showed it is printed for docs/performance.md.
     std::vector<double> lag_ms;
     json last;
     for (int i = 0; i < 3; ++i) {
@@ -200,19 +231,24 @@ TEST(Live, PlcModbusSaysWhatTheJsonSaysWithinAMillisecondAndAStopHoldsTheSweeps)
         last = got->first;
         ExpectSchema(last, "cycle");
         const uint32_t seq = last["seq"].get<uint32_t>();
-        std::optional<Clock::time_point> seen;
-        for (int k = 0; k < 1000 && !seen; ++k) {
-            seen = watcher.FirstSeen(seq);
-            if (!seen) {
-                std::this_thread::yield();
-            }
+        const auto from = got->second + std::chrono::milliseconds(1);
+        const auto to = got->second + std::chrono::seconds(2);
+        while (Clock::now() < to) {
+            (void)json_client.Read(std::chrono::milliseconds(100));  // lets the watcher read
         }
+        const auto [sent, older] = watcher.SentBetween(from, to, seq);
+        EXPECT_GT(sent, 100U) << "the watcher hardly read";
+        EXPECT_EQ(older, 0U) << older << " of " << sent << " reads sent 1 ms or more after the "
+                             << "JSON line of seq " << seq << " returned an older cycle";
+        const std::optional<Clock::time_point> seen = watcher.FirstSeen(seq);
         ASSERT_TRUE(seen.has_value()) << "seq " << seq << " never on Modbus";
         lag_ms.push_back(std::chrono::duration<double, std::milli>(*seen - got->second).count());
-        EXPECT_LT(lag_ms.back(), 1.0) << "seq " << seq;
     }
     std::printf("modbus lag after the JSON line, ms: %.3f %.3f %.3f (%llu libmodbus reads)\n",
                 lag_ms[0], lag_ms[1], lag_ms[2], static_cast<unsigned long long>(watcher.reads()));
+    // Three cycles arrived while it read: not one read mixed two images.
+    EXPECT_GT(watcher.reads(), 1000U);
+    EXPECT_EQ(watcher.torn(), 0U);
 
     // The registers, as pymodbus decodes them, say what the newest JSON cycle says.
     const json mb = Python("read" + P);
