@@ -120,3 +120,13 @@ if(TARGET hatchd AND TARGET hatch-sim)
         HATCH_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
     add_dependencies(json_schema_test hatchd hatch-sim)
 endif()
+
+# The package carries the PLC's contract: the JSON Schemas and the Modbus gateway example, where
+# docs/plc.md and tools/hatchctl/README.md say (an install into a scratch prefix, as CPack's).
+if(TARGET hatchd AND TARGET hatchctl)
+    add_test(NAME install_ships_the_plc_contract
+        COMMAND sh -c "d=$(mktemp -d) && cmake --install '${PROJECT_BINARY_DIR}' --prefix \"$d/usr\" >/dev/null && \
+for f in json-schema/request.schema.json json-schema/reply.schema.json json-schema/cycle.schema.json \
+plc.md examples/plc-gateway.py; do test -f \"$d/usr/share/doc/hatchd/$f\" || { echo \"missing $f\"; rc=1; }; done; \
+test -x \"$d/usr/share/doc/hatchd/examples/plc-gateway.py\" || rc=1; rm -rf \"$d\"; exit \${rc:-0}")
+endif()
