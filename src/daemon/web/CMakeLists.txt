@@ -7,10 +7,11 @@ target_sources(hatch_web PRIVATE
     metrics.cpp
     png_encode.cpp
     scan_view.cpp
+    record_ring.cpp
 )
 target_include_directories(hatch_web PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(hatch_web PUBLIC hatch::core nlohmann_json::nlohmann_json Boost::headers
-    Threads::Threads PRIVATE PNG::PNG)
+    Threads::Threads hatch::capture hatch::pt PRIVATE PNG::PNG)
 hatch_set_target_defaults(hatch_web)
 add_library(hatch::web ALIAS hatch_web)
 
