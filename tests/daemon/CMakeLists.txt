@@ -41,7 +41,9 @@ hatch_add_fuzzer(config_fuzz
             ${PROJECT_SOURCE_DIR}/src/daemon/yaml_reader.cpp
             ${PROJECT_SOURCE_DIR}/src/daemon/sweep_segmenter.cpp
     INCLUDES ${PROJECT_SOURCE_DIR}/src/daemon
-    LIBS hatch::core hatch::m8 hatch::m8_net hatch::pt hatch::pt_modbus yaml-cpp)
+    # What else config.cpp calls (the loss policy's Validate, in scan_engine.cpp) comes from the
+    # daemon's library; the fuzzed code is the three sources above.
+    LIBS hatch::core hatch::m8 hatch::m8_net hatch::pt hatch::pt_modbus yaml-cpp hatch::daemon_lib)
 
 # systemd notify against a real AF_UNIX datagram socket (NOTIFY_SOCKET), and the unit checks
 # (systemd-analyze verify + security score; skipped when systemd-analyze is missing).
