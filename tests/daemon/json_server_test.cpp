@@ -1311,8 +1311,8 @@ TEST(JsonServer, AcceptedConnectionsHaveTcpKeepalive) {
     EXPECT_NE(out.find("timer:(keepalive,"), std::string::npos) << out;
 }
 
-// The numbers: 200 idle connections and 50 slow-loris clients cannot keep the PLC
-// gateway's token-bearing client from being served within 1 s, whether it was connected before
+// The target for unattended sites: 200 idle connections and 50 slow-loris clients cannot keep the
+// PLC gateway's token-bearing client from being served within 1 s, whether it was connected before
 // the flood or connects during it; nor can anonymous clients take its slot.
 TEST(JsonServer, IdleAndSlowLorisFloodCannotLockOutTheTokenClient) {
     ServerSection cfg = TestConfig();

@@ -332,7 +332,7 @@ TEST(Live, PlcModbusSaysWhatTheJsonSaysWithinAMillisecondAndAStopHoldsTheSweeps)
     EXPECT_EQ((*resume)["inhibited"], false);
 }
 
-// The target: a PLC polling the whole result block at 100 Hz costs the daemon under 1 %
+// The polling target: a PLC polling the whole result block at 100 Hz costs the daemon under 1 %
 // of one core (the PLC thread's own CPU time, from /proc).
 TEST(Live, PlcPollOfTheWholeBlockAt100HzCostsUnderOnePercentOfACore) {
     if (!HavePymodbus()) {
