@@ -745,13 +745,11 @@ std::string DescribeConfig(const DaemonConfig& c) {
     s["speed_tolerance"] = c.scan.segmenter.speed_tolerance;
     s["max_lost_fraction"] = c.scan.loss.max_lost_fraction;
     s["max_hole_deg"] = c.scan.loss.max_hole_deg;
-    if (c.scan.has_park) {
-        YAML::Node park(YAML::NodeType::Sequence);
-        park.push_back(c.scan.park_pan_deg);
-        park.push_back(c.scan.park_tilt_deg);
-        park.SetStyle(YAML::EmitterStyle::Flow);
-        s["park_deg"] = park;
-    }
+    // Unset, the park pose is the sweep's start: printed as resolved, so it loads back the same.
+    const bool swipe = c.scan.mode == ScanMode::kSwipe;
+    s["park_deg"] = c.scan.has_park ? Seq({c.scan.park_pan_deg, c.scan.park_tilt_deg})
+                                    : Seq({swipe ? c.scan.hold_pan_deg : c.scan.from_deg,
+                                           swipe ? c.scan.from_deg : c.scan.hold_pan_deg});
 
     const Geofence& g = c.hatch.geofence;
     r["geofence"]["x_m"] = Seq({g.x_min_m, g.x_max_m});
