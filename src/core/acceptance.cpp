@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <numbers>
 #include <stdexcept>
 #include <string>
@@ -82,7 +83,7 @@ Frame BuildFrame(const HatchPipeline& pipeline,
     const double cell = pipeline.config().cell_size_m;
     for (int pass = 0; pass < 3; ++pass) {
         for (std::size_t s = 0; s < 4; ++s) {
-            const std::size_t a0 = s < 2 ? 2 : 0, a1 = a0 + 1, opp = s ^ 1U;
+            const std::size_t a0 = s < 2 ? 2 : 0, a1 = a0 + 1;
             const bool spanned = f.wall[a0] >= 0 && f.wall[a1] >= 0;
             double need = cfg.min_segment_m, lo = -1e300, hi = 1e300;
             if (spanned) {
@@ -92,9 +93,16 @@ Frame BuildFrame(const HatchPipeline& pipeline,
                 lo = std::min(r0, r1) - 0.5;
                 hi = std::max(r0, r1) + 0.5;
             }
+            // The innermost line that qualifies, and then the longest of those within half a
+            // metre of it: a long wall leaves Hough peaks at neighbouring θ that cross it in a
+            // few metres of segment, a little inside; the wall's own line is the long one.
             f.wall[s] = -1;
+            double first_rho = 0.0;
             for (const std::size_t i : members[s]) {
                 const LineCandidate& w = c[i];
+                if (f.wall[s] >= 0 && std::abs(w.line.rho_m) > first_rho + 0.5) {
+                    break;
+                }
                 if (w.segment_length_m < need) {
                     continue;
                 }
@@ -103,17 +111,15 @@ Frame BuildFrame(const HatchPipeline& pipeline,
                 if (along < lo || along > hi) {
                     continue;
                 }
-                if (f.wall[opp] >= 0) {
-                    const double gate = cfg.gate_floor_theta_rad + cell / w.segment_length_m;
-                    const double dt = std::remainder(
-                        w.line.theta_rad - c[static_cast<std::size_t>(f.wall[opp])].line.theta_rad,
-                        2.0 * std::numbers::pi);
-                    if (std::abs(dt) > gate) {
-                        continue;
-                    }
+                // Parallel to the opposite side is checked once the frame stands (below): two
+                // neighbouring peaks can be parallel to each other and not to the walls.
+                if (f.wall[s] < 0) {
+                    f.wall[s] = static_cast<int>(i);
+                    first_rho = std::abs(w.line.rho_m);
+                } else if (w.segment_length_m >
+                           c[static_cast<std::size_t>(f.wall[s])].segment_length_m) {
+                    f.wall[s] = static_cast<int>(i);
                 }
-                f.wall[s] = static_cast<int>(i);
-                break;
             }
         }
     }
@@ -359,7 +365,7 @@ WallTops CheckWallTops(const HatchPipeline& pipeline,
             }
         }
         std::sort(depths.begin(), depths.end());
-        std::vector<Frame> frames;
+        std::vector<Frame> frames, partial;
         for (std::size_t lo = 0; lo < depths.size();) {
             std::size_t hi = lo;
             while (hi + 1 < depths.size() && depths[hi + 1] - depths[hi] <= tol) {
@@ -369,6 +375,8 @@ WallTops CheckWallTops(const HatchPipeline& pipeline,
                 BuildFrame(pipeline, candidates, pool, 0.5 * (depths[lo] + depths[hi]), config);
             if (f.sides >= 3) {
                 frames.push_back(f);
+            } else if (f.sides == 2) {
+                partial.push_back(f);
             }
             lo = hi + 1;
         }
@@ -390,6 +398,45 @@ WallTops CheckWallTops(const HatchPipeline& pipeline,
             !inner.empty() && (inner.size() == 1 || inner[0]->sides > inner[1]->sides);
         if (chosen && (frames.size() > 1 || inner[0]->complete)) {
             const Frame& best = *inner[0];
+            // Two sides of another level inside it, a few metres in: the coaming, hidden on the
+            // rest of its sides, within a frame that is then a surround's. Nothing of this scan
+            // can be trusted to be the opening.
+            for (const Frame& p : partial) {
+                if (std::abs(p.depth_m - best.depth_m) > tol && Inside(p, best, candidates)) {
+                    bool near = true;
+                    for (std::size_t s = 0; s < 4; ++s) {
+                        if (p.wall[s] >= 0 && best.wall[s] >= 0) {
+                            near =
+                                near &&
+                                std::abs(
+                                    candidates[static_cast<std::size_t>(best.wall[s])].line.rho_m) -
+                                        std::abs(candidates[static_cast<std::size_t>(p.wall[s])]
+                                                     .line.rho_m) <=
+                                    5.0;
+                        }
+                    }
+                    if (!near) {
+                        continue;
+                    }
+                    for (LineCandidate& c : candidates) {
+                        if (c.accepted) {
+                            c.accepted = false;
+                            c.acceptance = Acceptance::kNone;
+                            c.top_mismatch = true;
+                            ++out.refused;
+                        }
+                    }
+                    out.judged = true;
+                    std::snprintf(buf, sizeof buf,
+                                  "two walls topping out at %.2f m lie a few metres inside the "
+                                  "frame at %.2f m: that may be a surround around a coaming "
+                                  "hidden in part, so no wall of this scan is taken",
+                                  p.depth_m, best.depth_m);
+                    out.note = buf;
+                    out.top_m = {};
+                    return out;
+                }
+            }
             out.judged = true;
             out.reference_m = best.depth_m;
             for (std::size_t s = 0; s < 4; ++s) {

@@ -191,11 +191,51 @@ TEST_F(EstimatorTest, ASurroundFaceBeyondAPartlyHiddenWallIsRefusedByItsTop) {
     EXPECT_LT(WorstCornerError(e.measurement.corners, h), 0.03);
     EXPECT_TRUE(e.result.valid) << e.result.reason;
     EXPECT_LT(WorstCornerError(e.result.corners, h), 0.03);
-    int refused = 0;
-    for (const LineCandidate& c : e.measurement.candidates) {
-        refused += c.top_mismatch ? 1 : 0;
+    // x_min is the coaming's, at the coaming's depth, not the surround's a metre higher.
+    ASSERT_TRUE(e.measurement.edge_fits[0].top_depth_m);
+    EXPECT_NEAR(*e.measurement.edge_fits[0].top_depth_m, h.coaming_top_m, 0.06);
+}
+
+// All four sides' long lines are a surround's face 1.5 m outside the coaming and a metre above
+// it, and cargo leaves the coaming itself seen in broken pieces: the nearest long lines make a
+// complete frame, which is the surround's. The coaming's pieces still make a frame at its own
+// depth, inside: that is the opening.
+TEST_F(EstimatorTest, TheInnermostLevelFrameIsTheCoamingEvenWhenAllLongLinesAreTheSurround) {
+    SyntheticHatch h;
+    h.centre_m = {4.12, 2.21};
+    // Each coaming wall seen over less than the 5 m minimum, and over more than a fifth of
+    // its span: the x walls 4 m of 15.3, the y walls 4.9 m of 23.75.
+    h.wall_extent_m[0] = h.wall_extent_m[1] = 4.0;
+    h.wall_extent_m[2] = h.wall_extent_m[3] = 4.9;
+    std::vector<Eigen::Vector3f> pts = h.Points();
+    const double ox = h.length_x_m / 2 + 1.5, oy = h.width_y_m / 2 + 1.5;
+    for (double z = h.coaming_top_m - 1.0; z <= h.outer_m; z += 0.03) {
+        for (double v = -oy; v <= oy; v += 0.03) {
+            pts.push_back(h.ToP(-ox, v, z));
+            pts.push_back(h.ToP(ox, v, z));
+        }
+        for (double u = -ox; u <= ox; u += 0.03) {
+            pts.push_back(h.ToP(u, -oy, z));
+            pts.push_back(h.ToP(u, oy, z));
+        }
     }
-    EXPECT_GE(refused, 1);
+    Make(PipelineConfig{});
+    pipeline_->Reset();
+    pipeline_->AddPoints(pts);
+    const HatchEstimate e = estimator_->Estimate(*pipeline_, ScanEvidence{});
+    ASSERT_TRUE(e.measurement.found) << e.measurement.reason;
+    EXPECT_LT(WorstCornerError(e.measurement.corners, h), 0.03);
+    for (const EdgeFit& f : e.measurement.edge_fits) {
+        ASSERT_TRUE(f.top_depth_m);
+        EXPECT_NEAR(*f.top_depth_m, h.coaming_top_m, 0.06);
+    }
+    // Walls this short give first-cycle corners of several centimetres' σ: the answer may be
+    // withheld for that, and for nothing else; given, it is the coaming's.
+    if (e.result.valid) {
+        EXPECT_LT(WorstCornerError(e.result.corners, h), 0.03);
+    } else {
+        EXPECT_NE(e.result.reason.find(" σ "), std::string::npos) << e.result.reason;
+    }
 }
 
 // A plate 1 m inside x_min from 28 m (3 m below the coaming top) down to the cargo: the nearest
