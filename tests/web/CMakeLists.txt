@@ -7,6 +7,7 @@ find_package(Python3 COMPONENTS Interpreter)
 hatch_add_test(http_server_test SOURCES http_server_test.cpp LIBS hatch::web)
 target_compile_definitions(http_server_test PRIVATE
     HATCH_WEB_TEST_DIR="${CMAKE_CURRENT_SOURCE_DIR}" PYTHON3="${Python3_EXECUTABLE}")
+hatch_add_test(cycle_history_test SOURCES cycle_history_test.cpp LIBS hatch::web)
 hatch_add_test(metrics_test SOURCES metrics_test.cpp LIBS hatch::web)
 hatch_add_test(scan_view_test SOURCES scan_view_test.cpp LIBS hatch::web PNG::PNG)
 if(TARGET hatch::sim)
@@ -15,4 +16,33 @@ if(TARGET hatch::sim)
         LIBS hatch::web hatch::daemon_lib hatch::sim)
     target_compile_definitions(record_ring_test PRIVATE
         HATCH_SCENES_DIR="${PROJECT_SOURCE_DIR}/config/scenes")
+endif()
+if(TARGET hatch::sim)
+    # Serves a simulated scene's cycles with the page (the browser and Prometheus tests).
+    add_executable(web_harness web_harness.cpp)
+    target_link_libraries(web_harness PRIVATE hatch::web hatch::daemon_lib hatch::sim)
+    hatch_set_target_defaults(web_harness)
+endif()
+if(TARGET web_harness AND Python3_Interpreter_FOUND)
+    # Debian's python3-selenium is for Debian's python3: these run under /usr/bin/python3 when
+    # it is there. Both skip (77) when their packages are missing.
+    find_program(HATCH_DEBIAN_PYTHON3 python3 PATHS /usr/bin NO_DEFAULT_PATH)
+    if(NOT HATCH_DEBIAN_PYTHON3)
+        set(HATCH_DEBIAN_PYTHON3 ${Python3_EXECUTABLE})
+    endif()
+    foreach(scene ship-s3-empty railcar-s1-empty)
+        add_test(NAME web_browser_${scene}
+            COMMAND ${HATCH_DEBIAN_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/browser_test.py
+                --harness $<TARGET_FILE:web_harness>
+                --static ${PROJECT_SOURCE_DIR}/src/daemon/web/static
+                --scene ${PROJECT_SOURCE_DIR}/config/scenes/${scene}.yaml
+                --screenshot ${PROJECT_BINARY_DIR}/web/${scene}.png)
+        set_tests_properties(web_browser_${scene} PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 180)
+    endforeach()
+    add_test(NAME web_prometheus
+        COMMAND ${HATCH_DEBIAN_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/prometheus_test.py
+            --harness $<TARGET_FILE:web_harness>
+            --static ${PROJECT_SOURCE_DIR}/src/daemon/web/static
+            --scene ${PROJECT_SOURCE_DIR}/config/scenes/railcar-s1-empty.yaml)
+    set_tests_properties(web_prometheus PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 180)
 endif()

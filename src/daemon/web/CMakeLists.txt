@@ -8,6 +8,7 @@ target_sources(hatch_web PRIVATE
     png_encode.cpp
     scan_view.cpp
     record_ring.cpp
+    cycle_history.cpp
 )
 target_include_directories(hatch_web PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(hatch_web PUBLIC hatch::core nlohmann_json::nlohmann_json Boost::headers
