@@ -1,5 +1,9 @@
 # hatch-eval (issue 3): metrics on hand-made truth/results with known answers, and the command.
 hatch_add_test(eval_test SOURCES eval_test.cpp LIBS hatch::eval)
+# One executable per module: the edge-pair matcher, the readers, the metrics.
+foreach(module corners input metrics)
+    hatch_add_test(eval_${module}_test SOURCES ${module}_test.cpp LIBS hatch::eval)
+endforeach()
 target_compile_definitions(eval_test PRIVATE HATCH_EVAL_EXE="$<TARGET_FILE:hatch-eval>")
 add_dependencies(eval_test hatch-eval)
 hatch_add_benchmark(eval_bench SOURCES eval_bench.cpp LIBS hatch::eval)

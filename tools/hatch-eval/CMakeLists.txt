@@ -2,6 +2,7 @@
 # rate, T2) for hatchd results against hatch-sim truth (issue 3). Pure library + thin command.
 add_library(hatch_eval STATIC)
 target_sources(hatch_eval PRIVATE
+    src/corners.cpp
     src/input.cpp
     src/metrics.cpp
     src/report.cpp

@@ -27,16 +27,4 @@ inline std::string Signed(double v, int decimals = 3) {
     return s[0] == '-' || s == Fixed(0.0, decimals) ? s : "+" + s;
 }
 
-/// "x_max/y_min" for a corner key (frames.md "Edges and corners": a corner is its edge pair).
-inline std::string CornerName(CornerKey key) {
-    std::string n;
-    for (std::size_t s = 0; s < kSides; ++s) {
-        if ((key & (1U << s)) != 0U) {
-            n += n.empty() ? "" : "/";
-            n += kSideNames[s];
-        }
-    }
-    return n;
-}
-
 }  // namespace hatch::eval::detail

@@ -74,14 +74,15 @@ std::size_t SideOf(std::string_view name, const std::string& path, const Where& 
     w.Fail(path, "unknown edge name '" + std::string(name) + "'");
 }
 
-/// Two distinct sides, one of x_min/x_max and one of y_min/y_max: a real corner.
-CornerKey Key(std::size_t a, std::size_t b, const std::string& path, const Where& w) {
-    const bool a_is_x = a < 2;
-    const bool b_is_x = b < 2;
-    if (a_is_x == b_is_x) {
-        w.Fail(path, "a corner joins an x edge and a y edge");
+/// The key of edges `a` and `b` (CornerKeyOf, the one rule); a name that is not a corner fails
+/// with what is wrong with it.
+CornerKey Key(std::string_view a, std::string_view b, const std::string& path, const Where& w) {
+    if (const auto key = CornerKeyOf(std::string(a) + "/" + std::string(b))) {
+        return *key;
     }
-    return (1U << a) | (1U << b);
+    (void)SideOf(a, path, w);
+    (void)SideOf(b, path, w);
+    w.Fail(path, "a corner joins an x edge and a y edge");
 }
 
 Line LineAt(const json& j, const std::string& path, const Where& w) {
@@ -124,42 +125,54 @@ std::optional<std::array<double, kSides>> SideNumbers(const json& c,
     return v;
 }
 
-TruthCycle ParseTruthCycle(const json& c, const std::string& path, const Where& w) {
-    TruthCycle t;
-    const json& index = Member(c, "index", path, w);
-    if (!index.is_number_unsigned()) {
-        w.Fail(path + ".index", "expected a non-negative integer");
-    }
-    t.index = index.get<std::size_t>();
-    ScanTimes(Member(c, "scan", path, w), path + ".scan", w, t.scan_start_s, t.scan_end_s);
-    const json& edges = Member(c, "edges", path, w);
-    for (std::size_t s = 0; s < kSides; ++s) {
-        t.edges[s] = LineAt(Member(edges, kSideNames[s], path + ".edges", w),
-                            path + ".edges." + kSideNames[s], w);
-    }
-    const json& corners = Member(c, "corners_p", path, w);
+/// truth.json's four corners, each naming its two edges.
+std::vector<TruthCorner> TruthCorners(const json& corners,
+                                      const std::string& path,
+                                      const Where& w) {
     if (!corners.is_array() || corners.size() != 4) {
-        w.Fail(path + ".corners_p", "expected four corners");
+        w.Fail(path, "expected four corners");
     }
+    std::vector<TruthCorner> out;
     for (std::size_t i = 0; i < corners.size(); ++i) {
-        const std::string p = path + ".corners_p[" + std::to_string(i) + "]";
+        const std::string p = path + "[" + std::to_string(i) + "]";
         const json& names = Member(corners[i], "edges", p, w);
         if (!names.is_array() || names.size() != 2 || !names[0].is_string() ||
             !names[1].is_string()) {
             w.Fail(p + ".edges", "expected two edge names");
         }
         TruthCorner k;
-        k.key = Key(SideOf(names[0].get<std::string>(), p + ".edges[0]", w),
-                    SideOf(names[1].get<std::string>(), p + ".edges[1]", w), p + ".edges", w);
+        k.key = Key(names[0].get<std::string>(), names[1].get<std::string>(), p + ".edges", w);
         // Four corners of a rectangle use each pair once; a repeated pair is a broken file.
-        for (const TruthCorner& o : t.corners) {
+        for (const TruthCorner& o : out) {
             if (o.key == k.key) {
                 w.Fail(p + ".edges", "corner repeated");
             }
         }
         k.xy_m = Xy(Member(corners[i], "xy_m", p, w), p + ".xy_m", w);
-        t.corners.push_back(k);
+        out.push_back(k);
     }
+    return out;
+}
+
+/// A scanned cycle (`scan`), or with `live` a pose (`effective_from_unix_s`).
+TruthCycle ParseTruthCycle(const json& c, const std::string& path, const Where& w, bool live) {
+    TruthCycle t;
+    const json& index = Member(c, "index", path, w);
+    if (!index.is_number_unsigned()) {
+        w.Fail(path + ".index", "expected a non-negative integer");
+    }
+    t.index = index.get<std::size_t>();
+    if (live) {
+        t.effective_from_s = NumberAt(c, "effective_from_unix_s", path, w);
+    } else {
+        ScanTimes(Member(c, "scan", path, w), path + ".scan", w, t.scan_start_s, t.scan_end_s);
+    }
+    const json& edges = Member(c, "edges", path, w);
+    for (std::size_t s = 0; s < kSides; ++s) {
+        t.edges[s] = LineAt(Member(edges, kSideNames[s], path + ".edges", w),
+                            path + ".edges." + kSideNames[s], w);
+    }
+    t.corners = TruthCorners(Member(c, "corners_p", path, w), path + ".corners_p", w);
     t.size_m = Xy(Member(c, "size_m", path, w), path + ".size_m", w);
     // Optional: {"x_min": true, ...}; a side left out counts as visible (issue 3 detection).
     const auto vis = c.find("walls_visible");
@@ -235,8 +248,8 @@ std::vector<ResultCorner> KeyedCorners(const json& corners,
             w.Fail(p, "expected \"a/b\", got '" + n + "'");
         }
         ResultCorner k;
-        k.key = Key(SideOf(std::string_view(n).substr(0, slash), p, w),
-                    SideOf(std::string_view(n).substr(slash + 1), p, w), p, w);
+        k.key =
+            Key(std::string_view(n).substr(0, slash), std::string_view(n).substr(slash + 1), p, w);
         k.xy_m = Xy(corners[i], at + "corners_p[" + std::to_string(i) + "]", w);
         out.push_back(k);
     }
@@ -327,6 +340,10 @@ ResultAnswer ParseAnswer(const json& j, const Where& w) {
                 }
             }
         }
+    }
+    const auto size = j.find("size_m");
+    if (size != j.end() && !size->is_null()) {
+        a.size_m = Xy(*size, "result.size_m", w);
     }
     // An answer the PLC may act on must say where the corners are.
     if (a.valid && a.corners.size() != 4) {
@@ -430,11 +447,40 @@ TruthDataset ParseTruth(const std::string& text, const std::string& source) {
         w.Fail("cycles", "expected an array");
     }
     TruthDataset d;
+    // hatch-sim --live says so in "live"; its poses carry no scan times.
+    const auto live = root.find("live");
+    d.live = live != root.end() && !live->is_null();
     for (std::size_t i = 0; i < cycles.size(); ++i) {
-        d.cycles.push_back(ParseTruthCycle(cycles[i], "cycles[" + std::to_string(i) + "]", w));
+        const std::string path = "cycles[" + std::to_string(i) + "]";
+        d.cycles.push_back(ParseTruthCycle(cycles[i], path, w, d.live));
+        if (d.live && i > 0 && d.cycles[i].effective_from_s < d.cycles[i - 1].effective_from_s) {
+            w.Fail(path + ".effective_from_unix_s", "poses out of time order");
+        }
     }
     d.hatch_cargo_gap_m = HatchCargoGap(root);
     return d;
+}
+
+ResultCycle ParseCycle(const nlohmann::json& cycle, const std::string& source) {
+    const Where w{source, 0};
+    if (!cycle.is_object()) {
+        w.Fail("cycle", "expected a JSON object");
+    }
+    return ParseResultCycle(cycle, w);
+}
+
+std::vector<KeyedCorner> ParseCorners(const nlohmann::json& object, const std::string& source) {
+    const Where w{source, 0};
+    const json& corners = Member(object, "corners_p", "", w);
+    if (corners.is_null()) {
+        return {};
+    }
+    return KeyedCorners(corners, Member(object, "corner_edges", "", w), "", w);
+}
+
+std::vector<TruthCorner> ParseTruthCorners(const nlohmann::json& corners_p,
+                                           const std::string& source) {
+    return TruthCorners(corners_p, "corners_p", Where{source, 0});
 }
 
 std::vector<ResultCycle> ParseResults(std::istream& in, const std::string& source) {

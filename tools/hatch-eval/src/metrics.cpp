@@ -80,21 +80,6 @@ std::optional<double> SampleStd(const std::vector<double>& v) {
     return std::sqrt(ss / static_cast<double>(v.size() - 1));
 }
 
-/// The error of each truth corner's namesake among `corners` (by edge pair, never by index).
-void CornerErrors(const TruthCycle& t,
-                  const std::vector<ResultCorner>& corners,
-                  std::vector<std::optional<double>>& out) {
-    for (std::size_t i = 0; i < t.corners.size(); ++i) {
-        for (const ResultCorner& k : corners) {
-            if (k.key == t.corners[i].key) {
-                out[i] =
-                    std::hypot(k.xy_m[0] - t.corners[i].xy_m[0], k.xy_m[1] - t.corners[i].xy_m[1]);
-                break;
-            }
-        }
-    }
-}
-
 /// The PLC's answer: `result` when the cycle has it, else the measurement (valid = found).
 void EvaluateAnswer(const TruthCycle& t, const ResultCycle& r, CycleEval& e) {
     if (!r.result) {
@@ -102,7 +87,8 @@ void EvaluateAnswer(const TruthCycle& t, const ResultCycle& r, CycleEval& e) {
         e.valid_reason = r.reason;
         e.result_source = "measurement";
         if (r.found) {
-            CornerErrors(t, r.corners, e.result_corner_error_m);
+            e.result_corner_error_m = CornerErrors(t.corners, r.corners);
+            e.result_size_m = r.size_m;
         }
         return;
     }
@@ -112,12 +98,12 @@ void EvaluateAnswer(const TruthCycle& t, const ResultCycle& r, CycleEval& e) {
     e.valid_reason = a.reason;
     e.result_source = a.source;
     e.result_wall_state = a.wall_state;
-    CornerErrors(t, a.corners, e.result_corner_error_m);
+    e.result_size_m = a.size_m;
+    e.result_corner_error_m = CornerErrors(t.corners, a.corners);
+    const auto match = MatchCorners(t.corners, a.corners);
     for (std::size_t i = 0; i < t.corners.size(); ++i) {
-        for (std::size_t k = 0; k < a.corners.size(); ++k) {
-            if (a.corners[k].key == t.corners[i].key && k < a.corner_sigma_m.size()) {
-                e.result_corner_sigma_m[i] = a.corner_sigma_m[k];
-            }
+        if (match[i] && *match[i] < a.corner_sigma_m.size()) {
+            e.result_corner_sigma_m[i] = a.corner_sigma_m[*match[i]];
         }
     }
 }
@@ -186,14 +172,14 @@ CycleEval EvaluateCycle(const TruthCycle& t, const ResultCycle* r, double overla
             }
         }
         if (f.found) {
-            CornerErrors(t, f.corners, e.full_hatch_corner_error_m);
+            e.full_hatch_corner_error_m = CornerErrors(t.corners, f.corners);
         }
     }
     if (!r->found) {
         return e;  // counted in detection only, never in the errors
     }
-    // Corners by their edge pair, never by index (frames.md "Edges and corners").
-    CornerErrors(t, r->corners, e.corner_error_m);
+    // Corners by their edge pair, never by index (frames.md "Corners").
+    e.corner_error_m = CornerErrors(t.corners, r->corners);
     for (std::size_t s = 0; s < kSides; ++s) {
         if (r->edges[s] && EdgeMidpoint(t, s)) {
             e.found_edges[s] = r->edges[s];
@@ -273,6 +259,57 @@ std::optional<double> PooledPstd(const TruthDataset& truth,
     return std::sqrt(ss / static_cast<double>(dof));
 }
 
+constexpr std::size_t kNone = static_cast<std::size_t>(-1);
+
+/// Which result each truth scan keeps: each result goes to the truth scan it overlaps most; a
+/// truth scan keeps the result overlapping it most (kNone: none).
+void MatchByOverlap(const TruthDataset& truth,
+                    const std::vector<ResultCycle>& results,
+                    std::vector<std::size_t>& best,
+                    std::vector<double>& best_overlap) {
+    best.assign(truth.cycles.size(), kNone);
+    best_overlap.assign(truth.cycles.size(), 0.0);
+    for (std::size_t r = 0; r < results.size(); ++r) {
+        double top = 0.0;
+        std::size_t target = kNone;
+        for (std::size_t t = 0; t < truth.cycles.size(); ++t) {
+            const double o = Overlap(results[r].scan_start_s, results[r].scan_end_s,
+                                     truth.cycles[t].scan_start_s, truth.cycles[t].scan_end_s);
+            if (o > top) {
+                top = o;
+                target = t;
+            }
+        }
+        if (target != kNone && top > best_overlap[target]) {
+            best_overlap[target] = top;
+            best[target] = r;
+        }
+    }
+}
+
+/// A live run's truth as one truth cycle per result: the pose in effect at the result's scan
+/// midpoint, with that scan's times, so that every result meets its own.
+TruthDataset PerResultTruth(const TruthDataset& live, const std::vector<ResultCycle>& results) {
+    TruthDataset out;
+    out.hatch_cargo_gap_m = live.hatch_cargo_gap_m;
+    if (live.cycles.empty()) {
+        return out;
+    }
+    for (std::size_t r = 0; r < results.size(); ++r) {
+        const double mid = 0.5 * (results[r].scan_start_s + results[r].scan_end_s);
+        std::size_t pose = 0;
+        while (pose + 1 < live.cycles.size() && live.cycles[pose + 1].effective_from_s <= mid) {
+            ++pose;
+        }
+        TruthCycle t = live.cycles[pose];
+        t.index = r;
+        t.scan_start_s = results[r].scan_start_s;
+        t.scan_end_s = results[r].scan_end_s;
+        out.cycles.push_back(std::move(t));
+    }
+    return out;
+}
+
 }  // namespace
 
 std::optional<double> Percentile(std::vector<double> values, double q) {
@@ -297,12 +334,26 @@ Summary Summarise(const std::vector<double>& v, double q) {
     return s;
 }
 
-DatasetEval Evaluate(const TruthDataset& truth,
+DatasetEval Evaluate(const TruthDataset& given,
                      const std::vector<ResultCycle>& results,
                      const EvalConfig& config,
                      const std::string& name) {
     if (!(config.stationary_tolerance_m >= 0.0) || !(config.stationary_tolerance_deg >= 0.0)) {
         throw std::invalid_argument("EvalConfig: stationary_tolerance_m/_deg must be >= 0");
+    }
+    const TruthDataset per_result = given.live ? PerResultTruth(given, results) : TruthDataset{};
+    const TruthDataset& truth = given.live ? per_result : given;
+    std::vector<std::size_t> best;
+    std::vector<double> best_overlap;
+    if (given.live) {
+        best.resize(truth.cycles.size());
+        best_overlap.resize(truth.cycles.size());
+        for (std::size_t r = 0; r < truth.cycles.size(); ++r) {
+            best[r] = r;
+            best_overlap[r] = results[r].scan_end_s - results[r].scan_start_s;
+        }
+    } else {
+        MatchByOverlap(truth, results, best, best_overlap);
     }
     DatasetEval d;
     d.name = name;
@@ -310,27 +361,7 @@ DatasetEval Evaluate(const TruthDataset& truth,
     d.result_cycles = results.size();
     d.hatch_cargo_gap_m = truth.hatch_cargo_gap_m;
 
-    // Each result to the truth scan it overlaps most; each truth keeps its best result.
-    constexpr std::size_t kNone = static_cast<std::size_t>(-1);
-    std::vector<std::size_t> best(truth.cycles.size(), kNone);
-    std::vector<double> best_overlap(truth.cycles.size(), 0.0);
     std::vector<bool> used(results.size(), false);
-    std::vector<std::size_t> target(results.size(), kNone);
-    for (std::size_t r = 0; r < results.size(); ++r) {
-        double top = 0.0;
-        for (std::size_t t = 0; t < truth.cycles.size(); ++t) {
-            const double o = Overlap(results[r].scan_start_s, results[r].scan_end_s,
-                                     truth.cycles[t].scan_start_s, truth.cycles[t].scan_end_s);
-            if (o > top) {
-                top = o;
-                target[r] = t;
-            }
-        }
-        if (target[r] != kNone && top > best_overlap[target[r]]) {
-            best_overlap[target[r]] = top;
-            best[target[r]] = r;
-        }
-    }
     std::vector<double> corner_errors, t2, fh_corner_errors;
     std::array<std::vector<double>, 2> size_errors;
     for (std::size_t t = 0; t < truth.cycles.size(); ++t) {

@@ -6,7 +6,6 @@ namespace hatch::eval {
 
 namespace {
 
-using detail::CornerName;
 using detail::Fixed;
 using nlohmann::json;
 
@@ -87,6 +86,7 @@ json CycleJson(const CycleEval& c) {
                                   {"sigma_m", Opt(c.result_corner_sigma_m[i])}});
     }
     answer["corners"] = answer_corners;
+    answer["size_m"] = c.result_size_m ? Pair(*c.result_size_m) : json(nullptr);
     json walls = json::object();
     for (std::size_t s = 0; s < kSides; ++s) {
         if (!c.result_wall_state[s].empty()) {

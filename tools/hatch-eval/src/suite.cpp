@@ -255,7 +255,7 @@ SuiteReport EvaluateSuite(const std::vector<SuiteScene>& scenes,
                         const auto& e = c.result_corner_error_m[i];
                         if (e && *e > k.error_m) {
                             k.error_m = *e;
-                            k.corner = detail::CornerName(c.corner_keys[i]);
+                            k.corner = CornerName(c.corner_keys[i]);
                         }
                     }
                     if (k.error_m > targets.wrong_limit_m) {

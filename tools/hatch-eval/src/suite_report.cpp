@@ -9,7 +9,6 @@ namespace hatch::eval {
 
 namespace {
 
-using detail::CornerName;
 using detail::Fixed;
 using nlohmann::json;
 

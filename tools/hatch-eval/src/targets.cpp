@@ -11,7 +11,6 @@ namespace hatch::eval {
 
 namespace {
 
-using detail::CornerName;
 using detail::Fixed;
 using detail::Signed;
 

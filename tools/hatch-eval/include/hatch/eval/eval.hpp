@@ -11,6 +11,7 @@
 #include <optional>
 #include <stdexcept>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -39,15 +40,37 @@ struct Line {
     double theta_deg = 0.0;  ///< θ
 };
 
-struct TruthCorner {
+/// A corner named by its edge pair, at a point in P: truth's and hatchd's alike.
+struct KeyedCorner {
     CornerKey key = 0;
     std::array<double, 2> xy_m{};
 };
+using TruthCorner = KeyedCorner;
+using ResultCorner = KeyedCorner;
+
+/// The key of a corner name, "x_min/y_min" (either order of the two edges); empty unless the
+/// name joins one x edge and one y edge.
+std::optional<CornerKey> CornerKeyOf(std::string_view name);
+/// "x_min/y_min" for a key: the x edge first, as hatchd and hatch-sim write it.
+std::string CornerName(CornerKey key);
+
+/// The edge-pair matcher, the one rule every comparison of corners follows: for each truth
+/// corner, the index in `found` of the corner with the same edge pair; empty where `found` has
+/// none. Never by index or by position: c0 may change between cycles (frames.md "Corners").
+std::vector<std::optional<std::size_t>> MatchCorners(const std::vector<TruthCorner>& truth,
+                                                     const std::vector<KeyedCorner>& found);
+/// For each truth corner, the Euclidean distance in P to its match in `found` (m); empty where
+/// there is none.
+std::vector<std::optional<double>> CornerErrors(const std::vector<TruthCorner>& truth,
+                                                const std::vector<KeyedCorner>& found);
 
 struct TruthCycle {
     std::size_t index = 0;
     double scan_start_s = 0.0;  ///< UNIX s
     double scan_end_s = 0.0;    ///< UNIX s
+    /// A live run's pose (TruthDataset::live): the UNIX time from which it holds, until the next
+    /// pose's; a live truth has no scan times (the PT moved as hatchd commanded).
+    double effective_from_s = 0.0;
     std::array<Line, kSides> edges{};
     std::vector<TruthCorner> corners;  ///< four, each naming its two sides
     std::array<double, 2> size_m{};    ///< extent along x, along y
@@ -64,14 +87,12 @@ struct TruthCycle {
 
 struct TruthDataset {
     std::vector<TruthCycle> cycles;
+    /// hatch-sim --live --truth-out: `cycles` are poses in time, not scans (Evaluate says how
+    /// results meet them).
+    bool live = false;
     /// Table 1 column 3: smallest depth of cargo (flat level or pile peak) minus h_e, m; empty
     /// when the scene does not say. ≤ 0 means the cargo rises above the coaming top ('OL').
     std::optional<double> hatch_cargo_gap_m;
-};
-
-struct ResultCorner {
-    CornerKey key = 0;
-    std::array<double, 2> xy_m{};
 };
 
 /// One wall of hatchd's exactly-full-hatch fit ("full_hatch"."walls", issue 5).
@@ -98,6 +119,7 @@ struct ResultAnswer {
     std::string source;                 ///< track, measurement, none
     std::vector<ResultCorner> corners;  ///< by `corner_edges`; empty when `corners_p` is null
     std::vector<std::optional<double>> corner_sigma_m;  ///< parallel to `corners`
+    std::optional<std::array<double, 2>> size_m;        ///< `size_m`, when there is one
     std::array<std::string, kSides> wall_state{};       ///< seen, carried, inferred ("": absent)
 };
 
@@ -121,11 +143,20 @@ struct ResultCycle {
     std::optional<ResultAnswer> result;
 };
 
-/// Parsing. Each throws InputError naming `source` and the line / JSON path at fault.
+/// Parsing: the one reader of truth.json and of hatchd's cycle objects. Each throws InputError
+/// naming `source` and the line / JSON path at fault.
 TruthDataset ParseTruth(const std::string& text, const std::string& source);
 /// One JSON object per line; lines whose "type" is present and is not "cycle" are skipped, so
 /// are blank lines.
 std::vector<ResultCycle> ParseResults(std::istream& in, const std::string& source);
+/// One cycle object (docs/cycle-object.md), as a test or a client holds it.
+ResultCycle ParseCycle(const nlohmann::json& cycle, const std::string& source);
+/// The keyed corners of any object that has `corners_p` and `corner_edges`: a cycle, its
+/// `result`, `tracked` or `full_hatch`. Empty when `corners_p` is null.
+std::vector<KeyedCorner> ParseCorners(const nlohmann::json& object, const std::string& source);
+/// A truth cycle's `corners_p` (truth.json: [{"edges": [a, b], "xy_m": [x, y]}, ...]).
+std::vector<TruthCorner> ParseTruthCorners(const nlohmann::json& corners_p,
+                                           const std::string& source);
 
 struct EvalConfig {
     /// A truth edge counts as not moved while its ρ stays within this of the stretch's first
@@ -188,6 +219,7 @@ struct CycleEval {
     /// or not (statistics take only valid ones).
     std::vector<std::optional<double>> result_corner_error_m;
     std::vector<std::optional<double>> result_corner_sigma_m;
+    std::optional<std::array<double, 2>> result_size_m;  ///< the answer's size, when it has one
     /// From truth.json, when it says (see TruthCycle).
     std::optional<std::array<double, kSides>> walls_visible_fraction;
     std::optional<std::array<double, kSides>> walls_visible_longest_m;
@@ -248,7 +280,10 @@ struct DatasetEval {
 
 /// Matches results to truth by scan-time overlap (each result to the truth cycle it overlaps
 /// most; a truth cycle keeps the result overlapping it most, the others become extras) and
-/// computes the per-cycle errors and the dataset metrics.
+/// computes the per-cycle errors and the dataset metrics. A live truth has poses instead of
+/// scans: every result is a cycle of its own (its index its place among the results), against
+/// the pose in effect at its scan's midpoint (the first pose before that one begins); none is
+/// missing or extra.
 DatasetEval Evaluate(const TruthDataset& truth,
                      const std::vector<ResultCycle>& results,
                      const EvalConfig& config,

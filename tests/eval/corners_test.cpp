@@ -1,0 +1,110 @@
+// hatch-eval's edge-pair matcher (corners.cpp): a corner is the pair of edges that meet there
+// (docs/frames.md "Corners"). Every expected value is worked out in the comment beside it.
+#include <gtest/gtest.h>
+
+#include <string>
+#include <vector>
+
+#include "hatch/eval/eval.hpp"
+
+namespace hatch::eval {
+namespace {
+
+constexpr double kTol = 1e-12;
+
+CornerKey KeyOf(const std::string& name) {
+    const auto key = CornerKeyOf(name);
+    EXPECT_TRUE(key.has_value()) << name;
+    return key.value_or(0U);
+}
+
+// A 10 × 6 m hatch centred on the P origin, corners listed as truth.json lists them.
+std::vector<TruthCorner> Truth() {
+    return {{KeyOf("x_min/y_min"), {-5.0, -3.0}},
+            {KeyOf("x_max/y_min"), {5.0, -3.0}},
+            {KeyOf("x_max/y_max"), {5.0, 3.0}},
+            {KeyOf("x_min/y_max"), {-5.0, 3.0}}};
+}
+
+TEST(EvalCornersTest, AKeyIsTheEdgePairInEitherOrder) {
+    const std::vector<std::string> names = {"x_min/y_min", "x_max/y_min", "x_max/y_max",
+                                            "x_min/y_max"};
+    for (std::size_t i = 0; i < names.size(); ++i) {
+        const std::string swapped =
+            names[i].substr(names[i].find('/') + 1) + "/" + names[i].substr(0, names[i].find('/'));
+        EXPECT_EQ(KeyOf(names[i]), KeyOf(swapped)) << names[i];
+        EXPECT_EQ(CornerName(KeyOf(swapped)), names[i]);  // written x edge first
+        for (std::size_t k = 0; k < i; ++k) {
+            EXPECT_NE(KeyOf(names[i]), KeyOf(names[k])) << names[i] << " vs " << names[k];
+        }
+    }
+}
+
+TEST(EvalCornersTest, OnlyAnXEdgeWithAYEdgeIsACorner) {
+    // Parallel edges never meet; anything else is not an edge name as hatchd writes it.
+    for (const char* bad :
+         {"x_min/x_max", "y_max/y_min", "x_min/x_min", "x_min", "x_min/", "/y_min",
+          "x_min/y_min/x_max", "X_MIN/y_min", "x_min /y_min", "x_min-y_min", ""}) {
+        EXPECT_FALSE(CornerKeyOf(bad).has_value()) << "'" << bad << "'";
+    }
+}
+
+TEST(EvalCornersTest, MatchedByEdgePairWhenC0Flips) {
+    // The same outline listed from x_max/y_min on (c0 moved to the next corner): truth corner i
+    // is found at index (i + 3) % 4.
+    const std::vector<KeyedCorner> found = {{KeyOf("x_max/y_min"), {5.0, -3.0}},
+                                            {KeyOf("x_max/y_max"), {5.0, 3.0}},
+                                            {KeyOf("y_max/x_min"), {-5.0, 3.0}},
+                                            {KeyOf("y_min/x_min"), {-5.0, -3.0}}};
+    const auto match = MatchCorners(Truth(), found);
+    ASSERT_EQ(match.size(), 4U);
+    for (std::size_t i = 0; i < 4; ++i) {
+        ASSERT_TRUE(match[i].has_value()) << i;
+        EXPECT_EQ(*match[i], (i + 3) % 4) << i;
+    }
+    for (const auto& e : CornerErrors(Truth(), found)) {
+        ASSERT_TRUE(e.has_value());
+        EXPECT_NEAR(*e, 0.0, kTol);
+    }
+}
+
+TEST(EvalCornersTest, TheErrorIsTheDistanceToTheNamesake) {
+    // x_max/y_max found at (5.3, 3.4): a 3-4-5 triangle scaled by 0.1, 0.5 m. x_min/y_min found
+    // at (−5, −2.9): 0.1 m. The others where truth has them.
+    std::vector<KeyedCorner> found = {{KeyOf("x_min/y_min"), {-5.0, -2.9}},
+                                      {KeyOf("x_max/y_min"), {5.0, -3.0}},
+                                      {KeyOf("x_max/y_max"), {5.3, 3.4}},
+                                      {KeyOf("x_min/y_max"), {-5.0, 3.0}}};
+    const auto e = CornerErrors(Truth(), found);
+    ASSERT_EQ(e.size(), 4U);
+    EXPECT_NEAR(e[0].value_or(-1.0), 0.1, kTol);
+    EXPECT_NEAR(e[1].value_or(-1.0), 0.0, kTol);
+    EXPECT_NEAR(e[2].value_or(-1.0), 0.5, kTol);
+    EXPECT_NEAR(e[3].value_or(-1.0), 0.0, kTol);
+}
+
+TEST(EvalCornersTest, NeverMatchedByPositionOrIndex) {
+    // Three corners found, the fourth slot holding x_min/y_max's point under a name no truth
+    // corner has (key 0): x_min/y_max stays unmatched although a found point lies on it, and
+    // nothing is matched to the slot by index.
+    const std::vector<KeyedCorner> found = {{KeyOf("x_min/y_min"), {-5.0, -3.0}},
+                                            {KeyOf("x_max/y_min"), {5.0, -3.0}},
+                                            {KeyOf("x_max/y_max"), {5.0, 3.0}},
+                                            {0U, {-5.0, 3.0}}};
+    const auto match = MatchCorners(Truth(), found);
+    EXPECT_FALSE(match[3].has_value());
+    EXPECT_FALSE(CornerErrors(Truth(), found)[3].has_value());
+    // Two found corners named alike: the first one listed is the match.
+    const std::vector<KeyedCorner> twice = {{KeyOf("x_max/y_max"), {5.1, 3.0}},
+                                            {KeyOf("x_max/y_max"), {5.0, 3.0}}};
+    EXPECT_EQ(MatchCorners(Truth(), twice)[2].value_or(9U), 0U);
+    EXPECT_NEAR(CornerErrors(Truth(), twice)[2].value_or(-1.0), 0.1, kTol);
+    // Nothing found: every truth corner unmatched; no truth: nothing to report.
+    for (const auto& m : MatchCorners(Truth(), {})) {
+        EXPECT_FALSE(m.has_value());
+    }
+    EXPECT_TRUE(CornerErrors({}, found).empty());
+}
+
+}  // namespace
+}  // namespace hatch::eval
