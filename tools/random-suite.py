@@ -592,8 +592,10 @@ def how_it_was_made(args, supported, wall_s, timings, failures):
               "distributions of docs/random-suite.md; each scene simulated by hatch-sim, replayed "
               "by `hatchd replay` with its commissioned config (**hatchd**) and with the paper's "
               "method (**paper's method**: `hatch.edge_method: nearest`, "
-              "`suppress_duplicate_lines: false`, `track_window: false`%s), evaluated by "
-              "`hatch-eval --suite`. Per-cycle figures: `%s/results.json`; scenes, tags and "
+              "`suppress_duplicate_lines: false`, `track_window: false`%s), and with the "
+              "commissioned config less the mount and latency errors drawn for it (**hatchd, "
+              "config without its errors**: what a perfect commissioning would give), evaluated "
+              "by `hatch-eval --suite`. Per-cycle figures: `%s/results.json`; scenes, tags and "
               "configs in `%s/`." % (
                   args.count, args.seed,
                   " --max-cycles %d" % args.max_cycles if args.max_cycles else "",
@@ -603,10 +605,11 @@ def how_it_was_made(args, supported, wall_s, timings, failures):
                   "on its own measurement anyway",
                   args.out, args.out))
     md.append("")
-    md.append("Time: %.0f s in all; hatch-sim %.0f s, replays %.0f s (hatchd) and %.0f s (paper's "
-              "method), %.0f MB of captures written and deleted." % (
+    md.append("Time: %.0f s in all; hatch-sim %.0f s, replays %.0f s (hatchd), %.0f s (paper's "
+              "method) and %.0f s (without the config's errors), %.0f MB of captures written and "
+              "deleted." % (
                   wall_s, total("sim_s"), total("project_replay_s"), total("paper_replay_s"),
-                  total("capture_mb")))
+                  total("exact_replay_s"), total("capture_mb")))
     if failures:
         md += ["", "**Steps that failed** (the run exits 1):", ""] + ["- " + f for f in failures]
     return "\n".join(md) + "\n"

@@ -185,6 +185,18 @@ fi
         echo
         printf '%s' "$debug_md"
     fi
+    # The randomized suite's full run sits beside the fixed scenes: its targets here, the whole
+    # report in its own file (written by `--random 200 --seed S --report docs/results-random.md`).
+    random_report="$(dirname "$REPORT")/results-random.md"
+    if [ "$REDUCED" = 0 ] && [ -f "$random_report" ]; then
+        echo "## The randomized suite"
+        echo
+        echo "$(head -1 "$random_report" | sed 's/^# //'), drawn from docs/random-suite.md's"
+        echo "distributions (which seeds tuned the defaults and which reports them: its \"Seeds\");"
+        echo "the whole report in [results-random.md](results-random.md)."
+        echo
+        awk '/^## Targets/ {on = 1; next} on && /^## / {exit} on' "$random_report"
+    fi
     echo "## The paper's figures (Table 1, 608 cycles from 24 real datasets), for comparison"
     echo
     echo "| | ASH x / y | MSH x / y | HSTD x / y | PSTD | T2 |"
