@@ -3,6 +3,7 @@
 #include "hatch/estimator.hpp"
 
 #include "synthetic_hatch.hpp"
+#include "truth_corners.hpp"
 
 #include <gtest/gtest.h>
 
@@ -13,6 +14,7 @@ namespace hatch {
 namespace {
 
 using test::SyntheticHatch;
+using test::WorstCornerError;
 
 // An open rail car, 14 × 2.9 m: its ends are short walls.
 SyntheticHatch RailCar() {
@@ -28,16 +30,6 @@ PipelineConfig RailCarPipeline() {
     c.min_edge_length_x_m = 5.0;
     c.min_edge_length_y_m = 2.0;  // config/hatchd.yaml's advice for a rail car's 2.9 m ends
     return c;
-}
-
-double WorstCornerError(const std::array<Corner, 4>& corners, const SyntheticHatch& h) {
-    double worst = 0.0;
-    for (const Corner& c : corners) {
-        const int su = c.a == Side::kXMin ? -1 : 1;
-        const int sv = c.b == Side::kYMin ? -1 : 1;
-        worst = std::max(worst, (c.p_m - h.Corner(su, sv)).norm());
-    }
-    return worst;
 }
 
 class EstimatorTest : public ::testing::Test {

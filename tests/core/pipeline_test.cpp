@@ -1,6 +1,7 @@
 #include "hatch/pipeline.hpp"
 
 #include "synthetic_hatch.hpp"
+#include "truth_corners.hpp"
 
 #include <gtest/gtest.h>
 
@@ -53,11 +54,8 @@ void ExpectEdgeNear(const CycleResult& r, Side side, const SyntheticHatch& h, do
 }
 
 void ExpectCornersNear(const CycleResult& r, const SyntheticHatch& h, double tol_m) {
-    for (const Corner& c : r.corners) {
-        const int su = c.a == Side::kXMin ? -1 : 1;
-        const int sv = c.b == Side::kYMin ? -1 : 1;
-        EXPECT_LT((c.p_m - h.Corner(su, sv)).norm(), tol_m)
-            << SideName(c.a) << "/" << SideName(c.b) << " at " << c.p_m.transpose();
+    for (const test::CornerError& e : test::CornerErrorsOf(r.corners, h)) {
+        EXPECT_LT(e.error_m, tol_m) << e.edges;
     }
 }
 

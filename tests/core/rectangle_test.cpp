@@ -4,6 +4,8 @@
 
 #include "hatch/edges.hpp"
 
+#include "truth_corners.hpp"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -99,11 +101,8 @@ TEST(Rectangle, AShortWallNoLongerSetsItsOwnOrientation) {
     ASSERT_TRUE(fit.ok);
     const auto after = CornersFromEdges(EdgesOf(fit.lines));
     ASSERT_TRUE(before && after);
-    double worst_before = 0.0, worst_after = 0.0;
-    for (std::size_t i = 0; i < 4; ++i) {
-        worst_before = std::max(worst_before, ((*before)[i].p_m - (*truth)[i].p_m).norm());
-        worst_after = std::max(worst_after, ((*after)[i].p_m - (*truth)[i].p_m).norm());
-    }
+    const double worst_before = test::WorstCornerError(*before, *truth);
+    const double worst_after = test::WorstCornerError(*after, *truth);
     EXPECT_GT(worst_before, 0.05);  // its own θ put a far corner 5+ cm off ...
     EXPECT_LT(worst_after, 0.01);   // ... the shared one puts every corner within 1 cm
     EXPECT_NEAR(fit.yaw_rad, yaw, 0.01 * kDeg);

@@ -4,6 +4,7 @@
 #include "hatch/track_window.hpp"
 
 #include "synthetic_hatch.hpp"
+#include "truth_corners.hpp"
 
 #include <gtest/gtest.h>
 
@@ -52,13 +53,7 @@ class TrackWindowTest : public ::testing::Test {
         pipeline_.AddPoints(pts);
     }
     double CornerError(const CycleResult& r) const {
-        double worst = 0.0;
-        for (const Corner& c : r.corners) {
-            const int su = c.a == Side::kXMin ? -1 : 1;
-            const int sv = c.b == Side::kYMin ? -1 : 1;
-            worst = std::max(worst, (c.p_m - hatch_.Corner(su, sv)).norm());
-        }
-        return worst;
+        return test::WorstCornerError(r.corners, hatch_);
     }
     SyntheticHatch hatch_;
     HatchPipeline pipeline_{PipelineConfig{}};
