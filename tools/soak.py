@@ -11,8 +11,11 @@ reason), never wrong.
   tools/soak.py --duration-s 7200 --out DIR [--fault-every-s 600] [--check] [--plot PNG]
   tools/soak.py --replot DIR --plot PNG           (draw a finished run again)
 
-Writes DIR/samples.csv, DIR/cycles.jsonl, DIR/status.jsonl, DIR/faults.csv, DIR/summary.json and
-the processes' logs. With --check it exits 1 unless every criterion in summary.json holds:
+Writes DIR/samples.csv, DIR/results.ndjson (every cycle object as received), DIR/cycles.jsonl (a
+line a cycle, with its worst corner error), DIR/status.jsonl, DIR/faults.csv, DIR/eval.json and
+DIR/eval.md (hatch-eval on the run), DIR/summary.json and the processes' logs. Corner errors are
+hatch-eval's: it matches every corner to the truth's by its edge pair. With --check it exits 1
+unless every criterion in summary.json holds:
   - no gap in the subscription's seq and no stretch without a cycle longer than 4 cycle periods
     (outside fault windows);
   - every cycle outside a fault window found; every found cycle within --tolerance-m of truth;
@@ -157,15 +160,24 @@ def proc_sample(pid):
     return cpu_s, rss_kib, fds, threads
 
 
-def worst_corner_error(cycle, truth_corners):
-    """Largest distance of a found corner from the truth corner with the same edge pair."""
-    worst = 0.0
-    for k, edges in enumerate(cycle["corner_edges"]):
-        best = math.inf
-        for t in truth_corners:
-            if "/".join(t["edges"]) == edges:
-                best = math.hypot(cycle["corners_p"][k][0] - t["xy_m"][0], cycle["corners_p"][k][1] - t["xy_m"][1])
-        worst = max(worst, best)
+def worst_corner_errors(args, out, truth_path, cycles):
+    """Each cycle's largest corner error (m) from hatch-eval on DIR/results.ndjson against the live
+    truth: None for a cycle not found, inf for a found one with a corner hatch-eval could not match
+    to the truth (never a match by position)."""
+    hatch_eval = os.path.join(args.build_dir, "tools/hatch-eval/hatch-eval")
+    report = os.path.join(out, "eval.json")
+    with open(os.path.join(out, "eval.md"), "w") as md:
+        run = subprocess.run([hatch_eval, "--truth", truth_path, os.path.join(out, "results.ndjson"), "--name",
+                              "soak", "--json", report], stdout=md, stderr=subprocess.PIPE)
+    if run.returncode != 0:
+        raise RuntimeError("soak: hatch-eval: " + run.stderr.decode(errors="replace").strip())
+    evals = json.load(open(report))["datasets"][0]["cycles"]
+    if [e.get("seq") for e in evals] != [c["seq"] for c in cycles]:
+        raise RuntimeError(f"soak: hatch-eval's cycles ({report}) are not the cycles received")
+    worst = []
+    for e in evals:
+        errs = [k["error_m"] for k in e["corners"]]
+        worst.append(None if not e["found"] else math.inf if None in errs else max(errs))
     return worst
 
 
@@ -243,7 +255,7 @@ def tweak_hatchd_yaml(path, args):
 def run(args, out):
     hatchd = os.path.join(args.build_dir, "src/daemon/hatchd")
     sim = os.path.join(args.build_dir, "tools/hatch-sim/hatch-sim")
-    for exe in (hatchd, sim):
+    for exe in (hatchd, sim, os.path.join(args.build_dir, "tools/hatch-eval/hatch-eval")):
         if not os.access(exe, os.X_OK):
             raise RuntimeError(f"soak: {exe} not built")
     # The history (server.history_cycles, 100) fills in 100 cycle periods: RSS grows until then
@@ -265,7 +277,6 @@ def run(args, out):
         if not sim_p.alive():
             raise RuntimeError("soak: hatch-sim exited: " + file_text(os.path.join(out, "sim.err"))[-2000:])
         tweak_hatchd_yaml(cfg, args)
-        truth = json.load(open(truth_path))["cycles"][0]["corners_p"]
         d_p = Proc([hatchd, "run", "--config", cfg], os.path.join(out, "hatchd.out"),
                    os.path.join(out, "hatchd.err"), nice=args.nice)
         procs.append(d_p)
@@ -278,9 +289,8 @@ def run(args, out):
 
         samples, cycles, faults = [], [], []
         status_f = open(os.path.join(out, "status.jsonl"), "w")
-        cycles_f = open(os.path.join(out, "cycles.jsonl"), "w")
-        outliers_f = open(os.path.join(out, "outliers.jsonl"), "w")
         # Streamed as they come, so that a run cut short still has its record.
+        results_f = open(os.path.join(out, "results.ndjson"), "w")
         samples_f = open(os.path.join(out, "samples.csv"), "w", newline="")
         samples_w = csv.DictWriter(samples_f, fieldnames=SAMPLE_FIELDS)
         samples_w.writeheader()
@@ -297,16 +307,9 @@ def run(args, out):
                 break
             for msg in client.poll(0.2):
                 if msg.get("type") == "cycle":
+                    results_f.write(json.dumps(msg) + "\n")
                     msg["_t_s"] = time.monotonic() - t0
                     cycles.append(msg)
-                    slim = {k: msg.get(k) for k in ("seq", "found", "reason", "t2_ms", "_t_s")}
-                    slim["err_m"] = worst_corner_error(msg, truth) if msg.get("found") else None
-                    cycles_f.write(json.dumps(slim) + "\n")
-                    if slim["err_m"] is not None and slim["err_m"] > args.outlier_m:
-                        # The whole cycle object (edges, lines, σ, track) for a found cycle far
-                        # from the typical error, to be explained afterwards.
-                        outliers_f.write(json.dumps(msg) + "\n")
-                        outliers_f.flush()
                 elif isinstance(msg.get("status"), dict):
                     last_status = msg
                     status_f.write(json.dumps({"t_s": now, "status": msg}) + "\n")
@@ -317,7 +320,7 @@ def run(args, out):
                                 "found": sum(1 for c in cycles if c.get("found"))})
                 samples_w.writerow(samples[-1])
                 samples_f.flush()
-                cycles_f.flush()
+                results_f.flush()
                 next_sample += args.sample_s
             if now >= next_status:
                 client.ask("status")
@@ -345,9 +348,8 @@ def run(args, out):
                     last_status = msg
                     status_f.write(json.dumps({"t_s": end_s, "status": msg}) + "\n")
         status_f.close()
-        cycles_f.close()
+        results_f.close()
         samples_f.close()
-        outliers_f.close()
         hatchd_rc = d_p.stop()
         procs.remove(d_p)
     finally:
@@ -358,11 +360,22 @@ def run(args, out):
         w = csv.DictWriter(f, fieldnames=["t_s", "cmd"])
         w.writeheader()
         w.writerows(faults)
-    return evaluate(args, out, samples, cycles, faults, truth, warmup_s, end_s, alive_to_end, hatchd_rc,
+    err_m = worst_corner_errors(args, out, truth_path, cycles)
+    with open(os.path.join(out, "cycles.jsonl"), "w") as cycles_f, \
+            open(os.path.join(out, "outliers.jsonl"), "w") as outliers_f:
+        for c, e in zip(cycles, err_m):
+            slim = {k: c.get(k) for k in ("seq", "found", "reason", "t2_ms", "_t_s")}
+            slim["err_m"] = e
+            cycles_f.write(json.dumps(slim) + "\n")
+            if e is not None and e > args.outlier_m:
+                # The whole cycle object (edges, lines, σ, track) for a found cycle far from the
+                # typical error, to be explained afterwards.
+                outliers_f.write(json.dumps(c) + "\n")
+    return evaluate(args, out, samples, cycles, err_m, faults, warmup_s, end_s, alive_to_end, hatchd_rc,
                     last_status)
 
 
-def evaluate(args, out, samples, cycles, faults, truth, warmup_s, end_s, alive_to_end, hatchd_rc, last_status):
+def evaluate(args, out, samples, cycles, err_m, faults, warmup_s, end_s, alive_to_end, hatchd_rc, last_status):
     period_s = 2 * 100.0 / args.speed_deg_s / 2 + args.pause_s  # one sweep of the ±50° scene + pause
 
     def in_fault_window(t):
@@ -383,9 +396,9 @@ def evaluate(args, out, samples, cycles, faults, truth, warmup_s, end_s, alive_t
             key = re.sub(r"[0-9.]+ %", "N %", c.get("reason") or "")
             reasons[key] = reasons.get(key, 0) + 1
     not_found_fault = [c for c in cycles if not c.get("found") and in_fault_window(c["_t_s"])]
-    errors = [worst_corner_error(c, truth) for c in cycles if c.get("found")]
-    wrong = [{"seq": c["seq"], "err_m": round(worst_corner_error(c, truth), 3)} for c in cycles
-             if c.get("found") and worst_corner_error(c, truth) > args.tolerance_m]
+    errors = [e for e in err_m if e is not None]
+    wrong = [{"seq": c["seq"], "err_m": round(e, 3)} for c, e in zip(cycles, err_m)
+             if e is not None and e > args.tolerance_m]
     t2 = sorted(c["t2_ms"] for c in cycles if "t2_ms" in c)
 
     post = [s for s in samples if s["t_s"] >= warmup_s]
