@@ -6,6 +6,7 @@ hatch_add_test(tcp_reassembly_test SOURCES tcp_reassembly_test.cpp LIBS hatch::c
 hatch_add_test(modbus_tcp_test SOURCES modbus_tcp_test.cpp LIBS hatch::capture)
 hatch_add_test(capture_replay_test SOURCES capture_replay_test.cpp LIBS hatch::capture)
 hatch_add_test(capture_writer_test SOURCES capture_writer_test.cpp LIBS hatch::capture)
+hatch_add_test(pt_record_test SOURCES pt_record_test.cpp LIBS hatch::capture)
 
 if(HATCH_BUILD_BENCHMARKS)
     hatch_add_benchmark(capture_bench SOURCES capture_bench.cpp LIBS hatch::capture)
