@@ -68,6 +68,13 @@ class HoughAccumulator {
     static std::size_t BytesFor(const HoughConfig& config);
 
   private:
+    /// FindPeaks' test of one candidate cell; a peak is appended to `peaks`.
+    void ConsiderPeak(uint32_t cell,
+                      uint32_t nms_theta_bins,
+                      uint32_t nms_rho_bins,
+                      std::span<const HoughCellWindow> windows,
+                      std::vector<HoughPeak>& peaks) const;
+
     HoughConfig config_;
     double theta0_ = 0.0;
     uint32_t n_theta_ = 0, n_rho_ = 0;

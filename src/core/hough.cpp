@@ -1,6 +1,7 @@
 #include "hatch/hough.hpp"
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <limits>
 
@@ -72,52 +73,19 @@ std::vector<HoughPeak> HoughAccumulator::FindPeaks(uint32_t nms_theta_bins,
                                                    std::size_t max_peaks,
                                                    std::span<const HoughCellWindow> windows) const {
     std::vector<HoughPeak> peaks;
+    // The candidates in cell order, not in the order they crossed the threshold: each maximum
+    // test then reads the rows around the last one's, and at scan end, with the accumulator
+    // out of cache after the scan's points, that is a sweep the prefetcher follows rather than
+    // thousands of scattered misses. The result does not depend on the order (sorted below).
+    std::vector<uint64_t> in_order((votes_.size() + 63U) / 64U, 0);
     for (const uint32_t cell : candidates_) {
-        const uint32_t k = cell / n_rho_;
-        const uint32_t r = cell % n_rho_;
-        // ρ first (cheap); θ below, on the plateau's middle: a short wall's plateau spans many θ
-        // bins and its lowest cell, the one that wins here, may lie outside the box.
-        if (!windows.empty() &&
-            std::none_of(windows.begin(), windows.end(), [&](const HoughCellWindow& w) {
-                return r >= w.rho_lo && r <= w.rho_hi;
-            })) {
-            continue;
-        }
-        const uint16_t v = votes_[cell];
-        const uint32_t k0 = k >= nms_theta_bins ? k - nms_theta_bins : 0U;
-        const uint32_t k1 = std::min(n_theta_ - 1U, k + nms_theta_bins);
-        const uint32_t r0 = r >= nms_rho_bins ? r - nms_rho_bins : 0U;
-        const uint32_t r1 = std::min(n_rho_ - 1U, r + nms_rho_bins);
-        bool is_max = true;
-        for (uint32_t kk = k0; kk <= k1 && is_max; ++kk) {
-            const uint16_t* row = &votes_[static_cast<std::size_t>(kk) * n_rho_];
-            for (uint32_t rr = r0; rr <= r1; ++rr) {
-                const std::size_t other = static_cast<std::size_t>(kk) * n_rho_ + rr;
-                // Strictly more votes beats us; on a plateau the lowest cell index wins.
-                if (row[rr] > v || (row[rr] == v && other < cell)) {
-                    is_max = false;
-                    break;
-                }
-            }
-        }
-        if (is_max) {
-            // Lines shorter than ρ-step / θ-step collect the same votes over several θ bins in
-            // one ρ row; the lowest of them won above, the middle of the plateau is the estimate.
-            uint32_t k_hi = k;
-            while (k_hi + 1U < n_theta_ &&
-                   votes_[static_cast<std::size_t>(k_hi + 1U) * n_rho_ + r] == v) {
-                ++k_hi;
-            }
-            const uint32_t k_mid = k + (k_hi - k) / 2U;
-            if (!windows.empty() &&
-                std::none_of(windows.begin(), windows.end(), [&](const HoughCellWindow& w) {
-                    return k_mid >= w.theta_lo && k_mid <= w.theta_hi && r >= w.rho_lo &&
-                           r <= w.rho_hi;
-                })) {
-                continue;
-            }
-            const double theta = Theta(k) + 0.5 * (k_hi - k) * config_.theta_step_rad;
-            peaks.push_back({k, r, theta, Rho(r), v});
+        in_order[cell / 64U] |= uint64_t{1} << (cell % 64U);
+    }
+    for (std::size_t word = 0; word < in_order.size(); ++word) {
+        for (uint64_t bits = in_order[word]; bits != 0; bits &= bits - 1U) {
+            const auto cell =
+                static_cast<uint32_t>(word * 64U + static_cast<unsigned>(std::countr_zero(bits)));
+            ConsiderPeak(cell, nms_theta_bins, nms_rho_bins, windows, peaks);
         }
     }
     std::sort(peaks.begin(), peaks.end(), [](const HoughPeak& a, const HoughPeak& b) {
@@ -129,6 +97,62 @@ std::vector<HoughPeak> HoughAccumulator::FindPeaks(uint32_t nms_theta_bins,
         peaks.resize(max_peaks);
     }
     return peaks;
+}
+
+void HoughAccumulator::ConsiderPeak(uint32_t cell,
+                                    uint32_t nms_theta_bins,
+                                    uint32_t nms_rho_bins,
+                                    std::span<const HoughCellWindow> windows,
+                                    std::vector<HoughPeak>& peaks) const {
+    const uint32_t k = cell / n_rho_;
+    const uint32_t r = cell % n_rho_;
+    // ρ first (cheap); θ below, on the plateau's middle: a short wall's plateau spans many θ
+    // bins and its lowest cell, the one that wins here, may lie outside the box.
+    if (!windows.empty() &&
+        std::none_of(windows.begin(), windows.end(),
+                     [&](const HoughCellWindow& w) { return r >= w.rho_lo && r <= w.rho_hi; })) {
+        return;
+    }
+    const uint16_t v = votes_[cell];
+    const uint32_t k0 = k >= nms_theta_bins ? k - nms_theta_bins : 0U;
+    const uint32_t k1 = std::min(n_theta_ - 1U, k + nms_theta_bins);
+    const uint32_t r0 = r >= nms_rho_bins ? r - nms_rho_bins : 0U;
+    const uint32_t r1 = std::min(n_rho_ - 1U, r + nms_rho_bins);
+    // Strictly more votes beats us; on a plateau the lowest cell index wins.
+    const auto beaten_in_row = [&](uint32_t kk) {
+        const uint16_t* row = &votes_[static_cast<std::size_t>(kk) * n_rho_];
+        for (uint32_t rr = r0; rr <= r1; ++rr) {
+            const std::size_t other = static_cast<std::size_t>(kk) * n_rho_ + rr;
+            if (row[rr] > v || (row[rr] == v && other < cell)) {
+                return true;
+            }
+        }
+        return false;
+    };
+    // The cell's own row first: its ρ neighbours share its cache line and reject most cells,
+    // so the rows above and below are read only for the few that survive.
+    bool is_max = !beaten_in_row(k);
+    for (uint32_t kk = k0; kk <= k1 && is_max; ++kk) {
+        is_max = kk == k || !beaten_in_row(kk);
+    }
+    if (is_max) {
+        // Lines shorter than ρ-step / θ-step collect the same votes over several θ bins in
+        // one ρ row; the lowest of them won above, the middle of the plateau is the estimate.
+        uint32_t k_hi = k;
+        while (k_hi + 1U < n_theta_ &&
+               votes_[static_cast<std::size_t>(k_hi + 1U) * n_rho_ + r] == v) {
+            ++k_hi;
+        }
+        const uint32_t k_mid = k + (k_hi - k) / 2U;
+        if (!windows.empty() &&
+            std::none_of(windows.begin(), windows.end(), [&](const HoughCellWindow& w) {
+                return k_mid >= w.theta_lo && k_mid <= w.theta_hi && r >= w.rho_lo && r <= w.rho_hi;
+            })) {
+            return;
+        }
+        const double theta = Theta(k) + 0.5 * (k_hi - k) * config_.theta_step_rad;
+        peaks.push_back({k, r, theta, Rho(r), v});
+    }
 }
 
 void HoughAccumulator::Clear() {
