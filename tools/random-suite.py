@@ -174,7 +174,8 @@ def draw_cargo(r, cls, hatch, cell, conditions):
 
 
 def draw_scene(seed, index, max_cycles=None, supported=frozenset()):
-    """One scene: (scene dict for hatch-sim, tags dict, the commissioned config text). What the
+    """One scene: (scene dict for hatch-sim, tags dict, the commissioned config text, the same
+    config without the drawn mount and latency errors). What the
     daemon supports (OPTIONAL_KEYS) changes the config only, never what is drawn."""
     r = scene_rng(seed, index)
     conditions = []

@@ -63,7 +63,7 @@ def main():
 
         seen = {"class": set(), "conditions": set()}
         for i in range(COUNT):
-            scene, tags, _ = rs.draw_scene(5, i)
+            scene, tags, _, _ = rs.draw_scene(5, i)
             h, pt = scene["hatch"], scene["pt"]
             ship = tags["class"] == rs.SHIP
             seen["class"].add(tags["class"])
