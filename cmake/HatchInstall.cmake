@@ -5,10 +5,11 @@
 #   (cd build && cpack -G DEB)                   # hatchd_<version>_<arch>.deb, prefix /usr
 #
 # Layout under the prefix: bin/ (hatchd, hatchctl, hatch-sim, hatch-eval), lib/systemd/system/
-# (the unit, its ExecStart naming <prefix>/bin/hatchd), lib/modules-load.d/hatchd.conf,
-# share/doc/hatchd/. The config goes to /etc/hatchd/hatchd.yaml when the prefix is /usr (the
-# .deb; there it is a conffile), else to <prefix>/etc/hatchd/hatchd.yaml, so that a staging
-# install never writes to the machine's /etc.
+# (hatchd.service and the template hatchd@.service for several sensors, their ExecStart naming
+# <prefix>/bin/hatchd), lib/modules-load.d/hatchd.conf, share/hatchd/web/ (the page,
+# src/daemon/web/CMakeLists.txt), share/doc/hatchd/. The config goes to /etc/hatchd/hatchd.yaml
+# when the prefix is /usr (the .deb; there it is a conffile), else to
+# <prefix>/etc/hatchd/hatchd.yaml, so that a staging install never writes to the machine's /etc.
 include_guard(GLOBAL)
 include(GNUInstallDirs)
 
@@ -19,10 +20,13 @@ foreach(_tool hatch-sim hatch-eval)
     endif()
 endforeach()
 
-# The unit and the config depend on the prefix chosen at *install* time (cmake --install
+# The units and the config depend on the prefix chosen at *install* time (cmake --install
 # --prefix, or CPack's /usr), so they are written by install code, not at configure time.
-# file(INSTALL) honours DESTDIR, which is how CPack stages the package.
-set(_hatch_unit_src ${PROJECT_SOURCE_DIR}/systemd/hatchd.service)
+# file(INSTALL) honours DESTDIR, which is how CPack stages the package. Both units get the same
+# rewriting: ExecStart's binary, and the config's folder (/etc/hatchd/hatchd.yaml for the single
+# unit, /etc/hatchd/%i.yaml for the template) under the prefix unless it is /usr. The template
+# is installed, never enabled: an instance is enabled by name (docs/deployment.md).
+set(_hatch_unit_dir ${PROJECT_SOURCE_DIR}/systemd)
 set(_hatch_config_src ${PROJECT_SOURCE_DIR}/config/hatchd.yaml)
 set(_hatch_stage ${PROJECT_BINARY_DIR}/hatch-install)
 install(CODE "
@@ -30,16 +34,17 @@ install(CODE "
     if(NOT IS_ABSOLUTE \"\${_bindir}\")
         set(_bindir \"\${CMAKE_INSTALL_PREFIX}/\${_bindir}\")
     endif()
-    file(READ \"${_hatch_unit_src}\" _unit)
-    string(REPLACE \"ExecStart=/usr/bin/hatchd \" \"ExecStart=\${_bindir}/hatchd \" _unit \"\${_unit}\")
-    if(NOT CMAKE_INSTALL_PREFIX STREQUAL \"/usr\")
-        string(REPLACE \"/etc/hatchd/hatchd.yaml\" \"\${CMAKE_INSTALL_PREFIX}/etc/hatchd/hatchd.yaml\"
-               _unit \"\${_unit}\")
-    endif()
-    file(WRITE \"${_hatch_stage}/hatchd.service\" \"\${_unit}\")
-    file(INSTALL \"${_hatch_stage}/hatchd.service\"
-         DESTINATION \"\${CMAKE_INSTALL_PREFIX}/lib/systemd/system\"
-         PERMISSIONS OWNER_READ OWNER_WRITE GROUP_READ WORLD_READ)
+    foreach(_name hatchd.service hatchd@.service)
+        file(READ \"${_hatch_unit_dir}/\${_name}\" _unit)
+        string(REPLACE \"ExecStart=/usr/bin/hatchd \" \"ExecStart=\${_bindir}/hatchd \" _unit \"\${_unit}\")
+        if(NOT CMAKE_INSTALL_PREFIX STREQUAL \"/usr\")
+            string(REPLACE \"/etc/hatchd/\" \"\${CMAKE_INSTALL_PREFIX}/etc/hatchd/\" _unit \"\${_unit}\")
+        endif()
+        file(WRITE \"${_hatch_stage}/\${_name}\" \"\${_unit}\")
+        file(INSTALL \"${_hatch_stage}/\${_name}\"
+             DESTINATION \"\${CMAKE_INSTALL_PREFIX}/lib/systemd/system\"
+             PERMISSIONS OWNER_READ OWNER_WRITE GROUP_READ WORLD_READ)
+    endforeach()
 
     if(CMAKE_INSTALL_PREFIX STREQUAL \"/usr\")
         set(_etc /etc)
@@ -84,7 +89,9 @@ set(CPACK_DEBIAN_PACKAGE_DESCRIPTION
     "hatchd finds the four corners of a ship's or rail car's hatch once per crane cycle from a
 Quanergy M8 LiDAR on a Modbus pan-tilt unit, and serves them to the crane's PLC gateway as
 newline-delimited JSON over TCP. Ships the systemd unit (not enabled: edit
-/etc/hatchd/hatchd.yaml for the site first), hatchctl, hatch-sim and hatch-eval.")
+/etc/hatchd/hatchd.yaml for the site first), a template unit for several sensors on one PC
+(hatchd@NAME, config /etc/hatchd/NAME.yaml, never enabled by the package), the commissioning
+page, hatchctl, hatch-sim and hatch-eval.")
 # Library dependencies from the binaries themselves (dpkg-shlibdeps, in dpkg-dev).
 set(CPACK_DEBIAN_PACKAGE_SHLIBDEPS ON)
 # Maintainer scripts: reload systemd, never enable or start on first install (the site config

@@ -23,6 +23,12 @@ PACKAGES=(
     socat tcpdump tshark mbpoll iproute2 procps systemd dpkg-dev file coreutils
     # plots in the scenario report (tools/plot-results.py, Agg backend)
     python3-matplotlib
+    # the commissioning page and /metrics (tests/web, tests only; the daemon needs none of it):
+    # headless Chromium driven by Debian's Selenium (under /usr/bin/python3), and Prometheus
+    # scraping /metrics. What Selenium imports (urllib3, certifi, trio, trio-websocket) are
+    # Depends; chromium-driver is only its Recommends, hence listed. Headless Chromium needs none
+    # of chromium's Recommends (fonts come through fontconfig's Depends)
+    chromium chromium-driver python3-selenium prometheus
 )
 
 missing=()
