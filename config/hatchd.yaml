@@ -206,6 +206,43 @@ plc:                        # the PLC's Modbus/TCP register block (docs/plc.md)
     idle_timeout_s: 60.0    # a client silent this long is closed
     frame_timeout_s: 1.0    # a request begun must be complete within this
 
+http:                       # the commissioning page and /metrics (docs/deployment.md, "The commissioning page")
+  enabled: false            # true: serve the page, its live events, /metrics and the actions
+  bind: 127.0.0.1           # an IP literal; loopback: reach it through an SSH tunnel
+  port: 8080                # 0 = any free port (tests)
+  static_dir: ""            # the page's files; "" = <prefix>/share/hatchd/web beside hatchd
+  control_token: ""         # the buttons (scan, stop, save ring) need it; "" = the server's
+                            # control_token (then at least 8 characters); neither: refused
+  allowed_host_names: []    # Host headers accepted besides IP literals and localhost
+  max_connections: 32       # [1, 4096]; more are answered 503 and closed
+  max_event_clients: 8      # of max_connections: live event streams, [1, 4096]
+  max_header_bytes: 8192    # a longer request head gets 431, [512, 1 MiB]
+  max_body_bytes: 4096      # a longer action body gets 413, [0, 1 MiB]
+  request_timeout_s: 10.0   # a request not complete in this time is closed, [0.001, 3600]
+  write_timeout_s: 10.0     # a response or event that cannot leave in this time: closed
+  event_queue_bytes: 2097152  # queued for one event client; more and it is dropped
+  event_keepalive_s: 15.0   # a comment line on idle event streams
+  max_static_bytes: 4194304 # the static folder in total, [1, 64 MiB]
+  view:                     # the drawing of each scan, built after the cycle went out
+    max_top_pixels: 40000   # the top view is decimated to at most this many pixels
+    max_side_pixels: 16000  # each side view likewise
+    max_image_pixels: 500000  # PM^x and PM^y, OR-decimated beyond this
+    max_bytes: 102400       # the whole view stays under this (decimated further until it does)
+
+record:
+  ring:                     # black-box recording in the service (docs/deployment.md, "The recording ring")
+    enabled: false          # true: keep the last minutes as hatchd record writes them
+    dir: /var/lib/hatchd/ring  # segments in <dir>/ring/, saved sets in <dir>/saved/<name>/
+    max_minutes: 10.0       # keep at most the last this many minutes, [0.01, 1440]
+    max_mib: 4096.0         # ... in at most this much disk (the M8 alone writes ~7.5 MiB/s)
+    segment_mib: 16.0       # one pcapng segment at most this large, [1, 1024]
+    saved_max_mib: 8192.0   # all saved sets together: older automatic sets make room, then
+                            # a save beyond it is refused
+    save_on_not_found: false  # a cycle not found saves the ring (trigger_after_s later)
+    save_on_fault: true     # a fault (a link lost, sweeps failing) saves the ring
+    trigger_after_s: 10.0   # recording goes on this long after a trigger, then saves, [0, 600]
+    trigger_min_interval_s: 300.0  # triggers closer than this are counted, not saved
+
 log:
   level: info               # trace, debug, info, warn, error
   sink: stderr              # stderr, or journal (systemd)

@@ -37,6 +37,28 @@ target_link_libraries(hatch_daemon_lib PUBLIC PkgConfig::SYSTEMD)
 target_sources(hatch_daemon_lib PRIVATE scan_controller.cpp record.cpp live.cpp)
 target_link_libraries(hatch_daemon_lib PUBLIC spdlog::spdlog)
 
+# The page, /metrics and the black-box ring (src/daemon/web) wired into run and replay. hatch_web
+# depends on core, capture and pt only, never on this library.
+target_sources(hatch_daemon_lib PRIVATE web_wiring.cpp)
+target_link_libraries(hatch_daemon_lib PUBLIC hatch::web)
+# A daemon run from its build tree finds the page in the source tree (config.cpp
+# DefaultStaticDir); an installed one finds <prefix>/share/hatchd/web beside its binary first.
+set_source_files_properties(config.cpp PROPERTIES COMPILE_DEFINITIONS
+    HATCH_WEB_SOURCE_DIR="${PROJECT_SOURCE_DIR}/src/daemon/web/static")
+
+# `hatchd --version`, `status` and /metrics: the version and the commit built (written at build
+# time by version.cmake, so the commit is never the one of the last configure).
+set(_hatch_version_cpp ${CMAKE_CURRENT_BINARY_DIR}/version_info.cpp)
+add_custom_target(hatch_version_info
+    COMMAND ${CMAKE_COMMAND} -DOUT=${_hatch_version_cpp} -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
+            -DVERSION=${PROJECT_VERSION} -DBUILD_TYPE=${CMAKE_BUILD_TYPE}
+            -P ${CMAKE_CURRENT_SOURCE_DIR}/version.cmake
+    BYPRODUCTS ${_hatch_version_cpp}
+    COMMENT "hatchd version info"
+    VERBATIM)
+target_sources(hatch_daemon_lib PRIVATE ${_hatch_version_cpp})
+add_dependencies(hatch_daemon_lib hatch_version_info)
+
 # PT latency self-calibration (hatchd calibrate): replays a bidirectional capture at trial latencies.
 target_sources(hatch_daemon_lib PRIVATE calibrate.cpp)
 

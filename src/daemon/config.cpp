@@ -371,6 +371,98 @@ void ReadPlc(YamlSection s, PlcSection& c) {
     s.Finish();
 }
 
+// The page's folder when http.static_dir is not set: where the package installs it beside the
+// binary (<prefix>/bin/hatchd → <prefix>/share/hatchd/web), so any install prefix works; else,
+// for a daemon run from its build tree, the page in the source tree it was built from.
+std::string DefaultStaticDir() {
+    std::error_code ec;
+    const std::filesystem::path exe = std::filesystem::read_symlink("/proc/self/exe", ec);
+    if (!ec) {
+        const std::filesystem::path installed =
+            exe.parent_path().parent_path() / "share" / "hatchd" / "web";
+        if (std::filesystem::is_regular_file(installed / "index.html", ec)) {
+            return installed.string();
+        }
+    }
+#ifdef HATCH_WEB_SOURCE_DIR
+    if (std::filesystem::is_regular_file(std::filesystem::path(HATCH_WEB_SOURCE_DIR) / "index.html",
+                                         ec)) {
+        return HATCH_WEB_SOURCE_DIR;
+    }
+#endif
+    return {};
+}
+
+void ReadHttp(YamlSection s,
+              web::HttpConfig& c,
+              web::ScanViewConfig& v,
+              const std::string& server_token) {
+    s.Get("enabled", c.enabled);
+    s.GetAddress("bind", c.bind);
+    s.Get("port", c.port);
+    s.Get("static_dir", c.static_dir);
+    s.Get("control_token", c.control_token);
+    // One token for the site: the PLC gateway's unless the page is given its own (an empty
+    // value, as the documented file has it, is no token of its own).
+    if (c.enabled && c.control_token.empty() && !server_token.empty()) {
+        if (server_token.size() < 8) {
+            s.Invalid("control_token",
+                      "not set, and server.control_token, which the page takes then, is shorter "
+                      "than the page's 8 characters: set a longer token");
+        }
+        c.control_token = server_token;
+    }
+    if (c.control_token.find_first_of("\r\n") != std::string::npos) {
+        s.Invalid("control_token", "must not contain a line break");
+    }
+    s.GetHostNames("allowed_host_names", c.allowed_host_names, 64);
+    s.GetBounded("max_connections", c.max_connections, 1, 4096);
+    s.GetBounded("max_event_clients", c.max_event_clients, 1, 4096);
+    s.GetBounded("max_header_bytes", c.max_header_bytes, 512, std::size_t{1} << 20);
+    s.GetBounded("max_body_bytes", c.max_body_bytes, 0, std::size_t{1} << 20);
+    s.GetBounded("request_timeout_s", c.request_timeout_s, 0.001, 3600.0);
+    s.GetBounded("write_timeout_s", c.write_timeout_s, 0.001, 3600.0);
+    s.GetBounded("event_queue_bytes", c.event_queue_bytes, 4096, std::size_t{256} << 20);
+    s.GetBounded("event_keepalive_s", c.event_keepalive_s, 0.001, 3600.0);
+    s.GetBounded("max_static_bytes", c.max_static_bytes, 1, std::size_t{64} << 20);
+    YamlSection view = s.Child("view");
+    view.GetBounded("max_top_pixels", v.max_top_pixels, 100, std::size_t{4} << 20);
+    view.GetBounded("max_side_pixels", v.max_side_pixels, 100, std::size_t{4} << 20);
+    view.GetBounded("max_image_pixels", v.max_image_pixels, 100, std::size_t{16} << 20);
+    view.GetBounded("max_bytes", v.max_bytes, 16384, std::size_t{16} << 20);
+    view.Finish();
+    if (c.static_dir.empty()) {
+        c.static_dir = DefaultStaticDir();
+    }
+    if (c.enabled && c.static_dir.empty()) {
+        s.Invalid(
+            "static_dir",
+            "not set, and the page is not installed beside hatchd (<prefix>/share/hatchd/web)");
+    }
+    s.Finish();
+}
+
+void ReadRecord(YamlSection s, RecordSection& c) {
+    YamlSection r = s.Child("ring");
+    web::RecordRingConfig& g = c.ring;
+    r.Get("enabled", g.enabled);
+    r.Get("dir", g.dir);
+    // Upper bounds: a day of minutes, a TiB of disk.
+    r.GetBounded("max_minutes", g.max_minutes, 0.01, 1440.0);
+    r.GetBounded("max_mib", g.max_mib, 2.0, 1048576.0);
+    r.GetBounded("segment_mib", g.segment_mib, 1.0, 1024.0);
+    r.GetBounded("saved_max_mib", g.saved_max_mib, 0.0, 1048576.0);
+    r.Get("save_on_not_found", g.save_on_not_found);
+    r.Get("save_on_fault", g.save_on_fault);
+    r.GetBounded("trigger_after_s", g.trigger_after_s, 0.0, 600.0);
+    r.GetBounded("trigger_min_interval_s", g.trigger_min_interval_s, 0.0, 86400.0);
+    if (g.enabled && g.dir.empty()) {
+        r.Invalid("dir", "required when record.ring.enabled is true");
+    }
+    r.Finish();
+    s.Finish();
+}
+
 void ReadLog(YamlSection s, LogSection& c) {
     s.GetEnum("level", c.level,
               {{"trace", std::string("trace")},
@@ -474,6 +566,23 @@ std::string WithLine(const YAML::Node& root, const std::string& section, const s
     return head + what;
 }
 
+// Every key the file sets, with its line: mappings are walked, anything else is a value.
+void CollectLines(const YAML::Node& node,
+                  const std::string& path,
+                  std::map<std::string, int>& out) {
+    if (!node.IsMap()) {
+        return;
+    }
+    for (const auto& kv : node) {
+        if (!kv.first.IsScalar()) {
+            continue;
+        }
+        const std::string key = path.empty() ? kv.first.Scalar() : path + "." + kv.first.Scalar();
+        out[key] = kv.first.Mark().line + 1;
+        CollectLines(kv.second, key, out);
+    }
+}
+
 // Constructs what validates itself, so a bad value fails at start-up, not in the data path.
 void Validate(const DaemonConfig& c, const YAML::Node& root, const ScanKeys& scan_keys) {
     auto wrap = [&](const char* section, auto&& fn) {
@@ -491,6 +600,9 @@ void Validate(const DaemonConfig& c, const YAML::Node& root, const ScanKeys& sca
     wrap("hatch", [&] { c.estimator.acceptance.Validate(); });
     wrap("result", [&] { c.estimator.result.Validate(); });
     wrap("plc", [&] { c.plc.modbus.Validate(); });
+    wrap("http", [&] { c.http.Validate(); });
+    wrap("http", [&] { c.http_view.Validate(); });
+    wrap("record", [&] { c.record.ring.Validate(); });
     wrap("lidar", [&] { m8::PacketDecoder d(c.lidar.decoder); });
     wrap("lidar", [&] { m8::PointProjector p(c.lidar.points); });
     wrap("lidar", [&] {
@@ -593,8 +705,11 @@ DaemonConfig ParseConfig(const std::string& yaml_text, const std::string& source
     ReadWorld(top.Child("world"), c.world);
     ReadServer(top.Child("server"), c.server);
     ReadPlc(top.Child("plc"), c.plc);
+    ReadHttp(top.Child("http"), c.http, c.http_view, c.server.control_token);
+    ReadRecord(top.Child("record"), c.record);
     ReadLog(top.Child("log"), c.log);
     top.Finish();
+    CollectLines(root, "", c.source_lines);
     CheckMemoryBudget(c, grid);
     Validate(c, root, scan_keys);
     return c;
@@ -840,6 +955,45 @@ std::string DescribeConfig(const DaemonConfig& c) {
     mb["max_clients"] = pm.max_clients;
     mb["idle_timeout_s"] = pm.idle_timeout_s;
     mb["frame_timeout_s"] = pm.frame_timeout_s;
+
+    YAML::Node hp = r["http"];
+    hp["enabled"] = c.http.enabled;
+    hp["bind"] = c.http.bind;
+    hp["port"] = c.http.port;
+    hp["static_dir"] = c.http.static_dir;
+    hp["control_token"] = c.http.control_token.empty() ? "" : "(set)";
+    YAML::Node hosts(YAML::NodeType::Sequence);
+    for (const std::string& name : c.http.allowed_host_names) {
+        hosts.push_back(name);
+    }
+    hosts.SetStyle(YAML::EmitterStyle::Flow);
+    hp["allowed_host_names"] = hosts;
+    hp["max_connections"] = c.http.max_connections;
+    hp["max_event_clients"] = c.http.max_event_clients;
+    hp["max_header_bytes"] = c.http.max_header_bytes;
+    hp["max_body_bytes"] = c.http.max_body_bytes;
+    hp["request_timeout_s"] = c.http.request_timeout_s;
+    hp["write_timeout_s"] = c.http.write_timeout_s;
+    hp["event_queue_bytes"] = c.http.event_queue_bytes;
+    hp["event_keepalive_s"] = c.http.event_keepalive_s;
+    hp["max_static_bytes"] = c.http.max_static_bytes;
+    hp["view"]["max_top_pixels"] = c.http_view.max_top_pixels;
+    hp["view"]["max_side_pixels"] = c.http_view.max_side_pixels;
+    hp["view"]["max_image_pixels"] = c.http_view.max_image_pixels;
+    hp["view"]["max_bytes"] = c.http_view.max_bytes;
+
+    YAML::Node rg = r["record"]["ring"];
+    const web::RecordRingConfig& ring = c.record.ring;
+    rg["enabled"] = ring.enabled;
+    rg["dir"] = ring.dir;
+    rg["max_minutes"] = ring.max_minutes;
+    rg["max_mib"] = ring.max_mib;
+    rg["segment_mib"] = ring.segment_mib;
+    rg["saved_max_mib"] = ring.saved_max_mib;
+    rg["save_on_not_found"] = ring.save_on_not_found;
+    rg["save_on_fault"] = ring.save_on_fault;
+    rg["trigger_after_s"] = ring.trigger_after_s;
+    rg["trigger_min_interval_s"] = ring.trigger_min_interval_s;
 
     r["log"]["level"] = c.log.level;
     r["log"]["sink"] = c.log.sink == LogSink::kStderr ? "stderr" : "journal";

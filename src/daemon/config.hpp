@@ -16,10 +16,14 @@
 #include "plc_modbus.hpp"
 #include "scan_engine.hpp"
 #include "sweep_segmenter.hpp"
+#include "web/http_server.hpp"
+#include "web/record_ring.hpp"
+#include "web/scan_view.hpp"
 
 #include <Eigen/Core>
 
 #include <cstdint>
+#include <map>
 #include <string>
 
 namespace hatch::daemon {
@@ -129,8 +133,16 @@ struct LogSection {
     std::string debug_dir;  ///< empty: no debug images at all
 };
 
+/// The black-box recording inside the service (src/daemon/web/README.md).
+struct RecordSection {
+    web::RecordRingConfig ring;
+};
+
 struct DaemonConfig {
     std::string source;  ///< file name, for messages
+    /// Every key the file sets ("lidar.port") with its line, for the page's resolved config
+    /// (a key missing here kept its default).
+    std::map<std::string, int> source_lines;
     LidarSection lidar;
     PtSection pt;
     ScanSection scan;
@@ -141,6 +153,10 @@ struct DaemonConfig {
     WorldSection world;
     ServerSection server;
     PlcSection plc;
+    /// The commissioning page, /metrics and the JSON views (off by default; loopback).
+    web::HttpConfig http;
+    web::ScanViewConfig http_view;  ///< what one live update of the page may carry
+    RecordSection record;
     LogSection log;
 
     PtMount Mount() const;

@@ -1092,4 +1092,8 @@ JsonServerStats JsonServer::stats() const {
     return impl_->Stats();
 }
 
+nlohmann::json JsonServer::ClientsJson() const {
+    return impl_->ClientsJson();
+}
+
 }  // namespace hatch::daemon

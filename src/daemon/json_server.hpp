@@ -101,6 +101,8 @@ class JsonServer {
     /// The port actually bound (useful with port 0).
     uint16_t port() const;
     JsonServerStats stats() const;
+    /// The "clients" part of `status`, as the `status` reply carries it (the page's status too).
+    nlohmann::json ClientsJson() const;
 
     struct Impl;  // public only so the .cpp's session type can name it
 

@@ -10,6 +10,8 @@
 #include "replay.hpp"
 #include "scan_controller.hpp"
 #include "scan_engine.hpp"
+#include "version.hpp"
+#include "web_wiring.hpp"
 
 #include <spdlog/spdlog.h>
 
@@ -158,6 +160,7 @@ struct LiveDaemon::Impl : std::enable_shared_from_this<Impl> {
     void CheckHealth(int64_t now);
     json Status() const;
     ControlReply DebugImages();
+    ControlReply ScanCommand();
     ControlReply StopCommand();
     ControlReply ControllerReply() const;
     void OnPlcCommand(const PlcCommand& c);
@@ -187,6 +190,8 @@ struct LiveDaemon::Impl : std::enable_shared_from_this<Impl> {
     plc::RegisterImage plc_image;  // the loop's master copy; the PLC thread serves copies
     uint16_t heartbeat = 0;
     std::unique_ptr<Recorder> recorder;
+    // The page, /metrics and the recording ring (web_wiring.hpp): their state lives there.
+    std::unique_ptr<WebWiring> web;
     asio::steady_timer tick;
     WarnLimiter warn;
     uint32_t run_id;
@@ -224,6 +229,8 @@ void LiveDaemon::Impl::Build() {
     if (!opt.record_path.empty()) {
         recorder = std::make_unique<Recorder>(cfg, opt.record_path);
     }
+    web = std::make_unique<WebWiring>(io, cfg, WebMode::kRun);
+    web->SetClock([this] { return Now(); });
 
     // The poller thread only posts: everything else happens on the loop (design.md).
     std::weak_ptr<bool> alive_w = alive;
@@ -253,14 +260,17 @@ void LiveDaemon::Impl::Build() {
                 }
             });
         });
-    if (recorder) {
+    if (recorder || web->wants_pt_reads()) {
         poller->SetExchangeCallback([this, alive_w](const pt::ReadExchange& x) {
             std::vector<uint16_t> words(x.words.begin(), x.words.end());
             asio::post(io,
                        [this, alive_w, table = x.table, start = x.start, words = std::move(words),
                         t0 = x.request_ns + offset_ns, t1 = x.response_ns + offset_ns] {
-                           if (auto a = alive_w.lock(); a && *a && recorder) {
-                               recorder->PtRead(table, start, words, t0, t1);
+                           if (auto a = alive_w.lock(); a && *a) {
+                               if (recorder) {
+                                   recorder->PtRead(table, start, words, t0, t1);
+                               }
+                               web->PtRead(table, start, words, t0, t1);
                            }
                        });
         });
@@ -286,17 +296,7 @@ void LiveDaemon::Impl::Build() {
     if (cfg.server.enabled) {
         server = std::make_unique<JsonServer>(io, cfg.server);
         server->SetStatusProvider([this] { return Status(); });
-        server->SetScanHandler([this](const json&) {
-            std::optional<pt::PtCommand> command;
-            const ScanRequestReply r = controller->Request(Now(), command);
-            Submit(std::move(command));
-            if (!r.accepted) {
-                return ControlReply{false, r.code, r.message, json::object()};
-            }
-            ControlReply ok;
-            ok.data = {{"accepted", true}, {"expected_duration_s", r.expected_duration_s}};
-            return ok;
-        });
+        server->SetScanHandler([this](const json&) { return ScanCommand(); });
         server->SetPlatformHandler([this](const PlatformUpdate& u) {
             if (cfg.world.platform_source != PlatformSource::kJson) {
                 return ControlReply{false, "unavailable",
@@ -342,9 +342,23 @@ void LiveDaemon::Impl::Build() {
                 return ControllerReply();
             },
             true);
+        // Writes files on the host, like debug_images: token-gated.
+        server->SetCommandHandler(
+            "save_ring", [this](const json& r) { return web->SaveRing(r, Now()); }, true);
         server->SetLogHandler(
             [this](const std::string& line) { warn.Warn("json.auth", Now(), "{}", line); });
     }
+
+    // The page's status is the JSON one, clients included; its buttons are the JSON commands.
+    web->SetStatus([this] {
+        json s = Status();
+        if (server) {
+            s["clients"] = server->ClientsJson();
+        }
+        return s;
+    });
+    web->SetCommand("scan", [this](const json&) { return ScanCommand(); });
+    web->SetCommand("stop", [this](const json&) { return StopCommand(); });
 
     if (cfg.plc.modbus.enabled) {
         // The PLC thread only posts: the command runs on the loop like a JSON one.
@@ -365,6 +379,18 @@ ControlReply LiveDaemon::Impl::ControllerReply() const {
     ok.data = {{"state", ControllerStateName(controller->state())},
                {"stopped", controller->stopped()},
                {"inhibited", controller->inhibited()}};
+    return ok;
+}
+
+ControlReply LiveDaemon::Impl::ScanCommand() {
+    std::optional<pt::PtCommand> command;
+    const ScanRequestReply r = controller->Request(Now(), command);
+    Submit(std::move(command));
+    if (!r.accepted) {
+        return Refused(r);
+    }
+    ControlReply ok;
+    ok.data = {{"accepted", true}, {"expected_duration_s", r.expected_duration_s}};
     return ok;
 }
 
@@ -407,6 +433,15 @@ void LiveDaemon::Impl::OnPlcCommand(const PlcCommand& c) {
                              : r.code == "stopped" ? CommandResult::kStopped
                                                    : CommandResult::kUnavailable;
                 }
+            }
+        }
+        if ((w & plc::kCmdSaveRing) != 0) {
+            // The PLC cannot name it: the time and the command's seq do (docs/plc.md).
+            const ControlReply saved =
+                web->SaveRingAs(RingSaveName("plc", Now()) + "-" + std::to_string(c.seq), Now());
+            if (!saved.ok && result == CommandResult::kOk) {
+                result = saved.code == "unavailable" ? CommandResult::kUnavailable
+                                                     : CommandResult::kFailed;
             }
         }
     }
@@ -472,6 +507,7 @@ void LiveDaemon::Impl::Start() {
     if (server) {
         server->Start();
     }
+    web->Start();
     if (plc) {
         PublishPlc();
         plc->Start();
@@ -505,6 +541,7 @@ void LiveDaemon::Impl::Stop() {
     if (plc) {
         plc->Stop();
     }
+    web->Stop(Now());
     if (recorder) {
         recorder->Close(Now());
         const RecorderStats& r = recorder->stats();
@@ -528,6 +565,8 @@ void LiveDaemon::Impl::OnTick() {
     // The heartbeat counts loop ticks: it stops when the loop does, not just the PLC thread.
     ++heartbeat;
     PublishPlc();
+    // A fault as the PLC's status bit has it (a link down, sweeps failing) saves the ring.
+    web->Tick(now, (PlcStatusBits() & plc::kFault) != 0);
     if (recorder) {
         recorder->Flush();
     }
@@ -555,6 +594,7 @@ void LiveDaemon::Impl::OnPacket(std::span<const uint8_t> p, int64_t host_rx_mono
     if (recorder) {
         recorder->M8Packet(t, p);
     }
+    web->M8Packet(t, p);
     engine->OnPacket(p, t);
 }
 
@@ -566,6 +606,7 @@ void LiveDaemon::Impl::OnM8Link(m8::LinkState s) {
         if (recorder) {
             recorder->M8Disconnected(Now());
         }
+        web->M8Disconnected(Now());
         warn.Warn("m8.link", Now(), "m8: connection to {}:{} lost; reconnecting",
                   cfg.lidar.tcp.host, cfg.lidar.tcp.port);
     } else if (!was && m8_connected) {
@@ -624,6 +665,8 @@ void LiveDaemon::Impl::OnCycle(const CycleResult& r, const CycleContext& c) {
     if (server) {
         server->Publish(cycle);
     }
+    // The page after the PLC and the JSON socket: its view costs the loop a few ms.
+    web->OnCycle(cycle, engine->pipeline(), r, ctx, Now());
     const std::string answer =
         last_valid ? std::string("answer valid") : "answer not valid: " + last_result_reason;
     if (last_found) {
@@ -885,6 +928,8 @@ json LiveDaemon::Impl::Status() const {
         pipeline["last_result_reason"] = last_result_reason;
     }
     json out = {{"run_id", run_id},
+                {"version", hatch::daemon::Version()},
+                {"build", hatch::daemon::Build()},
                 {"uptime_s", static_cast<double>(now - started_ns) * 1e-9},
                 {"m8", m8j},
                 {"pt", ptj},
@@ -894,13 +939,15 @@ json LiveDaemon::Impl::Status() const {
     if (plc) {
         out["plc"] = {{"modbus", plc->StatsJson()}};
     }
+    web->AddStatus(out);
     if (recorder) {
         const RecorderStats& r = recorder->stats();
-        out["record"] = {{"path", recorder->path()},
-                         {"m8_packets", r.m8_packets},
-                         {"pt_reads", r.pt_reads},
-                         {"failed", r.failed},
-                         {"error", r.error}};
+        json& rec = out["record"];  // beside the ring's part, when there is a ring
+        rec["path"] = recorder->path();
+        rec["m8_packets"] = r.m8_packets;
+        rec["pt_reads"] = r.pt_reads;
+        rec["failed"] = r.failed;
+        rec["error"] = r.error;
     }
     return out;
 }
@@ -942,6 +989,10 @@ uint16_t LiveDaemon::m8_udp_port() const {
 
 uint16_t LiveDaemon::plc_port() const {
     return impl_->plc ? impl_->plc->port() : 0;
+}
+
+uint16_t LiveDaemon::http_port() const {
+    return impl_->web ? impl_->web->http_port() : 0;
 }
 
 uint32_t LiveDaemon::run_id() const {

@@ -60,6 +60,8 @@ class LiveDaemon {
     uint16_t m8_udp_port() const;
     /// The bound Modbus/TCP port of plc.modbus; 0 when it is disabled.
     uint16_t plc_port() const;
+    /// The bound port of the page (http); 0 when it is disabled.
+    uint16_t http_port() const;
     /// This start's run id (in every cycle object, `status` and the PLC's registers).
     uint32_t run_id() const;
 

@@ -9,6 +9,8 @@
 #include "live.hpp"
 #include "notify.hpp"
 #include "replay.hpp"
+#include "version.hpp"
+#include "web_wiring.hpp"
 #include "yaml_reader.hpp"
 
 #include <spdlog/sinks/stdout_color_sinks.h>
@@ -152,7 +154,18 @@ int Run(const std::string& config_path, const std::string& record_path) {
                           c.plc.modbus.unit_id, c.plc.modbus.allow_control ? " with control" : "")
             : std::string(),
         record_path.empty() ? "" : ", recording to " + record_path);
-    spdlog::info("run id {}", daemon.run_id());
+    spdlog::info("run id {}; hatchd {} ({})", daemon.run_id(), hatch::daemon::Version(),
+                 hatch::daemon::Build());
+    if (c.http.enabled) {
+        spdlog::info(
+            "the page: http://{}:{}/ (metrics: /metrics)",
+            c.http.bind.find(':') != std::string::npos ? "[" + c.http.bind + "]" : c.http.bind,
+            daemon.http_port());
+    }
+    if (c.record.ring.enabled) {
+        spdlog::info("record.ring: the last {} min (at most {} MiB) in {}/ring/",
+                     c.record.ring.max_minutes, c.record.ring.max_mib, c.record.ring.dir);
+    }
     io.run();
     spdlog::info("hatchd: stopped");
     return kExitOk;
@@ -172,19 +185,69 @@ int Replay(const std::string& config_path,
            bool serve,
            const std::string& debug_dir) {
     const DaemonConfig c = hatch::daemon::LoadConfig(config_path);
-    // --serve: the JSON socket runs on this thread between capture records, then after the end
-    // until SIGINT or SIGTERM, so clients can subscribe during a paced replay and ask for the
-    // history afterwards.
+    // --serve: the JSON socket and the page run on this thread between capture records, then
+    // after the end until SIGINT or SIGTERM, so clients can subscribe during a paced replay and
+    // ask for the history afterwards, and a capture from site can be studied at a desk.
     boost::asio::io_context io;
     std::unique_ptr<hatch::daemon::JsonServer> server;
+    // The page is what --serve is for: served whatever http.enabled says (on http.bind, port).
+    DaemonConfig served = c;
+    served.http.enabled = true;
+    std::unique_ptr<hatch::daemon::WebWiring> web;
+    nlohmann::json last_cycle;
+    uint64_t cycles = 0, found = 0, valid = 0;
+    const auto valid_of = [](const nlohmann::json& cycle) {
+        const auto r = cycle.find("result");
+        return r != cycle.end() && r->is_object() && r->value("valid", false);
+    };
     if (serve) {
+        if (served.http.static_dir.empty()) {
+            throw ConfigError(config_path +
+                              ": http.static_dir: not set, and the page is not installed beside "
+                              "hatchd (<prefix>/share/hatchd/web)");
+        }
         server = std::make_unique<hatch::daemon::JsonServer>(io, c.server);
+        web =
+            std::make_unique<hatch::daemon::WebWiring>(io, served, hatch::daemon::WebMode::kReplay);
+        web->SetStatus([&] {
+            nlohmann::json p = {{"cycles", cycles},      {"cycles_found", found},
+                                {"cycles_valid", valid}, {"last_cycle_seq", 0},
+                                {"last_found", false},   {"last_valid", false}};
+            if (last_cycle.is_object()) {
+                p["last_cycle_seq"] = last_cycle.value("seq", uint64_t{0});
+                p["last_found"] = last_cycle.value("found", false);
+                p["last_valid"] = valid_of(last_cycle);
+                if (last_cycle.contains("reason")) {
+                    p["last_reason"] = last_cycle["reason"];
+                }
+            }
+            return nlohmann::json{{"mode", "replay"},
+                                  {"version", hatch::daemon::Version()},
+                                  {"build", hatch::daemon::Build()},
+                                  {"captures", files},
+                                  {"pipeline", p},
+                                  {"clients", server->ClientsJson()}};
+        });
+        const auto no_motion = [](const nlohmann::json&) {
+            return hatch::daemon::ControlReply{false, "unavailable",
+                                               "a replay has no pan-tilt unit to move",
+                                               nlohmann::json::object()};
+        };
+        web->SetCommand("scan", no_motion);
+        web->SetCommand("stop", no_motion);
         server->Start();
-        spdlog::info("replay: serving JSON on {}:{}", c.server.bind, server->port());
+        web->Start();
+        spdlog::info("replay: serving JSON on {}:{} and the page on http://{}:{}/", c.server.bind,
+                     server->port(), served.http.bind, web->http_port());
     }
     hatch::daemon::ReplayOptions opt;
     if (server) {
         opt.between_records = [&io] { io.poll(); };
+        opt.on_cycle = [&](const hatch::daemon::ScanEngine& engine, const hatch::CycleResult& r,
+                           const hatch::daemon::CycleContext& ctx, const nlohmann::json&) {
+            // The cycle as served (with its run id), drawn from the pipeline that holds it.
+            web->OnCycle(last_cycle, engine.pipeline(), r, ctx, 0);
+        };
     }
     if (rate != "max") {
         try {
@@ -201,9 +264,13 @@ int Replay(const std::string& config_path,
     // A replay is a run of its own: its cycles carry a run id too (docs/cycle-object.md).
     const auto run_id = static_cast<uint32_t>(std::random_device{}() | 1U);
     const hatch::daemon::ReplayReport report =
-        hatch::daemon::Replay(c, files, opt, [&server, run_id](const nlohmann::json& emitted) {
+        hatch::daemon::Replay(c, files, opt, [&](const nlohmann::json& emitted) {
             nlohmann::json cycle = emitted;
             cycle["run_id"] = run_id;
+            ++cycles;
+            found += cycle.value("found", false) ? 1U : 0U;
+            valid += valid_of(cycle) ? 1U : 0U;
+            last_cycle = cycle;
             if (server) {
                 server->Publish(cycle);
             }
@@ -241,7 +308,10 @@ int Replay(const std::string& config_path,
     if (server) {
         spdlog::info("replay: done; still serving the history until SIGINT or SIGTERM");
         boost::asio::signal_set signals(io, SIGINT, SIGTERM);
-        signals.async_wait([&](const boost::system::error_code&, int) { server->Stop(); });
+        signals.async_wait([&](const boost::system::error_code&, int) {
+            server->Stop();
+            web->Stop(0);
+        });
         io.run();
     }
     return kExitOk;
@@ -323,6 +393,8 @@ int Decode(const std::string& config_path, const std::string& file) {
 int main(int argc, char** argv) {
     SetUpLogging();
     CLI::App app{"hatchd: hatch corners from a Quanergy M8 on a pan-tilt unit"};
+    app.set_version_flag("--version", std::string("hatchd ") + hatch::daemon::Version() +
+                                          " (build " + hatch::daemon::Build() + ")");
     app.require_subcommand(1);
     std::string config_path;
 
@@ -339,7 +411,9 @@ int main(int argc, char** argv) {
     replay->add_option("captures", captures, "pcap or pcapng files")->required();
     replay->add_option("--rate", rate, "max, or a factor of real time");
     replay->add_flag("--loop", loop, "play the captures again and again");
-    replay->add_flag("--serve", serve, "also open the JSON socket");
+    replay->add_flag("--serve", serve,
+                     "also open the JSON socket and serve the page (http.bind, http.port); "
+                     "keeps serving after the end until SIGTERM");
     std::string debug_dir;
     replay->add_option(
         "--debug-dir", debug_dir,

@@ -108,8 +108,10 @@ enum CommandBit : uint16_t {
     kCmdStop = 1U << 1,     ///< stop and park the PT; latched until kCmdAck (JSON `stop`)
     kCmdInhibit = 1U << 2,  ///< level: 1 = no automatic sweeps, 0 = allowed (JSON `inhibit`)
     kCmdAck = 1U << 3,      ///< acknowledge: clears a latched stop (JSON `resume`)
+    /// save the recording ring as plc-<UTC time>-<command seq> (JSON `save_ring`)
+    kCmdSaveRing = 1U << 4,
 };
-inline constexpr uint16_t kCommandBits = kCmdScan | kCmdStop | kCmdInhibit | kCmdAck;
+inline constexpr uint16_t kCommandBits = kCmdScan | kCmdStop | kCmdInhibit | kCmdAck | kCmdSaveRing;
 
 enum class CommandResult : uint16_t {
     kNone = 0,  ///< nothing executed since start

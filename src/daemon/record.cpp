@@ -21,21 +21,31 @@ uint32_t AddressOr(const std::string& host, uint32_t fallback) {
 
 }  // namespace
 
+web::RecordFlows RecordFlowsFrom(const DaemonConfig& c) {
+    web::RecordFlows f;
+    f.m8_udp = c.lidar.transport == LidarTransport::kUdp;
+    f.m8_udp_port = c.lidar.udp.port;
+    f.sensor_addr = AddressOr(c.lidar.tcp.host, capture::Ipv4(192, 0, 2, 2));
+    // UDP: the M8's own source port; TCP: the port hatchd connects to.
+    f.sensor_port = f.m8_udp ? uint16_t{4141} : c.lidar.tcp.port;
+    f.pt_tcp = c.pt.poller.link == pt::LinkKind::kTcp;
+    f.pt_addr = AddressOr(c.pt.poller.tcp.host, capture::Ipv4(192, 0, 2, 3));
+    f.pt_port = static_cast<uint16_t>(c.pt.poller.tcp.port);
+    f.unit_id = static_cast<uint8_t>(c.pt.poller.unit_id);
+    return f;
+}
+
 Recorder::Recorder(const DaemonConfig& c, const std::string& path)
-    : path_(path),
-      m8_udp_(c.lidar.transport == LidarTransport::kUdp),
-      pt_tcp_(c.pt.poller.link == pt::LinkKind::kTcp),
-      unit_id_(static_cast<uint8_t>(c.pt.poller.unit_id)),
-      writer_(capture::CaptureFileWriter::Create(path)) {
+    : path_(path), writer_(capture::CaptureFileWriter::Create(path)) {
+    const web::RecordFlows f = RecordFlowsFrom(c);
+    m8_udp_ = f.m8_udp;
+    pt_tcp_ = f.pt_tcp;
+    unit_id_ = f.unit_id;
     const uint32_t host = capture::Ipv4(192, 0, 2, 1);
-    host_m8_ = {host, m8_udp_ ? c.lidar.udp.port : uint16_t{0}, {0x02, 0, 0, 0, 0, 1}};
-    sensor_ = {AddressOr(c.lidar.tcp.host, capture::Ipv4(192, 0, 2, 2)),
-               m8_udp_ ? uint16_t{4141} : c.lidar.tcp.port,
-               {0x02, 0, 0, 0, 0, 2}};
+    host_m8_ = {host, m8_udp_ ? f.m8_udp_port : uint16_t{0}, {0x02, 0, 0, 0, 0, 1}};
+    sensor_ = {f.sensor_addr, f.sensor_port, {0x02, 0, 0, 0, 0, 2}};
     host_pt_ = {host, 40999, {0x02, 0, 0, 0, 0, 1}};
-    pt_server_ = {AddressOr(c.pt.poller.tcp.host, capture::Ipv4(192, 0, 2, 3)),
-                  static_cast<uint16_t>(c.pt.poller.tcp.port),
-                  {0x02, 0, 0, 0, 0, 3}};
+    pt_server_ = {f.pt_addr, f.pt_port, {0x02, 0, 0, 0, 0, 3}};
 }
 
 Recorder::~Recorder() {

@@ -13,6 +13,7 @@
 #include "config.hpp"
 #include "hatch/capture/capture_writer.hpp"
 #include "hatch/pt/register_map.hpp"
+#include "web/record_ring.hpp"
 
 #include <cstdint>
 #include <memory>
@@ -21,6 +22,11 @@
 #include <vector>
 
 namespace hatch::daemon {
+
+/// How a capture of this config lays out its flows: the addresses and ports that label them
+/// (replay selects by port). `hatchd record` and the recording ring both take it from here, so
+/// their files can never differ.
+web::RecordFlows RecordFlowsFrom(const DaemonConfig& config);
 
 struct RecorderStats {
     uint64_t m8_packets = 0;

@@ -187,7 +187,11 @@ ReplayReport Replay(const DaemonConfig& config,
                 }
                 ++report.cycles;
                 report.cycles_found += r.found ? 1U : 0U;
-                emit(CycleToJson(r, ctx));
+                const nlohmann::json cycle = CycleToJson(r, ctx);
+                emit(cycle);
+                if (options.on_cycle && running != nullptr) {
+                    options.on_cycle(*running, r, ctx, cycle);
+                }
             },
             [] {
                 return std::chrono::duration_cast<std::chrono::nanoseconds>(

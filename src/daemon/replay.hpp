@@ -26,6 +26,14 @@ struct ReplayOptions {
     std::string debug_dir;
     /// Called between capture records (e.g. to let a JSON server's loop run); may be empty.
     std::function<void()> between_records;
+    /// Called right after `emit` with the same cycle object, while the engine's pipeline still
+    /// holds the scan (its grids are reset when the next scan begins): what the page draws is
+    /// built here. May be empty.
+    std::function<void(const ScanEngine& engine,
+                       const CycleResult& result,
+                       const CycleContext& context,
+                       const nlohmann::json& cycle)>
+        on_cycle;
 };
 
 struct ReplayReport {

@@ -249,6 +249,30 @@ void YamlSection::GetHost(const char* key, std::string& out) {
     }
 }
 
+void YamlSection::GetHostNames(const char* key,
+                               std::vector<std::string>& out,
+                               std::size_t max_items) {
+    const YAML::Node n = Take(key);
+    if (!n) {
+        return;
+    }
+    if (!n.IsSequence()) {
+        Fail(key, n, "expected a list of host names");
+    }
+    if (n.size() > max_items) {
+        Fail(key, n, "at most " + std::to_string(max_items) + " host names");
+    }
+    std::vector<std::string> names;
+    for (std::size_t i = 0; i < n.size(); ++i) {
+        const std::string s = Scalar(key, n[i]);
+        if (!IsHostName(s)) {
+            Fail(key, n[i], "expected a host name, got '" + s + "'");
+        }
+        names.push_back(s);
+    }
+    out = std::move(names);
+}
+
 void YamlSection::GetBounded(const char* key, std::size_t& out, std::size_t lo, std::size_t hi) {
     if (const YAML::Node n = Take(key)) {
         out = static_cast<std::size_t>(

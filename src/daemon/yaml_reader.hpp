@@ -14,6 +14,7 @@
 #include <stdexcept>
 #include <string>
 #include <utility>
+#include <vector>
 
 namespace hatch::daemon {
 
@@ -75,6 +76,8 @@ class YamlSection {
     void GetAddress(const char* key, std::string& out);
     /// A peer to connect to: an IP literal or a host name that is well formed (RFC 1123).
     void GetHost(const char* key, std::string& out);
+    /// A list of at most `max_items` host names (RFC 1123), e.g. what a request's Host may name.
+    void GetHostNames(const char* key, std::vector<std::string>& out, std::size_t max_items);
     /// An integer in [lo, hi]: every count that sizes a buffer or a table has an upper bound.
     void GetBounded(const char* key, std::size_t& out, std::size_t lo, std::size_t hi);
     void GetBounded(const char* key, int& out, int lo, int hi);

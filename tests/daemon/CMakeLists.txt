@@ -97,7 +97,8 @@ endif()
 if(TARGET hatchd)
     hatch_add_test(hatchd_cli_test SOURCES hatchd_cli_test.cpp)
     target_compile_definitions(hatchd_cli_test PRIVATE
-        HATCHD_BINARY="$<TARGET_FILE:hatchd>" HATCH_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+        HATCHD_BINARY="$<TARGET_FILE:hatchd>" HATCH_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+        HATCH_VERSION="${PROJECT_VERSION}")
     add_dependencies(hatchd_cli_test hatchd)
 endif()
 
@@ -131,4 +132,13 @@ if(TARGET hatchd AND TARGET hatchctl)
 for f in json-schema/request.schema.json json-schema/reply.schema.json json-schema/cycle.schema.json \
 plc.md examples/plc-gateway.py; do test -f \"$d/usr/share/doc/hatchd/$f\" || { echo \"missing $f\"; rc=1; }; done; \
 test -x \"$d/usr/share/doc/hatchd/examples/plc-gateway.py\" || rc=1; rm -rf \"$d\"; exit \${rc:-0}")
+endif()
+
+# The page, /metrics and the recording ring wired into the service (web_wiring.cpp): a live run
+# against hatch-sim in real time, so never beside another test.
+if(TARGET hatch::sim)
+    hatch_add_test(web_wiring_test SOURCES web_wiring_test.cpp LIBS hatch::daemon_lib hatch::sim
+        PROPERTIES RUN_SERIAL TRUE)
+    target_compile_definitions(web_wiring_test PRIVATE
+        HATCH_SCENES_DIR="${PROJECT_SOURCE_DIR}/config/scenes")
 endif()

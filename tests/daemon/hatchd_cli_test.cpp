@@ -168,6 +168,14 @@ TEST_F(HatchdCli, UsageErrorsExitOneAndHelpExitsZero) {
     EXPECT_EQ(Run({"--help"}), 0);
 }
 
+// What a site reports with a problem: the project's version and the commit it was built from.
+TEST_F(HatchdCli, VersionNamesTheProjectVersionAndTheBuildAndExitsZero) {
+    EXPECT_EQ(Run({"--version"}), 0);
+    const std::regex line(R"(^hatchd )" + std::string(HATCH_VERSION) +
+                          R"( \(build [^ ()]+ [A-Za-z]+\)\n$)");
+    EXPECT_TRUE(std::regex_search(Log(), line)) << Log();
+}
+
 // A JSON port already in use is a run-time failure (another process may free it): exit 2.
 TEST_F(HatchdCli, APortInUseExitsTwo) {
     const int fd = ::socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);

@@ -123,6 +123,15 @@ inline sim::Scene TestScene() {
     return s;
 }
 
+// The simulator on free loopback ports: M8 over TCP, the PT over Modbus/TCP, no device-info port.
+inline sim::LiveConfig LoopbackLiveConfig() {
+    sim::LiveConfig lc;
+    lc.m8_port = 0;
+    lc.pt_port = 0;
+    lc.device_info_port = -1;
+    return lc;
+}
+
 inline void TweakConfig(DaemonConfig& c) {
     c.server.port = 0;
     // A test machine running builds beside the test starves threads for 100+ ms at times: the

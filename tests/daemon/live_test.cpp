@@ -104,10 +104,7 @@ fs::path TempDir(const std::string& name) {
 TEST(Live, TcpM8ModbusTcpPtEveryCycleNearTruthAndTheRecordingReplaysBitForBit) {
     const fs::path dir = TempDir("tcp");
     const std::string record = (dir / "live.pcapng").string();
-    sim::LiveConfig lc;
-    lc.m8_port = 0;
-    lc.pt_port = 0;
-    lc.device_info_port = -1;
+    sim::LiveConfig lc = test::LoopbackLiveConfig();
     std::vector<json> live;
     DaemonConfig config;
     {
@@ -144,10 +141,7 @@ TEST(Live, TcpM8ModbusTcpPtEveryCycleNearTruthAndTheRecordingReplaysBitForBit) {
 TEST(Live, ModbusPlatformPositionMovesCornersWAndTheRecordingReplaysIt) {
     const fs::path dir = TempDir("platform");
     const std::string record = (dir / "live.pcapng").string();
-    sim::LiveConfig lc;
-    lc.m8_port = 0;
-    lc.pt_port = 0;
-    lc.device_info_port = -1;
+    sim::LiveConfig lc = test::LoopbackLiveConfig();
     lc.pt_platform_registers = true;
     const Eigen::Vector2d p0(120.5, -30.25), p1(121.0, -30.25);
     std::vector<json> cycles;
@@ -286,10 +280,7 @@ void RunFaults(LiveRun& run, const std::vector<FaultStep>& steps) {
 }
 
 TEST(LiveFaults, M8DropGarbageStallRebootAreCountedAndTheNextCycleIsGood) {
-    sim::LiveConfig lc;
-    lc.m8_port = 0;
-    lc.pt_port = 0;
-    lc.device_info_port = -1;
+    sim::LiveConfig lc = test::LoopbackLiveConfig();
     LiveRun run(lc);
     RunFaults(
         run,
@@ -300,10 +291,7 @@ TEST(LiveFaults, M8DropGarbageStallRebootAreCountedAndTheNextCycleIsGood) {
 }
 
 TEST(LiveFaults, PtDropExceptionsLateFrozenWrongAreCountedAndTheNextCycleIsGood) {
-    sim::LiveConfig lc;
-    lc.m8_port = 0;
-    lc.pt_port = 0;
-    lc.device_info_port = -1;
+    sim::LiveConfig lc = test::LoopbackLiveConfig();
     LiveRun run(lc);
     RunFaults(run,
               {{"pt-drop", [](const json& s) { return s["pt"]["reconnects"].get<int>() >= 1; }},
@@ -334,10 +322,7 @@ TEST(LiveFaults, PtDropExceptionsLateFrozenWrongAreCountedAndTheNextCycleIsGood)
 
 TEST(Live, HatchdRunBinaryServesCyclesAndStopsOnSigterm) {
     const fs::path dir = TempDir("binary");
-    sim::LiveConfig lc;
-    lc.m8_port = 0;
-    lc.pt_port = 0;
-    lc.device_info_port = -1;
+    sim::LiveConfig lc = test::LoopbackLiveConfig();
     sim::LiveServer sim(TestScene(), lc);
     sim.Start();
     // The generated config with a free JSON port.

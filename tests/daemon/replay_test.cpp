@@ -7,6 +7,8 @@
 #include "hatch/capture/capture_writer.hpp"
 #include "hatch/m8/csv.hpp"
 #include "hatch/pt/register_map.hpp"
+#include "http_get.hpp"
+#include "version.hpp"
 
 #include <gtest/gtest.h>
 
@@ -273,7 +275,8 @@ TEST_F(ReplayFixture, ServeKeepsTheHistoryOnTheSocketUntilSigterm) {
     const pt::RegisterMap map(config_.pt.registers);
     const std::string path = (dir_ / "capture.pcapng").string();
     (void)WriteCapture(path, *traffic_, map, true, Transport::kTcp);
-    std::ofstream(dir_ / "serve.yaml") << kConfigYaml << "server: {port: 0}\n";
+    // Any free port for the page too: --serve serves it whatever http.enabled says.
+    std::ofstream(dir_ / "serve.yaml") << kConfigYaml << "server: {port: 0}\nhttp: {port: 0}\n";
     const std::string hatchd = std::string(HATCH_BINARY_DIR) + "/src/daemon/hatchd";
     const std::string yaml = (dir_ / "serve.yaml").string();
     int err_pipe[2];
@@ -325,6 +328,27 @@ TEST_F(ReplayFixture, ServeKeepsTheHistoryOnTheSocketUntilSigterm) {
     EXPECT_EQ(j["id"], 7);
     ASSERT_EQ(j["cycles"].size(), 2U) << reply;
     EXPECT_EQ(j["cycles"][1]["seq"], 2);
+    // The page of the same replay: its last cycle is the history's last, its metrics count the
+    // two cycles, and a replay has nothing to move.
+    const std::size_t page_at = log.find("the page on http://127.0.0.1:");
+    ASSERT_NE(page_at, std::string::npos) << log;
+    const auto page_port = static_cast<uint16_t>(std::stoi(log.substr(page_at + 29)));
+    const test::HttpReply cycle = test::HttpGet(page_port, "/api/cycle");
+    ASSERT_EQ(cycle.status, 200) << cycle.head;
+    const auto served = nlohmann::json::parse(cycle.body);
+    EXPECT_EQ(served["seq"], 2);
+    EXPECT_EQ(served["corners_p"], j["cycles"][1]["corners_p"]);
+    EXPECT_EQ(served["run_id"], j["cycles"][1]["run_id"]);
+    const test::HttpReply metrics = test::HttpGet(page_port, "/metrics");
+    ASSERT_EQ(metrics.status, 200) << metrics.head;
+    EXPECT_EQ(test::MetricSum(metrics.body, "hatchd_cycles_total"), 2.0) << metrics.body;
+    EXPECT_EQ(test::MetricSum(metrics.body, "hatchd_build_info"), 1.0) << metrics.body;
+    const test::HttpReply page_status = test::HttpGet(page_port, "/api/status");
+    ASSERT_EQ(page_status.status, 200) << page_status.head;
+    EXPECT_EQ(nlohmann::json::parse(page_status.body)["version"], hatch::daemon::Version());
+    const test::HttpReply view = test::HttpGet(page_port, "/api/view");
+    ASSERT_EQ(view.status, 200) << view.head;
+    EXPECT_EQ(nlohmann::json::parse(view.body)["seq"], 2) << view.body.substr(0, 200);
     ASSERT_EQ(::kill(pid, SIGTERM), 0);
     int status = 0;
     ASSERT_EQ(::waitpid(pid, &status, 0), pid);

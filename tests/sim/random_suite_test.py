@@ -52,7 +52,8 @@ def main():
         b = generate(script, COUNT, 5, os.path.join(tmp, "b"))
         check(failures, a == b, "the same seed wrote different files")
         prefix = generate(script, 3, 5, os.path.join(tmp, "p"))
-        check(failures, all(a.get(k) == v for k, v in prefix.items()) and len(prefix) == 3 * 4,
+        # Five files a scene: scene.yaml, tags.json, hatchd.yaml, paper.yaml, exact.yaml.
+        check(failures, all(a.get(k) == v for k, v in prefix.items()) and len(prefix) == 3 * 5,
               "scenes of --count 3 are not the first three of --count %d" % COUNT)
         check(failures, all(rs.draw_scene(5, i)[1]["drawn"] != rs.draw_scene(6, i)[1]["drawn"]
                             for i in range(3)), "another seed drew the same scenes")

@@ -39,6 +39,15 @@ if(TARGET web_harness AND Python3_Interpreter_FOUND)
                 --screenshot ${PROJECT_BINARY_DIR}/web/${scene}.png)
         set_tests_properties(web_browser_${scene} PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 180)
     endforeach()
+    # The same page as hatchd itself serves it: `hatchd replay --serve` on a simulated capture.
+    if(TARGET hatchd AND TARGET hatch-sim)
+        add_test(NAME web_browser_replay_serve
+            COMMAND ${HATCH_DEBIAN_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/browser_test.py
+                --hatchd $<TARGET_FILE:hatchd> --hatch-sim $<TARGET_FILE:hatch-sim>
+                --scene ${PROJECT_SOURCE_DIR}/config/scenes/railcar-s1-empty.yaml
+                --screenshot ${PROJECT_BINARY_DIR}/web/replay-serve.png)
+        set_tests_properties(web_browser_replay_serve PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 240)
+    endif()
     add_test(NAME web_prometheus
         COMMAND ${HATCH_DEBIAN_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/prometheus_test.py
             --harness $<TARGET_FILE:web_harness>

@@ -3,13 +3,22 @@
 web harness serves a simulated scene's cycles on loopback, headless Chromium loads the page, and
 the test checks that there are no console errors, that the corners shown are the JSON result's
 within display rounding, that a new cycle appears within 1 s of its publication, and that the
-token-gated buttons are refused without the token. Exit 77 (skip) when the browser is missing."""
+token-gated buttons are refused without the token. Exit 77 (skip) when the browser is missing.
+
+With --hatchd and --hatch-sim the page is the daemon's own: hatch-sim simulates the scene,
+`hatchd replay --serve` plays it paced, and the page must show each cycle within 1 s of the JSON
+socket's line, the corners of /api/cycle, no console errors, and the buttons refused (403
+without the token; with it, 409: a replay has no pan-tilt unit to move)."""
 import argparse
 import json
 import os
+import re
 import shutil
+import signal
+import socket
 import subprocess
 import sys
+import tempfile
 import time
 import urllib.request
 
@@ -27,10 +36,45 @@ def need(args):
     return None
 
 
+def corners_shown(driver):
+    """The corners table as the page shows it: {edge pair: (x, y)}."""
+    from selenium.webdriver.common.by import By
+    shown = {}
+    for row in driver.find_elements(By.CSS_SELECTOR, "#corners tbody tr"):
+        shown[row.get_attribute("data-edge")] = (
+            float(row.find_element(By.CSS_SELECTOR, ".x").text),
+            float(row.find_element(By.CSS_SELECTOR, ".y").text))
+    return shown
+
+
+def check_corners(check, driver, result):
+    """The corners shown are the JSON result's, rounded as displayed (3 decimals)."""
+    shown = corners_shown(driver)
+    for edges, (x, y) in zip(result["corner_edges"], result["corners_p"]):
+        sx, sy = shown.get(edges, (None, None))
+        check(sx is not None and abs(sx - x) <= 0.0005 + 1e-9 and abs(sy - y) <= 0.0005 + 1e-9,
+              f"corner {edges}: shown ({sx}, {sy}), JSON ({x:.6f}, {y:.6f})")
+
+
+def press(driver, wait, button, tok):
+    """Clicks a button with the token field set to `tok`: the action's result line."""
+    from selenium.webdriver.common.by import By
+    field = driver.find_element(By.ID, "token")
+    field.clear()
+    if tok:
+        field.send_keys(tok)
+    driver.execute_script("document.getElementById('action-result').textContent = ''")
+    driver.find_element(By.ID, button).click()
+    wait.until(lambda d: d.find_element(By.ID, "action-result").text != "")
+    return driver.find_element(By.ID, "action-result").text
+
+
 def main():
     p = argparse.ArgumentParser()
-    p.add_argument("--harness", required=True)
-    p.add_argument("--static", required=True)
+    p.add_argument("--harness", default="")
+    p.add_argument("--hatchd", default="", help="serve through hatchd replay --serve instead")
+    p.add_argument("--hatch-sim", default="")
+    p.add_argument("--static", default="")
     p.add_argument("--scene", required=True)
     p.add_argument("--screenshot", default="")
     p.add_argument("--chromium", default="/usr/bin/chromium")
@@ -40,8 +84,8 @@ def main():
     if missing:
         print(f"browser_test: SKIP: {missing}")
         return SKIP
-    from selenium import webdriver
-    from selenium.webdriver.chrome.service import Service
+    if args.hatchd:
+        return replay_main(args)
     from selenium.webdriver.common.by import By
     from selenium.webdriver.support.ui import WebDriverWait
 
@@ -66,13 +110,7 @@ def main():
             if line.startswith("port "):
                 port = int(line.split()[1])
         base = f"http://127.0.0.1:{port}"
-        opts = webdriver.ChromeOptions()
-        opts.binary_location = args.chromium
-        for a in ("--headless=new", "--no-sandbox", "--disable-gpu", "--window-size=1400,2300",
-                  "--disable-dev-shm-usage"):
-            opts.add_argument(a)
-        opts.set_capability("goog:loggingPrefs", {"browser": "ALL"})
-        driver = webdriver.Chrome(service=Service(args.chromedriver), options=opts)
+        driver = new_driver(args)
         t_load = time.monotonic()
         driver.get(base + "/")
         wait = WebDriverWait(driver, 15, poll_frequency=0.02)
@@ -80,18 +118,8 @@ def main():
         wait.until(lambda d: len(d.find_elements(By.CSS_SELECTOR, "#corners tbody tr")) == 4)
         print(f"page shows cycle 1 after {time.monotonic() - t_load:.2f} s", flush=True)
 
-        # The corners shown are the JSON result's, rounded as displayed (3 decimals).
         cycle = json.load(urllib.request.urlopen(base + "/api/cycle"))
-        result = cycle["result"]
-        shown = {}
-        for row in driver.find_elements(By.CSS_SELECTOR, "#corners tbody tr"):
-            shown[row.get_attribute("data-edge")] = (
-                float(row.find_element(By.CSS_SELECTOR, ".x").text),
-                float(row.find_element(By.CSS_SELECTOR, ".y").text))
-        for edges, (x, y) in zip(result["corner_edges"], result["corners_p"]):
-            sx, sy = shown.get(edges, (None, None))
-            check(sx is not None and abs(sx - x) <= 0.0005 + 1e-9 and abs(sy - y) <= 0.0005 + 1e-9,
-                  f"corner {edges}: shown ({sx}, {sy}), JSON ({x:.6f}, {y:.6f})")
+        check_corners(check, driver, cycle["result"])
 
         # A new cycle is on the page within 1 s of its publication.
         harness.stdin.write("next\n")
@@ -109,25 +137,13 @@ def main():
         check(not errors, f"console errors: {errors}")
 
         # Without the token, and with a wrong one, both buttons are refused; with it, allowed.
-        def press(button, tok):
-            field = driver.find_element(By.ID, "token")
-            field.clear()
-            if tok:
-                field.send_keys(tok)
-            before = driver.find_element(By.ID, "action-result").text
-            driver.find_element(By.ID, button).click()
-            wait.until(lambda d: d.find_element(By.ID, "action-result").text not in ("", before)
-                       or d.find_element(By.ID, "action-result").get_attribute("data-n") == "x")
-            return driver.find_element(By.ID, "action-result").text
         for button in ("btn-scan", "btn-stop"):
-            text = press(button, "")
+            text = press(driver, wait, button, "")
             check("refused (403" in text, f"{button} without the token: {text}")
-            driver.execute_script("document.getElementById('action-result').textContent = ''")
-            text = press(button, "not-the-token")
+            text = press(driver, wait, button, "not-the-token")
             check("refused (403" in text, f"{button} with a wrong token: {text}")
-            driver.execute_script("document.getElementById('action-result').textContent = ''")
         check(driver.find_element(By.ID, "cycle-seq").text == "2", "no cycle was started")
-        text = press("btn-scan", token)
+        text = press(driver, wait, "btn-scan", token)
         check(text.startswith("scan: done"), f"btn-scan with the token: {text}")
         wait.until(lambda d: d.find_element(By.ID, "cycle-seq").text == "3")
         check(True, "the scan the token holder asked for was shown")
@@ -146,6 +162,131 @@ def main():
             harness.wait(timeout=10)
         except subprocess.TimeoutExpired:
             harness.kill()
+    print("browser_test: " + ("FAILED: " + "; ".join(failures) if failures else "OK"))
+    return 1 if failures else 0
+
+
+def new_driver(args):
+    from selenium import webdriver
+    from selenium.webdriver.chrome.service import Service
+    opts = webdriver.ChromeOptions()
+    opts.binary_location = args.chromium
+    for a in ("--headless=new", "--no-sandbox", "--disable-gpu", "--window-size=1400,2300",
+              "--disable-dev-shm-usage"):
+        opts.add_argument(a)
+    opts.set_capability("goog:loggingPrefs", {"browser": "ALL"})
+    return webdriver.Chrome(service=Service(args.chromedriver), options=opts)
+
+
+def replay_main(args):
+    """The page as `hatchd replay --serve` serves a simulated capture."""
+    from selenium.webdriver.common.by import By
+    from selenium.webdriver.support.ui import WebDriverWait
+
+    token = "browser-test-token-123"
+    tmp = tempfile.mkdtemp(prefix="hatchd_browser_")
+    failures = []
+
+    def check(ok, what):
+        print(("ok   " if ok else "FAIL ") + what, flush=True)
+        if not ok:
+            failures.append(what)
+
+    subprocess.run([args.hatch_sim, args.scene, "--out", tmp], check=True,
+                   stdout=subprocess.DEVNULL)
+    truth = json.load(open(os.path.join(tmp, "truth.json")))
+    scans = [c["scan"] for c in truth["cycles"]]
+    duration = max(c["end"] - c["start"] for c in scans) if scans else 10.0
+    # Paced so that a scan takes about 3 s: the page is loaded before the first cycle ends.
+    rate = max(1.0, duration / 3.0)
+    config = os.path.join(tmp, "serve.yaml")
+    with open(os.path.join(tmp, "hatchd.yaml")) as f, open(config, "w") as out:
+        out.write(f.read() + "\nserver: {port: 0}\n"
+                  f"http: {{port: 0, control_token: {token}}}\n")
+    log = open(os.path.join(tmp, "hatchd.log"), "w+")
+    hatchd = subprocess.Popen([args.hatchd, "replay", "--serve", "--rate", f"{rate:.3f}",
+                               "--config", config, os.path.join(tmp, "capture.pcapng")],
+                              stdout=log, stderr=subprocess.STDOUT, text=True)
+    driver = None
+    sock = None
+    try:
+        def log_text():
+            log.flush()
+            with open(log.name) as f:
+                return f.read()
+        end = time.monotonic() + 30
+        m = None
+        while m is None and time.monotonic() < end and hatchd.poll() is None:
+            m = re.search(r"serving JSON on 127\.0\.0\.1:(\d+) and the page on "
+                          r"http://127\.0\.0\.1:(\d+)/", log_text())
+            time.sleep(0.02)  # polling a log file the child writes; nothing to wait on
+        if m is None:
+            raise RuntimeError("hatchd did not say where it serves:\n" + log_text())
+        json_port, port = int(m.group(1)), int(m.group(2))
+        base = f"http://127.0.0.1:{port}"
+        sock = socket.create_connection(("127.0.0.1", json_port), timeout=60)
+        sock.sendall(b'{"cmd":"subscribe","id":1}\n')
+        reader = sock.makefile("r")
+        driver = new_driver(args)
+        driver.get(base + "/")
+        wait = WebDriverWait(driver, 30, poll_frequency=0.02)
+        wait.until(lambda d: d.execute_script("return typeof state === 'object'"))
+        shown = 0
+        for line in reader:
+            msg = json.loads(line)
+            if msg.get("type") != "cycle":
+                continue
+            t_line = time.monotonic()
+            seq = str(msg["seq"])
+            wait.until(lambda d: d.find_element(By.ID, "cycle-seq").text == seq)
+            latency = time.monotonic() - t_line
+            check(latency < 1.0, f"cycle {seq} shown {latency * 1000:.0f} ms after its JSON line")
+            shown += 1
+            if shown == len(scans):
+                break
+        check(shown == len(scans), f"{shown} of {len(scans)} cycles shown")
+        end = time.monotonic() + 60
+        while "still serving" not in log_text() and time.monotonic() < end:
+            time.sleep(0.05)  # the replay's end, as its log says it
+        cycle = json.load(urllib.request.urlopen(base + "/api/cycle"))
+        result = cycle.get("result") or {}
+        if cycle.get("found") and result.get("corners_p"):
+            wait.until(lambda d: len(d.find_elements(By.CSS_SELECTOR, "#corners tbody tr")) == 4)
+            check_corners(check, driver, result)
+        else:
+            check(False, f"the last cycle was not found: {cycle.get('reason')}")
+        wait.until(lambda d: d.execute_script(
+            f"return state.view && state.view.seq === {cycle['seq']}"))
+        errors = [e for e in driver.get_log("browser") if e["level"] == "SEVERE"]
+        check(not errors, f"console errors: {errors}")
+
+        for button in ("btn-scan", "btn-stop", "btn-save"):
+            text = press(driver, wait, button, "")
+            check("refused (403" in text, f"{button} without the token: {text}")
+            text = press(driver, wait, button, token)
+            check("refused (409 unavailable" in text, f"{button} with the token: {text}")
+        if args.screenshot:
+            os.makedirs(os.path.dirname(os.path.abspath(args.screenshot)), exist_ok=True)
+            driver.save_screenshot(args.screenshot)
+            print(f"screenshot: {args.screenshot}")
+    finally:
+        if driver is not None:
+            driver.quit()
+        if sock is not None:
+            sock.close()
+        if hatchd.poll() is None:
+            hatchd.send_signal(signal.SIGTERM)  # our own child, by its PID
+        try:
+            rc = hatchd.wait(timeout=20)
+        except subprocess.TimeoutExpired:
+            hatchd.kill()
+            rc = hatchd.wait()
+        log.close()
+    check(rc == 0, f"hatchd replay --serve exited {rc} on SIGTERM")
+    if not failures:
+        shutil.rmtree(tmp, ignore_errors=True)
+    else:
+        print(f"kept {tmp}")
     print("browser_test: " + ("FAILED: " + "; ".join(failures) if failures else "OK"))
     return 1 if failures else 0
 

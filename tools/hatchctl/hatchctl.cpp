@@ -211,7 +211,7 @@ int main(int argc, char** argv) {
     app.add_option("--port", port, "daemon port")->capture_default_str();
     app.add_option("--token", token,
                    "control token (scan, set-platform, stop, inhibit, resume, debug-images, "
-                   "auth), when the daemon has one");
+                   "save-ring, auth), when the daemon has one");
     app.add_option("--timeout-ms", timeout_ms, "wait this long for a reply")
         ->capture_default_str()
         ->check(CLI::Range(1, 3600000));
@@ -238,6 +238,10 @@ int main(int argc, char** argv) {
     app.add_subcommand("inhibit", "no automatic sweeps until resume");
     app.add_subcommand("resume", "clear a stop and the inhibit");
     app.add_subcommand("debug-images", "PM^x/PM^y/Hough PNGs and the cloud of the last cycle");
+    auto* save_ring = app.add_subcommand("save-ring", "keep the recording ring as a named set");
+    std::string ring_name;
+    auto* name_opt = save_ring->add_option(
+        "--name", ring_name, "1-64 of A-Z a-z 0-9 . _ - (default: manual-<UTC time>)");
 
     try {
         app.parse(argc, argv);
@@ -249,7 +253,8 @@ int main(int argc, char** argv) {
     const CLI::App* cmd = app.get_subcommands().front();
     std::string name = cmd->get_name();
     for (char& c : name) {
-        c = c == '-' ? '_' : c;  // set-platform -> set_platform, debug-images -> debug_images
+        c = c == '-' ? '_' : c;  // set-platform -> set_platform, debug-images -> debug_images,
+                                 // save-ring -> save_ring
     }
     nlohmann::json request = {{"cmd", name}, {"id", 1}};
     if (cmd == watch) {
@@ -259,6 +264,8 @@ int main(int argc, char** argv) {
         }
     } else if (cmd == history) {
         request["n"] = n;
+    } else if (cmd == save_ring && *name_opt) {
+        request["name"] = ring_name;
     } else if (cmd == platform) {
         request["x_m"] = x_m;
         request["y_m"] = y_m;

@@ -384,6 +384,13 @@ std::string RenderMetrics(const MetricsSnapshot& m) {
     counter("hatchd_http_auth_failures_total", "Actions refused for a missing or wrong token.",
             m.http_auth_failures);
 
+    if (m.views_enabled) {
+        histogram("hatchd_view_build_seconds",
+                  "Building the page's view of a scan and publishing it (on the loop, after T2).",
+                  m.view_build_s);
+        gauge("hatchd_view_bytes", "Size of the last scan view sent to the page.",
+              static_cast<double>(m.view_bytes));
+    }
     if (m.ring_enabled) {
         gauge("hatchd_record_ring_bytes", "Disk the recording ring holds.",
               static_cast<double>(m.ring_bytes));

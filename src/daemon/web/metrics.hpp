@@ -79,6 +79,10 @@ struct MetricsSnapshot {
     // Clients connected now, by kind ("json", "http", "events", "plc_modbus").
     std::map<std::string, uint64_t> clients;
     uint64_t http_requests = 0, http_event_clients_dropped = 0, http_auth_failures = 0;
+    // The page's scan view, built on the loop once per cycle (after T2 is measured).
+    bool views_enabled = false;
+    Histogram view_build_s;
+    uint64_t view_bytes = 0;  ///< the last view, serialised
     // The recording ring (record_ring.hpp).
     bool ring_enabled = false;
     uint64_t ring_bytes = 0, ring_segments = 0, ring_write_failures = 0, ring_bytes_dropped = 0;

@@ -422,11 +422,13 @@ RingSaveResult RecordRing::Save(const std::string& name, int64_t now_ns) {
         return r;
     };
     if (!ValidName(name)) {
+        r.bad_name = true;
         return refuse("a name is 1-64 of A-Z a-z 0-9 . _ - and does not start with a dot");
     }
     const fs::path dir = fs::path(saved_dir_) / name;
     std::error_code ec;
     if (fs::exists(dir, ec)) {
+        r.bad_name = true;
         return refuse("a saved set of that name exists");
     }
     // The open segment is closed first: a link to it would grow with the ring.

@@ -71,6 +71,8 @@ struct RingSaveResult {
     std::vector<std::string> files;
     uint64_t bytes = 0;
     std::string error;  ///< when not ok
+    /// Refused for the name itself (malformed or taken): the caller's mistake, not the ring's.
+    bool bad_name = false;
 };
 
 struct RecordRingStats {

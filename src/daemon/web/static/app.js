@@ -386,6 +386,7 @@ async function start() {
   $('token').value = sessionStorage.getItem('hatchd-token') || '';
   $('btn-scan').onclick = () => act('scan');
   $('btn-stop').onclick = () => act('stop');
+  $('btn-save').onclick = () => act('save_ring');
   try {
     state.history = (await getJson('/api/history')).filter((e) => e && typeof e.seq === 'number');
     drawHistory();
