@@ -9,7 +9,9 @@ BUILD_DIR=${HATCH_BUILD_DIR:-build}
 SCENE=${1:-config/scenes/demo.yaml}
 OUT=out/demo
 
-tools/install-deps.sh
+# Only what the build needs: the tests' packages (Chromium, Prometheus, clang, ...) are
+# tools/run-tests.sh's.
+tools/install-deps.sh --build
 cmake -S . -B "$BUILD_DIR" -G Ninja -DCMAKE_BUILD_TYPE=Release >/dev/null
 cmake --build "$BUILD_DIR" -j "${HATCH_JOBS:-2}" --target hatchd hatch-sim
 

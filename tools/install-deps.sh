@@ -1,17 +1,25 @@
 #!/usr/bin/env bash
 # Installs hatchd's build and test dependencies from Debian 12 packages.
+#   tools/install-deps.sh           everything: building, the tests, benchmarks, fuzzing, the page's
+#   tools/install-deps.sh --build   what building hatchd, hatch-sim and hatch-eval needs (the demo)
 # Idempotent: prints nothing and touches nothing when everything is already there.
 set -euo pipefail
 
-PACKAGES=(
+BUILD_PACKAGES=(
     # toolchain (ccache: used by every build when it is there)
-    build-essential cmake ninja-build pkg-config clang clang-format ccache
-    # libFuzzer, ASan and UBSan runtimes for clang (tools/run-fuzz.sh): Debian only recommends
-    # them beside clang, and recommends are not installed here
-    libclang-rt-14-dev
+    build-essential cmake ninja-build pkg-config ccache
     # libraries (design card + what the issues justify)
     libeigen3-dev libboost-dev libspdlog-dev libfmt-dev libyaml-cpp-dev libmodbus-dev
     libcli11-dev nlohmann-json3-dev libpcap-dev libsystemd-dev libpng-dev
+    # the demo's table (tools/demo-table.py)
+    python3
+)
+TEST_PACKAGES=(
+    # clang for the fuzz targets and the format check
+    clang clang-format
+    # libFuzzer, ASan and UBSan runtimes for clang (tools/run-fuzz.sh): Debian only recommends
+    # them beside clang, and recommends are not installed here
+    libclang-rt-14-dev
     # tests and benchmarks
     libgtest-dev libgmock-dev libbenchmark-dev
     # python3-pymodbus cannot import its server without python3-serial and
@@ -30,6 +38,14 @@ PACKAGES=(
     # of chromium's Recommends (fonts come through fontconfig's Depends)
     chromium chromium-driver python3-selenium prometheus
 )
+case "${1:-}" in
+    --build) PACKAGES=("${BUILD_PACKAGES[@]}") ;;
+    "") PACKAGES=("${BUILD_PACKAGES[@]}" "${TEST_PACKAGES[@]}") ;;
+    *)
+        echo "usage: tools/install-deps.sh [--build]" >&2
+        exit 2
+        ;;
+esac
 
 missing=()
 for p in "${PACKAGES[@]}"; do

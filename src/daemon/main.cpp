@@ -183,6 +183,7 @@ int Replay(const std::string& config_path,
            const std::string& rate,
            bool loop,
            bool serve,
+           bool keep_going,
            const std::string& debug_dir) {
     const DaemonConfig c = hatch::daemon::LoadConfig(config_path);
     // --serve: the JSON socket and the page run on this thread between capture records, then
@@ -261,6 +262,7 @@ int Replay(const std::string& config_path,
     }
     opt.loops = loop ? 0 : 1;
     opt.debug_dir = debug_dir;
+    opt.keep_going = keep_going;
     // A replay is a run of its own: its cycles carry a run id too (docs/cycle-object.md).
     const auto run_id = static_cast<uint32_t>(std::random_device{}() | 1U);
     const hatch::daemon::ReplayReport report =
@@ -294,15 +296,18 @@ int Replay(const std::string& config_path,
     for (const std::string& n : report.notes) {
         spdlog::info("{}", n);
     }
-    const auto& e = report.engine;
+    for (const std::string& p : report.problems) {
+        spdlog::warn("replay: skipped (--keep-going): {}", p);
+    }
+    const hatch::daemon::ReplayTotals& t = report.totals;
     spdlog::info(
-        "replay: {} file(s), {} cycle(s), {} found, {} valid answers; {} scans not evaluated, "
-        "{} with some loss; {} packets, {} firings between scans, {} stream gaps ({} bytes), {} "
-        "scans discarded, modbus: {} exceptions, {} undecodable",
-        report.files, report.cycles, report.cycles_found, e.cycles_valid, e.scans_not_evaluated,
-        e.scans_with_loss, e.packets, e.firings_between_scans, e.stream_gaps, e.stream_gap_bytes,
-        e.scans_discarded, report.modbus_exceptions, report.modbus_not_decoded);
-    for (const auto& [why, n] : e.firings_dropped_pt) {
+        "replay: {} file(s) in {} stream(s), {} cycle(s), {} found, {} valid answers; {} scans "
+        "not evaluated, {} with some loss; {} packets, {} firings between scans, {} stream gaps "
+        "({} bytes), {} scans discarded, modbus: {} exceptions, {} undecodable",
+        report.files, t.streams, report.cycles, report.cycles_found, t.cycles_valid,
+        t.scans_not_evaluated, t.scans_with_loss, t.packets, t.firings_between_scans, t.stream_gaps,
+        t.stream_gap_bytes, t.scans_discarded, report.modbus_exceptions, report.modbus_not_decoded);
+    for (const auto& [why, n] : t.firings_dropped_pt) {
         spdlog::warn("replay: {} firings of scans without a PT angle ({})", n, why);
     }
     if (server) {
@@ -411,6 +416,10 @@ int main(int argc, char** argv) {
     replay->add_option("captures", captures, "pcap or pcapng files")->required();
     replay->add_option("--rate", rate, "max, or a factor of real time");
     replay->add_flag("--loop", loop, "play the captures again and again");
+    bool keep_going = false;
+    replay->add_flag("--keep-going", keep_going,
+                     "a capture that cannot be read is a warning and the next one is played "
+                     "(without it: exit 2 naming the file and the offset)");
     replay->add_flag("--serve", serve,
                      "also open the JSON socket and serve the page (http.bind, http.port); "
                      "keeps serving after the end until SIGTERM");
@@ -451,7 +460,7 @@ int main(int argc, char** argv) {
             return CheckConfig(config_path);
         }
         if (*replay) {
-            return Replay(config_path, captures, rate, loop, serve, debug_dir);
+            return Replay(config_path, captures, rate, loop, serve, keep_going, debug_dir);
         }
         if (*calibrate) {
             hatch::daemon::CalibrateOptions co;

@@ -7,7 +7,10 @@
 #include "hatch/pt/sample_checks.hpp"
 
 #include <chrono>
+#include <filesystem>
 #include <map>
+#include <memory>
+#include <optional>
 #include <thread>
 
 namespace hatch::daemon {
@@ -55,69 +58,222 @@ pt::Table TableOf(uint8_t function_code) {
     return function_code == 4 ? pt::Table::kInput : pt::Table::kHolding;
 }
 
-// One capture file through the engine.
-void PlayFile(const std::string& path,
-              const DaemonConfig& config,
-              const ReplayOptions& options,
-              ScanEngine& engine,
-              const pt::RegisterMap& map,
-              ReplayReport& report) {
-    std::map<uint32_t, m8::StreamFramer> framers;
-    m8::DatagramFramer datagrams;
-    pt::FrozenDetector frozen(config.pt.poller.frozen_polls);
-    int64_t latest_ns = INT64_MIN;
-    bool had_stream = false;  // a later connection means the data in between was lost
-    auto see = [&](int64_t t) { latest_ns = std::max(latest_ns, t); };
+// How a capture file ended, for its note.
+std::string EndText(capture::ReadStatus s) {
+    switch (s) {
+        case capture::ReadStatus::kEnd:
+        case capture::ReadStatus::kRecord:
+            return "capture read to its end";
+        case capture::ReadStatus::kTruncated:
+            return "capture truncated inside a record (read up to the cut)";
+        case capture::ReadStatus::kCorrupt:
+            return "capture corrupt (read up to the bad header)";
+        case capture::ReadStatus::kIoError:
+            return "I/O error reading the capture";
+    }
+    return "?";
+}
 
-    capture::CaptureSinks sinks;
-    sinks.on_m8_stream = [&](const capture::StreamEvent& ev) {
-        see(ev.time_ns);
-        using Kind = capture::StreamEvent::Kind;
-        switch (ev.kind) {
-            case Kind::kOpen:
-                if (had_stream || ev.mid_stream) {
-                    engine.OnStreamGap(0, ev.time_ns);  // a new connection: data in between lost
+// The time of a capture's first record, or nullopt when it has none (empty, unreadable).
+std::optional<int64_t> FirstRecordTime(const std::string& path) {
+    try {
+        capture::CaptureFileReader reader = capture::CaptureFileReader::Open(path);
+        capture::CaptureRecord r;
+        if (reader.Next(r) == capture::ReadStatus::kRecord) {
+            return r.time_ns;
+        }
+    } catch (const std::exception&) {  // Play names the problem
+    }
+    return std::nullopt;
+}
+
+// One stream: a capture, or the consecutive parts of one recording, through one engine. The
+// capture replayer (TCP reassembly, request matching), the framers and the PT sample state go
+// on across the parts exactly as in one file, so parts replay as their concatenation does.
+class Stream {
+  public:
+    using OnCycle = std::function<void(const ScanEngine&, const CycleResult&, const CycleContext&)>;
+
+    Stream(const DaemonConfig& config,
+           const ReplayOptions& options,
+           const pt::RegisterMap& map,
+           ReplayReport& report,
+           const OnCycle& on_cycle)
+        : config_(config),
+          options_(options),
+          map_(map),
+          report_(report),
+          frozen_(config.pt.poller.frozen_polls),
+          engine_(
+              EngineConfigFrom(config),
+              [this, on_cycle](const CycleResult& r, const CycleContext& c) {
+                  on_cycle(engine_, r, c);
+              },
+              [] {
+                  return std::chrono::duration_cast<std::chrono::nanoseconds>(
+                             std::chrono::steady_clock::now().time_since_epoch())
+                      .count();
+              }),
+          replayer_(CaptureConfigFrom(config), Sinks()) {}
+
+    Stream(const Stream&) = delete;
+    Stream& operator=(const Stream&) = delete;
+
+    /// The newest record time seen so far (INT64_MIN before any).
+    int64_t latest_ns() const { return latest_ns_; }
+
+    /// Plays one file. Throws ReplayInputError when it cannot be read (the stream stays usable).
+    void Play(const std::string& path, bool continues) {
+        std::error_code ec;
+        if (std::filesystem::is_directory(path, ec)) {
+            throw ReplayInputError(path, "is a directory, not a capture file");
+        }
+        std::optional<capture::CaptureFileReader> opened;
+        try {
+            opened.emplace(capture::CaptureFileReader::Open(path));
+        } catch (const std::exception& e) {
+            throw ReplayInputError(path, e.what());
+        }
+        capture::CaptureFileReader& reader = *opened;
+        const auto wall0 = std::chrono::steady_clock::now();
+        int64_t first_ns = INT64_MIN;
+        while (replayer_.Step(reader)) {
+            if (options_.between_records) {
+                options_.between_records();
+            }
+            if (latest_ns_ == INT64_MIN) {
+                continue;
+            }
+            engine_.OnTick(latest_ns_);
+            if (options_.rate > 0.0) {
+                if (first_ns == INT64_MIN) {
+                    first_ns = latest_ns_;
                 }
-                had_stream = true;
-                framers[ev.stream_id].Reset();
-                break;
-            case Kind::kData:
-                framers[ev.stream_id].Feed(
-                    ev.bytes, [&](std::span<const uint8_t> p) { engine.OnPacket(p, ev.time_ns); });
-                break;
-            case Kind::kHole:
-                framers[ev.stream_id].NoteGap(ev.missing_bytes);
-                engine.OnStreamGap(ev.missing_bytes, ev.time_ns);
-                break;
-            case Kind::kClose:
-                framers.erase(ev.stream_id);
-                break;
+                const auto due =
+                    wall0 + std::chrono::nanoseconds(static_cast<int64_t>(
+                                static_cast<double>(latest_ns_ - first_ns) / options_.rate));
+                std::this_thread::sleep_until(due);
+            }
         }
-    };
-    sinks.on_m8_datagram = [&](const capture::Datagram& d) {
-        see(d.time_ns);
-        if (datagrams.Accept(d.payload) == m8::Reject::kNone) {
-            engine.OnPacket(d.payload, d.time_ns);
-        } else {
-            ++report.datagram_rejects;
+        capture::CaptureRecord last;
+        const capture::ReadStatus end = reader.Next(last);  // the reader repeats how it ended
+        const capture::FileReaderStats& st = reader.stats();
+        const uint64_t records = st.frames + st.custom_blocks;
+        ++report_.files;
+        report_.notes.push_back(path + ": " + EndText(end) +
+                                (continues ? " (continues the previous file)" : "") + ", " +
+                                std::to_string(records) + " record(s)");
+        if (end == capture::ReadStatus::kCorrupt || end == capture::ReadStatus::kIoError) {
+            throw ReplayInputError(path, st.end_offset,
+                                   end == capture::ReadStatus::kCorrupt
+                                       ? "not a pcap or pcapng capture, or corrupt"
+                                       : "I/O error reading the capture");
         }
-    };
-    sinks.on_modbus = [&](const capture::ModbusExchange& x) {
-        see(x.response_time_ns);
+        if (records == 0 && end != capture::ReadStatus::kEnd) {
+            throw ReplayInputError(path, st.end_offset,
+                                   "not a pcap or pcapng capture (it ends inside the file header)");
+        }
+        played_ = true;
+    }
+
+    /// The end of the stream: held bytes delivered, the open scan finished (reported incomplete
+    /// when the data ended inside it), the counters added to the report. Idempotent.
+    void Close() {
+        if (closed_) {
+            return;
+        }
+        closed_ = true;
+        const capture::ReplaySummary summary = replayer_.Finish();
+        has_m8_ = summary.has_m8;
+        traffic_ = summary.DescribeTraffic(CaptureConfigFrom(config_).select);
+        if (!played_) {
+            return;  // its only file could not be read: no stream to count
+        }
+        if (!summary.has_m8) {
+            report_.notes.push_back("stream " + std::to_string(report_.totals.streams + 1) + ": " +
+                                    traffic_);
+        }
+        engine_.Flush();
+        report_.capture = replayer_.stats();
+        report_.engine = engine_.status();
+        const ScanEngineStatus& e = report_.engine;
+        ReplayTotals& t = report_.totals;
+        ++t.streams;
+        t.cycles_valid += e.cycles_valid;
+        t.scans_not_evaluated += e.scans_not_evaluated;
+        t.scans_with_loss += e.scans_with_loss;
+        t.scans_discarded += e.scans_discarded;
+        t.packets += e.packets;
+        t.firings_between_scans += e.firings_between_scans;
+        t.stream_gaps += e.stream_gaps;
+        t.stream_gap_bytes += e.stream_gap_bytes;
+        for (const auto& [why, n] : e.firings_dropped_pt) {
+            t.firings_dropped_pt[why] += n;
+        }
+    }
+
+    bool has_m8() const { return has_m8_; }
+    /// After Close: "" when there was M8 traffic, else why none was found.
+    const std::string& traffic() const { return traffic_; }
+
+  private:
+    void See(int64_t t) { latest_ns_ = std::max(latest_ns_, t); }
+
+    capture::CaptureSinks Sinks() {
+        capture::CaptureSinks sinks;
+        sinks.on_m8_stream = [this](const capture::StreamEvent& ev) {
+            See(ev.time_ns);
+            using Kind = capture::StreamEvent::Kind;
+            switch (ev.kind) {
+                case Kind::kOpen:
+                    if (had_stream_ || ev.mid_stream) {
+                        engine_.OnStreamGap(0, ev.time_ns);  // a new connection: data lost
+                    }
+                    had_stream_ = true;
+                    framers_[ev.stream_id].Reset();
+                    break;
+                case Kind::kData:
+                    framers_[ev.stream_id].Feed(ev.bytes, [&](std::span<const uint8_t> p) {
+                        engine_.OnPacket(p, ev.time_ns);
+                    });
+                    break;
+                case Kind::kHole:
+                    framers_[ev.stream_id].NoteGap(ev.missing_bytes);
+                    engine_.OnStreamGap(ev.missing_bytes, ev.time_ns);
+                    break;
+                case Kind::kClose:
+                    framers_.erase(ev.stream_id);
+                    break;
+            }
+        };
+        sinks.on_m8_datagram = [this](const capture::Datagram& d) {
+            See(d.time_ns);
+            if (datagrams_.Accept(d.payload) == m8::Reject::kNone) {
+                engine_.OnPacket(d.payload, d.time_ns);
+            } else {
+                ++report_.datagram_rejects;
+            }
+        };
+        sinks.on_modbus = [this](const capture::ModbusExchange& x) { OnModbus(x); };
+        return sinks;
+    }
+
+    void OnModbus(const capture::ModbusExchange& x) {
+        See(x.response_time_ns);
         if (x.function_code != 3 && x.function_code != 4) {
             return;  // FC16 writes are commands, not samples
         }
         if (x.IsException()) {
-            ++report.modbus_exceptions;
+            ++report_.modbus_exceptions;
             return;
         }
         pt::PtReading reading;
-        (void)map.Decode(TableOf(x.function_code), x.start_address, x.registers, reading);
+        (void)map_.Decode(TableOf(x.function_code), x.start_address, x.registers, reading);
         // The platform registers may share this read or have their own (live: the same poll).
         const std::optional<Eigen::Vector3d> platform =
-            PlatformFromReading(reading, config.world.platform_xyz_m.z());
+            PlatformFromReading(reading, config_.world.platform_xyz_m.z());
         if (platform) {
-            engine.OnPlatformSample(x.SampleTimeNs(), *platform);
+            engine_.OnPlatformSample(x.SampleTimeNs(), *platform);
         }
         // The same sample the poller would have made of this exchange (live/replay parity):
         // status bits as flags, the midpoint time, half the round trip as uncertainty.
@@ -125,43 +281,32 @@ void PlayFile(const std::string& path,
             reading, x.SampleTimeNs(), (x.response_time_ns - x.request_time_ns) / 2);
         if (!sample) {
             if (!platform) {
-                ++report.modbus_not_decoded;
+                ++report_.modbus_not_decoded;
             }
             return;
         }
-        if (frozen.Update(reading, reading.moving)) {
+        if (frozen_.Update(reading, reading.moving)) {
             sample->flags |= pt::kFlagFrozen;
         }
-        const pt::PtSample& s = *sample;
-        engine.OnPtSample(s);
-    };
-
-    capture::CaptureReplayer replayer(CaptureConfigFrom(config), sinks);
-    capture::CaptureFileReader reader = capture::CaptureFileReader::Open(path);
-    const auto wall0 = std::chrono::steady_clock::now();
-    int64_t first_ns = INT64_MIN;
-    while (replayer.Step(reader)) {
-        if (options.between_records) {
-            options.between_records();
-        }
-        if (latest_ns == INT64_MIN) {
-            continue;
-        }
-        engine.OnTick(latest_ns);
-        if (options.rate > 0.0) {
-            if (first_ns == INT64_MIN) {
-                first_ns = latest_ns;
-            }
-            const auto due = wall0 + std::chrono::nanoseconds(static_cast<int64_t>(
-                                         static_cast<double>(latest_ns - first_ns) / options.rate));
-            std::this_thread::sleep_until(due);
-        }
+        engine_.OnPtSample(*sample);
     }
-    const capture::ReplaySummary summary = replayer.Finish();
-    report.notes.push_back(path + ": " + summary.Describe(CaptureConfigFrom(config).select));
-    report.capture = replayer.stats();
-    ++report.files;
-}
+
+    const DaemonConfig& config_;
+    const ReplayOptions& options_;
+    const pt::RegisterMap& map_;
+    ReplayReport& report_;
+    std::map<uint32_t, m8::StreamFramer> framers_;
+    m8::DatagramFramer datagrams_;
+    pt::FrozenDetector frozen_;
+    int64_t latest_ns_ = INT64_MIN;
+    bool had_stream_ = false;  // a later connection means the data in between was lost
+    bool closed_ = false;
+    bool has_m8_ = false;
+    bool played_ = false;  // a file of this stream was read without error
+    std::string traffic_;
+    ScanEngine engine_;  // after the state its sinks use; the replayer's sinks call it
+    capture::CaptureReplayer replayer_;
+};
 
 }  // namespace
 
@@ -172,38 +317,64 @@ ReplayReport Replay(const DaemonConfig& config,
     ReplayReport report;
     const pt::RegisterMap map(config.pt.registers);
     uint64_t seq = 0;
-    for (int loop = 0; options.loops == 0 || loop < options.loops; ++loop) {
-        // One engine per pass: a capture's clocks start over when it is played again.
-        const ScanEngine* running = nullptr;
-        ScanEngine engine(
-            EngineConfigFrom(config),
-            [&](const CycleResult& r, const CycleContext& c) {
-                CycleContext ctx = c;
-                ctx.seq = ++seq;
-                if (!options.debug_dir.empty() && running != nullptr) {
-                    // The pipeline still holds this cycle's grids until the next scan begins.
-                    (void)WriteDebugImages(running->pipeline(), r, options.debug_dir,
-                                           "cycle_" + std::to_string(ctx.seq));
-                }
-                ++report.cycles;
-                report.cycles_found += r.found ? 1U : 0U;
-                const nlohmann::json cycle = CycleToJson(r, ctx);
-                emit(cycle);
-                if (options.on_cycle && running != nullptr) {
-                    options.on_cycle(*running, r, ctx, cycle);
-                }
-            },
-            [] {
-                return std::chrono::duration_cast<std::chrono::nanoseconds>(
-                           std::chrono::steady_clock::now().time_since_epoch())
-                    .count();
-            });
-        running = &engine;
-        for (const std::string& f : files) {
-            PlayFile(f, config, options, engine, map, report);
+    const Stream::OnCycle on_cycle = [&](const ScanEngine& engine, const CycleResult& r,
+                                         const CycleContext& c) {
+        CycleContext ctx = c;
+        ctx.seq = ++seq;
+        if (!options.debug_dir.empty()) {
+            // The pipeline still holds this cycle's grids until the next scan begins.
+            (void)WriteDebugImages(engine.pipeline(), r, options.debug_dir,
+                                   "cycle_" + std::to_string(ctx.seq));
         }
-        engine.Flush();
-        report.engine = engine.status();
+        ++report.cycles;
+        report.cycles_found += r.found ? 1U : 0U;
+        const nlohmann::json cycle = CycleToJson(r, ctx);
+        emit(cycle);
+        if (options.on_cycle) {
+            options.on_cycle(engine, r, ctx, cycle);
+        }
+    };
+    for (int loop = 0; options.loops == 0 || loop < options.loops; ++loop) {
+        // Every pass starts a stream of its own: a capture's clocks start over when it is
+        // played again.
+        std::unique_ptr<Stream> stream;
+        bool any_m8 = false;
+        std::string no_m8;  // why the last stream without M8 traffic had none
+        const auto close = [&] {
+            if (stream) {
+                stream->Close();
+                any_m8 = any_m8 || stream->has_m8();
+                if (!stream->has_m8()) {
+                    no_m8 = stream->traffic();
+                }
+                stream.reset();
+            }
+        };
+        for (const std::string& f : files) {
+            const std::optional<int64_t> first = FirstRecordTime(f);
+            const bool continues = stream && first && stream->latest_ns() != INT64_MIN &&
+                                   *first >= stream->latest_ns() &&
+                                   *first - stream->latest_ns() <= kContinuationGapNs;
+            if (!continues) {
+                close();
+                stream = std::make_unique<Stream>(config, options, map, report, on_cycle);
+            }
+            try {
+                stream->Play(f, continues);
+            } catch (const ReplayInputError& e) {
+                if (!options.keep_going) {
+                    close();
+                    throw;
+                }
+                report.problems.push_back(e.what());
+            }
+        }
+        close();
+        if (options.loops == 0 && !any_m8) {
+            throw std::runtime_error("replay --loop: " + no_m8 + ", in any of the " +
+                                     std::to_string(files.size()) +
+                                     " capture(s): looping would replay nothing forever");
+        }
     }
     return report;
 }

@@ -9,6 +9,9 @@
 
 #include <cstdint>
 #include <functional>
+#include <map>
+#include <optional>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -34,6 +37,49 @@ struct ReplayOptions {
                        const CycleContext& context,
                        const nlohmann::json& cycle)>
         on_cycle;
+    /// A capture that cannot be read (missing, a directory, not pcap or pcapng, corrupt, an I/O
+    /// error) throws ReplayInputError; with keep_going it is reported in `problems` and the
+    /// next file is played. A capture cut short (tcpdump killed) is never an error: its note
+    /// says so.
+    bool keep_going = false;
+};
+
+/// A capture that cannot be read, naming the file and, where there is one, the offset in it at
+/// which reading stopped.
+class ReplayInputError : public std::runtime_error {
+  public:
+    ReplayInputError(const std::string& file, const std::string& what)
+        : std::runtime_error(file + ": " + what), file_(file) {}
+    ReplayInputError(const std::string& file, uint64_t offset, const std::string& what)
+        : std::runtime_error(file + ": " + what + " (at byte " + std::to_string(offset) + ")"),
+          file_(file),
+          offset_(offset) {}
+    const std::string& file() const { return file_; }
+    std::optional<uint64_t> offset() const { return offset_; }
+
+  private:
+    std::string file_;
+    std::optional<uint64_t> offset_;
+};
+
+/// Two files are one recording (consecutive parts: the ring's segments, a capture split with
+/// tcpdump -C) when the second's first record follows the first's last within this: their
+/// streams, tracks and clocks then go on across the boundary as in one file. Any other file
+/// starts a stream of its own (a new engine: its scan, track and clocks start over).
+inline constexpr int64_t kContinuationGapNs = 2'000'000'000;
+
+/// What the engines of one replay counted, summed over its streams.
+struct ReplayTotals {
+    uint64_t streams = 0;  ///< independent streams played (a file, or consecutive parts)
+    uint64_t cycles_valid = 0;
+    uint64_t scans_not_evaluated = 0;
+    uint64_t scans_with_loss = 0;
+    uint64_t scans_discarded = 0;
+    uint64_t packets = 0;
+    uint64_t firings_between_scans = 0;
+    uint64_t stream_gaps = 0;
+    uint64_t stream_gap_bytes = 0;
+    std::map<std::string, uint64_t> firings_dropped_pt;
 };
 
 struct ReplayReport {
@@ -41,16 +87,22 @@ struct ReplayReport {
     uint64_t cycles_found = 0;
     uint64_t files = 0;
     std::vector<std::string> notes;  ///< one line per file: how it ended, what it held
-    ScanEngineStatus engine;
+    /// Files that could not be read (keep_going only; otherwise the first one throws).
+    std::vector<std::string> problems;
+    ScanEngineStatus engine;  ///< the last stream's engine
+    ReplayTotals totals;      ///< every stream's engine
     capture::CaptureStats capture;
     uint64_t modbus_exceptions = 0;
     uint64_t modbus_not_decoded = 0;  ///< responses without both pan and tilt
     uint64_t datagram_rejects = 0;
 };
 
-/// Plays `files` through one engine per loop; every cycle goes to `emit` as the JSON object of
-/// design.md (seq counts on across loops). Throws std::runtime_error naming a file that cannot
-/// be opened; bad contents are counted and reported, never thrown.
+/// Plays `files` in order, each through an engine of its own unless it continues the previous
+/// one (kContinuationGapNs); every cycle goes to `emit` as the JSON object of design.md (seq
+/// counts on across files and loops). Throws ReplayInputError for a capture that cannot be read
+/// (see ReplayOptions::keep_going), and for a --loop over captures without any M8 traffic
+/// (which would play nothing forever); bad packets inside a readable capture are counted and
+/// reported, never thrown.
 ReplayReport Replay(const DaemonConfig& config,
                     const std::vector<std::string>& files,
                     const ReplayOptions& options,

@@ -5,7 +5,9 @@
 #include <pcap/pcap.h>
 
 #include <cstring>
+#include <fstream>
 #include <tuple>
+#include <vector>
 
 #include "capture_test_util.hpp"
 #include "hatch/capture/capture_writer.hpp"
@@ -333,6 +335,41 @@ TEST(CaptureReaderDamage, EmptyGarbageAndAbsurdLengths) {
     f.Epb(0, 1, Bytes(8, 1));
     f.out[f.out.size() - 1] ^= 0x10;  // trailing length disagrees with the leading one
     EXPECT_EQ(ReadAll(f.out).end, ReadStatus::kCorrupt);
+}
+
+// Where reading stopped, as a replay names it: the offset of the record that is cut or bad. By
+// hand for classic pcap: a 24-byte file header, then 16 bytes of record header and the frame.
+TEST(CaptureReaderDamage, TheEndOffsetIsTheStartOfTheRecordThatIsCutOrBad) {
+    CaptureWriterConfig cfg;
+    cfg.format = FileFormat::kPcapMicro;
+    CaptureFileWriter w = CaptureFileWriter::InMemory(cfg);
+    w.WriteFrame(1000, Bytes(100, 1));
+    w.WriteFrame(2000, Bytes(100, 2));
+    const std::vector<uint8_t> cut(w.bytes().begin(), w.bytes().end() - 50);
+    TempPath path(".pcap");
+    {
+        std::ofstream out(path.path, std::ios::binary);
+        out.write(reinterpret_cast<const char*>(cut.data()),
+                  static_cast<std::streamsize>(cut.size()));
+    }
+    FileReaderConfig small;
+    small.read_buffer_bytes = 64;  // the offset must not depend on what is buffered
+    std::vector<CaptureFileReader> readers;
+    readers.push_back(CaptureFileReader::FromMemory(cut));
+    readers.push_back(CaptureFileReader::Open(path.path));
+    readers.push_back(CaptureFileReader::Open(path.path, small));
+    for (CaptureFileReader& r : readers) {
+        EXPECT_EQ(ReadAll(r).end, ReadStatus::kTruncated);
+        EXPECT_EQ(r.stats().end_offset, 24u + 16u + 100u);
+    }
+    std::vector<uint8_t> bad = w.bytes();
+    bad[24 + 8 + 3] = 0x7F;  // caplen of record 1 now ~2 GB
+    CaptureFileReader r = CaptureFileReader::FromMemory(bad);
+    EXPECT_EQ(ReadAll(r).end, ReadStatus::kCorrupt);
+    EXPECT_EQ(r.stats().end_offset, 24u);
+    CaptureFileReader whole = CaptureFileReader::FromMemory(w.bytes());
+    EXPECT_EQ(ReadAll(whole).end, ReadStatus::kEnd);
+    EXPECT_EQ(whole.stats().end_offset, w.bytes().size());
 }
 
 TEST(CaptureReaderFile, SmallReadBufferGivesTheSameRecordsAsMemory) {

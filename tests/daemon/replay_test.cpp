@@ -21,8 +21,11 @@
 
 #include <csignal>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
+#include <optional>
 #include <sstream>
 
 namespace hatch::daemon {
@@ -426,11 +429,161 @@ TEST_F(ReplayFixture, ACaptureWithoutM8TrafficSaysSo) {
     }
     ReplayReport r = Replay(config_, {path}, {}, [](const nlohmann::json&) {});
     EXPECT_EQ(r.cycles, 0U);
-    ASSERT_EQ(r.notes.size(), 1U);
-    EXPECT_NE(r.notes[0].find("M8"), std::string::npos) << r.notes[0];
+    // The file's line, then the stream's: what was looked for and not found.
+    ASSERT_EQ(r.notes.size(), 2U);
+    EXPECT_NE(r.notes[1].find("no M8 traffic"), std::string::npos) << r.notes[1];
     EXPECT_THROW(
         Replay(config_, {(dir_ / "missing.pcapng").string()}, {}, [](const nlohmann::json&) {}),
-        std::runtime_error);
+        ReplayInputError);
+    // Looping over it would replay nothing forever: an error instead, saying why.
+    ReplayOptions forever;
+    forever.loops = 0;
+    try {
+        (void)Replay(config_, {path}, forever, [](const nlohmann::json&) {});
+        ADD_FAILURE() << "--loop over a capture without M8 traffic returned";
+    } catch (const std::runtime_error& e) {
+        EXPECT_NE(std::string(e.what()).find("no M8 traffic"), std::string::npos) << e.what();
+    }
+}
+
+// The parts of a pcapng file: its header blocks (section header, interfaces) begin every part,
+// the other blocks are shared out in order, `n` parts of about equal count.
+std::vector<std::string> SplitPcapng(const std::string& path, int n, const fs::path& dir) {
+    std::ifstream in(path, std::ios::binary);
+    const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    std::string header;
+    std::vector<std::string> blocks;
+    for (std::size_t at = 0; at + 8 <= bytes.size();) {
+        uint32_t type = 0, length = 0;
+        std::memcpy(&type, bytes.data() + at, 4);
+        std::memcpy(&length, bytes.data() + at + 4, 4);
+        const std::string block = bytes.substr(at, length);
+        (type == 0x0A0D0D0A || type == 1 ? header : blocks.emplace_back()) += block;
+        at += length;
+    }
+    std::vector<std::string> parts;
+    const std::size_t per =
+        (blocks.size() + static_cast<std::size_t>(n) - 1) / static_cast<std::size_t>(n);
+    for (int k = 0; k < n; ++k) {
+        const std::string part = (dir / ("part" + std::to_string(k) + ".pcapng")).string();
+        std::ofstream out(part, std::ios::binary);
+        out << header;
+        const auto from = static_cast<std::size_t>(k) * per;
+        for (std::size_t i = from; i < std::min(blocks.size(), from + per); ++i) {
+            out << blocks[i];
+        }
+        parts.push_back(part);
+    }
+    return parts;
+}
+
+// The consecutive parts of one recording (the ring's segments, tcpdump -C) replay as the whole
+// does, bit for bit: one stream across the boundaries, whatever a packet or a scan straddles.
+TEST_F(ReplayFixture, ConsecutivePartsReplayAsTheWholeCapture) {
+    const pt::RegisterMap map(config_.pt.registers);
+    const std::string path = (dir_ / "capture.pcapng").string();
+    (void)WriteCapture(path, *traffic_, map, true, Transport::kTcp);
+    const auto whole = ReplayFile(path);
+    ASSERT_EQ(whole.size(), 2U);
+    const std::vector<std::string> parts = SplitPcapng(path, 5, dir_);
+    std::vector<nlohmann::json> split;
+    const ReplayReport r =
+        Replay(config_, parts, {}, [&](const nlohmann::json& j) { split.push_back(j); });
+    EXPECT_EQ(r.totals.streams, 1U);
+    ASSERT_EQ(split.size(), whole.size());
+    for (std::size_t i = 0; i < whole.size(); ++i) {
+        EXPECT_EQ(split[i]["corners_p"], whole[i]["corners_p"]) << i;
+        EXPECT_EQ(split[i]["edges"], whole[i]["edges"]) << i;
+        EXPECT_EQ(split[i]["points"], whole[i]["points"]) << i;
+        EXPECT_EQ(split[i]["loss"], whole[i]["loss"]) << i;
+    }
+    EXPECT_NE(r.notes[1].find("continues the previous file"), std::string::npos) << r.notes[1];
+}
+
+// Separate captures are separate streams: the same one twice finds its cycles twice, and a
+// capture cut short does not swallow the next one (its open scan ends with it, incomplete).
+TEST_F(ReplayFixture, EveryCaptureThatDoesNotContinueThePreviousIsAStreamOfItsOwn) {
+    const pt::RegisterMap map(config_.pt.registers);
+    const std::string path = (dir_ / "capture.pcapng").string();
+    (void)WriteCapture(path, *traffic_, map, true, Transport::kTcp);
+    const auto once = ReplayFile(path);
+    ASSERT_EQ(once.size(), 2U);
+
+    std::vector<nlohmann::json> twice;
+    ReplayReport r =
+        Replay(config_, {path, path}, {}, [&](const nlohmann::json& j) { twice.push_back(j); });
+    EXPECT_EQ(r.totals.streams, 2U);
+    ASSERT_EQ(twice.size(), 4U);
+    for (std::size_t i = 0; i < 4; ++i) {
+        EXPECT_EQ(twice[i]["seq"], i + 1);
+        EXPECT_EQ(twice[i]["corners_p"], once[i % 2]["corners_p"]) << i;
+    }
+
+    const std::string cut = (dir_ / "cut.pcapng").string();
+    fs::copy_file(path, cut);
+    fs::resize_file(cut, fs::file_size(cut) / 3 + 17);  // inside a block, inside the first scan
+    std::vector<nlohmann::json> after_cut;
+    r = Replay(config_, {cut, path}, {}, [&](const nlohmann::json& j) { after_cut.push_back(j); });
+    ASSERT_EQ(after_cut.size(), 3U);
+    EXPECT_FALSE(after_cut[0]["found"]);
+    EXPECT_NE(after_cut[0]["reason"].get<std::string>().find("ended before the scan"),
+              std::string::npos);
+    EXPECT_EQ(after_cut[1]["corners_p"], once[0]["corners_p"]);
+    EXPECT_EQ(after_cut[2]["corners_p"], once[1]["corners_p"]);
+    EXPECT_NE(r.notes[0].find("truncated"), std::string::npos) << r.notes[0];
+}
+
+// A file that is no capture is an error naming it and where reading stopped; --keep-going
+// (keep_going) skips it with the same words and plays the rest.
+TEST_F(ReplayFixture, AnUnreadableCaptureIsAnErrorNamingTheFileUnlessKeepGoing) {
+    const pt::RegisterMap map(config_.pt.registers);
+    const std::string good = (dir_ / "capture.pcapng").string();
+    (void)WriteCapture(good, *traffic_, map, true, Transport::kTcp);
+    const std::string noise = (dir_ / "noise.pcap").string();
+    std::ofstream(noise, std::ios::binary) << std::string(4096, '\x5a');
+    const std::string empty = (dir_ / "empty.pcap").string();
+    std::ofstream(empty, std::ios::binary).flush();
+    // A good header, then a record whose length no capture can have.
+    const std::string bad_block = (dir_ / "bad_block.pcapng").string();
+    {
+        std::ifstream in(good, std::ios::binary);
+        std::string head(4096, '\0');
+        in.read(head.data(), 4096);
+        const uint32_t huge = 0xFFFFFFF0U;
+        std::memcpy(head.data() + 4, &huge, 4);  // the section header's own length
+        std::ofstream(bad_block, std::ios::binary) << head;
+    }
+    const struct {
+        std::string path, words;
+        std::optional<uint64_t> offset;
+    } cases[] = {
+        {noise, "not a pcap or pcapng capture", 0},
+        {empty, "not a pcap or pcapng capture", 0},
+        {bad_block, "corrupt", 0},
+        {dir_.string(), "is a directory", std::nullopt},
+        {(dir_ / "missing.pcap").string(), "No such file", std::nullopt},
+    };
+    for (const auto& c : cases) {
+        try {
+            (void)Replay(config_, {c.path, good}, {}, [](const nlohmann::json&) {});
+            ADD_FAILURE() << c.path << ": no error";
+        } catch (const ReplayInputError& e) {
+            EXPECT_EQ(e.file(), c.path);
+            EXPECT_EQ(e.offset(), c.offset) << e.what();
+            EXPECT_NE(std::string(e.what()).find(c.words), std::string::npos) << e.what();
+            EXPECT_EQ(std::string(e.what()).rfind(c.path, 0), 0U) << e.what();
+        }
+        ReplayOptions keep;
+        keep.keep_going = true;
+        std::vector<nlohmann::json> cycles;
+        const ReplayReport r = Replay(config_, {c.path, good}, keep,
+                                      [&](const nlohmann::json& j) { cycles.push_back(j); });
+        ASSERT_EQ(r.problems.size(), 1U) << c.path;
+        EXPECT_NE(r.problems[0].find(c.words), std::string::npos) << r.problems[0];
+        ASSERT_EQ(cycles.size(), 2U) << c.path;
+        EXPECT_TRUE(cycles[0]["found"]);
+        EXPECT_EQ(r.totals.streams, 1U);
+    }
 }
 
 }  // namespace

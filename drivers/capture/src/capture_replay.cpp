@@ -465,11 +465,18 @@ std::string ReplaySummary::Describe(const FlowSelectionConfig& select) const {
             break;
     }
     if (!has_m8) {
-        s += "; no M8 traffic: no TCP stream from port " + std::to_string(select.m8_tcp_port) +
-             ", no UDP on port " + std::to_string(select.m8_udp_port) +
-             (select.m8_auto_detect ? ", no payload starting with 75 BD 7E 97" : "");
+        s += "; " + DescribeTraffic(select);
     }
     return s;
+}
+
+std::string ReplaySummary::DescribeTraffic(const FlowSelectionConfig& select) const {
+    if (has_m8) {
+        return {};
+    }
+    return "no M8 traffic: no TCP stream from port " + std::to_string(select.m8_tcp_port) +
+           ", no UDP on port " + std::to_string(select.m8_udp_port) +
+           (select.m8_auto_detect ? ", no payload starting with 75 BD 7E 97" : "");
 }
 
 }  // namespace hatch::capture

@@ -158,6 +158,9 @@ struct CaptureFileReader::Impl {
     ReadStatus Finish(ReadStatus status) {
         finished = true;
         final_status = status;
+        // The cursor is at the start of the unit being read: its offset in the file is what
+        // was read from the file less what is still buffered.
+        stats.end_offset = from_memory ? pos : stats.bytes_read - Available();
         return status;
     }
 

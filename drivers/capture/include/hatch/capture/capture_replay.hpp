@@ -83,6 +83,8 @@ struct ReplaySummary {
     int64_t last_time_ns = 0;
     /// One line for a log: how the file ended and, when there was no M8 traffic, why not.
     std::string Describe(const FlowSelectionConfig& select) const;
+    /// "" when there was M8 traffic; else why none was found (the ports and signature looked for).
+    std::string DescribeTraffic(const FlowSelectionConfig& select) const;
 };
 
 class CaptureReplayer {

@@ -69,6 +69,9 @@ struct FileReaderStats {
     uint64_t frames_caplen_clamped = 0;  ///< caplen > original length: clamped to the block
     uint64_t timestamps_bad = 0;         ///< µs/ns field out of range or overflowing int64 ns
     uint64_t bytes_read = 0;
+    /// Where reading stopped: the file offset of the unit (header, record or block) that was
+    /// truncated or corrupt, or of the end. Set when Next() first returns anything but kRecord.
+    uint64_t end_offset = 0;
 };
 
 /// Streams records out of a pcap or pcapng file or memory buffer, in file order.
