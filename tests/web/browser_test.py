@@ -166,16 +166,33 @@ def main():
     return 1 if failures else 0
 
 
+def loopback_service(path):
+    """chromedriver's service, reached at 127.0.0.1: Selenium's own names "localhost", which a
+    machine without an /etc/hosts entry for it (a bare debootstrap root) cannot resolve."""
+    from selenium.webdriver.chrome.service import Service
+    from selenium.webdriver.common import utils
+
+    class LoopbackService(Service):
+        @property
+        def service_url(self):
+            return f"http://127.0.0.1:{self.port}"
+
+        def is_connectable(self):
+            return utils.is_connectable(self.port, "127.0.0.1")
+
+    return LoopbackService(path)
+
+
 def new_driver(args):
     from selenium import webdriver
-    from selenium.webdriver.chrome.service import Service
     opts = webdriver.ChromeOptions()
     opts.binary_location = args.chromium
+    # The browser over a pipe, not a DevTools port chromedriver would reach as "localhost".
     for a in ("--headless=new", "--no-sandbox", "--disable-gpu", "--window-size=1400,2300",
-              "--disable-dev-shm-usage"):
+              "--disable-dev-shm-usage", "--remote-debugging-pipe"):
         opts.add_argument(a)
     opts.set_capability("goog:loggingPrefs", {"browser": "ALL"})
-    return webdriver.Chrome(service=Service(args.chromedriver), options=opts)
+    return webdriver.Chrome(service=loopback_service(args.chromedriver), options=opts)
 
 
 def replay_main(args):
