@@ -1,4 +1,4 @@
-# One place for the compile options every hatchd target shares (style-anchors.md, habit 15).
+# One place for the compile options every hatchd target shares (style-anchors.md).
 include_guard(GLOBAL)
 
 option(HATCH_WERROR "Treat compiler warnings as errors" ON)
@@ -30,7 +30,7 @@ function(hatch_set_target_defaults target)
     endif()
 endfunction()
 
-# Tests: one GoogleTest executable per module (habit 13). Data files are found through
+# Tests: one GoogleTest executable per module. Data files are found through
 # HATCH_TEST_DATA_DIR, so tests run from any working directory.
 function(hatch_add_test name)
     cmake_parse_arguments(ARG "" "" "SOURCES;LIBS;PROPERTIES" ${ARGN})

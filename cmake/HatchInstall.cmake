@@ -1,4 +1,4 @@
-# Install rules and the Debian package (issue 8 "systemd": "an install target (and a CPack .deb)
+# Install rules and the Debian package ("an install target (and a CPack .deb)
 # puts the binary, the unit and /etc/hatchd/hatchd.yaml in place"; docs/deployment.md "Install").
 #
 #   cmake --install build --prefix /usr/local     # or any staging prefix
@@ -69,6 +69,9 @@ install(DIRECTORY ${PROJECT_SOURCE_DIR}/docs/json-schema/ DESTINATION ${CMAKE_IN
         FILES_MATCHING PATTERN "*.schema.json")
 install(PROGRAMS ${PROJECT_SOURCE_DIR}/tools/hatchctl/plc-gateway.py
         DESTINATION ${CMAKE_INSTALL_DOCDIR}/examples)
+# The JSON socket's protocol (every request, reply and error code) beside the schemas.
+install(FILES ${PROJECT_SOURCE_DIR}/tools/hatchctl/README.md DESTINATION ${CMAKE_INSTALL_DOCDIR}
+        RENAME json-protocol.md)
 
 # ---------------------------------------------------------------- the .deb (CPack)
 set(HATCH_PACKAGE_MAINTAINER "hatchd maintainers <hatchd@example.invalid>"

@@ -1,16 +1,16 @@
 # One folder per room; each holds <module>_test.cpp files (one executable each) and, where the
 # room has hot paths, <module>_bench.cpp files (Google Benchmark, never run by ctest).
-foreach(room core m8 pt capture daemon sim eval integration)
-    set(_on TRUE)
-    if(NOT room STREQUAL "integration")
-        hatch_room_enabled(${room} _on)
-    elseif(NOT HATCH_ROOMS STREQUAL "all")
-        set(_on FALSE)
-    endif()
-    if(_on AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${room}/CMakeLists.txt)
+foreach(room core m8 pt capture daemon sim eval)
+    hatch_room_enabled(${room} _on)
+    if(_on)
         add_subdirectory(${room})
     endif()
 endforeach()
+# The page's tests: with the daemon (the web room has no switch of its own).
+hatch_room_enabled(daemon _on)
+if(_on)
+    add_subdirectory(web)
+endif()
 
 # Every tracked C++ file is as clang-format writes it (the style rule from the first day).
 add_test(NAME check_format COMMAND ${PROJECT_SOURCE_DIR}/tools/check-format.sh)

@@ -1,6 +1,5 @@
 #!/usr/bin/env bash
-# Checks systemd/hatchd.service and the template systemd/hatchd@.service (issue 8 "systemd",
-# issue 4 "Security"; docs/deployment.md), each of them:
+# Checks systemd/hatchd.service and the template systemd/hatchd@.service (docs/deployment.md), each of them:
 #   1. `systemd-analyze verify` is clean (no message at all). verify insists that ExecStart's
 #      binary exists, so it runs on a copy whose ExecStart names the hatchd that was built
 #      (--hatchd PATH, default /usr/bin/hatchd); everything else in the copy is the same.

@@ -10,7 +10,7 @@ BUILD_PACKAGES=(
     build-essential cmake ninja-build pkg-config ccache
     # libraries (design card + what the issues justify)
     libeigen3-dev libboost-dev libspdlog-dev libfmt-dev libyaml-cpp-dev libmodbus-dev
-    libcli11-dev nlohmann-json3-dev libpcap-dev libsystemd-dev libpng-dev
+    libcli11-dev nlohmann-json3-dev libsystemd-dev libpng-dev
     # the demo's table (tools/demo-table.py)
     python3
 )
@@ -20,8 +20,8 @@ TEST_PACKAGES=(
     # libFuzzer, ASan and UBSan runtimes for clang (tools/run-fuzz.sh): Debian only recommends
     # them beside clang, and recommends are not installed here
     libclang-rt-14-dev
-    # tests and benchmarks
-    libgtest-dev libgmock-dev libbenchmark-dev
+    # tests and benchmarks (libpcap: the capture reader is checked against it)
+    libpcap-dev libgtest-dev libgmock-dev libbenchmark-dev
     # python3-pymodbus cannot import its server without python3-serial and
     # python3-serial-asyncio, which Debian lists only as its recommends
     python3 python3-pymodbus python3-serial python3-serial-asyncio

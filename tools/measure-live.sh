@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Live at real time, measured (issue 8 "Speed and memory"): hatch-sim --live serves a scene on
+# Live at real time, measured: hatch-sim --live serves a scene on
 # loopback (M8 over TCP, PT over Modbus/TCP), `hatchd run` drives the sweeps, a subscriber
 # collects every cycle; hatchd's CPU time, RSS and open fds are sampled from /proc by its PID.
 # Usage: tools/measure-live.sh [SECONDS=60] [SCENE=config/scenes/demo.yaml]

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Plots of a hatch-eval --json report (issue 3, "The suite"), with matplotlib's Agg backend.
+"""Plots of a hatch-eval --json report ("The suite"), with matplotlib's Agg backend.
 
     plot-results.py RESULTS.json --out-dir DIR [--markdown FILE] [--link-prefix PREFIX]
 
@@ -9,7 +9,7 @@ Writes into DIR, as PNG:
                               found marked (the layout of the paper's Figure 12);
   <dataset>_cycle_errors.png  the same cycles as errors: edge offsets, size errors, worst corner;
   suite_histograms.png        corner error, size error x / y and T2 over every dataset, with the
-                              issue 3 targets drawn in.
+                              targets drawn in.
 With --markdown, also a "## Plots" section linking them (PREFIX + file name, a relative path).
 Exit status: 0 written, 1 bad input, 2 bad arguments, 3 matplotlib missing.
 """

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""The randomized suite (issue 16, item 6; docs/random-suite.md). Python 3 standard library only.
+"""The randomized suite (docs/random-suite.md). Python 3 standard library only.
 
     random-suite.py generate --count N --seed S --out DIR [--max-cycles K]
     random-suite.py run --count N --seed S --out DIR --report FILE [--build-dir B] [--hatchd PATH]
@@ -466,7 +466,7 @@ def check_ndjson(path):
 
 def probe_keys(hatchd, workdir):
     """Which of OPTIONAL_KEYS this hatchd knows (hatch.track_cycles and the minimum size came
-    with the estimator of issue 16): unknown keys are errors, so the configs name them only
+    with the rectangle estimator): unknown keys are errors, so the configs name them only
     where they exist."""
     supported = set()
     path = os.path.join(workdir, "probe.yaml")

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# CI's reliability steps after the normal run (issue 4 "Fuzzing" and "Sanitizers"):
+# CI's reliability steps after the normal run (docs/reliability.md "Fuzzing" and "Sanitizers"):
 #   tools/run-ci-extras.sh [fuzz|asan|tsan|all]      (default all)
 # fuzz: every libFuzzer target for HATCH_FUZZ_SECONDS (60) on its seed corpus;
 # asan: the whole suite under ASan + UBSan; tsan: the threaded tests under TSan.

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Every libFuzzer target for a bounded time (issue 4 "Fuzzing"; docs/reliability.md).
+# Every libFuzzer target for a bounded time (docs/reliability.md).
 #   tools/run-fuzz.sh [SECONDS_PER_TARGET] [TARGET...]     (default 60 s, every target)
 # Configures a clang build (CC=clang CXX=clang++; libFuzzer + ASan + UBSan from
 # hatch_add_fuzzer), builds the targets, runs each on a temporary copy of its seed corpus

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The test suite under the sanitizers (issue 4 "Sanitizers"; docs/reliability.md).
+# The test suite under the sanitizers (docs/reliability.md).
 #   tools/run-sanitizers.sh [asan|tsan|all] [ctest args...]        (default all)
 # asan: the whole suite built with HATCH_SANITIZE=address,undefined (-fno-sanitize-recover, so
 #       any UBSan report fails its test) in build-asan, then ctest.

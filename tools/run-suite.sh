@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The scenario suite (issue 3): simulate every scene of config/scenes/, replay each capture
+# The scenario suite: simulate every scene of config/scenes/, replay each capture
 # through hatchd, evaluate against truth with hatch-eval, plot with tools/plot-results.py, and
 # write the report (its images beside it, in images/).
 # Usage: tools/run-suite.sh [--reduced] [--out DIR] [--report FILE]

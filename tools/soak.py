@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Soak test through the live path (issue 4 "Soak"; docs/soak.md).
+"""Soak test through the live path (docs/soak.md).
 
 hatch-sim --live serves a rail car on loopback in real time (M8 over TCP, PT over Modbus/TCP),
 `hatchd run` sweeps it bidirectionally with a short pause (a crane cycle every ~6 s instead of

@@ -1,4 +1,4 @@
-# A loaded open rail car whose x_max end wall is partly under a heap (issue 16, item 2): the
+# A loaded open rail car whose x_max end wall is partly under a heap: the
 # heap's apex sits on that wall's top edge, 0.7 m above it, so the cone (35°) rises above the
 # coaming top within 1.0 m of its centre and buries 1.7 m of the 2.9 m end wall. What is left
 # in view is one 1.2 m stretch, less than the 2 m minimum edge length of a rail car; the corner

@@ -1,4 +1,4 @@
-# PT latency calibration (issue 5, paper §6.5): the paper's ship hatch (as ship-s3-empty), the PT
+# PT latency calibration (paper §6.5): the paper's ship hatch (as ship-s3-empty), the PT
 # sweeping tilt back and forth (pt.bidirectional: forward on even cycles, backward on odd ones,
 # no return leg), and a PT whose reported angles are 60 ms old. The hatchd.yaml hatch-sim writes
 # carries the true 60 ms; `hatchd calibrate` is meant to start from a wrong value (0 or 20 ms)

@@ -1,5 +1,5 @@
 # A full ship hold with cargo heaped over 40 % of its 23.75 m y_min coaming ('OL' on part of a
-# long wall, issue 16, item 3): two cones centred on that wall's top edge, 1.7 m above it, each
+# long wall): two cones centred on that wall's top edge, 1.7 m above it, each
 # bury ±2.4 m of it, and their flanks still meet above the coaming between them, so the wall is
 # hidden from x ≈ −9.9 to −0.4 m (H): seen over 12.3 m in one piece up to the x_max corner and
 # 2 m at the x_min end. The rest of the cargo lies 1 m below the coaming top. Three cycles, a

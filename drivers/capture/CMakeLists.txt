@@ -1,4 +1,4 @@
-# Capture I/O (issue 6): pcap/pcapng reading and writing, IPv4 defragmentation, TCP stream
+# Capture I/O: pcap/pcapng reading and writing, IPv4 defragmentation, TCP stream
 # reassembly, Modbus/TCP matching. The file formats are parsed here, not through libpcap
 # (file_reader.hpp says why), so the library itself needs only the core.
 add_library(hatch_capture STATIC)

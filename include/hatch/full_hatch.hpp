@@ -1,4 +1,4 @@
-// The exactly full hatch (issue 5; the paper's §7.2 'OL' and the case it leaves open in §8):
+// The exactly full hatch (the paper's §7.2 'OL' and the case it leaves open in §8):
 // when cargo heaps against or over a wall, that wall's pillars no longer reach b_e, its line is
 // cut short (a rejected candidate) or gone, and the nearest-line rule (Eq. (7)) may take a line
 // on the cargo instead. With the hatch size known (from earlier cycles or config), the walls that

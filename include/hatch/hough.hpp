@@ -19,7 +19,7 @@ struct HoughConfig {
     uint32_t candidate_votes = 2;  ///< a cell reaching this many votes becomes a candidate
 };
 
-/// A box of accumulator cells, inclusive on both ends (issue 5: the track's window for one wall).
+/// A box of accumulator cells, inclusive on both ends (the track's window for one wall).
 struct HoughCellWindow {
     uint32_t theta_lo = 0, theta_hi = 0;  ///< θ bin indices
     uint32_t rho_lo = 0, rho_hi = 0;      ///< ρ bin indices

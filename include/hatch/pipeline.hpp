@@ -22,7 +22,7 @@
 
 namespace hatch {
 
-/// Issue 5 ("Tracking across cycles": use the track to narrow the next scan's Hough window).
+/// "Tracking across cycles": the track narrows the next scan's Hough window.
 /// With a confident track, Finish() looks for each wall only in a box of (θ, ρ) around the wall
 /// the track predicts; when that does not give a hatch of the track's size, the full search runs
 /// in the same cycle (track_window.hpp).
@@ -76,7 +76,7 @@ struct PipelineConfig {
     /// Drop accepted lines that run within (nms_rho_cells + 1) cells of a stronger one along
     /// their whole segment (see SuppressDuplicates). false = the paper's plain nearest rule.
     bool suppress_duplicate_lines = true;
-    /// Issue 5: kNearest is the paper's Eq. (7) line as the edge (bit for bit the old result);
+    /// KNearest is the paper's Eq. (7) line as the edge (bit for bit the old result);
     /// kRefined fits each chosen edge's pixels to a sub-cell line with σ (refine.hpp).
     EdgeMethod edge_method = EdgeMethod::kRefined;
     int refine_band_cells = 3;  ///< refinement band: ± cells around the chosen line, [1, 16]
@@ -91,13 +91,13 @@ struct PipelineConfig {
     double safety_margin_m = 0.10;
     double margin_sigma_factor = 2.0;                         ///< k, in [0, 10]
     std::size_t memory_budget_bytes = std::size_t{64} << 20;  ///< grids + images + accumulators
-    /// The exactly full hatch (issue 5, full_hatch.hpp): the hatch size from the drawings, for
+    /// The exactly full hatch (full_hatch.hpp): the hatch size from the drawings, for
     /// the known-size fit before a track has measured one (0 × 0: not known), ...
     double known_length_x_m = 0.0;
     double known_width_y_m = 0.0;
     /// ... and, for evaluation, the fit run beside every cycle, not only when it is needed.
     bool full_hatch_every_cycle = false;
-    TrackWindowConfig track_window{};  ///< issue 5: the next scan's search narrowed by the track
+    TrackWindowConfig track_window{};  ///< the next scan's search narrowed by the track
 
     /// Throws std::invalid_argument naming the first impossible field.
     void Validate() const;

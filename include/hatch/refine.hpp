@@ -1,4 +1,4 @@
-// Sub-cell refinement of a chosen hatch edge from its own evidence (issue 5, beyond the paper).
+// Sub-cell refinement of a chosen hatch edge from its own evidence (beyond the paper).
 //
 // Eq. (7) (§5.3) returns a Hough cell: ρ on the pixel-centre grid, θ on a 0.002 rad grid, and the
 // nearest of several candidate lines, so each size comes out short by up to a cell or more

@@ -19,7 +19,7 @@ const char* SideName(Side s);
 /// Which image a line came from: PM^x holds the y edges, PM^y the x edges.
 enum class Family : uint8_t { kAlongX = 0, kAlongY = 1 };
 
-/// How the edges are taken from the candidate lines (issue 5).
+/// How the edges are taken from the candidate lines.
 enum class EdgeMethod : uint8_t {
     kNearest = 0,  ///< the paper's Eq. (7): the Hough cell of the nearest accepted line
     kRefined = 1,  ///< that line refined from its own pixels (refine.hpp): sub-cell, with σ
@@ -83,7 +83,7 @@ struct Edge {
     double length_m = 0.0;  ///< length of the supporting segment
 };
 
-/// How an edge's line was obtained and how well it is known (issue 5). Kept beside Edge, not in
+/// How an edge's line was obtained and how well it is known. Kept beside Edge, not in
 /// it, so code that builds Edges from its own lines is untouched.
 struct EdgeFit {
     Line hough_line;       ///< the line Eq. (7) chose (equal to Edge::line unless refined)

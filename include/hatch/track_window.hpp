@@ -1,4 +1,4 @@
-// Narrowing a scan's line search with the track (issue 5, "Tracking across cycles": "use the
+// Narrowing a scan's line search with the track ("Tracking across cycles": "use the
 // track to narrow the next scan's Hough window"). With a confident track each wall is looked for
 // only in a box of (θ, ρ) around the wall the track predicts for this scan, sized from the
 // track's covariance with a floor in cells, so a stronger or nearer line from a cargo heap, the

@@ -1,4 +1,4 @@
-// Tracking the hatch across cycles (issue 5, "Tracking across cycles"; the paper's §7.3: "the
+// Tracking the hatch across cycles (the paper's §7.3: "the
 // results could be filtered across time … to reduce variation, estimate motion, and remove
 // outlier measurements"). An extended Kalman filter on the hatch state in P, fed by the four
 // edges of each cycle, each edge gated on its own innovation (χ², 2 dof in ρ and θ).
@@ -182,7 +182,7 @@ struct SizePrior {
     std::array<bool, 2> from_config{};     ///< never measured: the configured size
 };
 
-/// The track predicted to a later scan (issue 5: that scan's Hough window, track_window.hpp).
+/// The track predicted to a later scan (that scan's Hough window, track_window.hpp).
 struct PredictedWalls {
     double time_s = 0.0;
     std::array<Line, 4> lines;            ///< indexed by Side, Eq. (2)'s form

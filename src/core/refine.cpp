@@ -43,7 +43,7 @@ EdgeRefiner::EdgeRefiner(const RefineConfig& config, uint32_t max_steps) : confi
     config_.Validate();
     // At most the chosen face plus one connected cell on each side per step (Refine, pass 2).
     // resize, not reserve: the pages are touched here, not in the first cycle's Finish() (the
-    // first-cycle T2 outliers of issue 5).
+    // first-cycle T2 outliers).
     pixels_.resize(static_cast<std::size_t>(max_steps) *
                    static_cast<std::size_t>(2 * config_.band_half_width_cells + 1));
     pixels_.clear();

@@ -1,46 +1,42 @@
-# The daemon's own logic, as a library so the tests (and the replay tool) reuse it.
-add_library(hatch_daemon_lib STATIC)
-target_sources(hatch_daemon_lib PRIVATE
+# The daemon's own logic, as a library so the tests (and the replay tool) reuse it; `hatchd` is
+# its thin main.
+add_library(hatch_daemon_lib STATIC
+    # config, the engine and its JSON
     config.cpp
-    cycle_json.cpp
-    platform_track.cpp
-    scan_engine.cpp
-    sweep_segmenter.cpp
     yaml_reader.cpp
+    sweep_segmenter.cpp
+    scan_engine.cpp
+    platform_track.cpp
+    cycle_json.cpp
+    track_json.cpp
+    debug_images.cpp
+    # replay and calibrate (replays a bidirectional capture at trial latencies)
+    replay.cpp
+    calibrate.cpp
+    # the live graph (hatchd run / record): the loop's wiring, scan controller, recorder,
+    # systemd notify
+    live.cpp
+    scan_controller.cpp
+    record.cpp
+    notify.cpp
+    # the JSON socket and the PLC's Modbus/TCP register block (docs/plc.md)
+    json_server.cpp
+    json_request.cpp
+    plc_registers.cpp
+    plc_modbus.cpp
+    # the page, /metrics and the black-box ring (src/daemon/web) wired into run and replay
+    web_wiring.cpp
 )
-target_include_directories(hatch_daemon_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(hatch_daemon_lib PUBLIC hatch::core hatch::m8 hatch::m8_net hatch::pt hatch::pt_modbus
-    nlohmann_json::nlohmann_json yaml-cpp)
-hatch_set_target_defaults(hatch_daemon_lib)
 add_library(hatch::daemon_lib ALIAS hatch_daemon_lib)
-
-target_sources(hatch_daemon_lib PRIVATE replay.cpp)
-target_link_libraries(hatch_daemon_lib PUBLIC hatch::capture)
-
-add_executable(hatchd main.cpp)
-target_link_libraries(hatchd PRIVATE hatch::daemon_lib CLI11::CLI11 spdlog::spdlog)
-hatch_set_target_defaults(hatchd)
-install(TARGETS hatchd RUNTIME DESTINATION bin)
-
-target_sources(hatch_daemon_lib PRIVATE json_server.cpp)
-target_sources(hatch_daemon_lib PRIVATE json_request.cpp)
-target_link_libraries(hatch_daemon_lib PUBLIC Boost::headers Threads::Threads)
-
-target_sources(hatch_daemon_lib PRIVATE debug_images.cpp)
-target_link_libraries(hatch_daemon_lib PUBLIC PNG::PNG)
-
-# systemd notify (READY, STATUS, WATCHDOG, STOPPING) through libsystemd.
-target_sources(hatch_daemon_lib PRIVATE notify.cpp)
-target_link_libraries(hatch_daemon_lib PUBLIC PkgConfig::SYSTEMD)
-
-# The live graph (hatchd run / record): scan controller, recorder, the loop's wiring.
-target_sources(hatch_daemon_lib PRIVATE scan_controller.cpp record.cpp live.cpp)
-target_link_libraries(hatch_daemon_lib PUBLIC spdlog::spdlog)
-
-# The page, /metrics and the black-box ring (src/daemon/web) wired into run and replay. hatch_web
-# depends on core, capture and pt only, never on this library.
-target_sources(hatch_daemon_lib PRIVATE web_wiring.cpp)
-target_link_libraries(hatch_daemon_lib PUBLIC hatch::web)
+target_include_directories(hatch_daemon_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+# PUBLIC: what the daemon's headers include (config.hpp names every module's config; asio in the
+# servers' and the loop's headers). hatch_web depends on core, capture and pt only, never on this
+# library. PRIVATE: what only the sources use (a static library still passes them to the link).
+target_link_libraries(hatch_daemon_lib
+    PUBLIC hatch::core hatch::m8 hatch::m8_net hatch::pt hatch::pt_modbus hatch::capture
+           hatch::web nlohmann_json::nlohmann_json yaml-cpp Boost::headers Threads::Threads
+    PRIVATE spdlog::spdlog PNG::PNG PkgConfig::SYSTEMD PkgConfig::MODBUS)
+hatch_set_target_defaults(hatch_daemon_lib)
 # A daemon run from its build tree finds the page in the source tree (config.cpp
 # DefaultStaticDir); an installed one finds <prefix>/share/hatchd/web beside its binary first.
 set_source_files_properties(config.cpp PROPERTIES COMPILE_DEFINITIONS
@@ -59,12 +55,7 @@ add_custom_target(hatch_version_info
 target_sources(hatch_daemon_lib PRIVATE ${_hatch_version_cpp})
 add_dependencies(hatch_daemon_lib hatch_version_info)
 
-# PT latency self-calibration (hatchd calibrate): replays a bidirectional capture at trial latencies.
-target_sources(hatch_daemon_lib PRIVATE calibrate.cpp)
-
-# The tracked hatch and the full-hatch fit as JSON (issue 5).
-target_sources(hatch_daemon_lib PRIVATE track_json.cpp)
-
-# The PLC's Modbus/TCP register block (docs/plc.md): the pure map, and the server thread.
-target_sources(hatch_daemon_lib PRIVATE plc_registers.cpp plc_modbus.cpp)
-target_link_libraries(hatch_daemon_lib PRIVATE PkgConfig::MODBUS)
+add_executable(hatchd main.cpp)
+target_link_libraries(hatchd PRIVATE hatch::daemon_lib CLI11::CLI11 spdlog::spdlog)
+hatch_set_target_defaults(hatchd)
+install(TARGETS hatchd RUNTIME DESTINATION bin)

@@ -1,4 +1,4 @@
-// PT latency self-calibration (calibrate.hpp; issue 5). Each trial is one full replay of the
+// PT latency self-calibration (calibrate.hpp). Each trial is one full replay of the
 // captures through the same engine as live (replay.hpp) with pt.latency_ms set to the trial
 // value; from its cycle objects we read, per cycle, where the edges across the sweep lie.
 #include "calibrate.hpp"

@@ -1,4 +1,4 @@
-// PT latency self-calibration (issue 5, "PT latency self-calibration"; paper §6.5 names PT
+// PT latency self-calibration (paper §6.5 names PT
 // latency among the causes of its size errors). A wrong latency L makes the angle track lag (or
 // lead) the true pose by ΔL, so every point of a scan is displaced along the sweep by about
 // ω·ΔL·lever: one way on a forward sweep, the other way on a backward one. Replaying a capture

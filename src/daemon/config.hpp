@@ -60,7 +60,7 @@ struct ScanSection {
     double hold_pan_deg = 0.0;  ///< the other axis during a swipe (tilt during circular)
     double pause_s = 0.0;       ///< between sweeps in auto mode
     /// Sweep from→to, then to→from (no return leg): every other scan runs backwards, which
-    /// also exposes a wrong PT latency (issue 5). false: travel back to `from` between scans.
+    /// also exposes a wrong PT latency. false: travel back to `from` between scans.
     bool bidirectional = false;
     SweepSegmenterConfig segmenter;
     /// Lost M8 data: when a scan is still evaluated (max_lost_fraction, max_hole_deg).

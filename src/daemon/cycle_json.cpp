@@ -134,7 +134,7 @@ nlohmann::json CycleToJson(const CycleResult& r, const CycleContext& c) {
         }
         const EdgeFit& f = r.edge_fits[static_cast<std::size_t>(s)];
         // rho_m / theta_deg stay the edge the corners are built from (refined or Eq. (7));
-        // hough_* is the Eq. (7) line it started from (issue 5).
+        // hough_* is the Eq. (7) line it started from.
         edges[SideName(s)] = {{"rho_m", e.line.rho_m},
                               {"theta_deg", e.line.theta_rad * kRadToDeg},
                               {"votes", e.votes},
@@ -170,7 +170,7 @@ nlohmann::json CycleToJson(const CycleResult& r, const CycleContext& c) {
         j["corners_w"] = nullptr;
         j["size_m"] = nullptr;
     }
-    // The safe outline (issue 5): the estimate shrunk by the stated margin plus k·σ per edge,
+    // The safe outline: the estimate shrunk by the stated margin plus k·σ per edge,
     // corner i joining the same edges as corners_p[i]. Null when there is none to give.
     if (found && r.safe_valid) {
         nlohmann::json sp = nlohmann::json::array(), sw = nlohmann::json::array();

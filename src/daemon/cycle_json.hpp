@@ -74,7 +74,7 @@ struct CycleContext {
     /// The fit replaced the cycle's walls for the track ("full_hatch"."used"); false when it ran
     /// only beside a good cycle (hatch.full_hatch_every_cycle).
     bool full_hatch_used = true;
-    /// How the line search ran (issue 5, track_window.hpp): "hough_window", and why a narrowed
+    /// How the line search ran (track_window.hpp): "hough_window", and why a narrowed
     /// search was not kept ("hough_window_fallback", only with track_fallback).
     HoughWindowUse hough_window = HoughWindowUse::kFull;
     std::string hough_window_fallback;
@@ -89,7 +89,7 @@ struct CycleContext {
 };
 
 /// {"type":"cycle", "seq", "scan", "found", "reason", "corners_p", "corners_w", "edges",
-///  "size_m", "t2_ms", "points", ...}: angles in degrees, lengths in metres. Issue 5 adds
+///  "size_m", "t2_ms", "points", ...}: angles in degrees, lengths in metres. The track adds
 ///  "corners_safe_p"/"corners_safe_w" (the estimate shrunk by the margin and k·σ), "edge_method",
 ///  "safety_margin_m", "margin_sigma_factor", and per edge "sigma_rho_m", "sigma_theta_deg"
 ///  (null when not estimated), "pixels", "refined", "refine_status", "hough_rho_m",

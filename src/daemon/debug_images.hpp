@@ -1,4 +1,4 @@
-// Debug images of one cycle (issue 3, as the paper's Figures 8–10): PM^x and PM^y with the
+// Debug images of one cycle (as the paper's Figures 8–10): PM^x and PM^y with the
 // candidate lines drawn over them (accepted green, rejected red, the chosen edges blue) and the
 // P origin marked; both Hough accumulators as heat maps; the voxel cloud of G as a binary PLY.
 #pragma once

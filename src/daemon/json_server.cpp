@@ -76,7 +76,7 @@ json CountsToJson(const std::map<std::string, uint64_t>& counts) {
 
 bool ConstantTimeEquals(std::string_view a, std::string_view b) {
     // The loop runs over the longer length whatever the bytes are, so the time says nothing
-    // about where the first difference is (issue 4 "Security").
+    // about where the first difference is.
     const std::size_t n = std::max(a.size(), b.size());
     unsigned diff = a.size() == b.size() ? 0U : 1U;
     for (std::size_t i = 0; i < n; ++i) {
@@ -219,7 +219,7 @@ class Session : public std::enable_shared_from_this<Session> {
         Close(true);
     }
 
-    /// Queue a published cycle; a client whose queue is full is dropped (issue 8: "a slow
+    /// Queue a published cycle; a client whose queue is full is dropped ("a slow
     /// client has a bounded queue and is dropped when it overflows, never stalling the loop").
     void Deliver(const Line& line) {
         if (!subscribed()) {
@@ -305,7 +305,7 @@ class Session : public std::enable_shared_from_this<Session> {
             const auto part = static_cast<std::size_t>(nl - begin);
             if (!discarding_) {
                 if (line_.size() + part > max_line) {
-                    // issue 8: a line over the limit gets an error, the rest of it is skipped.
+                    // A line over the limit gets an error, the rest of it is skipped.
                     discarding_ = true;
                     line_.clear();
                     line_.shrink_to_fit();
@@ -335,7 +335,7 @@ class Session : public std::enable_shared_from_this<Session> {
     }
 
     bool TakeToken() {
-        // Token bucket per client (issue 8 "Limits"): a burst of one second's worth.
+        // Token bucket per client: a burst of one second's worth.
         const auto now = std::chrono::steady_clock::now();
         const double dt_s = std::chrono::duration<double>(now - last_refill_).count();
         last_refill_ = now;

@@ -1,5 +1,5 @@
-// The JSON socket for the PLC gateway (design.md "JSON over TCP"; issue 8 "JSON socket",
-// issue 4 "Security"): newline-delimited JSON on TCP, one object a line, UTF-8.
+// The JSON socket for the PLC gateway (design.md "JSON over TCP",
+// "Security"): newline-delimited JSON on TCP, one object a line, UTF-8.
 //
 // Everything runs on the caller's io_context thread (design.md "The flow": one loop runs the
 // data path and the server) and nothing here ever blocks it: reads and writes are asynchronous,
@@ -110,7 +110,7 @@ class JsonServer {
     std::shared_ptr<Impl> impl_;
 };
 
-/// Same length and same bytes, in time that depends only on the lengths (issue 4 "Security":
+/// Same length and same bytes, in time that depends only on the lengths ("Security":
 /// the control token is compared in constant time).
 bool ConstantTimeEquals(std::string_view a, std::string_view b);
 

@@ -65,7 +65,7 @@ json RejectsJson(const m8::RejectCounters& r) {
     return j;
 }
 
-// Cycles by how their line search ran (issue 5, track_window.hpp): full, track, track_fallback.
+// Cycles by how their line search ran (track_window.hpp): full, track, track_fallback.
 json HoughWindowJson(const std::array<uint64_t, 3>& by_use) {
     json j = json::object();
     for (std::size_t i = 0; i < by_use.size(); ++i) {

@@ -1,4 +1,4 @@
-// systemd notify for `hatchd run` (issue 8 "systemd"); see notify.hpp for the protocol and use.
+// systemd notify for `hatchd run`; see notify.hpp for the protocol and use.
 #include "notify.hpp"
 
 #include <systemd/sd-daemon.h>

@@ -1,4 +1,4 @@
-// systemd notify for `hatchd run` (issue 8 "systemd"; docs/deployment.md "The unit").
+// systemd notify for `hatchd run` (docs/deployment.md "The unit").
 //
 // hatchd.service is Type=notify with WatchdogSec=: systemd considers the daemon started when it
 // says READY=1, shows its STATUS= line in `systemctl status`, restarts it when the WATCHDOG=1

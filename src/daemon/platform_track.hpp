@@ -1,5 +1,5 @@
 // The platform position polled from Modbus registers (design.md "world": platform position
-// source `modbus`; issue 8 "P → W with the platform position"). The PT poller reads the
+// source `modbus`). The PT poller reads the
 // platform_x/y/z signals of the register map with every poll; the engine keeps the recent
 // readings here and asks, at the end of each scan, where the platform was and whether it held
 // still while the scan ran. Pure: no I/O, no clock; times are engine ns (host UNIX live, capture

@@ -1,4 +1,4 @@
-// The "tracked" object of a cycle (issue 5, "Tracking across cycles"): the hatch as the tracker
+// The "tracked" object of a cycle ("Tracking across cycles"): the hatch as the tracker
 // holds it after this cycle, beside the cycle's raw result, with every wall that was not seen in
 // this cycle saying so (carried, or gated out, and from what). Built from HatchTracker's output;
 // the cycle object (cycle_json.hpp) gets it as "tracked".

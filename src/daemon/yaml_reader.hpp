@@ -1,6 +1,6 @@
 // Strict YAML reading for the one config file (design.md "Config"): every key a section reads
 // is marked; a key nobody read is an error; a wrong type or an impossible value is an error that
-// names the key path and its line. Only src/daemon reads YAML (style-anchors.md, habit 3).
+// names the key path and its line. Only src/daemon reads YAML (style-anchors.md).
 #pragma once
 
 #include <yaml-cpp/yaml.h>

@@ -1,4 +1,6 @@
-# Capture room tests (issue 6): one executable per module.
+# Capture room tests: one executable per module.
+# libpcap only to check the reader against it (the project reads captures with its own parser).
+pkg_check_modules(PCAP REQUIRED IMPORTED_TARGET libpcap>=1.10)
 hatch_add_test(file_reader_test SOURCES file_reader_test.cpp LIBS hatch::capture PkgConfig::PCAP)
 hatch_add_test(packet_decode_test SOURCES packet_decode_test.cpp LIBS hatch::capture)
 hatch_add_test(ipv4_defrag_test SOURCES ipv4_defrag_test.cpp LIBS hatch::capture)

@@ -79,7 +79,7 @@ TEST(Hough, NoVotesNoPeaks) {
     EXPECT_TRUE(h.FindPeaks(3, 1, 10).empty());
 }
 
-// Issue 5: with a window only the candidates inside it are peaks; a stronger line outside is
+// With a window only the candidates inside it are peaks; a stronger line outside is
 // neither returned nor allowed to take a place among max_peaks.
 TEST(Hough, AWindowKeepsOnlyThePeaksInsideIt) {
     HoughAccumulator h(AlongX());

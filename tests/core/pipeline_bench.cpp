@@ -1,4 +1,4 @@
-// Speed and memory of the core (issue 7): ingest rate for a realistic stream and the worst case,
+// Speed and memory of the core: ingest rate for a realistic stream and the worst case,
 // the one-bit-per-point bound, Finish() latency percentiles, and memory per configuration.
 #include "hatch/estimator.hpp"
 #include "hatch/pipeline.hpp"
@@ -153,7 +153,7 @@ void BM_Finish(benchmark::State& state) {
     state.counters["pixels"] = static_cast<double>(r.counters.pixels_x + r.counters.pixels_y);
 }
 
-// Finish() with the track's window (issue 5, track_window.hpp): the walls of the stream's hatch
+// Finish() with the track's window (track_window.hpp): the walls of the stream's hatch
 // as a settled track predicts them; the first call of a fresh pipeline reported apart
 // (first_us), since T2's outliers were first cycles.
 void BM_FinishTrack(benchmark::State& state) {

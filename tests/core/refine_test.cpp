@@ -270,7 +270,7 @@ TEST(RefineTest, MarginLargerThanTheHatchLeavesNoSafeOutlineButTheEstimate) {
 }
 
 // kNearest is the paper's method bit for bit: the values below were printed (%a) by the pipeline
-// before issue 5 (commit 22bca68) for this exact hatch and seed.
+// before the track (commit 22bca68) for this exact hatch and seed.
 TEST(RefineTest, NearestReproducesThePaperResultBitForBit) {
     SyntheticHatch h;
     h.yaw_rad = 1.3 * std::numbers::pi / 180.0;

@@ -1,4 +1,4 @@
-// Issue 5: the track narrows the next scan's Hough window (track_window.hpp). Truth: the analytic
+// The track narrows the next scan's Hough window (track_window.hpp). Truth: the analytic
 // hatch of synthetic_hatch.hpp, and a plate inside it that the full search's nearest-line rule
 // (Eq. (7)) takes for x_min.
 #include "hatch/track_window.hpp"

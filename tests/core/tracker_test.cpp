@@ -501,7 +501,7 @@ TEST(Tracker, ObservationsFromCycleFindMidpoints) {
     EXPECT_NEAR(o.length_m, 15.3 - 1.0, 1e-9);
 }
 
-// Issue 5: the prediction for the next scan's Hough window. At the track's own time it is the
+// The prediction for the next scan's Hough window. At the track's own time it is the
 // tracked edges; later the centre moves by v·Δt and the σ's grow; without a track there is none.
 TEST(Tracker, PredictWallsIsTheTrackMovedOnByItsVelocity) {
     HatchTracker tracker{TrackerConfig{}};

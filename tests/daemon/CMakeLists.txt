@@ -62,7 +62,7 @@ if(HATCH_BUILD_BENCHMARKS)
     hatch_add_benchmark(notify_bench SOURCES notify_bench.cpp LIBS hatch::daemon_lib)
 endif()
 
-# PT latency calibration on a generated bidirectional rail-car capture (issue 5).
+# PT latency calibration on a generated bidirectional rail-car capture.
 if(TARGET hatch::sim)
     hatch_add_test(calibrate_test SOURCES calibrate_test.cpp LIBS hatch::daemon_lib hatch::sim)
     target_compile_definitions(calibrate_test PRIVATE HATCH_SCENES_DIR="${PROJECT_SOURCE_DIR}/config/scenes")
@@ -78,7 +78,7 @@ if(TARGET hatch::sim)
     add_dependencies(live_test hatchd)
 endif()
 
-# A short soak through the live path (issue 4 "Soak"; the two-hour run is in docs/soak.md):
+# A short soak through the live path (the two-hour run is in docs/soak.md):
 # tools/soak.py runs hatch-sim --live and `hatchd run` for 150 s with a fault every 40 s and
 # checks RSS and fds flat, no seq gap, every cycle found or (near a fault) not found with its
 # reason, never wrong. Serial: it is a real-time run. PT gaps up to 300 ms are bridged, as in the
@@ -130,7 +130,7 @@ if(TARGET hatchd AND TARGET hatchctl)
     add_test(NAME install_ships_the_plc_contract
         COMMAND sh -c "d=$(mktemp -d) && cmake --install '${PROJECT_BINARY_DIR}' --prefix \"$d/usr\" >/dev/null && \
 for f in json-schema/request.schema.json json-schema/reply.schema.json json-schema/cycle.schema.json \
-plc.md examples/plc-gateway.py; do test -f \"$d/usr/share/doc/hatchd/$f\" || { echo \"missing $f\"; rc=1; }; done; \
+plc.md json-protocol.md examples/plc-gateway.py; do test -f \"$d/usr/share/doc/hatchd/$f\" || { echo \"missing $f\"; rc=1; }; done; \
 test -x \"$d/usr/share/doc/hatchd/examples/plc-gateway.py\" || rc=1; rm -rf \"$d\"; exit \${rc:-0}")
 endif()
 

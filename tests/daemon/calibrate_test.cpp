@@ -1,7 +1,7 @@
-// PT latency self-calibration (calibrate.hpp, issue 5) against hatch-sim captures whose true
+// PT latency self-calibration (calibrate.hpp) against hatch-sim captures whose true
 // latency is known: a bidirectional rail car with 40 ms, calibrated from a config that says 0;
 // the same with a PT that replies 2–5 ms after each request and reads its angle at the reply or
-// at the request (the estimate is relative to hatchd's midpoint stamp, issue 16 item 6); a short
+// at the request (the estimate is relative to hatchd's midpoint stamp); a short
 // ship whose edges jump across the cell within a millisecond of the truth (the polish); a
 // one-direction capture, which cannot be calibrated; and the option checks.
 #include "calibrate.hpp"

@@ -127,7 +127,7 @@ pt:
     EXPECT_EQ(ErrorOf(text + "scan: {trigger: command}\n"), "");
 }
 
-// Issue 5: hatch.track_window (on by default) turns the track-narrowed line search off.
+// hatch.track_window (on by default) turns the track-narrowed line search off.
 TEST(Config, TrackWindowIsAHatchKey) {
     EXPECT_TRUE(ParseConfig(kMinimal, "t").hatch.track_window.enabled);
     const DaemonConfig off =

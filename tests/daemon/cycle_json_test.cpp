@@ -48,7 +48,7 @@ TEST(CycleJson, FoundCycleCarriesCornersInPAndW) {
     EXPECT_EQ(j["size_m"].size(), 2U);
 }
 
-// Issue 5: the estimate, the safe outline (in P and W) with the margin stated, and per edge its
+// The estimate, the safe outline (in P and W) with the margin stated, and per edge its
 // uncertainty and the pixels it rests on.
 TEST(CycleJson, FoundCycleCarriesTheSafeOutlineAndEdgeUncertainty) {
     const CycleResult r = FoundResult();  // PipelineConfig's defaults: refined, margin 0.10 m
@@ -221,7 +221,7 @@ TEST(CycleJson, ResultCarriesTheAnswerWithWallStatesAndW) {
     EXPECT_FALSE(k["corners_p"].is_null());
 }
 
-// Issue 5: how the line search ran, and why a narrowed search was not kept.
+// How the line search ran, and why a narrowed search was not kept.
 TEST(CycleJson, HoughWindowSaysHowTheLinesWereSearched) {
     const CycleResult r = FoundResult();
     CycleContext c;

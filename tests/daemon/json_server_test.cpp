@@ -1,5 +1,5 @@
-// The JSON socket (design.md "JSON over TCP"; issue 8 "JSON socket"; issue 4 "Fault injection:
-// JSON" and "Security"), over loopback with ephemeral ports. The server runs on its own
+// The JSON socket (design.md "JSON over TCP"): its limits, malformed input and the control
+// token, over loopback with ephemeral ports. The server runs on its own
 // io_context thread; the tests talk to it through blocking POSIX sockets and synchronise on
 // its replies (every wait has a generous timeout, none is a sleep).
 #include "json_server.hpp"

@@ -1,4 +1,4 @@
-// End to end, live, on loopback (issue 8 "Tests"): hatch-sim's LiveServer serves a simulated M8
+// End to end, live, on loopback: hatch-sim's LiveServer serves a simulated M8
 // (TCP, or UDP) and a simulated PT (Modbus/TCP, or RTU on a pty) in real time; hatchd's live
 // graph (LiveDaemon, the code `hatchd run` runs) commands the sweeps, and a JSON client
 // subscribed on the socket receives every cycle, which must lie within 0.15 m of the truth the
@@ -242,7 +242,7 @@ TEST(Live, RtuPtOnAPtyEveryCycleNearTruth) {
     EXPECT_EQ(run.Status()["pt"]["link"], "rtu");
 }
 
-// ---------------------------------------------------------------- faults (issue 4)
+// ---------------------------------------------------------------- faults
 
 // Fault injection through the live path: after each fault the daemon counts it, every cycle it
 // reports as found is right (within 0.15 m), the affected cycle is not found with a reason, and a

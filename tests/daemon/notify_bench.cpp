@@ -1,4 +1,4 @@
-// What the loop pays per notify call (issue 8 "systemd"; docs/deployment.md): disabled (no
+// What the loop pays per notify call (docs/deployment.md): disabled (no
 // NOTIFY_SOCKET, every shell and test run), a rate-limited STATUS (the common case when called
 // once per cycle), and a datagram really sent to an AF_UNIX socket in a temp dir.
 #include "notify.hpp"

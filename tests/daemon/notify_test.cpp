@@ -1,4 +1,4 @@
-// systemd notify (issue 8 "systemd"), for real: each test binds an AF_UNIX datagram socket in
+// systemd notify, for real: each test binds an AF_UNIX datagram socket in
 // a fresh temp dir, points NOTIFY_SOCKET at it (as systemd does for a Type=notify service) and
 // reads what libsystemd's sd_notify actually sent. sd_notify's sendmsg has completed when the
 // call returns, so a datagram that was sent is already queued: "nothing was sent" is checked

@@ -340,7 +340,7 @@ TEST(ScanEngine, NoDataNoCycles) {
     EXPECT_EQ(engine.status().packets, 0U);
 }
 
-// Issue 5: the first cycle has no track and searches everything; the second searches near the
+// The first cycle has no track and searches everything; the second searches near the
 // walls the first one's track predicts, and finds the same corners bit for bit as the full
 // search does with hatch.track_window off (nothing spurious in the box scene).
 TEST_F(ScanEngineTest, TheSecondCycleSearchesNearTheTrackAndFindsTheSameHatch) {
@@ -366,7 +366,7 @@ TEST_F(ScanEngineTest, TheSecondCycleSearchesNearTheTrackAndFindsTheSameHatch) {
     EXPECT_LE(on.results[1].candidates.size(), off.results[1].candidates.size());
 }
 
-// Issue 5: the exactly-full-hatch fit with the size from the drawings, run beside every cycle
+// The exactly-full-hatch fit with the size from the drawings, run beside every cycle
 // for evaluation: reported with "used" false, its walls all seen on this scene (no cargo over a
 // wall), its corners those of the scene; the cycle and the track are those of a run without it.
 TEST_F(ScanEngineTest, TheFullHatchFitBesideEveryCycleIsReportedNotUsed) {

@@ -1,5 +1,5 @@
 // End to end, offline: hatch-sim writes a scene's capture, truth and hatchd.yaml; hatchd's replay
-// finds the corners the truth says, within the budget of issue 8 (0.15 m).
+// finds the corners the truth says, within the live tests' budget (0.15 m).
 #include "config.hpp"
 #include "hatch/sim/output.hpp"
 #include "hatch/sim/scene.hpp"
@@ -44,7 +44,7 @@ TEST_P(SimReplay, EveryCycleIsFoundWithinFifteenCentimetresOfTruth) {
         for (std::size_t k = 0; k < 4; ++k) {
             EXPECT_LT(e[k], 0.15) << GetParam() << " cycle " << i << " " << c["corner_edges"][k];
         }
-        // The tracked hatch rides along, and agrees with the truth as well (issue 5).
+        // The tracked hatch rides along, and agrees with the truth as well.
         ASSERT_TRUE(c.contains("tracked")) << c.dump();
         const nlohmann::json& tr = c["tracked"];
         const std::vector<double> et = test::CornerErrors(tr, truth_corners);

@@ -1,4 +1,4 @@
-// hatch-eval on hand-made truth and results with known answers (issue 3 "Tests"). Every expected
+// hatch-eval on hand-made truth and results with known answers. Every expected
 // number below is computed by hand in the comment next to it, not by the code under test.
 #include <gtest/gtest.h>
 
@@ -130,7 +130,7 @@ TEST(EvalTest, CornerOffByExactlyATenthOfAMetre) {
     EXPECT_NEAR(*d.detection_rate, 1.0, kTol);
 }
 
-// Issue 5: the exactly-full-hatch fit scored against truth. Cycle 0: the cycle was not found
+// The exactly-full-hatch fit scored against truth. Cycle 0: the cycle was not found
 // (cargo over x_max), the fit saw three walls and inferred x_max 0.3 m too far out: both x_max
 // corners 0.3 m off, over the 0.2 m limit. Cycle 1: found, the fit beside it ("used": false)
 // reports y_max seen at 0.25 m from the truth wall: a wall "seen" where there is none.
@@ -697,7 +697,7 @@ TEST(EvalTest, CommandOnAGeneratedPair) {
         << ReadFile(dir / "err.txt");
 }
 
-// ---- The PLC's answer (`result`, docs/cycle-object.md) and the randomized suite (issue 16) ----
+// ---- The PLC's answer (`result`, docs/cycle-object.md) and the randomized suite ----
 
 /// hatchd's `result` for box `b`: valid or not, source, corners by edge pair with a σ each.
 json Answer(bool valid, const Box& b, const std::string& reason = "") {

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""tools/plot-results.py writes valid PNGs and the Markdown that links them (issue 3).
+"""tools/plot-results.py writes valid PNGs and the Markdown that links them.
 
     plot_results_test.py PLOT_RESULTS_PY [HATCH_EVAL_EXE]
 

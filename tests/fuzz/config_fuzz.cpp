@@ -1,4 +1,4 @@
-// libFuzzer target for config loading (issue 4): any text given as hatchd.yaml is either a
+// libFuzzer target for config loading: any text given as hatchd.yaml is either a
 // config or a ConfigError naming what and where — never a crash, a hang or another exception.
 #include "config.hpp"
 #include "yaml_reader.hpp"

@@ -1,4 +1,4 @@
-// libFuzzer target for the JSON socket's request parsing (issue 4 "Fuzzing": JSON request
+// libFuzzer target for the JSON socket's request parsing (JSON request
 // parsing and dispatch; design.md "JSON over TCP"). Every line of the input is parsed as a
 // request (input format below). Checked on every line:
 //   - nothing throws and nothing is read outside the line (ASan/UBSan watch);

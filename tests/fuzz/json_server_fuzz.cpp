@@ -1,4 +1,4 @@
-// libFuzzer target for the JSON socket end to end (issue 4 "Fuzzing": JSON request parsing
+// libFuzzer target for the JSON socket end to end (JSON request parsing
 // and dispatch): a real JsonServer on an io_context, a real loopback TCP client, the fuzz input
 // sent as the request stream in chunks of fuzzed sizes (so lines are split across reads),
 // cycles published in between. Everything runs on this one thread: the loop is driven by hand.
@@ -42,7 +42,7 @@ constexpr auto kDeadline = std::chrono::seconds(10);
     __builtin_trap();
 }
 
-/// Replies the server owes for `stream` (design.md "JSON over TCP" + issue 8 limits): one per
+/// Replies the server owes for `stream` (design.md "JSON over TCP" and its limits): one per
 /// newline-terminated line that is over the limit or not blank.
 struct Expected {
     std::size_t replies = 0;

@@ -1,4 +1,4 @@
-// libFuzzer target for the M8 framer + codec + point stage (issue 2 "Tests"). The input is
+// libFuzzer target for the M8 framer + codec + point stage. The input is
 // split into chunks by its own bytes so that splits, garbage and gaps are all explored:
 //   byte 0: chunking seed; then the stream. Every framed packet is decoded, and decoded
 //   packets run through the point stage and the loss/clock trackers. Each packet is also

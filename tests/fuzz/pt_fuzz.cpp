@@ -1,4 +1,4 @@
-// libFuzzer target for the pure PT path (issue 9): a register map built from the input's first
+// libFuzzer target for the pure PT path: a register map built from the input's first
 // bytes (invalid maps must throw std::invalid_argument, nothing else), then every register block
 // in the rest decoded with a fuzzed table and start address, and the decoded readings fed to the
 // angle track as samples and queries. Nothing may crash, read out of bounds or return a

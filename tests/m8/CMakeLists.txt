@@ -1,19 +1,15 @@
-# M8 driver tests (issue 2): one executable per module, plus the corpus generator and benchmarks.
+# M8 driver tests: one executable per module, plus the corpus generator and benchmarks.
 foreach(module codec encoder points framer tracking stream csv device_info)
-    if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${module}_test.cpp)
-        hatch_add_test(m8_${module}_test SOURCES ${module}_test.cpp LIBS hatch::m8)
-    endif()
+    hatch_add_test(m8_${module}_test SOURCES ${module}_test.cpp LIBS hatch::m8)
 endforeach()
-if(TARGET hatch_m8_net AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/net_test.cpp)
-    hatch_add_test(m8_net_test SOURCES net_test.cpp LIBS hatch::m8_net)
-endif()
+hatch_add_test(m8_net_test SOURCES net_test.cpp LIBS hatch::m8_net)
 
 # Writes tests/data/m8/malformed/ (run once by hand; the files are committed).
 add_executable(m8_make_malformed make_malformed.cpp)
 hatch_set_target_defaults(m8_make_malformed)
 target_link_libraries(m8_make_malformed PRIVATE hatch::m8)
 
-if(HATCH_BUILD_BENCHMARKS AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/m8_bench.cpp)
+if(HATCH_BUILD_BENCHMARKS)
     hatch_add_benchmark(m8_bench SOURCES m8_bench.cpp LIBS hatch::m8)
 endif()
 

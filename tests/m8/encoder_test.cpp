@@ -1,5 +1,5 @@
 // Encoder → decoder round trips over packet types × body versions × return ids/selections,
-// with a fixed seed so a failure reproduces (style habit 14).
+// with a fixed seed so a failure reproduces.
 #include "hatch/m8/encoder.hpp"
 
 #include <gtest/gtest.h>

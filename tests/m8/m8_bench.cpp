@@ -1,4 +1,4 @@
-// M8 driver benchmarks (issue 2 "Speed"): framing + decoding of a type-0x00 stream (target
+// M8 driver benchmarks: framing + decoding of a type-0x00 stream (target
 // ≥ 1 GB/s on one core) and firing → P points (target ≥ 50 M points/s). Reported, never asserted.
 #include <benchmark/benchmark.h>
 

@@ -1,4 +1,4 @@
-// Link figures for the report (issue 9 "Speed"): poll rate reached over TCP loopback and over a
+// Link figures for the report: poll rate reached over TCP loopback and over a
 // socat pty with RTT median/p99, and the poller thread's CPU at 50 Hz. Each benchmark runs one
 // fixed-length session against the project's simulator and reports counters.
 #include <benchmark/benchmark.h>

@@ -1,6 +1,6 @@
 // Poller against Modbus peers: the project's simulator (TCP and RTU over a socat pty pair) and
 // pymodbus 3.0.0 (TCP and RTU), sweeping at 8 deg/s; faults: late replies, exceptions, a killed
-// and restarted server, dropped connections, frozen values, impossible jumps (issue 9 "Tests").
+// and restarted server, dropped connections, frozen values, impossible jumps.
 //
 // Accuracy budget (stated, pt-modbus.md §4): a sample's value was taken by the server at some
 // instant inside its request/response window, so against the truth at the midpoint it is off by

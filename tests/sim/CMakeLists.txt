@@ -1,4 +1,4 @@
-# hatch-sim physics (issue 10): one executable per module, plus the scan-speed benchmark.
+# hatch-sim physics: one executable per module, plus the scan-speed benchmark.
 foreach(module scene world truth simulator output visibility)
     hatch_add_test(sim_${module}_test SOURCES ${module}_test.cpp LIBS hatch::sim)
 endforeach()
@@ -11,7 +11,7 @@ hatch_add_test(sim_live_test SOURCES live_test.cpp LIBS hatch::sim hatch::m8 Pkg
 target_compile_definitions(sim_live_test PRIVATE HATCH_SIM_BIN="$<TARGET_FILE:hatch-sim>"
                                                  HATCHD_BIN="$<TARGET_FILE:hatchd>")
 add_dependencies(sim_live_test hatch-sim hatchd)
-# tools/random-suite.py (issue 16): deterministic per seed, draws in their documented ranges,
+# tools/random-suite.py: deterministic per seed, draws in their documented ranges,
 # every scene and config accepted by hatch-sim and hatchd.
 find_package(Python3 COMPONENTS Interpreter)
 if(Python3_Interpreter_FOUND)

@@ -1,4 +1,4 @@
-// hatch-sim's capture checked by a dissector the project did not write (issue 10 "Checks"):
+// hatch-sim's capture checked by a dissector the project did not write:
 // tshark reads it without malformed packets or checksum errors, sees the Modbus/TCP polling,
 // and counts the M8 bytes the sink says it wrote in the TCP stream from port 4141.
 #include "hatch/sim/capture_sink.hpp"

@@ -1,4 +1,4 @@
-// hatch-sim --live (issue 10 "Outputs", second bullet), on loopback with ephemeral ports: the M8
+// hatch-sim --live, on loopback with ephemeral ports: the M8
 // stream's rate, validity and geometry against an independent ray cast at the PT's pose; the PT
 // moving as written over Modbus with the beams following it; deviceInfo; the hatchd.yaml that
 // `hatchd check-config` accepts; UDP; RTU on a pty; every fault command; the binary itself.

@@ -1,4 +1,4 @@
-// Scene YAML and validation (issue 10 "Scene"; design.md "Config": unknown keys, wrong types and
+// Scene YAML and validation (design.md "Config": unknown keys, wrong types and
 // out-of-range values are errors that name the key and the line).
 #include <filesystem>
 #include <stdexcept>

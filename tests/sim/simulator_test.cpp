@@ -1,4 +1,4 @@
-// The physics stage end to end (issue 10 "Tests"): points converted back to P with the true pose
+// The physics stage end to end: points converted back to P with the true pose
 // lie on the scene's surfaces, misses are 0, occlusion holds, returns follow m8-protocol.md §4,
 // clocks and PT samples follow frames.md "Time", and the same seed gives the same output.
 #include <algorithm>
@@ -673,7 +673,7 @@ TEST(SimulatorTest, RampedSweepFollowsTheTrapezoid) {
     EXPECT_NEAR(tilt_deg_at(5.9), -55.0, 1e-6);
 }
 
-// pt.bidirectional (issue 5, latency calibration): cycle 0 sweeps from → to, cycle 1 to → from at
+// pt.bidirectional (latency calibration): cycle 0 sweeps from → to, cycle 1 to → from at
 // the same speed, cycle 2 from → to again; between sweeps the PT holds where it stopped.
 TEST(SimulatorTest, BidirectionalSweepsAlternateWithoutAReturn) {
     Scene scene = RailCar();

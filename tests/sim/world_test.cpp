@@ -1,4 +1,4 @@
-// Ray casting against the scene (issue 10 "Ray casting"): hand-computed hits on each kind of
+// Ray casting against the scene: hand-computed hits on each kind of
 // surface, occlusion, misses, and an exact plane for the height-field intersection.
 #include <cmath>
 #include <limits>

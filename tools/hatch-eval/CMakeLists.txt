@@ -1,5 +1,5 @@
 # hatch-eval: the paper's §6.3 metrics (ASH, MSH, HSTD, PSTD) and ours (corner error, detection
-# rate, T2) for hatchd results against hatch-sim truth (issue 3). Pure library + thin command.
+# rate, T2) for hatchd results against hatch-sim truth. Pure library + thin command.
 add_library(hatch_eval STATIC)
 target_sources(hatch_eval PRIVATE
     src/corners.cpp

@@ -1,4 +1,4 @@
-# hatch-sim: the scene simulator (issue 10). The physics library and a first `hatch-sim` command;
+# hatch-sim: the scene simulator. The physics library and a first `hatch-sim` command;
 # the capture, hatchd.yaml and --live plug the M8 encoder, the pcap writer and the PT simulator
 # into it later, as SimSinks.
 add_library(hatch_sim STATIC)

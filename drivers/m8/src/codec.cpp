@@ -9,7 +9,7 @@ namespace hatch::m8 {
 
 namespace {
 
-// The packet layouts of m8-protocol.md §2.2 and §2.3 as data (style habit 7). Offsets are
+// The packet layouts of m8-protocol.md §2.2 and §2.3 as data. Offsets are
 // absolute for packet fields and relative to the firing start for firing fields.
 struct Layout {
     std::size_t packet_bytes;

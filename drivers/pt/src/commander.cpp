@@ -1,4 +1,4 @@
-// PT commander (issue 9 "Commander"; pt-modbus.md §1: 32-bit targets in one FC16 write).
+// PT commander (pt-modbus.md §1: 32-bit targets in one FC16 write).
 #include "hatch/pt/commander.hpp"
 
 #include <algorithm>

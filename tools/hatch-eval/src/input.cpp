@@ -174,7 +174,7 @@ TruthCycle ParseTruthCycle(const json& c, const std::string& path, const Where& 
     }
     t.corners = TruthCorners(Member(c, "corners_p", path, w), path + ".corners_p", w);
     t.size_m = Xy(Member(c, "size_m", path, w), path + ".size_m", w);
-    // Optional: {"x_min": true, ...}; a side left out counts as visible (issue 3 detection).
+    // Optional: {"x_min": true, ...}; a side left out counts as visible (for detection).
     const auto vis = c.find("walls_visible");
     if (vis != c.end() && !vis->is_null()) {
         if (!vis->is_object()) {
@@ -256,7 +256,7 @@ std::vector<ResultCorner> KeyedCorners(const json& corners,
     return out;
 }
 
-// hatchd's "full_hatch" (issue 5): found, used, reason, walls by side, keyed corners.
+// hatchd's "full_hatch": found, used, reason, walls by side, keyed corners.
 ResultFullHatch ParseFullHatch(const json& j, const Where& w) {
     if (!j.is_object()) {
         w.Fail("full_hatch", "expected an object");

@@ -1,8 +1,8 @@
 // hatch-eval --truth truth.json RESULTS.ndjson [--truth t2.json r2.ndjson ...] [--name NAME ...]
 //            [--markdown FILE] [--json FILE]
 // hatch-eval --suite MANIFEST.json [--title TITLE] [--markdown FILE] [--json FILE]
-// The i-th --truth goes with the i-th results file (issue 3); --suite reads a randomized suite's
-// manifest instead (issue 16, suite.hpp). The Markdown report is printed on stdout and, with
+// The i-th --truth goes with the i-th results file; --suite reads a randomized suite's
+// manifest instead (suite.hpp). The Markdown report is printed on stdout and, with
 // --markdown, also written to FILE. Malformed input: message, exit 1.
 #include <fstream>
 #include <iostream>

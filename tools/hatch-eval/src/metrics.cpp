@@ -1,5 +1,5 @@
 // Per-cycle errors and the dataset metrics: the paper's §6.3 (ASH, MSH, HSTD, PSTD) and the
-// ground-truth ones it could not compute (corner error, detection rate), issue 3.
+// ground-truth ones it could not compute (corner error, detection rate).
 #include <algorithm>
 #include <cmath>
 #include <map>
@@ -142,7 +142,7 @@ CycleEval EvaluateCycle(const TruthCycle& t, const ResultCycle* r, double overla
     e.reason = r->reason;
     e.t2_ms = r->t2_ms;
     // Edge offsets for every reported edge, found cycle or not: a rejected cycle's edges say
-    // which wall went wrong (issue 3 "where we fall short"); only found cycles feed statistics.
+    // which wall went wrong; only found cycles feed statistics.
     for (std::size_t s = 0; s < kSides; ++s) {
         const auto mid = EdgeMidpoint(t, s);
         e.edge_votes[s] = r->edge_votes[s];
@@ -153,7 +153,7 @@ CycleEval EvaluateCycle(const TruthCycle& t, const ResultCycle* r, double overla
         e.edge_offset_m[s] = EdgeOffset(t.edges[s], *r->edges[s], *mid);
         e.edge_angle_deg[s] = WrapHalfTurn(r->edges[s]->theta_deg - t.edges[s].theta_deg);
     }
-    // The exactly-full-hatch fit (issue 5), found cycle or not: its own corners and walls.
+    // The exactly-full-hatch fit, found cycle or not: its own corners and walls.
     if (r->full_hatch) {
         const ResultFullHatch& f = *r->full_hatch;
         e.full_hatch = true;

@@ -113,7 +113,7 @@ std::string Cell(const TargetCheck& c) {
 }
 
 std::string TargetsMarkdown(const std::vector<TargetRow>& rows, const TargetConfig& t) {
-    std::string md = "\n## Targets (issue 3, \"What to measure and report\")\n\n";
+    std::string md = "\n## Targets (\"What to measure and report\")\n\n";
     md +=
         "Detection counts the cycles whose four walls are all visible (truth.json "
         "`walls_visible`; where hatch-sim does not say, all four count as visible). Over the "
@@ -167,7 +167,7 @@ json TargetsJson(const std::vector<TargetRow>& rows, const TargetConfig& t) {
     return out;
 }
 
-// Issue 5: the exactly-full-hatch fit against truth, for the datasets whose cycles carry one.
+// The exactly-full-hatch fit against truth, for the datasets whose cycles carry one.
 std::string FullHatchMarkdown(const std::vector<DatasetEval>& datasets) {
     std::string rows;
     for (const DatasetEval& d : datasets) {
@@ -189,7 +189,7 @@ std::string FullHatchMarkdown(const std::vector<DatasetEval>& datasets) {
     if (rows.empty()) {
         return "";
     }
-    return "\n## The exactly full hatch (issue 5: the known-size fit, \"full_hatch\")\n\n"
+    return "\n## The exactly full hatch (the known-size fit, \"full_hatch\")\n\n"
            "Cycles whose result carries the fit; walls per side x_min / x_max / y_min / y_max, "
            "seen (accepted or partial) or inferred from the size; corner error of the fit's own "
            "corners against truth. It must never be more than 0.2 m wrong, and never report as "

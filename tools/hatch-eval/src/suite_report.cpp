@@ -54,7 +54,7 @@ std::string Label(const SuiteReport& r, const std::string& key) {
 
 std::string TargetsMarkdown(const SuiteReport& r, const SuiteGroup& all) {
     const SuiteTargets& t = r.targets;
-    std::string md = "## Targets (issue 16; reported, not asserted)\n\n| target |";
+    std::string md = "## Targets (reported, not asserted)\n\n| target |";
     std::string rule = "|---|";
     for (const SuiteMethod& m : r.methods) {
         md += " " + m.label + " |";

@@ -1,4 +1,4 @@
-// The targets of issue 3 "What to measure and report", checked per dataset and over the suite,
+// The targets "What to measure and report", checked per dataset and over the suite,
 // and one paragraph per miss written from the data: which scenario, which cycle, which wall,
 // and what the result says about it. Reported, never asserted.
 #include <algorithm>

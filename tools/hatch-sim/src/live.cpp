@@ -1,4 +1,4 @@
-// hatch-sim --live (live.hpp; issue 10 "Outputs"): one event-loop thread owns every socket (the
+// hatch-sim --live (live.hpp): one event-loop thread owns every socket (the
 // M8 listener and its clients or the UDP socket, the deviceInfo listener, the pty relay) and the
 // simulator; the PT simulator runs its own libmodbus thread. Each chunk (every chunk_ms) the loop
 // advances the simulator to "now" and sends every packet whose last firing's time has come.

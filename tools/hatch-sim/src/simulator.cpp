@@ -1,4 +1,4 @@
-// The physics stage's time loop (issue 10): PT script → pose per firing → T_P_L → 8 beams cast in
+// The physics stage's time loop: PT script → pose per firing → T_P_L → 8 beams cast in
 // the hatch frame → returns filled as m8-protocol.md §4 describes → sink, in time order.
 #include "hatch/sim/simulator.hpp"
 

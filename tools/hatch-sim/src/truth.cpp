@@ -1,4 +1,4 @@
-// Per-cycle truth and truth.json (issue 10, "Outputs"; frames.md "Edges and corners").
+// Per-cycle truth and truth.json (frames.md "Edges and corners").
 #include "hatch/sim/truth.hpp"
 
 #include <algorithm>

@@ -1,5 +1,5 @@
 // Ray casting against the scene, in the hatch frame H where the steel is axis-aligned
-// (issue 10, "Ray casting"; geometry per config/scenes/README.md).
+// (geometry per config/scenes/README.md).
 #include "hatch/sim/world.hpp"
 
 #include <algorithm>

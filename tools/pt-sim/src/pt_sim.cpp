@@ -1,4 +1,4 @@
-// PT simulator (pt-modbus.md §2 "Server/simulator for tests"; issue 9 "PT simulator").
+// PT simulator (pt-modbus.md §2 "Server/simulator for tests").
 #include "hatch/pt/pt_sim.hpp"
 
 #include <modbus.h>

@@ -165,7 +165,7 @@ class PacketDecoder {
 };
 
 // ---------------------------------------------------------------- big-endian helpers
-/// Explicit byte-order loads and stores (style habit 7: never cast a packed struct).
+/// Explicit byte-order loads and stores (never cast a packed struct).
 inline uint16_t LoadBe16(const uint8_t* p) {
     return static_cast<uint16_t>((static_cast<unsigned>(p[0]) << 8) | static_cast<unsigned>(p[1]));
 }

@@ -1,4 +1,4 @@
-// Rows for `hatchd decode` (issue 2): decoded points as CSV, so anyone can check the decoder
+// Rows for `hatchd decode`: decoded points as CSV, so anyone can check the decoder
 // against another tool. Pure formatting into a caller-owned string; the daemon does the I/O.
 #pragma once
 

@@ -1,5 +1,5 @@
 // M8 packet writer: the mirror of the codec (m8-protocol.md §2), shared with the simulator and
-// the tests (style habit 14). Pure: writes into a caller-provided buffer.
+// the tests. Pure: writes into a caller-provided buffer.
 #pragma once
 
 #include <array>

@@ -1,6 +1,6 @@
 // PT commander: move to a pose, run a sweep (from, to, speed), detect when it is done
 // (in-position bit, angle within tolerance, or timeout). It builds the FC16 writes; the poller
-// sends them between polls (issue 9 "Commander"). No I/O: feed it samples, it returns commands.
+// sends them between polls. No I/O: feed it samples, it returns commands.
 #pragma once
 
 #include <cstdint>

@@ -1,6 +1,6 @@
 // Pure PT kinematics: one axis moving to a target with speed and acceleration limits, as
 // piecewise constant-acceleration segments evaluated in closed form. The PT simulator and the
-// scene simulator (offline) share this motion model (issue 9 "PT simulator").
+// scene simulator (offline) share this motion model.
 #pragma once
 
 #include <vector>

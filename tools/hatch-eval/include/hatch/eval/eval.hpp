@@ -1,6 +1,6 @@
 #pragma once
 // hatch-eval: hatchd results against hatch-sim truth, measured like the paper (§6.3 metrics,
-// Table 1 layout) plus what the paper could not measure without ground truth (issue 3).
+// Table 1 layout) plus what the paper could not measure without ground truth.
 //
 // Edge and corner identity follow frames.md "Edges and corners": edges are named by side, a
 // corner is the pair of edges that meet there (never its index c0..c3, which may flip).
@@ -75,7 +75,7 @@ struct TruthCycle {
     std::vector<TruthCorner> corners;  ///< four, each naming its two sides
     std::array<double, 2> size_m{};    ///< extent along x, along y
     /// Which walls the scan saw (truth.json `walls_visible`, per side), when hatch-sim says; the
-    /// detection target (issue 3) counts only cycles with all four walls visible.
+    /// detection target counts only cycles with all four walls visible.
     std::optional<std::array<bool, kSides>> walls_visible;
     /// How much of each wall's top edge was visible (`walls_visible_fraction`) and its longest
     /// visible stretch (`walls_visible_longest_m`), when hatch-sim says.
@@ -95,7 +95,7 @@ struct TruthDataset {
     std::optional<double> hatch_cargo_gap_m;
 };
 
-/// One wall of hatchd's exactly-full-hatch fit ("full_hatch"."walls", issue 5).
+/// One wall of hatchd's exactly-full-hatch fit ("full_hatch"."walls").
 struct ResultFullHatchWall {
     bool present = false;   ///< the fit placed this wall (not null)
     bool observed = false;  ///< seen in this cycle (accepted or partial), not inferred
@@ -200,7 +200,7 @@ struct CycleEval {
     /// PSTD); empty outside a stretch of two or more found cycles.
     std::array<std::optional<double>, kSides> stretch_deviation_m{};
     std::optional<double> t2_ms;
-    /// The exactly-full-hatch fit against truth (issue 5), when the cycle carried one.
+    /// The exactly-full-hatch fit against truth, when the cycle carried one.
     bool full_hatch = false;
     bool full_hatch_found = false;
     bool full_hatch_used = false;
@@ -262,7 +262,7 @@ struct DatasetEval {
     std::array<std::optional<double>, kSides> pstd_m{};
     Summary corner_error_m;  ///< over every matched corner of every found cycle
     Summary t2_ms;           ///< over every matched result that reports T2
-    /// The exactly-full-hatch fit (issue 5): how often it ran and was found, which walls were
+    /// The exactly-full-hatch fit: how often it ran and was found, which walls were
     /// seen or inferred, the error of its corners, and the two things it must never do.
     struct FullHatch {
         std::size_t fitted = 0, found = 0, used = 0;
@@ -294,7 +294,7 @@ std::optional<double> Percentile(std::vector<double> values, double q);
 /// Count, mean, the q percentile (nearest rank) and max of `values`; empty fields for none.
 Summary Summarise(const std::vector<double>& values, double q);
 
-/// The targets of issue 3 "What to measure and report" (reported, never asserted).
+/// The targets "What to measure and report" (reported, never asserted).
 struct TargetConfig {
     double corner_p95_max_m = 0.10;  ///< corner error p95 at most this
     double corner_max_max_m = 0.20;  ///< corner error max at most this

@@ -1,5 +1,5 @@
 #pragma once
-// The randomized suite's report (issue 16, "Targets"): many generated scenes, each replayed with
+// The randomized suite's report ("Targets"): many generated scenes, each replayed with
 // several methods (hatchd with its generated config, the paper's method), evaluated cycle by
 // cycle against truth and pooled per carrier class, per condition tag and per what the truth
 // says the scan could see. The figure that counts is the PLC's answer (`result`): how often it
@@ -38,7 +38,7 @@ struct SuiteScene {
     std::map<std::string, DatasetEval> methods;  ///< by SuiteMethod::key
 };
 
-/// Issue 16's targets (reported, never asserted).
+/// The randomized suite's targets (reported, never asserted).
 struct SuiteTargets {
     double valid_fraction_min = 0.99;  ///< valid answers among cycles with four walls in view
     double corner_p95_max_m = 0.05;    ///< over every corner of every valid answer

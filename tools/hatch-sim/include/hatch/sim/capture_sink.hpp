@@ -1,4 +1,4 @@
-// The simulator's traffic as tcpdump on the crane PC would record it (issue 10 "Outputs"): the
+// The simulator's traffic as tcpdump on the crane PC would record it: the
 // M8 stream as TCP from port 4141 (after a handshake, in segments of at most 1448 bytes) or as
 // UDP datagrams fragmented at MTU 1500, and the PT polled over Modbus/TCP with request and
 // response frames; plus the hatchd.yaml that matches the scene. Frames are written in time order,

@@ -1,4 +1,4 @@
-// hatch-sim --live (issue 10 "Outputs", second bullet): the scene served on loopback in real
+// hatch-sim --live: the scene served on loopback in real
 // time, so hatchd runs against it as against the crane: a simulated M8 (TCP server on 4141 or
 // UDP datagrams, m8-protocol.md §1), its deviceInfo HTTP endpoint (§6) and the PT simulator
 // (Modbus/TCP or RTU on a pty, pt-modbus.md) that moves only as written to its target and speed

@@ -1,5 +1,5 @@
 // The simulator's scene: one config struct per part of the world, defaults on every field, units
-// in the names (issue 10, "Scene"). Frames and angles follow shared/docs/frames.md: P has z down,
+// in the names ("Scene"). Frames and angles follow shared/docs/frames.md: P has z down,
 // so every depth is a positive distance below the PT. Degrees only here and in YAML/JSON; the
 // physics works in radians.
 #pragma once
@@ -146,7 +146,7 @@ struct MotionConfig {
     Eigen::Vector2d drift_xy_m_per_cycle = Eigen::Vector2d::Zero();
 };
 
-/// The crane's grab, hanging in view around each scan start (issue 10 "Cycles": the crane period
+/// The crane's grab, hanging in view around each scan start ("Cycles": the crane period
 /// between scans, a grab that occludes part of the view). A box fixed in P.
 struct GrabConfig {
     bool enabled = false;

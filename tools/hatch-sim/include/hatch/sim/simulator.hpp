@@ -1,4 +1,4 @@
-// The physics stage of hatch-sim (issue 10): a time-ordered stream of M8 firings cast against the
+// The physics stage of hatch-sim: a time-ordered stream of M8 firings cast against the
 // scene with the PT pose of each firing's instant, the PT's reported samples, and per-cycle truth.
 // The M8 encoder, the pcap writer and the PT (Modbus) simulator plug in as SimSinks later; this
 // stage knows nothing of bytes or sockets.

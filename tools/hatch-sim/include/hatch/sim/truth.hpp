@@ -1,4 +1,4 @@
-// Ground truth per cycle (issue 10, "Outputs"): the inner top edge of the coaming as four edges
+// Ground truth per cycle ("Outputs"): the inner top edge of the coaming as four edges
 // (ρ, θ) and four corners c0..c3 in P, named and ordered exactly as frames.md "Edges and corners"
 // says, plus the scene itself, written as truth.json.
 #pragma once

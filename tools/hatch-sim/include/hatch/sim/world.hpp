@@ -1,4 +1,4 @@
-// The scene's geometry and the ray caster (issue 10, "Ray casting"). Everything is solved in the
+// The scene's geometry and the ray caster ("Ray casting"). Everything is solved in the
 // hatch frame H (frames.md P, rotated by the hatch yaw and shifted to the opening's centre), where
 // the steel is axis-aligned: the wall plates are boxes, deck and outer surface are half-spaces with
 // a rectangular hole, the floor is a plane and the cargo a piecewise-linear height field walked

@@ -1,6 +1,6 @@
 // PT simulator: a libmodbus server (TCP on loopback, or RTU on a serial device or pty) whose two
 // axes move toward their written targets with speed and acceleration limits on CLOCK_MONOTONIC,
-// answering with the register map, with fault injection (issue 9 "PT simulator").
+// answering with the register map, with fault injection.
 #pragma once
 
 #include <atomic>
@@ -66,7 +66,7 @@ class PtSimServer {
     /// where the map has them). Thread-safe.
     void SetPlatform(double x_m, double y_m, double z_m);
 
-    // Fault injection, thread-safe (issue 9): the next `count` replies are affected.
+    // Fault injection, thread-safe: the next `count` replies are affected.
     void InjectLateReplies(int count, std::int64_t delay_ns);
     void InjectExceptions(int count, int code);
     void InjectWrongValues(int count, double pan_offset_deg);
