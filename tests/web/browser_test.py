@@ -276,6 +276,13 @@ def replay_main(args):
             f"return state.view && state.view.seq === {cycle['seq']}"))
         errors = [e for e in driver.get_log("browser") if e["level"] == "SEVERE"]
         check(not errors, f"console errors: {errors}")
+        # A replay has no links to be down: the badges say where the data comes from.
+        end = time.monotonic() + 5  # the page asks for the status every 2 s
+        m8 = driver.find_element(By.ID, "link-m8").text
+        while m8 != "M8 from a capture" and time.monotonic() < end:
+            time.sleep(0.05)  # reading what the page shows; nothing to wait on
+            m8 = driver.find_element(By.ID, "link-m8").text
+        check(m8 == "M8 from a capture", f"the M8 badge of a replay: {m8!r}")
 
         for button in ("btn-scan", "btn-stop", "btn-save"):
             text = press(driver, wait, button, "")

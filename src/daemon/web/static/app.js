@@ -309,16 +309,22 @@ function addToHistory(s) {
 
 // ------------------------------------------------------------ health and config
 
-function badge(id, label, ok) {
+function badge(id, label, ok, text) {
   const b = $(id);
-  b.textContent = `${label} ${ok ? 'up' : 'down'}`;
+  b.textContent = text || `${label} ${ok ? 'up' : 'down'}`;
   b.className = 'badge ' + (ok ? 'ok' : 'bad');
 }
 
 function showStatus(s) {
   const m8 = s.m8 || {}, pt = s.pt || {}, p = s.pipeline || {}, loss = m8.loss || {};
-  badge('link-m8', 'M8', !!m8.connected);
-  badge('link-pt', 'PT', !!pt.connected);
+  if (s.mode === 'replay') {
+    // A replay has no links: the capture is the source, not a sensor that is down.
+    badge('link-m8', 'M8', true, 'M8 from a capture');
+    badge('link-pt', 'PT', true, 'PT from a capture');
+  } else {
+    badge('link-m8', 'M8', !!m8.connected);
+    badge('link-pt', 'PT', !!pt.connected);
+  }
   const rows = [
     ['M8 packets / s', m8.packets_per_s !== undefined ? Number(m8.packets_per_s).toFixed(0) : '–'],
     ['M8 packets lost', loss.missing_packets !== undefined ? loss.missing_packets : '–'],
