@@ -12,7 +12,10 @@ OUT=out/demo
 # Only what the build needs: the tests' packages (Chromium, Prometheus, clang, ...) are
 # tools/run-tests.sh's.
 tools/install-deps.sh --build
-cmake -S . -B "$BUILD_DIR" -G Ninja -DCMAKE_BUILD_TYPE=Release >/dev/null
+# No tests or benchmarks here (their packages are not installed): tools/run-tests.sh turns them
+# back on in the same build folder.
+cmake -S . -B "$BUILD_DIR" -G Ninja -DCMAKE_BUILD_TYPE=Release -DHATCH_BUILD_TESTS=OFF \
+    -DHATCH_BUILD_BENCHMARKS=OFF >/dev/null
 cmake --build "$BUILD_DIR" -j "${HATCH_JOBS:-2}" --target hatchd hatch-sim
 
 rm -rf "$OUT"
