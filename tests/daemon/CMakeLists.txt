@@ -31,6 +31,8 @@ hatch_add_fuzzer(json_server_fuzz
              $<TARGET_PROPERTY:hatch::m8_net,INTERFACE_INCLUDE_DIRECTORIES>
              $<TARGET_PROPERTY:hatch::pt_modbus,INTERFACE_INCLUDE_DIRECTORIES>
              $<TARGET_PROPERTY:hatch::core,INTERFACE_INCLUDE_DIRECTORIES>
+             $<TARGET_PROPERTY:hatch::capture,INTERFACE_INCLUDE_DIRECTORIES>
+             $<TARGET_PROPERTY:hatch::web,INTERFACE_INCLUDE_DIRECTORIES>
     LIBS Eigen3::Eigen nlohmann_json::nlohmann_json Boost::headers Threads::Threads)
 
 # libFuzzer target for config loading (clang only): tests/fuzz/config_fuzz.cpp, seeds in
