@@ -12,13 +12,13 @@
 
 #include <gtest/gtest.h>
 
+#include <cctype>
 #include <chrono>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <future>
 #include <optional>
-#include <regex>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -37,6 +37,30 @@ std::string Slurp(const fs::path& p) {
     std::stringstream ss;
     ss << in.rdbuf();
     return ss.str();
+}
+
+// "duplicate key 'KEY' at line N (first at line M)" somewhere in `log`, N and M numbers. (Parsed
+// by hand: GCC 12 under ASan warns inside <regex>, and the ASan build has warnings as errors.)
+bool HasDuplicateKeyMessage(const std::string& log, const std::string& key) {
+    const std::string head = "duplicate key '" + key + "' at line ";
+    for (std::size_t at = log.find(head); at != std::string::npos; at = log.find(head, at + 1)) {
+        std::size_t i = at + head.size();
+        const auto digits = [&] {
+            const std::size_t from = i;
+            while (i < log.size() && std::isdigit(static_cast<unsigned char>(log[i])) != 0) {
+                ++i;
+            }
+            return i > from;
+        };
+        const std::string mid = " (first at line ";
+        if (digits() && log.compare(i, mid.size(), mid) == 0) {
+            i += mid.size();
+            if (digits() && i < log.size() && log[i] == ')') {
+                return true;
+            }
+        }
+    }
+    return false;
 }
 
 class HatchdCli : public ::testing::Test {
@@ -149,9 +173,7 @@ TEST_F(HatchdCli, ConfigErrorsExitOneNamingKeyAndLine) {
     // A second server block with the token: an error naming both lines, not "valid".
     const fs::path twice = WriteConfig("server:\n  control_token: s3cret\n");
     EXPECT_EQ(Run({"check-config", "--config", twice.string()}), 1);
-    EXPECT_TRUE(std::regex_search(Log(), std::regex("duplicate key 'server' at line [0-9]+ "
-                                                    "\\(first at line [0-9]+\\)")))
-        << Log();
+    EXPECT_TRUE(HasDuplicateKeyMessage(Log(), "server")) << Log();
 }
 
 TEST_F(HatchdCli, ADirectoryAsConfigSaysSoAndExitsOne) {
@@ -171,9 +193,18 @@ TEST_F(HatchdCli, UsageErrorsExitOneAndHelpExitsZero) {
 // What a site reports with a problem: the project's version and the commit it was built from.
 TEST_F(HatchdCli, VersionNamesTheProjectVersionAndTheBuildAndExitsZero) {
     EXPECT_EQ(Run({"--version"}), 0);
-    const std::regex line(R"(^hatchd )" + std::string(HATCH_VERSION) +
-                          R"( \(build [^ ()]+ [A-Za-z]+\)\n$)");
-    EXPECT_TRUE(std::regex_search(Log(), line)) << Log();
+    // One line: "hatchd <version> (build <commit> <build type>)", parsed by hand as above.
+    const std::string out = Log();
+    const std::string head = "hatchd " + std::string(HATCH_VERSION) + " (build ";
+    ASSERT_EQ(out.rfind(head, 0), 0U) << out;
+    ASSERT_GE(out.size(), head.size() + 3) << out;
+    EXPECT_EQ(out.substr(out.size() - 2), ")\n") << out;
+    const std::string build = out.substr(head.size(), out.size() - head.size() - 2);
+    const std::size_t space = build.find(' ');
+    ASSERT_NE(space, std::string::npos) << out;
+    EXPECT_GT(space, 0U) << out;                                                 // the commit
+    EXPECT_EQ(build.find_first_of(" ()", space + 1), std::string::npos) << out;  // the build type
+    EXPECT_LT(space + 1, build.size()) << out;
 }
 
 // A JSON port already in use is a run-time failure (another process may free it): exit 2.
@@ -219,9 +250,10 @@ TEST_F(HatchdCli, SighupIsLoggedAndNeverKills) {
 // must restart the rest.
 TEST(HatchdUnit, RestartPreventExitStatusIsTheConfigExitCode) {
     const std::string unit = Slurp(fs::path(HATCH_SOURCE_DIR) / "systemd/hatchd.service");
-    std::smatch m;
-    ASSERT_TRUE(std::regex_search(unit, m, std::regex("\\nRestartPreventExitStatus=([^\\n]*)")));
-    EXPECT_EQ(m[1].str(), "1");
+    const std::string key = "\nRestartPreventExitStatus=";
+    const std::size_t at = unit.find(key);
+    ASSERT_NE(at, std::string::npos);
+    EXPECT_EQ(unit.substr(at + key.size(), unit.find('\n', at + 1) - at - key.size()), "1");
     EXPECT_NE(unit.find("\nRestart=on-failure"), std::string::npos);
 }
 
