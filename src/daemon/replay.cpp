@@ -58,22 +58,6 @@ pt::Table TableOf(uint8_t function_code) {
     return function_code == 4 ? pt::Table::kInput : pt::Table::kHolding;
 }
 
-// How a capture file ended, for its note.
-std::string EndText(capture::ReadStatus s) {
-    switch (s) {
-        case capture::ReadStatus::kEnd:
-        case capture::ReadStatus::kRecord:
-            return "capture read to its end";
-        case capture::ReadStatus::kTruncated:
-            return "capture truncated inside a record (read up to the cut)";
-        case capture::ReadStatus::kCorrupt:
-            return "capture corrupt (read up to the bad header)";
-        case capture::ReadStatus::kIoError:
-            return "I/O error reading the capture";
-    }
-    return "?";
-}
-
 // The time of a capture's first record, or nullopt when it has none (empty, unreadable).
 std::optional<int64_t> FirstRecordTime(const std::string& path) {
     try {
@@ -160,7 +144,7 @@ class Stream {
         const capture::FileReaderStats& st = reader.stats();
         const uint64_t records = st.frames + st.custom_blocks;
         ++report_.files;
-        report_.notes.push_back(path + ": " + EndText(end) +
+        report_.notes.push_back(path + ": " + capture::EndText(capture::EndOf(end)) +
                                 (continues ? " (continues the previous file)" : "") + ", " +
                                 std::to_string(records) + " record(s)");
         if (end == capture::ReadStatus::kCorrupt || end == capture::ReadStatus::kIoError) {

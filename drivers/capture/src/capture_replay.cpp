@@ -412,10 +412,7 @@ bool CaptureReplayer::Step(CaptureFileReader& reader) {
         return true;
     }
     m.stats.file = reader.stats();
-    m.summary.end = s == ReadStatus::kEnd         ? ReplayEnd::kEnd
-                    : s == ReadStatus::kTruncated ? ReplayEnd::kTruncated
-                    : s == ReadStatus::kCorrupt   ? ReplayEnd::kCorrupt
-                                                  : ReplayEnd::kIoError;
+    m.summary.end = EndOf(s);
     return false;
 }
 
@@ -448,22 +445,37 @@ const CaptureStats& CaptureReplayer::stats() const {
     return impl_->stats;
 }
 
-std::string ReplaySummary::Describe(const FlowSelectionConfig& select) const {
-    std::string s;
+ReplayEnd EndOf(ReadStatus status) {
+    switch (status) {
+        case ReadStatus::kRecord:
+        case ReadStatus::kEnd:
+            return ReplayEnd::kEnd;
+        case ReadStatus::kTruncated:
+            return ReplayEnd::kTruncated;
+        case ReadStatus::kCorrupt:
+            return ReplayEnd::kCorrupt;
+        case ReadStatus::kIoError:
+            return ReplayEnd::kIoError;
+    }
+    return ReplayEnd::kIoError;
+}
+
+std::string EndText(ReplayEnd end) {
     switch (end) {
         case ReplayEnd::kEnd:
-            s = "capture read to its end";
-            break;
+            return "capture read to its end";
         case ReplayEnd::kTruncated:
-            s = "capture truncated inside a record (read up to the cut)";
-            break;
+            return "capture truncated inside a record (read up to the cut)";
         case ReplayEnd::kCorrupt:
-            s = "capture corrupt (read up to the bad header)";
-            break;
+            return "capture corrupt (read up to the bad header)";
         case ReplayEnd::kIoError:
-            s = "I/O error reading the capture";
-            break;
+            return "I/O error reading the capture";
     }
+    return "?";
+}
+
+std::string ReplaySummary::Describe(const FlowSelectionConfig& select) const {
+    std::string s = EndText(end);
     if (!has_m8) {
         s += "; " + DescribeTraffic(select);
     }

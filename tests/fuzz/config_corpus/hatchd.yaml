@@ -1,7 +1,7 @@
 # hatchd configuration. Every key is shown with its default; units are in the key names
 # (m, deg, ms, s, hz, bytes). Unknown keys, wrong types and out-of-range values stop start-up
 # with the key and its line. `hatchd check-config --config FILE` prints what was resolved.
-# Frames and angles: shared/docs/frames.md (P: x, y horizontal, z down; angles in degrees).
+# Frames and angles: docs/frames.md (P: x, y horizontal, z down; angles in degrees).
 
 lidar:
   transport: tcp            # tcp: connect to the M8 (it serves TCP 4141); udp: receive datagrams

@@ -256,8 +256,7 @@ nlohmann::json TruthToJson(const Scene& scene, const std::vector<CycleTruth>& cy
         }
         out_cycles.push_back(cycle);
     }
-    return {
-        {"frames", "shared/docs/frames.md"}, {"scene", SceneToJson(scene)}, {"cycles", out_cycles}};
+    return {{"frames", "docs/frames.md"}, {"scene", SceneToJson(scene)}, {"cycles", out_cycles}};
 }
 
 void WriteJsonFile(const std::string& path, const nlohmann::json& j) {

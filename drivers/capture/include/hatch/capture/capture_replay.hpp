@@ -75,6 +75,11 @@ struct CaptureStats {
 
 enum class ReplayEnd : uint8_t { kEnd, kTruncated, kCorrupt, kIoError };
 
+/// How a capture file ended, from how its reader stopped (kRecord: not yet; read as kEnd).
+ReplayEnd EndOf(ReadStatus status);
+/// The words for it in a log line ("capture read to its end", ...).
+std::string EndText(ReplayEnd end);
+
 struct ReplaySummary {
     ReplayEnd end = ReplayEnd::kEnd;
     bool has_m8 = false;      ///< any M8 stream byte or datagram was handed over (after Finish)

@@ -1,5 +1,5 @@
 // The simulator's scene: one config struct per part of the world, defaults on every field, units
-// in the names ("Scene"). Frames and angles follow shared/docs/frames.md: P has z down,
+// in the names ("Scene"). Frames and angles follow docs/frames.md: P has z down,
 // so every depth is a positive distance below the PT. Degrees only here and in YAML/JSON; the
 // physics works in radians.
 #pragma once
