@@ -34,11 +34,19 @@ step() {
     fi
 }
 
-if [ "$PART" = fuzz ] || [ "$PART" = all ]; then
-    step fuzz tools/run-fuzz.sh "$FUZZ_SECONDS"
-fi
+# The ASan tree is clang's (run-sanitizers.sh) and builds the fuzz targets with everything else:
+# with `all`, the fuzzers run from it after the ASan tests instead of from a build of their own.
 if [ "$PART" = asan ] || [ "$PART" = all ]; then
     step asan tools/run-sanitizers.sh asan
+fi
+if [ "$PART" = fuzz ] || [ "$PART" = all ]; then
+    asan_dir=${HATCH_ASAN_BUILD_DIR:-build-asan}
+    if [ "$PART" = all ] && [ -x "$asan_dir/tests/m8/m8_fuzz" ]; then
+        step fuzz env HATCH_FUZZ_BUILD_DIR="$asan_dir" HATCH_FUZZ_NO_BUILD=1 \
+            tools/run-fuzz.sh "$FUZZ_SECONDS"
+    else
+        step fuzz tools/run-fuzz.sh "$FUZZ_SECONDS"
+    fi
 fi
 if [ "$PART" = tsan ] || [ "$PART" = all ]; then
     step tsan tools/run-sanitizers.sh tsan

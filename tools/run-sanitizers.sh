@@ -68,6 +68,26 @@ export TSAN_OPTIONS=${TSAN_OPTIONS:-halt_on_error=1:abort_on_error=1:second_dead
 # -O1 with line tables only: half the compile time of -O2 -g on this 2-core machine, still
 # fast enough for the timing tests, and every report still names file and line.
 OPT_FLAGS=("-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=-O1 -g1 -DNDEBUG" "-DCMAKE_C_FLAGS_RELWITHDEBINFO=-O1 -g1 -DNDEBUG")
+# Clang builds the sanitizer trees (HATCH_SANITIZER_CC=gcc for GCC's): measured, it compiles
+# this code under ASan + UBSan 35-45 % faster than GCC 12 (estimator_test 4.4 s against 8.2 s,
+# m8 net_test 14.6 against 21.0), and the fuzz targets are clang's anyway, so the ASan tree
+# builds them too and run-fuzz.sh needs no build of its own (HATCH_FUZZ_BUILD_DIR). Warnings
+# are GCC's gate in the normal build (clang's differ): not errors here.
+if [ "${HATCH_SANITIZER_CC:-clang}" = clang ] && command -v clang++ >/dev/null; then
+    export CC=clang CXX=clang++
+    COMPILER_FLAGS=(-DHATCH_WERROR=OFF)
+else
+    export CC=gcc CXX=g++
+    COMPILER_FLAGS=()
+fi
+# A tree configured with the other compiler cannot be reconfigured: start it afresh.
+fresh_if_other_compiler() {
+    local dir=$1 cache=$1/CMakeCache.txt
+    if [ -f "$cache" ] && ! grep -q "^CMAKE_CXX_COMPILER:[A-Z]*=.*$CXX\$" "$cache"; then
+        echo "run-sanitizers: $dir was configured with another compiler; configuring it afresh"
+        rm -rf "$dir"
+    fi
+}
 
 # The executables the TSan run builds: those whose tests start threads (or talk to a thread).
 # HATCH_TSAN_TARGETS (space-separated) replaces the list, e.g. for a quick run of the PT ones.
@@ -161,8 +181,9 @@ rc=0
 if [ "$MODE" = asan ] || [ "$MODE" = all ]; then
     start=$(date +%s)
     echo "== AddressSanitizer + UndefinedBehaviorSanitizer: the whole suite ($ASAN_DIR)"
+    fresh_if_other_compiler "$ASAN_DIR"
     cmake -S . -B "$ASAN_DIR" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo "${OPT_FLAGS[@]}" \
-        -DHATCH_BUILD_TESTS=ON -DHATCH_BUILD_BENCHMARKS=OFF \
+        "${COMPILER_FLAGS[@]}" -DHATCH_BUILD_TESTS=ON -DHATCH_BUILD_BENCHMARKS=OFF \
         -DHATCH_SANITIZE=address,undefined \
         "-DCMAKE_CXX_FLAGS=-fno-sanitize-recover=all" "-DCMAKE_C_FLAGS=-fno-sanitize-recover=all" \
         >/dev/null
@@ -193,8 +214,10 @@ fi
 if [ "$MODE" = tsan ] || [ "$MODE" = all ]; then
     start=$(date +%s)
     echo "== ThreadSanitizer: the tests that cross threads ($TSAN_DIR)"
+    fresh_if_other_compiler "$TSAN_DIR"
     cmake -S . -B "$TSAN_DIR" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo "${OPT_FLAGS[@]}" \
-        -DHATCH_BUILD_TESTS=ON -DHATCH_BUILD_BENCHMARKS=OFF -DHATCH_SANITIZE=thread >/dev/null
+        "${COMPILER_FLAGS[@]}" -DHATCH_BUILD_TESTS=ON -DHATCH_BUILD_BENCHMARKS=OFF \
+        -DHATCH_SANITIZE=thread >/dev/null
     targets=("${TSAN_TARGETS[@]}")
     available=$(cmake --build "$TSAN_DIR" --target help 2>/dev/null || true)
     [ -n "${HATCH_TSAN_TARGETS:-}" ] && TSAN_OPTIONAL=()
