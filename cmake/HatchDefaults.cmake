@@ -37,6 +37,10 @@ function(hatch_add_test name)
     add_executable(${name} ${ARG_SOURCES})
     hatch_set_target_defaults(${name})
     target_link_libraries(${name} PRIVATE ${ARG_LIBS} GTest::gtest GTest::gmock GTest::gtest_main)
+    # The test's own code at -O1 in a Release tree: the code under test is the libraries', which
+    # keep -O3, and test files are most of the build (measured: 574 of 1,034 CPU-seconds, and
+    # -O1 compiles them 25-30 % faster than -O3).
+    target_compile_options(${name} PRIVATE $<$<CONFIG:Release>:-O1>)
     target_compile_definitions(${name} PRIVATE
         HATCH_TEST_DATA_DIR="${PROJECT_SOURCE_DIR}/tests/data"
         HATCH_BINARY_DIR="${PROJECT_BINARY_DIR}")

@@ -57,7 +57,19 @@ REALTIME='^(Live|LiveFaults|SimLive)\.'
 # - Scenes/SimReplay.* (the scenario suite, ~50 s a scene): the normal run has it (and
 #   run-suite.sh); the same pipeline runs under the sanitizer in ReplayFixture.* and scan_engine.
 SKIP_SLOW='^LiveFaults\.PtDrop|^SimLive\.PtFaults$|^SimulatorTest\.EverySampleSceneSeesAllFourInnerFaces$|^Calibrate(Bidirectional)?\.|^Scenes/SimReplay\.'
-[ "${HATCH_SANITIZER_FULL:-0}" = 1 ] && SKIP_SLOW='^$'
+# Left out of the ASan run too (same switch), to keep CI under 40 min: tests whose code under
+# test is already run under ASan by shorter ones, or is not ours (times under ASan here):
+# - ReplayedCycles.* (94 s): the JSON schema of replayed cycles; the replays are ReplayFixture's
+#   and the schema is the normal run's;
+# - web_browser_<scene> (70 s): Chromium driving the page against two scenes;
+#   web_browser_replay_serve runs the same server code, and the Server.* cases its every route;
+# - web_prometheus (36 s): Prometheus scraping /metrics, which Server.* and WebWiringLive read;
+# - check_package (14 s), plot_results_test (3 s): cpack and a Python plot, no code of ours.
+SKIP_ASAN='^ReplayedCycles\.|^web_browser_(ship|railcar)|^web_prometheus$|^check_package$|^plot_results_test$'
+if [ "${HATCH_SANITIZER_FULL:-0}" = 1 ]; then
+    SKIP_SLOW='^$'
+    SKIP_ASAN='^$'
+fi
 SKIP_TSAN=$SKIP_SLOW
 
 # Every report stops the process with a stack trace; ctest then counts the test as failed.
@@ -177,8 +189,25 @@ run_race_only() {
     return "$rc"
 }
 
+# HATCH_ASAN_PHASE: all (default); main (build, then every test but the real-time ones); realtime
+# (the real-time tests, race-only, on a tree main built). CI runs realtime beside the fuzzers:
+# neither asserts timing, and each keeps about one core busy (run-ci-extras.sh).
+ASAN_PHASE=${HATCH_ASAN_PHASE:-all}
+case "$ASAN_PHASE" in
+    all | main | realtime) ;;
+    *)
+        echo "run-sanitizers: HATCH_ASAN_PHASE must be all, main or realtime, not '$ASAN_PHASE'" >&2
+        exit 2
+        ;;
+esac
+
 rc=0
-if [ "$MODE" = asan ] || [ "$MODE" = all ]; then
+if { [ "$MODE" = asan ] || [ "$MODE" = all ]; } && [ "$ASAN_PHASE" = realtime ]; then
+    start=$(date +%s)
+    echo "== AddressSanitizer + UndefinedBehaviorSanitizer: the real-time tests ($ASAN_DIR)"
+    run_race_only "$ASAN_DIR" "$REALTIME" "${EXCLUDE}|${SKIP_SLOW}" || rc=1
+    echo "run-sanitizers: asan real-time tests $(($(date +%s) - start)) s"
+elif [ "$MODE" = asan ] || [ "$MODE" = all ]; then
     start=$(date +%s)
     echo "== AddressSanitizer + UndefinedBehaviorSanitizer: the whole suite ($ASAN_DIR)"
     fresh_if_other_compiler "$ASAN_DIR"
@@ -203,11 +232,13 @@ if [ "$MODE" = asan ] || [ "$MODE" = all ]; then
     built=$(date +%s)
     if [ ${#asan_targets[@]} -gt 0 ]; then
         # Only GoogleTest cases (Suite.Case): the script tests need executables not built here.
-        run_ctest "$ASAN_DIR" -R '[.]' -E "${EXCLUDE}|${REALTIME}|${SKIP_SLOW}" "$@" || rc=1
+        run_ctest "$ASAN_DIR" -R '[.]' -E "${EXCLUDE}|${REALTIME}|${SKIP_SLOW}|${SKIP_ASAN}" "$@" || rc=1
     else
-        run_ctest "$ASAN_DIR" -E "${EXCLUDE}|${REALTIME}|${SKIP_SLOW}" "$@" || rc=1
+        run_ctest "$ASAN_DIR" -E "${EXCLUDE}|${REALTIME}|${SKIP_SLOW}|${SKIP_ASAN}" "$@" || rc=1
     fi
-    run_race_only "$ASAN_DIR" "$REALTIME" "${EXCLUDE}|${SKIP_SLOW}" || rc=1
+    if [ "$ASAN_PHASE" = all ]; then
+        run_race_only "$ASAN_DIR" "$REALTIME" "${EXCLUDE}|${SKIP_SLOW}" || rc=1
+    fi
     echo "run-sanitizers: asan build $((built - start)) s, tests $(($(date +%s) - built)) s"
 fi
 

@@ -270,8 +270,13 @@ TEST(RefineTest, MarginLargerThanTheHatchLeavesNoSafeOutlineButTheEstimate) {
 }
 
 // kNearest is the paper's method bit for bit: the values below were printed (%a) by the pipeline
-// before the track (commit 22bca68) for this exact hatch and seed.
+// before the track (commit 22bca68) for this exact hatch and seed, built by GCC. Clang (the
+// sanitizer trees') rounds some intermediate differently, which moves a Hough vote across a tie:
+// the comparison is exact, so it holds for GCC's code only.
 TEST(RefineTest, NearestReproducesThePaperResultBitForBit) {
+#if defined(__clang__)
+    GTEST_SKIP() << "reference values are GCC's bits; the normal (GCC) build checks them";
+#endif
     SyntheticHatch h;
     h.yaw_rad = 1.3 * std::numbers::pi / 180.0;
     h.centre_m = {4.1 + 0.37 * 0.05, 2.2 - 0.21 * 0.05};

@@ -319,7 +319,11 @@ SuiteInput LoadSuite(const std::string& manifest_path, const EvalConfig& config)
         if (results == j.end() || !results->is_object()) {
             Fail(manifest_path, p + ".results", "expected {method key: results file}");
         }
-        for (const auto& [key, file] : results->items()) {
+        for (const auto& item : results->items()) {
+            // Named copies, not a structured binding: clang 14 (Debian 12's, which builds the
+            // sanitizer trees) cannot capture a binding in the lambda below.
+            const std::string key = item.key();
+            const auto& file = item.value();
             const bool known = std::any_of(in.methods.begin(), in.methods.end(),
                                            [&](const SuiteMethod& sm) { return sm.key == key; });
             if (!known || !file.is_string()) {
