@@ -18,7 +18,7 @@ for log in "$@"; do
          on {on = 0}' "$log" | head -30
     grep -E -A4 '^[^ ]+:[0-9]+: Failure$' "$log" | head -40
     # Sanitizer and fuzzer findings.
-    grep -E '^SUMMARY: |ERROR: (Address|Leak|Thread|UndefinedBehavior)Sanitizer|ERROR: libFuzzer|deadly signal|runtime error:|Test unit written to' "$log" | head -12
+    grep -E '^SUMMARY: |ERROR: (Address|Leak|Thread|UndefinedBehavior)Sanitizer|ERROR: libFuzzer|deadly signal|fuzz check failed|runtime error:|Test unit written to' "$log" | head -12
     # The fuzz table (always short) when the fuzz part failed.
     if grep -q '^run-fuzz: FAILED' "$log"; then
         awk '/^target +executions/ {on = 1} on && NF == 0 {on = 0} on' "$log"

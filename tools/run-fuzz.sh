@@ -120,7 +120,7 @@ for t in "${TARGETS[@]}"; do
         status=FAILED
         failed=1
         echo "run-fuzz: $name failed (exit $rc); log $log" >&2
-        grep -E 'runtime error:|ERROR:|SUMMARY:|Test unit written to|deadly signal|timeout' "$log" \
+        grep -E 'runtime error:|ERROR:|SUMMARY:|Test unit written to|deadly signal|timeout|fuzz check failed' "$log" \
             | head -20 >&2 || true
         if [ -z "${HATCH_FUZZ_KEEP_DIR:-}" ]; then
             keep=$(mktemp -d /tmp/hatch-fuzz-failed.XXXXXX)

@@ -23,6 +23,7 @@
 #include <chrono>
 #include <cstddef>
 #include <cstdint>
+#include <cstdio>
 #include <cstdlib>
 #include <stdexcept>
 #include <string>
@@ -38,7 +39,11 @@ using nlohmann::json;
 constexpr std::size_t kMaxInputBytes = 16 * 1024;
 constexpr auto kDeadline = std::chrono::seconds(10);
 
-[[noreturn]] void Fail() {
+/// A broken promise: says which one on stderr (run-fuzz.sh and the CI digest print lines that
+/// start "fuzz check failed"), then traps, which libFuzzer reports as a crash with the input.
+[[noreturn]] void Fail(const std::string& what) {
+    std::fprintf(stderr, "fuzz check failed: %s\n", what.c_str());
+    std::fflush(stderr);
     __builtin_trap();
 }
 
@@ -93,25 +98,25 @@ struct Client {
     void Line(std::string_view text) {
         const json j = json::parse(text, nullptr, false);
         if (j.is_discarded() || !j.is_object()) {
-            Fail();  // the server only ever sends JSON objects
+            Fail("the server sent a line that is not a JSON object");
         }
         const auto ok = j.find("ok");
         if (ok == j.end()) {
             if (j.value("type", "") != "cycle") {
-                Fail();
+                Fail("a line without \"ok\" that is not a cycle");
             }
             ++cycles;
             return;
         }
         if (!ok->is_boolean()) {
-            Fail();
+            Fail("\"ok\" is not a boolean");
         }
         if (!ok->get<bool>()) {
             const auto err = j.find("error");
             if (err == j.end() || !err->is_object() || !err->contains("code") ||
                 !(*err)["code"].is_string() || !err->contains("message") ||
                 !(*err)["message"].is_string()) {
-                Fail();
+                Fail("an error reply without a string code and message");
             }
             ++errors;
         }
@@ -232,7 +237,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, std::size_t size) {
     boost::system::error_code ec;
     client.socket.connect(tcp::endpoint(asio::ip::address_v4::loopback(), server.port()), ec);
     if (ec) {
-        Fail();
+        Fail("connect to the server: " + ec.message());
     }
     client.socket.set_option(asio::socket_base::linger(true, 0), ec);  // RST: no TIME_WAIT
     client.socket.non_blocking(true, ec);
@@ -241,7 +246,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, std::size_t size) {
     const auto deadline = std::chrono::steady_clock::now() + kDeadline;
     const auto check_time = [&] {
         if (std::chrono::steady_clock::now() > deadline) {
-            Fail();  // the server stopped answering
+            Fail("no reply for 10 s: " + std::to_string(client.replies) + " of " +
+                 std::to_string(expected.replies) + " replies");
         }
     };
     std::size_t pos = 0;
@@ -274,24 +280,30 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, std::size_t size) {
     const hatch::daemon::JsonServerStats stats = server.stats();
     if (stats.dropped.count("queue_overflow") == 0) {
         if (client.replies != expected.replies || client.last_id != sentinel_id) {
-            Fail();  // a request went unanswered, or one was answered twice
+            // A request went unanswered, or one was answered twice, or the connection closed.
+            Fail(std::to_string(client.replies) + " replies for " +
+                 std::to_string(expected.replies) + " lines, last id " + client.last_id.dump() +
+                 ", closed " + (client.closed ? "yes" : "no") + ", drops " +
+                 json(stats.dropped).dump());
         }
         if (stats.requests != expected.requests) {
-            Fail();
+            Fail("server counted " + std::to_string(stats.requests) + " requests for " +
+                 std::to_string(expected.requests));
         }
         std::size_t error_count = 0;
         for (const auto& [code, n] : stats.errors) {
             error_count += n;
         }
         if (error_count != client.errors) {
-            Fail();
+            Fail("server counted " + std::to_string(error_count) + " errors, client saw " +
+                 std::to_string(client.errors));
         }
     }
     client.socket.close(ec);
     server.Stop();
     io.run_for(std::chrono::seconds(5));
     if (!io.stopped()) {
-        Fail();  // Stop() left work on the loop
+        Fail("Stop() left work on the loop after 5 s");
     }
     return 0;
 }
