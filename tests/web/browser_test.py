@@ -155,7 +155,7 @@ def main():
             print(f"screenshot: {args.screenshot}")
     finally:
         if driver is not None:
-            driver.quit()
+            close_driver(driver)
         if harness.stdin:
             harness.stdin.close()
         try:
@@ -166,7 +166,7 @@ def main():
     return 1 if failures else 0
 
 
-def loopback_service(path):
+def loopback_service(path, env=None):
     """chromedriver's service, reached at 127.0.0.1: Selenium's own names "localhost", which a
     machine without an /etc/hosts entry for it (a bare debootstrap root) cannot resolve."""
     from selenium.webdriver.chrome.service import Service
@@ -180,19 +180,38 @@ def loopback_service(path):
         def is_connectable(self):
             return utils.is_connectable(self.port, "127.0.0.1")
 
-    return LoopbackService(path)
+    return LoopbackService(path, env=env)
 
 
 def new_driver(args):
+    """Chromium under chromedriver, with its profile and its temporary files (the singleton
+    socket directory it leaves in $TMPDIR when it is ended rather than closed) in one directory
+    of the test's, which close_driver removes: a test leaves nothing in /tmp."""
     from selenium import webdriver
+    home = tempfile.mkdtemp(prefix="hatch_chromium_")
     opts = webdriver.ChromeOptions()
     opts.binary_location = args.chromium
     # The browser over a pipe, not a DevTools port chromedriver would reach as "localhost".
     for a in ("--headless=new", "--no-sandbox", "--disable-gpu", "--window-size=1400,2300",
-              "--disable-dev-shm-usage", "--remote-debugging-pipe"):
+              "--disable-dev-shm-usage", "--remote-debugging-pipe",
+              f"--user-data-dir={home}/profile"):
         opts.add_argument(a)
     opts.set_capability("goog:loggingPrefs", {"browser": "ALL"})
-    return webdriver.Chrome(service=loopback_service(args.chromedriver), options=opts)
+    env = dict(os.environ, TMPDIR=home)
+    try:
+        driver = webdriver.Chrome(service=loopback_service(args.chromedriver, env), options=opts)
+    except Exception:
+        shutil.rmtree(home, ignore_errors=True)
+        raise
+    driver.hatch_home = home
+    return driver
+
+
+def close_driver(driver):
+    try:
+        driver.quit()
+    finally:
+        shutil.rmtree(driver.hatch_home, ignore_errors=True)
 
 
 def replay_main(args):
@@ -295,7 +314,7 @@ def replay_main(args):
             print(f"screenshot: {args.screenshot}")
     finally:
         if driver is not None:
-            driver.quit()
+            close_driver(driver)
         if sock is not None:
             sock.close()
         if hatchd.poll() is None:
