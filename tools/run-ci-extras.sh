@@ -27,49 +27,55 @@ step() {
     start=$(date +%s)
     echo "==== ci-extras: $name"
     if "$@"; then
-        times+=("$(printf '%-6s %5d s  ok' "$name" $(($(date +%s) - start)))")
+        times+=("$(printf '%-7s %5d s  ok' "$name" $(($(date +%s) - start)))")
     else
-        times+=("$(printf '%-6s %5d s  FAILED' "$name" $(($(date +%s) - start)))")
+        times+=("$(printf '%-7s %5d s  FAILED' "$name" $(($(date +%s) - start)))")
         rc=1
     fi
 }
 
-# step_beside NAME1 CMD1... -- NAME2 CMD2...: both at once, each with its own log, printed one
-# after the other when both have ended; each gets its own line in the summary.
+# step_beside NAME CMD... [-- NAME CMD...]...: all at once, each with its own log, printed one
+# after the other when all have ended; each gets its own line in the summary.
 step_beside() {
-    local name1=$1 cmd1=() name2 cmd2=() start log1 log2 rc1=0 rc2=0 pid
-    shift
-    while [ "$1" != -- ]; do
-        cmd1+=("$1")
+    local names=() cmds=() cur=() start i
+    local -a pids logs ends
+    while [ $# -gt 0 ]; do
+        names+=("$1")
         shift
+        cur=()
+        while [ $# -gt 0 ] && [ "$1" != -- ]; do
+            cur+=("$(printf '%q' "$1")")
+            shift
+        done
+        [ $# -gt 0 ] && shift
+        cmds+=("${cur[*]}")
     done
-    shift
-    name2=$1
-    shift
-    cmd2=("$@")
-    log1=$(mktemp)
-    log2=$(mktemp)
     start=$(date +%s)
-    echo "==== ci-extras: $name1 beside $name2"
-    "${cmd1[@]}" >"$log1" 2>&1 &
-    pid=$!
-    "${cmd2[@]}" >"$log2" 2>&1 || rc2=$?
-    local end2
-    end2=$(date +%s)
-    wait "$pid" || rc1=$?
-    local end1
-    end1=$(date +%s)
-    echo "==== ci-extras: $name1"
-    cat "$log1"
-    echo "==== ci-extras: $name2"
-    cat "$log2"
-    rm -f "$log1" "$log2"
-    for pair in "$name1 $rc1 $end1" "$name2 $rc2 $end2"; do
-        read -r n r e <<<"$pair"
+    echo "==== ci-extras: ${names[*]}, side by side"
+    for i in "${!names[@]}"; do
+        logs[i]=$(mktemp)
+        ends[i]=$(mktemp)
+        # Each command's exit status and end time go to its own file, read after `wait`.
+        (
+            rc=0
+            eval "${cmds[i]}" >"${logs[i]}" 2>&1 || rc=$?
+            echo "$rc $(date +%s)" >"${ends[i]}"
+        ) &
+        pids[i]=$!
+    done
+    for i in "${!names[@]}"; do
+        wait "${pids[i]}" || true
+    done
+    for i in "${!names[@]}"; do
+        local r e
+        read -r r e <"${ends[i]}"
+        echo "==== ci-extras: ${names[i]}"
+        cat "${logs[i]}"
+        rm -f "${logs[i]}" "${ends[i]}"
         if [ "$r" -eq 0 ]; then
-            times+=("$(printf '%-6s %5d s  ok' "$n" $((e - start)))")
+            times+=("$(printf '%-7s %5d s  ok' "${names[i]}" $((e - start)))")
         else
-            times+=("$(printf '%-6s %5d s  FAILED' "$n" $((e - start)))")
+            times+=("$(printf '%-7s %5d s  FAILED' "${names[i]}" $((e - start)))")
             rc=1
         fi
     done
@@ -78,19 +84,20 @@ step_beside() {
 asan_dir=${HATCH_ASAN_BUILD_DIR:-build-asan}
 if [ "$PART" = all ]; then
     # The ASan tree is clang's (run-sanitizers.sh) and builds the fuzz targets with everything
-    # else, so the fuzzers need no build of their own. The real-time tests under ASan and the
-    # fuzzers then run side by side: each keeps about one of the two cores busy, and neither
-    # asserts timing (the real-time tests are race-only there), so together they take the time
-    # of the longer one.
+    # else, so the fuzzers need no build of their own. Both sanitizer trees are built and their
+    # other tests run first; then the fuzzers and the real-time tests under ASan and under TSan
+    # run side by side. None of the three asserts timing (the real-time tests are race-only under
+    # a sanitizer: no report, no crash, no hang), and each is bound by the wall clock, not by
+    # work, so together they take about the time of the longest instead of the sum.
     step asan env HATCH_ASAN_PHASE=main tools/run-sanitizers.sh asan
+    step tsan env HATCH_TSAN_PHASE=main tools/run-sanitizers.sh tsan
+    fuzz=(tools/run-fuzz.sh "$FUZZ_SECONDS")
     if [ -x "$asan_dir/tests/m8/m8_fuzz" ]; then
-        step_beside fuzz env HATCH_FUZZ_BUILD_DIR="$asan_dir" HATCH_FUZZ_NO_BUILD=1 \
-            tools/run-fuzz.sh "$FUZZ_SECONDS" -- \
-            asan-rt env HATCH_ASAN_PHASE=realtime tools/run-sanitizers.sh asan
-    else
-        step asan-rt env HATCH_ASAN_PHASE=realtime tools/run-sanitizers.sh asan
-        step fuzz tools/run-fuzz.sh "$FUZZ_SECONDS"
+        fuzz=(env HATCH_FUZZ_BUILD_DIR="$asan_dir" HATCH_FUZZ_NO_BUILD=1 "${fuzz[@]}")
     fi
+    step_beside fuzz "${fuzz[@]}" -- \
+        asan-rt env HATCH_ASAN_PHASE=realtime tools/run-sanitizers.sh asan -- \
+        tsan-rt env HATCH_TSAN_PHASE=realtime tools/run-sanitizers.sh tsan
 fi
 if [ "$PART" = asan ]; then
     step asan tools/run-sanitizers.sh asan
@@ -98,7 +105,7 @@ fi
 if [ "$PART" = fuzz ]; then
     step fuzz tools/run-fuzz.sh "$FUZZ_SECONDS"
 fi
-if [ "$PART" = tsan ] || [ "$PART" = all ]; then
+if [ "$PART" = tsan ]; then
     step tsan tools/run-sanitizers.sh tsan
 fi
 

@@ -242,7 +242,28 @@ elif [ "$MODE" = asan ] || [ "$MODE" = all ]; then
     echo "run-sanitizers: asan build $((built - start)) s, tests $(($(date +%s) - built)) s"
 fi
 
-if [ "$MODE" = tsan ] || [ "$MODE" = all ]; then
+# HATCH_TSAN_PHASE: all (default), main (build, then the tests but the real-time ones) or realtime
+# (the real-time tests, race-only, on a tree main built), as HATCH_ASAN_PHASE.
+TSAN_PHASE=${HATCH_TSAN_PHASE:-all}
+case "$TSAN_PHASE" in
+    all | main | realtime) ;;
+    *)
+        echo "run-sanitizers: HATCH_TSAN_PHASE must be all, main or realtime, not '$TSAN_PHASE'" >&2
+        exit 2
+        ;;
+esac
+tsan_realtime_wanted() {
+    [ -z "${HATCH_TSAN_TARGETS:-}" ] || grep -qw live_test <<<"${HATCH_TSAN_TARGETS}"
+}
+
+if { [ "$MODE" = tsan ] || [ "$MODE" = all ]; } && [ "$TSAN_PHASE" = realtime ]; then
+    start=$(date +%s)
+    echo "== ThreadSanitizer: the real-time tests ($TSAN_DIR)"
+    if tsan_realtime_wanted; then
+        run_race_only "$TSAN_DIR" "$REALTIME" "${EXCLUDE}|${SKIP_TSAN}" || rc=1
+    fi
+    echo "run-sanitizers: tsan real-time tests $(($(date +%s) - start)) s"
+elif [ "$MODE" = tsan ] || [ "$MODE" = all ]; then
     start=$(date +%s)
     echo "== ThreadSanitizer: the tests that cross threads ($TSAN_DIR)"
     fresh_if_other_compiler "$TSAN_DIR"
@@ -263,7 +284,7 @@ if [ "$MODE" = tsan ] || [ "$MODE" = all ]; then
     # Only GoogleTest cases (Suite.Case): the script tests (check_unit, ...) run executables not
     # built here; they belong to the asan run.
     run_ctest "$TSAN_DIR" -R '[.]' -E "${EXCLUDE}|${REALTIME}|${SKIP_TSAN}" "$@" || rc=1
-    if [ -z "${HATCH_TSAN_TARGETS:-}" ] || grep -qw live_test <<<"${HATCH_TSAN_TARGETS}"; then
+    if [ "$TSAN_PHASE" = all ] && tsan_realtime_wanted; then
         run_race_only "$TSAN_DIR" "$REALTIME" "${EXCLUDE}|${SKIP_TSAN}" || rc=1
     fi
     echo "run-sanitizers: tsan build $((built - start)) s, tests $(($(date +%s) - built)) s"

@@ -6,6 +6,7 @@ add_library(hatch_daemon_lib STATIC
     yaml_reader.cpp
     sweep_segmenter.cpp
     scan_engine.cpp
+    engine_config.cpp
     platform_track.cpp
     cycle_json.cpp
     track_json.cpp

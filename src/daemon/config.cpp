@@ -96,9 +96,9 @@ void ReadSignal(YamlSection s, pt::Signal signal, pt::SignalSpec& spec) {
     s.Get("invert", spec.invert);
     if (pt::IsPlatformSignal(signal)) {
         // Metres: an offset in metres, no wrap, no limits (an unknown key if given).
-        s.Get("offset_m", spec.offset_deg);
+        s.Get("offset_m", spec.offset);
     } else {
-        s.Get("offset_deg", spec.offset_deg);
+        s.Get("offset_deg", spec.offset);
         spec.wrap = s.Has("wrap_deg");
         s.GetRange("wrap_deg", spec.wrap_min_deg, spec.wrap_max_deg);
         spec.has_limits = s.Has("limits_deg");
@@ -832,7 +832,7 @@ std::string DescribeConfig(const DaemonConfig& c) {
         n["word_order"] = Name(sp.word_order);
         n["byte_order"] = Name(sp.byte_order);
         n["scale"] = sp.scale;
-        n[pt::IsPlatformSignal(sig) ? "offset_m" : "offset_deg"] = sp.offset_deg;
+        n[pt::IsPlatformSignal(sig) ? "offset_m" : "offset_deg"] = sp.offset;
         n["invert"] = sp.invert;
         if (sp.wrap) {
             n["wrap_deg"] = Seq({sp.wrap_min_deg, sp.wrap_max_deg});

@@ -2,12 +2,12 @@
 
 #include "cycle_json.hpp"
 #include "debug_images.hpp"
+#include "engine_config.hpp"
 #include "hatch/m8/net.hpp"
 #include "hatch/pt/poller.hpp"
 #include "plc_modbus.hpp"
 #include "plc_registers.hpp"
 #include "record.hpp"
-#include "replay.hpp"
 #include "scan_controller.hpp"
 #include "scan_engine.hpp"
 #include "version.hpp"

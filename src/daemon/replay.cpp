@@ -15,33 +15,6 @@
 
 namespace hatch::daemon {
 
-ScanEngineConfig EngineConfigFrom(const DaemonConfig& c) {
-    ScanEngineConfig e;
-    e.hatch = c.hatch;
-    e.mount = c.Mount();
-    e.decoder = c.lidar.decoder;
-    e.points = c.lidar.points;
-    // A time-base change (reboot, GPS lock) is confirmed only after ~0.25 s of packets above the
-    // estimate: a loop starved for tens of ms reads a burst whose receive times all lag, which
-    // must not pass for a jump (it would mark the scan incomplete). A real jump still marks the
-    // scan incomplete; the packets of the confirmation window are in that scan.
-    e.clock.jump_confirm_packets = 270;
-    e.track = c.pt.track;
-    e.segmenter = c.scan.segmenter;
-    e.T_W_P = c.PlatformTransform();
-    e.platform_source = PlatformSourceName(c.world.platform_source);
-    if (c.world.platform_source == PlatformSource::kModbus) {
-        e.platform_modbus = c.world.platform_track;
-    }
-    e.estimator = c.estimator;
-    e.loss_policy = c.scan.loss;
-    // A track outside the pipeline's own size bounds is no hatch either.
-    e.estimator.tracker.max_size_m = Eigen::Vector2d(c.hatch.max_length_x_m, c.hatch.max_width_y_m);
-    e.estimator.tracker.min_size_m = Eigen::Vector2d(std::max(c.hatch.min_length_x_m, 0.1),
-                                                     std::max(c.hatch.min_width_y_m, 0.1));
-    return e;
-}
-
 capture::CaptureReplayConfig CaptureConfigFrom(const DaemonConfig& c) {
     capture::CaptureReplayConfig r;
     r.select.m8_tcp_port = c.lidar.tcp.port;

@@ -4,6 +4,7 @@
 #pragma once
 
 #include "config.hpp"
+#include "engine_config.hpp"
 #include "hatch/capture/capture_replay.hpp"
 #include "scan_engine.hpp"
 
@@ -17,8 +18,6 @@
 
 namespace hatch::daemon {
 
-/// The engine's config from the daemon's, for live and replay alike.
-ScanEngineConfig EngineConfigFrom(const DaemonConfig& config);
 /// The capture reader's flow selection from the daemon's config (M8 port, Modbus port).
 capture::CaptureReplayConfig CaptureConfigFrom(const DaemonConfig& config);
 

@@ -176,7 +176,7 @@ pt:
     EXPECT_DOUBLE_EQ(c.world.platform_track.max_motion_m, 0.1);
     EXPECT_DOUBLE_EQ(c.world.platform_track.max_speed_m_s, 6.0);
     EXPECT_TRUE(c.pt.registers[pt::Signal::kPlatformY].enabled);
-    EXPECT_DOUBLE_EQ(c.pt.registers[pt::Signal::kPlatformY].offset_deg, 250.0);
+    EXPECT_DOUBLE_EQ(c.pt.registers[pt::Signal::kPlatformY].offset, 250.0);
     // check-config's output loads back to the same.
     const DaemonConfig again = ParseConfig(DescribeConfig(c), "described");
     EXPECT_EQ(DescribeConfig(again), DescribeConfig(c));

@@ -108,7 +108,7 @@ TEST(RegisterMapCodec, SixteenBitTypesScaleOffsetInvert) {
     SignalSpec& t = c[Signal::kTiltPos];
     t.type = ValueType::kInt16;
     t.scale = 0.1;
-    t.offset_deg = 5.0;
+    t.offset = 5.0;
     t.invert = true;
     const RegisterMap map(c);
     const std::array<std::uint16_t, 1> w = {0xFF9C};  // -100
@@ -208,7 +208,7 @@ TEST(RegisterMapDecode, PlatformPositionInMetres) {
     y.type = ValueType::kFloat32;
     y.word_order = Order::kLittle;
     y.scale = 1.0;
-    y.offset_deg = 100.0;  // metres for a platform signal
+    y.offset = 100.0;  // metres for a platform signal
     c[Signal::kPlatformY] = y;
     SignalSpec z = x;
     z.address = 24;

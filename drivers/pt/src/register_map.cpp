@@ -267,8 +267,9 @@ void RegisterMap::Validate() const {
                 Fail(sig, "a value signal must be holding or input");
             if (!std::isfinite(s.scale) || s.scale == 0.0)
                 Fail(sig, "scale must be finite, non-zero");
-            if (!std::isfinite(s.offset_deg))
-                Fail(sig, "offset_deg must be finite");
+            if (!std::isfinite(s.offset))
+                Fail(sig, IsPlatformSignal(sig) ? "offset_m must be finite"
+                                                : "offset_deg must be finite");
         }
         if (IsPlatformSignal(sig) && (s.wrap || s.has_limits))
             Fail(sig, "a platform position (metres) takes no wrap and no limits");
@@ -435,7 +436,7 @@ double RegisterMap::DecodeValue(Signal s, std::span<const std::uint16_t> words) 
             break;
         }
     }
-    double v = spec.scale * raw + spec.offset_deg;
+    double v = spec.scale * raw + spec.offset;
     if (spec.invert)
         v = -v;
     if (spec.wrap && std::isfinite(v))
@@ -456,7 +457,7 @@ std::size_t RegisterMap::EncodeValue(Signal s,
         v = WrapInto(v, spec.wrap_min_deg, spec.wrap_max_deg);
     if (spec.invert)
         v = -v;
-    const double raw = (v - spec.offset_deg) / spec.scale;
+    const double raw = (v - spec.offset) / spec.scale;
     auto fits = [raw](double lo, double hi) {
         return std::isfinite(raw) && raw >= lo && raw <= hi;
     };

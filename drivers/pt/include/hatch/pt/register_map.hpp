@@ -76,8 +76,9 @@ struct SignalSpec {
     ValueType type = ValueType::kInt32;
     Order word_order = Order::kBig;
     Order byte_order = Order::kBig;
-    double scale = 1.0;           ///< engineering units (deg, deg/s, m) per raw count
-    double offset_deg = 0.0;      ///< added after scaling (deg, deg/s for speeds, m for platform)
+    double scale = 1.0;  ///< engineering units (deg, deg/s, m) per raw count
+    double offset =
+        0.0;  ///< added after scaling, in the signal's unit: deg, deg/s for speeds, m for platform
     bool invert = false;          ///< flip the sign of the engineering value
     bool wrap = false;            ///< wrap the decoded value (a continuous-rotation pan axis)
     double wrap_min_deg = 0.0;    ///< wrap range lower bound, inclusive

@@ -1,0 +1,30 @@
+#include "engine_config.hpp"
+
+#include <algorithm>
+
+namespace hatch::daemon {
+
+ScanEngineConfig EngineConfigFrom(const DaemonConfig& c) {
+    ScanEngineConfig e;
+    e.hatch = c.hatch;
+    e.mount = c.Mount();
+    e.decoder = c.lidar.decoder;
+    e.points = c.lidar.points;
+    e.clock.jump_confirm_packets = kJumpConfirmPackets;
+    e.track = c.pt.track;
+    e.segmenter = c.scan.segmenter;
+    e.T_W_P = c.PlatformTransform();
+    e.platform_source = PlatformSourceName(c.world.platform_source);
+    if (c.world.platform_source == PlatformSource::kModbus) {
+        e.platform_modbus = c.world.platform_track;
+    }
+    e.estimator = c.estimator;
+    e.loss_policy = c.scan.loss;
+    // A track outside the pipeline's own size bounds is no hatch either.
+    e.estimator.tracker.max_size_m = Eigen::Vector2d(c.hatch.max_length_x_m, c.hatch.max_width_y_m);
+    e.estimator.tracker.min_size_m = Eigen::Vector2d(std::max(c.hatch.min_length_x_m, 0.1),
+                                                     std::max(c.hatch.min_width_y_m, 0.1));
+    return e;
+}
+
+}  // namespace hatch::daemon
