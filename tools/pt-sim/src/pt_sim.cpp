@@ -202,8 +202,7 @@ void PtSimServer::Impl::UpdateRegisters(std::int64_t now_ns) {
         Put(Signal::kPanVel, p.vel);
         Put(Signal::kTiltVel, q.vel);
         const SignalSpec& hb = map.spec(Signal::kHeartbeat);
-        Put(Signal::kHeartbeat,
-            hb.scale * static_cast<double>(heartbeat++ % 65536u) + hb.offset);
+        Put(Signal::kHeartbeat, hb.scale * static_cast<double>(heartbeat++ % 65536u) + hb.offset);
     }
     Put(Signal::kPlatformX, platform_m[0]);
     Put(Signal::kPlatformY, platform_m[1]);
