@@ -1,0 +1,41 @@
+// EngineConfigFrom: the one place where the daemon's config becomes the scan engine's, for live
+// and replay alike. Each mapping here is checked against the value put into the daemon's config.
+#include "engine_config.hpp"
+
+#include <gtest/gtest.h>
+
+namespace hatch::daemon {
+namespace {
+
+TEST(EngineConfig, TheTrackIsBoundedByThePipelinesOwnSizeLimits) {
+    DaemonConfig c;
+    c.hatch.min_length_x_m = 6.0;
+    c.hatch.min_width_y_m = 0.0;  // "no lower bound" still leaves a track a size above zero
+    c.hatch.max_length_x_m = 30.0;
+    c.hatch.max_width_y_m = 18.0;
+    const ScanEngineConfig e = EngineConfigFrom(c);
+    EXPECT_DOUBLE_EQ(e.estimator.tracker.min_size_m.x(), 6.0);
+    EXPECT_DOUBLE_EQ(e.estimator.tracker.min_size_m.y(), 0.1);
+    EXPECT_DOUBLE_EQ(e.estimator.tracker.max_size_m.x(), 30.0);
+    EXPECT_DOUBLE_EQ(e.estimator.tracker.max_size_m.y(), 18.0);
+}
+
+TEST(EngineConfig, TheClockConfirmsAJumpOverAQuarterSecondOfPackets) {
+    const ScanEngineConfig e = EngineConfigFrom(DaemonConfig{});
+    EXPECT_EQ(e.clock.jump_confirm_packets, kJumpConfirmPackets);
+    // About 0.25 s at the M8's nominal rate: 53,828 packets in 50 s, as hatch-sim's live test
+    // expects of its stream.
+    EXPECT_NEAR(kJumpConfirmPackets / (53828.0 / 50.0), 0.25, 0.01);
+}
+
+TEST(EngineConfig, APlatformTrackOnlyWhenThePlatformComesOverModbus) {
+    DaemonConfig c;
+    EXPECT_FALSE(EngineConfigFrom(c).platform_modbus.has_value());
+    c.world.platform_source = PlatformSource::kModbus;
+    const ScanEngineConfig e = EngineConfigFrom(c);
+    ASSERT_TRUE(e.platform_modbus.has_value());
+    EXPECT_STREQ(e.platform_source, PlatformSourceName(PlatformSource::kModbus));
+}
+
+}  // namespace
+}  // namespace hatch::daemon
