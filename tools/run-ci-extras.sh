@@ -2,9 +2,11 @@
 # CI's reliability steps after the normal run (docs/reliability.md "Fuzzing" and "Sanitizers"):
 #   tools/run-ci-extras.sh [fuzz|asan|tsan|all]      (default all)
 # fuzz: every libFuzzer target for HATCH_FUZZ_SECONDS (60) on its seed corpus;
-# asan: the whole suite under ASan + UBSan; tsan: the threaded tests under TSan.
+# asan: the whole suite under ASan + UBSan; tsan: the threaded tests under TSan;
+# all: both sanitizer trees and their tests, then the fuzzers (from the ASan tree) beside the
+# real-time tests under each sanitizer (see below).
 # Each part prints its wall time; the run fails when any part fails (every part still runs).
-# docs/reliability.md has the times on the reference machine and the proposed CI split.
+# docs/reliability.md "CI" has what each part costs on the 2-core machine.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
