@@ -22,18 +22,22 @@ FUZZ_SECONDS=${HATCH_FUZZ_SECONDS:-60}
 
 rc=0
 times=()
-step() {
-    local name=$1
-    shift
-    local start
-    start=$(date +%s)
-    echo "==== ci-extras: $name"
-    if "$@"; then
-        times+=("$(printf '%-7s %5d s  ok' "$name" $(($(date +%s) - start)))")
+# record NAME STATUS SECONDS: one line of the summary; a non-zero status fails the run.
+record() {
+    if [ "$2" -eq 0 ]; then
+        times+=("$(printf '%-7s %5d s  ok' "$1" "$3")")
     else
-        times+=("$(printf '%-7s %5d s  FAILED' "$name" $(($(date +%s) - start)))")
+        times+=("$(printf '%-7s %5d s  FAILED' "$1" "$3")")
         rc=1
     fi
+}
+step() {
+    local name=$1 start status=0
+    shift
+    start=$(date +%s)
+    echo "==== ci-extras: $name"
+    "$@" || status=$?
+    record "$name" "$status" $(($(date +%s) - start))
 }
 
 # step_beside NAME CMD... [-- NAME CMD...]...: all at once, each with its own log, printed one
@@ -74,12 +78,7 @@ step_beside() {
         echo "==== ci-extras: ${names[i]}"
         cat "${logs[i]}"
         rm -f "${logs[i]}" "${ends[i]}"
-        if [ "$r" -eq 0 ]; then
-            times+=("$(printf '%-7s %5d s  ok' "${names[i]}" $((e - start)))")
-        else
-            times+=("$(printf '%-7s %5d s  FAILED' "${names[i]}" $((e - start)))")
-            rc=1
-        fi
+        record "${names[i]}" "$r" $((e - start))
     done
 }
 

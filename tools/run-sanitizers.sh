@@ -192,14 +192,19 @@ run_race_only() {
 # HATCH_ASAN_PHASE: all (default); main (build, then every test but the real-time ones); realtime
 # (the real-time tests, race-only, on a tree main built). CI runs realtime beside the fuzzers:
 # neither asserts timing, and each keeps about one core busy (run-ci-extras.sh).
-ASAN_PHASE=${HATCH_ASAN_PHASE:-all}
-case "$ASAN_PHASE" in
-    all | main | realtime) ;;
-    *)
-        echo "run-sanitizers: HATCH_ASAN_PHASE must be all, main or realtime, not '$ASAN_PHASE'" >&2
-        exit 2
-        ;;
-esac
+# phase_of VAR: the value of HATCH_<VAR>_PHASE (all when unset); exits 2 on any other word.
+phase_of() {
+    local name=HATCH_$1_PHASE
+    local value=${!name:-all}
+    case "$value" in
+        all | main | realtime) echo "$value" ;;
+        *)
+            echo "run-sanitizers: $name must be all, main or realtime, not '$value'" >&2
+            exit 2
+            ;;
+    esac
+}
+ASAN_PHASE=$(phase_of ASAN)
 
 rc=0
 if { [ "$MODE" = asan ] || [ "$MODE" = all ]; } && [ "$ASAN_PHASE" = realtime ]; then
@@ -244,14 +249,7 @@ fi
 
 # HATCH_TSAN_PHASE: all (default), main (build, then the tests but the real-time ones) or realtime
 # (the real-time tests, race-only, on a tree main built), as HATCH_ASAN_PHASE.
-TSAN_PHASE=${HATCH_TSAN_PHASE:-all}
-case "$TSAN_PHASE" in
-    all | main | realtime) ;;
-    *)
-        echo "run-sanitizers: HATCH_TSAN_PHASE must be all, main or realtime, not '$TSAN_PHASE'" >&2
-        exit 2
-        ;;
-esac
+TSAN_PHASE=$(phase_of TSAN)
 tsan_realtime_wanted() {
     [ -z "${HATCH_TSAN_TARGETS:-}" ] || grep -qw live_test <<<"${HATCH_TSAN_TARGETS}"
 }
