@@ -25,6 +25,9 @@ lidar:
   mount:                    # how the M8 sits on the tilt platform: R_TL, t_TL (docs/frames.md)
     xyz_m: [0.0, 0.0, 0.0]  # M8 measurement centre in T, metres
     rpy_deg: [0.0, 90.0, 0.0]  # R = Rz(yaw)·Ry(pitch)·Rx(roll); [0, 90, 0] = the swipe mount
+    sigma_deg: 0.0          # how well rpy_deg is known (1 σ, each angle), from the survey: it
+                            # moves every corner by depth · angle, which no scan can see, so it
+                            # goes into each corner's σ (result.calibration_sigma_m); 0 = exact
 
 pt:
   link: tcp                 # tcp (Modbus/TCP) or rtu (Modbus RTU on a serial line)
@@ -47,6 +50,8 @@ pt:
   stale_after_ms: 200       # no sample for this long: the PT link is stale, firings wait then drop
   frozen_polls: 10          # angles unchanged for this many polls while moving: frozen
   latency_ms: 0.0           # L: the reported angle was true L before the sample time (docs/frames.md)
+  latency_sigma_ms: 0.0     # how well L is known (1 σ; hatchd calibrate's ±): at the sweep's
+                            # speed it is a scan-angle σ in each corner's σ; 0 = exact
   max_gap_ms: 100           # never interpolate across a longer gap between samples
   max_extrapolation_ms: 30  # at most this far past the newest sample, flagged
   pan_max_speed_deg_s: 60.0   # faster jumps between samples are rejected as impossible
@@ -114,6 +119,8 @@ hatch:                      # the pipeline (paper §5); defaults are the paper's
   blur_cells: 1             # b_b: blur of B^x along x and B^y along y, ± cells
   gap_cells: 3              # b_v: empty cells a pillar run may bridge
   wall_depth_m: 0.5         # b_e: minimum vertical extent of a wall pillar
+  shallow_wall_depth_m: 0.3 # when the walls reaching b_e give no hatch (cargo within b_e of the
+                            # coaming), the search again on pillars reaching this; 0 = off
   hough_half_range_deg: 5.0 # δ: Hough θ window half-width around the axes, in (0, 45)
   theta_step_rad: 0.002     # Hough θ resolution
   min_edge_length_x_m: 5.0  # shortest accepted segment of y_min / y_max (lines along x)

@@ -42,10 +42,25 @@ struct ResultConfig {
     /// A wall never seen, placed from the configured size (hatch.known_*): true lets it count
     /// as seen for `valid`. Only with a size from the drawings that is right.
     bool allow_inferred = false;
+    /// How well the commissioning knows the geometry behind every point, as standard
+    /// uncertainties: the LiDAR's mount angles (each of roll, pitch, yaw) and the scan axis's
+    /// angle at a firing (the PT latency's σ times the sweep speed). Their errors move every
+    /// scan alike, so no track averages them out and no scan shows them: they are added to each
+    /// corner's σ in the answer (CalibrationSigma), never to the filter. 0: known exactly.
+    double mount_sigma_rad = 0.0;
+    double scan_angle_sigma_rad = 0.0;
 
     /// Throws std::invalid_argument naming the first impossible field.
     void Validate() const;
 };
+
+/// σ of a corner's position from the calibration alone (ResultConfig): a tilt of δ about a
+/// horizontal axis through the PT moves a point at depth D by D·δ across that axis; a yaw of δ
+/// moves a point at horizontal distance r by r·δ. With the mount's three angles independent and
+/// the scan angle beside the mount's tilt: √(D²·(2σ_m² + σ_s²) + r²·σ_m²).
+double CalibrationSigma(const ResultConfig& config,
+                        const Eigen::Vector2d& corner_m,
+                        double depth_m);
 
 struct EstimatorConfig {
     bool track_cycles = true;  ///< false: every scan on its own (the paper's method)
@@ -94,8 +109,11 @@ struct HatchResult {
     std::string reason;  ///< why not valid: every failed check, "; "-separated
     ResultSource source = ResultSource::kNone;
     bool has_corners = false;
-    std::array<Corner, 4> corners;  ///< c0..c3 (frames.md)
-    std::array<double, 4> corner_sigma_m{};
+    std::array<Corner, 4> corners;           ///< c0..c3 (frames.md)
+    std::array<double, 4> corner_sigma_m{};  ///< with the calibration's part (below)
+    /// The part of each corner's σ the calibration alone gives (CalibrationSigma), at `depth_m`.
+    std::array<double, 4> calibration_sigma_m{};
+    double depth_m = 0.0;  ///< the coaming's depth used for it (the walls' tops, m below the PT)
     bool safe_valid = false;
     std::array<Corner, 4> corners_safe;  ///< same edge pair at each index as `corners`
     Eigen::Vector2d size_m = Eigen::Vector2d::Zero();
@@ -113,6 +131,7 @@ struct HatchEstimate {
     CycleResult measurement;  ///< this scan alone; `found` only when the scan was evaluated
     HoughWindowUse hough_window = HoughWindowUse::kFull;
     std::string hough_window_fallback;
+    std::string shallow_reason;  ///< measurement.wall_tier == kShallow: why not the deep pair
     std::optional<TrackedHatch> tracked;     ///< with track_cycles
     std::optional<FullHatchFit> full_hatch;  ///< when the known-size fit ran
     bool full_hatch_used = false;            ///< its walls went to the track
@@ -140,10 +159,13 @@ class HatchEstimator {
                               HatchEstimate& out) const;
     HatchResult AnswerFromTrack(const TrackedHatch& tracked,
                                 const std::optional<PredictedWalls>& prior,
-                                const ScanEvidence& evidence) const;
+                                const ScanEvidence& evidence,
+                                const CycleResult& measurement) const;
     HatchResult AnswerFromMeasurement(const CycleResult& measurement,
                                       const ScanEvidence& evidence) const;
     void CheckAnswer(HatchResult& r, std::string reasons) const;
+    double CoamingDepth(const CycleResult& measurement) const;
+    void AddCalibration(HatchResult& r, std::array<double, 4>& wall_sigmas) const;
 
     EstimatorConfig config_;
     PipelineConfig pipeline_config_;

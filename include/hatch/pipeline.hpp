@@ -53,11 +53,16 @@ struct HoughWindow {
 
 /// Parameters of the pipeline, with the paper's values where it gives them (§5.4, §5.3, §6.2).
 struct PipelineConfig {
-    Geofence geofence;                  ///< Eq. (1); default 40 × 30 × 16 m
-    double cell_size_m = 0.05;          ///< c
-    int blur_cells = 1;                 ///< b_b: ±cells of blur along m (B^x) and n (B^y)
-    int gap_cells = 3;                  ///< b_v: empty cells a pillar run may bridge (≤ 63)
-    double wall_depth_m = 0.5;          ///< b_e: minimum vertical extent of a wall pillar
+    Geofence geofence;          ///< Eq. (1); default 40 × 30 × 16 m
+    double cell_size_m = 0.05;  ///< c
+    int blur_cells = 1;         ///< b_b: ±cells of blur along m (B^x) and n (B^y)
+    int gap_cells = 3;          ///< b_v: empty cells a pillar run may bridge (≤ 63)
+    double wall_depth_m = 0.5;  ///< b_e: minimum vertical extent of a wall pillar
+    /// The shallow pair's b_e (WallTier::kShallow), in (0, wall_depth_m); 0: no shallow pair.
+    /// Searched only when the deep pair gives no hatch: a face this high above the cargo is
+    /// still a wall, though the paper's b_e misses it. Six cells: a heap's flank at its angle of
+    /// repose, blurred and bridged, gives runs of four or five (docs/beyond-paper.md).
+    double shallow_wall_depth_m = 0.3;
     double hough_half_range_deg = 5.0;  ///< δ, in (0, 45)
     double theta_step_rad = 0.002;      ///< Hough θ resolution
     double min_edge_length_x_m = 5.0;   ///< minimum segment of a y_min / y_max edge (runs along x)
@@ -133,10 +138,14 @@ class HatchPipeline {
     /// where they are expected in between. §5.3: the Hough peaks (inside `window` when given)
     /// traced along their image; accepted when the segment reaches the minimum edge length;
     /// weaker lines along a stronger one marked duplicates. Empty without points.
-    std::vector<LineCandidate> FindLines(const HoughWindow* window) const;
-    /// Eq. (7) among the accepted candidates, each chosen edge refined, the rectangle fit,
-    /// corners, size bounds and the safe outline.
+    /// `tier` picks the pair of images (WallTier); candidates carry it.
+    std::vector<LineCandidate> FindLines(const HoughWindow* window,
+                                         WallTier tier = WallTier::kDeep) const;
+    /// Eq. (7) among the accepted candidates, each chosen edge refined (in the images of its
+    /// candidate's tier), the rectangle fit, corners, size bounds and the safe outline.
     CycleResult EdgesFromLines(std::vector<LineCandidate> candidates) const;
+    /// Whether the shallow pair is rasterised (shallow_wall_depth_m > 0).
+    bool has_shallow_tier() const { return tiers_[1].threshold_cells > 0; }
 
     /// How deep a candidate wall's top lies (m below the PT): over the steps of its segment with
     /// a pixel on the line, the shallowest occupied cell of that pixel's pillar in G, the
@@ -154,19 +163,34 @@ class HatchPipeline {
         return bx_.Pillar(bx_.PillarIndex(n, m));
     }
     const PillarBitGrid& blurred_y() const { return by_; }
-    const BitImage& image_x() const { return pmx_; }  ///< PM^x: candidates for y edges
-    const BitImage& image_y() const { return pmy_; }  ///< PM^y: candidates for x edges
-    const HoughAccumulator& hough_x() const { return hough_x_; }
-    const HoughAccumulator& hough_y() const { return hough_y_; }
+    /// PM^x: candidates for y edges (of `tier`)
+    const BitImage& image_x(WallTier tier = WallTier::kDeep) const { return Tier(tier).pmx; }
+    /// PM^y: candidates for x edges
+    const BitImage& image_y(WallTier tier = WallTier::kDeep) const { return Tier(tier).pmy; }
+    const HoughAccumulator& hough_x(WallTier tier = WallTier::kDeep) const {
+        return Tier(tier).hough_x;
+    }
+    const HoughAccumulator& hough_y(WallTier tier = WallTier::kDeep) const {
+        return Tier(tier).hough_y;
+    }
     ImageFrame image_frame() const;
     const PipelineCounters& counters() const { return counters_; }
-    uint32_t run_threshold_cells() const { return run_threshold_; }
+    uint32_t run_threshold_cells() const { return tiers_[0].threshold_cells; }
     std::size_t memory_bytes() const;
 
     /// Bytes the structures for this config would take (used by the budget check).
     static std::size_t MemoryFor(const PipelineConfig& config);
 
   private:
+    /// One pair of images with their accumulators, rasterised at one threshold (Eq. (6)).
+    struct TierImages {
+        BitImage pmx, pmy;
+        BitImage pmx_rows;  // PM^x transposed (n-major) for tracing lines along x
+        HoughAccumulator hough_x, hough_y;
+        uint32_t threshold_cells = 0;  // b_e / c; 0: the pair is not kept
+    };
+    const TierImages& Tier(WallTier t) const { return tiers_[static_cast<std::size_t>(t)]; }
+
     // The steps of EdgesFromLines.
     bool SelectEdges(CycleResult& r, std::array<std::size_t, 4>& chosen) const;
     void RefineEdges(CycleResult& r, const std::array<std::size_t, 4>& chosen) const;
@@ -177,24 +201,21 @@ class HatchPipeline {
     void OnNewVoxel(uint32_t m, uint32_t n, uint32_t q, std::size_t pillar);
     void Rasterise(PillarBitGrid& grid,
                    std::size_t grid_pillar,
-                   BitImage& image,
-                   HoughAccumulator& hough,
-                   uint64_t& pixel_counter,
+                   Family family,
                    uint32_t m,
                    uint32_t n,
                    uint32_t q);
+    void SetPixel(TierImages& tier, Family family, uint32_t m, uint32_t n, uint64_t& counter);
 
     PipelineConfig config_;
     uint32_t nx_ = 0, ny_ = 0, nz_ = 0;
     float lo_x_ = 0, lo_y_ = 0, lo_z_ = 0, inv_c_ = 0;
     float ext_x_ = 0, ext_y_ = 0, ext_z_ = 0;  // geofence extent in cells (float)
-    uint32_t blur_ = 0, gap_ = 0, run_threshold_ = 0;
+    uint32_t blur_ = 0, gap_ = 0;
 
     PillarBitGrid g_, bx_, by_;
-    BitImage pmx_, pmy_;
-    BitImage pmx_rows_;  // PM^x transposed (n-major) for tracing lines along x
-    HoughAccumulator hough_x_, hough_y_;
-    BitImage touched_;  // pillars of G touched this cycle
+    std::array<TierImages, 2> tiers_;  // by WallTier
+    BitImage touched_;                 // pillars of G touched this cycle
     std::vector<uint32_t> touched_list_;
     PipelineCounters counters_;
     mutable EdgeRefiner refiner_;  // its buffer is reused by every Finish()

@@ -19,6 +19,17 @@ const char* SideName(Side s);
 /// Which image a line came from: PM^x holds the y edges, PM^y the x edges.
 enum class Family : uint8_t { kAlongX = 0, kAlongY = 1 };
 
+/// Which pair of images a line was traced in. A wall's face may stand less than b_e above the
+/// cargo (a hatch filled to within b_e of its coaming): its pillars never reach b_e / c, so it
+/// is missing from PM^x and PM^y. The shallow pair is rasterised at the same time with the
+/// lower threshold (PipelineConfig::shallow_wall_depth_m) and searched only when the deep pair
+/// gives no hatch (docs/beyond-paper.md "Shallow walls").
+enum class WallTier : uint8_t {
+    kDeep = 0,  ///< pillars reaching b_e (the paper's Eq. (6))
+    kShallow,   ///< pillars reaching shallow_wall_depth_m
+};
+const char* WallTierName(WallTier t);
+
 /// How the edges are taken from the candidate lines.
 enum class EdgeMethod : uint8_t {
     kNearest = 0,  ///< the paper's Eq. (7): the Hough cell of the nearest accepted line
@@ -58,6 +69,7 @@ struct Line {
 /// One Hough peak checked along the image (§5.3).
 struct LineCandidate {
     Family family = Family::kAlongX;
+    WallTier tier = WallTier::kDeep;  ///< the images it was traced in
     Line line;
     uint32_t votes = 0;         ///< accumulator votes of the peak
     uint32_t segment_hits = 0;  ///< pixels on the longest segment
@@ -128,10 +140,12 @@ enum class NotFound : uint8_t {
 
 struct PipelineCounters {
     uint64_t points_offered = 0;
-    uint64_t points_outside = 0;  ///< outside the geofence (or NaN)
-    uint64_t voxels_set = 0;      ///< cells of G that went 0 → 1
-    uint64_t pixels_x = 0;        ///< pixels set in PM^x
-    uint64_t pixels_y = 0;        ///< pixels set in PM^y
+    uint64_t points_outside = 0;    ///< outside the geofence (or NaN)
+    uint64_t voxels_set = 0;        ///< cells of G that went 0 → 1
+    uint64_t pixels_x = 0;          ///< pixels set in PM^x
+    uint64_t pixels_y = 0;          ///< pixels set in PM^y
+    uint64_t pixels_shallow_x = 0;  ///< pixels of the shallow PM^x (WallTier::kShallow)
+    uint64_t pixels_shallow_y = 0;
     uint64_t pillars_touched = 0;
     uint64_t candidates_x = 0, candidates_y = 0;  ///< peaks checked per family
     uint64_t accepted_x = 0, accepted_y = 0;
@@ -150,6 +164,9 @@ struct CycleResult {
     std::array<EdgeFit, 4> edge_fits;  ///< indexed by Side, for the valid edges
     std::array<Corner, 4> corners;     ///< c0..c3 (frames.md): the estimate
     EdgeMethod edge_method = EdgeMethod::kNearest;
+    /// The images the edges were traced in: kShallow when the deep pair gave no hatch and the
+    /// shallow pair did (FinishWithTrack).
+    WallTier wall_tier = WallTier::kDeep;
     /// The estimate's edges each moved inward by safety_margin_m + margin_sigma_factor·σ_ρ and
     /// intersected; corners_safe[i] joins the same two edges as corners[i]. Valid when found and
     /// the shrunk outline is still a proper quadrilateral.

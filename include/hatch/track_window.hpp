@@ -46,6 +46,8 @@ struct WindowedCycle {
     HoughWindowUse use = HoughWindowUse::kFull;
     std::optional<HoughWindow> window;  ///< the boxes searched first, when narrowed
     std::string fallback_reason;        ///< kTrackFallback: why the narrowed result was not kept
+    /// result.wall_tier == kShallow: why the deep pair gave no hatch.
+    std::string shallow_reason;
 };
 
 /// What lets a short wall count where it is expected (acceptance.hpp), for FinishWithTrack.
@@ -59,9 +61,10 @@ struct ExpectedAcceptance {
 
 /// Scan end with the track: the narrowed search when the prediction allows one, the full search
 /// when it does not or when the narrowed result is not found or not of the track's size (within
-/// TrackWindowConfig::size_tolerance_m). With `acceptance`, each search also accepts short walls
-/// where the prediction or the known size expects them (AcceptExpected) before Eq. (7) chooses.
-/// Never throws; the pipeline's structures are only read.
+/// TrackWindowConfig::size_tolerance_m). Both in the deep pair of images, then, when they give no
+/// hatch and the pipeline keeps a shallow pair, both again in that (WallTier). With `acceptance`,
+/// each search also accepts short walls where the prediction or the known size expects them
+/// (AcceptExpected) before Eq. (7) chooses. Never throws; the pipeline's structures are only read.
 WindowedCycle FinishWithTrack(const HatchPipeline& pipeline,
                               const std::optional<PredictedWalls>& prediction,
                               const ExpectedAcceptance* acceptance = nullptr);

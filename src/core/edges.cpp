@@ -21,6 +21,16 @@ const char* SideName(Side s) {
     return "?";
 }
 
+const char* WallTierName(WallTier t) {
+    switch (t) {
+        case WallTier::kDeep:
+            return "deep";
+        case WallTier::kShallow:
+            return "shallow";
+    }
+    return "?";
+}
+
 const char* AcceptanceName(Acceptance a) {
     switch (a) {
         case Acceptance::kNone:

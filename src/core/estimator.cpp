@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <numbers>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -73,6 +74,20 @@ void ResultConfig::Validate() const {
     if (!(std::isfinite(max_size_jump_m) && max_size_jump_m > 0.0 && max_size_jump_m <= 100.0)) {
         throw std::invalid_argument("result.max_size_jump_m must be in (0, 100] m");
     }
+    // 5° of doubt about a mount is no calibration at all.
+    if (!(mount_sigma_rad >= 0.0 && mount_sigma_rad <= 5.0 * std::numbers::pi / 180.0)) {
+        throw std::invalid_argument("lidar.mount.sigma_deg must be in [0, 5] degrees");
+    }
+    if (!(scan_angle_sigma_rad >= 0.0 && scan_angle_sigma_rad <= 5.0 * std::numbers::pi / 180.0)) {
+        throw std::invalid_argument(
+            "pt.latency_sigma_ms × scan.speed_deg_s must be at most 5 degrees of scan angle");
+    }
+}
+
+double CalibrationSigma(const ResultConfig& c, const Eigen::Vector2d& corner_m, double depth_m) {
+    const double m2 = c.mount_sigma_rad * c.mount_sigma_rad;
+    const double s2 = c.scan_angle_sigma_rad * c.scan_angle_sigma_rad;
+    return std::sqrt(depth_m * depth_m * (2.0 * m2 + s2) + corner_m.squaredNorm() * m2);
 }
 
 void EstimatorConfig::Validate() const {
@@ -106,7 +121,7 @@ HatchEstimate HatchEstimator::Estimate(const HatchPipeline& pipeline, const Scan
     }
     if (config_.track_cycles) {
         out.tracked = tracker_.Update(obs, ev.time_s);
-        out.result = AnswerFromTrack(*out.tracked, prediction, ev);
+        out.result = AnswerFromTrack(*out.tracked, prediction, ev, out.measurement);
     } else {
         out.result = AnswerFromMeasurement(out.measurement, ev);
     }
@@ -136,6 +151,7 @@ void HatchEstimator::FindEdges(const HatchPipeline& pipeline,
     out.measurement = std::move(w.result);
     out.hough_window = w.use;
     out.hough_window_fallback = std::move(w.fallback_reason);
+    out.shallow_reason = std::move(w.shallow_reason);
 }
 
 // Step 4: the exactly full hatch (full_hatch.hpp), needed when the scan is not found or not of
@@ -179,7 +195,8 @@ EdgeObservations HatchEstimator::FallBack(const HatchPipeline& pipeline,
 // Step 6 with tracking: the tracked hatch after this scan, and every reason not to act on it.
 HatchResult HatchEstimator::AnswerFromTrack(const TrackedHatch& t,
                                             const std::optional<PredictedWalls>& prior,
-                                            const ScanEvidence& ev) const {
+                                            const ScanEvidence& ev,
+                                            const CycleResult& m) const {
     HatchResult r;
     std::vector<std::string> reasons;
     if (!ev.evaluated) {
@@ -229,6 +246,8 @@ HatchResult HatchEstimator::AnswerFromTrack(const TrackedHatch& t,
                               " never seen in this track (placed from the size)");
         }
     }
+    r.depth_m = CoamingDepth(m);
+    AddCalibration(r, sigmas);
     // Each axis needs a wall seen in this scan: otherwise nothing here confirms where the hatch
     // is along it (a move would go unseen).
     for (std::size_t a = 0; a < 2; ++a) {
@@ -306,6 +325,27 @@ HatchResult HatchEstimator::AnswerFromMeasurement(const CycleResult& m,
     r.walls_seen = 4;
     r.safe_valid = m.safe_valid;
     r.corners_safe = m.corners_safe;
+    r.depth_m = CoamingDepth(m);
+    std::array<double, 4> wall_sigmas{};
+    std::array<Line, 4> lines;
+    for (std::size_t i = 0; i < 4; ++i) {
+        wall_sigmas[i] = m.edge_fits[i].sigma_rho_m;
+        lines[i] = m.edges[i].line;
+    }
+    AddCalibration(r, wall_sigmas);
+    if (r.calibration_sigma_m != std::array<double, 4>{}) {
+        // The safe outline again, with the calibration's part in each wall's σ.
+        const PipelineConfig& pc = pipeline_config_;
+        std::array<double, 4> inward{};
+        for (std::size_t i = 0; i < 4; ++i) {
+            inward[i] = pc.safety_margin_m + pc.margin_sigma_factor * wall_sigmas[i];
+        }
+        const auto safe = ShrunkOutline(lines, inward, r.corners);
+        r.safe_valid = safe.has_value();
+        if (safe) {
+            r.corners_safe = *safe;
+        }
+    }
     if (!r.safe_valid) {
         reasons.push_back("the safe outline vanishes (margin larger than the hatch)");
     }
@@ -319,6 +359,45 @@ HatchResult HatchEstimator::AnswerFromMeasurement(const CycleResult& m,
     }
     CheckAnswer(r, Join(reasons));
     return r;
+}
+
+// The depth the calibration's angles act over: the walls' tops as this scan measured them (the
+// median, HatchPipeline::WallTopDepth), else the geofence's deepest, which overstates it.
+double HatchEstimator::CoamingDepth(const CycleResult& m) const {
+    std::vector<double> tops;
+    for (const EdgeFit& f : m.edge_fits) {
+        if (f.top_depth_m && std::isfinite(*f.top_depth_m)) {
+            tops.push_back(*f.top_depth_m);
+        }
+    }
+    if (tops.empty()) {
+        return pipeline_config_.geofence.z_max_m;
+    }
+    std::sort(tops.begin(), tops.end());
+    const std::size_t n = tops.size();
+    return n % 2 == 1 ? tops[n / 2] : 0.5 * (tops[n / 2 - 1] + tops[n / 2]);
+}
+
+// Each corner's σ gets the calibration's part in quadrature; each wall's σ (for the safe
+// outline) the larger part of its two corners.
+void HatchEstimator::AddCalibration(HatchResult& r, std::array<double, 4>& wall_sigmas) const {
+    const ResultConfig& c = config_.result;
+    if (c.mount_sigma_rad == 0.0 && c.scan_angle_sigma_rad == 0.0) {
+        return;
+    }
+    std::array<double, 4> wall_cal{};
+    for (std::size_t i = 0; i < 4; ++i) {
+        const double cal = CalibrationSigma(c, r.corners[i].p_m, r.depth_m);
+        r.calibration_sigma_m[i] = cal;
+        r.corner_sigma_m[i] = std::hypot(r.corner_sigma_m[i], cal);
+        for (const Side s : {r.corners[i].a, r.corners[i].b}) {
+            double& w = wall_cal[static_cast<std::size_t>(s)];
+            w = std::max(w, cal);
+        }
+    }
+    for (std::size_t s = 0; s < 4; ++s) {
+        wall_sigmas[s] = std::hypot(wall_sigmas[s], wall_cal[s]);
+    }
 }
 
 void HatchEstimator::CheckAnswer(HatchResult& r, std::string reasons) const {

@@ -25,6 +25,11 @@ uint32_t Cells(double extent_m, double cell_m) {
     return static_cast<uint32_t>(std::ceil(extent_m / cell_m - 1e-9));
 }
 
+// Eq. (6)'s b_e / c, whole cells, at least one.
+uint32_t RunThresholdCells(double depth_m, double cell_m) {
+    return std::max<uint32_t>(1U, static_cast<uint32_t>(std::ceil(depth_m / cell_m - 1e-9)));
+}
+
 uint32_t CandidateVotes(double min_length_m, double fill, double cell_m) {
     return static_cast<uint32_t>(std::max(2.0, std::floor(fill * min_length_m / cell_m)));
 }
@@ -132,6 +137,12 @@ void PipelineConfig::Validate() const {
     if (!(wall_depth_m > 0.0)) {
         Invalid("wall_depth_m", "must be > 0");
     }
+    if (!(shallow_wall_depth_m == 0.0 ||
+          (shallow_wall_depth_m > 0.0 && RunThresholdCells(shallow_wall_depth_m, cell_size_m) <
+                                             RunThresholdCells(wall_depth_m, cell_size_m)))) {
+        Invalid("shallow_wall_depth_m",
+                "must be 0 (off) or a whole cell (cell_size_m) below wall_depth_m, and > 0");
+    }
     if (!(hough_half_range_deg > 0.0 && hough_half_range_deg < 45.0)) {
         Invalid("hough_half_range_deg", "δ must be in (0, 45) degrees");
     }
@@ -211,9 +222,12 @@ std::size_t HatchPipeline::MemoryFor(const PipelineConfig& c) {
     const uint32_t ny = Cells(g.y_max_m - g.y_min_m, c.cell_size_m);
     const uint32_t nz = Cells(g.z_max_m - g.z_min_m, c.cell_size_m);
     const std::size_t pixels = static_cast<std::size_t>(nx) * ny;
-    return 3 * PillarBitGrid::BytesFor(nx, ny, nz) + 4 * ((pixels + 63) / 64) * 8 +
-           HoughAccumulator::BytesFor(MakeHough(c, std::numbers::pi / 2, c.min_edge_length_x_m)) +
-           HoughAccumulator::BytesFor(MakeHough(c, 0.0, c.min_edge_length_y_m));
+    const std::size_t tiers = c.shallow_wall_depth_m > 0.0 ? 2 : 1;
+    // G, B^x, B^y; per tier PM^x, its transpose, PM^y and two accumulators; the touched map.
+    return 3 * PillarBitGrid::BytesFor(nx, ny, nz) + (3 * tiers + 1) * ((pixels + 63) / 64) * 8 +
+           tiers * (HoughAccumulator::BytesFor(
+                        MakeHough(c, std::numbers::pi / 2, c.min_edge_length_x_m)) +
+                    HoughAccumulator::BytesFor(MakeHough(c, 0.0, c.min_edge_length_y_m)));
 }
 
 HatchPipeline::HatchPipeline(const PipelineConfig& config) : config_(config) {
@@ -232,33 +246,42 @@ HatchPipeline::HatchPipeline(const PipelineConfig& config) : config_(config) {
     ext_z_ = static_cast<float>((g.z_max_m - g.z_min_m) / c);
     blur_ = static_cast<uint32_t>(config_.blur_cells);
     gap_ = static_cast<uint32_t>(config_.gap_cells);
-    // Eq. (6): a pixel is set when l ≥ b_e / c.
-    run_threshold_ =
-        std::max<uint32_t>(1U, static_cast<uint32_t>(std::ceil(config_.wall_depth_m / c - 1e-9)));
 
     g_ = PillarBitGrid(nx_, ny_, nz_);
     // B^x is blurred along m, so its pillars are stored n-major: (m − b_b … m + b_b, n) are
     // neighbours in memory, as (m, n − b_b … n + b_b) are in G and B^y.
     bx_ = PillarBitGrid(ny_, nx_, nz_);
     by_ = PillarBitGrid(nx_, ny_, nz_);
-    pmx_ = BitImage(nx_, ny_);
-    pmy_ = BitImage(nx_, ny_);
-    pmx_rows_ = BitImage(ny_, nx_);
     touched_ = BitImage(nx_, ny_);
     touched_list_.reserve(static_cast<std::size_t>(nx_) * ny_ / 4);
-    hough_x_ =
-        HoughAccumulator(MakeHough(config_, std::numbers::pi / 2, config_.min_edge_length_x_m));
-    hough_y_ = HoughAccumulator(MakeHough(config_, 0.0, config_.min_edge_length_y_m));
+    // Eq. (6): a pixel is set when l ≥ b_e / c; the shallow pair at its own b_e.
+    const std::array<double, 2> depths = {config_.wall_depth_m, config_.shallow_wall_depth_m};
+    for (std::size_t t = 0; t < tiers_.size(); ++t) {
+        if (!(depths[t] > 0.0)) {
+            continue;  // threshold_cells stays 0: the pair is not kept
+        }
+        TierImages& tier = tiers_[t];
+        tier.threshold_cells = RunThresholdCells(depths[t], c);
+        tier.pmx = BitImage(nx_, ny_);
+        tier.pmy = BitImage(nx_, ny_);
+        tier.pmx_rows = BitImage(ny_, nx_);
+        tier.hough_x =
+            HoughAccumulator(MakeHough(config_, std::numbers::pi / 2, config_.min_edge_length_x_m));
+        tier.hough_y = HoughAccumulator(MakeHough(config_, 0.0, config_.min_edge_length_y_m));
+    }
     RefineConfig rc;
     rc.band_half_width_cells = config_.refine_band_cells;
     refiner_ = EdgeRefiner(rc, std::max(nx_, ny_));
 }
 
 std::size_t HatchPipeline::memory_bytes() const {
-    return g_.memory_bytes() + bx_.memory_bytes() + by_.memory_bytes() + pmx_.memory_bytes() +
-           pmy_.memory_bytes() + pmx_rows_.memory_bytes() + touched_.memory_bytes() +
-           touched_list_.capacity() * sizeof(uint32_t) + hough_x_.memory_bytes() +
-           hough_y_.memory_bytes();
+    std::size_t bytes = g_.memory_bytes() + bx_.memory_bytes() + by_.memory_bytes() +
+                        touched_.memory_bytes() + touched_list_.capacity() * sizeof(uint32_t);
+    for (const TierImages& t : tiers_) {
+        bytes += t.pmx.memory_bytes() + t.pmy.memory_bytes() + t.pmx_rows.memory_bytes() +
+                 t.hough_x.memory_bytes() + t.hough_y.memory_bytes();
+    }
+    return bytes;
 }
 
 ImageFrame HatchPipeline::image_frame() const {
@@ -288,11 +311,15 @@ void HatchPipeline::Reset() {
     }
     touched_list_.clear();
     touched_.Clear();
-    pmx_.Clear();
-    pmx_rows_.Clear();
-    pmy_.Clear();
-    hough_x_.Clear();
-    hough_y_.Clear();
+    for (TierImages& t : tiers_) {
+        if (t.threshold_cells > 0) {
+            t.pmx.Clear();
+            t.pmx_rows.Clear();
+            t.pmy.Clear();
+            t.hough_x.Clear();
+            t.hough_y.Clear();
+        }
+    }
     counters_ = {};
 }
 
@@ -367,44 +394,63 @@ void HatchPipeline::OnNewVoxel(uint32_t m, uint32_t n, uint32_t q, std::size_t p
     // §5.1: B^x gets the bit at (m + j, n, q), B^y at (m, n + j), for j in [−b_b, b_b].
     const uint32_t m0 = m >= blur_ ? m - blur_ : 0U, m1 = std::min(nx_ - 1U, m + blur_);
     for (uint32_t j = m0; j <= m1; ++j) {
-        Rasterise(bx_, bx_.PillarIndex(n, j), pmx_, hough_x_, counters_.pixels_x, j, n, q);
+        Rasterise(bx_, bx_.PillarIndex(n, j), Family::kAlongX, j, n, q);
     }
     const uint32_t n0 = n >= blur_ ? n - blur_ : 0U, n1 = std::min(ny_ - 1U, n + blur_);
     for (uint32_t j = n0; j <= n1; ++j) {
-        Rasterise(by_, by_.PillarIndex(m, j), pmy_, hough_y_, counters_.pixels_y, m, j, q);
+        Rasterise(by_, by_.PillarIndex(m, j), Family::kAlongY, m, j, q);
     }
 }
 
 void HatchPipeline::Rasterise(PillarBitGrid& grid,
                               std::size_t grid_pillar,
-                              BitImage& image,
-                              HoughAccumulator& hough,
-                              uint64_t& pixel_counter,
+                              Family family,
                               uint32_t m,
                               uint32_t n,
                               uint32_t q) {
     const std::size_t p = static_cast<std::size_t>(m) * ny_ + n;  // pixel index
-    if (!grid.TestAndSet(grid_pillar, q) || image.Test(p)) {
+    const bool along_x = family == Family::kAlongX;
+    TierImages& deep = tiers_[0];
+    // A deep pixel implies the shallow one (its threshold is lower): nothing left to set.
+    if (!grid.TestAndSet(grid_pillar, q) || (along_x ? deep.pmx : deep.pmy).Test(p)) {
         return;  // nothing changed, or the pixel is already 1 (runs only grow during a scan)
     }
     // §5.2: only the block that contains q can have grown; Eq. (6) against b_e / c.
-    if (RunThrough(grid.Pillar(grid_pillar), nz_, q, gap_, run_threshold_) < run_threshold_) {
-        return;
+    const uint32_t run = RunThrough(grid.Pillar(grid_pillar), nz_, q, gap_, deep.threshold_cells);
+    TierImages& shallow = tiers_[1];
+    if (shallow.threshold_cells > 0 && run >= shallow.threshold_cells &&
+        !(along_x ? shallow.pmx : shallow.pmy).Test(p)) {
+        SetPixel(shallow, family, m, n,
+                 along_x ? counters_.pixels_shallow_x : counters_.pixels_shallow_y);
     }
-    image.Set(p);
-    if (&image == &pmx_) {
-        pmx_rows_.Set(static_cast<std::size_t>(n) * nx_ + m);
+    if (run >= deep.threshold_cells) {
+        SetPixel(deep, family, m, n, along_x ? counters_.pixels_x : counters_.pixels_y);
     }
-    ++pixel_counter;
+}
+
+void HatchPipeline::SetPixel(
+    TierImages& tier, Family family, uint32_t m, uint32_t n, uint64_t& counter) {
+    const std::size_t p = static_cast<std::size_t>(m) * ny_ + n;
+    HoughAccumulator* hough = &tier.hough_y;
+    if (family == Family::kAlongX) {
+        tier.pmx.Set(p);
+        tier.pmx_rows.Set(static_cast<std::size_t>(n) * nx_ + m);
+        hough = &tier.hough_x;
+    } else {
+        tier.pmy.Set(p);
+    }
+    ++counter;
     // §5.3: the pixel votes as soon as it is set, at its centre in P.
     const float x = lo_x_ + (static_cast<float>(m) + 0.5F) / inv_c_;
     const float y = lo_y_ + (static_cast<float>(n) + 0.5F) / inv_c_;
-    hough.Vote(x, y);
+    hough->Vote(x, y);
 }
 
-std::vector<LineCandidate> HatchPipeline::FindLines(const HoughWindow* window) const {
+std::vector<LineCandidate> HatchPipeline::FindLines(const HoughWindow* window,
+                                                    WallTier tier) const {
     std::vector<LineCandidate> candidates;
-    if (counters_.voxels_set == 0) {
+    const TierImages& images = Tier(tier);
+    if (counters_.voxels_set == 0 || images.threshold_cells == 0) {
         return candidates;
     }
     const ImageFrame frame = image_frame();
@@ -436,11 +482,12 @@ std::vector<LineCandidate> HatchPipeline::FindLines(const HoughWindow* window) c
              hough.FindPeaks(nms_t, nms_r, max_peaks, {boxes.data(), n_boxes})) {
             LineCandidate c = TraceLine(image, frame, family, {pk.rho_m, pk.theta_rad}, check);
             c.votes = pk.votes;
+            c.tier = tier;
             candidates.push_back(c);
         }
     };
-    check_family(hough_x_, pmx_rows_, Family::kAlongX, check_x);
-    check_family(hough_y_, pmy_, Family::kAlongY, check_y);
+    check_family(images.hough_x, images.pmx_rows, Family::kAlongX, check_x);
+    check_family(images.hough_y, images.pmy, Family::kAlongY, check_y);
     if (config_.suppress_duplicate_lines) {
         SuppressDuplicates(candidates, (config_.nms_rho_cells + 1) * config_.cell_size_m);
     }
@@ -456,6 +503,9 @@ CycleResult HatchPipeline::EdgesFromLines(std::vector<LineCandidate> candidates)
         return r;
     }
     r.candidates = std::move(candidates);
+    if (!r.candidates.empty()) {
+        r.wall_tier = r.candidates.front().tier;  // one search, one pair of images
+    }
     for (const LineCandidate& c : r.candidates) {
         const bool along_x = c.family == Family::kAlongX;
         (along_x ? r.counters.candidates_x : r.counters.candidates_y) += 1U;
@@ -478,7 +528,7 @@ CycleResult HatchPipeline::EdgesFromLines(std::vector<LineCandidate> candidates)
 std::optional<double> HatchPipeline::WallTopDepth(const LineCandidate& c) const {
     const double cell = config_.cell_size_m;
     const bool along_x = c.family == Family::kAlongX;  // PM^x: walk m (x), across n (y)
-    const BitImage& image = along_x ? pmx_ : pmy_;
+    const BitImage& image = along_x ? Tier(c.tier).pmx : Tier(c.tier).pmy;
     const double cos_t = std::cos(c.line.theta_rad), sin_t = std::sin(c.line.theta_rad);
     const double denom = along_x ? sin_t : cos_t;
     const double coef = along_x ? cos_t : sin_t;
@@ -612,8 +662,8 @@ void HatchPipeline::RefineEdges(CycleResult& r, const std::array<std::size_t, 4>
         const bool along_x = c.family == Family::kAlongX;
         // Eq. (7)'s negative-side line has the interior (the origin) towards larger ρ.
         const int inward = (s == 0 || s == 2) ? 1 : -1;
-        const RefinedLine rl =
-            refiner_.Refine(along_x ? pmx_rows_ : pmy_, frame, c.family, c, inward, &g_);
+        const RefinedLine rl = refiner_.Refine(along_x ? Tier(c.tier).pmx_rows : Tier(c.tier).pmy,
+                                               frame, c.family, c, inward, &g_);
         fit.status = rl.status;
         // How straight a wall is over its segment limits how well its direction is known, on
         // top of what its pixels say (a bent plate, the grid): a short wall is weak in θ.

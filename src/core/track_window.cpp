@@ -57,8 +57,9 @@ namespace {
 CycleResult Search(const HatchPipeline& pipeline,
                    const HoughWindow* window,
                    const std::optional<PredictedWalls>& prediction,
-                   const ExpectedAcceptance* acceptance) {
-    std::vector<LineCandidate> lines = pipeline.FindLines(window);
+                   const ExpectedAcceptance* acceptance,
+                   WallTier tier) {
+    std::vector<LineCandidate> lines = pipeline.FindLines(window, tier);
     // The paper's Eq. (7) lines (kNearest) stay the paper's rule: nothing is accepted beyond it.
     const bool extend = acceptance != nullptr && acceptance->config.enabled &&
                         pipeline.config().edge_method == EdgeMethod::kRefined;
@@ -85,11 +86,11 @@ CycleResult Search(const HatchPipeline& pipeline,
     return r;
 }
 
-}  // namespace
-
-WindowedCycle FinishWithTrack(const HatchPipeline& pipeline,
-                              const std::optional<PredictedWalls>& prediction,
-                              const ExpectedAcceptance* acceptance) {
+// The narrowed search, then the full one when needed, in one pair of images.
+WindowedCycle FinishTier(const HatchPipeline& pipeline,
+                         const std::optional<PredictedWalls>& prediction,
+                         const ExpectedAcceptance* acceptance,
+                         WallTier tier) {
     WindowedCycle out;
     const PipelineConfig& c = pipeline.config();
     if (prediction) {
@@ -100,10 +101,10 @@ WindowedCycle FinishWithTrack(const HatchPipeline& pipeline,
                                           c.theta_step_rad, visible);
     }
     if (!out.window) {
-        out.result = Search(pipeline, nullptr, prediction, acceptance);
+        out.result = Search(pipeline, nullptr, prediction, acceptance, tier);
         return out;
     }
-    out.result = Search(pipeline, &*out.window, prediction, acceptance);
+    out.result = Search(pipeline, &*out.window, prediction, acceptance, tier);
     const Eigen::Vector2d dsize = (out.result.size_m - prediction->size_m).cwiseAbs();
     if (out.result.found && dsize.maxCoeff() <= c.track_window.size_tolerance_m) {
         out.use = HoughWindowUse::kTrack;
@@ -123,8 +124,45 @@ WindowedCycle FinishWithTrack(const HatchPipeline& pipeline,
     }
     out.fallback_reason = os.str();
     out.use = HoughWindowUse::kTrackFallback;
-    out.result = Search(pipeline, nullptr, prediction, acceptance);
+    out.result = Search(pipeline, nullptr, prediction, acceptance, tier);
     return out;
+}
+
+}  // namespace
+
+WindowedCycle FinishWithTrack(const HatchPipeline& pipeline,
+                              const std::optional<PredictedWalls>& prediction,
+                              const ExpectedAcceptance* acceptance) {
+    WindowedCycle deep = FinishTier(pipeline, prediction, acceptance, WallTier::kDeep);
+    if (deep.result.found || !pipeline.has_shallow_tier() ||
+        deep.result.reason_code == NotFound::kNoPoints) {
+        return deep;
+    }
+    // No hatch from walls reaching b_e: a wall's face may stand less than b_e above the cargo
+    // (WallTier). The shallow pair holds every deep pixel too, so the walls that were found
+    // are found again; each step (acceptance, wall tops, Eq. (7), the size bounds) is the same.
+    // There the cargo stands within b_e of the coaming, and a heap's flank or a crater's rim
+    // that tops out a little below it makes a line as a wall does: the coaming's own walls top
+    // out within a cell of each other, so the wall-top check is held to two cells.
+    std::optional<ExpectedAcceptance> tight;
+    if (acceptance != nullptr) {
+        tight = *acceptance;
+        tight->config.top_tolerance_m =
+            std::min(tight->config.top_tolerance_m, 2.0 * pipeline.config().cell_size_m);
+    }
+    WindowedCycle shallow =
+        FinishTier(pipeline, prediction, tight ? &*tight : nullptr, WallTier::kShallow);
+    std::ostringstream os;
+    os.precision(3);
+    if (!shallow.result.found) {
+        os << "; walls down to " << pipeline.config().shallow_wall_depth_m
+           << " m: " << shallow.result.reason;
+        deep.result.reason += os.str();
+        return deep;
+    }
+    os << "walls reaching b_e = " << pipeline.config().wall_depth_m << " m: " << deep.result.reason;
+    shallow.shallow_reason = os.str();
+    return shallow;
 }
 
 }  // namespace hatch

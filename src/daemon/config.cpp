@@ -70,6 +70,10 @@ void ReadLidar(YamlSection s, LidarSection& c) {
     YamlSection mount = s.Child("mount");
     mount.Get("xyz_m", c.mount_xyz_m);
     mount.Get("rpy_deg", c.mount_rpy_deg);
+    mount.Get("sigma_deg", c.mount_sigma_deg);
+    if (!(c.mount_sigma_deg >= 0.0 && c.mount_sigma_deg <= 5.0)) {
+        mount.Invalid("sigma_deg", "must be in [0, 5] degrees");
+    }
     mount.Finish();
     s.Finish();
 }
@@ -133,6 +137,10 @@ void ReadPt(YamlSection s, PtSection& c) {
     c.track.stale_after_ns = c.poller.stale_after_ns;
     s.Get("frozen_polls", c.poller.frozen_polls);
     s.GetMillis("latency_ms", c.track.latency_ns);
+    s.Get("latency_sigma_ms", c.latency_sigma_ms);
+    if (!(c.latency_sigma_ms >= 0.0 && c.latency_sigma_ms <= 1000.0)) {
+        s.Invalid("latency_sigma_ms", "must be in [0, 1000] ms");
+    }
     s.GetMillis("max_gap_ms", c.track.max_gap_ns);
     s.GetMillis("max_extrapolation_ms", c.track.max_extrapolation_ns);
     double pan_speed = c.track.pan_max_speed_rad_s / kDegToRad;
@@ -269,6 +277,7 @@ void ReadHatch(YamlSection s, PipelineConfig& c, EstimatorConfig& e, GridKeys& w
     s.Get("blur_cells", c.blur_cells);
     s.Get("gap_cells", c.gap_cells);
     s.Get("wall_depth_m", c.wall_depth_m);
+    s.Get("shallow_wall_depth_m", c.shallow_wall_depth_m);
     s.Get("hough_half_range_deg", c.hough_half_range_deg);
     s.Get("theta_step_rad", c.theta_step_rad);
     s.Get("min_edge_length_x_m", c.min_edge_length_x_m);
@@ -783,6 +792,7 @@ std::string DescribeConfig(const DaemonConfig& c) {
     l["vertical_angles_deg"] = va;
     l["mount"]["xyz_m"] = Seq(c.lidar.mount_xyz_m);
     l["mount"]["rpy_deg"] = Seq(c.lidar.mount_rpy_deg);
+    l["mount"]["sigma_deg"] = c.lidar.mount_sigma_deg;
 
     YAML::Node p = r["pt"];
     p["link"] = c.pt.poller.link == pt::LinkKind::kTcp ? "tcp" : "rtu";
@@ -803,6 +813,7 @@ std::string DescribeConfig(const DaemonConfig& c) {
     p["stale_after_ms"] = Ms(c.pt.poller.stale_after_ns);
     p["frozen_polls"] = c.pt.poller.frozen_polls;
     p["latency_ms"] = Ms(c.pt.track.latency_ns);
+    p["latency_sigma_ms"] = c.pt.latency_sigma_ms;
     p["max_gap_ms"] = Ms(c.pt.track.max_gap_ns);
     p["max_extrapolation_ms"] = Ms(c.pt.track.max_extrapolation_ns);
     p["pan_max_speed_deg_s"] = c.pt.track.pan_max_speed_rad_s / kDegToRad;
@@ -877,6 +888,7 @@ std::string DescribeConfig(const DaemonConfig& c) {
     h["blur_cells"] = hc.blur_cells;
     h["gap_cells"] = hc.gap_cells;
     h["wall_depth_m"] = hc.wall_depth_m;
+    h["shallow_wall_depth_m"] = hc.shallow_wall_depth_m;
     h["hough_half_range_deg"] = hc.hough_half_range_deg;
     h["theta_step_rad"] = hc.theta_step_rad;
     h["min_edge_length_x_m"] = hc.min_edge_length_x_m;

@@ -38,12 +38,16 @@ struct LidarSection {
     m8::PointConfig points;  ///< return selection, range limits, vertical angles
     Eigen::Vector3d mount_xyz_m = Eigen::Vector3d::Zero();            ///< t_TL
     Eigen::Vector3d mount_rpy_deg = Eigen::Vector3d(0.0, 90.0, 0.0);  ///< R_TL: swipe mount
+    /// σ of each mount angle as commissioned (ResultConfig::mount_sigma_rad); 0: exact.
+    double mount_sigma_deg = 0.0;
 };
 
 struct PtSection {
     pt::PollerConfig poller;  ///< link tcp|rtu, unit id, poll rate, timeouts
     pt::RegisterMapConfig registers = pt::DefaultRegisterMapConfig();
     pt::AngleTrackConfig track;  ///< latency, gaps, extrapolation, staleness
+    /// σ of latency_ms as measured (hatchd calibrate's ±); 0: exact.
+    double latency_sigma_ms = 0.0;
     pt::CommanderConfig commander;
     Eigen::Vector3d tilt_axis_offset_m = Eigen::Vector3d::Zero();  ///< t_BT
 };

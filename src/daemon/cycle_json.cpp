@@ -54,6 +54,9 @@ nlohmann::json ResultToJson(const HatchResult& r, const TransformWP* T_W_P) {
         sig.push_back(v > 0.0 ? nlohmann::json(v) : nlohmann::json(nullptr));
     }
     j["corner_sigma_m"] = sig;
+    // The calibration's part of it (lidar.mount.sigma_deg, pt.latency_sigma_ms), at depth_m.
+    j["calibration_sigma_m"] = r.calibration_sigma_m;
+    j["depth_m"] = r.depth_m;
     j["corners_safe_p"] = r.safe_valid ? Corners(r.corners_safe, nullptr) : nlohmann::json(nullptr);
     j["corners_safe_w"] =
         r.safe_valid && T_W_P != nullptr ? Corners(r.corners_safe, T_W_P) : nlohmann::json(nullptr);
@@ -229,13 +232,22 @@ nlohmann::json CycleToJson(const CycleResult& r, const CycleContext& c) {
     if (c.hough_window == HoughWindowUse::kTrackFallback) {
         j["hough_window_fallback"] = c.hough_window_fallback;
     }
+    j["wall_tier"] = WallTierName(r.wall_tier);
+    if (r.wall_tier == WallTier::kShallow) {
+        j["wall_tier_reason"] = c.shallow_reason;
+    }
     nlohmann::json dropped = nlohmann::json::object();
     for (const auto& [why, n] : c.points_dropped) {
         dropped[why] = n;
     }
-    j["points"] = {{"decoded", c.points_decoded},     {"in_geofence", c.points_in_geofence},
-                   {"voxels", r.counters.voxels_set}, {"pixels_x", r.counters.pixels_x},
-                   {"pixels_y", r.counters.pixels_y}, {"dropped", dropped}};
+    j["points"] = {{"decoded", c.points_decoded},
+                   {"in_geofence", c.points_in_geofence},
+                   {"voxels", r.counters.voxels_set},
+                   {"pixels_x", r.counters.pixels_x},
+                   {"pixels_y", r.counters.pixels_y},
+                   {"pixels_shallow_x", r.counters.pixels_shallow_x},
+                   {"pixels_shallow_y", r.counters.pixels_shallow_y},
+                   {"dropped", dropped}};
     j["lines"] = {{"candidates_x", r.counters.candidates_x},
                   {"accepted_x", r.counters.accepted_x},
                   {"candidates_y", r.counters.candidates_y},

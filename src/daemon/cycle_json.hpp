@@ -78,6 +78,8 @@ struct CycleContext {
     /// search was not kept ("hough_window_fallback", only with track_fallback).
     HoughWindowUse hough_window = HoughWindowUse::kFull;
     std::string hough_window_fallback;
+    /// The walls came from the shallow images (WallTier): why the deep ones gave no hatch.
+    std::string shallow_reason;
     uint64_t points_decoded = 0;
     uint64_t points_in_geofence = 0;
     std::map<std::string, uint64_t> points_dropped;  ///< by reason
@@ -94,7 +96,9 @@ struct CycleContext {
 ///  "safety_margin_m", "margin_sigma_factor", and per edge "sigma_rho_m", "sigma_theta_deg"
 ///  (null when not estimated), "pixels", "refined", "refine_status", "hough_rho_m",
 ///  "hough_theta_deg", "safe_offset_m", "hough_window" ("full" | "track" | "track_fallback") and
-///  "hough_window_fallback" (the narrowed search's outcome, with track_fallback).
+///  "hough_window_fallback" (the narrowed search's outcome, with track_fallback), "wall_tier"
+///  ("deep" | "shallow": the images the walls were traced in) and "wall_tier_reason" (with
+///  shallow: why the deep images gave no hatch).
 nlohmann::json CycleToJson(const CycleResult& result, const CycleContext& context);
 
 /// The cycle object's "result" (docs/cycle-object.md): W coordinates only with `T_W_P`.

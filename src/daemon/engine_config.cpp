@@ -1,6 +1,7 @@
 #include "engine_config.hpp"
 
 #include <algorithm>
+#include <numbers>
 
 namespace hatch::daemon {
 
@@ -19,6 +20,12 @@ ScanEngineConfig EngineConfigFrom(const DaemonConfig& c) {
         e.platform_modbus = c.world.platform_track;
     }
     e.estimator = c.estimator;
+    // The calibration's doubt, as angles (ResultConfig): the mount's, and the scan axis's from
+    // the latency's σ at the sweep speed.
+    constexpr double kDegToRad = std::numbers::pi / 180.0;
+    e.estimator.result.mount_sigma_rad = c.lidar.mount_sigma_deg * kDegToRad;
+    e.estimator.result.scan_angle_sigma_rad =
+        c.scan.speed_deg_s * c.pt.latency_sigma_ms * 1e-3 * kDegToRad;
     e.loss_policy = c.scan.loss;
     // A track outside the pipeline's own size bounds is no hatch either.
     e.estimator.tracker.max_size_m = Eigen::Vector2d(c.hatch.max_length_x_m, c.hatch.max_width_y_m);

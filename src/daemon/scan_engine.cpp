@@ -443,6 +443,7 @@ void ScanEngine::FinishScan() {
     ctx.full_hatch_used = estimate.full_hatch_used;
     ctx.hough_window = estimate.hough_window;
     ctx.hough_window_fallback = std::move(estimate.hough_window_fallback);
+    ctx.shallow_reason = std::move(estimate.shallow_reason);
     ctx.result = std::move(estimate.result);
     if (cpu_clock_) {
         ctx.t2_ms = static_cast<double>(finish_end_ns - finish_start_ns) * 1e-6;

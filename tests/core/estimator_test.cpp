@@ -8,6 +8,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <numbers>
 #include <string>
 
 namespace hatch {
@@ -356,6 +357,53 @@ TEST_F(EstimatorTest, WithoutTrackingTheAnswerIsTheScanAlone) {
     EXPECT_NE(e.result.reason.find("y_max"), std::string::npos) << e.result.reason;
 }
 
+TEST(CalibrationSigma, IsTheTiltsAtDepthAndTheYawAtTheCornersDistance) {
+    ResultConfig c;
+    c.mount_sigma_rad = 0.001;
+    c.scan_angle_sigma_rad = 0.002;
+    // 25² · (2 · 0.001² + 0.002²) + (3² + 4²) · 0.001² = 3.75e-3 + 2.5e-5 = 3.775e-3
+    EXPECT_NEAR(CalibrationSigma(c, {3.0, 4.0}, 25.0), 0.0614410, 1e-6);
+    c.scan_angle_sigma_rad = 0.0;
+    // Straight below the PT only the two tilts act: 10 · √2 · 0.001.
+    EXPECT_NEAR(CalibrationSigma(c, {0.0, 0.0}, 10.0), 0.0141421, 1e-6);
+    EXPECT_EQ(CalibrationSigma(ResultConfig{}, {3.0, 4.0}, 25.0), 0.0);
+}
+
+// The same scans with and without a stated mount σ: the corners are the same, their σ grows by
+// the calibration's part at the coaming's depth (25 m), the safe outline moves inward, and a
+// mount known only to 0.1° (6 cm at 25 m) makes no answer valid under the 5 cm limit.
+TEST_F(EstimatorTest, TheCalibrationsDoubtIsInEveryCornersSigma) {
+    EstimatorConfig exact;
+    EstimatorConfig doubtful;
+    doubtful.result.mount_sigma_rad = 0.1 * std::numbers::pi / 180.0;
+    const SyntheticHatch h = RailCar();
+    Make(RailCarPipeline(), exact);
+    const HatchEstimate a = Scan(h, 0.0);
+    Make(RailCarPipeline(), doubtful);
+    const HatchEstimate b = Scan(h, 0.0);
+    ASSERT_TRUE(a.result.valid) << a.result.reason;
+    ASSERT_TRUE(b.result.has_corners);
+    EXPECT_FALSE(b.result.valid);
+    EXPECT_NE(b.result.reason.find("σ"), std::string::npos) << b.result.reason;
+    EXPECT_NEAR(b.result.depth_m, h.coaming_top_m, 0.05);
+    for (std::size_t i = 0; i < 4; ++i) {
+        EXPECT_EQ(a.result.corners[i].p_m, b.result.corners[i].p_m) << i;
+        EXPECT_EQ(a.result.calibration_sigma_m[i], 0.0);
+        const double cal = b.result.calibration_sigma_m[i];
+        EXPECT_NEAR(cal,
+                    CalibrationSigma(doubtful.result, b.result.corners[i].p_m, b.result.depth_m),
+                    1e-12);
+        EXPECT_GT(cal, 0.0617);  // at least 25 m · √2 · 0.1°
+        EXPECT_NEAR(b.result.corner_sigma_m[i], std::hypot(a.result.corner_sigma_m[i], cal), 1e-9);
+        // Each safe corner lies further inside: its two walls moved by 2 σ more.
+        const Eigen::Vector2d centre = 0.25 * (a.result.corners[0].p_m + a.result.corners[1].p_m +
+                                               a.result.corners[2].p_m + a.result.corners[3].p_m);
+        EXPECT_LT((b.result.corners_safe[i].p_m - centre).norm(),
+                  (a.result.corners_safe[i].p_m - centre).norm() - 0.1)
+            << i;
+    }
+}
+
 TEST(EstimatorConfig, IsValidated) {
     EstimatorConfig c;
     c.result.max_corner_sigma_m = 0.0;
@@ -365,6 +413,12 @@ TEST(EstimatorConfig, IsValidated) {
     EXPECT_THROW(HatchEstimator(c, PipelineConfig{}), std::invalid_argument);
     c = {};
     c.acceptance.min_segment_m = 0.0;
+    EXPECT_THROW(HatchEstimator(c, PipelineConfig{}), std::invalid_argument);
+    c = {};
+    c.result.mount_sigma_rad = -0.001;
+    EXPECT_THROW(HatchEstimator(c, PipelineConfig{}), std::invalid_argument);
+    c = {};
+    c.result.scan_angle_sigma_rad = 0.1;  // 5.7°
     EXPECT_THROW(HatchEstimator(c, PipelineConfig{}), std::invalid_argument);
 }
 

@@ -24,18 +24,35 @@ using hatch::PipelineConfig;
 
 // A scan-like stream: the paper's hatch with 2 cm noise, every surface sample repeated the way
 // successive scanlines revisit the same voxels, in sweep order (along x, as a tilt swipe).
+// `cargo_below_m`: how far below the coaming the cargo stands (0: the default 8 m).
+std::vector<Eigen::Vector3f> SweptHatch(double cargo_below_m) {
+    hatch::test::SyntheticHatch h;
+    h.yaw_rad = 0.02;
+    h.noise_m = 0.02;
+    h.spacing_m = 0.02;
+    if (cargo_below_m > 0.0) {
+        h.cargo_m = h.coaming_top_m + cargo_below_m;
+    }
+    std::vector<Eigen::Vector3f> base = h.Points(3);
+    std::sort(base.begin(), base.end(), [](const auto& a, const auto& b) { return a.x() < b.x(); });
+    return base;
+}
 const std::vector<Eigen::Vector3f>& RealisticStream() {
-    static const std::vector<Eigen::Vector3f> pts = [] {
-        hatch::test::SyntheticHatch h;
-        h.yaw_rad = 0.02;
-        h.noise_m = 0.02;
-        h.spacing_m = 0.02;
-        std::vector<Eigen::Vector3f> base = h.Points(3);
-        std::sort(base.begin(), base.end(),
-                  [](const auto& a, const auto& b) { return a.x() < b.x(); });
-        return base;
-    }();
+    static const std::vector<Eigen::Vector3f> pts = SweptHatch(0.0);
     return pts;
+}
+// The same hatch filled to 0.3 m below its coaming: no wall reaches b_e, so the scan end
+// searches the deep images, finds no hatch, and searches the shallow ones.
+const std::vector<Eigen::Vector3f>& ShallowStream() {
+    static const std::vector<Eigen::Vector3f> pts = SweptHatch(0.3);
+    return pts;
+}
+
+// The pipeline without the shallow images, to show what they cost.
+PipelineConfig DeepOnly() {
+    PipelineConfig c;
+    c.shallow_wall_depth_m = 0.0;
+    return c;
 }
 
 // Every point in a new voxel: uniform over the geofence (≈ 97 % new at this count).
@@ -58,8 +75,10 @@ const std::vector<Eigen::Vector3f>& RandomStream() {
     return pts;
 }
 
-void Ingest(benchmark::State& state, const std::vector<Eigen::Vector3f>& pts) {
-    HatchPipeline p{PipelineConfig{}};
+void Ingest(benchmark::State& state,
+            const std::vector<Eigen::Vector3f>& pts,
+            const PipelineConfig& config = {}) {
+    HatchPipeline p{config};
     // A packet's worth of points per call, as the stamping stage hands them over.
     constexpr std::size_t kBatch = 400;
     for (auto _ : state) {
@@ -82,6 +101,12 @@ void BM_IngestRealistic(benchmark::State& s) {
 }
 void BM_IngestWorstCase(benchmark::State& s) {
     Ingest(s, RandomStream());
+}
+void BM_IngestRealisticDeepOnly(benchmark::State& s) {
+    Ingest(s, RealisticStream(), DeepOnly());
+}
+void BM_IngestWorstCaseDeepOnly(benchmark::State& s) {
+    Ingest(s, RandomStream(), DeepOnly());
 }
 
 // Passes over a stream three times, as a scan revisits voxels: the steady state of a scan.
@@ -199,11 +224,13 @@ void BM_FinishTrack(benchmark::State& state) {
 // the rectangle, the tracker and the answer. `tracked`: a settled track (four earlier scans of
 // the same stream, 30 s apart), so the narrowed search runs; otherwise every call is the first
 // cycle of a fresh estimator (the full search, no track).
-void EstimateBench(benchmark::State& state, bool tracked) {
+void EstimateBench(benchmark::State& state,
+                   bool tracked,
+                   const std::vector<Eigen::Vector3f>& stream = RealisticStream()) {
     const PipelineConfig pc;
     HatchPipeline p{pc};
     p.Reset();
-    p.AddPoints(RealisticStream());
+    p.AddPoints(stream);
     std::unique_ptr<hatch::HatchEstimator> est;
     double t_s = 0.0;
     auto fresh = [&] {
@@ -233,12 +260,19 @@ void EstimateBench(benchmark::State& state, bool tracked) {
     state.counters["p99_us"] = us[std::min(us.size() - 1, us.size() * 99 / 100)];
     state.counters["valid"] = last.result.valid ? 1 : 0;
     state.counters["narrowed"] = last.hough_window == hatch::HoughWindowUse::kTrack ? 1 : 0;
+    state.counters["shallow"] = last.measurement.wall_tier == hatch::WallTier::kShallow ? 1 : 0;
 }
 void BM_EstimateFirstCycle(benchmark::State& state) {
     EstimateBench(state, false);
 }
 void BM_EstimateTracked(benchmark::State& state) {
     EstimateBench(state, true);
+}
+void BM_EstimateFirstCycleShallow(benchmark::State& state) {
+    EstimateBench(state, false, ShallowStream());
+}
+void BM_EstimateTrackedShallow(benchmark::State& state) {
+    EstimateBench(state, true, ShallowStream());
 }
 
 void BM_Reset(benchmark::State& state) {
@@ -269,12 +303,16 @@ void BM_Memory(benchmark::State& state) {
 BENCHMARK(BM_IngestRealistic)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_IngestRealisticRevisits)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_IngestWorstCase)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_IngestRealisticDeepOnly)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_IngestWorstCaseDeepOnly)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_BoundOneBitRealistic)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_BoundOneBitWorstCase)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Finish)->Unit(benchmark::kMicrosecond)->Iterations(300);
 BENCHMARK(BM_FinishTrack)->Unit(benchmark::kMicrosecond)->Iterations(300);
 BENCHMARK(BM_EstimateFirstCycle)->Unit(benchmark::kMicrosecond)->Iterations(100);
 BENCHMARK(BM_EstimateTracked)->Unit(benchmark::kMicrosecond)->Iterations(300);
+BENCHMARK(BM_EstimateFirstCycleShallow)->Unit(benchmark::kMicrosecond)->Iterations(100);
+BENCHMARK(BM_EstimateTrackedShallow)->Unit(benchmark::kMicrosecond)->Iterations(300);
 BENCHMARK(BM_Reset)->Unit(benchmark::kMicrosecond)->Iterations(20);
 BENCHMARK(BM_Memory)->ArgsProduct({{25, 50, 100}, {50, 100, 150}})->Iterations(1);
 BENCHMARK_MAIN();

@@ -252,6 +252,62 @@ TEST_F(PipelineTest, RailCarWithPerOrientationMinimumLength) {
     EXPECT_FALSE(RunCycle(paper_default, h.Points()).found);
 }
 
+// A hatch filled to 0.4 m below its coaming: every inner face is shorter than b_e (0.5 m), so
+// the paper's images hold no wall, and the shallow pair (0.3 m) holds all four.
+SyntheticHatch FilledToFortyCentimetres() {
+    SyntheticHatch h;
+    h.cargo_m = h.coaming_top_m + 0.4;
+    return h;
+}
+
+TEST_F(PipelineTest, WallsShallowerThanBeAreOnlyInTheShallowImages) {
+    HatchPipeline p(config_);
+    ASSERT_TRUE(p.has_shallow_tier());
+    const SyntheticHatch h = FilledToFortyCentimetres();
+    const CycleResult deep = RunCycle(p, h.Points());
+    EXPECT_FALSE(deep.found);
+    EXPECT_EQ(deep.reason_code, NotFound::kMissingEdge) << deep.reason;
+    const CycleResult r = p.EdgesFromLines(p.FindLines(nullptr, WallTier::kShallow));
+    ASSERT_TRUE(r.found) << r.reason;
+    EXPECT_EQ(r.wall_tier, WallTier::kShallow);
+    for (Side s : {Side::kXMin, Side::kXMax, Side::kYMin, Side::kYMax}) {
+        ExpectEdgeNear(r, s, h, kCell);
+    }
+    ExpectCornersNear(r, h, kCell * std::sqrt(2.0));
+    // Every deep pixel is a shallow one (the lower threshold), and the walls add more.
+    EXPECT_GT(r.counters.pixels_shallow_x, r.counters.pixels_x);
+    EXPECT_GT(r.counters.pixels_shallow_y, r.counters.pixels_y);
+}
+
+TEST_F(PipelineTest, WithoutTheShallowPairThereIsNothingToSearch) {
+    config_.shallow_wall_depth_m = 0.0;
+    HatchPipeline p(config_);
+    EXPECT_FALSE(p.has_shallow_tier());
+    (void)RunCycle(p, FilledToFortyCentimetres().Points());
+    EXPECT_TRUE(p.FindLines(nullptr, WallTier::kShallow).empty());
+    EXPECT_EQ(p.counters().pixels_shallow_x, 0U);
+    EXPECT_LT(HatchPipeline::MemoryFor(config_), HatchPipeline::MemoryFor(PipelineConfig{}));
+}
+
+TEST_F(PipelineTest, TheShallowPairLeavesTheDeepResultAsItWas) {
+    PipelineConfig off = config_;
+    off.shallow_wall_depth_m = 0.0;
+    HatchPipeline with(config_), without(off);
+    SyntheticHatch h;
+    h.yaw_rad = 1.5 * kDeg;
+    h.noise_m = 0.02;
+    const CycleResult a = RunCycle(with, h.Points());
+    const CycleResult b = RunCycle(without, h.Points());
+    ASSERT_TRUE(a.found) << a.reason;
+    ASSERT_TRUE(b.found) << b.reason;
+    EXPECT_EQ(a.wall_tier, WallTier::kDeep);
+    EXPECT_EQ(a.counters.pixels_x, b.counters.pixels_x);
+    EXPECT_EQ(a.counters.pixels_y, b.counters.pixels_y);
+    for (std::size_t i = 0; i < 4; ++i) {
+        EXPECT_EQ(a.corners[i].p_m, b.corners[i].p_m) << i;  // bit for bit
+    }
+}
+
 TEST(PipelineConfig, ImpossibleParametersNameTheField) {
     auto expect_throw = [](PipelineConfig c, const std::string& field) {
         try {
@@ -282,6 +338,13 @@ TEST(PipelineConfig, ImpossibleParametersNameTheField) {
     c = {};
     c.gap_cells = 64;
     expect_throw(c, "gap_cells");
+    c = {};
+    c.shallow_wall_depth_m = c.wall_depth_m;  // no lower than b_e: nothing to add
+    expect_throw(c, "shallow_wall_depth_m");
+    c.shallow_wall_depth_m = c.wall_depth_m - 0.01;  // the same whole cells as b_e
+    expect_throw(c, "shallow_wall_depth_m");
+    c.shallow_wall_depth_m = -0.1;
+    expect_throw(c, "shallow_wall_depth_m");
     c = {};
     EXPECT_NO_THROW(HatchPipeline{c});
     EXPECT_LE(HatchPipeline::MemoryFor(c), c.memory_budget_bytes);

@@ -162,6 +162,46 @@ TEST_F(TrackWindowTest, ANarrowedHatchOfTheWrongSizeFallsBack) {
     EXPECT_LT(CornerError(w.result), 0.03);
 }
 
+// Cargo 0.4 m below the coaming: no wall reaches b_e (0.5 m). The full search in the deep
+// images finds none; the shallow images give the hatch, and the cycle says why they were used.
+TEST_F(TrackWindowTest, NoHatchFromTheDeepImagesIsLookedForInTheShallowOnes) {
+    hatch_.cargo_m = hatch_.coaming_top_m + 0.4;
+    Run(hatch_.Points());
+    const WindowedCycle w = FinishWithTrack(pipeline_, std::nullopt);
+    ASSERT_TRUE(w.result.found) << w.result.reason;
+    EXPECT_EQ(w.result.wall_tier, WallTier::kShallow);
+    EXPECT_LT(CornerError(w.result), 0.05);
+    EXPECT_NE(w.shallow_reason.find("b_e = 0.5 m"), std::string::npos) << w.shallow_reason;
+    EXPECT_NE(w.shallow_reason.find("no edge found"), std::string::npos) << w.shallow_reason;
+
+    // With a confident track the narrowed search runs in the shallow images too.
+    const WindowedCycle t = FinishWithTrack(pipeline_, PredictionOf(hatch_));
+    ASSERT_TRUE(t.result.found) << t.result.reason;
+    EXPECT_EQ(t.result.wall_tier, WallTier::kShallow);
+    EXPECT_EQ(t.use, HoughWindowUse::kTrack);
+    EXPECT_LT(CornerError(t.result), 0.05);
+}
+
+TEST_F(TrackWindowTest, WithoutTheShallowImagesTheWallsBelowBeAreNotFound) {
+    PipelineConfig c;
+    c.shallow_wall_depth_m = 0.0;
+    HatchPipeline p(c);
+    hatch_.cargo_m = hatch_.coaming_top_m + 0.4;
+    p.AddPoints(hatch_.Points());
+    const WindowedCycle w = FinishWithTrack(p, std::nullopt);
+    EXPECT_FALSE(w.result.found);
+    EXPECT_EQ(w.result.wall_tier, WallTier::kDeep);
+    EXPECT_TRUE(w.shallow_reason.empty());
+}
+
+TEST_F(TrackWindowTest, AHatchTheDeepImagesFindIsNotSearchedAgain) {
+    Run(hatch_.Points());
+    const WindowedCycle w = FinishWithTrack(pipeline_, std::nullopt);
+    ASSERT_TRUE(w.result.found) << w.result.reason;
+    EXPECT_EQ(w.result.wall_tier, WallTier::kDeep);
+    EXPECT_TRUE(w.shallow_reason.empty());
+}
+
 TEST(TrackWindowConfig, ImpossibleValuesNameTheField) {
     auto expect_throw = [](TrackWindowConfig c, const std::string& field) {
         try {

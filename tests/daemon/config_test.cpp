@@ -38,9 +38,10 @@ TEST(Config, TheDocumentedFileIsTheDefaults) {
 
 TEST(Config, ResolvedValuesRoundTrip) {
     const std::string text = std::string(kMinimal) + R"(
-lidar: {host: 10.0.0.9, returns: all, mount: {rpy_deg: [0, 90, 5]}}
-pt: {link: rtu, rtu: {device: /dev/ttyS3, baud: 115200, parity: E}, latency_ms: 12.5}
-hatch: {cell_size_m: 0.1, min_edge_length_y_m: 2.0}
+lidar: {host: 10.0.0.9, returns: all, mount: {rpy_deg: [0, 90, 5], sigma_deg: 0.05}}
+pt: {link: rtu, rtu: {device: /dev/ttyS3, baud: 115200, parity: E}, latency_ms: 12.5,
+     latency_sigma_ms: 0.7}
+hatch: {cell_size_m: 0.1, min_edge_length_y_m: 2.0, shallow_wall_depth_m: 0.3}
 scan: {mode: circular, trigger: command}
 world: {yaw_deg: 1.5, platform: {source: json, xyz_m: [100, 20, 0]}}
 server: {port: 5555, control_token: s3cret}
@@ -51,6 +52,9 @@ server: {port: 5555, control_token: s3cret}
     EXPECT_EQ(c.pt.poller.link, pt::LinkKind::kRtu);
     EXPECT_EQ(c.pt.poller.rtu.parity, 'E');
     EXPECT_EQ(c.pt.track.latency_ns, 12'500'000);
+    EXPECT_DOUBLE_EQ(c.lidar.mount_sigma_deg, 0.05);
+    EXPECT_DOUBLE_EQ(c.pt.latency_sigma_ms, 0.7);
+    EXPECT_DOUBLE_EQ(c.hatch.shallow_wall_depth_m, 0.3);
     EXPECT_DOUBLE_EQ(c.hatch.cell_size_m, 0.1);
     EXPECT_EQ(c.scan.segmenter.axis, ScanAxis::kPan);
     EXPECT_EQ(c.server.control_token, "s3cret");
@@ -101,6 +105,9 @@ TEST(Config, ImpossibleValuesNameTheKey) {
     has("pt: {poll_rate_hz: 0}\n", "pt");
     has("pt: {registers: {signals: {pan_pos: {address: 0}}}}\n", "tilt");  // no tilt signal
     has("scan: {speed_deg_s: -1}\n", "scan.speed_deg_s");
+    has("lidar: {mount: {sigma_deg: -0.1}}\n", "lidar.mount.sigma_deg");
+    has("pt: {latency_sigma_ms: 2000}\n", "pt.latency_sigma_ms");
+    has("hatch: {shallow_wall_depth_m: 0.5}\n", "shallow_wall_depth_m");  // not below b_e
 }
 
 TEST(Config, MissingRequiredKeyAndBrokenYaml) {

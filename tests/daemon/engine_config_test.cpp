@@ -37,5 +37,19 @@ TEST(EngineConfig, APlatformTrackOnlyWhenThePlatformComesOverModbus) {
     EXPECT_STREQ(e.platform_source, PlatformSourceName(PlatformSource::kModbus));
 }
 
+// The calibration's doubt reaches the answer as angles: the mount's σ, and the latency's σ at
+// the sweep's speed (8 deg/s × 2.5 ms = 0.02°).
+TEST(EngineConfig, TheCalibrationsSigmasBecomeAnglesForTheAnswer) {
+    DaemonConfig c;
+    EXPECT_EQ(EngineConfigFrom(c).estimator.result.mount_sigma_rad, 0.0);
+    EXPECT_EQ(EngineConfigFrom(c).estimator.result.scan_angle_sigma_rad, 0.0);
+    c.lidar.mount_sigma_deg = 0.1;
+    c.pt.latency_sigma_ms = 2.5;
+    c.scan.speed_deg_s = 8.0;
+    const ScanEngineConfig e = EngineConfigFrom(c);
+    EXPECT_NEAR(e.estimator.result.mount_sigma_rad, 0.1 * 0.0174532925, 1e-9);
+    EXPECT_NEAR(e.estimator.result.scan_angle_sigma_rad, 0.02 * 0.0174532925, 1e-9);
+}
+
 }  // namespace
 }  // namespace hatch::daemon
