@@ -51,7 +51,13 @@ CLASS_CONFIG = {
 # Keys that only newer daemons know (an unknown key is an error): written where
 # `hatchd check-config` accepts them.
 OPTIONAL_KEYS = {"track_cycles": "hatch: {track_cycles: false}",
-                 "min_size": "hatch: {min_length_x_m: 8.0, min_width_y_m: 2.0}"}
+                 "min_size": "hatch: {min_length_x_m: 8.0, min_width_y_m: 2.0}",
+                 "calibration_sigma": "lidar: {mount: {sigma_deg: 0.1}}\n"
+                                      "pt: {latency_sigma_ms: 2.0}"}
+# What the commissioning states about its own errors (the σ of the draws below), written with
+# them where the daemon knows the keys: the mount's angles and the PT latency.
+MOUNT_ERROR_SIGMA_DEG = 0.1
+LATENCY_ERROR_SIGMA_MS = 2.0
 HOUGH_HALF_RANGE_DEG = 7.0
 PT_TILT_LIMIT_DEG = 60.0  # the default register map's tilt_target limits
 FAN_BOTTOM_DEG, FAN_TOP_DEG = -18.249, 3.197  # the M8's lowest and highest beam (hatchd.yaml)
@@ -257,11 +263,11 @@ def draw_scene(seed, index, max_cycles=None, supported=frozenset()):
 
     # The commissioning's errors: a latency measured a few ms off, a mount a few tenths of a
     # degree off.
-    latency_error = clip(r.gauss(0.0, 2.0), -5.0, 5.0)
+    latency_error = clip(r.gauss(0.0, LATENCY_ERROR_SIGMA_MS), -5.0, 5.0)
     # Never below zero as hatch-sim reads it: the scene keeps the latency to 1 µs (latency_s to
     # six decimals), so the error stops 1 µs short of cancelling that.
     latency_error = max(latency_error, -round(latency_ms, 3) + 0.001)
-    mount_error = [clip(r.gauss(0.0, 0.1), -0.3, 0.3) for _ in range(3)]
+    mount_error = [clip(r.gauss(0.0, MOUNT_ERROR_SIGMA_DEG), -0.3, 0.3) for _ in range(3)]
     if abs(latency_error) > 2.0:
         conditions.append("latency-error>2ms")
     if max(abs(e) for e in mount_error) > 0.15:
@@ -296,19 +302,28 @@ def draw_scene(seed, index, max_cycles=None, supported=frozenset()):
                       "mount_error_deg": [r3(v) for v in mount_error], "cycles": count}}
     config = commissioning_config(cls, udp, expected_centre, expected_depth, expected_size,
                                   pt, latency_ms + latency_error, mount_error, supported)
+    # The same commissioning stating how well it knows the mount and the latency (the σ of the
+    # draws): the answer's σ then carries what no scan can see.
+    stated = commissioning_config(cls, udp, expected_centre, expected_depth, expected_size,
+                                  pt, latency_ms + latency_error, mount_error, supported,
+                                  state_sigma=True)
     # The same commissioning without its errors: what the estimator does when the config is
     # right. A mount or latency error moves every corner by what no scan can show (a pitch of
     # 0.2 deg at 30 m is 0.1 m); this run tells the estimator's own errors from the config's.
+    # It states no σ for them: there are none.
     exact = commissioning_config(cls, udp, expected_centre, expected_depth, expected_size,
                                  pt, latency_ms, [0.0, 0.0, 0.0], supported)
-    return scene, tags, config, exact
+    return scene, tags, config, exact, stated
 
 
-def commissioning_config(cls, udp, centre, depth, size, pt, latency_ms, mount_error, supported):
+def commissioning_config(cls, udp, centre, depth, size, pt, latency_ms, mount_error, supported,
+                         state_sigma=False):
     """hatchd.yaml from config/hatchd.yaml's documentation and what the site survey gave: the
     capture's flows (hatch-sim's addresses), the mount and latency as measured (with their
-    errors), the sweep as set on the PT, a geofence around the expected opening with metres of
-    margin, and the class's documented edge lengths and size bounds."""
+    errors, and with state_sigma how well they are known), the sweep as set on the PT, a
+    geofence around the expected opening with metres of margin, and the class's documented edge
+    lengths and size bounds."""
+    sigma = state_sigma and "calibration_sigma" in supported
     c = CLASS_CONFIG[cls]
     ship = cls == SHIP
     margin = 3.0 if ship else 1.5
@@ -325,12 +340,14 @@ def commissioning_config(cls, udp, centre, depth, size, pt, latency_ms, mount_er
         "  mount:",
         "    xyz_m: [0.0, 0.0, 0.0]",
         "    rpy_deg: [%.4f, %.4f, %.4f]" % tuple(rpy),
+    ] + (["    sigma_deg: %.2f" % MOUNT_ERROR_SIGMA_DEG] if sigma else []) + [
         "pt:",
         "  link: tcp",
         "  tcp: {host: 127.0.0.3, port: 502}",
         "  unit_id: 1",
         "  poll_rate_hz: %.1f" % pt["poll_rate_hz"],
         "  latency_ms: %.3f" % latency_ms,
+    ] + (["  latency_sigma_ms: %.1f" % LATENCY_ERROR_SIGMA_MS] if sigma else []) + [
         "scan:",
         "  mode: swipe",
         "  trigger: auto",
@@ -409,7 +426,7 @@ def scene_yaml(scene, tags):
 def write_scenes(count, seed, out, max_cycles, supported):
     entries = []
     for i in range(count):
-        scene, tags, config, exact = draw_scene(seed, i, max_cycles, supported)
+        scene, tags, config, exact, stated = draw_scene(seed, i, max_cycles, supported)
         d = os.path.join(out, scene["name"])
         os.makedirs(d, exist_ok=True)
         with open(os.path.join(d, "scene.yaml"), "w") as f:
@@ -423,6 +440,8 @@ def write_scenes(count, seed, out, max_cycles, supported):
             f.write(paper_config(config, supported))
         with open(os.path.join(d, "exact.yaml"), "w") as f:
             f.write(exact)
+        with open(os.path.join(d, "stated.yaml"), "w") as f:
+            f.write(stated)
         entries.append((scene["name"], d, tags))
     return entries
 
@@ -500,7 +519,7 @@ def run(args):
     for k, (name, d, tags) in enumerate(entries, 1):
         t = {"scene": name}
         ok = True
-        for cfg in ("hatchd.yaml", "paper.yaml", "exact.yaml"):
+        for cfg in ("hatchd.yaml", "paper.yaml", "exact.yaml", "stated.yaml"):
             good, _, why = run_step([hatchd, "check-config", "--config", os.path.join(d, cfg)],
                                     os.path.join(d, "check-config.log"), args.timeout_s)
             if not good:
@@ -519,7 +538,7 @@ def run(args):
         if ok:
             t["capture_mb"] = round(os.path.getsize(capture) / 1e6, 1)
             for method, cfg in (("project", "hatchd.yaml"), ("paper", "paper.yaml"),
-                                ("exact", "exact.yaml")):
+                                ("exact", "exact.yaml"), ("stated", "stated.yaml")):
                 results = os.path.join(d, method + ".ndjson")
                 good, t[method + "_replay_s"], why = run_step(
                     [hatchd, "replay", "--config", os.path.join(d, cfg), capture],
@@ -536,7 +555,8 @@ def run(args):
                                     "tags": os.path.join(name, "tags.json"),
                                     "results": {"project": os.path.join(name, "project.ndjson"),
                                                 "paper": os.path.join(name, "paper.ndjson"),
-                                                "exact": os.path.join(name, "exact.ndjson")}})
+                                                "exact": os.path.join(name, "exact.ndjson"),
+                                                "stated": os.path.join(name, "stated.ndjson")}})
         timings.append(t)
         print("random-suite: %d/%d %s (%s, %s)%s" % (
             k, len(entries), name, tags["class"], ", ".join(tags["conditions"]),
@@ -549,7 +569,8 @@ def run(args):
     manifest = {"title": title, "info": info,
                 "methods": [{"key": "project", "label": "hatchd"},
                             {"key": "paper", "label": "paper's method"},
-                            {"key": "exact", "label": "hatchd, config without its errors"}],
+                            {"key": "exact", "label": "hatchd, config without its errors"},
+                            {"key": "stated", "label": "hatchd, the config's σ stated"}],
                 "scenes": manifest_scenes}
     manifest_path = os.path.join(args.out, "manifest.json")
     with open(manifest_path, "w") as f:
@@ -607,10 +628,10 @@ def how_it_was_made(args, supported, wall_s, timings, failures):
                   args.out, args.out))
     md.append("")
     md.append("Time: %.0f s in all; hatch-sim %.0f s, replays %.0f s (hatchd), %.0f s (paper's "
-              "method) and %.0f s (without the config's errors), %.0f MB of captures written and "
-              "deleted." % (
+              "method), %.0f s (without the config's errors) and %.0f s (its σ stated), %.0f MB "
+              "of captures written and deleted." % (
                   wall_s, total("sim_s"), total("project_replay_s"), total("paper_replay_s"),
-                  total("exact_replay_s"), total("capture_mb")))
+                  total("exact_replay_s"), total("stated_replay_s"), total("capture_mb")))
     if failures:
         md += ["", "**Steps that failed** (the run exits 1):", ""] + ["- " + f for f in failures]
     return "\n".join(md) + "\n"

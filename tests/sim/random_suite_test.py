@@ -52,8 +52,9 @@ def main():
         b = generate(script, COUNT, 5, os.path.join(tmp, "b"))
         check(failures, a == b, "the same seed wrote different files")
         prefix = generate(script, 3, 5, os.path.join(tmp, "p"))
-        # Five files a scene: scene.yaml, tags.json, hatchd.yaml, paper.yaml, exact.yaml.
-        check(failures, all(a.get(k) == v for k, v in prefix.items()) and len(prefix) == 3 * 5,
+        # Six files a scene: scene.yaml, tags.json, hatchd.yaml, paper.yaml, exact.yaml and
+        # stated.yaml.
+        check(failures, all(a.get(k) == v for k, v in prefix.items()) and len(prefix) == 3 * 6,
               "scenes of --count 3 are not the first three of --count %d" % COUNT)
         check(failures, all(rs.draw_scene(5, i)[1]["drawn"] != rs.draw_scene(6, i)[1]["drawn"]
                             for i in range(3)), "another seed drew the same scenes")
@@ -64,7 +65,7 @@ def main():
 
         seen = {"class": set(), "conditions": set()}
         for i in range(COUNT):
-            scene, tags, _, _ = rs.draw_scene(5, i)
+            scene, tags, _, _, _ = rs.draw_scene(5, i)
             h, pt = scene["hatch"], scene["pt"]
             ship = tags["class"] == rs.SHIP
             seen["class"].add(tags["class"])
@@ -87,6 +88,16 @@ def main():
                   max(abs(e) for e in err["mount_rpy_deg"]) <= 0.3, name + ": config errors")
             check(failures, pt["latency_s"] * 1e3 + err["pt_latency_ms"] >= 0,
                   name + ": negative configured latency")
+            # Only the stated config says how well the mount and the latency are known, and it
+            # says the σ the errors are drawn with; the paper's method never states it.
+            with open(os.path.join(tmp, "a", name, "stated.yaml")) as f:
+                stated = f.read()
+            check(failures, "    sigma_deg: %.2f" % rs.MOUNT_ERROR_SIGMA_DEG in stated and
+                  "  latency_sigma_ms: %.1f" % rs.LATENCY_ERROR_SIGMA_MS in stated,
+                  name + ": stated.yaml without the config's σ")
+            for cfg in ("hatchd.yaml", "paper.yaml", "exact.yaml"):
+                with open(os.path.join(tmp, "a", name, cfg)) as f:
+                    check(failures, "sigma" not in f.read(), name + ": a σ stated in " + cfg)
         check(failures, seen["class"] == {rs.SHIP, rs.RAILCAR}, "not both classes")
         for c in ("fill-ol", "fill-empty", "heap-end-wall", "heap-long-wall", "tcp-segment-loss",
                   "udp-datagram-loss", "ip-fragment-loss", "bidirectional", "sweep-reverse",
@@ -100,12 +111,13 @@ def main():
             r = subprocess.run([hatch_sim, os.path.join(d, "scene.yaml"), "--check"],
                                capture_output=True, text=True)
             check(failures, r.returncode == 0, name + ": hatch-sim --check: " + r.stderr.strip())
-            for cfg in ("hatchd.yaml", "paper.yaml"):
+            for cfg in ("hatchd.yaml", "paper.yaml", "exact.yaml", "stated.yaml"):
                 r = subprocess.run([hatchd, "check-config", "--config", os.path.join(d, cfg)],
                                    capture_output=True, text=True)
                 # generate writes the keys of the newest daemon; an older one may not know them
                 unknown = "unknown key" in r.stderr and any(
-                    k in r.stderr for k in ("track_cycles", "min_length_x_m", "min_width_y_m"))
+                    k in r.stderr for k in ("track_cycles", "min_length_x_m", "min_width_y_m",
+                                            "sigma_deg", "latency_sigma_ms"))
                 check(failures, r.returncode == 0 or unknown,
                       "%s/%s: hatchd check-config: %s" % (name, cfg, r.stderr.strip()[-300:]))
     for f in failures:
