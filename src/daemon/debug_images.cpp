@@ -176,10 +176,12 @@ std::vector<std::filesystem::path> WriteDebugImages(const HatchPipeline& pipelin
         files.push_back(dir / (prefix + suffix));
         return files.back();
     };
-    WritePng(file("_pmx.png"), DrawImage(pipeline.image_x(), frame, result, Family::kAlongX));
-    WritePng(file("_pmy.png"), DrawImage(pipeline.image_y(), frame, result, Family::kAlongY));
-    WritePng(file("_hough_x.png"), DrawHough(pipeline.hough_x()));
-    WritePng(file("_hough_y.png"), DrawHough(pipeline.hough_y()));
+    // The images the walls were traced in (the shallow pair when the deep one had no hatch).
+    const WallTier t = result.wall_tier;
+    WritePng(file("_pmx.png"), DrawImage(pipeline.image_x(t), frame, result, Family::kAlongX));
+    WritePng(file("_pmy.png"), DrawImage(pipeline.image_y(t), frame, result, Family::kAlongY));
+    WritePng(file("_hough_x.png"), DrawHough(pipeline.hough_x(t)));
+    WritePng(file("_hough_y.png"), DrawHough(pipeline.hough_y(t)));
     WritePly(file("_g.ply"), pipeline);
     return files;
 }

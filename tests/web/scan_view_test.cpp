@@ -210,6 +210,33 @@ TEST(ScanViewTest, WallImagesAndSideViewsHoldTheWalls) {
     EXPECT_NE(side.At(mid, srow(30.0)), 0);
 }
 
+// A hold filled to 0.4 m below its coaming: no wall reaches b_e, the walls come from the shallow
+// images, and the view shows those (with the wall in them), not the empty deep ones.
+TEST(ScanViewTest, AShallowCycleShowsTheImagesItsWallsCameFrom) {
+    SyntheticHatch h = PaperShip();
+    h.cargo_m = h.coaming_top_m + 0.4;
+    const Scanned s = ScanThree(h);
+    const json& v = s.view;
+    ASSERT_TRUE(s.estimate.measurement.found) << s.estimate.measurement.reason;
+    ASSERT_EQ(s.estimate.measurement.wall_tier, WallTier::kShallow);
+    EXPECT_EQ(v["wall_tier"], "shallow");
+    EXPECT_EQ(v["pmy"]["pixels_set"].get<uint64_t>(),
+              s.estimate.measurement.counters.pixels_shallow_y);
+    EXPECT_GT(s.estimate.measurement.counters.pixels_shallow_y,
+              s.estimate.measurement.counters.pixels_y);
+    const Gray pmy = Decode(v["pmy"]);
+    ASSERT_EQ(v["pmy"]["decimation"], 1);
+    const double c = 0.05;
+    const auto col = [&](double x) { return static_cast<uint32_t>((x + 20.0) / c); };
+    const auto row = [&](double y) { return static_cast<uint32_t>((y + 15.0) / c); };
+    const double x_wall = h.centre_m.x() + h.length_x_m / 2;
+    bool wall = false;
+    for (const double dx : {-c, 0.0, c}) {
+        wall = wall || pmy.At(col(x_wall + dx), row(h.centre_m.y())) != 0;
+    }
+    EXPECT_TRUE(wall);
+}
+
 TEST(ScanViewTest, AnUpdateStaysUnderItsByteBudgetEvenForAGridFullOfNoise) {
     // The paper's hatch, densely sampled: well under the budget.
     SyntheticHatch dense = PaperShip();

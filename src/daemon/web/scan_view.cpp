@@ -314,8 +314,10 @@ json BuildView(const ScanViewInput& in,
         v["top"] = TopJson(p, g.nz(), cfg.cell_size_m, gf);
         v["side_x"] = SideJson(p.side_x, p.sx_w, p.sx_h, p.ks_x, cfg.cell_size_m, gf.x_min_m, gf);
         v["side_y"] = SideJson(p.side_y, p.sy_w, p.sy_h, p.ks_y, cfg.cell_size_m, gf.y_min_m, gf);
-        v["pmx"] = ImageJson(pl.image_x(), max_image);
-        v["pmy"] = ImageJson(pl.image_y(), max_image);
+        // The images the walls were traced in (the shallow pair when the deep one had no hatch).
+        v["pmx"] = ImageJson(pl.image_x(r.wall_tier), max_image);
+        v["pmy"] = ImageJson(pl.image_y(r.wall_tier), max_image);
+        v["wall_tier"] = WallTierName(r.wall_tier);
     } else {
         v["truncated"] = true;  // over the byte budget even at the coarsest rasters
     }
