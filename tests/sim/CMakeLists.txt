@@ -1,5 +1,5 @@
 # hatch-sim physics: one executable per module, plus the scan-speed benchmark.
-foreach(module scene world truth simulator output visibility)
+foreach(module scene scene_yaml world truth simulator output visibility)
     hatch_add_test(sim_${module}_test SOURCES ${module}_test.cpp LIBS hatch::sim)
 endforeach()
 foreach(test sim_scene_test sim_simulator_test)
