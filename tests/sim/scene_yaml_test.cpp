@@ -786,6 +786,13 @@ TEST_F(SimSceneYamlFileTest, LoadsAFileAndNamesItInErrors) {
     } catch (const std::runtime_error& e) {
         EXPECT_EQ(std::string(e.what()), "cannot read scene file '" + absent + "'");
     }
+    // A directory is no scene (an ifstream would open it and read nothing: the defaults).
+    try {
+        LoadSceneFile(dir_.string());
+        ADD_FAILURE() << "no error";
+    } catch (const std::runtime_error& e) {
+        EXPECT_EQ(std::string(e.what()), "scene file '" + dir_.string() + "' is a directory");
+    }
 }
 
 }  // namespace

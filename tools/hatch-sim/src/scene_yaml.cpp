@@ -1,6 +1,7 @@
 // Scene YAML → Scene (config/scenes/README.md). The only place that knows YAML. Every map is
 // checked for unknown keys, every value for its type, and the line of every value is kept so that
 // a validation error can point at it (design.md "Config").
+#include <filesystem>
 #include <fstream>
 #include <limits>
 #include <map>
@@ -358,6 +359,11 @@ Scene ParseSceneYaml(const std::string& text, const std::string& source_name) {
 }
 
 Scene LoadSceneFile(const std::string& path) {
+    // An ifstream opens a directory and reads nothing from it: that would be the default scene.
+    std::error_code ec;
+    if (std::filesystem::is_directory(path, ec)) {
+        throw std::runtime_error("scene file '" + path + "' is a directory");
+    }
     std::ifstream in(path);
     if (!in) {
         throw std::runtime_error("cannot read scene file '" + path + "'");
