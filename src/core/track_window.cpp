@@ -128,16 +128,47 @@ WindowedCycle FinishTier(const HatchPipeline& pipeline,
     return out;
 }
 
+// The median depth the chosen walls top out at, when measured.
+std::optional<double> FrameTop(const CycleResult& r) {
+    std::vector<double> tops;
+    for (const EdgeFit& f : r.edge_fits) {
+        if (f.top_depth_m && std::isfinite(*f.top_depth_m)) {
+            tops.push_back(*f.top_depth_m);
+        }
+    }
+    if (tops.empty()) {
+        return std::nullopt;
+    }
+    std::sort(tops.begin(), tops.end());
+    return tops[tops.size() / 2];
+}
+
+// The inside of a found outline as Hough boxes: each wall's lines parallel to it (within 1°),
+// from two cells inside it to the PT's side (Eq. (7)'s walls lie on both sides of the origin).
+HoughWindow InsideOf(const CycleResult& r, double cell_m) {
+    HoughWindow w;
+    constexpr double kTheta = 0.0175;  // 1°: the outline's walls are parallel (rectangle.hpp)
+    for (std::size_t i = 0; i < 4; ++i) {
+        const Line& l = r.edges[i].line;
+        const double inset = 2.0 * cell_m;
+        w.sides[i] =
+            l.rho_m < 0.0
+                ? LineWindow{l.theta_rad - kTheta, l.theta_rad + kTheta, l.rho_m + inset, 0.0}
+                : LineWindow{l.theta_rad - kTheta, l.theta_rad + kTheta, 0.0, l.rho_m - inset};
+    }
+    return w;
+}
+
 }  // namespace
 
 WindowedCycle FinishWithTrack(const HatchPipeline& pipeline,
                               const std::optional<PredictedWalls>& prediction,
                               const ExpectedAcceptance* acceptance) {
     WindowedCycle deep = FinishTier(pipeline, prediction, acceptance, WallTier::kDeep);
-    if (deep.result.found || !pipeline.has_shallow_tier() ||
-        deep.result.reason_code == NotFound::kNoPoints) {
+    if (!pipeline.has_shallow_tier() || deep.result.reason_code == NotFound::kNoPoints) {
         return deep;
     }
+    const double cell = pipeline.config().cell_size_m;
     // No hatch from walls reaching b_e: a wall's face may stand less than b_e above the cargo
     // (WallTier). The shallow pair holds every deep pixel too, so the walls that were found
     // are found again; each step (acceptance, wall tops, Eq. (7), the size bounds) is the same.
@@ -147,8 +178,40 @@ WindowedCycle FinishWithTrack(const HatchPipeline& pipeline,
     std::optional<ExpectedAcceptance> tight;
     if (acceptance != nullptr) {
         tight = *acceptance;
-        tight->config.top_tolerance_m =
-            std::min(tight->config.top_tolerance_m, 2.0 * pipeline.config().cell_size_m);
+        tight->config.top_tolerance_m = std::min(tight->config.top_tolerance_m, 2.0 * cell);
+    }
+    if (deep.result.found) {
+        // A hold filled to within b_e under a surround that stands above its coaming (hatch
+        // covers, a quay: §4.1 scenarios 3 and 4): the deep images hold only the surround's
+        // faces, a level frame of four long walls, and Eq. (7) takes it for the hatch. The
+        // coaming is then a level frame inside it in the shallow images, topping out lower
+        // than the surround by more than the wall-top tolerance. Only then is it the answer.
+        const std::optional<double> outer_top = FrameTop(deep.result);
+        const double tol = acceptance != nullptr ? acceptance->config.top_tolerance_m : 0.3;
+        if (!outer_top || deep.result.edge_method != EdgeMethod::kRefined) {
+            return deep;
+        }
+        const HoughWindow inside = InsideOf(deep.result, cell);
+        CycleResult inner =
+            Search(pipeline, &inside, prediction, tight ? &*tight : nullptr, WallTier::kShallow);
+        const std::optional<double> inner_top = inner.found ? FrameTop(inner) : std::nullopt;
+        if (!inner_top || !(*inner_top > *outer_top + tol)) {
+            return deep;
+        }
+        std::ostringstream os;
+        os.precision(4);
+        os << "the deep images' outline (" << deep.result.size_m.x() << " x "
+           << deep.result.size_m.y() << " m, topping out at " << *outer_top
+           << " m) is a surround above the coaming: a level outline inside it in the walls down "
+              "to "
+           << pipeline.config().shallow_wall_depth_m << " m tops out at " << *inner_top << " m";
+        WindowedCycle out;
+        out.result = std::move(inner);
+        out.use = deep.use;
+        out.window = deep.window;
+        out.fallback_reason = deep.fallback_reason;
+        out.shallow_reason = os.str();
+        return out;
     }
     WindowedCycle shallow =
         FinishTier(pipeline, prediction, tight ? &*tight : nullptr, WallTier::kShallow);

@@ -182,6 +182,69 @@ TEST_F(TrackWindowTest, NoHatchFromTheDeepImagesIsLookedForInTheShallowOnes) {
     EXPECT_LT(CornerError(t.result), 0.05);
 }
 
+// Hatch covers standing 1 m above the coaming, 2.5 m outside it (§4.1 scenario 4), with tall
+// faces down to the deck between them and the coaming: a level frame of four long walls.
+std::vector<Eigen::Vector3f> WithCovers(const SyntheticHatch& h) {
+    std::vector<Eigen::Vector3f> pts = h.Points();
+    const double d = 0.03, top = h.coaming_top_m - 1.0;
+    const double hl = h.length_x_m / 2 + 2.5, hw = h.width_y_m / 2 + 2.5;
+    for (double z = top; z <= h.outer_m; z += d) {  // the covers' inner faces
+        for (double u = -hl; u <= hl; u += d) {
+            pts.push_back(h.ToP(u, -hw, z));
+            pts.push_back(h.ToP(u, hw, z));
+        }
+        for (double v = -hw; v <= hw; v += d) {
+            pts.push_back(h.ToP(-hl, v, z));
+            pts.push_back(h.ToP(hl, v, z));
+        }
+    }
+    for (double u = -hl - 1.0; u <= hl + 1.0; u += 2 * d) {  // their top, 1 m wide
+        for (double v = -hw - 1.0; v <= hw + 1.0; v += 2 * d) {
+            if (std::abs(u) > hl || std::abs(v) > hw) {
+                pts.push_back(h.ToP(u, v, top));
+            }
+        }
+    }
+    return pts;
+}
+
+// A hold filled to 0.35 m below its coaming under those covers: the deep images hold only the
+// covers' frame. The coaming is the level frame inside it in the shallow images, lower than the
+// covers by more than the wall-top tolerance, and it is the answer.
+TEST_F(TrackWindowTest, AFullHoldUnderCoversIsTheFrameInsideTheCovers) {
+    hatch_.cargo_m = hatch_.coaming_top_m + 0.35;
+    Run(WithCovers(hatch_));
+    ExpectedAcceptance acceptance;  // the defaults, with the wall-top check
+    const WindowedCycle w = FinishWithTrack(pipeline_, std::nullopt, &acceptance);
+    ASSERT_TRUE(w.result.found) << w.result.reason;
+    EXPECT_EQ(w.result.wall_tier, WallTier::kShallow);
+    EXPECT_LT(CornerError(w.result), 0.05);
+    EXPECT_NE(w.shallow_reason.find("surround above the coaming"), std::string::npos)
+        << w.shallow_reason;
+
+    // Without the shallow images the covers' frame is all there is: 2.5 m too far out on every
+    // side (this is what the cross-check exists for).
+    PipelineConfig c;
+    c.shallow_wall_depth_m = 0.0;
+    HatchPipeline deep_only(c);
+    deep_only.AddPoints(WithCovers(hatch_));
+    const WindowedCycle d = FinishWithTrack(deep_only, std::nullopt, &acceptance);
+    ASSERT_TRUE(d.result.found) << d.result.reason;
+    EXPECT_GT(CornerError(d.result), 3.0);
+}
+
+// The same covers over a hold with 8 m of wall: the deep images hold both frames and the
+// wall-top check takes the inner one; nothing level lies inside the coaming, so it stays.
+TEST_F(TrackWindowTest, AnEmptyHoldUnderCoversKeepsTheDeepCoaming) {
+    Run(WithCovers(hatch_));
+    ExpectedAcceptance acceptance;
+    const WindowedCycle w = FinishWithTrack(pipeline_, std::nullopt, &acceptance);
+    ASSERT_TRUE(w.result.found) << w.result.reason;
+    EXPECT_EQ(w.result.wall_tier, WallTier::kDeep);
+    EXPECT_LT(CornerError(w.result), 0.05);
+    EXPECT_TRUE(w.shallow_reason.empty()) << w.shallow_reason;
+}
+
 TEST_F(TrackWindowTest, WithoutTheShallowImagesTheWallsBelowBeAreNotFound) {
     PipelineConfig c;
     c.shallow_wall_depth_m = 0.0;
