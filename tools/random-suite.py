@@ -612,11 +612,13 @@ def how_it_was_made(args, supported, wall_s, timings, failures):
     md = ["", "## How this report was made", ""]
     md.append("`tools/run-suite.sh --random %d --seed %d%s` (generator version %d): the "
               "distributions of docs/random-suite.md; each scene simulated by hatch-sim, replayed "
-              "by `hatchd replay` with its commissioned config (**hatchd**) and with the paper's "
+              "by `hatchd replay` with its commissioned config (**hatchd**), with the paper's "
               "method (**paper's method**: `hatch.edge_method: nearest`, "
-              "`suppress_duplicate_lines: false`, `track_window: false`%s), and with the "
+              "`suppress_duplicate_lines: false`, `track_window: false`%s), with the "
               "commissioned config less the mount and latency errors drawn for it (**hatchd, "
-              "config without its errors**: what a perfect commissioning would give), evaluated "
+              "config without its errors**: what a perfect commissioning would give), and with "
+              "it stating the σ its errors are drawn with (**hatchd, the config's σ stated**: "
+              "`lidar.mount.sigma_deg`, `pt.latency_sigma_ms`), evaluated "
               "by `hatch-eval --suite`. Per-cycle figures: `%s/results.json`; scenes, tags and "
               "configs in `%s/`." % (
                   args.count, args.seed,
