@@ -62,9 +62,12 @@ struct ExpectedAcceptance {
 /// Scan end with the track: the narrowed search when the prediction allows one, the full search
 /// when it does not or when the narrowed result is not found or not of the track's size (within
 /// TrackWindowConfig::size_tolerance_m). Both in the deep pair of images, then, when they give no
-/// hatch and the pipeline keeps a shallow pair, both again in that (WallTier). With `acceptance`,
-/// each search also accepts short walls where the prediction or the known size expects them
-/// (AcceptExpected) before Eq. (7) chooses. Never throws; the pipeline's structures are only read.
+/// hatch and the pipeline keeps a shallow pair, both again in that (WallTier); and a deep hatch
+/// is searched inside in the shallow pair for a lower level outline (a surround above the
+/// coaming of a full hold). The shallow pair is used only with `acceptance`'s wall-top check. With
+/// `acceptance`, each search also accepts short walls where the prediction or the known size
+/// expects them (AcceptExpected) before Eq. (7) chooses. Never throws; the pipeline's structures
+/// are only read.
 WindowedCycle FinishWithTrack(const HatchPipeline& pipeline,
                               const std::optional<PredictedWalls>& prediction,
                               const ExpectedAcceptance* acceptance = nullptr);

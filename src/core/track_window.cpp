@@ -165,7 +165,13 @@ WindowedCycle FinishWithTrack(const HatchPipeline& pipeline,
                               const std::optional<PredictedWalls>& prediction,
                               const ExpectedAcceptance* acceptance) {
     WindowedCycle deep = FinishTier(pipeline, prediction, acceptance, WallTier::kDeep);
-    if (!pipeline.has_shallow_tier() || deep.result.reason_code == NotFound::kNoPoints) {
+    // The shallow images hold cargo as well as walls: only the wall-top check (the coaming is
+    // level, and the line must top out there) makes a wall of a line in them.
+    const bool tops_checked = acceptance != nullptr && acceptance->config.enabled &&
+                              acceptance->config.check_tops &&
+                              pipeline.config().edge_method == EdgeMethod::kRefined;
+    if (!pipeline.has_shallow_tier() || !tops_checked ||
+        deep.result.reason_code == NotFound::kNoPoints) {
         return deep;
     }
     const double cell = pipeline.config().cell_size_m;
@@ -175,11 +181,8 @@ WindowedCycle FinishWithTrack(const HatchPipeline& pipeline,
     // There the cargo stands within b_e of the coaming, and a heap's flank or a crater's rim
     // that tops out a little below it makes a line as a wall does: the coaming's own walls top
     // out within a cell of each other, so the wall-top check is held to two cells.
-    std::optional<ExpectedAcceptance> tight;
-    if (acceptance != nullptr) {
-        tight = *acceptance;
-        tight->config.top_tolerance_m = std::min(tight->config.top_tolerance_m, 2.0 * cell);
-    }
+    ExpectedAcceptance tight = *acceptance;
+    tight.config.top_tolerance_m = std::min(tight.config.top_tolerance_m, 2.0 * cell);
     if (deep.result.found) {
         // A hold filled to within b_e under a surround that stands above its coaming (hatch
         // covers, a quay: §4.1 scenarios 3 and 4): the deep images hold only the surround's
@@ -187,13 +190,12 @@ WindowedCycle FinishWithTrack(const HatchPipeline& pipeline,
         // coaming is then a level frame inside it in the shallow images, topping out lower
         // than the surround by more than the wall-top tolerance. Only then is it the answer.
         const std::optional<double> outer_top = FrameTop(deep.result);
-        const double tol = acceptance != nullptr ? acceptance->config.top_tolerance_m : 0.3;
-        if (!outer_top || deep.result.edge_method != EdgeMethod::kRefined) {
+        const double tol = acceptance->config.top_tolerance_m;
+        if (!outer_top) {
             return deep;
         }
         const HoughWindow inside = InsideOf(deep.result, cell);
-        CycleResult inner =
-            Search(pipeline, &inside, prediction, tight ? &*tight : nullptr, WallTier::kShallow);
+        CycleResult inner = Search(pipeline, &inside, prediction, &tight, WallTier::kShallow);
         const std::optional<double> inner_top = inner.found ? FrameTop(inner) : std::nullopt;
         if (!inner_top || !(*inner_top > *outer_top + tol)) {
             return deep;
@@ -213,8 +215,7 @@ WindowedCycle FinishWithTrack(const HatchPipeline& pipeline,
         out.shallow_reason = os.str();
         return out;
     }
-    WindowedCycle shallow =
-        FinishTier(pipeline, prediction, tight ? &*tight : nullptr, WallTier::kShallow);
+    WindowedCycle shallow = FinishTier(pipeline, prediction, &tight, WallTier::kShallow);
     std::ostringstream os;
     os.precision(3);
     if (!shallow.result.found) {

@@ -167,7 +167,8 @@ TEST_F(TrackWindowTest, ANarrowedHatchOfTheWrongSizeFallsBack) {
 TEST_F(TrackWindowTest, NoHatchFromTheDeepImagesIsLookedForInTheShallowOnes) {
     hatch_.cargo_m = hatch_.coaming_top_m + 0.4;
     Run(hatch_.Points());
-    const WindowedCycle w = FinishWithTrack(pipeline_, std::nullopt);
+    ExpectedAcceptance acceptance;  // the defaults, with the wall-top check
+    const WindowedCycle w = FinishWithTrack(pipeline_, std::nullopt, &acceptance);
     ASSERT_TRUE(w.result.found) << w.result.reason;
     EXPECT_EQ(w.result.wall_tier, WallTier::kShallow);
     EXPECT_LT(CornerError(w.result), 0.05);
@@ -175,7 +176,12 @@ TEST_F(TrackWindowTest, NoHatchFromTheDeepImagesIsLookedForInTheShallowOnes) {
     EXPECT_NE(w.shallow_reason.find("no edge found"), std::string::npos) << w.shallow_reason;
 
     // With a confident track the narrowed search runs in the shallow images too.
-    const WindowedCycle t = FinishWithTrack(pipeline_, PredictionOf(hatch_));
+    const WindowedCycle t = FinishWithTrack(pipeline_, PredictionOf(hatch_), &acceptance);
+
+    // Without the wall-top check nothing makes a wall of a line in the shallow images.
+    const WindowedCycle unchecked = FinishWithTrack(pipeline_, std::nullopt);
+    EXPECT_FALSE(unchecked.result.found);
+    EXPECT_TRUE(unchecked.shallow_reason.empty());
     ASSERT_TRUE(t.result.found) << t.result.reason;
     EXPECT_EQ(t.result.wall_tier, WallTier::kShallow);
     EXPECT_EQ(t.use, HoughWindowUse::kTrack);
@@ -251,7 +257,8 @@ TEST_F(TrackWindowTest, WithoutTheShallowImagesTheWallsBelowBeAreNotFound) {
     HatchPipeline p(c);
     hatch_.cargo_m = hatch_.coaming_top_m + 0.4;
     p.AddPoints(hatch_.Points());
-    const WindowedCycle w = FinishWithTrack(p, std::nullopt);
+    ExpectedAcceptance acceptance;
+    const WindowedCycle w = FinishWithTrack(p, std::nullopt, &acceptance);
     EXPECT_FALSE(w.result.found);
     EXPECT_EQ(w.result.wall_tier, WallTier::kDeep);
     EXPECT_TRUE(w.shallow_reason.empty());
@@ -259,7 +266,8 @@ TEST_F(TrackWindowTest, WithoutTheShallowImagesTheWallsBelowBeAreNotFound) {
 
 TEST_F(TrackWindowTest, AHatchTheDeepImagesFindIsNotSearchedAgain) {
     Run(hatch_.Points());
-    const WindowedCycle w = FinishWithTrack(pipeline_, std::nullopt);
+    ExpectedAcceptance acceptance;
+    const WindowedCycle w = FinishWithTrack(pipeline_, std::nullopt, &acceptance);
     ASSERT_TRUE(w.result.found) << w.result.reason;
     EXPECT_EQ(w.result.wall_tier, WallTier::kDeep);
     EXPECT_TRUE(w.shallow_reason.empty());
