@@ -120,8 +120,8 @@ hatch:                      # the pipeline (paper §5); defaults are the paper's
   gap_cells: 3              # b_v: empty cells a pillar run may bridge
   wall_depth_m: 0.5         # b_e: minimum vertical extent of a wall pillar
   shallow_wall_depth_m: 0.3 # when the walls reaching b_e give no hatch (cargo within b_e of the
-                            # coaming), the search again on pillars reaching this; 0 = off;
-                            # only with acceptance.check_tops (docs/beyond-paper.md)
+                            # coaming), the search again on pillars reaching this; 0, or not a
+                            # whole cell below b_e: off; only with acceptance.check_tops
   hough_half_range_deg: 5.0 # δ: Hough θ window half-width around the axes, in (0, 45)
   theta_step_rad: 0.002     # Hough θ resolution
   min_edge_length_x_m: 5.0  # shortest accepted segment of y_min / y_max (lines along x)

@@ -58,7 +58,8 @@ struct PipelineConfig {
     int blur_cells = 1;         ///< b_b: ±cells of blur along m (B^x) and n (B^y)
     int gap_cells = 3;          ///< b_v: empty cells a pillar run may bridge (≤ 63)
     double wall_depth_m = 0.5;  ///< b_e: minimum vertical extent of a wall pillar
-    /// The shallow pair's b_e (WallTier::kShallow), in (0, wall_depth_m); 0: no shallow pair.
+    /// The shallow pair's b_e (WallTier::kShallow); 0, or not a whole cell below wall_depth_m:
+    /// no shallow pair.
     /// Searched only when the deep pair gives no hatch: a face this high above the cargo is
     /// still a wall, though the paper's b_e misses it. Six cells: a heap's flank at its angle of
     /// repose, blurred and bridged, gives runs of four or five (docs/beyond-paper.md).

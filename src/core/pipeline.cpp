@@ -30,6 +30,14 @@ uint32_t RunThresholdCells(double depth_m, double cell_m) {
     return std::max<uint32_t>(1U, static_cast<uint32_t>(std::ceil(depth_m / cell_m - 1e-9)));
 }
 
+// The shallow pair adds something only a whole cell below b_e: a config whose b_e is itself
+// that low (an old config with wall_depth_m 0.2) runs with the deep pair alone.
+bool HasShallowPair(const PipelineConfig& c) {
+    return c.shallow_wall_depth_m > 0.0 &&
+           RunThresholdCells(c.shallow_wall_depth_m, c.cell_size_m) <
+               RunThresholdCells(c.wall_depth_m, c.cell_size_m);
+}
+
 uint32_t CandidateVotes(double min_length_m, double fill, double cell_m) {
     return static_cast<uint32_t>(std::max(2.0, std::floor(fill * min_length_m / cell_m)));
 }
@@ -137,11 +145,8 @@ void PipelineConfig::Validate() const {
     if (!(wall_depth_m > 0.0)) {
         Invalid("wall_depth_m", "must be > 0");
     }
-    if (!(shallow_wall_depth_m == 0.0 ||
-          (shallow_wall_depth_m > 0.0 && RunThresholdCells(shallow_wall_depth_m, cell_size_m) <
-                                             RunThresholdCells(wall_depth_m, cell_size_m)))) {
-        Invalid("shallow_wall_depth_m",
-                "must be 0 (off) or a whole cell (cell_size_m) below wall_depth_m, and > 0");
+    if (!(shallow_wall_depth_m >= 0.0 && std::isfinite(shallow_wall_depth_m))) {
+        Invalid("shallow_wall_depth_m", "must be ≥ 0 (0: off)");
     }
     if (!(hough_half_range_deg > 0.0 && hough_half_range_deg < 45.0)) {
         Invalid("hough_half_range_deg", "δ must be in (0, 45) degrees");
@@ -222,7 +227,7 @@ std::size_t HatchPipeline::MemoryFor(const PipelineConfig& c) {
     const uint32_t ny = Cells(g.y_max_m - g.y_min_m, c.cell_size_m);
     const uint32_t nz = Cells(g.z_max_m - g.z_min_m, c.cell_size_m);
     const std::size_t pixels = static_cast<std::size_t>(nx) * ny;
-    const std::size_t tiers = c.shallow_wall_depth_m > 0.0 ? 2 : 1;
+    const std::size_t tiers = HasShallowPair(c) ? 2 : 1;
     // G, B^x, B^y; per tier PM^x, its transpose, PM^y and two accumulators; the touched map.
     return 3 * PillarBitGrid::BytesFor(nx, ny, nz) + (3 * tiers + 1) * ((pixels + 63) / 64) * 8 +
            tiers * (HoughAccumulator::BytesFor(
@@ -257,7 +262,7 @@ HatchPipeline::HatchPipeline(const PipelineConfig& config) : config_(config) {
     // Eq. (6): a pixel is set when l ≥ b_e / c; the shallow pair at its own b_e.
     const std::array<double, 2> depths = {config_.wall_depth_m, config_.shallow_wall_depth_m};
     for (std::size_t t = 0; t < tiers_.size(); ++t) {
-        if (!(depths[t] > 0.0)) {
+        if (t == 1 && !HasShallowPair(config_)) {
             continue;  // threshold_cells stays 0: the pair is not kept
         }
         TierImages& tier = tiers_[t];

@@ -339,12 +339,20 @@ TEST(PipelineConfig, ImpossibleParametersNameTheField) {
     c.gap_cells = 64;
     expect_throw(c, "gap_cells");
     c = {};
-    c.shallow_wall_depth_m = c.wall_depth_m;  // no lower than b_e: nothing to add
-    expect_throw(c, "shallow_wall_depth_m");
-    c.shallow_wall_depth_m = c.wall_depth_m - 0.01;  // the same whole cells as b_e
-    expect_throw(c, "shallow_wall_depth_m");
     c.shallow_wall_depth_m = -0.1;
     expect_throw(c, "shallow_wall_depth_m");
+    // No lower than b_e in whole cells: nothing to add, so no pair (an old config that set
+    // wall_depth_m to 0.2 m keeps working as it did).
+    for (const double shallow : {c.wall_depth_m, c.wall_depth_m - 0.01, 0.6}) {
+        c = {};
+        c.shallow_wall_depth_m = shallow;
+        EXPECT_FALSE(HatchPipeline(c).has_shallow_tier()) << shallow;
+    }
+    c = {};
+    c.wall_depth_m = 0.2;
+    EXPECT_FALSE(HatchPipeline(c).has_shallow_tier());
+    c.shallow_wall_depth_m = 0.1;
+    EXPECT_TRUE(HatchPipeline(c).has_shallow_tier());
     c = {};
     EXPECT_NO_THROW(HatchPipeline{c});
     EXPECT_LE(HatchPipeline::MemoryFor(c), c.memory_budget_bytes);

@@ -107,7 +107,7 @@ TEST(Config, ImpossibleValuesNameTheKey) {
     has("scan: {speed_deg_s: -1}\n", "scan.speed_deg_s");
     has("lidar: {mount: {sigma_deg: -0.1}}\n", "lidar.mount.sigma_deg");
     has("pt: {latency_sigma_ms: 2000}\n", "pt.latency_sigma_ms");
-    has("hatch: {shallow_wall_depth_m: 0.5}\n", "shallow_wall_depth_m");  // not below b_e
+    has("hatch: {shallow_wall_depth_m: -0.5}\n", "shallow_wall_depth_m");
 }
 
 TEST(Config, MissingRequiredKeyAndBrokenYaml) {
