@@ -99,10 +99,21 @@ fs::path TempDir(const std::string& name) {
     return d;
 }
 
+// Removes a test's folder however the test ends: a failed ASSERT returns before the test's
+// own remove_all, and the recordings in it are hundreds of MB.
+struct RemoveOnExit {
+    fs::path dir;
+    ~RemoveOnExit() {
+        std::error_code ec;
+        fs::remove_all(dir, ec);
+    }
+};
+
 // ---------------------------------------------------------------- tests
 
 TEST(Live, TcpM8ModbusTcpPtEveryCycleNearTruthAndTheRecordingReplaysBitForBit) {
     const fs::path dir = TempDir("tcp");
+    const RemoveOnExit cleanup{dir};
     const std::string record = (dir / "live.pcapng").string();
     sim::LiveConfig lc = test::LoopbackLiveConfig();
     std::vector<json> live;
@@ -140,6 +151,7 @@ TEST(Live, TcpM8ModbusTcpPtEveryCycleNearTruthAndTheRecordingReplaysBitForBit) {
 // not found; the recording replays to the same W corners.
 TEST(Live, ModbusPlatformPositionMovesCornersWAndTheRecordingReplaysIt) {
     const fs::path dir = TempDir("platform");
+    const RemoveOnExit cleanup{dir};
     const std::string record = (dir / "live.pcapng").string();
     sim::LiveConfig lc = test::LoopbackLiveConfig();
     lc.pt_platform_registers = true;
@@ -322,6 +334,7 @@ TEST(LiveFaults, PtDropExceptionsLateFrozenWrongAreCountedAndTheNextCycleIsGood)
 
 TEST(Live, HatchdRunBinaryServesCyclesAndStopsOnSigterm) {
     const fs::path dir = TempDir("binary");
+    const RemoveOnExit cleanup{dir};
     sim::LiveConfig lc = test::LoopbackLiveConfig();
     sim::LiveServer sim(TestScene(), lc);
     sim.Start();
