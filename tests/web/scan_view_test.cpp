@@ -97,6 +97,21 @@ SyntheticHatch PaperShip() {
     return h;
 }
 
+// Whether PM^y (undecimated, default geofence) has a pixel within a cell of the x_max wall at
+// the hatch's middle row.
+bool XMaxWallIsSet(const Gray& pmy, const SyntheticHatch& h) {
+    const double c = 0.05;
+    const auto col = [&](double x) { return static_cast<uint32_t>((x + 20.0) / c); };
+    const auto row = static_cast<uint32_t>((h.centre_m.y() + 15.0) / c);
+    const double x_wall = h.centre_m.x() + h.length_x_m / 2;
+    for (const double dx : {-c, 0.0, c}) {
+        if (pmy.At(col(x_wall + dx), row) != 0) {
+            return true;
+        }
+    }
+    return false;
+}
+
 TEST(ScanViewTest, TheTopViewShowsEachSurfaceAtItsDepth) {
     const SyntheticHatch h = PaperShip();
     const Scanned s = ScanThree(h);
@@ -183,11 +198,7 @@ TEST(ScanViewTest, WallImagesAndSideViewsHoldTheWalls) {
     const auto col = [&](double x) { return static_cast<uint32_t>((x + 20.0) / c); };
     const auto row = [&](double y) { return static_cast<uint32_t>((y + 15.0) / c); };
     const double x_wall = h.centre_m.x() + h.length_x_m / 2;
-    bool wall = false;
-    for (const double dx : {-c, 0.0, c}) {
-        wall = wall || pmy.At(col(x_wall + dx), row(h.centre_m.y())) != 0;
-    }
-    EXPECT_TRUE(wall);
+    EXPECT_TRUE(XMaxWallIsSet(pmy, h));
     EXPECT_EQ(pmy.At(col(h.centre_m.x()), row(h.centre_m.y())), 0);
     EXPECT_EQ(v["pmy"]["pixels_set"].get<uint64_t>(), s.estimate.measurement.counters.pixels_y);
     // Seen along y, the walls run from the coaming top (25 m) to the cargo (33 m) at x_wall.
@@ -226,15 +237,7 @@ TEST(ScanViewTest, AShallowCycleShowsTheImagesItsWallsCameFrom) {
               s.estimate.measurement.counters.pixels_y);
     const Gray pmy = Decode(v["pmy"]);
     ASSERT_EQ(v["pmy"]["decimation"], 1);
-    const double c = 0.05;
-    const auto col = [&](double x) { return static_cast<uint32_t>((x + 20.0) / c); };
-    const auto row = [&](double y) { return static_cast<uint32_t>((y + 15.0) / c); };
-    const double x_wall = h.centre_m.x() + h.length_x_m / 2;
-    bool wall = false;
-    for (const double dx : {-c, 0.0, c}) {
-        wall = wall || pmy.At(col(x_wall + dx), row(h.centre_m.y())) != 0;
-    }
-    EXPECT_TRUE(wall);
+    EXPECT_TRUE(XMaxWallIsSet(pmy, h));
 }
 
 TEST(ScanViewTest, AnUpdateStaysUnderItsByteBudgetEvenForAGridFullOfNoise) {
