@@ -165,6 +165,7 @@ hatch:                      # the pipeline (paper §5); defaults are the paper's
     top_tolerance_m: 0.3    # more than this from the other walls (a surround's face, a cargo
                             # ridge) is refused, and a line that does top out there, parallel to
                             # its opposite wall, over min_expected_fraction of the span, is taken
+    last_wall_fraction: 0.1 # ... or over this much, when the other three walls are level there
   memory_budget_mib: 64.0   # grids + images + accumulators; larger configs are refused
 
 result:                     # when the cycle's answer ("result") is valid for the PLC to act on

@@ -29,6 +29,10 @@ struct AcceptanceConfig {
     double min_expected_fraction = 0.2;
     /// ... and is at least this long (a few pixels are no wall).
     double min_segment_m = 0.6;
+    /// The wall-top check's last wall: with the other three walls level at one depth, the
+    /// fourth may be a line at that depth covering only this fraction of the span between the
+    /// walls across it (cargo heaped against it). At most min_expected_fraction.
+    double last_wall_fraction = 0.1;
     /// The track must be this confident (TrackedHatch::confidence) to expect anything.
     double min_confidence = 0.5;
     /// Gate: the segment's midpoint within max(gate_floor_m, gate_sigmas · σ) of the expected

@@ -81,44 +81,87 @@ Frame BuildFrame(const HatchPipeline& pipeline,
         f.wall[s] = members[s].empty() ? -1 : static_cast<int>(members[s].front());
     }
     const double cell = pipeline.config().cell_size_m;
+    // The fraction of the span each side's wall must cover: min_expected_fraction, or
+    // last_wall_fraction for a side chosen as the frame's last (below).
+    std::array<double, 4> fraction;
+    fraction.fill(cfg.min_expected_fraction);
+    // Within the gate of the opposite side's direction (Eq. (7)'s walls are parallel).
+    auto parallel = [&](std::size_t s, const LineCandidate& w) {
+        const int opp = f.wall[s ^ 1U];
+        if (opp < 0) {
+            return true;
+        }
+        const double gate = cfg.gate_floor_theta_rad + cell / w.segment_length_m;
+        return std::abs(std::remainder(
+                   w.line.theta_rad - c[static_cast<std::size_t>(opp)].line.theta_rad,
+                   2.0 * std::numbers::pi)) <= gate;
+    };
+    auto choose = [&](std::size_t s, bool last) {
+        const std::size_t a0 = s < 2 ? 2 : 0, a1 = a0 + 1;
+        const bool spanned = f.wall[a0] >= 0 && f.wall[a1] >= 0;
+        double need = cfg.min_segment_m, lo = -1e300, hi = 1e300;
+        if (spanned) {
+            const double r0 = c[static_cast<std::size_t>(f.wall[a0])].line.rho_m;
+            const double r1 = c[static_cast<std::size_t>(f.wall[a1])].line.rho_m;
+            need = std::max(need, fraction[s] * std::abs(r1 - r0));
+            lo = std::min(r0, r1) - 0.5;
+            hi = std::max(r0, r1) + 0.5;
+        }
+        // The innermost line that qualifies, and then the longest of those within half a
+        // metre of it: a long wall leaves Hough peaks at neighbouring θ that cross it in a
+        // few metres of segment, a little inside; the wall's own line is the long one.
+        f.wall[s] = -1;
+        double first_rho = 0.0;
+        for (const std::size_t i : members[s]) {
+            const LineCandidate& w = c[i];
+            if (f.wall[s] >= 0 && std::abs(w.line.rho_m) > first_rho + 0.5) {
+                break;
+            }
+            if (w.segment_length_m < need) {
+                continue;
+            }
+            const Eigen::Vector2d mid = 0.5 * (w.segment_start_m + w.segment_end_m);
+            const double along = w.family == Family::kAlongY ? mid.y() : mid.x();
+            if (along < lo || along > hi) {
+                continue;
+            }
+            // Parallel to the opposite side is checked once the frame stands (below): two
+            // neighbouring peaks can be parallel to each other and not to the walls. The last
+            // wall's opposite stands already: a short piece leaves peaks over a few θ bins,
+            // all as long, and the one parallel to it is the piece's direction.
+            if (f.wall[s] < 0) {
+                f.wall[s] = static_cast<int>(i);
+                first_rho = std::abs(w.line.rho_m);
+                continue;
+            }
+            const LineCandidate& held = c[static_cast<std::size_t>(f.wall[s])];
+            if (last && parallel(s, held) != parallel(s, w)) {
+                if (parallel(s, w)) {
+                    f.wall[s] = static_cast<int>(i);
+                }
+            } else if (w.segment_length_m > held.segment_length_m) {
+                f.wall[s] = static_cast<int>(i);
+            }
+        }
+    };
     for (int pass = 0; pass < 3; ++pass) {
         for (std::size_t s = 0; s < 4; ++s) {
-            const std::size_t a0 = s < 2 ? 2 : 0, a1 = a0 + 1;
-            const bool spanned = f.wall[a0] >= 0 && f.wall[a1] >= 0;
-            double need = cfg.min_segment_m, lo = -1e300, hi = 1e300;
-            if (spanned) {
-                const double r0 = c[static_cast<std::size_t>(f.wall[a0])].line.rho_m;
-                const double r1 = c[static_cast<std::size_t>(f.wall[a1])].line.rho_m;
-                need = std::max(need, cfg.min_expected_fraction * std::abs(r1 - r0));
-                lo = std::min(r0, r1) - 0.5;
-                hi = std::max(r0, r1) + 0.5;
-            }
-            // The innermost line that qualifies, and then the longest of those within half a
-            // metre of it: a long wall leaves Hough peaks at neighbouring θ that cross it in a
-            // few metres of segment, a little inside; the wall's own line is the long one.
-            f.wall[s] = -1;
-            double first_rho = 0.0;
-            for (const std::size_t i : members[s]) {
-                const LineCandidate& w = c[i];
-                if (f.wall[s] >= 0 && std::abs(w.line.rho_m) > first_rho + 0.5) {
-                    break;
-                }
-                if (w.segment_length_m < need) {
-                    continue;
-                }
-                const Eigen::Vector2d mid = 0.5 * (w.segment_start_m + w.segment_end_m);
-                const double along = w.family == Family::kAlongY ? mid.y() : mid.x();
-                if (along < lo || along > hi) {
-                    continue;
-                }
-                // Parallel to the opposite side is checked once the frame stands (below): two
-                // neighbouring peaks can be parallel to each other and not to the walls.
+            choose(s, false);
+        }
+    }
+    // Three sides stand and the fourth has no line of the usual length at their level: cargo
+    // heaped against that wall leaves a piece of its top in view. Three level walls fix the
+    // depth and the span, and the piece must top out there, lie between the walls across it
+    // and run parallel to its opposite wall (checked below), so a shorter piece is taken.
+    const bool three =
+        (f.wall[0] >= 0) + (f.wall[1] >= 0) + (f.wall[2] >= 0) + (f.wall[3] >= 0) == 3;
+    if (three && cfg.last_wall_fraction < cfg.min_expected_fraction) {
+        for (std::size_t s = 0; s < 4; ++s) {
+            if (f.wall[s] < 0) {
+                fraction[s] = cfg.last_wall_fraction;
+                choose(s, true);
                 if (f.wall[s] < 0) {
-                    f.wall[s] = static_cast<int>(i);
-                    first_rho = std::abs(w.line.rho_m);
-                } else if (w.segment_length_m >
-                           c[static_cast<std::size_t>(f.wall[s])].segment_length_m) {
-                    f.wall[s] = static_cast<int>(i);
+                    fraction[s] = cfg.min_expected_fraction;
                 }
             }
         }
@@ -130,7 +173,7 @@ Frame BuildFrame(const HatchPipeline& pipeline,
             continue;
         }
         const LineCandidate& w = c[static_cast<std::size_t>(f.wall[s])];
-        const std::size_t a0 = s < 2 ? 2 : 0, a1 = a0 + 1, opp = s ^ 1U;
+        const std::size_t a0 = s < 2 ? 2 : 0, a1 = a0 + 1;
         bool fits = true;
         if (f.wall[a0] >= 0 && f.wall[a1] >= 0) {
             const double r0 = c[static_cast<std::size_t>(f.wall[a0])].line.rho_m;
@@ -138,15 +181,10 @@ Frame BuildFrame(const HatchPipeline& pipeline,
             const Eigen::Vector2d mid = 0.5 * (w.segment_start_m + w.segment_end_m);
             const double along = w.family == Family::kAlongY ? mid.y() : mid.x();
             fits = w.segment_length_m >=
-                       std::max(cfg.min_segment_m, cfg.min_expected_fraction * std::abs(r1 - r0)) &&
+                       std::max(cfg.min_segment_m, fraction[s] * std::abs(r1 - r0)) &&
                    along >= std::min(r0, r1) - 0.5 && along <= std::max(r0, r1) + 0.5;
         }
-        if (fits && f.wall[opp] >= 0) {
-            const double gate = cfg.gate_floor_theta_rad + cell / w.segment_length_m;
-            fits = std::abs(std::remainder(
-                       w.line.theta_rad - c[static_cast<std::size_t>(f.wall[opp])].line.theta_rad,
-                       2.0 * std::numbers::pi)) <= gate;
-        }
+        fits = fits && parallel(s, w);
         if (!fits) {
             f.wall[s] = -1;
         }
@@ -188,6 +226,11 @@ void AcceptanceConfig::Validate() const {
         }
     };
     in(min_expected_fraction, 0.05, 1.0, "min_expected_fraction");
+    in(last_wall_fraction, 0.05, 1.0, "last_wall_fraction");
+    if (last_wall_fraction > min_expected_fraction) {
+        throw std::invalid_argument(
+            "hatch.acceptance.last_wall_fraction must be at most min_expected_fraction");
+    }
     in(min_segment_m, 0.1, 100.0, "min_segment_m");
     in(min_confidence, 0.0, 1.0, "min_confidence");
     in(gate_sigmas, 0.5, 100.0, "gate_sigmas");
@@ -553,7 +596,6 @@ WallTops CheckWallTops(const HatchPipeline& pipeline,
         const Line& a0 = candidates[*pick[across0]].line;
         const Line& a1 = candidates[*pick[across1]].line;
         const double span = std::abs(a1.rho_m - a0.rho_m);
-        const double need = std::max(config.min_segment_m, config.min_expected_fraction * span);
         const bool have_opposite = consistent(opposite);
         const double opp_theta = have_opposite ? candidates[*pick[opposite]].line.theta_rad : 0.0;
         // Along this side's line, the span runs between the walls across it (their ρ is the
@@ -561,35 +603,45 @@ WallTops CheckWallTops(const HatchPipeline& pipeline,
         const double lo = std::min(a0.rho_m, a1.rho_m), hi = std::max(a0.rho_m, a1.rho_m);
         int best = -1;
         std::optional<double> best_top;
-        for (std::size_t i = 0; i < candidates.size(); ++i) {
-            LineCandidate& c = candidates[i];
-            if (c.family != fam || (c.line.rho_m < 0.0) != negative || c.line.rho_m == 0.0 ||
-                c.duplicate || !Finite(c) || c.segment_length_m < need ||
-                (pick[s] && i == *pick[s])) {
-                continue;
-            }
-            const Eigen::Vector2d mid = 0.5 * (c.segment_start_m + c.segment_end_m);
-            const double along = fam == Family::kAlongY ? mid.y() : mid.x();
-            if (along < lo - 0.5 || along > hi + 0.5) {
-                continue;
-            }
-            if (have_opposite) {
-                const double gate = config.gate_floor_theta_rad + cell / c.segment_length_m;
-                if (std::abs(std::remainder(c.line.theta_rad - opp_theta, 2.0 * std::numbers::pi)) >
-                    gate) {
+        auto search = [&](double fraction) {
+            const double need = std::max(config.min_segment_m, fraction * span);
+            for (std::size_t i = 0; i < candidates.size(); ++i) {
+                LineCandidate& c = candidates[i];
+                if (c.family != fam || (c.line.rho_m < 0.0) != negative || c.line.rho_m == 0.0 ||
+                    c.duplicate || !Finite(c) || c.segment_length_m < need ||
+                    (pick[s] && i == *pick[s])) {
                     continue;
                 }
+                const Eigen::Vector2d mid = 0.5 * (c.segment_start_m + c.segment_end_m);
+                const double along = fam == Family::kAlongY ? mid.y() : mid.x();
+                if (along < lo - 0.5 || along > hi + 0.5) {
+                    continue;
+                }
+                if (have_opposite) {
+                    const double gate = config.gate_floor_theta_rad + cell / c.segment_length_m;
+                    if (std::abs(std::remainder(c.line.theta_rad - opp_theta,
+                                                2.0 * std::numbers::pi)) > gate) {
+                        continue;
+                    }
+                }
+                if (best >= 0 &&
+                    std::abs(c.line.rho_m) >=
+                        std::abs(candidates[static_cast<std::size_t>(best)].line.rho_m)) {
+                    continue;  // Eq. (7): the nearest of those that qualify
+                }
+                const std::optional<double> top = pipeline.MeasuredTop(c);
+                if (!top || std::abs(*top - out.reference_m) > tol) {
+                    continue;
+                }
+                best = static_cast<int>(i);
+                best_top = top;
             }
-            if (best >= 0 && std::abs(c.line.rho_m) >=
-                                 std::abs(candidates[static_cast<std::size_t>(best)].line.rho_m)) {
-                continue;  // Eq. (7): the nearest of those that qualify
-            }
-            const std::optional<double> top = pipeline.MeasuredTop(c);
-            if (!top || std::abs(*top - out.reference_m) > tol) {
-                continue;
-            }
-            best = static_cast<int>(i);
-            best_top = top;
+        };
+        search(config.min_expected_fraction);
+        if (best < 0 && have_opposite && config.last_wall_fraction < config.min_expected_fraction) {
+            // The other three walls are level and agree: as in a level frame (BuildFrame), the
+            // last wall may be a shorter piece at their level, parallel to its opposite wall.
+            search(config.last_wall_fraction);
         }
         if (pick[s] && out.top_m[s]) {
             LineCandidate& refused = candidates[*pick[s]];

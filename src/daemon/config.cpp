@@ -255,6 +255,7 @@ void ReadAcceptance(YamlSection s, AcceptanceConfig& c) {
     c.gate_floor_theta_rad = floor_deg * kDegToRad;
     s.Get("check_tops", c.check_tops);
     s.Get("top_tolerance_m", c.top_tolerance_m);
+    s.Get("last_wall_fraction", c.last_wall_fraction);
     s.Finish();
 }
 
@@ -925,6 +926,7 @@ std::string DescribeConfig(const DaemonConfig& c) {
     ha["gate_floor_theta_deg"] = ec.acceptance.gate_floor_theta_rad / kDegToRad;
     ha["check_tops"] = ec.acceptance.check_tops;
     ha["top_tolerance_m"] = ec.acceptance.top_tolerance_m;
+    ha["last_wall_fraction"] = ec.acceptance.last_wall_fraction;
     YAML::Node rs = r["result"];
     rs["max_corner_sigma_m"] = ec.result.max_corner_sigma_m;
     rs["max_carried_cycles"] = ec.result.max_carried_cycles;

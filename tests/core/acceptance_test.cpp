@@ -113,6 +113,10 @@ TEST(Acceptance, ConfigIsValidated) {
     c.gate_floor_m = -1.0;
     EXPECT_THROW(c.Validate(), std::invalid_argument);
     c = {};
+    // The last wall's fraction relaxes the usual one; above it, it would tighten it instead.
+    c.last_wall_fraction = c.min_expected_fraction + 0.05;
+    EXPECT_THROW(c.Validate(), std::invalid_argument);
+    c = {};
     EXPECT_NO_THROW(c.Validate());
 }
 

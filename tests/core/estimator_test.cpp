@@ -231,6 +231,103 @@ TEST_F(EstimatorTest, TheInnermostLevelFrameIsTheCoamingEvenWhenAllLongLinesAreT
     }
 }
 
+// Cargo heaped against x_min leaves 2 m of its 15.3 m in view (0.13 of the span), and the
+// surround's face 2 m beyond it stands a metre above the coaming. Three walls top out at one
+// depth, so the fourth may be a tenth of the span at that depth (last_wall_fraction); the usual
+// fifth (min_expected_fraction) finds no wall there.
+TEST_F(EstimatorTest, ALastWallHeapedOverAllButATenthIsTakenAtTheOtherWallsDepth) {
+    SyntheticHatch h;
+    h.centre_m = {4.12, 2.21};
+    h.wall_extent_m[0] = 2.0;
+    std::vector<Eigen::Vector3f> pts = h.Points();
+    const double u = -h.length_x_m / 2 - 2.0;
+    for (double z = h.coaming_top_m - 1.0; z <= h.outer_m; z += 0.03) {
+        for (double v = -h.width_y_m / 2 - 2.0; v <= h.width_y_m / 2 + 2.0; v += 0.03) {
+            pts.push_back(h.ToP(u, v, z));
+        }
+    }
+    auto scan = [&] {
+        pipeline_->Reset();
+        pipeline_->AddPoints(pts);
+        return estimator_->Estimate(*pipeline_, ScanEvidence{});
+    };
+    EstimatorConfig fifth;
+    fifth.acceptance.last_wall_fraction = fifth.acceptance.min_expected_fraction;
+    Make(PipelineConfig{}, fifth);
+    HatchEstimate e = scan();
+    EXPECT_FALSE(e.measurement.found);
+    EXPECT_NE(e.measurement.reason.find("not the coaming"), std::string::npos)
+        << e.measurement.reason;
+    EXPECT_FALSE(e.result.valid);
+    Make(PipelineConfig{});
+    e = scan();
+    ASSERT_TRUE(e.measurement.found) << e.measurement.reason;
+    EXPECT_EQ(e.measurement.edge_fits[0].acceptance, Acceptance::kOtherWalls);
+    ASSERT_TRUE(e.measurement.edge_fits[0].top_depth_m);
+    EXPECT_NEAR(*e.measurement.edge_fits[0].top_depth_m, h.coaming_top_m, 0.06);
+    EXPECT_LT(WorstCornerError(e.measurement.corners, h), 0.03);
+    if (e.result.valid) {
+        EXPECT_LT(WorstCornerError(e.result.corners, h), 0.03);
+    }
+}
+
+// The same piece when the long lines on every side are a surround's: the coaming's frame at its
+// own depth has three sides of the usual length, and its fourth is the 2 m piece.
+TEST_F(EstimatorTest, TheLastSideOfTheInnermostLevelFrameMayBeATenthOfTheSpan) {
+    SyntheticHatch h;
+    h.centre_m = {4.12, 2.21};
+    h.wall_extent_m[0] = 2.0;
+    h.wall_extent_m[1] = 4.0;
+    h.wall_extent_m[2] = h.wall_extent_m[3] = 4.9;
+    std::vector<Eigen::Vector3f> pts = h.Points();
+    const double ox = h.length_x_m / 2 + 1.5, oy = h.width_y_m / 2 + 1.5;
+    for (double z = h.coaming_top_m - 1.0; z <= h.outer_m; z += 0.03) {
+        for (double v = -oy; v <= oy; v += 0.03) {
+            pts.push_back(h.ToP(-ox, v, z));
+            pts.push_back(h.ToP(ox, v, z));
+        }
+        for (double u = -ox; u <= ox; u += 0.03) {
+            pts.push_back(h.ToP(u, -oy, z));
+            pts.push_back(h.ToP(u, oy, z));
+        }
+    }
+    auto scan = [&] {
+        pipeline_->Reset();
+        pipeline_->AddPoints(pts);
+        return estimator_->Estimate(*pipeline_, ScanEvidence{});
+    };
+    EstimatorConfig fifth;
+    fifth.acceptance.last_wall_fraction = fifth.acceptance.min_expected_fraction;
+    Make(PipelineConfig{}, fifth);
+    HatchEstimate e = scan();
+    EXPECT_FALSE(e.measurement.found && WorstCornerError(e.measurement.corners, h) < 0.1)
+        << "the coaming's frame has three sides without the last-wall rule";
+    EXPECT_FALSE(e.result.valid);
+    Make(PipelineConfig{});
+    e = scan();
+    ASSERT_TRUE(e.measurement.found) << e.measurement.reason;
+    EXPECT_LT(WorstCornerError(e.measurement.corners, h), 0.03);
+    for (const EdgeFit& f : e.measurement.edge_fits) {
+        ASSERT_TRUE(f.top_depth_m);
+        EXPECT_NEAR(*f.top_depth_m, h.coaming_top_m, 0.06);
+    }
+}
+
+// Both x walls heaped over down to 2 m: no three walls agree on that axis' span and direction,
+// so the tenth is not enough, and nothing is found.
+TEST_F(EstimatorTest, TwoHeapedWallsOfOneAxisAreNotTakenFromATenthEach) {
+    SyntheticHatch h;
+    h.centre_m = {4.12, 2.21};
+    h.wall_extent_m[0] = h.wall_extent_m[1] = 2.0;
+    Make(PipelineConfig{});
+    pipeline_->Reset();
+    pipeline_->AddPoints(h.Points());
+    const HatchEstimate e = estimator_->Estimate(*pipeline_, ScanEvidence{});
+    EXPECT_FALSE(e.measurement.found);
+    EXPECT_FALSE(e.result.valid);
+    EXPECT_FALSE(e.result.reason.empty());
+}
+
 // A plate 1 m inside x_min from 28 m (3 m below the coaming top) down to the cargo: the nearest
 // long line, which Eq. (7) takes; it tops out 3 m below the other walls and is refused.
 TEST_F(EstimatorTest, ALineInsideThatTopsOutBelowTheCoamingIsRefused) {
