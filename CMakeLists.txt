@@ -49,6 +49,8 @@ endfunction()
 
 # Dependencies point one way: core <- drivers <- daemon <- tools (design.md).
 add_subdirectory(src/core)
+# Beside the core and independent of it: the YAML rules the daemon and hatch-sim share.
+add_subdirectory(src/yaml)
 foreach(room m8 pt capture)
     hatch_room_enabled(${room} _on)
     if(_on)

@@ -6,6 +6,8 @@ foreach(room core m8 pt capture daemon sim eval)
         add_subdirectory(${room})
     endif()
 endforeach()
+# The YAML rules the daemon and hatch-sim share: built with every room, like their library.
+add_subdirectory(yaml)
 # The page's tests: with the daemon (the web room has no switch of its own).
 hatch_room_enabled(daemon _on)
 if(_on)
