@@ -1,6 +1,8 @@
 # hatchd configuration. Every key is shown with its default; units are in the key names
 # (m, deg, ms, s, hz, bytes). Unknown keys, wrong types and out-of-range values stop start-up
-# with the key and its line. `hatchd check-config --config FILE` prints what was resolved.
+# with the key and its line, and so does a key given twice. Booleans are true or false (not yes
+# or on); numbers are written plain (a quoted '20' is text). `hatchd check-config --config FILE`
+# prints what was resolved.
 # Frames and angles: docs/frames.md (P: x, y horizontal, z down; angles in degrees).
 
 lidar:

@@ -36,7 +36,7 @@ target_include_directories(hatch_daemon_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(hatch_daemon_lib
     PUBLIC hatch::core hatch::m8 hatch::m8_net hatch::pt hatch::pt_modbus hatch::capture
            hatch::web nlohmann_json::nlohmann_json yaml-cpp Boost::headers Threads::Threads
-    PRIVATE spdlog::spdlog PNG::PNG PkgConfig::SYSTEMD PkgConfig::MODBUS)
+    PRIVATE hatch::yaml spdlog::spdlog PNG::PNG PkgConfig::SYSTEMD PkgConfig::MODBUS)
 hatch_set_target_defaults(hatch_daemon_lib)
 # A daemon run from its build tree finds the page in the source tree (config.cpp
 # DefaultStaticDir); an installed one finds <prefix>/share/hatchd/web beside its binary first.

@@ -2,50 +2,40 @@
 
 #include <arpa/inet.h>
 
-#include <charconv>
 #include <cmath>
 #include <limits>
-#include <map>
 #include <sstream>
+
+#include "strict_yaml.hpp"
 
 namespace hatch::daemon {
 
 namespace {
+
 std::string Line(const YAML::Node& n) {
-    const YAML::Mark m = n.Mark();
-    return m.line >= 0 ? " (line " + std::to_string(m.line + 1) + ")" : "";
+    const int line = yaml::LineOf(n);
+    return line > 0 ? " (line " + std::to_string(line) + ")" : "";
 }
-void WalkForDuplicates(const YAML::Node& n, const std::string& path, const std::string& source) {
-    if (n.IsSequence()) {
-        for (std::size_t i = 0; i < n.size(); ++i) {
-            WalkForDuplicates(n[i], path + "[" + std::to_string(i) + "]", source);
-        }
-        return;
-    }
-    if (!n.IsMap()) {
-        return;
-    }
-    // Iterating a mapping yields every pair the parser saw, the dropped duplicates included.
-    std::map<std::string, int> first_line;
-    for (const auto& kv : n) {
-        const std::string key = kv.first.IsScalar() ? kv.first.Scalar() : std::string("?");
-        const std::string where = path.empty() ? key : path + "." + key;
-        const int line = kv.first.Mark().line + 1;
-        const auto [it, inserted] = first_line.emplace(key, line);
-        if (!inserted) {
-            throw ConfigError(source + ": duplicate key '" + where + "' at line " +
-                              std::to_string(line) + " (first at line " +
-                              std::to_string(it->second) +
-                              "): YAML keeps only one of them; merge the two");
-        }
-        WalkForDuplicates(kv.second, where, source);
+
+/// One of the shared rules (strict_yaml.hpp) applied to the value of `key`: a value it refuses
+/// becomes a ConfigError that names the key and its line.
+template <class Convert>
+auto Checked(const YamlSection& section, const char* key, const YAML::Node& n, Convert convert) {
+    try {
+        return convert(n);
+    } catch (const yaml::ValueError& e) {
+        section.Fail(key, n, e.what());
     }
 }
 
 }  // namespace
 
 void RejectDuplicateKeys(const YAML::Node& root, const std::string& source) {
-    WalkForDuplicates(root, "", source);
+    try {
+        yaml::RejectDuplicateKeys(root);
+    } catch (const yaml::DuplicateKeyError& e) {
+        throw ConfigError(source + ": " + e.what());
+    }
 }
 
 bool IsIpLiteral(const std::string& text) {
@@ -126,36 +116,18 @@ std::string YamlSection::Where(const char* key) const {
 }
 
 std::string YamlSection::Scalar(const char* key, const YAML::Node& n) const {
-    if (!n.IsScalar()) {
-        Fail(key, n, "expected a single value, got a list or mapping");
-    }
-    return n.Scalar();
+    return Checked(*this, key, n, yaml::Text);
 }
 
 double YamlSection::Number(const char* key, const YAML::Node& n) const {
-    const std::string s = Scalar(key, n);
-    double v = 0.0;
-    const auto [p, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
-    if (ec != std::errc{} || p != s.data() + s.size() || !std::isfinite(v)) {
-        Fail(key, n, "expected a number, got '" + s + "'");
-    }
-    return v;
+    return Checked(*this, key, n, yaml::Number);
 }
 
 long long YamlSection::Integer(const char* key,
                                const YAML::Node& n,
                                long long lo,
                                long long hi) const {
-    const std::string s = Scalar(key, n);
-    long long v = 0;
-    const auto [p, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
-    if (ec != std::errc{} || p != s.data() + s.size()) {
-        Fail(key, n, "expected an integer, got '" + s + "'");
-    }
-    if (v < lo || v > hi) {
-        Fail(key, n, "out of range [" + std::to_string(lo) + ", " + std::to_string(hi) + "]: " + s);
-    }
-    return v;
+    return Checked(*this, key, n, [&](const YAML::Node& v) { return yaml::Integer(v, lo, hi); });
 }
 
 void YamlSection::Get(const char* key, double& out) {
@@ -197,14 +169,7 @@ void YamlSection::Get(const char* key, std::size_t& out) {
 }
 void YamlSection::Get(const char* key, bool& out) {
     if (const YAML::Node n = Take(key)) {
-        const std::string s = Scalar(key, n);
-        if (s == "true") {
-            out = true;
-        } else if (s == "false") {
-            out = false;
-        } else {
-            Fail(key, n, "expected true or false, got '" + s + "'");
-        }
+        out = Checked(*this, key, n, yaml::Bool);
     }
 }
 void YamlSection::Get(const char* key, std::string& out) {

@@ -1,6 +1,8 @@
 // Strict YAML reading for the one config file (design.md "Config"): every key a section reads
 // is marked; a key nobody read is an error; a wrong type or an impossible value is an error that
-// names the key path and its line. Only src/daemon reads YAML (style-anchors.md).
+// names the key path and its line. What each value must look like (a number, an integer, a
+// boolean, text) and the duplicate-key walk are src/yaml/strict_yaml.hpp's rules, the ones
+// hatch-sim's scenes are read by too; this file adds the config's keys, lines and messages.
 #pragma once
 
 #include <yaml-cpp/yaml.h>
@@ -26,7 +28,8 @@ class ConfigError : public std::runtime_error {
 
 /// yaml-cpp 0.7 keeps the first of two equal keys in a mapping and drops the second without a
 /// word, so a second `server:` block (or a key repeated inside one) would be silently ignored.
-/// Walks every mapping of the document and throws naming the key path and both lines.
+/// Walks every mapping of the document (yaml::RejectDuplicateKeys) and throws a ConfigError
+/// naming the source, the key path and both lines.
 void RejectDuplicateKeys(const YAML::Node& root, const std::string& source);
 
 /// An IPv4 or IPv6 literal (inet_pton), the form every bind address must have.

@@ -280,6 +280,48 @@ TEST(YamlReader, WrongTypesNameTheKeyAndItsLine) {
     EXPECT_EQ(str, "");
 }
 
+// The value rules are strict_yaml.hpp's, the ones hatch-sim's scenes are read by too: a quoted
+// value is text (a string or a word of an enum, never a number or a boolean), and an integer is
+// decimal without a leading zero or 0x hex.
+TEST(YamlReader, QuotedValuesAreTextAndIntegersDecimalOrHex) {
+    YamlSection s = Root(
+                        "s:\n"
+                        "  port: '7502'\n"
+                        "  ratio: \"0.5\"\n"
+                        "  enabled: 'true'\n"
+                        "  name: '7502'\n"
+                        "  mode: 'udp'\n"
+                        "  id: 0x10\n"
+                        "  n: 010\n")
+                        .Child("s");
+    uint16_t port = 1;
+    double ratio = 2.0;
+    bool enabled = false;
+    std::string name;
+    Transport t = Transport::kTcp;
+    int id = 0;
+    int n = 3;
+    EXPECT_EQ(ErrorOf([&] { s.Get("port", port); }),
+              "test.yaml: s.port (line 2): expected an integer, got the quoted text '7502'");
+    EXPECT_EQ(ErrorOf([&] { s.Get("ratio", ratio); }),
+              "test.yaml: s.ratio (line 3): expected a number, got the quoted text '0.5'");
+    EXPECT_EQ(ErrorOf([&] { s.Get("enabled", enabled); }),
+              "test.yaml: s.enabled (line 4): expected true or false, got the quoted text 'true'");
+    s.Get("name", name);
+    s.GetEnum("mode", t, {{"tcp", Transport::kTcp}, {"udp", Transport::kUdp}});
+    s.Get("id", id);
+    EXPECT_EQ(ErrorOf([&] { s.Get("n", n); }),
+              "test.yaml: s.n (line 8): expected an integer, got '010': a leading zero is octal "
+              "to some YAML readers and decimal to others; write the number without it");
+    EXPECT_EQ(port, 1);
+    EXPECT_EQ(ratio, 2.0);
+    EXPECT_FALSE(enabled);
+    EXPECT_EQ(name, "7502");
+    EXPECT_EQ(t, Transport::kUdp);
+    EXPECT_EQ(id, 16);
+    EXPECT_EQ(n, 3);
+}
+
 TEST(YamlReader, DuplicateKeysAreRefusedNamingThePathAndBothLines) {
     const std::string nested = ErrorOf([] {
         RejectDuplicateKeys(YAML::Load("server:\n"
