@@ -1,6 +1,7 @@
 // The strict scene YAML reader (scene_yaml.cpp): every key lands in its own Scene field as written
-// (the reader converts no units), absent keys keep the struct's defaults, and unknown keys, wrong
-// types and wrong list lengths are refused with the full key path and its line.
+// (the reader converts no units), absent keys keep the struct's defaults, and unknown keys,
+// duplicate keys, wrong types (yes for a boolean, a quoted number) and wrong list lengths are
+// refused with the full key path and its line.
 #include <cstdint>
 #include <cstdlib>
 #include <filesystem>
@@ -636,24 +637,29 @@ TEST(SimSceneYamlTest, UnknownKeysInEveryMapNameThePathAndLine) {
 // Each kind of value refuses the others, naming the key, its line and what it wanted.
 TEST(SimSceneYamlTest, WrongTypesNameTheKeyLineAndWhatWasExpected) {
     const std::vector<std::pair<const char*, const char*>> cases = {
-        {"name: {first: a}\n", "s.yaml: 'name' (line 1): expected a string"},
-        {"hatch:\n  width_m: [1, 2]\n", "s.yaml: 'hatch.width_m' (line 2): expected a number"},
+        {"name: {first: a}\n",
+         "s.yaml: 'name' (line 1): expected a single value, got a list or mapping"},
+        {"hatch:\n  width_m: [1, 2]\n",
+         "s.yaml: 'hatch.width_m' (line 2): expected a single value, got a list or mapping"},
         {"cycles:\n  count: true\n",
          "s.yaml: 'cycles.count' (line 2): expected an integer, got 'true'"},
         // Beyond int, before any range check could see a wrapped value.
         {"sensor:\n  start_position: 3000000000\n",
-         "s.yaml: 'sensor.start_position' (line 2): integer out of range"},
+         "s.yaml: 'sensor.start_position' (line 2): out of range [-2147483648, 2147483647]: "
+         "3000000000"},
         {"sensor:\n  body_version: -2147483649\n",
-         "s.yaml: 'sensor.body_version' (line 2): integer out of range"},
-        {"sensor:\n  clock: [gps]\n", "s.yaml: 'sensor.clock' (line 2): expected a string"},
+         "s.yaml: 'sensor.body_version' (line 2): out of range [-2147483648, 2147483647]: "
+         "-2147483649"},
+        {"sensor:\n  clock: [gps]\n",
+         "s.yaml: 'sensor.clock' (line 2): expected a single value, got a list or mapping"},
         {"pt:\n  bidirectional: [true]\n",
-         "s.yaml: 'pt.bidirectional' (line 2): expected true or false"},
+         "s.yaml: 'pt.bidirectional' (line 2): expected a single value, got a list or mapping"},
         {"cycles:\n  grab:\n    enabled: 1\n",
          "s.yaml: 'cycles.grab.enabled' (line 3): expected true or false, got '1'"},
         {"hatch:\n  centre_xy_m: [1, north]\n",
          "s.yaml: 'hatch.centre_xy_m' (line 2): expected a number, got 'north'"},
         {"hatch:\n  centre_xy_m: [[1], 2]\n",
-         "s.yaml: 'hatch.centre_xy_m' (line 2): expected a number"},
+         "s.yaml: 'hatch.centre_xy_m' (line 2): expected a single value, got a list or mapping"},
         {"hatch:\n  centre_xy_m: 4\n",
          "s.yaml: 'hatch.centre_xy_m' (line 2): expected a list of 2 numbers"},
         {"cargo:\n  piles: {peak_depth_m: 30}\n",
@@ -671,7 +677,105 @@ TEST(SimSceneYamlTest, WrongTypesNameTheKeyLineAndWhatWasExpected) {
     // marks an empty value where the next token starts, so the line is not pinned here.)
     const std::string e = ErrorOf("hatch:\n  length_m:\n  width_m: 3\n");
     EXPECT_EQ(e.rfind("s.yaml: 'hatch.length_m' (line ", 0), 0U) << e;
-    EXPECT_TRUE(e.ends_with("): expected a number")) << e;
+    EXPECT_TRUE(e.ends_with("): expected a single value, got none")) << e;
+}
+
+// yaml-cpp keeps the first of two equal keys and drops the second without a word; a scene refuses
+// them, naming the key's whole path and both lines, wherever the mapping is.
+TEST(SimSceneYamlTest, DuplicateKeysAreRefusedNamingTheKeyAndBothLines) {
+    const std::vector<std::pair<const char*, const char*>> cases = {
+        {"seed: 1\nname: a\nseed: 2\n",
+         "s.yaml: duplicate key 'seed' at line 3 (first at line 1): YAML keeps only one of them; "
+         "merge the two"},
+        {"hatch:\n  length_m: 20\n  width_m: 3\n  length_m: 22\n",
+         "s.yaml: duplicate key 'hatch.length_m' at line 4 (first at line 2): YAML keeps only one "
+         "of them; merge the two"},
+        // A whole section given twice: the second would be dropped with everything in it.
+        {"pt:\n  speed_deg_s: 4\ncycles:\n  count: 2\npt:\n  speed_deg_s: 8\n",
+         "s.yaml: duplicate key 'pt' at line 5 (first at line 1): YAML keeps only one of them; "
+         "merge the two"},
+        {"pt:\n  mount:\n    xyz_m: [0, 0, 0]\n    xyz_m: [1, 0, 0]\n",
+         "s.yaml: duplicate key 'pt.mount.xyz_m' at line 4 (first at line 3): YAML keeps only one "
+         "of them; merge the two"},
+        {"cargo:\n  piles:\n    - {peak_depth_m: 30}\n    - peak_depth_m: 30\n"
+         "      repose_deg: 30\n      peak_depth_m: 31\n",
+         "s.yaml: duplicate key 'cargo.piles[1].peak_depth_m' at line 6 (first at line 4): YAML "
+         "keeps only one of them; merge the two"},
+        // Before an unknown key is looked for: the duplicate is the first thing to fix.
+        {"hatch: {yaw: 1, yaw: 2}\n",
+         "s.yaml: duplicate key 'hatch.yaw' at line 1 (first at line 1): YAML keeps only one of "
+         "them; merge the two"},
+    };
+    for (const auto& [yaml, want] : cases) {
+        SCOPED_TRACE(yaml);
+        EXPECT_EQ(ErrorOf(yaml), want);
+    }
+    // The same key in two mappings, or in two items of a list, is no duplicate.
+    const Scene s = ParseSceneYaml(
+        "hatch: {depth_m: 29}\nsurround: {depth_m: 33}\n"
+        "cargo: {piles: [{peak_depth_m: 30}, {peak_depth_m: 31}]}\n");
+    EXPECT_DOUBLE_EQ(s.hatch.depth_m, 29.0);
+    EXPECT_DOUBLE_EQ(s.surround.depth_m, 33.0);
+    ASSERT_EQ(s.cargo.piles.size(), 2U);
+    EXPECT_DOUBLE_EQ(s.cargo.piles[1].peak_depth_m, 31.0);
+}
+
+// Booleans are the two words only: YAML 1.1's yes/no/on/off/y/n and other spellings are refused
+// (yaml-cpp would read them as booleans), and so is a quoted word, which is text.
+TEST(SimSceneYamlTest, BooleansAreTrueOrFalseOnly) {
+    for (const char* word : {"yes", "no", "on", "off", "y", "n", "True", "FALSE"}) {
+        SCOPED_TRACE(word);
+        EXPECT_EQ(
+            ErrorOf(std::string("pt:\n  bidirectional: ") + word + "\n"),
+            std::string("s.yaml: 'pt.bidirectional' (line 2): expected true or false, got '") +
+                word + "'");
+    }
+    EXPECT_EQ(ErrorOf("cycles:\n  grab:\n    enabled: 'true'\n"),
+              "s.yaml: 'cycles.grab.enabled' (line 3): expected true or false, got the quoted text "
+              "'true'");
+    EXPECT_TRUE(ParseSceneYaml("cycles: {grab: {enabled: true}}").cycles.grab.enabled);
+    EXPECT_FALSE(ParseSceneYaml("pt: {bidirectional: false}").pt.bidirectional);
+}
+
+// A quoted value is text, whatever it looks like: it is no number, integer or seed (yaml-cpp would
+// read '20' as 20), and still any name.
+TEST(SimSceneYamlTest, QuotedNumbersAreRefused) {
+    const std::vector<std::pair<const char*, const char*>> cases = {
+        {"hatch:\n  length_m: '20'\n",
+         "s.yaml: 'hatch.length_m' (line 2): expected a number, got the quoted text '20'"},
+        {"cycles:\n  count: \"3\"\n",
+         "s.yaml: 'cycles.count' (line 2): expected an integer, got the quoted text '3'"},
+        {"name: x\nseed: '7'\n",
+         "s.yaml: 'seed' (line 2): expected a non-negative integer, got the quoted text '7'"},
+        {"hatch:\n  centre_xy_m: [1, '2']\n",
+         "s.yaml: 'hatch.centre_xy_m' (line 2): expected a number, got the quoted text '2'"},
+        // An explicit tag is no way around it: these rules read plain values only.
+        {"hatch:\n  width_m: !!str 3\n",
+         "s.yaml: 'hatch.width_m' (line 2): expected a number, got '3' tagged "
+         "tag:yaml.org,2002:str"},
+    };
+    for (const auto& [yaml, want] : cases) {
+        SCOPED_TRACE(yaml);
+        EXPECT_EQ(ErrorOf(yaml), want);
+    }
+    EXPECT_EQ(ParseSceneYaml("name: '20'").name, "20");
+    EXPECT_EQ(ParseSceneYaml("name: 20").name, "20");
+    EXPECT_EQ(ParseSceneYaml("name: yes").name, "yes");
+}
+
+// Integers are decimal or 0x hex. A decimal with a leading zero is refused: yaml-cpp read 010 as
+// octal 8 where a reader of YAML 1.2 (and hatchd's config before) reads 10.
+TEST(SimSceneYamlTest, IntegersWithALeadingZeroAreRefused) {
+    EXPECT_EQ(ErrorOf("cycles:\n  count: 010\n"),
+              "s.yaml: 'cycles.count' (line 2): expected an integer, got '010': a leading zero is "
+              "octal to some YAML readers and decimal to others; write the number without it");
+    EXPECT_EQ(ErrorOf("seed: 07\n"),
+              "s.yaml: 'seed' (line 1): expected a non-negative integer, got '07': a leading zero "
+              "is octal to some YAML readers and decimal to others; write the number without it");
+    EXPECT_EQ(ParseSceneYaml("cycles: {count: 0x0A}").cycles.count, 10);
+    EXPECT_EQ(ParseSceneYaml("sensor: {return_id: 0}").sensor.return_id, 0);
+    // A number keeps its leading zeros' decimal meaning, as every YAML reader takes it.
+    EXPECT_DOUBLE_EQ(ParseSceneYaml("hatch: {length_m: 020.5}").hatch.length_m, 20.5);
 }
 
 // Every fixed-size list refuses one element too few, one too many and none, naming the key with

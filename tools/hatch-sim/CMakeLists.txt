@@ -14,7 +14,7 @@ target_sources(hatch_sim PRIVATE
 target_include_directories(hatch_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(hatch_sim
     PUBLIC hatch::core Eigen3::Eigen nlohmann_json::nlohmann_json
-    PRIVATE yaml-cpp)
+    PRIVATE hatch::yaml yaml-cpp)
 hatch_set_target_defaults(hatch_sim)
 add_library(hatch::sim ALIAS hatch_sim)
 

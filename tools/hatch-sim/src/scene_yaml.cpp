@@ -1,6 +1,8 @@
-// Scene YAML → Scene (config/scenes/README.md). The only place that knows YAML. Every map is
-// checked for unknown keys, every value for its type, and the line of every value is kept so that
-// a validation error can point at it (design.md "Config").
+// Scene YAML → Scene (config/scenes/README.md). The only place of hatch-sim that knows YAML.
+// Every map is checked for unknown keys and the document for keys written twice; every value is
+// converted by the rules hatchd's config is read by (src/yaml/strict_yaml.hpp), so a scene and a
+// config agree on what a number, an integer or a boolean is. The line of every value is kept so
+// that a validation error can point at it (design.md "Config").
 #include <filesystem>
 #include <fstream>
 #include <limits>
@@ -13,6 +15,7 @@
 
 #include "hatch/sim/scene.hpp"
 #include "scene_error.hpp"
+#include "strict_yaml.hpp"
 
 namespace hatch::sim {
 
@@ -20,9 +23,7 @@ namespace {
 
 using LineMap = std::map<std::string, int>;
 
-int LineOf(const YAML::Node& n) {
-    return n.Mark().line + 1;
-}  // yaml-cpp counts from 0
+using yaml::LineOf;
 
 [[noreturn]] void Fail(const std::string& source,
                        const std::string& field,
@@ -42,39 +43,40 @@ class MapReader {
         }
     }
 
+    // A key given with no value is read as one and refused, not taken as the default as hatchd's
+    // config takes it.
     void Num(const char* key, double& out) {
         if (const YAML::Node n = Take(key)) {
-            out = Scalar<double>(n, key, "a number");
+            out = Checked(n, key, yaml::Number);
         }
     }
     void Int(const char* key, int& out) {
         if (const YAML::Node n = Take(key)) {
-            const long long v = Scalar<long long>(n, key, "an integer");
-            if (v < std::numeric_limits<int>::min() || v > std::numeric_limits<int>::max()) {
-                Fail(source_, Path(key), LineOf(n), "integer out of range");
-            }
-            out = static_cast<int>(v);
+            out = static_cast<int>(Checked(n, key, [](const YAML::Node& v) {
+                return yaml::Integer(v, std::numeric_limits<int>::min(),
+                                     std::numeric_limits<int>::max());
+            }));
         }
     }
     void U64(const char* key, std::uint64_t& out) {
         if (const YAML::Node n = Take(key)) {
-            out = Scalar<std::uint64_t>(n, key, "a non-negative integer");
+            out = Checked(n, key, yaml::Unsigned64);
         }
     }
     void Bool(const char* key, bool& out) {
         if (const YAML::Node n = Take(key)) {
-            out = Scalar<bool>(n, key, "true or false");
+            out = Checked(n, key, yaml::Bool);
         }
     }
     void Str(const char* key, std::string& out) {
         if (const YAML::Node n = Take(key)) {
-            out = Scalar<std::string>(n, key, "a string");
+            out = Checked(n, key, yaml::Text);
         }
     }
     template <class E>
     void Enum(const char* key, E& out, const std::map<std::string, E>& names) {
         if (const YAML::Node n = Take(key)) {
-            const std::string v = Scalar<std::string>(n, key, "a string");
+            const std::string v = Checked(n, key, yaml::Text);
             const auto it = names.find(v);
             if (it == names.end()) {
                 std::string all;
@@ -135,16 +137,14 @@ class MapReader {
         }
         return n;
     }
-    template <class T>
-    T Scalar(const YAML::Node& n, const std::string& key, const char* what) const {
-        if (!n.IsScalar()) {
-            Fail(source_, Path(key), LineOf(n), std::string("expected ") + what);
-        }
+    /// One of the shared rules applied to `n`; what it refuses names the key and the line.
+    template <class Convert>
+    auto Checked(const YAML::Node& n, const std::string& key, Convert convert) const
+        -> decltype(convert(n)) {
         try {
-            return n.as<T>();
-        } catch (const YAML::Exception&) {
-            Fail(source_, Path(key), LineOf(n),
-                 std::string("expected ") + what + ", got '" + n.Scalar() + "'");
+            return convert(n);
+        } catch (const yaml::ValueError& e) {
+            Fail(source_, Path(key), LineOf(n), e.what());
         }
     }
     std::vector<double> List(const YAML::Node& n, const std::string& key, int count) const {
@@ -154,7 +154,7 @@ class MapReader {
         }
         std::vector<double> v;
         for (const YAML::Node& e : n) {
-            v.push_back(Scalar<double>(e, key, "a number"));
+            v.push_back(Checked(e, key, yaml::Number));
         }
         return v;
     }
@@ -324,6 +324,13 @@ Scene ParseSceneYaml(const std::string& text, const std::string& source_name) {
     } catch (const YAML::Exception& e) {
         throw std::invalid_argument(source_name + ": YAML error at line " +
                                     std::to_string(e.mark.line + 1) + ": " + e.msg);
+    }
+    // yaml-cpp keeps the first of two equal keys without a word: a scene that sets a value
+    // twice would run with the one the author did not mean.
+    try {
+        yaml::RejectDuplicateKeys(root);
+    } catch (const yaml::DuplicateKeyError& e) {
+        throw std::invalid_argument(source_name + ": " + e.what());
     }
     LineMap lines;
     Scene s;
