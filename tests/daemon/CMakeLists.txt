@@ -73,8 +73,10 @@ if(TARGET hatch::sim)
 endif()
 hatch_add_test(track_json_test SOURCES track_json_test.cpp LIBS hatch::daemon_lib)
 hatch_add_test(scan_controller_test SOURCES scan_controller_test.cpp LIBS hatch::daemon_lib)
-# `hatchd record`'s file read back through replay's own reader.
+# `hatchd record`'s file read back through replay's own reader; the debug images decoded with
+# libpng (the daemon's library links it privately, so the test names it itself).
 hatch_add_test(record_test SOURCES record_test.cpp LIBS hatch::daemon_lib)
+hatch_add_test(debug_images_test SOURCES debug_images_test.cpp LIBS hatch::daemon_lib PNG::PNG)
 if(TARGET hatch::sim)
     # Real time on both sides: never beside another test on a 2-core machine.
     hatch_add_test(live_test SOURCES live_test.cpp LIBS hatch::daemon_lib hatch::sim
