@@ -96,9 +96,14 @@ Canvas DrawImage(const BitImage& img,
     for (Side s :
          along_x ? std::array{Side::kYMin, Side::kYMax} : std::array{Side::kXMin, Side::kXMax}) {
         const Edge& e = r.edges[static_cast<std::size_t>(s)];
+        // The candidate the edge was chosen from has the Eq. (7) line: Edge::line once the
+        // refinement and the rectangle fit have moved it (edge_method refined, the default) is
+        // on no candidate, so the line to look for is then the one kept in edge_fits.
+        const EdgeFit& fit = r.edge_fits[static_cast<std::size_t>(s)];
+        const Line& chosen = fit.status == RefineStatus::kNotRun ? e.line : fit.hough_line;
         for (const LineCandidate& k : r.candidates) {
-            if (e.valid && k.family == family && k.line.rho_m == e.line.rho_m &&
-                k.line.theta_rad == e.line.theta_rad) {
+            if (e.valid && k.family == family && k.line.rho_m == chosen.rho_m &&
+                k.line.theta_rad == chosen.theta_rad) {
                 segment(k.segment_start_m, k.segment_end_m, {0, 60, 255});
             }
         }

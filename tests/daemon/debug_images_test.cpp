@@ -8,6 +8,8 @@
 
 #include "hatch/pipeline.hpp"
 
+#include "../core/synthetic_hatch.hpp"
+
 #include <gtest/gtest.h>
 #include <png.h>
 
@@ -371,6 +373,27 @@ TEST_F(GridImages, LinesAndCrossOffTheImageAreClippedNotWrapped) {
     ExpectImage(ReadPng(w.pmx), want, "pmx");
 }
 
+TEST_F(GridImages, ARefinedEdgeIsDrawnBlueOnTheCandidateItWasChosenFrom) {
+    // Refinement and the rectangle fit move Edge::line off every candidate's line; the line
+    // Eq. (7) chose is kept in edge_fits, and that candidate's segment is the edge's.
+    const Lines lines;
+    CycleResult r = lines.Result();
+    r.edge_method = EdgeMethod::kRefined;
+    for (EdgeFit& f : r.edge_fits) {
+        f.status = RefineStatus::kNoFace;  // refinement ran (and failed) on every side
+    }
+    const auto y_min = static_cast<std::size_t>(Side::kYMin);
+    r.edges[y_min].line = {lines.y_min.line.rho_m + 0.01, lines.y_min.line.theta_rad + 0.001};
+    r.edge_fits[y_min].status = RefineStatus::kOk;
+    r.edge_fits[y_min].refined = true;
+    r.edge_fits[y_min].hough_line = lines.y_min.line;
+    // y_max is invalid, x_min on no candidate: as in the unrefined case.
+    r.edge_fits[static_cast<std::size_t>(Side::kYMax)].hough_line = lines.rejected.line;
+    const Written w = Write(pipeline_, r, tmp_.dir);
+    ExpectImage(ReadPng(w.pmx), lines.ExpectedPmx(), "pmx");
+    ExpectImage(ReadPng(w.pmy), lines.ExpectedPmy(), "pmy");
+}
+
 // ---------------------------------------------------------------- Hough heat maps
 
 // The accumulator's bins as a heat map: θ down the rows, ρ along the columns; no votes black,
@@ -625,6 +648,75 @@ TEST(DebugImages, AFileThatCannotBeWrittenThrowsNamingItAfterTheFilesBeforeIt) {
         const Image pmx = ReadPng(tmp.dir / "c1_pmx.png");
         EXPECT_EQ(pmx.w, kNx) << blocked;
         EXPECT_EQ(pmx.h, kNy) << blocked;
+    }
+}
+
+// ---------------------------------------------------------------- a real cycle
+
+TEST(DebugImages, ARealCycleShowsItsImagesBitsAndItsFourChosenEdges) {
+    test::SyntheticHatch hatch;
+    hatch.length_x_m = 8.0;
+    hatch.width_y_m = 6.0;
+    hatch.centre_m = {0.6, -0.4};
+    hatch.coaming_top_m = 25.0;
+    hatch.cargo_m = 27.0;
+    hatch.outer_m = 26.5;
+    hatch.outer_ring_m = 1.0;
+    hatch.spacing_m = 0.05;
+    PipelineConfig c;  // the paper's values, with refined edges and the rectangle fit
+    c.geofence = {-6.0, 7.0, -5.5, 4.5, 24.0, 28.0};
+    HatchPipeline p(c);
+    p.Reset();
+    p.AddPoints(hatch.Points());
+    const CycleResult r = p.Finish();
+    ASSERT_TRUE(r.found) << r.reason;
+
+    const TestDir tmp;
+    const Written w = Write(p, r, tmp.dir);
+    const ImageFrame frame = p.image_frame();
+    for (const Family family : {Family::kAlongX, Family::kAlongY}) {
+        const bool along_x = family == Family::kAlongX;
+        const BitImage& bits = along_x ? p.image_x() : p.image_y();
+        const Image img = ReadPng(along_x ? w.pmx : w.pmy);
+        ASSERT_EQ(img.w, bits.nx());
+        ASSERT_EQ(img.h, bits.ny());
+        const std::set<Rgb> palette = {kWhite, kBlack, kGreen, kRed, kBlue, kMagenta};
+        for (uint32_t y = 0; y < img.h; ++y) {
+            for (uint32_t x = 0; x < img.w; ++x) {
+                const Rgb px = img.At(x, y);
+                ASSERT_TRUE(palette.count(px)) << "(" << x << ", " << y << ") " << Show(px);
+                // Where nothing is drawn over it, a pixel is its cell.
+                if (px == kWhite || px == kBlack) {
+                    ASSERT_EQ(px == kBlack, bits.Test(x, img.h - 1 - y)) << x << ", " << y;
+                }
+            }
+        }
+        // Each chosen edge in blue, end to end along its candidate's segment: the ends of the
+        // segment are drawn exactly (the first and last step of the line).
+        for (const Side s : along_x ? std::array{Side::kYMin, Side::kYMax}
+                                    : std::array{Side::kXMin, Side::kXMax}) {
+            const auto i = static_cast<std::size_t>(s);
+            const Line chosen = r.edge_fits[i].status == RefineStatus::kNotRun
+                                    ? r.edges[i].line
+                                    : r.edge_fits[i].hough_line;
+            const LineCandidate* k = nullptr;
+            for (const LineCandidate& cand : r.candidates) {
+                if (cand.family == family && cand.line.rho_m == chosen.rho_m &&
+                    cand.line.theta_rad == chosen.theta_rad) {
+                    k = &cand;
+                }
+            }
+            ASSERT_NE(k, nullptr) << SideName(s);
+            for (const Eigen::Vector2d& end : {k->segment_start_m, k->segment_end_m}) {
+                const auto mx = std::llround((end.x() - frame.origin_x_m) / frame.cell_m - 0.5);
+                const auto ny = std::llround((end.y() - frame.origin_y_m) / frame.cell_m - 0.5);
+                ASSERT_GE(mx, 0);
+                ASSERT_GE(ny, 0);
+                EXPECT_EQ(img.At(static_cast<uint32_t>(mx), img.h - 1 - static_cast<uint32_t>(ny)),
+                          kBlue)
+                    << SideName(s) << " at (" << end.x() << ", " << end.y() << ")";
+            }
+        }
     }
 }
 
