@@ -3,13 +3,19 @@
 #include "hatch/capture/capture_writer.hpp"
 
 #include <gtest/gtest.h>
+#include <sys/resource.h>
 #include <unistd.h>
 
 #include <algorithm>
 #include <array>
+#include <cerrno>
+#include <csignal>
 #include <cstdio>
+#include <cstring>
 #include <fstream>
 #include <sstream>
+#include <stdexcept>
+#include <string>
 #include <utility>
 #include <vector>
 
@@ -220,6 +226,152 @@ TEST(CaptureFileWriter, ClassicPcapHasOneInterfaceAndFilesAreFlushed) {
     std::ifstream in(path.path, std::ios::binary | std::ios::ate);
     EXPECT_EQ(static_cast<size_t>(in.tellg()), 24u + 10u * (16u + 64u));
     EXPECT_THROW(CaptureFileWriter::Create("/nonexistent/dir/x.pcap"), std::runtime_error);
+}
+
+// ---------------------------------------------------------------- write errors
+
+// /dev/full takes open(2) and fails every write(2) with ENOSPC, like a disk that is full.
+constexpr const char* kFullDisk = "/dev/full";
+
+std::string Strerror(int e) {
+    return std::strerror(e);
+}
+
+TEST(CaptureFileWriter, AFullDiskThrowsFromFlushNamingThePathTheErrnoAndTheBytesLost) {
+    CaptureFileWriter w = CaptureFileWriter::Create(kFullDisk);
+    for (int i = 0; i < 3; ++i)
+        w.WriteFrame(i, std::vector<uint8_t>(100, 1));
+    std::string what;
+    try {
+        w.Flush();
+    } catch (const std::runtime_error& e) {
+        what = e.what();
+    }
+    ASSERT_NE(what, "") << "no error from a flush to " << kFullDisk;
+    EXPECT_NE(what.find(kFullDisk), std::string::npos) << what;
+    EXPECT_NE(what.find(Strerror(ENOSPC)), std::string::npos) << what;
+    // The section header block (28), the interface block (32) and three 132-byte frames.
+    EXPECT_NE(what.find("456 bytes lost"), std::string::npos) << what;
+    EXPECT_EQ(w.error(), what);
+    EXPECT_EQ(w.bytes_lost(), 456u);
+    // The error stays; later writes are dropped and counted, never thrown again.
+    EXPECT_NO_THROW(w.WriteFrame(3, std::vector<uint8_t>(100, 1)));
+    EXPECT_NO_THROW(w.Flush());
+    EXPECT_NO_THROW(w.Close());
+    EXPECT_EQ(w.error(), what);
+    EXPECT_EQ(w.bytes_lost(), 456u + 132u);
+    EXPECT_EQ(w.frames_written(), 3u);
+}
+
+TEST(CaptureFileWriter, AFullDiskThrowsFromTheWriteThatFillsTheBufferAndOnlyOnce) {
+    CaptureWriterConfig cfg;
+    cfg.flush_bytes = 1000;
+    CaptureFileWriter w = CaptureFileWriter::Create(kFullDisk, cfg);
+    int thrown = 0;
+    int first = -1;
+    for (int i = 0; i < 100; ++i) {
+        try {
+            w.WriteFrame(i, std::vector<uint8_t>(100, 1));
+            (void)w.WritePtRecord(ModbusExchange{});
+        } catch (const std::runtime_error& e) {
+            ++thrown;
+            first = first < 0 ? i : first;
+            EXPECT_NE(std::string(e.what()).find(kFullDisk), std::string::npos) << e.what();
+        }
+    }
+    // 60 header bytes and 180 a round: the sixth frame takes the buffer past 1000 bytes.
+    EXPECT_EQ(first, 5);
+    EXPECT_EQ(thrown, 1);
+    EXPECT_NO_THROW(w.Flush());
+    // The frames handed over before the error, the one whose write failed included; every
+    // byte but the PT record that the throw skipped is lost.
+    EXPECT_EQ(w.frames_written(), 6u);
+    EXPECT_EQ(w.bytes_lost(), 60u + 100u * 180u - 48u);
+}
+
+TEST(CaptureFileWriter, CloseReportsWhatTheLastFlushCouldNotWriteAndRefusesLaterWrites) {
+    CaptureFileWriter full = CaptureFileWriter::Create(kFullDisk);
+    full.WriteFrame(0, std::vector<uint8_t>(100, 1));
+    try {
+        full.Close();
+        ADD_FAILURE() << "no error from closing " << kFullDisk;
+    } catch (const std::runtime_error& e) {
+        EXPECT_NE(std::string(e.what()).find(kFullDisk), std::string::npos) << e.what();
+        EXPECT_NE(std::string(e.what()).find("192 bytes lost"), std::string::npos) << e.what();
+    }
+    EXPECT_NO_THROW(full.Close());
+    EXPECT_THROW(full.WriteFrame(1, std::vector<uint8_t>(100, 1)), std::logic_error);
+
+    // A file that could be written: everything is in it after Close(), nothing lost.
+    TempPath path(".pcapng");
+    CaptureFileWriter w = CaptureFileWriter::Create(path.path);
+    w.WriteFrame(0, std::vector<uint8_t>(100, 1));
+    w.Close();
+    EXPECT_NO_THROW(w.Close());
+    EXPECT_EQ(w.error(), "");
+    EXPECT_EQ(w.bytes_lost(), 0u);
+    EXPECT_THROW(w.WriteFrame(1, std::vector<uint8_t>(100, 1)), std::logic_error);
+    EXPECT_THROW((void)w.WritePtRecord(ModbusExchange{}), std::logic_error);
+    std::ifstream in(path.path, std::ios::binary | std::ios::ate);
+    EXPECT_EQ(static_cast<size_t>(in.tellg()), 60u + 132u);
+}
+
+// A file size limit for this process (RLIMIT_FSIZE): writes past it are cut short, then fail
+// with EFBIG, as on a disk that fills in the middle of a write. The signal the kernel sends with
+// them is ignored while the limit holds; both are restored after.
+class FileSizeLimit {
+  public:
+    explicit FileSizeLimit(rlim_t bytes) {
+        ::getrlimit(RLIMIT_FSIZE, &old_);
+        old_handler_ = std::signal(SIGXFSZ, SIG_IGN);
+        rlimit lim = old_;
+        lim.rlim_cur = bytes;
+        ::setrlimit(RLIMIT_FSIZE, &lim);
+    }
+    ~FileSizeLimit() {
+        ::setrlimit(RLIMIT_FSIZE, &old_);
+        std::signal(SIGXFSZ, old_handler_);
+    }
+    FileSizeLimit(const FileSizeLimit&) = delete;
+    FileSizeLimit& operator=(const FileSizeLimit&) = delete;
+
+  private:
+    rlimit old_{};
+    void (*old_handler_)(int) = SIG_DFL;
+};
+
+TEST(CaptureFileWriter, AWriteCutShortLeavesTheFileAtItsLastWholeFlush) {
+    TempPath path(".pcapng");
+    CaptureWriterConfig cfg;
+    cfg.flush_bytes = 1000;
+    std::string what;
+    {
+        const FileSizeLimit limit(1500);
+        CaptureFileWriter w = CaptureFileWriter::Create(path.path, cfg);
+        // 60 header bytes and 132 a frame: the first flush (8 frames, 1116 bytes) fits, the
+        // second (1056 bytes) is cut short after 384 bytes, mid-frame.
+        for (int i = 0; i < 16 && what.empty(); ++i) {
+            try {
+                w.WriteFrame(i, std::vector<uint8_t>(100, static_cast<uint8_t>(i)));
+            } catch (const std::runtime_error& e) {
+                what = e.what();
+            }
+        }
+    }
+    ASSERT_NE(what, "") << "no error from a write past the file size limit";
+    EXPECT_NE(what.find(path.path), std::string::npos) << what;
+    EXPECT_NE(what.find(Strerror(EFBIG)), std::string::npos) << what;
+    EXPECT_NE(what.find("1056 bytes lost, the file keeps its first 1116 bytes"), std::string::npos)
+        << what;
+    // What is on the disk reads to a clean end: the first flush, whole.
+    CaptureFileReader r = CaptureFileReader::Open(path.path);
+    CaptureRecord rec;
+    int frames = 0;
+    ReadStatus status = ReadStatus::kRecord;
+    while ((status = r.Next(rec)) == ReadStatus::kRecord)
+        ++frames;
+    EXPECT_EQ(status, ReadStatus::kEnd);
+    EXPECT_EQ(frames, 8);
 }
 
 // ---------------------------------------------------------------- tshark's verdict

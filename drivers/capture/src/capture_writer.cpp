@@ -60,37 +60,89 @@ uint16_t PseudoChecksum(uint32_t src,
 struct CaptureFileWriter::Impl {
     CaptureWriterConfig cfg;
     int fd = -1;
+    bool to_file = false;  // Create(): a file; InMemory(): `out` is the image
+    bool closed = false;
     std::string path;
     std::vector<uint8_t> out;
     uint64_t frames = 0;
+    uint64_t file_bytes = 0;  // what whole flushes put in the file
     std::vector<LinkType> interfaces;
+    // The first write error, kept: later writes are dropped (counted), not retried, because a
+    // full disk fails every retry and a half-written block would make the rest unreadable.
+    std::string error;
+    uint64_t bytes_lost = 0;
 
     ~Impl() {
         if (fd >= 0) {
-            FlushToFile();
+            (void)FlushToFile();  // the error cannot leave a destructor: Close() reports it
             ::close(fd);
         }
     }
 
-    void FlushToFile() {
-        if (fd < 0)
-            return;
-        size_t done = 0;
-        while (done < out.size()) {
-            const ssize_t n = ::write(fd, out.data() + done, out.size() - done);
-            if (n < 0) {
-                if (errno == EINTR)
-                    continue;
-                break;  // a full disk loses the tail; the file stays a readable prefix
-            }
-            done += static_cast<size_t>(n);
-        }
+    // Drops the buffer into `bytes_lost` (after a failure, or when the file is gone).
+    void Drop() {
+        bytes_lost += out.size();
         out.clear();
     }
 
+    // Writes the buffer. False only for the write that fails first: then `error` says what and
+    // where, and the file is cut back to its last whole flush so that it reads to a clean end.
+    bool FlushToFile() {
+        if (!to_file) {
+            return true;
+        }
+        if (fd < 0 || !error.empty()) {
+            Drop();
+            return true;
+        }
+        size_t done = 0;
+        while (done < out.size()) {
+            const ssize_t n = ::write(fd, out.data() + done, out.size() - done);
+            if (n < 0 && errno == EINTR) {
+                continue;
+            }
+            if (n <= 0) {
+                // A write that takes nothing would be retried forever: fail it like a full disk.
+                const int e = n < 0 ? errno : ENOSPC;
+                Fail("write", e,
+                     std::to_string(out.size()) + " bytes lost, the file keeps its first " +
+                         std::to_string(file_bytes) + " bytes");
+                if (done > 0 && ::ftruncate(fd, static_cast<off_t>(file_bytes)) != 0 &&
+                    errno != EINVAL) {
+                    error += "; cannot cut it back to " + std::to_string(file_bytes) +
+                             " bytes: " + std::strerror(errno);
+                }
+                Drop();
+                return false;
+            }
+            done += static_cast<size_t>(n);
+        }
+        file_bytes += out.size();
+        out.clear();
+        return true;
+    }
+
+    void Fail(const char* what, int errno_value, const std::string& consequence) {
+        error = "capture: cannot " + std::string(what) + " '" + path +
+                "': " + std::strerror(errno_value) + "; " + consequence;
+    }
+
+    void FlushOrThrow() {
+        if (!FlushToFile()) {
+            throw std::runtime_error(error);
+        }
+    }
+
     void MaybeFlush() {
-        if (fd >= 0 && out.size() >= cfg.flush_bytes)
-            FlushToFile();
+        if (to_file && (out.size() >= cfg.flush_bytes || !error.empty())) {
+            FlushOrThrow();
+        }
+    }
+
+    void CheckOpen() const {
+        if (closed) {
+            throw std::logic_error("capture: '" + path + "' is closed");
+        }
     }
 
     // Fields are appended one by one (no pointer into the growing buffer), in the file's order.
@@ -163,6 +215,7 @@ CaptureFileWriter CaptureFileWriter::Create(const std::string& path,
     auto impl = std::make_unique<Impl>();
     impl->cfg = config;
     impl->path = path;
+    impl->to_file = true;
     impl->fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
     if (impl->fd < 0) {
         throw std::runtime_error("capture: cannot create '" + path + "': " + std::strerror(errno));
@@ -180,6 +233,7 @@ uint32_t CaptureFileWriter::AddInterface(LinkType link_type) {
     if (impl_->cfg.format != FileFormat::kPcapng) {
         throw std::invalid_argument("capture: format: classic pcap has a single interface");
     }
+    impl_->CheckOpen();
     impl_->AddIdb(link_type);
     return static_cast<uint32_t>(impl_->interfaces.size() - 1);
 }
@@ -189,6 +243,7 @@ void CaptureFileWriter::WriteFrame(int64_t time_ns,
                                    uint32_t original_length,
                                    uint32_t interface_id) {
     Impl& m = *impl_;
+    m.CheckOpen();
     const auto caplen = static_cast<uint32_t>(std::min<size_t>(frame.size(), m.cfg.snaplen));
     const uint32_t orig = std::max(original_length, static_cast<uint32_t>(frame.size()));
     const uint64_t t = time_ns < 0 ? 0 : static_cast<uint64_t>(time_ns);
@@ -212,12 +267,15 @@ void CaptureFileWriter::WriteFrame(int64_t time_ns,
         m.Put32(orig);
         m.PutBytes(frame.first(caplen));
     }
-    ++m.frames;
+    if (m.error.empty()) {
+        ++m.frames;
+    }
     m.MaybeFlush();
 }
 
 bool CaptureFileWriter::WriteCustom(uint32_t pen, std::span<const uint8_t> payload) {
     Impl& m = *impl_;
+    m.CheckOpen();
     if (m.cfg.format != FileFormat::kPcapng)
         return false;
     const size_t len = 16 + Pad4(payload.size());
@@ -237,7 +295,34 @@ bool CaptureFileWriter::WritePtRecord(const ModbusExchange& exchange) {
 }
 
 void CaptureFileWriter::Flush() {
-    impl_->FlushToFile();
+    impl_->FlushOrThrow();
+}
+
+void CaptureFileWriter::Close() {
+    Impl& m = *impl_;
+    if (!m.to_file || m.closed) {
+        return;
+    }
+    bool failed = !m.FlushToFile();
+    // close(2) is where a network file system reports a write-back that failed; it frees the
+    // descriptor even when it fails, so it is never retried.
+    const int close_errno = ::close(m.fd) == 0 ? 0 : errno;
+    if (close_errno != 0 && m.error.empty()) {
+        m.Fail("close", close_errno, "what was written may not all be in the file");
+        failed = true;
+    }
+    m.fd = -1;
+    m.closed = true;
+    if (failed) {
+        throw std::runtime_error(m.error);
+    }
+}
+
+const std::string& CaptureFileWriter::error() const {
+    return impl_->error;
+}
+uint64_t CaptureFileWriter::bytes_lost() const {
+    return impl_->bytes_lost;
 }
 const std::vector<uint8_t>& CaptureFileWriter::bytes() const {
     return impl_->out;

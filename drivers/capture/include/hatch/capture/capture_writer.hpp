@@ -26,6 +26,13 @@ struct CaptureWriterConfig {
 };
 
 /// Writes records to a file, or to memory. pcapng timestamps are in ns (if_tsresol 9).
+///
+/// Write errors (a full disk, EIO, a write cut short) throw std::runtime_error once, from the
+/// call whose write failed (Flush(), Close(), or a write that fills the buffer), naming the
+/// path, the errno text and the bytes lost. The file is cut back to its last whole flush, so it
+/// stays a capture that reads to a clean end. The error stays (error()): later writes are
+/// dropped and counted (bytes_lost()) without a further write(2) or exception, so a caller that
+/// carries on after the throw costs nothing and loses nothing silently.
 class CaptureFileWriter {
   public:
     /// Creates (truncates) a file; throws std::runtime_error naming the path on failure.
@@ -36,7 +43,8 @@ class CaptureFileWriter {
 
     CaptureFileWriter(CaptureFileWriter&&) noexcept;
     CaptureFileWriter& operator=(CaptureFileWriter&&) noexcept;
-    ~CaptureFileWriter();  ///< flushes and closes
+    /// Flushes and closes, but cannot report a failure: call Close() to know.
+    ~CaptureFileWriter();
 
     /// A further pcapng interface with its own link type; returns its id. Throws
     /// std::invalid_argument for classic pcap, which has one link type per file.
@@ -50,10 +58,19 @@ class CaptureFileWriter {
     bool WriteCustom(uint32_t pen, std::span<const uint8_t> payload);
     /// A serial PT sample as a custom block (pt_record.hpp); false for classic pcap.
     bool WritePtRecord(const ModbusExchange& exchange);
+    /// Writes what is buffered. @throw std::runtime_error on the first write error.
     void Flush();
+    /// Flushes and closes the file (nothing for in-memory writers); idempotent. A write after
+    /// it throws std::logic_error. @throw std::runtime_error on the first write or close error.
+    void Close();
 
     const std::vector<uint8_t>& bytes() const;  ///< in-memory writers: everything written so far
+    /// Frames handed to the writer (buffered or in the file) before any write error.
     uint64_t frames_written() const;
+    /// The first write or close error, as thrown; empty while there is none.
+    const std::string& error() const;
+    /// Bytes handed to the writer that are not in the file: the failed write's and every later.
+    uint64_t bytes_lost() const;
 
   private:
     struct Impl;
