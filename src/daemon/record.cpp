@@ -63,8 +63,10 @@ void Recorder::Guard(Fn&& fn) {
     try {
         fn();
     } catch (const std::exception& e) {
+        // The writer's own error names the path, the errno text and the bytes lost; anything
+        // else gets the path put in front.
         stats_.failed = true;
-        stats_.error = path_ + ": " + e.what();
+        stats_.error = writer_.error().empty() ? path_ + ": " + e.what() : writer_.error();
     }
 }
 
@@ -144,7 +146,7 @@ void Recorder::Close(int64_t t_ns) {
         if (pt_tcp_stream_) {
             pt_tcp_stream_->Close(t_ns);
         }
-        writer_.Flush();
+        writer_.Close();  // close(2) too can report what a flush did not
     });
     stats_.frames = writer_.frames_written();
     closed_ = true;

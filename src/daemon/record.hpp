@@ -33,8 +33,10 @@ struct RecorderStats {
     uint64_t m8_streams = 0;  ///< TCP connections written (one per live connection)
     uint64_t pt_reads = 0;
     uint64_t frames = 0;
-    bool failed = false;  ///< a write failed (disk full?): recording stopped, the daemon runs on
-    std::string error;
+    /// A write failed (disk full, I/O error): recording stopped, the daemon runs on. The calls
+    /// after it return at once; the counts above stop where it failed.
+    bool failed = false;
+    std::string error;  ///< the first failure: the path, the errno text, the bytes lost
 };
 
 class Recorder {
@@ -56,7 +58,7 @@ class Recorder {
                 int64_t request_ns,
                 int64_t response_ns);
     void Flush();
-    /// Closes the open streams at t_ns and flushes. Idempotent.
+    /// Closes the open streams at t_ns, flushes and closes the file. Idempotent.
     void Close(int64_t t_ns);
 
     const RecorderStats& stats() const { return stats_; }

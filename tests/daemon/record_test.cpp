@@ -16,7 +16,9 @@
 
 #include <unistd.h>
 
+#include <cerrno>
 #include <cstdint>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
@@ -563,6 +565,60 @@ TEST(Recorder, APathThatCannotBeCreatedThrowsNamingIt) {
         }
     }
     EXPECT_FALSE(fs::exists(tmp.dir / "missing"));
+}
+
+// /dev/full takes open(2) and fails every write(2) with ENOSPC, like a disk that is full.
+constexpr const char* kFullDisk = "/dev/full";
+
+// The error says what failed and where: the path (once), the errno text.
+void ExpectFullDiskError(const RecorderStats& s) {
+    EXPECT_TRUE(s.failed);
+    const std::string& e = s.error;
+    EXPECT_NE(e.find(kFullDisk), std::string::npos) << e;
+    EXPECT_EQ(e.find(kFullDisk), e.rfind(kFullDisk)) << e;
+    EXPECT_NE(e.find(std::strerror(ENOSPC)), std::string::npos) << e;
+}
+
+TEST(Recorder, AFullDiskMarksItFailedOnceAndStopsRecordingWhileTheCallsGoOn) {
+    const DaemonConfig config;
+    const auto packets = Packets(200, 91);  // 1.3 MB: past the writer's 1 MiB buffer
+    const std::vector<uint16_t> words = {1, 2};
+    Recorder rec(config, kFullDisk);
+    for (std::size_t k = 0; k < packets.size(); ++k) {
+        rec.M8Packet(static_cast<int64_t>(k + 1) * 1'000'000, packets[k]);
+    }
+    // The first write failed in the data path, before any flush was asked for.
+    const RecorderStats at_failure = rec.stats();
+    ExpectFullDiskError(at_failure);
+    EXPECT_LT(at_failure.m8_packets, packets.size());
+    // Later calls neither throw nor write nor count, and keep the first error.
+    rec.M8Packet(300'000'000, packets[0]);
+    rec.M8Disconnected(301'000'000);
+    rec.PtRead(pt::Table::kHolding, 0, words, 302'000'000, 303'000'000);
+    rec.Flush();
+    rec.Close(304'000'000);
+    EXPECT_EQ(rec.stats().m8_packets, at_failure.m8_packets);
+    EXPECT_EQ(rec.stats().pt_reads, 0U);
+    EXPECT_EQ(rec.stats().error, at_failure.error);
+}
+
+TEST(Recorder, CloseReportsAFullDiskThatTheBufferHidUntilThen) {
+    for (const bool udp : {false, true}) {
+        DaemonConfig config;
+        if (udp) {
+            config.lidar.transport = LidarTransport::kUdp;
+            config.pt.poller.link = pt::LinkKind::kRtu;  // PT records as custom blocks
+        }
+        const auto packets = Packets(3, 95);
+        const std::vector<uint16_t> words = {1, 2};
+        Recorder rec(config, kFullDisk);
+        rec.M8Packet(1'000'000, packets[0]);
+        rec.PtRead(pt::Table::kInput, 0, words, 2'000'000, 3'000'000);
+        rec.M8Packet(4'000'000, packets[1]);
+        EXPECT_FALSE(rec.stats().failed) << "nothing written yet";
+        rec.Close(5'000'000);
+        ExpectFullDiskError(rec.stats());
+    }
 }
 
 }  // namespace
