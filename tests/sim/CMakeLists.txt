@@ -2,9 +2,12 @@
 foreach(module scene scene_yaml world truth simulator output visibility)
     hatch_add_test(sim_${module}_test SOURCES ${module}_test.cpp LIBS hatch::sim)
 endforeach()
-foreach(test sim_scene_test sim_simulator_test)
+foreach(test sim_scene_test sim_simulator_test sim_output_test)
     target_compile_definitions(${test} PRIVATE HATCH_SCENES_DIR="${PROJECT_SOURCE_DIR}/config/scenes")
 endforeach()
+# The binary itself: what `hatch-sim --out` does when its capture cannot be written.
+target_compile_definitions(sim_output_test PRIVATE HATCH_SIM_BIN="$<TARGET_FILE:hatch-sim>")
+add_dependencies(sim_output_test hatch-sim)
 hatch_add_benchmark(sim_bench SOURCES sim_bench.cpp LIBS hatch::sim)
 hatch_add_test(sim_capture_sink_test SOURCES capture_sink_test.cpp LIBS hatch::sim)
 hatch_add_test(sim_live_test SOURCES live_test.cpp LIBS hatch::sim hatch::m8 PkgConfig::MODBUS)

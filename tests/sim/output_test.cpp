@@ -1,10 +1,16 @@
 // WriteSimulation and PointsCsvSink: what `hatch-sim SCENE.yaml --out DIR` writes today.
+#include <array>
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
+#include <stdexcept>
 #include <string>
 
 #include <gtest/gtest.h>
+#include <sys/wait.h>
 #include <unistd.h>
 #include <nlohmann/json.hpp>
 
@@ -107,6 +113,57 @@ TEST(SimOutputTest, TruthOnlyAndFileErrors) {
     std::ofstream(blocker) << "x";
     EXPECT_THROW(WriteSimulation(Small(), blocker / "sub"), std::runtime_error);
     std::filesystem::remove(blocker);
+}
+
+// /dev/full takes open(2) and fails every write(2) with ENOSPC, like a disk that is full; the
+// capture file of an output folder is made a link to it.
+std::filesystem::path FullDiskCapture(const std::filesystem::path& dir) {
+    std::filesystem::remove_all(dir);
+    std::filesystem::create_directories(dir);
+    const std::filesystem::path capture = dir / "capture.pcapng";
+    std::filesystem::create_symlink("/dev/full", capture);
+    return capture;
+}
+
+TEST(SimOutputTest, ACaptureThatCannotBeWrittenThrowsNamingIt) {
+    const std::filesystem::path dir = TempDir("full_disk");
+    const std::filesystem::path capture = FullDiskCapture(dir);
+    std::string what;
+    try {
+        (void)WriteSimulation(Small(), dir, {});
+    } catch (const std::runtime_error& e) {
+        what = e.what();
+    }
+    EXPECT_NE(what.find(capture.string()), std::string::npos) << what;
+    EXPECT_NE(what.find(std::strerror(ENOSPC)), std::string::npos) << what;
+    // A run that lost its capture leaves no hatchd.yaml or truth.json that would look complete.
+    EXPECT_FALSE(std::filesystem::exists(dir / "hatchd.yaml"));
+    EXPECT_FALSE(std::filesystem::exists(dir / "truth.json"));
+    std::filesystem::remove_all(dir);
+}
+
+TEST(SimOutputTest, TheBinaryExitsNonZeroNamingACaptureItCannotWrite) {
+    const std::filesystem::path dir = TempDir("full_disk_cli");
+    const std::filesystem::path capture = FullDiskCapture(dir);
+    const std::string cmd = std::string(HATCH_SIM_BIN) + " " + HATCH_SCENES_DIR +
+                            "/railcar-s1-empty.yaml --out " + dir.string() + " 2>&1";
+    std::string out;
+    FILE* p = ::popen(cmd.c_str(), "r");
+    ASSERT_NE(p, nullptr);
+    std::array<char, 4096> buf{};
+    std::size_t n = 0;
+    while ((n = std::fread(buf.data(), 1, buf.size(), p)) > 0) {
+        out.append(buf.data(), n);
+    }
+    const int status = ::pclose(p);
+    ASSERT_TRUE(WIFEXITED(status)) << out;
+    EXPECT_EQ(WEXITSTATUS(status), 1) << out;
+    EXPECT_NE(out.find("hatch-sim: capture: cannot write '" + capture.string() +
+                       "': " + std::strerror(ENOSPC)),
+              std::string::npos)
+        << out;
+    EXPECT_EQ(out.find("wrote"), std::string::npos) << out;
+    std::filesystem::remove_all(dir);
 }
 
 }  // namespace

@@ -212,7 +212,7 @@ void CaptureSink::Finish(int64_t end_ns) {
         }
         pt_tcp_->Close(t);
     }
-    writer_.Flush();
+    writer_.Close();  // throws naming the file if any of it could not be written
 }
 
 std::string HatchdConfigYaml(const Scene& s, bool m8_udp) {

@@ -52,8 +52,9 @@ class CaptureSink : public SimSink {
 
     void OnFiring(const SimFiring& firing) override;
     void OnPtSample(const PtSample& sample) override;
-    /// Writes what is still held, closes the connections and flushes the file; call once after
-    /// the run.
+    /// Writes what is still held, closes the connections and closes the file; call once after
+    /// the run. A write error throws std::runtime_error naming the file, here or from the sink
+    /// call whose write failed.
     void Finish(int64_t end_ns);
 
     uint64_t packets() const { return packets_; }
