@@ -79,7 +79,7 @@ hatch_add_test(record_test SOURCES record_test.cpp LIBS hatch::daemon_lib)
 hatch_add_test(debug_images_test SOURCES debug_images_test.cpp LIBS hatch::daemon_lib PNG::PNG)
 if(TARGET hatch::sim)
     # Real time on both sides: never beside another test on a 2-core machine.
-    hatch_add_test(live_test SOURCES live_test.cpp LIBS hatch::daemon_lib hatch::sim
+    hatch_add_test(live_test SOURCES live_test.cpp LIBS hatch::daemon_lib hatch::sim spdlog::spdlog
         PROPERTIES RUN_SERIAL TRUE)
     target_compile_definitions(live_test PRIVATE
         HATCH_SCENES_DIR="${PROJECT_SOURCE_DIR}/config/scenes" HATCHD_BINARY="$<TARGET_FILE:hatchd>")

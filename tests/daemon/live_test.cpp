@@ -21,17 +21,24 @@
 #include <unistd.h>
 
 #include <gtest/gtest.h>
+#include <spdlog/sinks/ostream_sink.h>
+#include <spdlog/spdlog.h>
 #include <yaml-cpp/yaml.h>
 
+#include <algorithm>
+#include <cerrno>
 #include <chrono>
 #include <cmath>
 #include <csignal>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <functional>
 #include <initializer_list>
 #include <iostream>
+#include <memory>
 #include <optional>
+#include <sstream>
 #include <string>
 #include <thread>
 #include <vector>
@@ -330,6 +337,53 @@ TEST(LiveFaults, PtDropExceptionsLateFrozenWrongAreCountedAndTheNextCycleIsGood)
     std::vector<json> after = run.More(2, std::chrono::seconds(40));
     ASSERT_FALSE(after.empty());
     EXPECT_TRUE(after.back().value("found", false)) << after.back().dump();
+}
+
+// The daemon's log lines while it lives, beside its usual output.
+class LogCapture {
+  public:
+    LogCapture() : sink_(std::make_shared<spdlog::sinks::ostream_sink_mt>(out_)) {
+        spdlog::default_logger()->sinks().push_back(sink_);
+    }
+    ~LogCapture() {
+        auto& sinks = spdlog::default_logger()->sinks();
+        sinks.erase(std::remove(sinks.begin(), sinks.end(), sink_), sinks.end());
+    }
+    LogCapture(const LogCapture&) = delete;
+    LogCapture& operator=(const LogCapture&) = delete;
+    std::string Text() const { return out_.str(); }
+
+  private:
+    std::ostringstream out_;
+    std::shared_ptr<spdlog::sinks::ostream_sink_mt> sink_;
+};
+
+// /dev/full fails every write with ENOSPC: the recording stops with its reason, in the log once
+// and in the status, and the cycles go on as before.
+TEST(LiveFaults, AFullDiskStopsTheRecordingAndTheDaemonServesOn) {
+    const std::string full_disk = "/dev/full";
+    const LogCapture log;
+    std::vector<json> cycles;
+    json status;
+    json truth;
+    {
+        LiveRun run(test::LoopbackLiveConfig(), full_disk);
+        cycles = run.Collect(3, std::chrono::seconds(90));
+        status = run.Status();
+        truth = run.truth();
+    }
+    const json& rec = status["record"];
+    EXPECT_EQ(rec["failed"], true) << rec.dump();
+    const std::string error = rec.value("error", "");
+    EXPECT_NE(error.find(full_disk), std::string::npos) << error;
+    EXPECT_NE(error.find(std::strerror(ENOSPC)), std::string::npos) << error;
+    ASSERT_GE(cycles.size(), 3u);
+    cycles.erase(cycles.begin());
+    ExpectEveryCycleFoundNearTruth(cycles, truth);
+    const std::string text = log.Text();
+    const std::string stopped = error + "; recording stopped, the daemon runs on";
+    EXPECT_NE(text.find(stopped), std::string::npos) << text;
+    EXPECT_EQ(text.find("recording stopped"), text.rfind("recording stopped")) << text;
 }
 
 TEST(Live, HatchdRunBinaryServesCyclesAndStopsOnSigterm) {
