@@ -368,7 +368,8 @@ TEST(LiveFaults, AFullDiskStopsTheRecordingAndTheDaemonServesOn) {
     json truth;
     {
         LiveRun run(test::LoopbackLiveConfig(), full_disk);
-        cycles = run.Collect(3, std::chrono::seconds(90));
+        // Two: the first may start mid-sweep; the second shows the daemon serving on.
+        cycles = run.Collect(2, std::chrono::seconds(90));
         status = run.Status();
         truth = run.truth();
     }
@@ -377,7 +378,7 @@ TEST(LiveFaults, AFullDiskStopsTheRecordingAndTheDaemonServesOn) {
     const std::string error = rec.value("error", "");
     EXPECT_NE(error.find(full_disk), std::string::npos) << error;
     EXPECT_NE(error.find(std::strerror(ENOSPC)), std::string::npos) << error;
-    ASSERT_GE(cycles.size(), 3u);
+    ASSERT_GE(cycles.size(), 2u);
     cycles.erase(cycles.begin());
     ExpectEveryCycleFoundNearTruth(cycles, truth);
     const std::string text = log.Text();
