@@ -366,18 +366,25 @@ TEST_F(SimTcp, CommanderSweepIsDone) {
 
 TEST_F(SimTcp, SlowRoundTripsAreFlagged) {
     Poller& poller = StartPoller(PollerConfig{});
-    // The baseline: the running median is refreshed every 32 polls, and before the first refresh
-    // only the 2 ms floor applies, which a loaded machine's loopback crosses now and then. So
-    // the baseline is counted on the 30 samples after the median has been taken, and allows the
-    // odd slow loopback reply (one in ten).
+    // The baseline: the running median is refreshed every 32 polls, so the 30 samples after
+    // the first refresh are judged. A loaded machine's loopback is slow now and then, and such a
+    // reply is rightly flagged; so what is checked is that every flagged reply was slow: over
+    // the 2 ms floor and well over the typical round trip (twice the median of these samples,
+    // against the poller's factor of 3 over its own window's median).
     const std::vector<PtSample> before = col_.Take(64, milliseconds(6000));
     ASSERT_EQ(before.size(), 64u);
-    int flagged_before = 0;
-    for (std::size_t i = before.size() - 30; i < before.size(); ++i) {
-        if ((before[i].flags & kFlagSlowRtt) != 0)
-            ++flagged_before;
+    std::vector<std::int64_t> rtts;
+    for (const PtSample& s : before) {
+        rtts.push_back(2 * s.uncertainty_ns);  // the sample's uncertainty is half its round trip
     }
-    EXPECT_LE(flagged_before, 3);
+    std::nth_element(rtts.begin(), rtts.begin() + 32, rtts.end());
+    const std::int64_t median = rtts[32];
+    for (std::size_t i = before.size() - 30; i < before.size(); ++i) {
+        if ((before[i].flags & kFlagSlowRtt) != 0) {
+            EXPECT_GE(2 * before[i].uncertainty_ns, PollerConfig{}.slow_rtt_floor_ns);
+            EXPECT_GT(2 * before[i].uncertainty_ns, 2 * median);
+        }
+    }
     sim_->SetReplyDelay(15 * kMs);  // loopback median is ~0.1 ms: 15 ms is > 3× and > 2 ms
     const auto slow = col_.Take(3, milliseconds(3000));
     ASSERT_EQ(slow.size(), 3u);

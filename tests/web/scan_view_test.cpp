@@ -221,11 +221,13 @@ TEST(ScanViewTest, WallImagesAndSideViewsHoldTheWalls) {
     EXPECT_NE(side.At(mid, srow(30.0)), 0);
 }
 
-// A hold filled to 0.4 m below its coaming: no wall reaches b_e, the walls come from the shallow
-// images, and the view shows those (with the wall in them), not the empty deep ones.
+// A hold filled to 0.35 m below its coaming: no wall reaches b_e (0.5 m; at 0.4 m, a run of
+// cells with the coaming top's cell and the noise reaches it in some pillars), the walls come
+// from the shallow images, and the view shows those (with the wall in them), not the empty deep
+// ones.
 TEST(ScanViewTest, AShallowCycleShowsTheImagesItsWallsCameFrom) {
     SyntheticHatch h = PaperShip();
-    h.cargo_m = h.coaming_top_m + 0.4;
+    h.cargo_m = h.coaming_top_m + 0.35;
     const Scanned s = ScanThree(h);
     const json& v = s.view;
     ASSERT_TRUE(s.estimate.measurement.found) << s.estimate.measurement.reason;
