@@ -14,6 +14,7 @@
 #pragma once
 
 #include "hatch/acceptance.hpp"
+#include "hatch/enum_table.hpp"
 #include "hatch/full_hatch.hpp"
 #include "hatch/pipeline.hpp"
 #include "hatch/result.hpp"
@@ -87,14 +88,28 @@ enum class ResultSource : uint8_t {
     kTrack,        ///< the tracked hatch, updated with this scan
     kMeasurement,  ///< this scan alone (tracking off)
 };
-const char* ResultSourceName(ResultSource s);
+inline constexpr auto kResultSourceNames = std::to_array<EnumName<ResultSource>>({
+    {ResultSource::kNone, "none"},
+    {ResultSource::kTrack, "track"},
+    {ResultSource::kMeasurement, "measurement"},
+});
+constexpr const char* ResultSourceName(ResultSource s) {
+    return NameOf(kResultSourceNames, s);
+}
 
 enum class WallState : uint8_t {
     kSeen = 0,  ///< measured in this scan and used
     kCarried,   ///< not seen in this scan: held from the track, where it was seen before
     kInferred,  ///< never seen in this track: placed from the opposite wall and the size
 };
-const char* WallStateName(WallState s);
+inline constexpr auto kWallStateNames = std::to_array<EnumName<WallState>>({
+    {WallState::kSeen, "seen"},
+    {WallState::kCarried, "carried"},
+    {WallState::kInferred, "inferred"},
+});
+constexpr const char* WallStateName(WallState s) {
+    return NameOf(kWallStateNames, s);
+}
 
 struct ResultWall {
     WallState state = WallState::kInferred;

@@ -10,6 +10,7 @@
 
 #include "hatch/bit_image.hpp"
 #include "hatch/edges.hpp"
+#include "hatch/enum_table.hpp"
 #include "hatch/result.hpp"
 #include "hatch/tracker.hpp"
 
@@ -61,7 +62,15 @@ enum class WallSource : uint8_t {
     kPartial,   ///< a line the pipeline rejected as too short (covered in part), matching the size
     kInferred,  ///< not seen: placed from the opposite wall and the known size
 };
-const char* WallSourceName(WallSource s);
+inline constexpr auto kWallSourceNames = std::to_array<EnumName<WallSource>>({
+    {WallSource::kNone, "none"},
+    {WallSource::kAccepted, "accepted"},
+    {WallSource::kPartial, "partial"},
+    {WallSource::kInferred, "inferred"},
+});
+constexpr const char* WallSourceName(WallSource s) {
+    return NameOf(kWallSourceNames, s);
+}
 
 /// How a candidate line looks along its length (surface shape of the wall, §8).
 struct LineShape {

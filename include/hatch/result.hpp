@@ -1,6 +1,8 @@
 // What one cycle produces: edges, corners, size, or why the hatch was not found.
 #pragma once
 
+#include "hatch/enum_table.hpp"
+
 #include <Eigen/Core>
 
 #include <array>
@@ -14,7 +16,15 @@ namespace hatch {
 /// Edges by side (frames.md): x_min/x_max are lines of near-constant x (from PM^y, θ ≈ 0),
 /// y_min/y_max lines of near-constant y (from PM^x, θ ≈ 90°).
 enum class Side : uint8_t { kXMin = 0, kXMax = 1, kYMin = 2, kYMax = 3 };
-const char* SideName(Side s);
+inline constexpr auto kSideNames = std::to_array<EnumName<Side>>({
+    {Side::kXMin, "x_min"},
+    {Side::kXMax, "x_max"},
+    {Side::kYMin, "y_min"},
+    {Side::kYMax, "y_max"},
+});
+constexpr const char* SideName(Side s) {
+    return NameOf(kSideNames, s);
+}
 
 /// Which image a line came from: PM^x holds the y edges, PM^y the x edges.
 enum class Family : uint8_t { kAlongX = 0, kAlongY = 1 };
@@ -28,14 +38,23 @@ enum class WallTier : uint8_t {
     kDeep = 0,  ///< pillars reaching b_e (the paper's Eq. (6))
     kShallow,   ///< pillars reaching shallow_wall_depth_m
 };
-const char* WallTierName(WallTier t);
+inline constexpr auto kWallTierNames =
+    std::to_array<EnumName<WallTier>>({{WallTier::kDeep, "deep"}, {WallTier::kShallow, "shallow"}});
+constexpr const char* WallTierName(WallTier t) {
+    return NameOf(kWallTierNames, t);
+}
 
 /// How the edges are taken from the candidate lines.
 enum class EdgeMethod : uint8_t {
     kNearest = 0,  ///< the paper's Eq. (7): the Hough cell of the nearest accepted line
     kRefined = 1,  ///< that line refined from its own pixels (refine.hpp): sub-cell, with σ
 };
-const char* EdgeMethodName(EdgeMethod m);
+/// Also the words of the config key hatch.edge_method.
+inline constexpr auto kEdgeMethodNames = std::to_array<EnumName<EdgeMethod>>(
+    {{EdgeMethod::kNearest, "nearest"}, {EdgeMethod::kRefined, "refined"}});
+constexpr const char* EdgeMethodName(EdgeMethod m) {
+    return NameOf(kEdgeMethodNames, m);
+}
 
 /// Why an edge kept its Eq. (7) line under EdgeMethod::kRefined (refine.hpp).
 enum class RefineStatus : uint8_t {
@@ -45,7 +64,16 @@ enum class RefineStatus : uint8_t {
     kDegenerate,    ///< the fit is singular or leaves the Hough window's geometry
     kNotRun,        ///< EdgeMethod::kNearest: no refinement was asked for
 };
-const char* RefineStatusName(RefineStatus s);
+inline constexpr auto kRefineStatusNames = std::to_array<EnumName<RefineStatus>>({
+    {RefineStatus::kOk, "ok"},
+    {RefineStatus::kTooFewPixels, "too_few_pixels"},
+    {RefineStatus::kNoFace, "no_face"},
+    {RefineStatus::kDegenerate, "degenerate"},
+    {RefineStatus::kNotRun, "not_run"},
+});
+constexpr const char* RefineStatusName(RefineStatus s) {
+    return NameOf(kRefineStatusNames, s);
+}
 
 /// Why a candidate line counts as a wall (§5.3 and its extension, docs/beyond-paper.md).
 enum class Acceptance : uint8_t {
@@ -59,7 +87,15 @@ enum class Acceptance : uint8_t {
     /// span between the walls across it (acceptance.hpp, CheckWallTops).
     kOtherWalls,
 };
-const char* AcceptanceName(Acceptance a);
+inline constexpr auto kAcceptanceNames = std::to_array<EnumName<Acceptance>>({
+    {Acceptance::kNone, "none"},
+    {Acceptance::kAbsolute, "absolute"},
+    {Acceptance::kExpected, "expected"},
+    {Acceptance::kOtherWalls, "other_walls"},
+});
+constexpr const char* AcceptanceName(Acceptance a) {
+    return NameOf(kAcceptanceNames, a);
+}
 
 struct Line {
     double rho_m = 0.0;      ///< signed, Eq. (2)

@@ -10,6 +10,7 @@
 #pragma once
 
 #include "hatch/acceptance.hpp"
+#include "hatch/enum_table.hpp"
 #include "hatch/pipeline.hpp"
 #include "hatch/result.hpp"
 #include "hatch/tracker.hpp"
@@ -25,7 +26,14 @@ enum class HoughWindowUse : uint8_t {
     kTrack,          ///< the narrowed search gave the cycle's result
     kTrackFallback,  ///< the narrowed search did not agree with the track: the full search's
 };
-const char* HoughWindowUseName(HoughWindowUse u);
+inline constexpr auto kHoughWindowUseNames = std::to_array<EnumName<HoughWindowUse>>({
+    {HoughWindowUse::kFull, "full"},
+    {HoughWindowUse::kTrack, "track"},
+    {HoughWindowUse::kTrackFallback, "track_fallback"},
+});
+constexpr const char* HoughWindowUseName(HoughWindowUse u) {
+    return NameOf(kHoughWindowUseNames, u);
+}
 
 /// The boxes for a prediction, or nullopt when the track is not confident enough (or the
 /// prediction is not finite). Half-widths: θ: max(floor_theta_rad, c / wall length, k·σ_θ) + one θ

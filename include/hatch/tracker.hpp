@@ -13,6 +13,7 @@
 // never changed.
 #pragma once
 
+#include "hatch/enum_table.hpp"
 #include "hatch/result.hpp"
 
 #include <Eigen/Core>
@@ -101,14 +102,26 @@ enum class TrackStatus : uint8_t {
     kUpdated,      ///< at least one edge of this cycle was used
     kCoasting,     ///< no edge used: the state is the prediction
 };
-const char* TrackStatusName(TrackStatus s);
+inline constexpr auto kTrackStatusNames = std::to_array<EnumName<TrackStatus>>({
+    {TrackStatus::kNoTrack, "no_track"},
+    {TrackStatus::kStarted, "started"},
+    {TrackStatus::kUpdated, "updated"},
+    {TrackStatus::kCoasting, "coasting"},
+});
+constexpr const char* TrackStatusName(TrackStatus s) {
+    return NameOf(kTrackStatusNames, s);
+}
 
 enum class EdgeUse : uint8_t {
     kObserved = 0,  ///< measured this cycle and used
     kGated,         ///< measured, but rejected by the gate: carried from the track
     kMissing,       ///< not measured this cycle: carried from the track
 };
-const char* EdgeUseName(EdgeUse u);
+inline constexpr auto kEdgeUseNames = std::to_array<EnumName<EdgeUse>>(
+    {{EdgeUse::kObserved, "observed"}, {EdgeUse::kGated, "gated"}, {EdgeUse::kMissing, "missing"}});
+constexpr const char* EdgeUseName(EdgeUse u) {
+    return NameOf(kEdgeUseNames, u);
+}
 
 struct TrackedEdge {
     Side side = Side::kXMin;

@@ -7,44 +7,6 @@
 
 namespace hatch {
 
-const char* SideName(Side s) {
-    switch (s) {
-        case Side::kXMin:
-            return "x_min";
-        case Side::kXMax:
-            return "x_max";
-        case Side::kYMin:
-            return "y_min";
-        case Side::kYMax:
-            return "y_max";
-    }
-    return "?";
-}
-
-const char* WallTierName(WallTier t) {
-    switch (t) {
-        case WallTier::kDeep:
-            return "deep";
-        case WallTier::kShallow:
-            return "shallow";
-    }
-    return "?";
-}
-
-const char* AcceptanceName(Acceptance a) {
-    switch (a) {
-        case Acceptance::kNone:
-            return "none";
-        case Acceptance::kAbsolute:
-            return "absolute";
-        case Acceptance::kExpected:
-            return "expected";
-        case Acceptance::kOtherWalls:
-            return "other_walls";
-    }
-    return "?";
-}
-
 LineCandidate TraceLine(const BitImage& across_major,
                         const ImageFrame& frame,
                         Family family,

@@ -39,30 +39,6 @@ std::string Join(const std::vector<std::string>& parts) {
 
 }  // namespace
 
-const char* ResultSourceName(ResultSource s) {
-    switch (s) {
-        case ResultSource::kNone:
-            return "none";
-        case ResultSource::kTrack:
-            return "track";
-        case ResultSource::kMeasurement:
-            return "measurement";
-    }
-    return "?";
-}
-
-const char* WallStateName(WallState s) {
-    switch (s) {
-        case WallState::kSeen:
-            return "seen";
-        case WallState::kCarried:
-            return "carried";
-        case WallState::kInferred:
-            return "inferred";
-    }
-    return "?";
-}
-
 void ResultConfig::Validate() const {
     if (!(std::isfinite(max_corner_sigma_m) && max_corner_sigma_m > 0.0 &&
           max_corner_sigma_m <= 10.0)) {

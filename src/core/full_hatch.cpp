@@ -179,20 +179,6 @@ void FullHatchConfig::Validate() const {
     }
 }
 
-const char* WallSourceName(WallSource s) {
-    switch (s) {
-        case WallSource::kNone:
-            return "none";
-        case WallSource::kAccepted:
-            return "accepted";
-        case WallSource::kPartial:
-            return "partial";
-        case WallSource::kInferred:
-            return "inferred";
-    }
-    return "?";
-}
-
 KnownSize KnownSizeFromTrack(const SizePrior& prior) {
     KnownSize k;
     k.size_m = prior.size_m;

@@ -117,16 +117,6 @@ void TrackWindowConfig::Validate() const {
     }
 }
 
-const char* EdgeMethodName(EdgeMethod m) {
-    switch (m) {
-        case EdgeMethod::kNearest:
-            return "nearest";
-        case EdgeMethod::kRefined:
-            return "refined";
-    }
-    return "?";
-}
-
 void PipelineConfig::Validate() const {
     if (!(cell_size_m > 0.0) || !std::isfinite(cell_size_m)) {
         Invalid("cell_size_m", "must be > 0");

@@ -23,22 +23,6 @@ void RefineConfig::Validate() const {
     }
 }
 
-const char* RefineStatusName(RefineStatus s) {
-    switch (s) {
-        case RefineStatus::kOk:
-            return "ok";
-        case RefineStatus::kTooFewPixels:
-            return "too_few_pixels";
-        case RefineStatus::kNoFace:
-            return "no_face";
-        case RefineStatus::kDegenerate:
-            return "degenerate";
-        case RefineStatus::kNotRun:
-            return "not_run";
-    }
-    return "?";
-}
-
 EdgeRefiner::EdgeRefiner(const RefineConfig& config, uint32_t max_steps) : config_(config) {
     config_.Validate();
     // At most the chosen face plus one connected cell on each side per step (Refine, pass 2).

@@ -6,18 +6,6 @@
 
 namespace hatch {
 
-const char* HoughWindowUseName(HoughWindowUse u) {
-    switch (u) {
-        case HoughWindowUse::kFull:
-            return "full";
-        case HoughWindowUse::kTrack:
-            return "track";
-        case HoughWindowUse::kTrackFallback:
-            return "track_fallback";
-    }
-    return "?";
-}
-
 std::optional<HoughWindow> WindowFromPrediction(const PredictedWalls& p,
                                                 const TrackWindowConfig& config,
                                                 double cell_size_m,

@@ -295,32 +295,6 @@ void TrackerConfig::Validate() const {
     }
 }
 
-const char* TrackStatusName(TrackStatus s) {
-    switch (s) {
-        case TrackStatus::kNoTrack:
-            return "no_track";
-        case TrackStatus::kStarted:
-            return "started";
-        case TrackStatus::kUpdated:
-            return "updated";
-        case TrackStatus::kCoasting:
-            return "coasting";
-    }
-    return "?";
-}
-
-const char* EdgeUseName(EdgeUse u) {
-    switch (u) {
-        case EdgeUse::kObserved:
-            return "observed";
-        case EdgeUse::kGated:
-            return "gated";
-        case EdgeUse::kMissing:
-            return "missing";
-    }
-    return "?";
-}
-
 HatchTracker::HatchTracker(const TrackerConfig& config) : config_(config) {
     config_.Validate();
 }
