@@ -3,6 +3,8 @@
 // and the malformed corpus in tests/data/m8/malformed/.
 #include "hatch/m8/codec.hpp"
 
+#include "../core/enum_table_check.hpp"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -280,6 +282,13 @@ TEST(M8Codec, MalformedCorpusRejectedWithExpectedReason) {
         ++files;
     }
     EXPECT_GE(files, 15u);
+}
+
+TEST(M8Codec, NameTablesAreComplete) {
+    test::ExpectCompleteTable(kRejectNames, kRejectCount);
+    test::ExpectCompleteTable(kReturnSelectionNames, 4);  // kReturn0..kAll, by hand
+    EXPECT_EQ(RejectName(Reject::kGarbage), "garbage_bytes");
+    EXPECT_EQ(RejectName(Reject::kCount), "unknown");
 }
 
 }  // namespace

@@ -5,6 +5,8 @@
 // wait on conditions with generous deadlines.
 #include "hatch/m8/net.hpp"
 
+#include "../core/enum_table_check.hpp"
+
 #include <gtest/gtest.h>
 #include <poll.h>
 
@@ -415,6 +417,11 @@ TEST(M8Net, UdpKernelDropsCounted) {
     }
     EXPECT_GT(st.kernel_drops, 0u);
     EXPECT_EQ(st.datagrams + st.kernel_drops, static_cast<uint64_t>(sent));
+}
+
+TEST(M8Net, LinkStateTableIsComplete) {
+    test::ExpectCompleteTable(kLinkStateNames, 4);  // kStopped..kBackoff, by hand
+    EXPECT_STREQ(LinkStateName(LinkState::kBackoff), "backoff");
 }
 
 }  // namespace

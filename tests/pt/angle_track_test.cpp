@@ -2,6 +2,8 @@
 // horizon, Wait/Ok/Never, physics rejections (frames.md "Time"; pt-modbus.md §4).
 #include "hatch/pt/angle_track.hpp"
 
+#include "../core/enum_table_check.hpp"
+
 #include <gtest/gtest.h>
 
 #include <array>
@@ -225,6 +227,12 @@ TEST(AngleTrack, ConfigErrorsNameTheField) {
     } catch (const std::invalid_argument& e) {
         EXPECT_NE(std::string(e.what()).find("pan_wrap_period_rad"), std::string::npos);
     }
+}
+
+TEST(AngleTrack, NameTablesAreComplete) {
+    test::ExpectCompleteTable(kInsertStatusNames, kInsertStatusCount);
+    test::ExpectCompleteTable(kNeverReasonNames, 5);  // kNone..kStale, by hand
+    EXPECT_EQ(InsertStatusName(InsertStatus::kAcceptedResync), "accepted_resync");
 }
 
 }  // namespace

@@ -9,6 +9,8 @@
 // We allow |ω|·(uncertainty + 0.5 ms) + 0.006 deg per sample and + 0.004 deg between samples.
 #include "hatch/pt/poller.hpp"
 
+#include "../core/enum_table_check.hpp"
+
 #include <gtest/gtest.h>
 #include <netinet/in.h>
 #include <sys/socket.h>
@@ -692,6 +694,13 @@ TEST(PollerPymodbus, RtuOverPtyMatchesAnalyticTrajectory) {
     PtyPair pty;
     ASSERT_TRUE(pty.Start()) << pty.error();
     RunAgainstPymodbus({"--serial", pty.b()}, "RTU ", RtuConfig(pty.a()), 50, true);
+}
+
+TEST(PollerNames, TablesAreComplete) {
+    // By hand: the enumerators of each.
+    test::ExpectCompleteTable(kLinkKindNames, 2);
+    test::ExpectCompleteTable(kLinkStateNames, 4);
+    EXPECT_EQ(LinkStateName(LinkState::kFrozen), "frozen");
 }
 
 }  // namespace

@@ -2,6 +2,8 @@
 // round trips, config errors, read planning (pt-modbus.md §1, §2).
 #include "hatch/pt/register_map.hpp"
 
+#include "../core/enum_table_check.hpp"
+
 #include <gtest/gtest.h>
 
 #include <array>
@@ -378,6 +380,16 @@ TEST(RegisterMapPlan, PanAndTiltInDifferentTablesWarn) {
     const RegisterMap map(c);
     EXPECT_EQ(map.read_plan().size(), 2u);
     EXPECT_FALSE(map.warnings().empty());
+}
+
+TEST(RegisterMapNames, TablesAreComplete) {
+    test::ExpectCompleteTable(kSignalNames, kSignalCount);
+    // By hand: the enumerators of each.
+    test::ExpectCompleteTable(kTableNames, 4);
+    test::ExpectCompleteTable(kValueTypeNames, 5);
+    test::ExpectCompleteTable(kOrderNames, 2);
+    test::ExpectCompleteTable(kEncodeStatusNames, 6);
+    EXPECT_EQ(SignalName(static_cast<Signal>(kSignalCount)), "?");
 }
 
 }  // namespace

@@ -76,50 +76,6 @@ Reject DecodeFirings(const uint8_t* base, const Layout& lay, int first_return, D
 
 }  // namespace
 
-std::string_view RejectName(Reject r) {
-    switch (r) {
-        case Reject::kNone:
-            return "accepted";
-        case Reject::kTooShort:
-            return "too_short";
-        case Reject::kBadSignature:
-            return "bad_signature";
-        case Reject::kBadSize:
-            return "bad_size";
-        case Reject::kLengthMismatch:
-            return "length_mismatch";
-        case Reject::kSizeTypeMismatch:
-            return "size_type_mismatch";
-        case Reject::kBadVersion:
-            return "bad_version";
-        case Reject::kUnsupportedType:
-            return "unsupported_type";
-        case Reject::kUnknownType:
-            return "unknown_type";
-        case Reject::kStatusVersionMismatch:
-            return "status_version_mismatch";
-        case Reject::kStatusWatchdog:
-            return "status_watchdog";
-        case Reject::kBadNanoseconds:
-            return "bad_nanoseconds";
-        case Reject::kBadPosition:
-            return "bad_position";
-        case Reject::kBadReturnId:
-            return "bad_return_id";
-        case Reject::kReturnIdMismatch:
-            return "return_id_mismatch";
-        case Reject::kGarbage:
-            return "garbage_bytes";
-        case Reject::kTruncatedByGap:
-            return "truncated_by_gap";
-        case Reject::kCutShort:
-            return "cut_short";
-        case Reject::kCount:
-            break;
-    }
-    return "unknown";
-}
-
 uint64_t RejectCounters::TotalRejected() const {
     uint64_t n = 0;
     for (std::size_t i = 1; i < kRejectCount; ++i) {

@@ -7,25 +7,6 @@
 
 namespace hatch::pt {
 
-std::string_view InsertStatusName(InsertStatus s) {
-    switch (s) {
-        case InsertStatus::kAccepted:
-            return "accepted";
-        case InsertStatus::kAcceptedResync:
-            return "accepted_resync";
-        case InsertStatus::kNonFinite:
-            return "non_finite";
-        case InsertStatus::kOutOfRange:
-            return "out_of_range";
-        case InsertStatus::kTooFast:
-            return "too_fast";
-        case InsertStatus::kNotIncreasing:
-            return "not_increasing";
-        case InsertStatus::kFrozen:
-            return "frozen";
-    }
-    return "?";
-}
 namespace {
 
 // a − b without overflow: query times come from outside (replay passes INT64_MAX as "now").

@@ -52,20 +52,6 @@ std::int64_t MonotonicNowNs() {
     return static_cast<std::int64_t>(ts.tv_sec) * kNsPerS + ts.tv_nsec;
 }
 
-std::string_view LinkStateName(LinkState s) {
-    switch (s) {
-        case LinkState::kDisconnected:
-            return "disconnected";
-        case LinkState::kConnected:
-            return "connected";
-        case LinkState::kStale:
-            return "stale";
-        case LinkState::kFrozen:
-            return "frozen";
-    }
-    return "?";
-}
-
 struct Poller::Impl {
     Impl(RegisterMap m, PollerConfig c, SampleCallback s, CommandCallback cc)
         : map(std::move(m)),

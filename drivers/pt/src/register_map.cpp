@@ -13,11 +13,6 @@ namespace {
 
 constexpr double kDegToRad = std::numbers::pi / 180.0;
 
-constexpr std::array<std::string_view, kSignalCount> kSignalNames = {
-    "pan_pos",   "tilt_pos",    "pan_vel",    "tilt_vel",   "heartbeat",
-    "moving",    "in_position", "fault",      "pan_target", "tilt_target",
-    "pan_speed", "tilt_speed",  "platform_x", "platform_y", "platform_z"};
-
 Signal SignalAt(std::size_t i) {
     return static_cast<Signal>(i);
 }
@@ -49,73 +44,6 @@ Span SpanOf(const SignalSpec& spec) {
 
 }  // namespace
 
-std::string_view SignalName(Signal s) {
-    return kSignalNames[static_cast<std::size_t>(s)];
-}
-
-std::string_view TableName(Table t) {
-    switch (t) {
-        case Table::kHolding:
-            return "holding";
-        case Table::kInput:
-            return "input";
-        case Table::kCoil:
-            return "coil";
-        case Table::kDiscrete:
-            return "discrete";
-    }
-    return "?";
-}
-
-std::string_view ValueTypeName(ValueType t) {
-    switch (t) {
-        case ValueType::kInt16:
-            return "int16";
-        case ValueType::kUint16:
-            return "uint16";
-        case ValueType::kInt32:
-            return "int32";
-        case ValueType::kUint32:
-            return "uint32";
-        case ValueType::kFloat32:
-            return "float32";
-    }
-    return "?";
-}
-
-std::optional<Signal> SignalFromName(std::string_view name) {
-    for (std::size_t i = 0; i < kSignalCount; ++i) {
-        if (kSignalNames[i] == name)
-            return SignalAt(i);
-    }
-    return std::nullopt;
-}
-
-std::optional<Table> TableFromName(std::string_view name) {
-    for (Table t : {Table::kHolding, Table::kInput, Table::kCoil, Table::kDiscrete}) {
-        if (TableName(t) == name)
-            return t;
-    }
-    return std::nullopt;
-}
-
-std::optional<ValueType> ValueTypeFromName(std::string_view name) {
-    for (ValueType t : {ValueType::kInt16, ValueType::kUint16, ValueType::kInt32,
-                        ValueType::kUint32, ValueType::kFloat32}) {
-        if (ValueTypeName(t) == name)
-            return t;
-    }
-    return std::nullopt;
-}
-
-std::optional<Order> OrderFromName(std::string_view name) {
-    if (name == "big")
-        return Order::kBig;
-    if (name == "little")
-        return Order::kLittle;
-    return std::nullopt;
-}
-
 bool OrdersFromLayout(std::string_view layout, Order& word_order, Order& byte_order) {
     // pt-modbus.md §1: ABCD = big/big, CDAB = little words, BADC = little bytes, DCBA = both.
     const bool abcd = layout == "ABCD";
@@ -140,24 +68,6 @@ bool IsBitSignal(Signal s) {
 
 bool IsPlatformSignal(Signal s) {
     return s == Signal::kPlatformX || s == Signal::kPlatformY || s == Signal::kPlatformZ;
-}
-
-std::string_view EncodeStatusName(EncodeStatus s) {
-    switch (s) {
-        case EncodeStatus::kOk:
-            return "ok";
-        case EncodeStatus::kClamped:
-            return "clamped";
-        case EncodeStatus::kNotWritable:
-            return "not_writable";
-        case EncodeStatus::kNonFinite:
-            return "non_finite";
-        case EncodeStatus::kOutOfLimits:
-            return "out_of_limits";
-        case EncodeStatus::kOutOfRange:
-            return "out_of_range";
-    }
-    return "?";
 }
 
 std::uint16_t SwapBytesIf(std::uint16_t w, Order byte_order) {

@@ -2,6 +2,8 @@
 // decoded into a caller-owned DecodedPacket without allocating. Pure: no I/O, no logging.
 #pragma once
 
+#include "hatch/enum_table.hpp"
+
 #include <array>
 #include <cstddef>
 #include <cstdint>
@@ -57,8 +59,30 @@ enum class Reject : uint8_t {
 };
 inline constexpr std::size_t kRejectCount = static_cast<std::size_t>(Reject::kCount);
 
-/// Stable snake_case name of a reason, for status JSON and logs.
-std::string_view RejectName(Reject r);
+/// Stable snake_case names of the reasons, for status JSON and logs.
+inline constexpr auto kRejectNames = std::to_array<EnumName<Reject>>({
+    {Reject::kNone, "accepted"},
+    {Reject::kTooShort, "too_short"},
+    {Reject::kBadSignature, "bad_signature"},
+    {Reject::kBadSize, "bad_size"},
+    {Reject::kLengthMismatch, "length_mismatch"},
+    {Reject::kSizeTypeMismatch, "size_type_mismatch"},
+    {Reject::kBadVersion, "bad_version"},
+    {Reject::kUnsupportedType, "unsupported_type"},
+    {Reject::kUnknownType, "unknown_type"},
+    {Reject::kStatusVersionMismatch, "status_version_mismatch"},
+    {Reject::kStatusWatchdog, "status_watchdog"},
+    {Reject::kBadNanoseconds, "bad_nanoseconds"},
+    {Reject::kBadPosition, "bad_position"},
+    {Reject::kBadReturnId, "bad_return_id"},
+    {Reject::kReturnIdMismatch, "return_id_mismatch"},
+    {Reject::kGarbage, "garbage_bytes"},
+    {Reject::kTruncatedByGap, "truncated_by_gap"},
+    {Reject::kCutShort, "cut_short"},
+});
+constexpr std::string_view RejectName(Reject r) {
+    return NameOf(kRejectNames, r, "unknown");
+}
 
 /// Counters indexed by Reject; index kNone counts accepted packets.
 struct RejectCounters {
@@ -73,6 +97,13 @@ struct RejectCounters {
 /// Which returns become points (§4). Numeric selection keeps one return; kAll keeps every
 /// distinct nonzero return with the vendor's duplicate rule.
 enum class ReturnSelection : uint8_t { kReturn0 = 0, kReturn1 = 1, kReturn2 = 2, kAll = 3 };
+/// The words of the config key lidar.returns.
+inline constexpr auto kReturnSelectionNames = std::to_array<EnumName<ReturnSelection>>({
+    {ReturnSelection::kReturn0, "0"},
+    {ReturnSelection::kReturn1, "1"},
+    {ReturnSelection::kReturn2, "2"},
+    {ReturnSelection::kAll, "all"},
+});
 
 /// Decoder configuration. Defaults follow the vendor client (§3.3, §4, §5).
 struct DecoderConfig {

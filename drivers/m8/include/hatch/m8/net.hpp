@@ -17,6 +17,7 @@
 #include <string>
 #include <vector>
 
+#include "hatch/enum_table.hpp"
 #include "hatch/m8/device_info.hpp"
 #include "hatch/m8/framer.hpp"
 
@@ -51,6 +52,15 @@ struct TcpClientConfig {
 };
 
 enum class LinkState : uint8_t { kStopped, kConnecting, kConnected, kBackoff };
+inline constexpr auto kLinkStateNames = std::to_array<EnumName<LinkState>>({
+    {LinkState::kStopped, "stopped"},
+    {LinkState::kConnecting, "connecting"},
+    {LinkState::kConnected, "connected"},
+    {LinkState::kBackoff, "backoff"},
+});
+constexpr const char* LinkStateName(LinkState s) {
+    return NameOf(kLinkStateNames, s);
+}
 
 struct TcpClientStatus {
     LinkState state = LinkState::kStopped;

@@ -11,6 +11,7 @@
 #include <string_view>
 #include <vector>
 
+#include "hatch/enum_table.hpp"
 #include "hatch/pt/register_map.hpp"
 
 namespace hatch::pt {
@@ -76,11 +77,29 @@ enum class InsertStatus : std::uint8_t {
     kFrozen,
 };
 inline constexpr std::size_t kInsertStatusCount = 7;
-/// snake_case names for status output ("accepted", "accepted_resync", ..., "frozen").
-std::string_view InsertStatusName(InsertStatus s);
+/// snake_case names for status output.
+inline constexpr auto kInsertStatusNames = std::to_array<EnumName<InsertStatus>>({
+    {InsertStatus::kAccepted, "accepted"},
+    {InsertStatus::kAcceptedResync, "accepted_resync"},
+    {InsertStatus::kNonFinite, "non_finite"},
+    {InsertStatus::kOutOfRange, "out_of_range"},
+    {InsertStatus::kTooFast, "too_fast"},
+    {InsertStatus::kNotIncreasing, "not_increasing"},
+    {InsertStatus::kFrozen, "frozen"},
+});
+constexpr std::string_view InsertStatusName(InsertStatus s) {
+    return NameOf(kInsertStatusNames, s);
+}
 
 enum class QueryStatus : std::uint8_t { kWait, kOk, kNever };
 enum class NeverReason : std::uint8_t { kNone, kNoData, kTooOld, kGap, kStale };
+inline constexpr auto kNeverReasonNames = std::to_array<EnumName<NeverReason>>({
+    {NeverReason::kNone, "none"},
+    {NeverReason::kNoData, "no_data"},
+    {NeverReason::kTooOld, "too_old"},
+    {NeverReason::kGap, "gap"},
+    {NeverReason::kStale, "stale"},
+});
 
 struct AngleQuery {
     QueryStatus status = QueryStatus::kWait;

@@ -14,12 +14,16 @@
 #include <thread>
 #include <vector>
 
+#include "hatch/enum_table.hpp"
 #include "hatch/pt/angle_track.hpp"
 #include "hatch/pt/register_map.hpp"
 
 namespace hatch::pt {
 
 enum class LinkKind : std::uint8_t { kTcp, kRtu };
+/// The words of the config key pt.link.
+inline constexpr auto kLinkKindNames =
+    std::to_array<EnumName<LinkKind>>({{LinkKind::kTcp, "tcp"}, {LinkKind::kRtu, "rtu"}});
 
 struct TcpLinkConfig {
     std::string host = "127.0.0.1";  ///< name or address (resolved by libmodbus, IPv6 too)
@@ -60,7 +64,15 @@ struct PollerConfig {
 };
 
 enum class LinkState : std::uint8_t { kDisconnected, kConnected, kStale, kFrozen };
-std::string_view LinkStateName(LinkState s);
+inline constexpr auto kLinkStateNames = std::to_array<EnumName<LinkState>>({
+    {LinkState::kDisconnected, "disconnected"},
+    {LinkState::kConnected, "connected"},
+    {LinkState::kStale, "stale"},
+    {LinkState::kFrozen, "frozen"},
+});
+constexpr std::string_view LinkStateName(LinkState s) {
+    return NameOf(kLinkStateNames, s);
+}
 
 /// Counters for `status` (design.md "Contracts").
 struct PollerStats {

@@ -4,6 +4,8 @@
 // data path (Decode, Encode) returns a status and never throws.
 #pragma once
 
+#include "hatch/enum_table.hpp"
+
 #include <array>
 #include <cstddef>
 #include <cstdint>
@@ -18,13 +20,28 @@ namespace hatch::pt {
 /// Modbus data table (pt-modbus.md §1: holding FC03/06/16, input FC04, coil FC01/05/15,
 /// discrete FC02).
 enum class Table : std::uint8_t { kHolding, kInput, kCoil, kDiscrete };
+inline constexpr auto kTableNames = std::to_array<EnumName<Table>>({
+    {Table::kHolding, "holding"},
+    {Table::kInput, "input"},
+    {Table::kCoil, "coil"},
+    {Table::kDiscrete, "discrete"},
+});
 
 /// Value type of a register signal. 32-bit types occupy two consecutive registers.
 enum class ValueType : std::uint8_t { kInt16, kUint16, kInt32, kUint32, kFloat32 };
+inline constexpr auto kValueTypeNames = std::to_array<EnumName<ValueType>>({
+    {ValueType::kInt16, "int16"},
+    {ValueType::kUint16, "uint16"},
+    {ValueType::kInt32, "int32"},
+    {ValueType::kUint32, "uint32"},
+    {ValueType::kFloat32, "float32"},
+});
 
 /// Word order (which register holds the high word) and byte order (within each register).
 /// ABCD = big/big, CDAB = word little, BADC = byte little, DCBA = little/little (pt-modbus.md §1).
 enum class Order : std::uint8_t { kBig, kLittle };
+inline constexpr auto kOrderNames =
+    std::to_array<EnumName<Order>>({{Order::kBig, "big"}, {Order::kLittle, "little"}});
 
 /// Every signal the driver knows. Positions are in degrees, velocities and speeds in deg/s
 /// (engineering units of the map); the bit signals carry 0/1. The platform signals are the
@@ -48,17 +65,48 @@ enum class Signal : std::uint8_t {
     kPlatformZ,
 };
 inline constexpr std::size_t kSignalCount = 15;
+inline constexpr auto kSignalNames = std::to_array<EnumName<Signal>>({
+    {Signal::kPanPos, "pan_pos"},
+    {Signal::kTiltPos, "tilt_pos"},
+    {Signal::kPanVel, "pan_vel"},
+    {Signal::kTiltVel, "tilt_vel"},
+    {Signal::kHeartbeat, "heartbeat"},
+    {Signal::kMoving, "moving"},
+    {Signal::kInPosition, "in_position"},
+    {Signal::kFault, "fault"},
+    {Signal::kPanTarget, "pan_target"},
+    {Signal::kTiltTarget, "tilt_target"},
+    {Signal::kPanSpeed, "pan_speed"},
+    {Signal::kTiltSpeed, "tilt_speed"},
+    {Signal::kPlatformX, "platform_x"},
+    {Signal::kPlatformY, "platform_y"},
+    {Signal::kPlatformZ, "platform_z"},
+});
 
-std::string_view SignalName(Signal s);
-std::string_view TableName(Table t);
-std::string_view ValueTypeName(ValueType t);
+constexpr std::string_view SignalName(Signal s) {
+    return NameOf(kSignalNames, s);
+}
+constexpr std::string_view TableName(Table t) {
+    return NameOf(kTableNames, t);
+}
+constexpr std::string_view ValueTypeName(ValueType t) {
+    return NameOf(kValueTypeNames, t);
+}
 
 /// Config names → enums, for the daemon's YAML loader (names as in pt-modbus.md §1's schema:
 /// `pan_pos`, `holding`, `int32`, `big`; layouts `ABCD`, `CDAB`, `BADC`, `DCBA`).
-std::optional<Signal> SignalFromName(std::string_view name);
-std::optional<Table> TableFromName(std::string_view name);
-std::optional<ValueType> ValueTypeFromName(std::string_view name);
-std::optional<Order> OrderFromName(std::string_view name);
+constexpr std::optional<Signal> SignalFromName(std::string_view name) {
+    return ValueOf(kSignalNames, name);
+}
+constexpr std::optional<Table> TableFromName(std::string_view name) {
+    return ValueOf(kTableNames, name);
+}
+constexpr std::optional<ValueType> ValueTypeFromName(std::string_view name) {
+    return ValueOf(kValueTypeNames, name);
+}
+constexpr std::optional<Order> OrderFromName(std::string_view name) {
+    return ValueOf(kOrderNames, name);
+}
 /// Sets word and byte order from a four-letter layout; false when it is not one of the four.
 bool OrdersFromLayout(std::string_view layout, Order& word_order, Order& byte_order);
 bool IsWritable(Signal s);
@@ -164,7 +212,17 @@ enum class EncodeStatus : std::uint8_t {
     kOutOfLimits,  ///< outside the limits by more than the tolerance: refused
     kOutOfRange,   ///< does not fit the register type
 };
-std::string_view EncodeStatusName(EncodeStatus s);
+inline constexpr auto kEncodeStatusNames = std::to_array<EnumName<EncodeStatus>>({
+    {EncodeStatus::kOk, "ok"},
+    {EncodeStatus::kClamped, "clamped"},
+    {EncodeStatus::kNotWritable, "not_writable"},
+    {EncodeStatus::kNonFinite, "non_finite"},
+    {EncodeStatus::kOutOfLimits, "out_of_limits"},
+    {EncodeStatus::kOutOfRange, "out_of_range"},
+});
+constexpr std::string_view EncodeStatusName(EncodeStatus s) {
+    return NameOf(kEncodeStatusNames, s);
+}
 
 /// A write ready for FC16: consecutive holding registers from `address`.
 struct RegisterWrite {
