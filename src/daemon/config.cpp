@@ -34,8 +34,7 @@ struct ScanKeys {
 };
 
 void ReadLidar(YamlSection s, LidarSection& c) {
-    s.GetEnum("transport", c.transport,
-              {{"tcp", LidarTransport::kTcp}, {"udp", LidarTransport::kUdp}});
+    s.GetEnum("transport", c.transport, kLidarTransportNames);
     s.GetHost("host", c.tcp.host);
     s.Get("port", c.tcp.port);
     c.udp.port = c.tcp.port;
@@ -50,11 +49,7 @@ void ReadLidar(YamlSection s, LidarSection& c) {
     udp.GetBounded("receive_buffer_bytes", c.udp.receive_buffer_bytes, 0, kMaxSocketBufferBytes);
     udp.Finish();
     m8::ReturnSelection sel = m8::ReturnSelection::kReturn0;
-    s.GetEnum("returns", sel,
-              {{"0", m8::ReturnSelection::kReturn0},
-               {"1", m8::ReturnSelection::kReturn1},
-               {"2", m8::ReturnSelection::kReturn2},
-               {"all", m8::ReturnSelection::kAll}});
+    s.GetEnum("returns", sel, m8::kReturnSelectionNames);
     c.decoder.return_selection = sel;
     c.points.return_selection = sel;
     s.Get("min_range_m", c.points.min_range_m);
@@ -80,22 +75,11 @@ void ReadLidar(YamlSection s, LidarSection& c) {
 
 void ReadSignal(YamlSection s, pt::Signal signal, pt::SignalSpec& spec) {
     spec.enabled = true;
-    s.GetEnum("table", spec.table,
-              {{"holding", pt::Table::kHolding},
-               {"input", pt::Table::kInput},
-               {"coil", pt::Table::kCoil},
-               {"discrete", pt::Table::kDiscrete}});
+    s.GetEnum("table", spec.table, pt::kTableNames);
     s.Get("address", spec.address);
-    s.GetEnum("type", spec.type,
-              {{"int16", pt::ValueType::kInt16},
-               {"uint16", pt::ValueType::kUint16},
-               {"int32", pt::ValueType::kInt32},
-               {"uint32", pt::ValueType::kUint32},
-               {"float32", pt::ValueType::kFloat32}});
-    s.GetEnum("word_order", spec.word_order,
-              {{"big", pt::Order::kBig}, {"little", pt::Order::kLittle}});
-    s.GetEnum("byte_order", spec.byte_order,
-              {{"big", pt::Order::kBig}, {"little", pt::Order::kLittle}});
+    s.GetEnum("type", spec.type, pt::kValueTypeNames);
+    s.GetEnum("word_order", spec.word_order, pt::kOrderNames);
+    s.GetEnum("byte_order", spec.byte_order, pt::kOrderNames);
     s.Get("scale", spec.scale);
     s.Get("invert", spec.invert);
     if (pt::IsPlatformSignal(signal)) {
@@ -114,7 +98,7 @@ void ReadSignal(YamlSection s, pt::Signal signal, pt::SignalSpec& spec) {
 }
 
 void ReadPt(YamlSection s, PtSection& c) {
-    s.GetEnum("link", c.poller.link, {{"tcp", pt::LinkKind::kTcp}, {"rtu", pt::LinkKind::kRtu}});
+    s.GetEnum("link", c.poller.link, pt::kLinkKindNames);
     YamlSection tcp = s.Child("tcp");
     tcp.GetHost("host", c.poller.tcp.host);
     tcp.Get("port", c.poller.tcp.port);
@@ -189,9 +173,8 @@ void ReadPt(YamlSection s, PtSection& c) {
 }
 
 void ReadScan(YamlSection s, ScanSection& c, ScanKeys& where) {
-    s.GetEnum("mode", c.mode, {{"swipe", ScanMode::kSwipe}, {"circular", ScanMode::kCircular}});
-    s.GetEnum("trigger", c.trigger,
-              {{"auto", ScanTrigger::kAuto}, {"command", ScanTrigger::kCommand}});
+    s.GetEnum("mode", c.mode, kScanModeNames);
+    s.GetEnum("trigger", c.trigger, kScanTriggerNames);
     s.Get("from_deg", c.from_deg);
     s.Get("to_deg", c.to_deg);
     s.Get("speed_deg_s", c.speed_deg_s);
@@ -291,8 +274,7 @@ void ReadHatch(YamlSection s, PipelineConfig& c, EstimatorConfig& e, GridKeys& w
     s.Get("nms_rho_cells", c.nms_rho_cells);
     s.GetBounded("max_candidates", c.max_candidates, 1, 4096);
     s.Get("suppress_duplicate_lines", c.suppress_duplicate_lines);
-    s.GetEnum("edge_method", c.edge_method,
-              {{"nearest", EdgeMethod::kNearest}, {"refined", EdgeMethod::kRefined}});
+    s.GetEnum("edge_method", c.edge_method, kEdgeMethodNames);
     s.Get("refine_band_cells", c.refine_band_cells);
     s.Get("safety_margin_m", c.safety_margin_m);
     s.Get("margin_sigma_factor", c.margin_sigma_factor);
@@ -314,10 +296,7 @@ void ReadHatch(YamlSection s, PipelineConfig& c, EstimatorConfig& e, GridKeys& w
 void ReadWorld(YamlSection s, WorldSection& c) {
     s.Get("yaw_deg", c.yaw_deg);
     YamlSection p = s.Child("platform");
-    p.GetEnum("source", c.platform_source,
-              {{"static", PlatformSource::kStatic},
-               {"json", PlatformSource::kJson},
-               {"modbus", PlatformSource::kModbus}});
+    p.GetEnum("source", c.platform_source, kPlatformSourceNames);
     p.Get("xyz_m", c.platform_xyz_m);
     // The Modbus source's checks (pt.registers platform_x/y/z; platform_track.hpp).
     PlatformTrackConfig& t = c.platform_track;
@@ -371,8 +350,7 @@ void ReadPlc(YamlSection s, PlcSection& c) {
     if (p.unit_id < 1 || p.unit_id > 255) {
         m.Invalid("unit_id", "must be in [1, 255]");
     }
-    m.GetEnum("word_order", p.word_order,
-              {{"big", plc::WordOrder::kBig}, {"little", plc::WordOrder::kLittle}});
+    m.GetEnum("word_order", p.word_order, plc::kWordOrderNames);
     m.Get("allow_control", p.allow_control);
     m.GetBounded("max_clients", p.max_clients, 1, 64);
     m.GetBounded("idle_timeout_s", p.idle_timeout_s, 0.05, 86400.0);
@@ -480,7 +458,7 @@ void ReadLog(YamlSection s, LogSection& c) {
                {"info", std::string("info")},
                {"warn", std::string("warn")},
                {"error", std::string("error")}});
-    s.GetEnum("sink", c.sink, {{"stderr", LogSink::kStderr}, {"journal", LogSink::kJournal}});
+    s.GetEnum("sink", c.sink, kLogSinkNames);
     s.Get("warn_interval_s", c.warn_interval_s);
     s.Get("debug_images", c.debug_images);
     s.Get("debug_dir", c.debug_dir);
@@ -674,18 +652,6 @@ PtMount DaemonConfig::Mount() const {
     return PtMount::FromXyzRpy(lidar.mount_xyz_m, lidar.mount_rpy_deg, pt.tilt_axis_offset_m);
 }
 
-const char* PlatformSourceName(PlatformSource s) {
-    switch (s) {
-        case PlatformSource::kStatic:
-            return "static";
-        case PlatformSource::kJson:
-            return "json";
-        case PlatformSource::kModbus:
-            return "modbus";
-    }
-    return "?";
-}
-
 TransformWP DaemonConfig::PlatformTransform() const {
     TransformWP t;
     t.yaw_rad = world.yaw_deg * kDegToRad;
@@ -727,17 +693,6 @@ DaemonConfig ParseConfig(const std::string& yaml_text, const std::string& source
 
 namespace {
 
-// Register-map words, the names the PT driver itself uses (and the config reads).
-std::string Name(pt::Table t) {
-    return std::string(pt::TableName(t));
-}
-std::string Name(pt::ValueType t) {
-    return std::string(pt::ValueTypeName(t));
-}
-const char* Name(pt::Order o) {
-    return o == pt::Order::kBig ? "big" : "little";
-}
-
 YAML::Node Seq(std::initializer_list<double> v) {
     YAML::Node n(YAML::NodeType::Sequence);
     for (double d : v) {
@@ -758,7 +713,7 @@ double Ms(int64_t ns) {
 std::string DescribeConfig(const DaemonConfig& c) {
     YAML::Node r;
     YAML::Node l = r["lidar"];
-    l["transport"] = c.lidar.transport == LidarTransport::kTcp ? "tcp" : "udp";
+    l["transport"] = LidarTransportName(c.lidar.transport);
     l["host"] = c.lidar.tcp.host;
     l["port"] = c.lidar.tcp.port;
     l["connect_timeout_ms"] = c.lidar.tcp.connect_timeout_ms;
@@ -769,20 +724,7 @@ std::string DescribeConfig(const DaemonConfig& c) {
     l["udp"]["bind"] = c.lidar.udp.bind_address;
     l["udp"]["port"] = c.lidar.udp.port;
     l["udp"]["receive_buffer_bytes"] = c.lidar.udp.receive_buffer_bytes;
-    switch (c.lidar.points.return_selection) {
-        case m8::ReturnSelection::kReturn0:
-            l["returns"] = "0";
-            break;
-        case m8::ReturnSelection::kReturn1:
-            l["returns"] = "1";
-            break;
-        case m8::ReturnSelection::kReturn2:
-            l["returns"] = "2";
-            break;
-        case m8::ReturnSelection::kAll:
-            l["returns"] = "all";
-            break;
-    }
+    l["returns"] = NameOf(m8::kReturnSelectionNames, c.lidar.points.return_selection);
     l["min_range_m"] = c.lidar.points.min_range_m;
     l["max_range_m"] = c.lidar.points.max_range_m;
     YAML::Node va(YAML::NodeType::Sequence);
@@ -796,7 +738,7 @@ std::string DescribeConfig(const DaemonConfig& c) {
     l["mount"]["sigma_deg"] = c.lidar.mount_sigma_deg;
 
     YAML::Node p = r["pt"];
-    p["link"] = c.pt.poller.link == pt::LinkKind::kTcp ? "tcp" : "rtu";
+    p["link"] = NameOf(pt::kLinkKindNames, c.pt.poller.link);
     p["tcp"]["host"] = c.pt.poller.tcp.host;
     p["tcp"]["port"] = c.pt.poller.tcp.port;
     p["rtu"]["device"] = c.pt.poller.rtu.device;
@@ -834,15 +776,15 @@ std::string DescribeConfig(const DaemonConfig& c) {
             continue;
         }
         YAML::Node n = p["registers"]["signals"][std::string(pt::SignalName(sig))];
-        n["table"] = Name(sp.table);
+        n["table"] = NameOf(pt::kTableNames, sp.table);
         n["address"] = sp.address;
         if (pt::IsBitSignal(sig)) {
             n["bit"] = sp.bit;
             n["active_high"] = sp.active_high;
         }
-        n["type"] = Name(sp.type);
-        n["word_order"] = Name(sp.word_order);
-        n["byte_order"] = Name(sp.byte_order);
+        n["type"] = NameOf(pt::kValueTypeNames, sp.type);
+        n["word_order"] = NameOf(pt::kOrderNames, sp.word_order);
+        n["byte_order"] = NameOf(pt::kOrderNames, sp.byte_order);
         n["scale"] = sp.scale;
         n[pt::IsPlatformSignal(sig) ? "offset_m" : "offset_deg"] = sp.offset;
         n["invert"] = sp.invert;
@@ -855,8 +797,8 @@ std::string DescribeConfig(const DaemonConfig& c) {
     }
 
     YAML::Node s = r["scan"];
-    s["mode"] = c.scan.mode == ScanMode::kSwipe ? "swipe" : "circular";
-    s["trigger"] = c.scan.trigger == ScanTrigger::kAuto ? "auto" : "command";
+    s["mode"] = NameOf(kScanModeNames, c.scan.mode);
+    s["trigger"] = NameOf(kScanTriggerNames, c.scan.trigger);
     s["from_deg"] = c.scan.from_deg;
     s["to_deg"] = c.scan.to_deg;
     s["speed_deg_s"] = c.scan.speed_deg_s;
@@ -904,7 +846,7 @@ std::string DescribeConfig(const DaemonConfig& c) {
     h["nms_rho_cells"] = hc.nms_rho_cells;
     h["max_candidates"] = hc.max_candidates;
     h["suppress_duplicate_lines"] = hc.suppress_duplicate_lines;
-    h["edge_method"] = hc.edge_method == EdgeMethod::kNearest ? "nearest" : "refined";
+    h["edge_method"] = EdgeMethodName(hc.edge_method);
     h["refine_band_cells"] = hc.refine_band_cells;
     h["safety_margin_m"] = hc.safety_margin_m;
     h["margin_sigma_factor"] = hc.margin_sigma_factor;
@@ -964,7 +906,7 @@ std::string DescribeConfig(const DaemonConfig& c) {
     mb["bind"] = pm.bind;
     mb["port"] = pm.port;
     mb["unit_id"] = pm.unit_id;
-    mb["word_order"] = pm.word_order == plc::WordOrder::kBig ? "big" : "little";
+    mb["word_order"] = NameOf(plc::kWordOrderNames, pm.word_order);
     mb["allow_control"] = pm.allow_control;
     mb["max_clients"] = pm.max_clients;
     mb["idle_timeout_s"] = pm.idle_timeout_s;
@@ -1010,7 +952,7 @@ std::string DescribeConfig(const DaemonConfig& c) {
     rg["trigger_min_interval_s"] = ring.trigger_min_interval_s;
 
     r["log"]["level"] = c.log.level;
-    r["log"]["sink"] = c.log.sink == LogSink::kStderr ? "stderr" : "journal";
+    r["log"]["sink"] = NameOf(kLogSinkNames, c.log.sink);
     r["log"]["warn_interval_s"] = c.log.warn_interval_s;
     r["log"]["debug_images"] = c.log.debug_images;
     r["log"]["debug_dir"] = c.log.debug_dir;

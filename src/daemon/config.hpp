@@ -2,6 +2,7 @@
 // made of the modules' own config structs, so every module gets only its fields.
 #pragma once
 
+#include "hatch/enum_table.hpp"
 #include "hatch/estimator.hpp"
 #include "hatch/m8/codec.hpp"
 #include "hatch/m8/net.hpp"
@@ -29,6 +30,11 @@
 namespace hatch::daemon {
 
 enum class LidarTransport : uint8_t { kTcp, kUdp };
+inline constexpr auto kLidarTransportNames = std::to_array<EnumName<LidarTransport>>(
+    {{LidarTransport::kTcp, "tcp"}, {LidarTransport::kUdp, "udp"}});
+constexpr const char* LidarTransportName(LidarTransport t) {
+    return NameOf(kLidarTransportNames, t);
+}
 
 struct LidarSection {
     LidarTransport transport = LidarTransport::kTcp;
@@ -53,7 +59,11 @@ struct PtSection {
 };
 
 enum class ScanMode : uint8_t { kSwipe, kCircular };
+inline constexpr auto kScanModeNames = std::to_array<EnumName<ScanMode>>(
+    {{ScanMode::kSwipe, "swipe"}, {ScanMode::kCircular, "circular"}});
 enum class ScanTrigger : uint8_t { kAuto, kCommand };
+inline constexpr auto kScanTriggerNames = std::to_array<EnumName<ScanTrigger>>(
+    {{ScanTrigger::kAuto, "auto"}, {ScanTrigger::kCommand, "command"}});
 
 struct ScanSection {
     ScanMode mode = ScanMode::kSwipe;
@@ -75,10 +85,6 @@ struct ScanSection {
     double park_pan_deg = 0.0;
     double park_tilt_deg = 0.0;
 };
-
-enum class PlatformSource : uint8_t { kStatic, kJson, kModbus };
-
-const char* PlatformSourceName(PlatformSource s);
 
 struct WorldSection {
     double yaw_deg = 0.0;  ///< ψ_W
@@ -126,6 +132,8 @@ struct PlcSection {
 };
 
 enum class LogSink : uint8_t { kStderr, kJournal };
+inline constexpr auto kLogSinkNames = std::to_array<EnumName<LogSink>>(
+    {{LogSink::kStderr, "stderr"}, {LogSink::kJournal, "journal"}});
 
 struct LogSection {
     std::string level = "info";

@@ -2,6 +2,7 @@
 // history all carry. One function builds it from the pipeline's result and the cycle's context.
 #pragma once
 
+#include "hatch/enum_table.hpp"
 #include "hatch/estimator.hpp"
 #include "hatch/full_hatch.hpp"
 #include "hatch/result.hpp"
@@ -30,7 +31,17 @@ enum class LossCause : uint8_t {
     kNoData,         ///< nothing came, and nothing says why
 };
 inline constexpr std::size_t kLossCauses = 6;
-const char* LossCauseName(LossCause c);
+inline constexpr auto kLossCauseNames = std::to_array<EnumName<LossCause>>({
+    {LossCause::kNone, "none"},
+    {LossCause::kStreamGap, "stream_gap"},
+    {LossCause::kPacketLoss, "packet_loss"},
+    {LossCause::kNoPtAngle, "no_pt_angle"},
+    {LossCause::kQueueOverflow, "queue_overflow"},
+    {LossCause::kNoData, "no_data"},
+});
+constexpr const char* LossCauseName(LossCause c) {
+    return NameOf(kLossCauseNames, c);
+}
 
 /// The widest stretch of a scan with no firing received.
 struct ScanHole {
@@ -64,9 +75,10 @@ struct CycleContext {
     /// The last ingested firing's arrival → the event that made the scan's end known (PT samples,
     /// the segmenter's stop confirmation): how long the daemon had to wait before it could finish.
     double end_known_after_ms = 0.0;
-    double last_firing_wait_ms = 0.0;        ///< how long the last firing waited for its PT sample
-    TransformWP T_W_P;                       ///< platform pose for corners_w
-    const char* platform_source = "static";  ///< world.platform.source
+    double last_firing_wait_ms = 0.0;  ///< how long the last firing waited for its PT sample
+    TransformWP T_W_P;                 ///< platform pose for corners_w
+    const char* platform_source =
+        PlatformSourceName(PlatformSource::kStatic);  ///< world.platform.source
     /// modbus source: where the platform was for this scan; corners_w are null when !known.
     std::optional<PlatformAtScan> platform;
     std::optional<TrackedHatch> tracked;     ///< the track after this cycle ("tracked")

@@ -12,20 +12,6 @@
 
 namespace hatch::daemon {
 
-std::string_view ToString(NotifyResult result) {
-    switch (result) {
-        case NotifyResult::kSent:
-            return "sent";
-        case NotifyResult::kDisabled:
-            return "disabled";
-        case NotifyResult::kDeferred:
-            return "deferred";
-        case NotifyResult::kFailed:
-            return "failed";
-    }
-    return "unknown";
-}
-
 Notifier::Notifier(const NotifyConfig& config) : config_(config) {
     // A day is far beyond any useful status interval; the bound keeps the duration cast finite.
     if (!std::isfinite(config_.status_min_interval_s) || config_.status_min_interval_s < 0.0 ||

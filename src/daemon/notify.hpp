@@ -27,6 +27,8 @@
 // Boost 1.74 asio uses std::exchange without including <utility> under C++20.
 #include <utility>
 
+#include "hatch/enum_table.hpp"
+
 #include <boost/asio/io_context.hpp>
 #include <boost/asio/steady_timer.hpp>
 
@@ -57,7 +59,15 @@ enum class NotifyResult {
     kFailed,    ///< sd_notify returned an error (counted, see NotifyStats::last_errno)
 };
 
-std::string_view ToString(NotifyResult result);
+inline constexpr auto kNotifyResultNames = std::to_array<EnumName<NotifyResult>>({
+    {NotifyResult::kSent, "sent"},
+    {NotifyResult::kDisabled, "disabled"},
+    {NotifyResult::kDeferred, "deferred"},
+    {NotifyResult::kFailed, "failed"},
+});
+constexpr std::string_view ToString(NotifyResult result) {
+    return NameOf(kNotifyResultNames, result, "unknown");
+}
 
 struct NotifyStats {
     uint64_t sent = 0;      ///< datagrams sent

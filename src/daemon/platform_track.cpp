@@ -7,20 +7,6 @@
 
 namespace hatch::daemon {
 
-std::string_view PlatformInsertName(PlatformInsert s) {
-    switch (s) {
-        case PlatformInsert::kAccepted:
-            return "accepted";
-        case PlatformInsert::kNonFinite:
-            return "non_finite";
-        case PlatformInsert::kNotIncreasing:
-            return "not_increasing";
-        case PlatformInsert::kTooFast:
-            return "too_fast";
-    }
-    return "?";
-}
-
 std::optional<Eigen::Vector3d> PlatformFromReading(const pt::PtReading& reading,
                                                    double default_z_m) {
     if ((reading.present & pt::kHasPlatformX) == 0 || (reading.present & pt::kHasPlatformY) == 0) {

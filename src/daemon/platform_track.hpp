@@ -6,6 +6,7 @@
 // time in replay), so live and replay decide the same.
 #pragma once
 
+#include "hatch/enum_table.hpp"
 #include "hatch/pt/register_map.hpp"
 
 #include <Eigen/Core>
@@ -37,9 +38,29 @@ struct PlatformTrackConfig {
     std::size_t max_readings = 16384;  ///< hard cap on the history (50 Hz × 327 s)
 };
 
+/// Where the platform's position comes from (world.platform.source). Here rather than in
+/// config.hpp so that the cycle object's default source can name it.
+enum class PlatformSource : uint8_t { kStatic, kJson, kModbus };
+inline constexpr auto kPlatformSourceNames = std::to_array<EnumName<PlatformSource>>({
+    {PlatformSource::kStatic, "static"},
+    {PlatformSource::kJson, "json"},
+    {PlatformSource::kModbus, "modbus"},
+});
+constexpr const char* PlatformSourceName(PlatformSource s) {
+    return NameOf(kPlatformSourceNames, s);
+}
+
 enum class PlatformInsert : uint8_t { kAccepted, kNonFinite, kNotIncreasing, kTooFast };
 inline constexpr std::size_t kPlatformInsertCount = 4;
-std::string_view PlatformInsertName(PlatformInsert s);
+inline constexpr auto kPlatformInsertNames = std::to_array<EnumName<PlatformInsert>>({
+    {PlatformInsert::kAccepted, "accepted"},
+    {PlatformInsert::kNonFinite, "non_finite"},
+    {PlatformInsert::kNotIncreasing, "not_increasing"},
+    {PlatformInsert::kTooFast, "too_fast"},
+});
+constexpr std::string_view PlatformInsertName(PlatformInsert s) {
+    return NameOf(kPlatformInsertNames, s);
+}
 
 struct PlatformTrackStats {
     std::array<uint64_t, kPlatformInsertCount> inserts{};

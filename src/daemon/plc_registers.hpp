@@ -4,6 +4,8 @@
 // copies of it. No I/O, no libmodbus.
 #pragma once
 
+#include "hatch/enum_table.hpp"
+
 #include <nlohmann/json.hpp>
 
 #include <array>
@@ -16,6 +18,9 @@ namespace hatch::daemon::plc {
 /// (ABCD, the Modbus convention); kLittle: the low word first (CDAB). Bytes within a register
 /// are always big-endian, as Modbus sends them.
 enum class WordOrder : uint8_t { kBig, kLittle };
+/// The words of the config key plc.modbus.word_order.
+inline constexpr auto kWordOrderNames =
+    std::to_array<EnumName<WordOrder>>({{WordOrder::kBig, "big"}, {WordOrder::kLittle, "little"}});
 
 /// Raised when a change could break a PLC program written for the previous map.
 inline constexpr uint16_t kMapVersion = 1;

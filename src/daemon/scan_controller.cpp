@@ -14,24 +14,6 @@ int64_t SecondsToNs(double s) {
 
 }  // namespace
 
-const char* ControllerStateName(ControllerState s) {
-    switch (s) {
-        case ControllerState::kWaitingForPt:
-            return "waiting_for_pt";
-        case ControllerState::kIdle:
-            return "idle";
-        case ControllerState::kSweeping:
-            return "sweeping";
-        case ControllerState::kPausing:
-            return "pausing";
-        case ControllerState::kBackoff:
-            return "backoff";
-        case ControllerState::kStopped:
-            return "stopped";
-    }
-    return "?";
-}
-
 ScanController::ScanController(const pt::RegisterMapConfig& map,
                                const ScanSection& scan,
                                const pt::CommanderConfig& commander,
@@ -275,7 +257,7 @@ void ScanController::OnSubmitFailed() {
 
 nlohmann::json ScanController::StatusJson() const {
     return {{"state", ControllerStateName(state_)},
-            {"trigger", scan_.trigger == ScanTrigger::kAuto ? "auto" : "command"},
+            {"trigger", NameOf(kScanTriggerNames, scan_.trigger)},
             {"sweeps_started", stats_.sweeps_started},
             {"sweeps_done", stats_.sweeps_done},
             {"sweeps_timed_out", stats_.sweeps_timed_out},

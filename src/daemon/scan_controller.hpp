@@ -10,6 +10,7 @@
 #pragma once
 
 #include "config.hpp"
+#include "hatch/enum_table.hpp"
 #include "hatch/pt/commander.hpp"
 #include "hatch/pt/register_map.hpp"
 
@@ -29,7 +30,17 @@ enum class ControllerState : uint8_t {
     kBackoff,       ///< a sweep timed out or was refused; retrying later
     kStopped,       ///< `stop`: parked (or parking); nothing moves the PT until `resume`
 };
-const char* ControllerStateName(ControllerState s);
+inline constexpr auto kControllerStateNames = std::to_array<EnumName<ControllerState>>({
+    {ControllerState::kWaitingForPt, "waiting_for_pt"},
+    {ControllerState::kIdle, "idle"},
+    {ControllerState::kSweeping, "sweeping"},
+    {ControllerState::kPausing, "pausing"},
+    {ControllerState::kBackoff, "backoff"},
+    {ControllerState::kStopped, "stopped"},
+});
+constexpr const char* ControllerStateName(ControllerState s) {
+    return NameOf(kControllerStateNames, s);
+}
 
 struct ScanControllerStats {
     uint64_t sweeps_started = 0;

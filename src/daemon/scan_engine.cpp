@@ -10,20 +10,9 @@ namespace hatch::daemon {
 namespace {
 constexpr double kRadToDeg = 180.0 / std::numbers::pi;
 
-const char* NeverName(pt::NeverReason r) {
-    switch (r) {
-        case pt::NeverReason::kNone:
-            return "pt_none";
-        case pt::NeverReason::kNoData:
-            return "pt_no_data";
-        case pt::NeverReason::kTooOld:
-            return "pt_too_old";
-        case pt::NeverReason::kGap:
-            return "pt_gap";
-        case pt::NeverReason::kStale:
-            return "pt_stale";
-    }
-    return "pt_unknown";
+// Keys of the status's firings_dropped_pt: the PT's reason, marked as the PT's.
+std::string NeverName(pt::NeverReason r) {
+    return std::string("pt_") + NameOf(pt::kNeverReasonNames, r, "unknown");
 }
 }  // namespace
 
@@ -44,24 +33,6 @@ void LossPolicyConfig::Validate() const {
     if (!(max_hole_deg > 0.0 && max_hole_deg <= 360.0)) {
         throw std::invalid_argument("scan.max_hole_deg: must be in (0, 360]");
     }
-}
-
-const char* LossCauseName(LossCause c) {
-    switch (c) {
-        case LossCause::kNone:
-            return "none";
-        case LossCause::kStreamGap:
-            return "stream_gap";
-        case LossCause::kPacketLoss:
-            return "packet_loss";
-        case LossCause::kNoPtAngle:
-            return "no_pt_angle";
-        case LossCause::kQueueOverflow:
-            return "queue_overflow";
-        case LossCause::kNoData:
-            return "no_data";
-    }
-    return "?";
 }
 
 ScanEngine::ScanEngine(const ScanEngineConfig& config, CycleSink sink, Clock cpu_clock)

@@ -60,7 +60,8 @@ struct ScanEngineConfig {
     /// world.platform.source `modbus`: the platform position comes from OnPlatformSample and is
     /// checked per scan (stale → no corners_w; moved during the scan → not found).
     std::optional<PlatformTrackConfig> platform_modbus;
-    const char* platform_source = "static";  ///< for the cycle object's "platform"
+    const char* platform_source =
+        PlatformSourceName(PlatformSource::kStatic);  ///< for the cycle object's "platform"
     /// What happens at a scan's end (estimator.hpp): acceptance, rectangle fit, tracking, the
     /// exactly full hatch and the answer for the PLC.
     EstimatorConfig estimator;

@@ -5,13 +5,17 @@
 // hatch-sim's scenes are read by too; this file adds the config's keys, lines and messages.
 #pragma once
 
+#include "hatch/enum_table.hpp"
+
 #include <yaml-cpp/yaml.h>
 
 #include <Eigen/Core>
 
 #include <array>
+#include <cstddef>
 #include <cstdint>
 #include <initializer_list>
+#include <optional>
 #include <set>
 #include <stdexcept>
 #include <string>
@@ -103,6 +107,21 @@ class YamlSection {
             list += list.empty() ? w : std::string(", ") + w;
         }
         Fail(key, n, "expected one of " + list + ", got '" + s + "'");
+    }
+    /// One of an enum's words (its table, hatch/enum_table.hpp), listed in table order when the
+    /// value is none of them.
+    template <class E, std::size_t N>
+    void GetEnum(const char* key, E& out, const EnumTable<E, N>& table) {
+        const YAML::Node n = Take(key);
+        if (!n) {
+            return;
+        }
+        const std::string s = Scalar(key, n);
+        if (const std::optional<E> v = ValueOf(table, s)) {
+            out = *v;
+            return;
+        }
+        Fail(key, n, "expected one of " + NamesOf(table) + ", got '" + s + "'");
     }
 
     /// Throws for every key of this section that no Get or Child read.

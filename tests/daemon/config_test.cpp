@@ -1,4 +1,8 @@
 #include "config.hpp"
+#include "../core/enum_table_check.hpp"
+#include "notify.hpp"
+#include "plc_registers.hpp"
+#include "scan_controller.hpp"
 
 #include "yaml_reader.hpp"
 
@@ -345,6 +349,36 @@ TEST(Config, PlcModbusSectionAndParkPoseRoundTrip) {
     EXPECT_NE(ErrorOf(std::string(kMinimal) + "plc: {modbus: {enable: true}}\n")
                   .find("unknown key 'plc.modbus.enable'"),
               std::string::npos);
+}
+
+TEST(Config, EnumTablesAreComplete) {
+    test::ExpectCompleteTable(kLossCauseNames, kLossCauses);
+    test::ExpectCompleteTable(kPlatformInsertNames, kPlatformInsertCount);
+    // By hand: the enumerators of each.
+    test::ExpectCompleteTable(kLidarTransportNames, 2);
+    test::ExpectCompleteTable(kScanModeNames, 2);
+    test::ExpectCompleteTable(kScanTriggerNames, 2);
+    test::ExpectCompleteTable(kPlatformSourceNames, 3);
+    test::ExpectCompleteTable(kLogSinkNames, 2);
+    test::ExpectCompleteTable(kControllerStateNames, 6);
+    test::ExpectCompleteTable(plc::kWordOrderNames, 2);
+    test::ExpectCompleteTable(kNotifyResultNames, 4);
+    test::ExpectCompleteTable(web::kRingTriggerNames, 2);
+    EXPECT_EQ(ToString(static_cast<NotifyResult>(4)), "unknown");
+}
+
+TEST(Config, EnumErrorsListTheTablesWords) {
+    auto has = [](const std::string& text, const std::string& what) {
+        const std::string e = ErrorOf(std::string(kMinimal) + text);
+        EXPECT_NE(e.find(what), std::string::npos) << "for " << text << ": " << e;
+    };
+    has("world: {platform: {source: crane}}\n",
+        "expected one of " + NamesOf(kPlatformSourceNames) + ", got 'crane'");
+    has("world: {platform: {source: crane}}\n", "expected one of static, json, modbus");
+    has("lidar: {returns: 3}\n", "expected one of 0, 1, 2, all, got '3'");
+    has("pt: {registers: {signals: {pan_pos: {type: int64}}}}\n",
+        "expected one of int16, uint16, int32, uint32, float32");
+    has("log: {sink: syslog}\n", "expected one of stderr, journal");
 }
 
 }  // namespace

@@ -507,7 +507,7 @@ void RecordRing::Trigger(RingTrigger kind, int64_t now_ns) {
     ++stats_.triggers;
     last_trigger_ns_ = now_ns;
     pending_due_ns_ = now_ns + static_cast<int64_t>(cfg_.trigger_after_s * 1e9);
-    pending_kind_ = kind == RingTrigger::kNotFound ? "not_found" : "fault";
+    pending_kind_ = NameOf(kRingTriggerNames, kind);
 }
 
 // ---------------------------------------------------------------- reporting

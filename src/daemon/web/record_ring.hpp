@@ -19,6 +19,7 @@
 #pragma once
 
 #include "hatch/capture/capture_writer.hpp"
+#include "hatch/enum_table.hpp"
 #include "hatch/pt/register_map.hpp"
 
 #include <nlohmann/json.hpp>
@@ -63,6 +64,9 @@ struct RecordFlows {
 };
 
 enum class RingTrigger : uint8_t { kNotFound = 0, kFault = 1 };
+/// The word an automatic save's name carries ("auto-<stamp>-not_found").
+inline constexpr auto kRingTriggerNames = std::to_array<EnumName<RingTrigger>>(
+    {{RingTrigger::kNotFound, "not_found"}, {RingTrigger::kFault, "fault"}});
 
 struct RingSaveResult {
     bool ok = false;
