@@ -4,6 +4,7 @@
 #include "calibrate.hpp"
 
 #include "hatch/capture/file_reader.hpp"
+#include "hatch/result.hpp"
 #include "replay.hpp"
 
 #include <algorithm>
@@ -20,7 +21,6 @@ namespace hatch::daemon {
 
 namespace {
 
-constexpr std::array<const char*, 4> kEdgeNames = {"x_min", "x_max", "y_min", "y_max"};
 /// The polish runs only where the shift between the estimate and the nearest trial across zero
 /// is at least this many times steeper than the fit's line: an edge jumping across a cell there.
 /// On the rail car (no such jump) chasing the residual moved the estimate 0.1–0.2 ms the wrong
@@ -79,8 +79,8 @@ CycleMeasure MeasureCycle(const nlohmann::json& c, Measure measure) {
         return m;
     }
     const nlohmann::json& edges = c.value("edges", nlohmann::json::object());
-    for (std::size_t e = 0; e < kEdgeNames.size(); ++e) {
-        const auto it = edges.find(kEdgeNames[e]);
+    for (std::size_t e = 0; e < kSideNames.size(); ++e) {
+        const auto it = edges.find(SideName(static_cast<Side>(e)));
         if (it == edges.end() || !it->is_object()) {
             continue;
         }

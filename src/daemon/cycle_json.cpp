@@ -248,16 +248,17 @@ nlohmann::json CycleToJson(const CycleResult& r, const CycleContext& c) {
                    {"pixels_shallow_x", r.counters.pixels_shallow_x},
                    {"pixels_shallow_y", r.counters.pixels_shallow_y},
                    {"dropped", dropped}};
-    j["lines"] = {{"candidates_x", r.counters.candidates_x},
-                  {"accepted_x", r.counters.accepted_x},
-                  {"candidates_y", r.counters.candidates_y},
-                  {"accepted_y", r.counters.accepted_y},
-                  {"edges_refined", r.counters.edges_refined},
-                  {"refine_failed",
-                   {{"too_few_pixels", r.counters.refine_too_few_pixels},
-                    {"no_face", r.counters.refine_no_face},
-                    {"degenerate", r.counters.refine_degenerate}}},
-                  {"safe_degenerate", r.counters.safe_degenerate}};
+    j["lines"] = {
+        {"candidates_x", r.counters.candidates_x},
+        {"accepted_x", r.counters.accepted_x},
+        {"candidates_y", r.counters.candidates_y},
+        {"accepted_y", r.counters.accepted_y},
+        {"edges_refined", r.counters.edges_refined},
+        {"refine_failed",
+         {{RefineStatusName(RefineStatus::kTooFewPixels), r.counters.refine_too_few_pixels},
+          {RefineStatusName(RefineStatus::kNoFace), r.counters.refine_no_face},
+          {RefineStatusName(RefineStatus::kDegenerate), r.counters.refine_degenerate}}},
+        {"safe_degenerate", r.counters.safe_degenerate}};
     return j;
 }
 

@@ -41,20 +41,6 @@ int64_t SteadyNs() {
         .count();
 }
 
-const char* M8StateName(m8::LinkState s) {
-    switch (s) {
-        case m8::LinkState::kStopped:
-            return "stopped";
-        case m8::LinkState::kConnecting:
-            return "connecting";
-        case m8::LinkState::kConnected:
-            return "connected";
-        case m8::LinkState::kBackoff:
-            return "backoff";
-    }
-    return "?";
-}
-
 json RejectsJson(const m8::RejectCounters& r) {
     json j = json::object();
     for (std::size_t i = 0; i < r.by_reason.size(); ++i) {
@@ -786,7 +772,8 @@ void LiveDaemon::Impl::CheckHealth(int64_t now) {
 
 std::string LiveDaemon::Impl::StatusLine() const {
     const pt::PollerStats p = poller->Stats();
-    std::string m8 = tcp ? M8StateName(tcp->status().state) : "udp";
+    std::string m8 =
+        tcp ? m8::LinkStateName(tcp->status().state) : LidarTransportName(LidarTransport::kUdp);
     std::string line = fmt::format("m8 {}, pt {}, {} cycles", m8, pt::LinkStateName(p.state),
                                    engine->status().cycles);
     if (last_seq > 0) {
@@ -802,9 +789,9 @@ json LiveDaemon::Impl::Status() const {
     json m8j;
     if (tcp) {
         const m8::TcpClientStatus s = tcp->status();
-        m8j = {{"transport", "tcp"},
+        m8j = {{"transport", LidarTransportName(LidarTransport::kTcp)},
                {"endpoint", cfg.lidar.tcp.host + ":" + std::to_string(cfg.lidar.tcp.port)},
-               {"state", M8StateName(s.state)},
+               {"state", m8::LinkStateName(s.state)},
                {"connected", s.state == m8::LinkState::kConnected},
                {"connects", s.connects},
                {"connect_failures", s.connect_failures},
@@ -819,7 +806,7 @@ json LiveDaemon::Impl::Status() const {
                {"last_error", s.last_error}};
     } else {
         const m8::UdpReceiverStatus s = udp->status();
-        m8j = {{"transport", "udp"},
+        m8j = {{"transport", LidarTransportName(LidarTransport::kUdp)},
                {"port", udp_port},
                // UDP has no connection: "connected" means packets within the last second.
                {"connected", last_packet_ns != 0 && now - last_packet_ns < 1'000'000'000},
@@ -851,7 +838,7 @@ json LiveDaemon::Impl::Status() const {
     const double sample_age_s =
         p.last_sample_ns == 0 ? -1.0
                               : static_cast<double>(now - (p.last_sample_ns + offset_ns)) * 1e-9;
-    json ptj = {{"link", cfg.pt.poller.link == pt::LinkKind::kTcp ? "tcp" : "rtu"},
+    json ptj = {{"link", NameOf(pt::kLinkKindNames, cfg.pt.poller.link)},
                 {"state", pt::LinkStateName(p.state)},
                 {"connected", p.state != pt::LinkState::kDisconnected},
                 {"stale", p.state == pt::LinkState::kStale},

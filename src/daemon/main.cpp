@@ -141,7 +141,7 @@ int Run(const std::string& config_path, const std::string& record_path) {
     (void)notify.Ready("started; waiting for the M8 and the PT");
     spdlog::info(
         "hatchd run: {} (M8 {} {}, PT {} , JSON {}:{}{}){}", config_path,
-        c.lidar.transport == hatch::daemon::LidarTransport::kTcp ? "tcp" : "udp",
+        hatch::daemon::LidarTransportName(c.lidar.transport),
         c.lidar.transport == hatch::daemon::LidarTransport::kTcp
             ? c.lidar.tcp.host + ":" + std::to_string(c.lidar.tcp.port)
             : "port " + std::to_string(daemon.m8_udp_port()),

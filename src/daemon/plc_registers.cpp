@@ -1,5 +1,8 @@
 #include "plc_registers.hpp"
 
+#include "hatch/estimator.hpp"
+#include "hatch/result.hpp"
+
 #include <algorithm>
 #include <bit>
 #include <cmath>
@@ -17,12 +20,13 @@ constexpr float kMissingFloat = std::numeric_limits<float>::quiet_NaN();
 
 // The fixed slots of the map, by the corner's two edges (docs/frames.md names).
 constexpr std::array<std::array<const char*, 2>, 4> kCornerSlots = {{
-    {"x_min", "y_min"},
-    {"x_max", "y_min"},
-    {"x_max", "y_max"},
-    {"x_min", "y_max"},
+    {SideName(Side::kXMin), SideName(Side::kYMin)},
+    {SideName(Side::kXMax), SideName(Side::kYMin)},
+    {SideName(Side::kXMax), SideName(Side::kYMax)},
+    {SideName(Side::kXMin), SideName(Side::kYMax)},
 }};
-constexpr std::array<const char*, 4> kWallOrder = {"x_min", "x_max", "y_min", "y_max"};
+constexpr std::array<const char*, 4> kWallOrder = {SideName(Side::kXMin), SideName(Side::kXMax),
+                                                   SideName(Side::kYMin), SideName(Side::kYMax)};
 
 std::optional<double> Number(const json& j) {
     if (j.is_number()) {
@@ -164,12 +168,42 @@ float GetFloat(const RegisterImage& image, uint16_t address, WordOrder order) {
     return std::bit_cast<float>(Get32(image, address, order));
 }
 
+// The register codes are the PLC's contract (docs/plc.md), spelled out rather than taken from
+// the enums' order.
 uint16_t WallStateCode(const json& state) {
-    if (!state.is_string()) {
+    const std::optional<WallState> s =
+        state.is_string() ? ValueOf(kWallStateNames, state.get_ref<const std::string&>())
+                          : std::nullopt;
+    if (!s) {
         return 0;
     }
-    const std::string& s = state.get_ref<const std::string&>();
-    return s == "seen" ? 1 : s == "carried" ? 2 : s == "inferred" ? 3 : 0;
+    switch (*s) {
+        case WallState::kSeen:
+            return 1;
+        case WallState::kCarried:
+            return 2;
+        case WallState::kInferred:
+            return 3;
+    }
+    return 0;
+}
+
+uint16_t SourceCode(const json& source) {
+    const std::optional<ResultSource> s =
+        source.is_string() ? ValueOf(kResultSourceNames, source.get_ref<const std::string&>())
+                           : std::nullopt;
+    if (!s) {
+        return 0;
+    }
+    switch (*s) {
+        case ResultSource::kNone:
+            return 0;
+        case ResultSource::kTrack:
+            return 1;
+        case ResultSource::kMeasurement:
+            return 2;
+    }
+    return 0;
 }
 
 void EncodeHeader(const HeaderState& h, WordOrder order, RegisterImage& image) {
@@ -204,9 +238,7 @@ void EncodeCycle(const json& cycle, uint32_t run_id, WordOrder order, RegisterIm
     Put32(image, kIScanEndS, end_s, order);
     image.words[kIScanEndMs] = end_ms;
     image.words[kIValid] = valid ? 1 : 0;
-    const json& source = Child(result, "source");
-    const std::string src = source.is_string() ? source.get<std::string>() : "";
-    image.words[kISource] = src == "track" ? 1 : src == "measurement" ? 2 : 0;
+    image.words[kISource] = SourceCode(Child(result, "source"));
     const std::optional<double> walls_seen = Member(result, "walls_seen");
     image.words[kIWallsSeen] =
         walls_seen ? static_cast<uint16_t>(std::clamp(*walls_seen, 0.0, 4.0)) : 0;

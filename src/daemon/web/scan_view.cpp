@@ -43,9 +43,9 @@ json Point(const Eigen::Vector2d& p) {
 
 const char* SideOfLine(Family family, const Line& line) {
     if (family == Family::kAlongY) {
-        return line.rho_m < 0.0 ? "x_min" : "x_max";
+        return SideName(line.rho_m < 0.0 ? Side::kXMin : Side::kXMax);
     }
-    return line.rho_m < 0.0 ? "y_min" : "y_max";
+    return SideName(line.rho_m < 0.0 ? Side::kYMin : Side::kYMax);
 }
 
 json Raster(const std::vector<uint8_t>& px, uint32_t w, uint32_t h, int bit_depth) {
