@@ -1,5 +1,6 @@
 // Truth corners and edges (frames.md "Edges and corners"), hand-computed, and truth.json.
 #include <cmath>
+#include <cstddef>
 #include <filesystem>
 #include <fstream>
 #include <stdexcept>
@@ -10,6 +11,9 @@
 #include <nlohmann/json.hpp>
 
 #include "hatch/sim/truth.hpp"
+#include "hatch/sim/world.hpp"
+
+#include "../core/enum_table_check.hpp"
 
 namespace hatch::sim {
 namespace {
@@ -145,6 +149,18 @@ TEST(SimTruthTest, WriteTruthJsonRoundTripsAndReportsFailure) {
     EXPECT_EQ(back, TruthToJson(scene, {t}));
     std::filesystem::remove(path);
     EXPECT_THROW(WriteTruthJson("/nonexistent/dir/truth.json", scene, {t}), std::runtime_error);
+}
+
+TEST(SimTruthTest, NameTablesAreComplete) {
+    test::ExpectCompleteTable(kSurfaceNames, static_cast<std::size_t>(kSurfaceCount));
+    // By hand: the enumerators of each.
+    test::ExpectCompleteTable(kEdgeNameNames, 4);
+    test::ExpectCompleteTable(kClockSourceNames, 2);
+    test::ExpectCompleteTable(kScanPatternNames, 2);
+    test::ExpectCompleteTable(kSamplePointNames, 3);
+    // What the name functions gave for a value no enumerator has.
+    EXPECT_STREQ(SurfaceName(static_cast<Surface>(kSurfaceCount)), "none");
+    EXPECT_STREQ(EdgeNameString(static_cast<EdgeName>(4)), "x_min");
 }
 
 }  // namespace

@@ -271,7 +271,7 @@ std::string HatchdConfigYaml(const Scene& s, const HatchdYamlOptions& opt) {
     }
     o << "  tilt_axis_offset_m: [" << s.pt.tilt_axis_offset_m.x() << ", "
       << s.pt.tilt_axis_offset_m.y() << ", " << s.pt.tilt_axis_offset_m.z() << "]\n"
-      << "scan:\n  mode: " << (s.pt.pattern == ScanPattern::kSwipe ? "swipe" : "circular") << "\n"
+      << "scan:\n  mode: " << NameOf(kScanPatternNames, s.pt.pattern) << "\n"
       << "  trigger: auto\n"
       << "  from_deg: " << s.pt.sweep_from_deg << "\n  to_deg: " << s.pt.sweep_to_deg << "\n"
       << "  speed_deg_s: " << s.pt.speed_deg_s << "\n"

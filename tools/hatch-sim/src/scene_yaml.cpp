@@ -3,10 +3,12 @@
 // converted by the rules hatchd's config is read by (src/yaml/strict_yaml.hpp), so a scene and a
 // config agree on what a number, an integer or a boolean is. The line of every value is kept so
 // that a validation error can point at it (design.md "Config").
+#include <cstddef>
 #include <filesystem>
 #include <fstream>
 #include <limits>
 #include <map>
+#include <optional>
 #include <set>
 #include <sstream>
 #include <string>
@@ -73,20 +75,25 @@ class MapReader {
             out = Checked(n, key, yaml::Text);
         }
     }
-    template <class E>
-    void Enum(const char* key, E& out, const std::map<std::string, E>& names) {
+    template <class E, std::size_t N>
+    void Enum(const char* key, E& out, const EnumTable<E, N>& names) {
         if (const YAML::Node n = Take(key)) {
             const std::string v = Checked(n, key, yaml::Text);
-            const auto it = names.find(v);
-            if (it == names.end()) {
+            const std::optional<E> value = ValueOf(names, v);
+            if (!value) {
+                // Alphabetical, whatever the table's order.
+                std::set<std::string> sorted;
+                for (const EnumName<E>& entry : names) {
+                    sorted.insert(entry.name);
+                }
                 std::string all;
-                for (const auto& [name, value] : names) {
+                for (const std::string& name : sorted) {
                     all += (all.empty() ? "" : ", ") + name;
                 }
                 Fail(source_, Path(key), LineOf(n),
                      "unknown value '" + v + "' (one of: " + all + ")");
             }
-            out = it->second;
+            out = *value;
         }
     }
     template <int N>
@@ -241,9 +248,7 @@ void ReadSensor(MapReader r, SensorConfig& m) {
     r.Int("dust_intensity", m.dust_intensity);
     r.Num("min_range_m", m.min_range_m);
     r.Num("max_range_m", m.max_range_m);
-    r.Enum("clock", m.clock,
-           std::map<std::string, ClockSource>{{"gps", ClockSource::kGps},
-                                              {"free_running", ClockSource::kFreeRunning}});
+    r.Enum("clock", m.clock, kClockSourceNames);
     r.Num("uptime_at_start_s", m.uptime_at_start_s);
     r.Num("drift_ppm", m.drift_ppm);
     r.Finish();
@@ -257,9 +262,7 @@ void ReadPt(MapReader r, PtConfig& p) {
         mount.Finish();
     }
     r.Vec("tilt_axis_offset_m", p.tilt_axis_offset_m);
-    r.Enum("pattern", p.pattern,
-           std::map<std::string, ScanPattern>{{"swipe", ScanPattern::kSwipe},
-                                              {"circular", ScanPattern::kCircular}});
+    r.Enum("pattern", p.pattern, kScanPatternNames);
     r.Num("sweep_from_deg", p.sweep_from_deg);
     r.Num("sweep_to_deg", p.sweep_to_deg);
     r.Num("speed_deg_s", p.speed_deg_s);
@@ -270,10 +273,7 @@ void ReadPt(MapReader r, PtConfig& p) {
     r.Num("poll_rate_hz", p.poll_rate_hz);
     r.Num("latency_s", p.latency_s);
     r.Vec("reply_delay_ms", p.reply_delay_ms);
-    r.Enum("sample_point", p.sample_point,
-           std::map<std::string, SamplePoint>{{"request", SamplePoint::kRequest},
-                                              {"midpoint", SamplePoint::kMidpoint},
-                                              {"reply", SamplePoint::kReply}});
+    r.Enum("sample_point", p.sample_point, kSamplePointNames);
     r.Finish();
 }
 

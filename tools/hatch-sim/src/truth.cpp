@@ -23,33 +23,7 @@ nlohmann::json Vec(const Eigen::Vector3d& v) {
 double Seconds(std::int64_t ns) {
     return static_cast<double>(ns) * 1e-9;
 }
-const char* SamplePointName(SamplePoint p) {
-    switch (p) {
-        case SamplePoint::kRequest:
-            return "request";
-        case SamplePoint::kMidpoint:
-            return "midpoint";
-        case SamplePoint::kReply:
-            return "reply";
-    }
-    return "midpoint";
-}
-
 }  // namespace
-
-const char* EdgeNameString(EdgeName e) {
-    switch (e) {
-        case EdgeName::kXMin:
-            return "x_min";
-        case EdgeName::kXMax:
-            return "x_max";
-        case EdgeName::kYMin:
-            return "y_min";
-        case EdgeName::kYMax:
-            return "y_max";
-    }
-    return "x_min";
-}
 
 std::array<CornerTruth, 4> OrderCorners(const std::array<CornerTruth, 4>& corners,
                                         const Eigen::Vector2d& centre) {
@@ -147,13 +121,13 @@ nlohmann::json SceneToJson(const Scene& s) {
           {"dust_intensity", m.dust_intensity},
           {"min_range_m", m.min_range_m},
           {"max_range_m", m.max_range_m},
-          {"clock", m.clock == ClockSource::kGps ? "gps" : "free_running"},
+          {"clock", NameOf(kClockSourceNames, m.clock)},
           {"uptime_at_start_s", m.uptime_at_start_s},
           {"drift_ppm", m.drift_ppm}}},
         {"pt",
          {{"mount", {{"xyz_m", Vec(p.mount_xyz_m)}, {"rpy_deg", Vec(p.mount_rpy_deg)}}},
           {"tilt_axis_offset_m", Vec(p.tilt_axis_offset_m)},
-          {"pattern", p.pattern == ScanPattern::kSwipe ? "swipe" : "circular"},
+          {"pattern", NameOf(kScanPatternNames, p.pattern)},
           {"sweep_from_deg", p.sweep_from_deg},
           {"sweep_to_deg", p.sweep_to_deg},
           {"speed_deg_s", p.speed_deg_s},
@@ -186,7 +160,7 @@ nlohmann::json SceneToJson(const Scene& s) {
     const PtConfig defaults;
     if (p.reply_delay_ms != defaults.reply_delay_ms || p.sample_point != defaults.sample_point) {
         scene["pt"]["reply_delay_ms"] = Vec(p.reply_delay_ms);
-        scene["pt"]["sample_point"] = SamplePointName(p.sample_point);
+        scene["pt"]["sample_point"] = NameOf(kSamplePointNames, p.sample_point, "midpoint");
     }
     const CaptureLossConfig& c = s.capture;
     if (c.tcp_segment_loss_probability > 0.0 || c.udp_datagram_loss_probability > 0.0 ||

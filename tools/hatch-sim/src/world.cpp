@@ -105,26 +105,6 @@ bool ClipToBox(const Eigen::Vector3d& o,
 
 }  // namespace
 
-const char* SurfaceName(Surface s) {
-    switch (s) {
-        case Surface::kNone:
-            return "none";
-        case Surface::kWall:
-            return "wall";
-        case Surface::kDeck:
-            return "deck";
-        case Surface::kSurround:
-            return "surround";
-        case Surface::kFloor:
-            return "floor";
-        case Surface::kCargo:
-            return "cargo";
-        case Surface::kGrab:
-            return "grab";
-    }
-    return "none";
-}
-
 // ------------------------------------------------------------------------------- height field
 
 HeightField::HeightField(double x0_m,

@@ -12,6 +12,8 @@
 
 #include <Eigen/Core>
 
+#include "hatch/enum_table.hpp"
+
 namespace hatch::sim {
 
 inline constexpr double kRadToDeg = 180.0 / std::numbers::pi;
@@ -63,6 +65,8 @@ struct CargoConfig {
 };
 
 enum class ClockSource { kGps, kFreeRunning };
+inline constexpr auto kClockSourceNames = std::to_array<EnumName<ClockSource>>(
+    {{ClockSource::kGps, "gps"}, {ClockSource::kFreeRunning, "free_running"}});
 
 /// The Quanergy M8 (m8-protocol.md §3–§5).
 struct SensorConfig {
@@ -94,11 +98,18 @@ struct SensorConfig {
 };
 
 enum class ScanPattern { kSwipe, kCircular };
+inline constexpr auto kScanPatternNames = std::to_array<EnumName<ScanPattern>>(
+    {{ScanPattern::kSwipe, "swipe"}, {ScanPattern::kCircular, "circular"}});
 
 /// Where within a Modbus exchange the PT reads the angle it reports: when the request arrives,
 /// halfway, or as it sends the reply. hatchd stamps a sample at the exchange's midpoint
 /// (frames.md "Time"), so anything but the midpoint shifts the apparent latency by ±delay/2.
 enum class SamplePoint { kRequest, kMidpoint, kReply };
+inline constexpr auto kSamplePointNames = std::to_array<EnumName<SamplePoint>>({
+    {SamplePoint::kRequest, "request"},
+    {SamplePoint::kMidpoint, "midpoint"},
+    {SamplePoint::kReply, "reply"},
+});
 
 /// The pan-tilt unit and its scripted sweep (paper §6.1; frames.md "Transform").
 struct PtConfig {

@@ -12,13 +12,24 @@
 #include <Eigen/Core>
 #include <nlohmann/json_fwd.hpp>
 
+#include "hatch/enum_table.hpp"
 #include "hatch/sim/scene.hpp"
 #include "hatch/sim/world.hpp"
 
 namespace hatch::sim {
 
 enum class EdgeName { kXMin, kXMax, kYMin, kYMax };
-const char* EdgeNameString(EdgeName e);  ///< "x_min", "x_max", "y_min", "y_max"
+/// The same words as hatchd's sides (frames.md), kept in a table of the simulator's own: the
+/// truth never takes its words from the pipeline it is the check of.
+inline constexpr auto kEdgeNameNames = std::to_array<EnumName<EdgeName>>({
+    {EdgeName::kXMin, "x_min"},
+    {EdgeName::kXMax, "x_max"},
+    {EdgeName::kYMin, "y_min"},
+    {EdgeName::kYMax, "y_max"},
+});
+constexpr const char* EdgeNameString(EdgeName e) {
+    return NameOf(kEdgeNameNames, e, "x_min");
+}
 
 /// A line ρ = x cos θ + y sin θ in P; θ near 0 for x edges, near π/2 for y edges (frames.md).
 struct EdgeTruth {

@@ -12,6 +12,7 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 
+#include "hatch/enum_table.hpp"
 #include "hatch/sim/scene.hpp"
 
 namespace hatch::sim {
@@ -24,7 +25,18 @@ struct HatchPose {
 
 enum class Surface : std::uint8_t { kNone, kWall, kDeck, kSurround, kFloor, kCargo, kGrab };
 inline constexpr int kSurfaceCount = 7;
-const char* SurfaceName(Surface s);
+inline constexpr auto kSurfaceNames = std::to_array<EnumName<Surface>>({
+    {Surface::kNone, "none"},
+    {Surface::kWall, "wall"},
+    {Surface::kDeck, "deck"},
+    {Surface::kSurround, "surround"},
+    {Surface::kFloor, "floor"},
+    {Surface::kCargo, "cargo"},
+    {Surface::kGrab, "grab"},
+});
+constexpr const char* SurfaceName(Surface s) {
+    return NameOf(kSurfaceNames, s, "none");
+}
 
 struct RayHit {
     Surface surface = Surface::kNone;
