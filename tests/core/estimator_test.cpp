@@ -33,6 +33,33 @@ PipelineConfig RailCarPipeline() {
     return c;
 }
 
+// A surround's vertical face 2 m beyond x_min, from a metre above the coaming top down to the
+// deck (hatch covers, a quay: §4.1 scenarios 3 and 4).
+void AddSurroundFaceBeyondXMin(const SyntheticHatch& h, std::vector<Eigen::Vector3f>& pts) {
+    const double u = -h.length_x_m / 2 - 2.0;
+    for (double z = h.coaming_top_m - 1.0; z <= h.outer_m; z += 0.03) {
+        for (double v = -h.width_y_m / 2 - 2.0; v <= h.width_y_m / 2 + 2.0; v += 0.03) {
+            pts.push_back(h.ToP(u, v, z));
+        }
+    }
+}
+
+// A surround's faces 1.5 m outside the coaming on all four sides, from a metre above its top
+// down to the deck.
+void AddSurroundAround(const SyntheticHatch& h, std::vector<Eigen::Vector3f>& pts) {
+    const double ox = h.length_x_m / 2 + 1.5, oy = h.width_y_m / 2 + 1.5;
+    for (double z = h.coaming_top_m - 1.0; z <= h.outer_m; z += 0.03) {
+        for (double v = -oy; v <= oy; v += 0.03) {
+            pts.push_back(h.ToP(-ox, v, z));
+            pts.push_back(h.ToP(ox, v, z));
+        }
+        for (double u = -ox; u <= ox; u += 0.03) {
+            pts.push_back(h.ToP(u, -oy, z));
+            pts.push_back(h.ToP(u, oy, z));
+        }
+    }
+}
+
 class EstimatorTest : public ::testing::Test {
   protected:
     void Make(const PipelineConfig& pc = RailCarPipeline(), const EstimatorConfig& ec = {}) {
@@ -158,12 +185,7 @@ TEST_F(EstimatorTest, ASurroundFaceBeyondAPartlyHiddenWallIsRefusedByItsTop) {
     h.centre_m = {4.12, 2.21};
     h.wall_extent_m[0] = 4.5;  // under the 5 m minimum, over a quarter of the 15.3 m span
     std::vector<Eigen::Vector3f> pts = h.Points();
-    const double u = -h.length_x_m / 2 - 2.0;
-    for (double z = h.coaming_top_m - 1.0; z <= h.outer_m; z += 0.03) {
-        for (double v = -h.width_y_m / 2 - 2.0; v <= h.width_y_m / 2 + 2.0; v += 0.03) {
-            pts.push_back(h.ToP(u, v, z));
-        }
-    }
+    AddSurroundFaceBeyondXMin(h, pts);
     auto scan = [&](double t_s) {
         pipeline_->Reset();
         pipeline_->AddPoints(pts);
@@ -201,17 +223,7 @@ TEST_F(EstimatorTest, TheInnermostLevelFrameIsTheCoamingEvenWhenAllLongLinesAreT
     h.wall_extent_m[0] = h.wall_extent_m[1] = 4.0;
     h.wall_extent_m[2] = h.wall_extent_m[3] = 4.9;
     std::vector<Eigen::Vector3f> pts = h.Points();
-    const double ox = h.length_x_m / 2 + 1.5, oy = h.width_y_m / 2 + 1.5;
-    for (double z = h.coaming_top_m - 1.0; z <= h.outer_m; z += 0.03) {
-        for (double v = -oy; v <= oy; v += 0.03) {
-            pts.push_back(h.ToP(-ox, v, z));
-            pts.push_back(h.ToP(ox, v, z));
-        }
-        for (double u = -ox; u <= ox; u += 0.03) {
-            pts.push_back(h.ToP(u, -oy, z));
-            pts.push_back(h.ToP(u, oy, z));
-        }
-    }
+    AddSurroundAround(h, pts);
     Make(PipelineConfig{});
     pipeline_->Reset();
     pipeline_->AddPoints(pts);
@@ -240,12 +252,7 @@ TEST_F(EstimatorTest, ALastWallHeapedOverAllButATenthIsTakenAtTheOtherWallsDepth
     h.centre_m = {4.12, 2.21};
     h.wall_extent_m[0] = 2.0;
     std::vector<Eigen::Vector3f> pts = h.Points();
-    const double u = -h.length_x_m / 2 - 2.0;
-    for (double z = h.coaming_top_m - 1.0; z <= h.outer_m; z += 0.03) {
-        for (double v = -h.width_y_m / 2 - 2.0; v <= h.width_y_m / 2 + 2.0; v += 0.03) {
-            pts.push_back(h.ToP(u, v, z));
-        }
-    }
+    AddSurroundFaceBeyondXMin(h, pts);
     auto scan = [&] {
         pipeline_->Reset();
         pipeline_->AddPoints(pts);
@@ -280,17 +287,7 @@ TEST_F(EstimatorTest, TheLastSideOfTheInnermostLevelFrameMayBeATenthOfTheSpan) {
     h.wall_extent_m[1] = 4.0;
     h.wall_extent_m[2] = h.wall_extent_m[3] = 4.9;
     std::vector<Eigen::Vector3f> pts = h.Points();
-    const double ox = h.length_x_m / 2 + 1.5, oy = h.width_y_m / 2 + 1.5;
-    for (double z = h.coaming_top_m - 1.0; z <= h.outer_m; z += 0.03) {
-        for (double v = -oy; v <= oy; v += 0.03) {
-            pts.push_back(h.ToP(-ox, v, z));
-            pts.push_back(h.ToP(ox, v, z));
-        }
-        for (double u = -ox; u <= ox; u += 0.03) {
-            pts.push_back(h.ToP(u, -oy, z));
-            pts.push_back(h.ToP(u, oy, z));
-        }
-    }
+    AddSurroundAround(h, pts);
     auto scan = [&] {
         pipeline_->Reset();
         pipeline_->AddPoints(pts);

@@ -9,6 +9,7 @@
 #include "hatch/pipeline.hpp"
 
 #include "../core/synthetic_hatch.hpp"
+#include "test_dir.hpp"
 
 #include <gtest/gtest.h>
 #include <png.h>
@@ -39,22 +40,9 @@ using Rgb = std::array<uint8_t, 3>;
 constexpr Rgb kWhite{255, 255, 255}, kBlack{0, 0, 0}, kGreen{0, 170, 0}, kRed{220, 0, 0},
     kBlue{0, 60, 255}, kMagenta{255, 0, 255};
 
-// A folder of the test's own, removed however the test ends (a failed ASSERT returns early).
-struct TestDir {
-    fs::path dir;
-    TestDir() {
-        dir = fs::temp_directory_path() /
-              ("hatchd_debug_images_" + std::to_string(::getpid()) + "_" +
-               ::testing::UnitTest::GetInstance()->current_test_info()->name());
-        fs::remove_all(dir);
-        fs::create_directories(dir);
-    }
-    ~TestDir() {
-        std::error_code ec;
-        fs::remove_all(dir, ec);
-    }
-    TestDir(const TestDir&) = delete;
-    TestDir& operator=(const TestDir&) = delete;
+// A folder of the test's own (test_dir.hpp).
+struct TestDir : ::hatch::test::TestDir {
+    TestDir() : ::hatch::test::TestDir("hatchd_debug_images_") {}
 };
 
 struct Image {

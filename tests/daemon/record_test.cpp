@@ -11,6 +11,7 @@
 #include "replay.hpp"
 
 #include "../capture/capture_test_util.hpp"
+#include "test_dir.hpp"
 
 #include <gtest/gtest.h>
 
@@ -40,23 +41,9 @@ using capture::StreamEvent;
 
 constexpr std::size_t kPacketBytes = 6632;  // one M8 packet (m8-protocol.md)
 
-// A folder of the test's own, removed however the test ends (a failed ASSERT returns early).
-struct TestDir {
-    fs::path dir;
-    TestDir() {
-        dir = fs::temp_directory_path() /
-              ("hatchd_record_" + std::to_string(::getpid()) + "_" +
-               ::testing::UnitTest::GetInstance()->current_test_info()->name());
-        fs::remove_all(dir);
-        fs::create_directories(dir);
-    }
-    ~TestDir() {
-        std::error_code ec;
-        fs::remove_all(dir, ec);
-    }
-    TestDir(const TestDir&) = delete;
-    TestDir& operator=(const TestDir&) = delete;
-    std::string File(const std::string& name) const { return (dir / name).string(); }
+// A folder of the test's own (test_dir.hpp).
+struct TestDir : ::hatch::test::TestDir {
+    TestDir() : ::hatch::test::TestDir("hatchd_record_") {}
 };
 
 // `count` distinct M8-shaped packets (signature and size first, seeded bytes after).
