@@ -8,6 +8,10 @@
 
 namespace hatch {
 
+/// Set bits in `n` words. With the POPCNT instruction where the CPU has it: Debian's amd64
+/// baseline lacks it, and the library routine the compiler falls back to costs a call per word.
+uint32_t CountBits(const uint64_t* words, uint32_t n);
+
 class PillarBitGrid {
   public:
     PillarBitGrid() = default;
@@ -34,6 +38,12 @@ class PillarBitGrid {
         return (words_[pillar * wpp_ + (q >> 6)] >> (q & 63U)) & 1U;
     }
     const uint64_t* Pillar(std::size_t pillar) const { return &words_[pillar * wpp_]; }
+    /// How many cells of pillar p are occupied.
+    uint32_t CellsSet(std::size_t pillar) const { return CountBits(Pillar(pillar), wpp_); }
+    /// The occupied cell nearest z_min (the pillar's top), or UINT32_MAX for an empty pillar.
+    uint32_t TopCell(std::size_t pillar) const;
+    /// Asks the memory system for pillar p's first words ahead of a read (a hint only).
+    void Prefetch(std::size_t pillar) const { __builtin_prefetch(Pillar(pillar)); }
     void ClearPillar(std::size_t pillar);
     void ClearAll();
 

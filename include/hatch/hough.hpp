@@ -68,8 +68,9 @@ class HoughAccumulator {
     static std::size_t BytesFor(const HoughConfig& config);
 
   private:
-    /// FindPeaks' test of one candidate cell; a peak is appended to `peaks`.
-    void ConsiderPeak(uint32_t cell,
+    /// FindPeaks' test of one candidate cell (θ bin k, ρ bin r); a peak is appended to `peaks`.
+    void ConsiderPeak(uint32_t k,
+                      uint32_t r,
                       uint32_t nms_theta_bins,
                       uint32_t nms_rho_bins,
                       std::span<const HoughCellWindow> windows,

@@ -18,6 +18,30 @@ void PillarBitGrid::ClearAll() {
     std::fill(words_.begin(), words_.end(), uint64_t{0});
 }
 
+uint32_t PillarBitGrid::TopCell(std::size_t pillar) const {
+    const uint64_t* words = Pillar(pillar);
+    for (uint32_t k = 0; k < wpp_; ++k) {
+        if (words[k] != 0) {
+            return 64U * k + static_cast<uint32_t>(std::countr_zero(words[k]));
+        }
+    }
+    return UINT32_MAX;
+}
+
+#if defined(__x86_64__) && defined(__ELF__)
+#define HATCH_POPCNT_CLONES [[gnu::target_clones("popcnt", "default")]]
+#else
+#define HATCH_POPCNT_CLONES
+#endif
+
+HATCH_POPCNT_CLONES uint32_t CountBits(const uint64_t* words, uint32_t n) {
+    uint32_t cells = 0;
+    for (uint32_t k = 0; k < n; ++k) {
+        cells += static_cast<uint32_t>(std::popcount(words[k]));
+    }
+    return cells;
+}
+
 std::size_t PillarBitGrid::BytesFor(uint32_t nx, uint32_t ny, uint32_t nz) {
     return static_cast<std::size_t>(nx) * ny * ((nz + 63U) / 64U) * sizeof(uint64_t);
 }

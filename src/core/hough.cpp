@@ -81,11 +81,18 @@ std::vector<HoughPeak> HoughAccumulator::FindPeaks(uint32_t nms_theta_bins,
     for (const uint32_t cell : candidates_) {
         in_order[cell / 64U] |= uint64_t{1} << (cell % 64U);
     }
+    // The cells come in increasing order, so the θ row is followed rather than divided out of
+    // each cell index (a division per candidate is a visible part of this loop).
+    uint32_t k = 0, row_start = 0;
     for (std::size_t word = 0; word < in_order.size(); ++word) {
         for (uint64_t bits = in_order[word]; bits != 0; bits &= bits - 1U) {
             const auto cell =
                 static_cast<uint32_t>(word * 64U + static_cast<unsigned>(std::countr_zero(bits)));
-            ConsiderPeak(cell, nms_theta_bins, nms_rho_bins, windows, peaks);
+            while (cell - row_start >= n_rho_) {
+                ++k;
+                row_start += n_rho_;
+            }
+            ConsiderPeak(k, cell - row_start, nms_theta_bins, nms_rho_bins, windows, peaks);
         }
     }
     std::sort(peaks.begin(), peaks.end(), [](const HoughPeak& a, const HoughPeak& b) {
@@ -99,13 +106,13 @@ std::vector<HoughPeak> HoughAccumulator::FindPeaks(uint32_t nms_theta_bins,
     return peaks;
 }
 
-void HoughAccumulator::ConsiderPeak(uint32_t cell,
+void HoughAccumulator::ConsiderPeak(uint32_t k,
+                                    uint32_t r,
                                     uint32_t nms_theta_bins,
                                     uint32_t nms_rho_bins,
                                     std::span<const HoughCellWindow> windows,
                                     std::vector<HoughPeak>& peaks) const {
-    const uint32_t k = cell / n_rho_;
-    const uint32_t r = cell % n_rho_;
+    const std::size_t cell = static_cast<std::size_t>(k) * n_rho_ + r;
     // ρ first (cheap); θ below, on the plateau's middle: a short wall's plateau spans many θ
     // bins and its lowest cell, the one that wins here, may lie outside the box.
     if (!windows.empty() &&

@@ -543,33 +543,41 @@ std::optional<double> HatchPipeline::WallTopDepth(const LineCandidate& c) const 
     const int64_t last =
         std::clamp(static_cast<int64_t>(std::floor((std::max(w0, w1) - walk_o) / cell)), int64_t{0},
                    walk_n - 1);
-    const uint32_t wpp = g_.words_per_pillar();
-    // A median needs no more than ~32 of the segment's steps: every k-th, evenly spread.
+    // A median needs no more than ~32 of the segment's steps: every k-th, evenly spread (at most
+    // 63 steps, so 64 slots hold them all).
     const int64_t stride = std::max<int64_t>(1, (last - first + 1) / 32);
-    std::array<uint32_t, 48> tops{};
-    std::size_t n_tops = 0;
-    for (int64_t w = first; w <= last && n_tops < tops.size(); w += stride) {
+    // The steps' pillars are gathered and asked for first, then read: at scan end each is a
+    // cache miss, and read one after the other they would cost one memory latency each.
+    struct StepPillars {
+        std::array<std::size_t, 2> pillar;
+        uint32_t n;
+    };
+    std::array<StepPillars, 64> steps{};
+    std::size_t n_steps = 0;
+    for (int64_t w = first; w <= last && n_steps < steps.size(); w += stride) {
         const double walk = walk_o + (static_cast<double>(w) + 0.5) * cell;
         const double across = (c.line.rho_m - walk * coef) / denom;
         const auto a0 = static_cast<int64_t>(std::floor((across - across_o) / cell - 0.5));
-        uint32_t best = UINT32_MAX;
+        StepPillars& sp = steps[n_steps++];
+        sp.n = 0;
         for (int64_t a = a0; a <= a0 + 1; ++a) {  // the two pixels whose centres bracket the line
             if (a < 0 || a >= across_n) {
                 continue;
             }
             const auto m = static_cast<uint32_t>(along_x ? w : a);
             const auto n = static_cast<uint32_t>(along_x ? a : w);
-            if (!image.Test(m, n)) {
-                continue;
+            if (image.Test(m, n)) {
+                sp.pillar[sp.n] = g_.PillarIndex(m, n);
+                g_.Prefetch(sp.pillar[sp.n++]);
             }
-            const uint64_t* words = g_.Pillar(g_.PillarIndex(m, n));
-            for (uint32_t k = 0; k < wpp; ++k) {
-                if (words[k] != 0) {
-                    best =
-                        std::min(best, 64U * k + static_cast<uint32_t>(std::countr_zero(words[k])));
-                    break;
-                }
-            }
+        }
+    }
+    std::array<uint32_t, 48> tops{};
+    std::size_t n_tops = 0;
+    for (std::size_t i = 0; i < n_steps && n_tops < tops.size(); ++i) {
+        uint32_t best = UINT32_MAX;
+        for (uint32_t k = 0; k < steps[i].n; ++k) {
+            best = std::min(best, g_.TopCell(steps[i].pillar[k]));
         }
         if (best != UINT32_MAX) {
             tops[n_tops++] = best;

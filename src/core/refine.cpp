@@ -300,41 +300,56 @@ void EdgeRefiner::CollectFacePixels(const Walk& walk,
     const bool weighted = occupancy != nullptr &&
                           occupancy->nx() == (along_x ? walk.steps : walk.across) &&
                           occupancy->ny() == (along_x ? walk.across : walk.steps);
-    auto weight_of = [&](int64_t k, uint32_t i) {
-        if (!weighted) {
-            return 1.0;
-        }
+    auto pillar_of = [&](int64_t k, uint32_t i) {
         const auto kk = static_cast<uint32_t>(k);
-        const uint64_t* words = occupancy->Pillar(along_x ? occupancy->PillarIndex(i, kk)
-                                                          : occupancy->PillarIndex(kk, i));
-        int cells = 0;
-        for (uint32_t wi = 0; wi < occupancy->words_per_pillar(); ++wi) {
-            cells += std::popcount(words[wi]);
-        }
-        return static_cast<double>(cells);
+        return along_x ? occupancy->PillarIndex(i, kk) : occupancy->PillarIndex(kk, i);
+    };
+    auto weight_of = [&](int64_t k, uint32_t i) {
+        return weighted ? static_cast<double>(occupancy->CellsSet(pillar_of(k, i))) : 1.0;
     };
     const auto face_mask =
         static_cast<uint64_t>(((uint64_t{1} << (face.hi - face.lo + 1)) - 1U) << face.lo);
     const uint64_t lo_bit = uint64_t{1} << face.lo;
     const uint64_t hi_bit = uint64_t{1} << face.hi;
-    for (uint32_t i = walk.i0; i <= walk.i1; ++i) {
-        const StepBand& sb = steps_[i - walk.i0];
-        if (!sb.valid) {
-            continue;
-        }
-        const double w = sb.walk_m, af = sb.af;
-        const int64_t kc = sb.kc;
+    // The step's pixels on the face, and its neighbours that continue the face's run.
+    auto take_of = [&](const StepBand& sb) {
         const uint64_t mask = sb.mask;
-        uint64_t take = mask & face_mask;
-        if (take == 0) {
-            continue;
-        }
+        uint64_t take = sb.valid ? mask & face_mask : 0U;
         if ((take & lo_bit) != 0 && face.lo > 0) {
             take |= mask & (lo_bit >> 1U);
         }
         if ((take & hi_bit) != 0 && face.hi < 2 * band) {
             take |= mask & (hi_bit << 1U);
         }
+        return take;
+    };
+    // G's pillars are cache misses at scan end: those a step several steps ahead will weigh are
+    // asked for while this one is summed, so their latencies overlap.
+    constexpr uint32_t kAhead = 8;
+    auto prefetch = [&](uint32_t i) {
+        const StepBand& sb = steps_[i - walk.i0];
+        const uint64_t take = take_of(sb);
+        if (!weighted || std::has_single_bit(take) || take == 0) {
+            return;
+        }
+        for (uint64_t m = take; m != 0; m &= m - 1U) {
+            occupancy->Prefetch(pillar_of(sb.kc + std::countr_zero(m) - band, i));
+        }
+    };
+    for (uint32_t i = walk.i0; i <= walk.i1 && i < walk.i0 + kAhead; ++i) {
+        prefetch(i);
+    }
+    for (uint32_t i = walk.i0; i <= walk.i1; ++i) {
+        if (i + kAhead <= walk.i1) {
+            prefetch(i + kAhead);
+        }
+        const StepBand& sb = steps_[i - walk.i0];
+        const uint64_t take = take_of(sb);
+        if (take == 0) {
+            continue;
+        }
+        const double w = sb.walk_m, af = sb.af;
+        const int64_t kc = sb.kc;
         // Each step weighs one in the fit (the steps, not the pixels, are the observations);
         // a step spread over several pixels shares that weight by their pillars' occupancy.
         // A lone pixel needs no weight, which saves most of the reads of G.

@@ -114,5 +114,38 @@ TEST(PillarBitGrid, EmptyGrid) {
     EXPECT_EQ(PillarBitGrid::BytesFor(0, 0, 0), 0U);
 }
 
+TEST(PillarBitGrid, TopCellAndCellsSetAgainstTheCellsThatWereSet) {
+    PillarBitGrid g(2, 3, 200);  // 4 words per pillar
+    const std::size_t p = g.PillarIndex(1, 2);
+    EXPECT_EQ(g.TopCell(p), UINT32_MAX);  // empty: no top
+    EXPECT_EQ(g.CellsSet(p), 0U);
+    for (const uint32_t q : {199U, 130U, 64U, 71U}) {
+        g.TestAndSet(p, q);
+    }
+    EXPECT_EQ(g.TopCell(p), 64U);  // the first word is empty: the top lies in the second
+    EXPECT_EQ(g.CellsSet(p), 4U);
+    g.TestAndSet(p, 3U);
+    EXPECT_EQ(g.TopCell(p), 3U);
+    EXPECT_EQ(g.CellsSet(p), 5U);
+    EXPECT_EQ(g.CellsSet(g.PillarIndex(1, 1)), 0U);  // the neighbour is untouched
+}
+
+TEST(CountBits, MatchesACountBitByBitOnRandomWords) {
+    std::mt19937_64 rng(7);
+    for (int trial = 0; trial < 200; ++trial) {
+        std::vector<uint64_t> w(static_cast<std::size_t>(trial % 12));
+        uint32_t expected = 0;
+        for (uint64_t& x : w) {
+            x = rng() & rng();  // sparse and dense words both
+            for (int b = 0; b < 64; ++b) {
+                expected += static_cast<uint32_t>((x >> b) & 1U);
+            }
+        }
+        EXPECT_EQ(CountBits(w.data(), static_cast<uint32_t>(w.size())), expected);
+    }
+    const std::vector<uint64_t> full(3, ~uint64_t{0});
+    EXPECT_EQ(CountBits(full.data(), 3U), 192U);
+}
+
 }  // namespace
 }  // namespace hatch
