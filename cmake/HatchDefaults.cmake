@@ -18,6 +18,12 @@ function(hatch_set_target_defaults target)
         if(HATCH_WERROR)
             target_compile_options(${target} PRIVATE -Werror)
         endif()
+        if(_type STREQUAL "EXECUTABLE" OR _type STREQUAL "SHARED_LIBRARY")
+            # Every shared-library symbol bound at start, not on its first call: a first call in
+            # the scan-end path (a message formatted for the first time, say) would otherwise
+            # pay the lookup inside T2. Read-only relocations come with it (Debian's bindnow).
+            target_link_options(${target} PRIVATE LINKER:-z,relro LINKER:-z,now)
+        endif()
         if(HATCH_SANITIZE)
             target_compile_options(${target} PRIVATE -fsanitize=${HATCH_SANITIZE}
                                                      -fno-omit-frame-pointer)
