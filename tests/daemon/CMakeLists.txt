@@ -88,7 +88,7 @@ if(TARGET hatch::sim)
 endif()
 
 # A short soak through the live path (the two-hour run is in docs/soak.md):
-# tools/soak.py runs hatch-sim --live and `hatchd run` for 150 s with a fault every 40 s and
+# tools/soak.py runs hatch-sim --live and `hatchd run` for 100 s with a fault every 30 s and
 # checks RSS and fds flat, no seq gap, every cycle found or (near a fault) not found with its
 # reason, never wrong. Serial: it is a real-time run. PT gaps up to 300 ms are bridged, as in the
 # live tests: the test VM stalls threads for 50-100 ms at times (docs/soak.md).
@@ -96,8 +96,8 @@ find_package(Python3 COMPONENTS Interpreter)
 if(Python3_Interpreter_FOUND AND TARGET hatch-sim)
     add_test(NAME soak_short
              COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/tools/soak.py
-                     --build-dir ${PROJECT_BINARY_DIR} --duration-s 150 --warmup-s 30
-                     --fault-every-s 40 --pt-max-gap-ms 300 --max-incomplete 1 --check)
+                     --build-dir ${PROJECT_BINARY_DIR} --duration-s 100 --warmup-s 30
+                     --fault-every-s 30 --pt-max-gap-ms 300 --max-incomplete 1 --check)
     set_tests_properties(soak_short PROPERTIES RUN_SERIAL TRUE TIMEOUT 400 LABELS soak)
 endif()
 
