@@ -22,6 +22,7 @@ add_library(hatch_daemon_lib STATIC
     notify.cpp
     # the JSON socket and the PLC's Modbus/TCP register block (docs/plc.md)
     json_server.cpp
+    json_commands.cpp
     json_request.cpp
     plc_registers.cpp
     plc_modbus.cpp

@@ -5,7 +5,6 @@
 #include <sys/socket.h>
 
 #include <algorithm>
-#include <array>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -34,35 +33,7 @@ constexpr std::size_t kMaxGather = 64;
 // client pipelining `history` requests cannot make the server hold queue-lines x history bytes.
 constexpr std::size_t kPauseQueuedBytes = std::size_t{1} << 20;
 
-using Line = std::shared_ptr<const std::string>;  // one JSON text plus '\n', shared by clients
-
-std::string Dump(const json& j) {
-    // Never throw on the wire: invalid UTF-8 in a value becomes U+FFFD.
-    return j.dump(-1, ' ', false, json::error_handler_t::replace);
-}
-
-Line MakeLine(const json& j) {
-    auto s = std::make_shared<std::string>(Dump(j));
-    s->push_back('\n');
-    return s;
-}
-
-/// The reply `head` with one more member whose value is already serialised JSON text (the
-/// cycle lines of the history, so a cycle is dumped once however many clients ask for it).
-Line SpliceRaw(const json& head, std::string_view key, const std::string& raw_value) {
-    auto s = std::make_shared<std::string>(Dump(head));
-    s->pop_back();  // head is a non-empty object: its text ends in '}'
-    *s += ",\"";
-    *s += key;
-    *s += "\":";
-    *s += raw_value;
-    *s += "}\n";
-    return s;
-}
-
-std::string_view WithoutNewline(const std::string& line) {
-    return std::string_view(line).substr(0, line.empty() ? 0 : line.size() - 1);
-}
+using Line = JsonLine;
 
 json CountsToJson(const std::map<std::string, uint64_t>& counts) {
     json j = json::object();
@@ -74,31 +45,18 @@ json CountsToJson(const std::map<std::string, uint64_t>& counts) {
 
 }  // namespace
 
-bool ConstantTimeEquals(std::string_view a, std::string_view b) {
-    // The loop runs over the longer length whatever the bytes are, so the time says nothing
-    // about where the first difference is.
-    const std::size_t n = std::max(a.size(), b.size());
-    unsigned diff = a.size() == b.size() ? 0U : 1U;
-    for (std::size_t i = 0; i < n; ++i) {
-        const auto ca = i < a.size() ? static_cast<unsigned char>(a[i]) : 0U;
-        const auto cb = i < b.size() ? static_cast<unsigned char>(b[i]) : 0U;
-        diff |= ca ^ cb;
-    }
-    return diff == 0;
-}
-
 // ---------------------------------------------------------------- the server's state
 
 class Session;
 
 struct JsonServer::Impl : std::enable_shared_from_this<Impl> {
-    struct Held {
-        uint64_t seq = 0;
-        Line line;
-    };
-
     Impl(asio::io_context& io_in, const ServerSection& c)
-        : io(io_in), config(c), acceptor(io_in), retry_timer(io_in), sweep_timer(io_in) {}
+        : io(io_in), config(c), acceptor(io_in), retry_timer(io_in), sweep_timer(io_in) {
+        // The commands own no connection: what they report of the connections comes from here.
+        commands.SetAuthFailedHandler(
+            [this](const std::string& peer, const std::string& cmd) { AuthFailed(peer, cmd); });
+        commands.SetClientsProvider([this] { return ClientsJson(); });
+    }
 
     void Accept();
     void Admit(tcp::socket socket);
@@ -117,7 +75,6 @@ struct JsonServer::Impl : std::enable_shared_from_this<Impl> {
     void Publish(const json& cycle);
     void Stop();
     void Closed(uint64_t id) { sessions.erase(id); }
-    void CountError(const std::string& code) { ++stats.errors[code]; }
     JsonServerStats Stats() const;
     json ClientsJson() const;
 
@@ -133,23 +90,13 @@ struct JsonServer::Impl : std::enable_shared_from_this<Impl> {
     bool running = false;
     std::map<uint64_t, std::shared_ptr<Session>> sessions;
     uint64_t next_id = 1;
-    std::deque<Held> history;  // oldest first, at most config.history_cycles
-    bool have_seq = false;
-    uint64_t last_seq = 0;
-    StatusProvider status_provider;
-    ScanHandler scan_handler;
-    PlatformHandler platform_handler;
-    struct Extra {
-        CommandHandler handler;
-        bool control = false;
-    };
-    std::map<std::string, Extra, std::less<>> extra_handlers;
     JsonServerStats stats;
+    CommandDispatcher commands{config, stats};  // after what it refers to
 };
 
 // ---------------------------------------------------------------- one client
 
-class Session : public std::enable_shared_from_this<Session> {
+class Session final : public std::enable_shared_from_this<Session>, public CommandPeer {
   public:
     Session(JsonServer::Impl& server, tcp::socket socket, uint64_t id, bool probation)
         : server_(&server),
@@ -209,8 +156,8 @@ class Session : public std::enable_shared_from_this<Session> {
         ++server_->stats.dropped[reason];
         if (!writing_) {
             const std::string line =
-                Dump({{"ok", false},
-                      {"error", {{"code", "too_many_clients"}, {"message", message}}}}) +
+                DumpJson({{"ok", false},
+                          {"error", {{"code", "too_many_clients"}, {"message", message}}}}) +
                 "\n";
             boost::system::error_code ignored;
             socket_.non_blocking(true, ignored);
@@ -376,7 +323,7 @@ class Session : public std::enable_shared_from_this<Session> {
         // A token in any request authenticates the connection (or is refused): that is how a
         // client earns a slot no anonymous client can take.
         if (parsed.request.contains("token")) {
-            if (!TokenMatches(parsed.request)) {
+            if (!server_->commands.TokenMatches(parsed.request)) {
                 server_->AuthFailed(peer_, parsed.cmd);
                 if (first && control_pool_ && !authenticated_) {
                     Probation(parsed.id);
@@ -393,7 +340,7 @@ class Session : public std::enable_shared_from_this<Session> {
             Probation(parsed.id);
             return;
         }
-        Dispatch(parsed.cmd, parsed.request, parsed.id);
+        server_->commands.Dispatch(*this, parsed.cmd, parsed.request, parsed.id);
     }
 
     /// A connection admitted to the control pool while the server was full must show the
@@ -405,226 +352,15 @@ class Session : public std::enable_shared_from_this<Session> {
                  " clients connected; only a request carrying the control token is taken now");
     }
 
-    bool TokenMatches(const json& req) const {
-        const std::string& want = server_->config.control_token;
-        const auto it = req.find("token");
-        return !want.empty() && it != req.end() && it->is_string() &&
-               ConstantTimeEquals(it->get_ref<const std::string&>(), want);
-    }
-
-    void Dispatch(const std::string& cmd, const json& req, const json& id) {
-        if (cmd == "latest") {
-            Latest(id);
-        } else if (cmd == "history") {
-            History(req, id);
-        } else if (cmd == "subscribe") {
-            Subscribe(req, id);
-        } else if (cmd == "unsubscribe") {
-            subscribed_ = false;
-            ReplyOk(id, json::object());
-        } else if (cmd == "status") {
-            Status(id);
-        } else if (cmd == "auth") {
-            if (server_->config.control_token.empty()) {
-                ReplyError(id, "unavailable", "no server.control_token is configured");
-            } else if (!authenticated_) {
-                ReplyError(id, "unauthorized", "\"auth\" needs the configured \"token\"");
-            } else {
-                ReplyOk(id, {{"authenticated", true}});
-            }
-        } else if (cmd == "scan") {
-            if (Authorised(req, id)) {
-                Control(id, [&](ControlReply& out) {
-                    if (!server_->scan_handler) {
-                        return false;
-                    }
-                    out = server_->scan_handler(req);
-                    return true;
-                });
-            }
-        } else if (cmd == "set_platform") {
-            if (Authorised(req, id)) {
-                SetPlatform(req, id);
-            }
-        } else if (const auto extra = server_->extra_handlers.find(cmd);
-                   extra != server_->extra_handlers.end()) {
-            if (!extra->second.control || Authorised(req, id)) {
-                const CommandHandler& handler = extra->second.handler;
-                Control(id, [&](ControlReply& out) {
-                    out = handler(req);
-                    return true;
-                });
-            }
-        } else {
-            ReplyError(id, "unknown_cmd", "unknown cmd \"" + cmd + "\"");
-        }
-    }
-
-    void Latest(const json& id) {
-        json head = {{"ok", true}};
-        AddId(head, id);
-        if (server_->history.empty()) {
-            head["cycle"] = nullptr;
-            Push(MakeLine(head));
-            return;
-        }
-        const std::string& raw = *server_->history.back().line;
-        Push(SpliceRaw(head, "cycle", std::string(WithoutNewline(raw))));
-    }
-
-    void History(const json& req, const json& id) {
-        std::string error;
-        const std::optional<uint64_t> n = CountMember(req, "n", error);
-        if (!error.empty()) {
-            ReplyError(id, "bad_request", error);
-            return;
-        }
-        const auto& h = server_->history;
-        const std::size_t limit = std::min<std::size_t>(server_->config.history_cycles, h.size());
-        const std::size_t count =
-            n ? static_cast<std::size_t>(std::min<uint64_t>(*n, limit)) : limit;
-        std::string raw = "[";
-        for (std::size_t i = h.size() - count; i < h.size(); ++i) {
-            if (raw.size() > 1) {
-                raw += ',';
-            }
-            raw += WithoutNewline(*h[i].line);
-        }
-        raw += ']';
-        json head = {{"ok", true}, {"count", count}};
-        AddId(head, id);
-        Push(SpliceRaw(head, "cycles", raw));
-    }
-
-    void Subscribe(const json& req, const json& id) {
-        std::string error;
-        const std::optional<uint64_t> from = CountMember(req, "from_seq", error);
-        if (!error.empty()) {
-            ReplyError(id, "bad_request", error);
-            return;
-        }
-        subscribed_ = true;
-        // What the history still holds from from_seq on, newest kept when the queue cannot
-        // take it all, so the stream stays gap-free from "first_seq" on.
-        std::vector<const JsonServer::Impl::Held*> replay;
-        if (from) {
-            for (const auto& held : server_->history) {
-                if (held.seq >= *from) {
-                    replay.push_back(&held);
-                }
-            }
-        }
-        const std::size_t cap = server_->config.client_queue_lines;
-        const std::size_t room = cap > queue_.size() + 1 ? cap - queue_.size() - 1 : 0;
-        if (replay.size() > room) {
-            replay.erase(replay.begin(),
-                         replay.begin() + static_cast<std::ptrdiff_t>(replay.size() - room));
-        }
-        json data = {{"subscribed", true}, {"replayed", replay.size()}};
-        data["first_seq"] = replay.empty() ? json() : json(replay.front()->seq);
-        ReplyOk(id, data);
-        for (const auto* held : replay) {
-            Push(held->line);
-        }
-    }
-
-    void Status(const json& id) {
-        json status = json::object();
-        if (server_->status_provider) {
-            try {
-                json provided = server_->status_provider();
-                if (provided.is_object()) {
-                    status = std::move(provided);
-                } else {
-                    status["daemon"] = std::move(provided);
-                }
-            } catch (const std::exception& e) {
-                ReplyError(id, "internal", std::string("status provider failed: ") + e.what());
-                return;
-            } catch (...) {
-                ReplyError(id, "internal", "status provider failed");
-                return;
-            }
-        }
-        status["clients"] = server_->ClientsJson();
-        ReplyOk(id, {{"status", std::move(status)}});
-    }
-
-    bool Authorised(const json& req, const json& id) {
-        const std::string& want = server_->config.control_token;
-        if (want.empty()) {
-            return true;
-        }
-        // A wrong token was refused (and logged) before dispatch: here it is only absent.
-        const bool ok = TokenMatches(req);
-        if (!ok) {
-            server_->AuthFailed(peer_, req.value("cmd", std::string("?")));
-            ReplyError(id, "unauthorized", "control commands need the configured \"token\"");
-        }
-        return ok;
-    }
-
-    void SetPlatform(const json& req, const json& id) {
-        std::string error;
-        PlatformUpdate update;
-        if (!ParsePlatformUpdate(req, update, error)) {
-            ReplyError(id, "bad_request", error);
-            return;
-        }
-        Control(id, [&](ControlReply& out) {
-            if (!server_->platform_handler) {
-                return false;
-            }
-            out = server_->platform_handler(update);
-            return true;
-        });
-    }
-
-    /// Runs a control callback; none registered is "unavailable", a throwing one "internal".
-    template <typename Call>
-    void Control(const json& id, Call call) {
-        ControlReply out;
-        try {
-            if (!call(out)) {
-                ReplyError(id, "unavailable", "this daemon does not take that command");
-                return;
-            }
-        } catch (const std::exception& e) {
-            ReplyError(id, "internal", e.what());
-            return;
-        } catch (...) {
-            ReplyError(id, "internal", "the command's handler failed");
-            return;
-        }
-        if (!out.ok) {
-            ReplyError(id, out.code.empty() ? "failed" : out.code, out.message);
-            return;
-        }
-        ReplyOk(id, out.data.is_object() ? out.data : json::object());
-    }
-
-    static void AddId(json& reply, const json& id) {
-        if (!id.is_null()) {
-            reply["id"] = id;
-        }
-    }
-
-    void ReplyOk(const json& id, const json& data) {
-        json r = {{"ok", true}};
-        AddId(r, id);
-        for (const auto& [k, v] : data.items()) {
-            if (k != "ok" && k != "id") {
-                r[k] = v;
-            }
-        }
-        Push(MakeLine(r));
-    }
+    // CommandPeer: what a command does to this connection.
+    void Send(JsonLine line) override { Push(std::move(line)); }
+    void SetSubscribed(bool on) override { subscribed_ = on; }
+    std::size_t QueuedLines() const override { return queue_.size(); }
+    bool Authenticated() const override { return authenticated_; }
+    const std::string& Address() const override { return peer_; }
 
     void ReplyError(const json& id, const std::string& code, const std::string& message) {
-        server_->CountError(code);
-        json r = {{"ok", false}, {"error", {{"code", code}, {"message", message}}}};
-        AddId(r, id);
-        Push(MakeLine(r));
+        server_->commands.ReplyError(*this, id, code, message);
     }
 
     void Push(Line line) {
@@ -646,7 +382,7 @@ class Session : public std::enable_shared_from_this<Session> {
         closing_ = true;
         ++server_->stats.dropped[reason];
         Forget(in_flight_, queue_.size());
-        Push(MakeLine({{"ok", false}, {"error", {{"code", code}, {"message", message}}}}));
+        Push(MakeJsonLine({{"ok", false}, {"error", {{"code", code}, {"message", message}}}}));
         linger_.expires_after(kDropLinger);
         linger_.async_wait([self = shared_from_this()](boost::system::error_code ec) {
             if (!ec) {
@@ -910,11 +646,11 @@ void JsonServer::Impl::Refuse(tcp::socket& socket) {
     // One error line, best effort and without blocking: a fresh socket's send buffer is empty.
     ++stats.dropped["max_clients"];
     const std::string line =
-        Dump({{"ok", false},
-              {"error",
-               {{"code", "too_many_clients"},
-                {"message",
-                 "server full: " + std::to_string(config.max_clients) + " clients connected"}}}}) +
+        DumpJson({{"ok", false},
+                  {"error",
+                   {{"code", "too_many_clients"},
+                    {"message", "server full: " + std::to_string(config.max_clients) +
+                                    " clients connected"}}}}) +
         "\n";
     boost::system::error_code ignored;
     socket.non_blocking(true, ignored);
@@ -924,21 +660,7 @@ void JsonServer::Impl::Refuse(tcp::socket& socket) {
 }
 
 void JsonServer::Impl::Publish(const json& cycle) {
-    uint64_t seq = have_seq ? last_seq + 1 : 0;
-    const auto it = cycle.find("seq");
-    if (cycle.is_object() && it != cycle.end() && it->is_number_unsigned()) {
-        seq = it->get<uint64_t>();
-    }
-    have_seq = true;
-    last_seq = seq;
-    ++stats.published;
-    Line line = MakeLine(cycle);
-    if (config.history_cycles > 0) {
-        history.push_back({seq, line});
-        while (history.size() > config.history_cycles) {
-            history.pop_front();
-        }
-    }
+    const Line line = commands.Remember(cycle);
     // Deliver never closes a session synchronously, so the table is stable during the loop.
     for (const auto& [id, session] : sessions) {
         session->Deliver(line);
@@ -1044,13 +766,13 @@ JsonServer::~JsonServer() {
 }
 
 void JsonServer::SetStatusProvider(StatusProvider provider) {
-    impl_->status_provider = std::move(provider);
+    impl_->commands.SetStatusProvider(std::move(provider));
 }
 void JsonServer::SetScanHandler(ScanHandler handler) {
-    impl_->scan_handler = std::move(handler);
+    impl_->commands.SetScanHandler(std::move(handler));
 }
 void JsonServer::SetPlatformHandler(PlatformHandler handler) {
-    impl_->platform_handler = std::move(handler);
+    impl_->commands.SetPlatformHandler(std::move(handler));
 }
 
 void JsonServer::SetLogHandler(LogHandler handler) {
@@ -1058,13 +780,7 @@ void JsonServer::SetLogHandler(LogHandler handler) {
 }
 
 void JsonServer::SetCommandHandler(const std::string& cmd, CommandHandler handler, bool control) {
-    static const std::array<std::string_view, 9> kBuiltIn = {"latest",       "history", "subscribe",
-                                                             "unsubscribe",  "status",  "scan",
-                                                             "set_platform", "auth",    ""};
-    if (std::find(kBuiltIn.begin(), kBuiltIn.end(), cmd) != kBuiltIn.end() || !handler) {
-        throw std::invalid_argument("JsonServer: cannot register command \"" + cmd + "\"");
-    }
-    impl_->extra_handlers[cmd] = Impl::Extra{std::move(handler), control};
+    impl_->commands.SetCommandHandler(cmd, std::move(handler), control);
 }
 
 void JsonServer::Start() {

@@ -33,40 +33,10 @@
 #include <string_view>
 
 #include "config.hpp"
-#include "json_request.hpp"  // PlatformUpdate, IsValidUtf8 and the line parser
+#include "json_commands.hpp"  // what the requests answer, the handler types and the stats
+#include "json_request.hpp"   // PlatformUpdate, IsValidUtf8 and the line parser
 
 namespace hatch::daemon {
-
-/// What a control callback (scan, set_platform) answers. On failure, `code` and `message` go
-/// into the reply's "error"; on success, `data` (when an object) is merged into the reply.
-struct ControlReply {
-    bool ok = true;
-    std::string code;  ///< e.g. "busy", "unavailable"; empty when ok
-    std::string message;
-    nlohmann::json data = nlohmann::json::object();
-};
-
-using StatusProvider = std::function<nlohmann::json()>;
-using ScanHandler = std::function<ControlReply(const nlohmann::json& request)>;
-using PlatformHandler = std::function<ControlReply(const PlatformUpdate& update)>;
-/// Any further command (e.g. `debug_images`): gets the whole request, answers like a control.
-using CommandHandler = std::function<ControlReply(const nlohmann::json& request)>;
-/// A line for the daemon's log (refused tokens, already rate-limited by the server).
-using LogHandler = std::function<void(const std::string& line)>;
-
-/// The server's own counters (the "clients" section of `status`).
-struct JsonServerStats {
-    uint64_t accepted = 0;   ///< connections taken (including those refused for max_clients)
-    uint64_t connected = 0;  ///< open now
-    uint64_t subscribers = 0;
-    std::map<std::string, uint64_t> dropped;  ///< closed by the server, by reason
-    uint64_t requests = 0;                    ///< complete lines handled
-    std::map<std::string, uint64_t> errors;   ///< error replies, by code
-    uint64_t published = 0;                   ///< cycles given to Publish
-    uint64_t lines_sent = 0;                  ///< lines fully written to clients
-    uint64_t authenticated = 0;               ///< open connections that showed the token
-    uint64_t auth_failures = 0;               ///< wrong or missing tokens
-};
 
 class JsonServer {
   public:
@@ -94,7 +64,7 @@ class JsonServer {
     void Stop();
 
     /// Stores the cycle in the bounded history and queues its line to every subscriber. The
-    /// cycle's "seq" (an unsigned integer) orders the stream; without one the server numbers it
+    /// cycle's "seq" (a non-negative integer) orders the stream; without one the server numbers it
     /// after the previous cycle. Never throws on the content (invalid UTF-8 is replaced).
     void Publish(const nlohmann::json& cycle);
 
@@ -109,9 +79,5 @@ class JsonServer {
   private:
     std::shared_ptr<Impl> impl_;
 };
-
-/// Same length and same bytes, in time that depends only on the lengths ("Security":
-/// the control token is compared in constant time).
-bool ConstantTimeEquals(std::string_view a, std::string_view b);
 
 }  // namespace hatch::daemon

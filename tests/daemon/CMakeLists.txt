@@ -9,6 +9,7 @@ hatch_add_test(replay_test SOURCES replay_test.cpp LIBS hatch::daemon_lib)
 add_dependencies(replay_test hatchd)
 hatch_add_test(json_server_test SOURCES json_server_test.cpp LIBS hatch::daemon_lib)
 hatch_add_test(json_request_test SOURCES json_request_test.cpp LIBS hatch::daemon_lib)
+hatch_add_test(json_commands_test SOURCES json_commands_test.cpp LIBS hatch::daemon_lib)
 if(TARGET hatchctl)
     add_dependencies(json_server_test hatchctl)
 endif()
@@ -27,6 +28,7 @@ hatch_add_fuzzer(json_request_fuzz
 hatch_add_fuzzer(json_server_fuzz
     SOURCES ${PROJECT_SOURCE_DIR}/tests/fuzz/json_server_fuzz.cpp
             ${PROJECT_SOURCE_DIR}/src/daemon/json_server.cpp
+            ${PROJECT_SOURCE_DIR}/src/daemon/json_commands.cpp
             ${PROJECT_SOURCE_DIR}/src/daemon/json_request.cpp
     # Only the headers of config.hpp's includes: nothing of those libraries is linked in.
     INCLUDES ${PROJECT_SOURCE_DIR}/src/daemon

@@ -284,15 +284,6 @@ TEST(JsonServerHelpers, Utf8Validation) {
     EXPECT_FALSE(IsValidUtf8("\xC3("));             // bad continuation
 }
 
-TEST(JsonServerHelpers, ConstantTimeEquals) {
-    EXPECT_TRUE(ConstantTimeEquals("", ""));
-    EXPECT_TRUE(ConstantTimeEquals("s3cret", "s3cret"));
-    EXPECT_FALSE(ConstantTimeEquals("s3cret", "s3creT"));
-    EXPECT_FALSE(ConstantTimeEquals("s3cret", "s3cret!"));
-    EXPECT_FALSE(ConstantTimeEquals("s3cret", ""));
-    EXPECT_FALSE(ConstantTimeEquals(std::string("a\0b", 3), "a"));
-}
-
 TEST(JsonServerConfig, RejectsBadValuesNamingTheField) {
     asio::io_context io;
     ServerSection c = TestConfig();
