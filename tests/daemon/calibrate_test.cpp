@@ -11,6 +11,7 @@
 #include "hatch/sim/output.hpp"
 #include "hatch/sim/scene.hpp"
 #include "replay.hpp"
+#include "test_dir.hpp"
 #include "truth_match.hpp"
 
 #include <gtest/gtest.h>
@@ -158,7 +159,8 @@ TEST(Calibrate, ADriftingHatchFromAboveLandsOnTheSameLatency) {
     // truth, with the probe below it (it would leave the allowed range otherwise).
     sim::Scene scene = RailCarLatency();
     scene.cycles.motion.drift_xy_m_per_cycle = {0.04, 0.0};
-    const fs::path dir = TempDir("drift");
+    const hatch::test::TestDir tmp("hatchd_calibrate_drift_");
+    const fs::path& dir = tmp.dir;
     const DaemonConfig config = Simulate(scene, dir, 90.0);
     CalibrateOptions options;
     options.max_latency_ms = 100.0;
@@ -166,7 +168,6 @@ TEST(Calibrate, ADriftingHatchFromAboveLandsOnTheSameLatency) {
     options.verify = false;
     const CalibrationResult r =
         CalibrateLatency(config, {(dir / "capture.pcapng").string()}, options);
-    fs::remove_all(dir);
     ASSERT_TRUE(r.ok) << r.reason;
     std::printf(
         "drifting: estimate %.2f ± %.2f ms (scatter %.2f, fit %.2f), alternation %.2f ms, "
@@ -226,7 +227,8 @@ TEST(Calibrate, AReplyTimedPtIsCalibratedForTheMidpointStamp) {
     // PT's own less 1.75 ms (and less the M8's 0.5 ms delivery delay). The command says so, and
     // the round trips it saw bound where the PT's own latency lies.
     const sim::Scene scene = RailCarReplyDelay(sim::SamplePoint::kReply);
-    const fs::path dir = TempDir("reply");
+    const hatch::test::TestDir tmp("hatchd_calibrate_reply_");
+    const fs::path& dir = tmp.dir;
     DaemonConfig config = Simulate(scene, dir, 0.0);
     const std::string capture = (dir / "capture.pcapng").string();
     CalibrateOptions options;
@@ -297,7 +299,6 @@ TEST(Calibrate, AReplyTimedPtIsCalibratedForTheMidpointStamp) {
     const CornerErrors at_estimate = corners_at(estimate_ms);
     const CornerErrors at_truth = corners_at(truth_ms);
     const CornerErrors at_pt = corners_at(pt_ms);
-    fs::remove_all(dir);
     std::printf(
         "corner mean / max: %.4f / %.4f m at the estimate, %.4f / %.4f at %.2f ms, "
         "%.4f / %.4f at %.2f ms\n",
@@ -313,13 +314,13 @@ TEST(Calibrate, APtReadingAtTheRequestShiftsTheEstimateTheOtherWay) {
     // The same PT reading as the request arrives: its stamps are half the delay late, and the
     // estimate lies 1.75 ms above its own latency.
     const sim::Scene scene = RailCarReplyDelay(sim::SamplePoint::kRequest);
-    const fs::path dir = TempDir("request");
+    const hatch::test::TestDir tmp("hatchd_calibrate_request_");
+    const fs::path& dir = tmp.dir;
     const DaemonConfig config = Simulate(scene, dir, 0.0);
     CalibrateOptions options;
     options.fine_steps = 1;  // fewer trials: precision is the reply test's business
     const CalibrationResult r =
         CalibrateLatency(config, {(dir / "capture.pcapng").string()}, options);
-    fs::remove_all(dir);
     ASSERT_TRUE(r.ok) << r.reason;
     const double pt_ms = EffectiveLatencyMs(scene);
     const double truth_ms = pt_ms + StampOffsetMs(scene.pt.sample_point);
@@ -346,7 +347,8 @@ TEST(Calibrate, EdgesThatJumpAcrossTheCellArePolishedToTheirCrossing) {
     scene.cycles.period_s = 8.0;
     scene.pt.reply_delay_ms = {kReplyDelayMinMs, kReplyDelayMaxMs};
     scene.pt.sample_point = sim::SamplePoint::kReply;
-    const fs::path dir = TempDir("polish");
+    const hatch::test::TestDir tmp("hatchd_calibrate_polish_");
+    const fs::path& dir = tmp.dir;
     DaemonConfig config = Simulate(scene, dir, 20.0);
     const std::string capture = (dir / "capture.pcapng").string();
     const CalibrationResult r = CalibrateLatency(config, {capture}, {});
@@ -358,7 +360,6 @@ TEST(Calibrate, EdgesThatJumpAcrossTheCellArePolishedToTheirCrossing) {
     const CornerErrors at_estimate = CornerErrorsOf(config, capture, truth);
     config.pt.track.latency_ns = static_cast<int64_t>(std::llround(truth_ms * 1e6));
     const CornerErrors at_truth = CornerErrorsOf(config, capture, truth);
-    fs::remove_all(dir);
     std::printf(
         "polish: estimate %.2f ± %.2f ms (the fit's crossing %.2f), truth %.2f; corner "
         "mean %.4f m at the estimate, %.4f m at the truth\n",
@@ -379,7 +380,8 @@ TEST(Calibrate, EdgesThatJumpAcrossTheCellArePolishedToTheirCrossing) {
 TEST(Calibrate, DISABLED_ShipLatencyFullLength) {
     const sim::Scene scene =
         sim::LoadSceneFile(std::string(HATCH_SCENES_DIR) + "/ship-latency.yaml");
-    const fs::path dir = TempDir("ship_latency");
+    const hatch::test::TestDir tmp("hatchd_calibrate_ship_latency_");
+    const fs::path& dir = tmp.dir;
     const auto t0 = std::chrono::steady_clock::now();
     DaemonConfig config = Simulate(scene, dir, 20.0);
     const double sim_s =
@@ -394,7 +396,6 @@ TEST(Calibrate, DISABLED_ShipLatencyFullLength) {
     const CornerErrors wrong = CornerErrorsOf(config, capture, truth);
     config.pt.track.latency_ns = static_cast<int64_t>(std::llround(r.latency_ms * 1e6));
     const CornerErrors right = CornerErrorsOf(config, capture, truth);
-    fs::remove_all(dir);
     std::printf(
         "ship-latency: simulated %.1f ms (effective %.1f ms), estimate %.2f ± %.2f ms "
         "(scatter %.2f, fit %.2f), %zu pairs used, %zu rejected, %zu trials, %.1f s "
@@ -419,7 +420,8 @@ TEST(Calibrate, OneDirectionCaptureNeedsSweepsInBothDirections) {
     scene.pt.return_speed_deg_s = 45.0;
     scene.cycles.count = 2;
     scene.cycles.period_s = 9.0;
-    const fs::path dir = TempDir("forward_only");
+    const hatch::test::TestDir tmp("hatchd_calibrate_forward_only_");
+    const fs::path& dir = tmp.dir;
     const DaemonConfig config = Simulate(scene, dir, 0.0);
     const std::vector<std::string> files = {(dir / "capture.pcapng").string()};
     const CalibrationResult r = CalibrateLatency(config, files, {});
@@ -429,7 +431,6 @@ TEST(Calibrate, OneDirectionCaptureNeedsSweepsInBothDirections) {
     const int rc = RunCalibrateCommand((dir / "hatchd.yaml").string(), files);
     const std::string out = ::testing::internal::GetCapturedStdout();
     const std::string err = ::testing::internal::GetCapturedStderr();
-    fs::remove_all(dir);
     EXPECT_EQ(rc, 2);
     ASSERT_FALSE(out.empty());
     EXPECT_EQ(out.find('\n'), out.size() - 1);  // one line
