@@ -2,6 +2,7 @@
 // (docs/frames.md "Corners"). Every expected value is worked out in the comment beside it.
 #include <gtest/gtest.h>
 
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -104,6 +105,67 @@ TEST(EvalCornersTest, NeverMatchedByPositionOrIndex) {
         EXPECT_FALSE(m.has_value());
     }
     EXPECT_TRUE(CornerErrors({}, found).empty());
+}
+
+// A hatch off the P origin, 11.75 × 7.25 m: x_min at x = −3.5, x_max at x = 8.25, y_min at
+// y = −1.75, y_max at y = 5.5 (θ = 0° and 90°, so each corner is the pair of ρ values).
+std::vector<TruthCorner> OffCentre() {
+    return {{KeyOf("x_min/y_min"), {-3.5, -1.75}},
+            {KeyOf("x_max/y_min"), {8.25, -1.75}},
+            {KeyOf("x_max/y_max"), {8.25, 5.5}},
+            {KeyOf("x_min/y_max"), {-3.5, 5.5}}};
+}
+
+TEST(EvalCornersTest, ARectanglesCornersAreWhereItsEdgesMeet) {
+    // The scan put x_max 0.03 m too far out (x = 8.28) and y_max 0.04 m too far in (y = 5.46);
+    // x_min and y_min are exact. The corners move with their edges: x_min/y_min 0, x_max/y_min
+    // 0.03 (along x), x_min/y_max 0.04 (along y), x_max/y_max √(0.03² + 0.04²) = 0.05. hatchd
+    // lists them from x_max/y_max on here, and two names come y edge first.
+    const std::vector<KeyedCorner> found = {{KeyOf("y_max/x_max"), {8.28, 5.46}},
+                                            {KeyOf("x_min/y_max"), {-3.5, 5.46}},
+                                            {KeyOf("x_min/y_min"), {-3.5, -1.75}},
+                                            {KeyOf("y_min/x_max"), {8.28, -1.75}}};
+    const auto match = MatchCorners(OffCentre(), found);
+    const std::size_t where[4] = {2, 3, 0, 1};
+    const double error[4] = {0.0, 0.03, 0.05, 0.04};
+    const auto e = CornerErrors(OffCentre(), found);
+    ASSERT_EQ(e.size(), 4U);
+    for (std::size_t i = 0; i < 4; ++i) {
+        EXPECT_EQ(match[i].value_or(9U), where[i]) << i;
+        EXPECT_NEAR(e[i].value_or(-1.0), error[i], kTol) << i;
+    }
+    // The errors from a match already made are the same numbers.
+    const auto again = CornerErrors(OffCentre(), found, match);
+    for (std::size_t i = 0; i < 4; ++i) {
+        EXPECT_EQ(again[i], e[i]) << i;
+    }
+}
+
+TEST(EvalCornersTest, AWallNotSeenLeavesItsTwoCornersUnmatched) {
+    // Only x_min's two corners were reported (x_max was not seen): x_min/y_min found 0.02 m
+    // inside along x (−3.48), x_min/y_max exact. The two x_max corners have no namesake, so no
+    // error: never the distance to the nearest reported point.
+    const std::vector<KeyedCorner> found = {{KeyOf("x_min/y_max"), {-3.5, 5.5}},
+                                            {KeyOf("x_min/y_min"), {-3.48, -1.75}}};
+    const auto match = MatchCorners(OffCentre(), found);
+    EXPECT_EQ(match[0].value_or(9U), 1U);
+    EXPECT_FALSE(match[1].has_value());
+    EXPECT_FALSE(match[2].has_value());
+    EXPECT_EQ(match[3].value_or(9U), 0U);
+    const auto e = CornerErrors(OffCentre(), found);
+    EXPECT_NEAR(e[0].value_or(-1.0), 0.02, kTol);
+    EXPECT_FALSE(e[1].has_value());
+    EXPECT_FALSE(e[2].has_value());
+    EXPECT_NEAR(e[3].value_or(-1.0), 0.0, kTol);
+    // A match that names no index, or one past the end of `found`, gives no error either.
+    const std::vector<std::optional<std::size_t>> short_match = {0U, 5U};
+    const auto partial = CornerErrors(OffCentre(), found, short_match);
+    ASSERT_EQ(partial.size(), 4U);
+    // The match is taken as given: truth x_min/y_min against found[0], x_min/y_max, 7.25 m away.
+    EXPECT_NEAR(partial[0].value_or(-1.0), 7.25, kTol);
+    EXPECT_FALSE(partial[1].has_value());
+    EXPECT_FALSE(partial[2].has_value());
+    EXPECT_FALSE(partial[3].has_value());
 }
 
 }  // namespace

@@ -65,10 +65,16 @@ std::vector<std::optional<std::size_t>> MatchCorners(const std::vector<TruthCorn
 
 std::vector<std::optional<double>> CornerErrors(const std::vector<TruthCorner>& truth,
                                                 const std::vector<KeyedCorner>& found) {
-    const auto match = MatchCorners(truth, found);
+    return CornerErrors(truth, found, MatchCorners(truth, found));
+}
+
+std::vector<std::optional<double>> CornerErrors(
+    const std::vector<TruthCorner>& truth,
+    const std::vector<KeyedCorner>& found,
+    const std::vector<std::optional<std::size_t>>& match) {
     std::vector<std::optional<double>> out(truth.size());
-    for (std::size_t i = 0; i < truth.size(); ++i) {
-        if (match[i]) {
+    for (std::size_t i = 0; i < truth.size() && i < match.size(); ++i) {
+        if (match[i] && *match[i] < found.size()) {
             const KeyedCorner& f = found[*match[i]];
             out[i] = std::hypot(f.xy_m[0] - truth[i].xy_m[0], f.xy_m[1] - truth[i].xy_m[1]);
         }

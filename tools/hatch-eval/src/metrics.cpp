@@ -99,8 +99,9 @@ void EvaluateAnswer(const TruthCycle& t, const ResultCycle& r, CycleEval& e) {
     e.result_source = a.source;
     e.result_wall_state = a.wall_state;
     e.result_size_m = a.size_m;
-    e.result_corner_error_m = CornerErrors(t.corners, a.corners);
+    // One match gives both the error and the σ of each truth corner's namesake.
     const auto match = MatchCorners(t.corners, a.corners);
+    e.result_corner_error_m = CornerErrors(t.corners, a.corners, match);
     for (std::size_t i = 0; i < t.corners.size(); ++i) {
         if (match[i] && *match[i] < a.corner_sigma_m.size()) {
             e.result_corner_sigma_m[i] = a.corner_sigma_m[*match[i]];

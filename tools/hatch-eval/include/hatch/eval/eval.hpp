@@ -63,6 +63,12 @@ std::vector<std::optional<std::size_t>> MatchCorners(const std::vector<TruthCorn
 /// there is none.
 std::vector<std::optional<double>> CornerErrors(const std::vector<TruthCorner>& truth,
                                                 const std::vector<KeyedCorner>& found);
+/// The same from a match already made (MatchCorners(truth, found)), for a caller that also needs
+/// the indices: one match, not two that could disagree.
+std::vector<std::optional<double>> CornerErrors(
+    const std::vector<TruthCorner>& truth,
+    const std::vector<KeyedCorner>& found,
+    const std::vector<std::optional<std::size_t>>& match);
 
 struct TruthCycle {
     std::size_t index = 0;
