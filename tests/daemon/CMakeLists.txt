@@ -12,8 +12,11 @@ hatch_add_test(json_request_test SOURCES json_request_test.cpp LIBS hatch::daemo
 if(TARGET hatchctl)
     add_dependencies(json_server_test hatchctl)
 endif()
-if(TARGET hatch::sim)
-    hatch_add_test(sim_replay_test SOURCES sim_replay_test.cpp LIBS hatch::daemon_lib hatch::sim)
+# Corners against truth through hatch-eval's matcher (truth_match.hpp), here and in every test
+# that includes live_harness.hpp.
+if(TARGET hatch::sim AND TARGET hatch::eval)
+    hatch_add_test(sim_replay_test SOURCES sim_replay_test.cpp
+        LIBS hatch::daemon_lib hatch::sim hatch::eval)
 endif()
 
 # libFuzzer targets for the JSON socket (clang only): the pure request parser
@@ -68,8 +71,9 @@ if(HATCH_BUILD_BENCHMARKS)
 endif()
 
 # PT latency calibration on a generated bidirectional rail-car capture.
-if(TARGET hatch::sim)
-    hatch_add_test(calibrate_test SOURCES calibrate_test.cpp LIBS hatch::daemon_lib hatch::sim)
+if(TARGET hatch::sim AND TARGET hatch::eval)
+    hatch_add_test(calibrate_test SOURCES calibrate_test.cpp
+        LIBS hatch::daemon_lib hatch::sim hatch::eval)
     target_compile_definitions(calibrate_test PRIVATE HATCH_SCENES_DIR="${PROJECT_SOURCE_DIR}/config/scenes")
 endif()
 hatch_add_test(track_json_test SOURCES track_json_test.cpp LIBS hatch::daemon_lib)
@@ -78,10 +82,10 @@ hatch_add_test(scan_controller_test SOURCES scan_controller_test.cpp LIBS hatch:
 # libpng (the daemon's library links it privately, so the test names it itself).
 hatch_add_test(record_test SOURCES record_test.cpp LIBS hatch::daemon_lib)
 hatch_add_test(debug_images_test SOURCES debug_images_test.cpp LIBS hatch::daemon_lib PNG::PNG)
-if(TARGET hatch::sim)
+if(TARGET hatch::sim AND TARGET hatch::eval)
     # Real time on both sides: never beside another test on a 2-core machine.
-    hatch_add_test(live_test SOURCES live_test.cpp LIBS hatch::daemon_lib hatch::sim spdlog::spdlog
-        PROPERTIES RUN_SERIAL TRUE)
+    hatch_add_test(live_test SOURCES live_test.cpp
+        LIBS hatch::daemon_lib hatch::sim hatch::eval spdlog::spdlog PROPERTIES RUN_SERIAL TRUE)
     target_compile_definitions(live_test PRIVATE
         HATCH_SCENES_DIR="${PROJECT_SOURCE_DIR}/config/scenes" HATCHD_BINARY="$<TARGET_FILE:hatchd>")
     add_dependencies(live_test hatchd)
@@ -114,10 +118,10 @@ endif()
 # The PLC's Modbus/TCP register block against pymodbus (tests/daemon/plc_client.py) and mbpoll.
 hatch_add_test(plc_modbus_test SOURCES plc_modbus_test.cpp LIBS hatch::daemon_lib)
 target_compile_definitions(plc_modbus_test PRIVATE HATCH_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-if(TARGET hatch::sim)
+if(TARGET hatch::sim AND TARGET hatch::eval)
     # Real time against hatch-sim, like live_test: never beside another test.
     hatch_add_test(plc_live_test SOURCES plc_live_test.cpp
-        LIBS hatch::daemon_lib hatch::sim PkgConfig::MODBUS PROPERTIES RUN_SERIAL TRUE)
+        LIBS hatch::daemon_lib hatch::sim hatch::eval PkgConfig::MODBUS PROPERTIES RUN_SERIAL TRUE)
     target_compile_definitions(plc_live_test PRIVATE
         HATCH_SCENES_DIR="${PROJECT_SOURCE_DIR}/config/scenes"
         HATCH_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
@@ -145,9 +149,9 @@ endif()
 
 # The page, /metrics and the recording ring wired into the service (web_wiring.cpp): a live run
 # against hatch-sim in real time, so never beside another test.
-if(TARGET hatch::sim)
-    hatch_add_test(web_wiring_test SOURCES web_wiring_test.cpp LIBS hatch::daemon_lib hatch::sim
-        PROPERTIES RUN_SERIAL TRUE)
+if(TARGET hatch::sim AND TARGET hatch::eval)
+    hatch_add_test(web_wiring_test SOURCES web_wiring_test.cpp
+        LIBS hatch::daemon_lib hatch::sim hatch::eval PROPERTIES RUN_SERIAL TRUE)
     target_compile_definitions(web_wiring_test PRIVATE
         HATCH_SCENES_DIR="${PROJECT_SOURCE_DIR}/config/scenes")
 endif()

@@ -208,10 +208,11 @@ CornerErrors CornerErrorsOf(const DaemonConfig& config,
             continue;
         }
         ++e.found;
-        for (const double d : test::CornerErrors(c, truth["cycles"][i]["corners_p"])) {
-            if (std::isfinite(d)) {
-                e.mean_m += d;
-                e.max_m = std::max(e.max_m, d);
+        for (const test::TruthCornerError& t :
+             test::CornerErrors(c, truth["cycles"][i]["corners_p"])) {
+            if (std::isfinite(t.error_m)) {
+                e.mean_m += t.error_m;
+                e.max_m = std::max(e.max_m, t.error_m);
                 ++e.corners;
             }
         }

@@ -8,11 +8,10 @@
 
 #include <gtest/gtest.h>
 
-#include <array>
-#include <cmath>
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
-#include <map>
+#include <vector>
 
 namespace hatch::daemon {
 namespace {
@@ -40,17 +39,13 @@ TEST_P(SimReplay, EveryCycleIsFoundWithinFifteenCentimetresOfTruth) {
         const nlohmann::json& c = cycles[i];
         ASSERT_TRUE(c["found"]) << c.value("reason", "");
         const nlohmann::json& truth_corners = truth["cycles"][i]["corners_p"];
-        const std::vector<double> e = test::CornerErrors(c, truth_corners);
-        for (std::size_t k = 0; k < 4; ++k) {
-            EXPECT_LT(e[k], 0.15) << GetParam() << " cycle " << i << " " << c["corner_edges"][k];
+        for (const test::TruthCornerError& e : test::CornerErrors(c, truth_corners)) {
+            EXPECT_LT(e.error_m, 0.15) << GetParam() << " cycle " << i << " " << e.edges;
         }
         // The tracked hatch rides along, and agrees with the truth as well.
         ASSERT_TRUE(c.contains("tracked")) << c.dump();
-        const nlohmann::json& tr = c["tracked"];
-        const std::vector<double> et = test::CornerErrors(tr, truth_corners);
-        for (std::size_t k = 0; k < 4; ++k) {
-            EXPECT_LT(et[k], 0.15)
-                << GetParam() << " tracked, cycle " << i << " " << tr["corner_edges"][k];
+        for (const test::TruthCornerError& e : test::CornerErrors(c["tracked"], truth_corners)) {
+            EXPECT_LT(e.error_m, 0.15) << GetParam() << " tracked, cycle " << i << " " << e.edges;
         }
     }
     fs::remove_all(dir);
@@ -90,16 +85,10 @@ TEST(SimReplayLoss, MissingTcpSegmentsCostOnlyTheirPackets) {
     EXPECT_LT(l["largest_hole"]["s"].get<double>(), 3 * 50 / 53828.0);  // never the scan's end
     ASSERT_TRUE(lossy[0]["found"]) << lossy[0].dump();
     EXPECT_TRUE(lossy[0]["result"]["valid"]) << lossy[0]["result"].dump();
-    std::map<std::string, std::array<double, 2>> ref;
-    for (std::size_t k = 0; k < 4; ++k) {
-        ref[clean[0]["corner_edges"][k].get<std::string>()] = {clean[0]["corners_p"][k][0],
-                                                               clean[0]["corners_p"][k][1]};
-    }
-    for (std::size_t k = 0; k < 4; ++k) {
-        const std::array<double, 2> r = ref.at(lossy[0]["corner_edges"][k].get<std::string>());
-        const double dx = lossy[0]["corners_p"][k][0].get<double>() - r[0];
-        const double dy = lossy[0]["corners_p"][k][1].get<double>() - r[1];
-        EXPECT_LT(std::hypot(dx, dy), 0.01) << lossy[0]["corner_edges"][k];
+    const std::vector<test::TruthCornerError> shifts = test::CornerShifts(lossy[0], clean[0]);
+    ASSERT_EQ(shifts.size(), 4U) << clean[0].dump();
+    for (const test::TruthCornerError& e : shifts) {
+        EXPECT_LT(e.error_m, 0.01) << e.edges;
     }
     fs::remove_all(dir);
 }
