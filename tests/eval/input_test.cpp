@@ -216,6 +216,73 @@ TEST(EvalInputTest, TruthCornersNameTheirEdges) {
               "t.json: corners_p: expected four corners");
 }
 
+TEST(EvalInputTest, AWallNotSeenIsCarriedInTheAnswerAndTheCornersStillGoByEdgePair) {
+    // The scan lost x_max (not found: no measured outline). The track's answer still has four
+    // corners: x_max carried from where it was last seen (x = 5.05, 0.05 m out) and y_max
+    // inferred from y_min and the known size (exact). Its corner names come y edge first and c0
+    // is x_max/y_max. Against the 10 × 6 truth: the two x_max corners 0.05 m off, the others 0.
+    const json cycle = {
+        {"type", "cycle"},
+        {"seq", 12},
+        {"scan", {{"start", 1700000030.0}, {"end", 1700000040.0}}},
+        {"found", false},
+        {"reason", "no x_max edge"},
+        {"corners_p", nullptr},
+        {"size_m", nullptr},
+        {"edges",
+         {{"x_min", {{"rho_m", -5.0}, {"theta_deg", 0.0}}},
+          {"x_max", nullptr},
+          {"y_min", {{"rho_m", -3.0}, {"theta_deg", 90.0}}},
+          {"y_max", {{"rho_m", 3.0}, {"theta_deg", 90.0}}}}},
+        {"result",
+         {{"valid", true},
+          {"reason", nullptr},
+          {"source", "track"},
+          {"corner_edges", {"y_max/x_max", "y_max/x_min", "y_min/x_min", "y_min/x_max"}},
+          {"corners_p", {{5.05, 3.0}, {-5.0, 3.0}, {-5.0, -3.0}, {5.05, -3.0}}},
+          {"corner_sigma_m", {0.03, 0.01, 0.01, 0.03}},
+          {"size_m", {10.05, 6.0}},
+          {"walls",
+           {{"x_min", {{"state", "seen"}}},
+            {"x_max", {{"state", "carried"}}},
+            {"y_min", {{"state", "seen"}}},
+            {"y_max", {{"state", "inferred"}}}}}}}};
+    const ResultCycle r = ParseCycle(cycle, "cycle");
+    EXPECT_FALSE(r.found);
+    EXPECT_TRUE(r.corners.empty());
+    EXPECT_FALSE(r.edges[S(Side::kXMax)].has_value());
+    ASSERT_TRUE(r.edges[S(Side::kYMax)].has_value());
+    ASSERT_TRUE(r.result.has_value());
+    const ResultAnswer& a = *r.result;
+    EXPECT_EQ(a.wall_state[S(Side::kXMin)], "seen");
+    EXPECT_EQ(a.wall_state[S(Side::kXMax)], "carried");
+    EXPECT_EQ(a.wall_state[S(Side::kYMax)], "inferred");
+    ASSERT_EQ(a.corners.size(), 4U);
+    EXPECT_EQ(a.corners[0].key, K("x_max/y_max"));
+    EXPECT_EQ(a.corners[3].key, K("x_max/y_min"));
+    const auto truth = ParseTruthCorners(TruthCornersJson(), "truth.json");
+    const auto e = CornerErrors(truth, a.corners);
+    const double want[4] = {0.0, 0.05, 0.05, 0.0};  // truth order: x_min/y_min, x_max/y_min, ...
+    for (std::size_t i = 0; i < 4; ++i) {
+        EXPECT_NEAR(e[i].value_or(-1.0), want[i], 1e-9) << CornerName(truth[i].key);
+    }
+    // The measurement has no corners to match: every truth corner unmatched.
+    for (const auto& m : CornerErrors(truth, r.corners)) {
+        EXPECT_FALSE(m.has_value());
+    }
+}
+
+TEST(EvalInputTest, TruthCornersMayNameTheYEdgeFirst) {
+    // The pair is the identity, in either order: "y_min", "x_max" is x_max/y_min.
+    json j = TruthCornersJson();
+    j[1]["edges"] = {"y_min", "x_max"};
+    j[3]["edges"] = {"y_max", "x_min"};
+    const auto t = ParseTruthCorners(j, "truth.json");
+    EXPECT_EQ(t[1].key, K("x_max/y_min"));
+    EXPECT_EQ(t[3].key, K("x_min/y_max"));
+    EXPECT_EQ(CornerName(t[1].key), "x_max/y_min");
+}
+
 // truth.json of hatch-sim --live --truth-out: poses in time, no scans
 // (tools/hatch-sim/src/live.cpp).
 json LiveTruth() {

@@ -173,6 +173,54 @@ TEST(EvalMetricsTest, TheAnswersSigmaAndSizeGoWithTheEdgePair) {
     EXPECT_TRUE(JsonReport({lost})["datasets"][0]["cycles"][0]["answer"]["size_m"].is_null());
 }
 
+TEST(EvalMetricsTest, AnAnswerWithACarriedWallIsScoredButTheScanIsNot) {
+    // The scan lost x_max (not found); the track's answer carries x_max 0.05 m out (x = 5.05).
+    // The answer's corners are scored by edge pair (truth order: 0, 0.05, 0.05, 0); the scan's
+    // are not (it has none), and nothing enters the corner statistics, which are the scan's.
+    ResultCycle r;
+    r.seq = 4;
+    r.scan_start_s = 100.1;
+    r.scan_end_s = 108.0;
+    r.found = false;
+    r.reason = "no x_max edge";
+    r.edges = {Line{-5.0, 0.0}, std::nullopt, Line{-3.0, 90.0}, Line{3.0, 90.0}};
+    ResultAnswer a;
+    a.valid = true;
+    a.source = "track";
+    a.corners = {{K("x_max/y_max"), {5.05, 3.0}},
+                 {K("x_min/y_max"), {-5.0, 3.0}},
+                 {K("x_min/y_min"), {-5.0, -3.0}},
+                 {K("x_max/y_min"), {5.05, -3.0}}};
+    a.corner_sigma_m.assign(4, std::nullopt);
+    a.wall_state = {"seen", "carried", "seen", "inferred"};
+    r.result = a;
+    TruthDataset truth;
+    truth.cycles = {TruthOf(Box{})};
+    const DatasetEval d = Evaluate(truth, {r}, EvalConfig{}, "t");
+    EXPECT_EQ(d.found, 0U);
+    EXPECT_EQ(d.corner_error_m.count, 0U);
+    const CycleEval& c = d.cycles[0];
+    EXPECT_TRUE(c.matched);
+    EXPECT_TRUE(c.valid);
+    const double want[4] = {0.0, 0.05, 0.05, 0.0};
+    for (std::size_t i = 0; i < 4; ++i) {
+        EXPECT_FALSE(c.corner_error_m[i].has_value()) << i;
+        EXPECT_NEAR(c.result_corner_error_m[i].value_or(-1.0), want[i], kTol) << i;
+    }
+    // What tools/demo-table.py and tools/soak.py read: per truth corner, its name and errors.
+    const nlohmann::json j = JsonReport({d})["datasets"][0]["cycles"][0];
+    ASSERT_EQ(j["corners"].size(), 4U);
+    ASSERT_EQ(j["answer"]["corners"].size(), 4U);
+    for (std::size_t i = 0; i < 4; ++i) {
+        EXPECT_EQ(j["corners"][i]["edges"], CornerName(TruthOf(Box{}).corners[i].key));
+        EXPECT_TRUE(j["corners"][i]["error_m"].is_null()) << i;
+        EXPECT_EQ(j["answer"]["corners"][i]["edges"], j["corners"][i]["edges"]);
+        EXPECT_NEAR(j["answer"]["corners"][i]["error_m"].get<double>(), want[i], kTol) << i;
+    }
+    EXPECT_EQ(j["answer"]["walls"]["x_max"], "carried");
+    EXPECT_EQ(j["answer"]["walls"]["y_max"], "inferred");
+}
+
 TEST(EvalMetricsTest, SummaryOfFourValues) {
     // {4, 1, 3, 2}: mean 2.5, the median by nearest rank the ceil(0.5·4) = 2nd smallest, 2.
     const Summary s = Summarise({4.0, 1.0, 3.0, 2.0}, 0.5);
