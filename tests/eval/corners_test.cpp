@@ -19,12 +19,18 @@ CornerKey KeyOf(const std::string& name) {
     return key.value_or(0U);
 }
 
-// A 10 × 6 m hatch centred on the P origin, corners listed as truth.json lists them.
+// An axis-aligned outline with x_min at x0, x_max at x1, y_min at y0 and y_max at y1
+// (θ = 0° and 90°, so each corner is a pair of ρ values), listed as truth.json lists them.
+std::vector<TruthCorner> Rectangle(double x0, double x1, double y0, double y1) {
+    return {{KeyOf("x_min/y_min"), {x0, y0}},
+            {KeyOf("x_max/y_min"), {x1, y0}},
+            {KeyOf("x_max/y_max"), {x1, y1}},
+            {KeyOf("x_min/y_max"), {x0, y1}}};
+}
+
+// A 10 × 6 m hatch centred on the P origin.
 std::vector<TruthCorner> Truth() {
-    return {{KeyOf("x_min/y_min"), {-5.0, -3.0}},
-            {KeyOf("x_max/y_min"), {5.0, -3.0}},
-            {KeyOf("x_max/y_max"), {5.0, 3.0}},
-            {KeyOf("x_min/y_max"), {-5.0, 3.0}}};
+    return Rectangle(-5.0, 5.0, -3.0, 3.0);
 }
 
 TEST(EvalCornersTest, AKeyIsTheEdgePairInEitherOrder) {
@@ -108,12 +114,9 @@ TEST(EvalCornersTest, NeverMatchedByPositionOrIndex) {
 }
 
 // A hatch off the P origin, 11.75 × 7.25 m: x_min at x = −3.5, x_max at x = 8.25, y_min at
-// y = −1.75, y_max at y = 5.5 (θ = 0° and 90°, so each corner is the pair of ρ values).
+// y = −1.75, y_max at y = 5.5; its corners (−3.5, −1.75), (8.25, −1.75), (8.25, 5.5), (−3.5, 5.5).
 std::vector<TruthCorner> OffCentre() {
-    return {{KeyOf("x_min/y_min"), {-3.5, -1.75}},
-            {KeyOf("x_max/y_min"), {8.25, -1.75}},
-            {KeyOf("x_max/y_max"), {8.25, 5.5}},
-            {KeyOf("x_min/y_max"), {-3.5, 5.5}}};
+    return Rectangle(-3.5, 8.25, -1.75, 5.5);
 }
 
 TEST(EvalCornersTest, ARectanglesCornersAreWhereItsEdgesMeet) {

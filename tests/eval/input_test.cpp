@@ -50,6 +50,14 @@ json EdgesJson(double dx = 0.0) {
             {"y_max", {{"rho_m", 3.0}, {"theta_deg", 90.0}}}};
 }
 
+// A `result`'s "walls": each side's state (seen, carried, inferred).
+json WallStates(const char* x_min, const char* x_max, const char* y_min, const char* y_max) {
+    return {{"x_min", {{"state", x_min}}},
+            {"x_max", {{"state", x_max}}},
+            {"y_min", {{"state", y_min}}},
+            {"y_max", {{"state", y_max}}}};
+}
+
 // A found cycle object with every field hatch-eval reads, the corners listed from x_max/y_min
 // on, and a `result` from the track that lists them from x_min/y_min on.
 json CycleObject() {
@@ -76,11 +84,7 @@ json CycleObject() {
               {"corners_p", {{-5.0, -3.0}, {5.0, -3.0}, {5.0, 3.0}, {-5.0, 3.0}}},
               {"corner_sigma_m", {0.011, 0.012, nullptr, 0.014}},
               {"size_m", {10.0, 6.0}},
-              {"walls",
-               {{"x_min", {{"state", "seen"}}},
-                {"x_max", {{"state", "seen"}}},
-                {"y_min", {{"state", "seen"}}},
-                {"y_max", {{"state", "carried"}}}}}}}};
+              {"walls", WallStates("seen", "seen", "seen", "carried")}}}};
 }
 
 TEST(EvalInputTest, ACycleObjectIsReadFieldByField) {
@@ -242,11 +246,7 @@ TEST(EvalInputTest, AWallNotSeenIsCarriedInTheAnswerAndTheCornersStillGoByEdgePa
           {"corners_p", {{5.05, 3.0}, {-5.0, 3.0}, {-5.0, -3.0}, {5.05, -3.0}}},
           {"corner_sigma_m", {0.03, 0.01, 0.01, 0.03}},
           {"size_m", {10.05, 6.0}},
-          {"walls",
-           {{"x_min", {{"state", "seen"}}},
-            {"x_max", {{"state", "carried"}}},
-            {"y_min", {{"state", "seen"}}},
-            {"y_max", {{"state", "inferred"}}}}}}}};
+          {"walls", WallStates("seen", "carried", "seen", "inferred")}}}};
     const ResultCycle r = ParseCycle(cycle, "cycle");
     EXPECT_FALSE(r.found);
     EXPECT_TRUE(r.corners.empty());
