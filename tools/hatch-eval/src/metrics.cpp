@@ -80,14 +80,18 @@ std::optional<double> SampleStd(const std::vector<double>& v) {
     return std::sqrt(ss / static_cast<double>(v.size() - 1));
 }
 
-/// The PLC's answer: `result` when the cycle has it, else the measurement (valid = found).
-void EvaluateAnswer(const TruthCycle& t, const ResultCycle& r, CycleEval& e) {
+/// The PLC's answer: `result` when the cycle has it, else the measurement (valid = found), whose
+/// corner errors (`measured`, per truth corner) the caller has already matched.
+void EvaluateAnswer(const TruthCycle& t,
+                    const ResultCycle& r,
+                    const std::vector<std::optional<double>>& measured,
+                    CycleEval& e) {
     if (!r.result) {
         e.valid = r.found;
         e.valid_reason = r.reason;
         e.result_source = "measurement";
         if (r.found) {
-            e.result_corner_error_m = CornerErrors(t.corners, r.corners);
+            e.result_corner_error_m = measured;
             e.result_size_m = r.size_m;
         }
         return;
@@ -135,7 +139,11 @@ CycleEval EvaluateCycle(const TruthCycle& t, const ResultCycle* r, double overla
         e.valid_reason = e.reason;
         return e;
     }
-    EvaluateAnswer(t, *r, e);
+    // The scan's own corners by their edge pair, never by index (frames.md "Corners"), matched
+    // once: its errors, and the answer's when the cycle has no `result`.
+    const std::vector<std::optional<double>> measured =
+        r->found ? CornerErrors(t.corners, r->corners) : e.corner_error_m;
+    EvaluateAnswer(t, *r, measured, e);
     e.matched = true;
     e.seq = r->seq;
     e.overlap_s = overlap_s;
@@ -179,8 +187,7 @@ CycleEval EvaluateCycle(const TruthCycle& t, const ResultCycle* r, double overla
     if (!r->found) {
         return e;  // counted in detection only, never in the errors
     }
-    // Corners by their edge pair, never by index (frames.md "Corners").
-    e.corner_error_m = CornerErrors(t.corners, r->corners);
+    e.corner_error_m = measured;
     for (std::size_t s = 0; s < kSides; ++s) {
         if (r->edges[s] && EdgeMidpoint(t, s)) {
             e.found_edges[s] = r->edges[s];
