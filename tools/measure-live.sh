@@ -28,9 +28,11 @@ PY
 HATCHD_PID=$!
 for _ in $(seq 100); do grep -q 'JSON ' "$OUT/hatchd.err" 2>/dev/null && break; sleep 0.1; done
 PORT=$(grep -o 'JSON [0-9.]*:[0-9]*' "$OUT/hatchd.err" | head -1 | sed 's/.*://')
-python3 - "$PORT" "$SECS" "$HATCHD_PID" "$OUT/truth.json" <<'PY'
-import json, math, os, socket, sys, time
+python3 - "$PORT" "$SECS" "$HATCHD_PID" "$OUT/truth.json" "$BUILD_DIR/tools/hatch-eval/hatch-eval" \
+    "$OUT" <<'PY'
+import json, math, os, socket, subprocess, sys, time
 port, secs, pid, truth_path = int(sys.argv[1]), float(sys.argv[2]), int(sys.argv[3]), sys.argv[4]
+hatch_eval, out = sys.argv[5], sys.argv[6]
 tick = os.sysconf("SC_CLK_TCK")
 def cpu_s():
     f = open(f"/proc/{pid}/stat").read().rsplit(")", 1)[1].split()
@@ -61,13 +63,18 @@ while time.monotonic() - t0 < secs:
             cycles.append(j)
     rss.append(rss_mib()); fd.append(fds())
 wall, cpu = time.monotonic() - t0, cpu_s() - c0
+# Corner errors are hatch-eval's (each corner matched to the truth's by its edge pair).
+with open(os.path.join(out, "results.ndjson"), "w") as r:
+    for c in cycles:
+        r.write(json.dumps(c) + "\n")
+subprocess.run([hatch_eval, "--truth", truth_path, os.path.join(out, "results.ndjson"), "--json",
+                os.path.join(out, "eval.json")], stdout=subprocess.DEVNULL, check=True)
+worst = {}
+for e in json.load(open(os.path.join(out, "eval.json")))["datasets"][0]["cycles"]:
+    errs = [k["error_m"] for k in e["corners"]]
+    worst[e.get("seq")] = math.inf if None in errs else max(errs)
 def err(c):
-    worst = 0.0
-    for k, e in enumerate(c["corner_edges"]):
-        for t in truth:
-            if "/".join(t["edges"]) == e:
-                worst = max(worst, math.hypot(c["corners_p"][k][0] - t["xy_m"][0], c["corners_p"][k][1] - t["xy_m"][1]))
-    return worst
+    return worst.get(c["seq"], math.inf)
 found = [c for c in cycles if c.get("found")]
 t2 = sorted(c["t2_ms"] for c in cycles)
 waits = sorted(c.get("last_firing_wait_ms", 0.0) for c in cycles)
