@@ -65,6 +65,9 @@ if(TARGET hatchd)
 endif()
 if(HATCH_BUILD_BENCHMARKS)
     hatch_add_benchmark(notify_bench SOURCES notify_bench.cpp LIBS hatch::daemon_lib)
+    # box_traffic.hpp checks its packets with gtest's EXPECT: gtest without its main.
+    hatch_add_benchmark(scan_engine_bench SOURCES scan_engine_bench.cpp
+        LIBS hatch::daemon_lib GTest::gtest)
 endif()
 
 # PT latency calibration on a generated bidirectional rail-car capture.
