@@ -1,9 +1,11 @@
 // hatchd: the command line of design.md ("Command line").
 #include "calibrate.hpp"
 #include "config.hpp"
+#include "engine_config.hpp"
 #include "hatch/capture/capture_replay.hpp"
 #include "hatch/capture/file_reader.hpp"
 #include "hatch/m8/csv.hpp"
+#include "hatch/m8/framer.hpp"
 #include "hatch/m8/stream.hpp"
 #include "json_server.hpp"
 #include "live.hpp"
@@ -324,9 +326,9 @@ int Replay(const std::string& config_path,
 
 int Decode(const std::string& config_path, const std::string& file) {
     const DaemonConfig c = LoadOrDefault(config_path);
-    hatch::m8::StreamConfig sc;
-    sc.decoder = c.lidar.decoder;
-    hatch::m8::DecodeStream stream(sc);
+    // The receive chain the scan engine runs, with its settings, fed as replay feeds it; the
+    // points stop here instead of waiting for their PT angles.
+    hatch::m8::DecodeStream chain(hatch::daemon::EngineConfigFrom(c).Stream());
     const hatch::m8::PointProjector projector(c.lidar.points);
     hatch::m8::PointCounters counters;
     std::string out;
@@ -353,12 +355,13 @@ int Decode(const std::string& config_path, const std::string& file) {
             static_cast<uint8_t>(head[1]) == 0xBD && static_cast<uint8_t>(head[2]) == 0x7E &&
             static_cast<uint8_t>(head[3]) == 0x97) {
             raw.seekg(0);
+            hatch::m8::StreamFramer framer;
             std::vector<uint8_t> chunk(1 << 16);
             while (raw.read(reinterpret_cast<char*>(chunk.data()),
                             static_cast<std::streamsize>(chunk.size())) ||
                    raw.gcount() > 0) {
-                stream.FeedBytes({chunk.data(), static_cast<std::size_t>(raw.gcount())}, 0,
-                                 on_packet);
+                framer.Feed({chunk.data(), static_cast<std::size_t>(raw.gcount())},
+                            [&](std::span<const uint8_t> p) { chain.FeedPacket(p, 0, on_packet); });
             }
             std::fwrite(out.data(), 1, out.size(), stdout);
             std::fflush(stdout);
@@ -370,18 +373,12 @@ int Decode(const std::string& config_path, const std::string& file) {
             return counters.emitted + counters.invalid > 0 ? kExitOk : kExitRuntime;
         }
     }
+    hatch::daemon::CaptureM8Framing framing(
+        [&](std::span<const uint8_t> p, int64_t t) { chain.FeedPacket(p, t, on_packet); },
+        [&](uint64_t, int64_t) { chain.NoteGap(); });
     hatch::capture::CaptureSinks sinks;
-    sinks.on_m8_stream = [&](const hatch::capture::StreamEvent& ev) {
-        using Kind = hatch::capture::StreamEvent::Kind;
-        if (ev.kind == Kind::kData) {
-            stream.FeedBytes(ev.bytes, ev.time_ns, on_packet);
-        } else if (ev.kind == Kind::kHole) {
-            stream.NoteGap(ev.missing_bytes);
-        }
-    };
-    sinks.on_m8_datagram = [&](const hatch::capture::Datagram& d) {
-        stream.FeedPacket(d.payload, d.time_ns, on_packet);
-    };
+    sinks.on_m8_stream = [&](const hatch::capture::StreamEvent& ev) { framing.OnStream(ev); };
+    sinks.on_m8_datagram = [&](const hatch::capture::Datagram& d) { framing.OnDatagram(d); };
     hatch::capture::CaptureReplayer replayer(hatch::daemon::CaptureConfigFrom(c), sinks);
     hatch::capture::CaptureFileReader reader = hatch::capture::CaptureFileReader::Open(file);
     const hatch::capture::ReplaySummary summary = replayer.Run(reader);

@@ -25,6 +25,38 @@ capture::CaptureReplayConfig CaptureConfigFrom(const DaemonConfig& c) {
     return r;
 }
 
+void CaptureM8Framing::OnStream(const capture::StreamEvent& ev) {
+    using Kind = capture::StreamEvent::Kind;
+    switch (ev.kind) {
+        case Kind::kOpen:
+            if (had_stream_ || ev.mid_stream) {
+                on_gap_(0, ev.time_ns);
+            }
+            had_stream_ = true;
+            framers_[ev.stream_id].Reset();
+            break;
+        case Kind::kData:
+            framers_[ev.stream_id].Feed(
+                ev.bytes, [&](std::span<const uint8_t> p) { on_packet_(p, ev.time_ns); });
+            break;
+        case Kind::kHole:
+            framers_[ev.stream_id].NoteGap(ev.missing_bytes);
+            on_gap_(ev.missing_bytes, ev.time_ns);
+            break;
+        case Kind::kClose:
+            framers_.erase(ev.stream_id);
+            break;
+    }
+}
+
+void CaptureM8Framing::OnDatagram(const capture::Datagram& d) {
+    if (datagrams_.Accept(d.payload) == m8::Reject::kNone) {
+        on_packet_(d.payload, d.time_ns);
+    } else {
+        ++datagram_rejects_;
+    }
+}
+
 namespace {
 
 pt::Table TableOf(uint8_t function_code) {
@@ -71,6 +103,8 @@ class Stream {
                              std::chrono::steady_clock::now().time_since_epoch())
                       .count();
               }),
+          m8_([this](std::span<const uint8_t> p, int64_t t) { engine_.OnPacket(p, t); },
+              [this](uint64_t bytes, int64_t t) { engine_.OnStreamGap(bytes, t); }),
           replayer_(CaptureConfigFrom(config), Sinks()) {}
 
     Stream(const Stream&) = delete;
@@ -141,6 +175,7 @@ class Stream {
         }
         closed_ = true;
         const capture::ReplaySummary summary = replayer_.Finish();
+        report_.datagram_rejects += m8_.datagram_rejects();  // a file read in part counts too
         has_m8_ = summary.has_m8;
         traffic_ = summary.DescribeTraffic(CaptureConfigFrom(config_).select);
         if (!played_) {
@@ -180,36 +215,11 @@ class Stream {
         capture::CaptureSinks sinks;
         sinks.on_m8_stream = [this](const capture::StreamEvent& ev) {
             See(ev.time_ns);
-            using Kind = capture::StreamEvent::Kind;
-            switch (ev.kind) {
-                case Kind::kOpen:
-                    if (had_stream_ || ev.mid_stream) {
-                        engine_.OnStreamGap(0, ev.time_ns);  // a new connection: data lost
-                    }
-                    had_stream_ = true;
-                    framers_[ev.stream_id].Reset();
-                    break;
-                case Kind::kData:
-                    framers_[ev.stream_id].Feed(ev.bytes, [&](std::span<const uint8_t> p) {
-                        engine_.OnPacket(p, ev.time_ns);
-                    });
-                    break;
-                case Kind::kHole:
-                    framers_[ev.stream_id].NoteGap(ev.missing_bytes);
-                    engine_.OnStreamGap(ev.missing_bytes, ev.time_ns);
-                    break;
-                case Kind::kClose:
-                    framers_.erase(ev.stream_id);
-                    break;
-            }
+            m8_.OnStream(ev);
         };
         sinks.on_m8_datagram = [this](const capture::Datagram& d) {
             See(d.time_ns);
-            if (datagrams_.Accept(d.payload) == m8::Reject::kNone) {
-                engine_.OnPacket(d.payload, d.time_ns);
-            } else {
-                ++report_.datagram_rejects;
-            }
+            m8_.OnDatagram(d);
         };
         sinks.on_modbus = [this](const capture::ModbusExchange& x) { OnModbus(x); };
         return sinks;
@@ -252,16 +262,14 @@ class Stream {
     const ReplayOptions& options_;
     const pt::RegisterMap& map_;
     ReplayReport& report_;
-    std::map<uint32_t, m8::StreamFramer> framers_;
-    m8::DatagramFramer datagrams_;
     pt::FrozenDetector frozen_;
     int64_t latest_ns_ = INT64_MIN;
-    bool had_stream_ = false;  // a later connection means the data in between was lost
     bool closed_ = false;
     bool has_m8_ = false;
     bool played_ = false;  // a file of this stream was read without error
     std::string traffic_;
     ScanEngine engine_;  // after the state its sinks use; the replayer's sinks call it
+    CaptureM8Framing m8_;
     capture::CaptureReplayer replayer_;
 };
 

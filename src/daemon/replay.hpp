@@ -6,12 +6,14 @@
 #include "config.hpp"
 #include "engine_config.hpp"
 #include "hatch/capture/capture_replay.hpp"
+#include "hatch/m8/framer.hpp"
 #include "scan_engine.hpp"
 
 #include <cstdint>
 #include <functional>
 #include <map>
 #include <optional>
+#include <span>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -20,6 +22,36 @@ namespace hatch::daemon {
 
 /// The capture reader's flow selection from the daemon's config (M8 port, Modbus port).
 capture::CaptureReplayConfig CaptureConfigFrom(const DaemonConfig& config);
+
+/// A capture's M8 traffic as framed packets and gaps, for replay and `hatchd decode` alike (the
+/// live transports frame their own): one framer per captured TCP stream, a later connection
+/// (or one caught mid-stream) announced as a gap since what the sensor sent in between is
+/// lost, each reassembly hole announced with its size, and each datagram checked to be exactly
+/// one packet.
+class CaptureM8Framing {
+  public:
+    /// A framed packet (valid during the call) and its capture time.
+    using OnPacket = std::function<void(std::span<const uint8_t> packet, int64_t t_ns)>;
+    /// Bytes lost before the next packet (0: a new connection) and the capture time.
+    using OnGap = std::function<void(uint64_t bytes, int64_t t_ns)>;
+
+    CaptureM8Framing(OnPacket on_packet, OnGap on_gap)
+        : on_packet_(std::move(on_packet)), on_gap_(std::move(on_gap)) {}
+
+    void OnStream(const capture::StreamEvent& event);
+    void OnDatagram(const capture::Datagram& datagram);
+
+    /// Datagrams that were not exactly one packet of a supported type.
+    uint64_t datagram_rejects() const { return datagram_rejects_; }
+
+  private:
+    OnPacket on_packet_;
+    OnGap on_gap_;
+    std::map<uint32_t, m8::StreamFramer> framers_;
+    m8::DatagramFramer datagrams_;
+    uint64_t datagram_rejects_ = 0;
+    bool had_stream_ = false;  // a later connection means the data in between was lost
+};
 
 struct ReplayOptions {
     double rate = 0.0;  ///< 0: as fast as possible; R: R × real time

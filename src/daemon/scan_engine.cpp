@@ -39,10 +39,8 @@ ScanEngine::ScanEngine(const ScanEngineConfig& config, CycleSink sink, Clock cpu
     : config_(config),
       sink_(std::move(sink)),
       cpu_clock_(std::move(cpu_clock)),
-      decoder_(config.decoder),
+      m8_(config.Stream()),
       projector_(config.points),
-      loss_(config.loss),
-      clock_(config.clock),
       track_(config.track),
       segmenter_(config.segmenter),
       pipeline_(std::make_unique<HatchPipeline>(config.hatch)),
@@ -65,9 +63,10 @@ void ScanEngine::OnPlatformSample(int64_t t_ns, const Eigen::Vector3d& xyz_m) {
 }
 
 const ScanEngineStatus& ScanEngine::status() const {
-    status_.decode_rejects = decoder_.counters();
-    status_.loss = loss_.stats();
-    status_.clock = clock_.stats();
+    const m8::StreamStats m8 = m8_.stats();
+    status_.decode_rejects = m8.decode;
+    status_.loss = m8.loss;
+    status_.clock = m8.clock;
     status_.track = track_.stats();
     status_.segmenter = segmenter_.counters();
     status_.waiting_packets = size_;
@@ -92,16 +91,17 @@ void ScanEngine::OnPacket(std::span<const uint8_t> bytes, int64_t host_rx_ns) {
         --size_;
     }
     Waiting& w = ring_[(head_ + size_) % ring_.size()];
-    if (decoder_.Decode(bytes, w.packet) != m8::Reject::kNone) {
+    m8::Arrival arrival;
+    if (m8_.Decode(bytes, host_rx_ns, w.packet, arrival) != m8::Reject::kNone) {
         return;  // counted by the decoder, by reason
     }
     ++status_.packets;
     status_.firings += m8::kFiringsPerPacket;
     // The stamps say how many packets went missing before this one, across a transport gap too
     // (the sensor's clock runs on); a step beyond the jump threshold is no count but a hole.
-    const uint64_t missing = loss_.Observe(w.packet);
+    const uint64_t missing = arrival.missing_before;
     pending_gap_ = pending_gap_ || missing > 0;
-    w.clock_jump = clock_.Stamp(w.packet, host_rx_ns) == m8::ClockEstimator::Event::kJump;
+    w.clock_jump = arrival.clock_jump;
     w.next = 0;
     w.gap_before = pending_gap_ || w.clock_jump;
     w.gap_bytes = pending_gap_bytes_;
@@ -126,8 +126,9 @@ void ScanEngine::OnStreamGap(uint64_t bytes, int64_t host_ns) {
         ++scan_stream_gaps_;
         scan_gap_bytes_ += bytes;
     }
-    decoder_.Reset();
-    // The loss tracker keeps its continuity: the next packet's stamp says how many were lost.
+    // The chain's loss tracker keeps its continuity: the next packet's stamp says how many were
+    // lost.
+    m8_.NoteGap();
     Process(host_ns);
 }
 

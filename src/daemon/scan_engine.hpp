@@ -1,5 +1,6 @@
-// The data path shared by live and replay (design.md "The flow"): framed M8 packets →
-// decode → sensor-to-host time → wait for the PT angle track → T_P_L per firing → geofence →
+// The data path shared by live and replay (design.md "The flow"): framed M8 packets → the M8
+// receive chain (m8::DecodeStream: decode, loss, sensor-to-host time; `hatchd decode` runs the
+// same chain and stops there) → wait for the PT angle track → T_P_L per firing → geofence →
 // pipeline, with the sweep segmenter cutting scans from the PT samples. Sources (sockets, the
 // poller thread, the capture reader) only call the On* methods; the engine has no I/O and no
 // clock of its own, so the same traffic gives the same cycles, bit for bit.
@@ -10,6 +11,7 @@
 #include "hatch/full_hatch.hpp"
 #include "hatch/m8/codec.hpp"
 #include "hatch/m8/points.hpp"
+#include "hatch/m8/stream.hpp"
 #include "hatch/m8/tracking.hpp"
 #include "hatch/pipeline.hpp"
 #include "hatch/pt/angle_track.hpp"
@@ -76,6 +78,10 @@ struct ScanEngineConfig {
     /// Added to engine times to give UNIX seconds in the cycle object: 0 in replay (capture
     /// time is UNIX time); realtime − monotonic, live.
     int64_t unix_offset_ns = 0;
+
+    /// The M8 receive chain's settings (decoder, loss, clock), for the engine's chain and for
+    /// any other run of it (`hatchd decode`).
+    m8::StreamConfig Stream() const { return {decoder, loss, clock}; }
 };
 
 struct ScanEngineStatus {
@@ -153,10 +159,8 @@ class ScanEngine {
     ScanEngineConfig config_;
     CycleSink sink_;
     Clock cpu_clock_;
-    m8::PacketDecoder decoder_;
+    m8::DecodeStream m8_;
     m8::PointProjector projector_;
-    m8::LossTracker loss_;
-    m8::ClockEstimator clock_;
     pt::AngleTrack track_;
     SweepSegmenter segmenter_;
     std::unique_ptr<HatchPipeline> pipeline_;

@@ -160,6 +160,82 @@ void ExpectSameCycles(const std::vector<nlohmann::json>& a, const std::vector<nl
     }
 }
 
+// The capture side of the chain, shared by replay and decode: what it hands on for each kind of
+// stream event and datagram.
+struct FramingLog {
+    std::vector<std::pair<uint32_t, int64_t>> packets;  // the stamp's seconds, time
+    std::vector<std::pair<uint64_t, int64_t>> gaps;     // bytes, time
+    CaptureM8Framing framing{[this](std::span<const uint8_t> p, int64_t t) {
+                                 m8::Header h;
+                                 EXPECT_TRUE(m8::ReadHeader(p, h));
+                                 EXPECT_EQ(p.size(), h.size);
+                                 packets.emplace_back(h.seconds, t);
+                             },
+                             [this](uint64_t bytes, int64_t t) { gaps.emplace_back(bytes, t); }};
+    void Stream(capture::StreamEvent::Kind kind,
+                uint32_t id,
+                int64_t t,
+                std::span<const uint8_t> bytes = {},
+                uint64_t missing = 0,
+                bool mid_stream = false) {
+        capture::StreamEvent ev;
+        ev.kind = kind;
+        ev.stream_id = id;
+        ev.time_ns = t;
+        ev.bytes = bytes;
+        ev.missing_bytes = missing;
+        ev.mid_stream = mid_stream;
+        framing.OnStream(ev);
+    }
+};
+
+TEST(CaptureM8Framing, EachStreamIsFramedOnItsOwnAndEveryLossIsAGap) {
+    using Kind = capture::StreamEvent::Kind;
+    const auto packet = [](uint32_t seconds) {
+        m8::PacketSpec spec;
+        spec.stamp_seconds = seconds;
+        std::vector<uint8_t> bytes(m8::EncodedSize(spec));
+        m8::EncodePacket(spec, bytes);
+        return bytes;
+    };
+    const std::vector<uint8_t> a = packet(100), b = packet(200);
+    const std::size_t half = a.size() / 2;
+    FramingLog log;
+    log.Stream(Kind::kOpen, 1, 10);  // the first connection of the capture: nothing lost
+    log.Stream(Kind::kData, 1, 11, std::span(a).first(half));
+    // A second connection interleaved with the first: its bytes never join the first's packet.
+    log.Stream(Kind::kOpen, 2, 12);
+    log.Stream(Kind::kData, 2, 13, std::span(b).first(half));
+    log.Stream(Kind::kData, 1, 14, std::span(a).subspan(half));
+    log.Stream(Kind::kData, 2, 15, std::span(b).subspan(half));
+    // A hole in stream 2: the packet it cuts is dropped and the hole's size handed on.
+    log.Stream(Kind::kData, 2, 16, std::span(a).first(100));
+    log.Stream(Kind::kHole, 2, 17, {}, 5000);
+    log.Stream(Kind::kData, 2, 18, a);
+    log.Stream(Kind::kClose, 1, 19);
+    log.Stream(Kind::kClose, 2, 19);
+    EXPECT_EQ(log.packets,
+              (std::vector<std::pair<uint32_t, int64_t>>{{100, 14}, {200, 15}, {100, 18}}));
+    EXPECT_EQ(log.gaps, (std::vector<std::pair<uint64_t, int64_t>>{{0, 12}, {5000, 17}}));
+
+    // A capture that starts inside a connection lost what came before it.
+    FramingLog late;
+    late.Stream(Kind::kOpen, 7, 20, {}, 0, true);
+    EXPECT_EQ(late.gaps, (std::vector<std::pair<uint64_t, int64_t>>{{0, 20}}));
+
+    // Datagrams: exactly one packet each, else counted and dropped.
+    capture::Datagram d;
+    d.time_ns = 30;
+    d.payload = a;
+    late.framing.OnDatagram(d);
+    std::vector<uint8_t> longer = a;
+    longer.push_back(0);
+    d.payload = longer;
+    late.framing.OnDatagram(d);
+    EXPECT_EQ(late.packets, (std::vector<std::pair<uint32_t, int64_t>>{{100, 30}}));
+    EXPECT_EQ(late.framing.datagram_rejects(), 1u);
+}
+
 TEST_F(ReplayFixture, PcapngTcpReplaysToTheSameCyclesAsTheDirectFeed) {
     const pt::RegisterMap map(config_.pt.registers);
     const std::string path = (dir_ / "capture.pcapng").string();

@@ -397,5 +397,49 @@ TEST_F(ScanEngineTest, TheFullHatchFitBesideEveryCycleIsReportedNotUsed) {
     }
 }
 
+// The engine's M8 chain is m8::DecodeStream with the config's decoder, loss and clock settings,
+// the chain `hatchd decode` runs: fed the same packets (five lost in a row, one garbled), the
+// two count the same, and the loss is what was dropped.
+TEST_F(ScanEngineTest, TheEngineRunsTheM8ChainThatDecodeRuns) {
+    ScanEngineConfig cfg = Config();
+    cfg.clock.block_packets = 50;  // not the defaults: the chain must get these
+    cfg.loss.gap_factor = 1.8;
+    const m8::StreamConfig sc = cfg.Stream();
+    EXPECT_EQ(sc.clock.block_packets, 50);
+    EXPECT_EQ(sc.loss.gap_factor, 1.8);
+    EXPECT_EQ(sc.decoder.return_selection, cfg.decoder.return_selection);
+    m8::DecodeStream chain(sc);
+    ScanEngine engine(cfg, [](const CycleResult&, const CycleContext&) {});
+    uint64_t chain_packets = 0;
+    const auto feed = [&](std::span<const uint8_t> bytes, int64_t t) {
+        engine.OnPacket(bytes, t);
+        chain.FeedPacket(bytes, t, [&](const m8::DecodedPacket&) { ++chain_packets; });
+    };
+    const std::vector<uint8_t> junk(m8::kType00Bytes, 0xAB);
+    std::size_t packet = 0;
+    for (const Event& e : *traffic_) {
+        if (!e.is_packet || (++packet >= 1000 && packet < 1005)) {
+            continue;  // PT samples are not the chain's; packets 1000-1004 are lost
+        }
+        if (packet == 2000) {
+            feed(junk, e.t_ns);
+        }
+        feed(e.bytes, e.t_ns);
+    }
+    const ScanEngineStatus& st = engine.status();
+    const m8::StreamStats cs = chain.stats();
+    EXPECT_EQ(st.loss.missing_packets, 5U);
+    EXPECT_EQ(st.loss.gaps, 1U);
+    EXPECT_EQ(cs.loss.missing_packets, st.loss.missing_packets);
+    EXPECT_EQ(cs.loss.gaps, st.loss.gaps);
+    EXPECT_EQ(cs.loss.packets, st.loss.packets);
+    EXPECT_EQ(st.packets, chain_packets);
+    EXPECT_EQ(cs.decode.by_reason, st.decode_rejects.by_reason);
+    EXPECT_EQ(cs.decode.TotalRejected(), 1U);
+    EXPECT_EQ(cs.clock.samples, st.clock.samples);
+    EXPECT_EQ(cs.clock.offset_ns, st.clock.offset_ns);
+    EXPECT_EQ(cs.clock.drift_ppm, st.clock.drift_ppm);
+}
+
 }  // namespace
 }  // namespace hatch::daemon

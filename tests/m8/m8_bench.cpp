@@ -66,6 +66,7 @@ BENCHMARK(BM_FrameAndDecode00)->Arg(1448)->Arg(65536);
 // The whole chain per byte: framing, decoding, loss tracking, clock estimate, host stamps.
 void BM_DecodeStream00(benchmark::State& state) {
     const auto stream = MakeStream();
+    StreamFramer framer;
     DecodeStream chain;
     int64_t host = 1'000'000'000;
     uint64_t packets = 0;
@@ -73,11 +74,13 @@ void BM_DecodeStream00(benchmark::State& state) {
         for (std::size_t pos = 0; pos < stream.size(); pos += 65536) {
             const std::size_t n = std::min<std::size_t>(65536, stream.size() - pos);
             host += 9'000'000;
-            chain.FeedBytes(std::span<const uint8_t>(stream.data() + pos, n), host,
-                            [&](const DecodedPacket& p) {
+            framer.Feed(std::span<const uint8_t>(stream.data() + pos, n),
+                        [&](std::span<const uint8_t> packet) {
+                            chain.FeedPacket(packet, host, [&](const DecodedPacket& p) {
                                 benchmark::DoNotOptimize(p.firings[0].host_time_ns);
                                 ++packets;
                             });
+                        });
         }
     }
     state.SetBytesProcessed(state.iterations() * static_cast<int64_t>(stream.size()));

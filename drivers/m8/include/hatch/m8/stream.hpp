@@ -1,13 +1,16 @@
-// The M8 receive chain in one object: framing → decoding → loss tracking → sensor→host clock,
-// for live links and replay alike (design.md: "Replay is the same graph with other sources").
-// Pure: bytes and their host receive times in, host-stamped DecodedPackets out.
+// The M8 receive chain in one object: decoding → loss tracking → sensor→host clock, for live
+// links, replay and `hatchd decode` alike (design.md: "Replay is the same graph with other
+// sources"). The scan engine owns one; decode runs one and stops before the PT track. Framing
+// is not in it: it stays where the bytes arrive (TcpClient and UdpReceiver live, one framer per
+// captured TCP stream in replay and decode), since a capture may carry several connections at
+// once while the chain's loss and clock state belong to the one sensor.
+// Pure: framed packets and their host receive times in, host-stamped DecodedPackets out.
 #pragma once
 
 #include <cstdint>
 #include <span>
 
 #include "hatch/m8/codec.hpp"
-#include "hatch/m8/framer.hpp"
 #include "hatch/m8/tracking.hpp"
 
 namespace hatch::m8 {
@@ -19,10 +22,17 @@ struct StreamConfig {
 };
 
 struct StreamStats {
-    FramerStats framer;     ///< stream-level rejects (garbage, false headers, truncations)
     RejectCounters decode;  ///< packet-level rejects; [kNone] counts decoded packets
     LossStats loss;
     ClockStats clock;
+};
+
+/// What the chain learnt of an accepted packet besides its firings.
+struct Arrival {
+    /// Packets the stamps say were lost just before this one (0 normally).
+    uint64_t missing_before = 0;
+    /// The sensor's time base changed at this packet (a reboot, a GPS lock).
+    bool clock_jump = false;
 };
 
 class DecodeStream {
@@ -31,48 +41,46 @@ class DecodeStream {
     explicit DecodeStream(const StreamConfig& config = {})
         : decoder_(config.decoder), loss_(config.loss), clock_(config.clock) {}
 
-    /// Bytes of a TCP stream (live, or a reassembled capture with its capture time as host
-    /// time). Calls on_packet(const DecodedPacket&) for each packet decoded, firings stamped.
-    template <class OnPacket>
-    void FeedBytes(std::span<const uint8_t> bytes, int64_t host_rx_ns, OnPacket&& on_packet) {
-        framer_.Feed(bytes,
-                     [&](std::span<const uint8_t> p) { FeedPacket(p, host_rx_ns, on_packet); });
-    }
-
-    /// One framed packet (TcpClient, UdpReceiver). Returns why it was rejected, or kNone.
-    template <class OnPacket>
-    Reject FeedPacket(std::span<const uint8_t> packet, int64_t host_rx_ns, OnPacket&& on_packet) {
-        const Reject r = decoder_.Decode(packet, packet_);
+    /// One framed packet, decoded into `out` (the caller's storage, so that a queue of packets
+    /// waiting for their PT angles is filled in place), its loss observed and every firing
+    /// given its host time. Returns why it was rejected (counted; `out` is then unspecified and
+    /// nothing else changed), or kNone.
+    Reject Decode(std::span<const uint8_t> packet,
+                  int64_t host_rx_ns,
+                  DecodedPacket& out,
+                  Arrival& arrival) {
+        const Reject r = decoder_.Decode(packet, out);
         if (r != Reject::kNone) {
             return r;
         }
-        loss_.Observe(packet_);
-        clock_.Stamp(packet_, host_rx_ns);
-        on_packet(static_cast<const DecodedPacket&>(packet_));
+        arrival.missing_before = loss_.Observe(out);
+        arrival.clock_jump = clock_.Stamp(out, host_rx_ns) == ClockEstimator::Event::kJump;
         return r;
     }
 
-    /// A hole of `bytes` in a reassembled capture: the framer resyncs, the firing spacing
-    /// restarts. The loss tracker keeps its continuity, so the stamps count what went missing.
-    void NoteGap(uint64_t bytes) {
-        framer_.NoteGap(bytes);
-        decoder_.Reset();
+    /// As Decode, into the chain's own packet: calls on_packet(const DecodedPacket&) when it
+    /// was accepted.
+    template <class OnPacket>
+    Reject FeedPacket(std::span<const uint8_t> packet, int64_t host_rx_ns, OnPacket&& on_packet) {
+        Arrival arrival;
+        const Reject r = Decode(packet, host_rx_ns, packet_, arrival);
+        if (r == Reject::kNone) {
+            on_packet(static_cast<const DecodedPacket&>(packet_));
+        }
+        return r;
     }
-    /// A new connection: as NoteGap, without a byte count.
-    void Reset() {
-        framer_.Reset();
-        decoder_.Reset();
-    }
+
+    /// Data was lost before the next packet (a hole in a capture, a new connection): the
+    /// firing spacing is measured afresh. The loss tracker keeps its continuity, so the next
+    /// packet's stamp counts what went missing.
+    void NoteGap() { decoder_.Reset(); }
 
     /// Per-cycle completeness: BeginCycle at scan start, CycleCompleteness at scan end.
     LossTracker& loss() { return loss_; }
     const ClockEstimator& clock() const { return clock_; }
-    StreamStats stats() const {
-        return {framer_.stats(), decoder_.counters(), loss_.stats(), clock_.stats()};
-    }
+    StreamStats stats() const { return {decoder_.counters(), loss_.stats(), clock_.stats()}; }
 
   private:
-    StreamFramer framer_;
     PacketDecoder decoder_;
     LossTracker loss_;
     ClockEstimator clock_;
