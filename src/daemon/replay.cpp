@@ -92,7 +92,7 @@ class Stream {
           options_(options),
           map_(map),
           report_(report),
-          frozen_(config.pt.poller.frozen_polls),
+          assembler_(map, config.pt.poller.frozen_polls),
           engine_(
               EngineConfigFrom(config),
               [this, on_cycle](const CycleResult& r, const CycleContext& c) {
@@ -234,26 +234,26 @@ class Stream {
             ++report_.modbus_exceptions;
             return;
         }
-        pt::PtReading reading;
-        (void)map_.Decode(TableOf(x.function_code), x.start_address, x.registers, reading);
+        // Each captured exchange is a poll of its own, assembled as the poller assembles its
+        // reads: the same decode, stamp (the midpoint, half the round trip as uncertainty),
+        // status flags and frozen check. Replay cannot know the commander's expected motion:
+        // without a moving bit the frozen check sees only the heartbeat.
+        assembler_.Begin();
+        assembler_.AddRead(TableOf(x.function_code), x.start_address, x.registers,
+                           x.request_time_ns, x.response_time_ns, true);
+        const pt::PtReading& reading = assembler_.reading();
         // The platform registers may share this read or have their own (live: the same poll).
         const std::optional<Eigen::Vector3d> platform =
             PlatformFromReading(reading, config_.world.platform_xyz_m.z());
         if (platform) {
-            engine_.OnPlatformSample(x.SampleTimeNs(), *platform);
+            engine_.OnPlatformSample(reading.platform_t_ns, *platform);
         }
-        // The same sample the poller would have made of this exchange (live/replay parity):
-        // status bits as flags, the midpoint time, half the round trip as uncertainty.
-        std::optional<pt::PtSample> sample = pt::SampleFromReading(
-            reading, x.SampleTimeNs(), (x.response_time_ns - x.request_time_ns) / 2);
+        const std::optional<pt::PtSample> sample = assembler_.Finish(false);
         if (!sample) {
             if (!platform) {
                 ++report_.modbus_not_decoded;
             }
             return;
-        }
-        if (frozen_.Update(reading, reading.moving)) {
-            sample->flags |= pt::kFlagFrozen;
         }
         engine_.OnPtSample(*sample);
     }
@@ -262,7 +262,7 @@ class Stream {
     const ReplayOptions& options_;
     const pt::RegisterMap& map_;
     ReplayReport& report_;
-    pt::FrozenDetector frozen_;
+    pt::SampleAssembler assembler_;
     int64_t latest_ns_ = INT64_MIN;
     bool closed_ = false;
     bool has_m8_ = false;

@@ -59,7 +59,7 @@ struct Poller::Impl {
           on_sample(std::move(s)),
           on_command(std::move(cc)),
           commands(cfg.command_queue_capacity),
-          frozen_detector(cfg.frozen_polls) {
+          assembler(map, cfg.frozen_polls) {
         rtts.reserve(cfg.rtt_window);
     }
     ~Impl() { CloseContext(); }
@@ -94,7 +94,7 @@ struct Poller::Impl {
     std::int64_t last_io_end_ns = 0;
     std::int64_t silence_ns = 0;  // RTU t3.5
     double char_ns = 0.0;         // RTU time of one character on the wire
-    FrozenDetector frozen_detector;
+    SampleAssembler assembler;    // after map, which it reads
     bool motion_expected = false;
     std::int64_t median_rtt_ns = 0;
     std::vector<std::int64_t> rtt_ring;
@@ -289,7 +289,7 @@ bool Poller::Impl::Connect() {
     connected = true;
     consecutive_timeouts = 0;
     consecutive_protocol_errors = 0;
-    frozen_detector.Reset();
+    assembler.Reset();
     return true;
 }
 
@@ -417,10 +417,8 @@ void Poller::Impl::PollOnce() {
     std::array<std::uint16_t, MODBUS_MAX_READ_REGISTERS> regs{};
     std::array<std::uint8_t, MODBUS_MAX_READ_BITS> bits{};
     std::array<std::uint16_t, MODBUS_MAX_READ_BITS> bit_words{};
-    PtReading reading;
-    std::int64_t t_mid = 0;
+    assembler.Begin();
     std::int64_t rtt = 0;
-    bool decode_error = false;
     for (const ReadGroup& g : map.read_plan()) {
         WaitUntil(last_io_end_ns + silence_ns);
         if (stop)
@@ -475,23 +473,18 @@ void Poller::Impl::PollOnce() {
         if (on_exchange && (g.table == Table::kHolding || g.table == Table::kInput)) {
             on_exchange(ReadExchange{g.table, g.start, block, t0, t1});
         }
-        const std::uint32_t before = reading.present;
-        if (map.Decode(g.table, g.start, block, reading) == DecodeStatus::kNonFinite) {
-            decode_error = true;
-        }
-        if ((reading.present & ~before & kHasPlatform) != 0 && reading.platform_t_ns == 0) {
-            reading.platform_t_ns = t0 + (t1 - t0) / 2;
-        }
+        // Stamp: the request/response midpoint; uncertainty half the RTT (pt-modbus.md §4).
+        assembler.AddRead(g.table, g.start, block, t0, t1, g.essential);
         if (g.essential) {
-            // Stamp: the request/response midpoint; uncertainty half the RTT (pt-modbus.md §4).
-            t_mid = t0 + (t1 - t0) / 2;
             rtt = t1 - t0;
         }
     }
     consecutive_timeouts = 0;
     consecutive_protocol_errors = 0;
-    std::optional<PtSample> sample = SampleFromReading(reading, t_mid, rtt / 2);
-    if (decode_error || !sample) {
+    // Frozen: the device serves a cached value while it says (or we expect) it moves
+    // (pt-modbus.md §4 "Stale-data detection"); the assembler flags it, as replay's does.
+    std::optional<PtSample> sample = assembler.Finish(motion_expected);
+    if (!sample) {
         std::lock_guard<std::mutex> lock(stats_mutex);
         ++stats.decode_errors;
         return;
@@ -503,12 +496,7 @@ void Poller::Impl::PollOnce() {
         static_cast<double>(rtt) > cfg.slow_rtt_factor * static_cast<double>(MedianRtt());
     if (slow)
         s.flags |= kFlagSlowRtt;
-
-    // Frozen: the device serves a cached value while it says (or we expect) it moves
-    // (pt-modbus.md §4 "Stale-data detection").
-    const bool is_frozen = frozen_detector.Update(reading, motion_expected);
-    if (is_frozen)
-        s.flags |= kFlagFrozen;
+    const bool is_frozen = (s.flags & kFlagFrozen) != 0;
     {
         std::lock_guard<std::mutex> lock(stats_mutex);
         ++stats.samples;
@@ -521,7 +509,7 @@ void Poller::Impl::PollOnce() {
         stats.thread_cpu_ns = ThreadCpuNs();
     }
     if (on_sample)
-        on_sample(s, reading);
+        on_sample(s, assembler.reading());
 }
 
 void Poller::Impl::Run() {
