@@ -9,6 +9,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <numbers>
 #include <vector>
 
@@ -132,6 +133,25 @@ inline std::vector<Event> MakeTraffic(const BoxScene& scene, double sweep_deg_s 
     std::stable_sort(ev.begin(), ev.end(),
                      [](const Event& a, const Event& b) { return a.t_ns < b.t_ns; });
     return ev;
+}
+
+// The traffic into an engine in time order, as live and replay feed it (a tick after each
+// event), then the end of the data. `intercept` may take an event over (true: not fed).
+inline void FeedAll(ScanEngine& engine,
+                    const std::vector<Event>& ev,
+                    const std::function<bool(const Event&, ScanEngine&)>& intercept = {}) {
+    for (const Event& e : ev) {
+        if (intercept && intercept(e, engine)) {
+            continue;
+        }
+        if (e.is_packet) {
+            engine.OnPacket(e.bytes, e.t_ns);
+        } else {
+            engine.OnPtSample(e.sample);
+        }
+        engine.OnTick(e.t_ns);
+    }
+    engine.Flush();
 }
 
 }  // namespace hatch::daemon::test

@@ -138,15 +138,7 @@ std::vector<nlohmann::json> Direct(const DaemonConfig& config, const std::vector
     ScanEngine engine(EngineConfigFrom(config), [&](const CycleResult& r, const CycleContext& c) {
         out.push_back(CycleToJson(r, c));
     });
-    for (const test::Event& e : ev) {
-        if (e.is_packet) {
-            engine.OnPacket(e.bytes, e.t_ns);
-        } else {
-            engine.OnPtSample(e.sample);
-        }
-        engine.OnTick(e.t_ns);
-    }
-    engine.Flush();
+    test::FeedAll(engine, ev);
     return out;
 }
 

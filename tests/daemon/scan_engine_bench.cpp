@@ -18,15 +18,7 @@ void BM_ScanEngineBoxTraffic(benchmark::State& state) {
     uint64_t firings = 0, cycles = 0;
     for (auto _ : state) {
         ScanEngine engine(config, [&](const CycleResult&, const CycleContext&) { ++cycles; });
-        for (const test::Event& e : traffic) {
-            if (e.is_packet) {
-                engine.OnPacket(e.bytes, e.t_ns);
-            } else {
-                engine.OnPtSample(e.sample);
-            }
-            engine.OnTick(e.t_ns);
-        }
-        engine.Flush();
+        test::FeedAll(engine, traffic);
         firings += engine.status().firings;
     }
     state.SetItemsProcessed(static_cast<int64_t>(firings));

@@ -35,18 +35,7 @@ Collected Feed(const std::vector<Event>& ev,
         out.results.push_back(r);
         out.contexts.push_back(c);
     });
-    for (const Event& e : ev) {
-        if (intercept && intercept(e, engine)) {
-            continue;
-        }
-        if (e.is_packet) {
-            engine.OnPacket(e.bytes, e.t_ns);
-        } else {
-            engine.OnPtSample(e.sample);
-        }
-        engine.OnTick(e.t_ns);
-    }
-    engine.Flush();
+    test::FeedAll(engine, ev, intercept);
     out.hough_window = engine.status().hough_window;
     return out;
 }
