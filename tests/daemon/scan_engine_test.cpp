@@ -35,18 +35,7 @@ Collected Feed(const std::vector<Event>& ev,
         out.results.push_back(r);
         out.contexts.push_back(c);
     });
-    for (const Event& e : ev) {
-        if (intercept && intercept(e, engine)) {
-            continue;
-        }
-        if (e.is_packet) {
-            engine.OnPacket(e.bytes, e.t_ns);
-        } else {
-            engine.OnPtSample(e.sample);
-        }
-        engine.OnTick(e.t_ns);
-    }
-    engine.Flush();
+    test::FeedAll(engine, ev, intercept);
     out.hough_window = engine.status().hough_window;
     return out;
 }
@@ -395,6 +384,50 @@ TEST_F(ScanEngineTest, TheFullHatchFitBesideEveryCycleIsReportedNotUsed) {
         EXPECT_EQ(c.tracked->centre_m, without.contexts[i].tracked->centre_m);
         EXPECT_EQ(CycleToJson(with.results[i], c)["full_hatch"]["used"], false);
     }
+}
+
+// The engine's M8 chain is m8::DecodeStream with the config's decoder, loss and clock settings,
+// the chain `hatchd decode` runs: fed the same packets (five lost in a row, one garbled), the
+// two count the same, and the loss is what was dropped.
+TEST_F(ScanEngineTest, TheEngineRunsTheM8ChainThatDecodeRuns) {
+    ScanEngineConfig cfg = Config();
+    cfg.clock.block_packets = 50;  // not the defaults: the chain must get these
+    cfg.loss.gap_factor = 1.8;
+    const m8::StreamConfig sc = cfg.Stream();
+    EXPECT_EQ(sc.clock.block_packets, 50);
+    EXPECT_EQ(sc.loss.gap_factor, 1.8);
+    EXPECT_EQ(sc.decoder.return_selection, cfg.decoder.return_selection);
+    m8::DecodeStream chain(sc);
+    ScanEngine engine(cfg, [](const CycleResult&, const CycleContext&) {});
+    uint64_t chain_packets = 0;
+    const auto feed = [&](std::span<const uint8_t> bytes, int64_t t) {
+        engine.OnPacket(bytes, t);
+        chain.FeedPacket(bytes, t, [&](const m8::DecodedPacket&) { ++chain_packets; });
+    };
+    const std::vector<uint8_t> junk(m8::kType00Bytes, 0xAB);
+    std::size_t packet = 0;
+    for (const Event& e : *traffic_) {
+        if (!e.is_packet || (++packet >= 1000 && packet < 1005)) {
+            continue;  // PT samples are not the chain's; packets 1000-1004 are lost
+        }
+        if (packet == 2000) {
+            feed(junk, e.t_ns);
+        }
+        feed(e.bytes, e.t_ns);
+    }
+    const ScanEngineStatus& st = engine.status();
+    const m8::StreamStats cs = chain.stats();
+    EXPECT_EQ(st.loss.missing_packets, 5U);
+    EXPECT_EQ(st.loss.gaps, 1U);
+    EXPECT_EQ(cs.loss.missing_packets, st.loss.missing_packets);
+    EXPECT_EQ(cs.loss.gaps, st.loss.gaps);
+    EXPECT_EQ(cs.loss.packets, st.loss.packets);
+    EXPECT_EQ(st.packets, chain_packets);
+    EXPECT_EQ(cs.decode.by_reason, st.decode_rejects.by_reason);
+    EXPECT_EQ(cs.decode.TotalRejected(), 1U);
+    EXPECT_EQ(cs.clock.samples, st.clock.samples);
+    EXPECT_EQ(cs.clock.offset_ns, st.clock.offset_ns);
+    EXPECT_EQ(cs.clock.drift_ppm, st.clock.drift_ppm);
 }
 
 }  // namespace
