@@ -1,9 +1,24 @@
+# The config's keys (config_schema.hpp) and the strict reader under them: a library of its own,
+# so that hatch-sim writes its hatchd.yaml with the same table hatchd reads it with. It uses the
+# daemon's config structs (headers) and the core and driver libraries; nothing of the daemon's
+# own logic.
+add_library(hatch_daemon_config STATIC
+    config_schema.cpp
+    yaml_reader.cpp
+)
+add_library(hatch::daemon_config ALIAS hatch_daemon_config)
+target_include_directories(hatch_daemon_config PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(hatch_daemon_config
+    PUBLIC hatch::core hatch::m8 hatch::m8_net hatch::pt hatch::capture hatch::web
+           nlohmann_json::nlohmann_json yaml-cpp Boost::headers
+    PRIVATE hatch::yaml)
+hatch_set_target_defaults(hatch_daemon_config)
+
 # The daemon's own logic, as a library so the tests (and the replay tool) reuse it; `hatchd` is
 # its thin main.
 add_library(hatch_daemon_lib STATIC
     # config, the engine and its JSON
     config.cpp
-    yaml_reader.cpp
     sweep_segmenter.cpp
     scan_engine.cpp
     engine_config.cpp
@@ -34,7 +49,7 @@ target_include_directories(hatch_daemon_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 # servers' and the loop's headers). hatch_web depends on core, capture and pt only, never on this
 # library. PRIVATE: what only the sources use (a static library still passes them to the link).
 target_link_libraries(hatch_daemon_lib
-    PUBLIC hatch::core hatch::m8 hatch::m8_net hatch::pt hatch::pt_modbus hatch::capture
+    PUBLIC hatch::daemon_config hatch::core hatch::m8 hatch::m8_net hatch::pt hatch::pt_modbus hatch::capture
            hatch::web nlohmann_json::nlohmann_json yaml-cpp Boost::headers Threads::Threads
     PRIVATE hatch::yaml spdlog::spdlog PNG::PNG PkgConfig::SYSTEMD PkgConfig::MODBUS)
 hatch_set_target_defaults(hatch_daemon_lib)

@@ -192,6 +192,23 @@ void YamlSection::Get(const char* key, Eigen::Vector3d& out) {
     out = {a[0], a[1], a[2]};
 }
 
+void YamlSection::GetWord(const char* key, std::string& out, std::span<const char* const> words) {
+    const YAML::Node n = Take(key);
+    if (!n) {
+        return;
+    }
+    const std::string s = Scalar(key, n);
+    std::string list;
+    for (const char* w : words) {
+        if (s == w) {
+            out = s;
+            return;
+        }
+        list += list.empty() ? w : std::string(", ") + w;
+    }
+    Fail(key, n, "expected one of " + list + ", got '" + s + "'");
+}
+
 void YamlSection::GetAddress(const char* key, std::string& out) {
     if (const YAML::Node n = Take(key)) {
         const std::string s = Scalar(key, n);

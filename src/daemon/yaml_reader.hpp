@@ -17,6 +17,7 @@
 #include <initializer_list>
 #include <optional>
 #include <set>
+#include <span>
 #include <stdexcept>
 #include <string>
 #include <utility>
@@ -108,6 +109,8 @@ class YamlSection {
         }
         Fail(key, n, "expected one of " + list + ", got '" + s + "'");
     }
+    /// A text that must be one of `words` (listed in their order when it is none of them).
+    void GetWord(const char* key, std::string& out, std::span<const char* const> words);
     /// One of an enum's words (its table, hatch/enum_table.hpp), listed in table order when the
     /// value is none of them.
     template <class E, std::size_t N>

@@ -1,6 +1,7 @@
 hatch_add_test(sweep_segmenter_test SOURCES sweep_segmenter_test.cpp LIBS hatch::daemon_lib)
 hatch_add_test(cycle_json_test SOURCES cycle_json_test.cpp LIBS hatch::daemon_lib)
 hatch_add_test(config_test SOURCES config_test.cpp LIBS hatch::daemon_lib)
+hatch_add_test(config_schema_test SOURCES config_schema_test.cpp LIBS hatch::daemon_lib)
 hatch_add_test(engine_config_test SOURCES engine_config_test.cpp LIBS hatch::daemon_lib)
 hatch_add_test(yaml_reader_test SOURCES yaml_reader_test.cpp LIBS hatch::daemon_lib)
 hatch_add_test(scan_engine_test SOURCES scan_engine_test.cpp LIBS hatch::daemon_lib)

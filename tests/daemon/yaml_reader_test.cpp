@@ -396,6 +396,22 @@ TEST(YamlReader, EnumsAcceptOnlyTheirWords) {
     EXPECT_EQ(u, Transport::kTcp);
 }
 
+TEST(YamlReader, WordsAreTextFromAFixedList) {
+    const auto levels = std::to_array<const char*>({"debug", "info", "warn"});
+    YamlSection s = Root("log: {level: warn, loud: Warn, other: 3, absent: ~}\n");
+    YamlSection log = s.Child("log");
+    std::string level = "info";
+    log.GetWord("level", level, levels);
+    EXPECT_EQ(level, "warn");
+    log.GetWord("absent", level, levels);
+    EXPECT_EQ(level, "warn");
+    EXPECT_EQ(ErrorOf([&] { log.GetWord("loud", level, levels); }),
+              "test.yaml: log.loud (line 1): expected one of debug, info, warn, got 'Warn'");
+    EXPECT_EQ(ErrorOf([&] { log.GetWord("other", level, levels); }),
+              "test.yaml: log.other (line 1): expected one of debug, info, warn, got '3'");
+    EXPECT_EQ(level, "warn");
+}
+
 TEST(YamlReader, AChildOfAnAbsentOrEmptySectionIsEmpty) {
     YamlSection root = Root("other: 1\nempty:\n");
     for (const char* name : {"lidar", "empty"}) {
