@@ -26,6 +26,9 @@ hatch_set_target_defaults(hatch-sim)
 # The capture output (M8 encoder, capture writer, PT register map) as one more SimSink.
 target_sources(hatch_sim PRIVATE src/capture_sink.cpp)
 target_link_libraries(hatch_sim PUBLIC hatch::m8 hatch::capture hatch::pt)
+# The hatchd.yaml beside the capture is written with hatchd's own key table (tools depend on the
+# daemon, never the other way): hatch-sim needs the daemon room.
+target_link_libraries(hatch_sim PRIVATE hatch::daemon_config)
 
 # hatch-sim --live: the M8 TCP/UDP server, deviceInfo HTTP and the PT simulator (Modbus/TCP or
 # RTU on a pty), in real time (live.hpp).

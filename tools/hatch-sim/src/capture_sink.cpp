@@ -1,9 +1,12 @@
 #include "hatch/sim/capture_sink.hpp"
 
+#include "config_schema.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
-#include <sstream>
+#include <optional>
+#include <stdexcept>
 
 namespace hatch::sim {
 
@@ -234,72 +237,116 @@ std::string HatchdConfigYaml(const Scene& s, const HatchdYamlOptions& opt) {
     const double hx = h.length_m / 2 + margin, hy = h.width_m / 2 + margin;
     const double z0 = std::min(h.depth_m, s.surround.depth_m) - 1.5;
     const double z1 = std::min(h.depth_m + 14.0, z0 + 16.0);
+    // hatchd's own config, keys named by their fields: hatchd's key table (config_schema.hpp)
+    // gives their names, order and formatting.
+    daemon::DaemonConfig c;
+    daemon::ConfigYamlWriter w(c);
+    daemon::LidarSection& l = c.lidar;
+    l.transport = opt.m8_udp ? daemon::LidarTransport::kUdp : daemon::LidarTransport::kTcp;
+    l.tcp.host = opt.lidar_host;
+    l.tcp.port = static_cast<uint16_t>(opt.lidar_port);
+    w.Add(l.transport).Add(l.tcp.host).Add(l.tcp.port);
+    if (opt.m8_udp && !opt.udp_bind.empty()) {
+        l.udp.bind_address = opt.udp_bind;
+        l.udp.port = l.tcp.port;
+        w.Add(l.udp.bind_address).Add(l.udp.port);
+    }
+    const std::string returns =
+        s.sensor.packet_type == 0x04 ? std::to_string(s.sensor.return_id) : "0";
+    const std::optional<m8::ReturnSelection> sel = ValueOf(m8::kReturnSelectionNames, returns);
+    if (!sel) {
+        throw std::invalid_argument("hatch-sim: return_id " + returns + " is no M8 return");
+    }
+    l.decoder.return_selection = *sel;
+    l.points.return_selection = *sel;
     // The scene's config_error: what the commissioning measured wrong (the physics has the
     // truth).
-    const Eigen::Vector3d rpy = s.pt.mount_rpy_deg + s.config_error.mount_rpy_deg;
-    std::ostringstream o;
-    o.precision(10);
-    o << "# hatchd config for scene '" << s.name << "', written by hatch-sim.\n"
-      << "lidar:\n"
-      << "  transport: " << (opt.m8_udp ? "udp" : "tcp") << "\n"
-      << "  host: " << opt.lidar_host << "\n  port: " << opt.lidar_port << "\n";
-    if (opt.m8_udp && !opt.udp_bind.empty()) {
-        o << "  udp: {bind: " << opt.udp_bind << ", port: " << opt.lidar_port << "}\n";
-    }
-    o << "  returns: \""
-      << (s.sensor.packet_type == 0x04 ? std::to_string(s.sensor.return_id) : "0") << "\"\n"
-      << "  mount:\n    xyz_m: [" << s.pt.mount_xyz_m.x() << ", " << s.pt.mount_xyz_m.y() << ", "
-      << s.pt.mount_xyz_m.z() << "]\n    rpy_deg: [" << rpy.x() << ", " << rpy.y() << ", "
-      << rpy.z() << "]\n"
-      << "pt:\n";
+    l.mount_xyz_m = s.pt.mount_xyz_m;
+    l.mount_rpy_deg = s.pt.mount_rpy_deg + s.config_error.mount_rpy_deg;
+    w.Add(l.decoder.return_selection).Add(l.mount_xyz_m).Add(l.mount_rpy_deg);
+
+    daemon::PtSection& p = c.pt;
     if (opt.pt_rtu) {
         // A pty has no wire: the live PT simulator emulates the wire time of each exchange in
         // its reply delay, so the poller's stale-reply check (rtu_min_rtt_fraction) holds.
-        o << "  link: rtu\n  rtu: {device: " << opt.rtu_device << ", baud: " << opt.rtu_baud
-          << ", parity: N, data_bits: 8, stop_bits: 1, rs485: false}\n";
+        p.poller.link = pt::LinkKind::kRtu;
+        p.poller.rtu.device = opt.rtu_device;
+        p.poller.rtu.baud = opt.rtu_baud;
+        p.poller.rtu.parity = 'N';
+        p.poller.rtu.data_bits = 8;
+        p.poller.rtu.stop_bits = 1;
+        p.poller.rtu.rs485 = false;
+        w.Add(p.poller.rtu.device).Add(p.poller.rtu.baud).Add(p.poller.rtu.parity);
+        w.Add(p.poller.rtu.data_bits).Add(p.poller.rtu.stop_bits).Add(p.poller.rtu.rs485);
     } else {
-        o << "  link: tcp\n  tcp: {host: " << opt.pt_host << ", port: " << opt.pt_port << "}\n";
+        p.poller.link = pt::LinkKind::kTcp;
+        p.poller.tcp.host = opt.pt_host;
+        p.poller.tcp.port = opt.pt_port;
+        w.Add(p.poller.tcp.host).Add(p.poller.tcp.port);
     }
-    o << "  unit_id: 1\n"
-      << "  poll_rate_hz: " << s.pt.poll_rate_hz << "\n"
-      << "  latency_ms: "
-      << (opt.pt_latency_ms >= 0.0 ? opt.pt_latency_ms : s.pt.latency_s * 1e3) +
-             s.config_error.pt_latency_ms
-      << "\n";
+    p.poller.unit_id = 1;
+    p.poller.poll_rate_hz = s.pt.poll_rate_hz;
+    const double latency_ms =
+        (opt.pt_latency_ms >= 0.0 ? opt.pt_latency_ms : s.pt.latency_s * 1e3) +
+        s.config_error.pt_latency_ms;
+    p.track.latency_ns = std::llround(latency_ms * 1e6);
+    p.tilt_axis_offset_m = s.pt.tilt_axis_offset_m;
+    w.Add(p.poller.link).Add(p.poller.unit_id).Add(p.poller.poll_rate_hz).Add(p.track.latency_ns);
+    w.Add(p.tilt_axis_offset_m);
     if (opt.live_scan) {
-        o << "  travel_speed_deg_s: " << std::min(30.0, s.pt.return_speed_deg_s) << "\n";
+        p.commander.travel_speed_deg_s = std::min(30.0, s.pt.return_speed_deg_s);
+        w.Add(p.commander.travel_speed_deg_s);
     }
-    o << "  tilt_axis_offset_m: [" << s.pt.tilt_axis_offset_m.x() << ", "
-      << s.pt.tilt_axis_offset_m.y() << ", " << s.pt.tilt_axis_offset_m.z() << "]\n"
-      << "scan:\n  mode: " << NameOf(kScanPatternNames, s.pt.pattern) << "\n"
-      << "  trigger: auto\n"
-      << "  from_deg: " << s.pt.sweep_from_deg << "\n  to_deg: " << s.pt.sweep_to_deg << "\n"
-      << "  speed_deg_s: " << s.pt.speed_deg_s << "\n"
-      << "  min_sweep_deg: "
-      << std::max(5.0, 0.5 * std::abs(s.pt.sweep_to_deg - s.pt.sweep_from_deg)) << "\n";
+
+    daemon::ScanSection& sc = c.scan;
+    const std::optional<daemon::ScanMode> mode =
+        ValueOf(daemon::kScanModeNames, NameOf(kScanPatternNames, s.pt.pattern));
+    if (!mode) {
+        throw std::invalid_argument("hatch-sim: hatchd has no scan mode for this pattern");
+    }
+    sc.mode = *mode;
+    sc.trigger = daemon::ScanTrigger::kAuto;
+    sc.from_deg = s.pt.sweep_from_deg;
+    sc.to_deg = s.pt.sweep_to_deg;
+    sc.speed_deg_s = s.pt.speed_deg_s;
+    sc.segmenter.min_sweep_deg =
+        std::max(5.0, 0.5 * std::abs(s.pt.sweep_to_deg - s.pt.sweep_from_deg));
+    w.Add(sc.mode).Add(sc.trigger).Add(sc.from_deg).Add(sc.to_deg).Add(sc.speed_deg_s);
+    w.Add(sc.segmenter.min_sweep_deg);
     if (opt.live_scan) {
-        const double pause_s = s.cycles.period_s - SweepDurationS(s.pt) - ReturnDurationS(s.pt);
-        o << "  hold_deg: " << s.pt.fixed_deg << "\n"
-          << "  pause_s: " << std::max(0.0, pause_s) << "\n";
+        sc.hold_pan_deg = s.pt.fixed_deg;
+        sc.pause_s =
+            std::max(0.0, s.cycles.period_s - SweepDurationS(s.pt) - ReturnDurationS(s.pt));
+        w.Add(sc.hold_pan_deg).Add(sc.pause_s);
         if (s.pt.bidirectional) {
-            o << "  bidirectional: true\n";  // every other sweep runs back, no return leg
+            sc.bidirectional = true;  // every other sweep runs back, no return leg
+            w.Add(sc.bidirectional);
         }
     }
-    o << "geofence:\n"
-      << "  x_m: [" << h.centre_xy_m.x() - hx << ", " << h.centre_xy_m.x() + hx << "]\n"
-      << "  y_m: [" << h.centre_xy_m.y() - hy << ", " << h.centre_xy_m.y() + hy << "]\n"
-      << "  z_m: [" << z0 << ", " << z1 << "]\n"
-      << "hatch:\n"
-      // The paper's 5 m where the hatch allows it; shorter for a rail car's 2.9 m ends.
-      << "  min_edge_length_x_m: " << std::min(5.0, 0.6 * h.length_m) << "\n"
-      << "  min_edge_length_y_m: " << std::min(5.0, 0.6 * h.width_m) << "\n"
-      << "  max_length_x_m: " << h.length_m + 2.0 << "\n"
-      << "  max_width_y_m: " << h.width_m + 2.0 << "\n";
+
+    Geofence& g = c.hatch.geofence;
+    g.x_min_m = h.centre_xy_m.x() - hx;
+    g.x_max_m = h.centre_xy_m.x() + hx;
+    g.y_min_m = h.centre_xy_m.y() - hy;
+    g.y_max_m = h.centre_xy_m.y() + hy;
+    g.z_min_m = z0;
+    g.z_max_m = z1;
+    w.Add(g.x_min_m).Add(g.y_min_m).Add(g.z_min_m);
+
+    PipelineConfig& hc = c.hatch;
+    // The paper's 5 m where the hatch allows it; shorter for a rail car's 2.9 m ends.
+    hc.min_edge_length_x_m = std::min(5.0, 0.6 * h.length_m);
+    hc.min_edge_length_y_m = std::min(5.0, 0.6 * h.width_m);
+    hc.max_length_x_m = h.length_m + 2.0;
+    hc.max_width_y_m = h.width_m + 2.0;
+    w.Add(hc.min_edge_length_x_m).Add(hc.min_edge_length_y_m).Add(hc.max_length_x_m);
+    w.Add(hc.max_width_y_m);
     // δ must leave room around the yaw (the window is open); the default 5° does up to 3°.
     if (std::abs(h.yaw_deg) > 3.0) {
-        o << "  hough_half_range_deg: " << std::ceil(std::abs(h.yaw_deg)) + 2.0 << "\n";
+        hc.hough_half_range_deg = std::ceil(std::abs(h.yaw_deg)) + 2.0;
+        w.Add(hc.hough_half_range_deg);
     }
-    return o.str();
+    return "# hatchd config for scene '" + s.name + "', written by hatch-sim.\n" + w.Yaml(10);
 }
 
 }  // namespace hatch::sim

@@ -126,7 +126,9 @@ struct HatchdYamlOptions {
 
 /// hatchd.yaml for the scene: mount and PT latency (each with the scene's config_error added), a
 /// geofence around the hatch's possible positions, minimum edge lengths and size bounds from the
-/// hatch size, a Hough window wide enough for the yaw, sweep and transport.
+/// hatch size, a Hough window wide enough for the yaw, sweep and transport. The keys, their
+/// order and their formatting are hatchd's own (its key table, src/daemon/config_schema.hpp);
+/// numbers with 10 significant digits.
 std::string HatchdConfigYaml(const Scene& scene, const HatchdYamlOptions& options);
 /// The replay config of a capture: HatchdConfigYaml with the default options (and m8_udp).
 std::string HatchdConfigYaml(const Scene& scene, bool m8_udp);
