@@ -1,5 +1,7 @@
 #include "config_schema.hpp"
 
+#include <algorithm>
+#include <cctype>
 #include <charconv>
 #include <cmath>
 #include <cstring>
@@ -360,32 +362,125 @@ struct Park {
     }
 };
 
-/// pt.registers.signals: a map given in the file replaces the default one as a whole; each
-/// signal's keys follow its kind (a bit, an angle, a platform position in metres).
-struct Signals {
-    static void ReadSignal(YamlSection s, pt::Signal signal, pt::SignalSpec& spec) {
-        spec.enabled = true;
-        s.GetEnum("table", spec.table, pt::kTableNames);
-        s.Get("address", spec.address);
-        s.GetEnum("type", spec.type, pt::kValueTypeNames);
-        s.GetEnum("word_order", spec.word_order, pt::kOrderNames);
-        s.GetEnum("byte_order", spec.byte_order, pt::kOrderNames);
-        s.Get("scale", spec.scale);
-        s.Get("invert", spec.invert);
-        if (pt::IsPlatformSignal(signal)) {
-            // Metres: an offset in metres, no wrap, no limits (an unknown key if given).
-            s.Get("offset_m", spec.offset);
-        } else {
-            s.Get("offset_deg", spec.offset);
-            spec.wrap = s.Has("wrap_deg");
-            s.GetRange("wrap_deg", spec.wrap_min_deg, spec.wrap_max_deg);
-            spec.has_limits = s.Has("limits_deg");
-            s.GetRange("limits_deg", spec.min_deg, spec.max_deg);
-        }
-        s.Get("bit", spec.bit);
-        s.Get("active_high", spec.active_high);
-        s.Finish();
+/// A [min, max] the file may give or leave out (a pan wrap, a target's limits): the accessor's
+/// first field says whether it was given.
+struct OptionalMinMax {
+    static void Read(YamlSection& s, const ConfigKey& k, std::tuple<bool&, double&, double&> f) {
+        std::get<0>(f) = s.Has(k.Leaf());
+        s.GetRange(k.Leaf(), std::get<1>(f), std::get<2>(f));
     }
+    static YAML::Node Describe(std::tuple<const bool&, const double&, const double&> f) {
+        return FlowSeq({std::get<1>(f), std::get<2>(f)});
+    }
+    static std::string Write(std::tuple<const bool&, const double&, const double&> f,
+                             int precision) {
+        return "[" + Number(std::get<1>(f), precision) + ", " + Number(std::get<2>(f), precision) +
+               "]";
+    }
+};
+
+// Accessors: a generic lambda gives the field of a config (or a signal's spec), const or not.
+#define HATCH_FIELD(expr)  \
+    [](auto& c) -> auto& { \
+        return expr;       \
+    }
+#define HATCH_FIELDS(...) [](auto& c) { return std::tie(__VA_ARGS__); }
+
+/// Which signals of the register map read a key.
+enum class SignalKind : uint8_t { kAny, kAngle, kPlatform };
+/// When check-config prints it for an enabled signal.
+enum class Shown : uint8_t { kAlways, kBitSignals, kWhenGiven };
+
+/// One key of a signal (pt.registers.signals.<name>.<key>): the row's `key` holds its name, unit
+/// and doc, and the codec's functions on a SignalSpec.
+struct SignalKey {
+    ConfigKey key;
+    SignalKind kind;
+    Shown shown;
+    void (*read)(YamlSection& s, const ConfigKey& key, pt::SignalSpec& spec) = nullptr;
+    YAML::Node (*describe)(const pt::SignalSpec& spec) = nullptr;
+    std::string (*write)(const pt::SignalSpec& spec, int precision) = nullptr;
+    bool (*given)(const pt::SignalSpec& spec) = nullptr;
+    bool (*same)(const pt::SignalSpec& a, const pt::SignalSpec& b) = nullptr;
+
+    bool ReadBy(pt::Signal s) const {
+        return kind == SignalKind::kAny ||
+               (kind == SignalKind::kPlatform) == pt::IsPlatformSignal(s);
+    }
+    bool ShownFor(pt::Signal s, const pt::SignalSpec& spec) const {
+        return ReadBy(s) &&
+               (shown == Shown::kAlways || (shown == Shown::kBitSignals && pt::IsBitSignal(s)) ||
+                (shown == Shown::kWhenGiven && given(spec)));
+    }
+};
+
+template <class Codec, class Acc>
+SignalKey Sig(const char* name,
+              const char* unit,
+              const char* doc,
+              SignalKind kind,
+              Shown shown,
+              Codec /*codec*/,
+              Acc /*accessor*/) {
+    SignalKey k{ConfigKey{name, unit, nullptr, doc, {}}, kind, shown};
+    k.read = [](YamlSection& s, const ConfigKey& key, pt::SignalSpec& spec) {
+        auto&& f = Acc{}(spec);
+        Codec::Read(s, key, f);
+    };
+    k.describe = [](const pt::SignalSpec& spec) { return Codec::Describe(Acc{}(spec)); };
+    k.write = [](const pt::SignalSpec& spec, int precision) {
+        return Codec::Write(Acc{}(spec), precision);
+    };
+    k.given = [](const pt::SignalSpec& spec) {
+        if constexpr (std::is_same_v<Codec, OptionalMinMax>) {
+            return std::get<0>(Acc{}(spec));
+        } else {
+            return true;
+        }
+    };
+    k.same = [](const pt::SignalSpec& a, const pt::SignalSpec& b) { return Acc{}(a) == Acc{}(b); };
+    return k;
+}
+
+// In the order check-config prints them.
+const std::vector<SignalKey>& SignalKeys() {
+    using K = SignalKind;
+    static const std::vector<SignalKey> keys = {
+        Sig("table", "", "holding, input, coil or discrete", K::kAny, Shown::kAlways,
+            Enum<pt::kTableNames>{}, HATCH_FIELD(c.table)),
+        Sig("address", "", "0-based PDU address", K::kAny, Shown::kAlways, Plain{},
+            HATCH_FIELD(c.address)),
+        Sig("bit", "", "status bits: the bit (0..15) in the register", K::kAny, Shown::kBitSignals,
+            Plain{}, HATCH_FIELD(c.bit)),
+        Sig("active_high", "", "status bits: set means true", K::kAny, Shown::kBitSignals, Plain{},
+            HATCH_FIELD(c.active_high)),
+        Sig("type", "", "int16, uint16, int32, uint32 or float32", K::kAny, Shown::kAlways,
+            Enum<pt::kValueTypeNames>{}, HATCH_FIELD(c.type)),
+        Sig("word_order", "", "big or little (32-bit values: CDAB = little words)", K::kAny,
+            Shown::kAlways, Enum<pt::kOrderNames>{}, HATCH_FIELD(c.word_order)),
+        Sig("byte_order", "", "big or little", K::kAny, Shown::kAlways, Enum<pt::kOrderNames>{},
+            HATCH_FIELD(c.byte_order)),
+        Sig("scale", "", "value = scale · raw + offset (deg or m per count)", K::kAny,
+            Shown::kAlways, Plain{}, HATCH_FIELD(c.scale)),
+        // Metres: an offset in metres, no wrap, no limits (an unknown key if given).
+        Sig("offset_m", "m", "platform positions: the offset", K::kPlatform, Shown::kAlways,
+            Plain{}, HATCH_FIELD(c.offset)),
+        Sig("offset_deg", "deg", "angles: the offset", K::kAngle, Shown::kAlways, Plain{},
+            HATCH_FIELD(c.offset)),
+        Sig("invert", "", "negate the value", K::kAny, Shown::kAlways, Plain{},
+            HATCH_FIELD(c.invert)),
+        Sig("wrap_deg", "deg", "[min, max) of a continuous pan axis", K::kAngle, Shown::kWhenGiven,
+            OptionalMinMax{}, HATCH_FIELDS(c.wrap, c.wrap_min_deg, c.wrap_max_deg)),
+        Sig("limits_deg", "deg", "[min, max] a target or speed may be (deg/s for speeds)",
+            K::kAngle, Shown::kWhenGiven, OptionalMinMax{},
+            HATCH_FIELDS(c.has_limits, c.min_deg, c.max_deg)),
+    };
+    return keys;
+}
+
+/// pt.registers.signals: a map given in the file replaces the default one as a whole; each
+/// signal reads the keys of its kind (SignalKeys()).
+struct Signals {
     static void Read(YamlSection& regs, const ConfigKey& k, pt::RegisterMapConfig& map) {
         YamlSection sig = regs.Child(k.Leaf());
         if (!regs.Has(k.Leaf())) {
@@ -398,34 +493,19 @@ struct Signals {
             const auto signal = static_cast<pt::Signal>(i);
             const std::string name(pt::SignalName(signal));
             YamlSection one = sig.Child(name.c_str());
-            if (sig.Has(name.c_str())) {
-                ReadSignal(std::move(one), signal, map[signal]);
+            if (!sig.Has(name.c_str())) {
+                continue;
             }
+            pt::SignalSpec& spec = map[signal];
+            spec.enabled = true;
+            for (const SignalKey& row : SignalKeys()) {
+                if (row.ReadBy(signal)) {
+                    row.read(one, row.key, spec);
+                }
+            }
+            one.Finish();
         }
         sig.Finish();
-    }
-    // The keys of one enabled signal, in the order check-config prints them; `put(key, value)`
-    // with value as Plain::Describe or Plain::Write takes it.
-    template <class Put>
-    static void Each(pt::Signal sig, const pt::SignalSpec& sp, Put&& put) {
-        put("table", Enum<pt::kTableNames>{}, sp.table);
-        put("address", Plain{}, sp.address);
-        if (pt::IsBitSignal(sig)) {
-            put("bit", Plain{}, sp.bit);
-            put("active_high", Plain{}, sp.active_high);
-        }
-        put("type", Enum<pt::kValueTypeNames>{}, sp.type);
-        put("word_order", Enum<pt::kOrderNames>{}, sp.word_order);
-        put("byte_order", Enum<pt::kOrderNames>{}, sp.byte_order);
-        put("scale", Plain{}, sp.scale);
-        put(pt::IsPlatformSignal(sig) ? "offset_m" : "offset_deg", Plain{}, sp.offset);
-        put("invert", Plain{}, sp.invert);
-        if (sp.wrap) {
-            put("wrap_deg", MinMax<>{}, std::tie(sp.wrap_min_deg, sp.wrap_max_deg));
-        }
-        if (sp.has_limits) {
-            put("limits_deg", MinMax<>{}, std::tie(sp.min_deg, sp.max_deg));
-        }
     }
     static YAML::Node Describe(const pt::RegisterMapConfig& map) {
         YAML::Node out;
@@ -435,9 +515,11 @@ struct Signals {
                 continue;
             }
             YAML::Node n = out[std::string(pt::SignalName(sig))];
-            Each(sig, map[sig], [&n](const char* key, auto codec, const auto& v) {
-                n[key] = decltype(codec)::Describe(v);
-            });
+            for (const SignalKey& row : SignalKeys()) {
+                if (row.ShownFor(sig, map[sig])) {
+                    n[row.key.path] = row.describe(map[sig]);
+                }
+            }
         }
         return out;
     }
@@ -449,21 +531,20 @@ struct Signals {
                 continue;
             }
             std::string one;
-            Each(sig, map[sig], [&](const char* key, auto codec, const auto& v) {
-                one += (one.empty() ? "" : ", ") + std::string(key) + ": " +
-                       decltype(codec)::Write(v, precision);
-            });
+            for (const SignalKey& row : SignalKeys()) {
+                if (row.ShownFor(sig, map[sig])) {
+                    one += (one.empty() ? "" : ", ") + std::string(row.key.path) + ": " +
+                           row.write(map[sig], precision);
+                }
+            }
             out += (out.empty() ? "" : ", ") + std::string(pt::SignalName(sig)) + ": {" + one + "}";
         }
         return "{" + out + "}";
     }
     static bool Same(const pt::SignalSpec& a, const pt::SignalSpec& b) {
-        return std::tie(a.enabled, a.table, a.address, a.type, a.word_order, a.byte_order, a.scale,
-                        a.offset, a.invert, a.wrap, a.wrap_min_deg, a.wrap_max_deg, a.has_limits,
-                        a.min_deg, a.max_deg, a.bit, a.active_high) ==
-               std::tie(b.enabled, b.table, b.address, b.type, b.word_order, b.byte_order, b.scale,
-                        b.offset, b.invert, b.wrap, b.wrap_min_deg, b.wrap_max_deg, b.has_limits,
-                        b.min_deg, b.max_deg, b.bit, b.active_high);
+        return a.enabled == b.enabled &&
+               std::all_of(SignalKeys().begin(), SignalKeys().end(),
+                           [&](const SignalKey& row) { return row.same(a, b); });
     }
 };
 
