@@ -1190,6 +1190,37 @@ void ReadSection(YamlSection& s,
     s.Finish();
 }
 
+// A section inside a section whose chosen keys are all plain values (no list, no map, no
+// section of their own) goes on one line, "tcp: {host: 127.0.0.3, port: 502}", as hatch-sim
+// always wrote its links; "" when the section is not like that.
+std::string FlowSection(const std::string& sub,
+                        const DaemonConfig& c,
+                        const std::set<const ConfigKey*>& chosen,
+                        int precision) {
+    std::string items;
+    for (const ConfigKey* k : chosen) {
+        const std::string_view path(k->path);
+        if (path.substr(0, sub.size()) != sub) {
+            continue;
+        }
+        const std::string value = k->write(c, precision);
+        if (path.substr(sub.size()).find('.') != std::string_view::npos || value.empty() ||
+            value[0] == '[' || value[0] == '{') {
+            return "";
+        }
+    }
+    Walk(
+        sub,
+        [&](const ConfigKey& k) {
+            if (chosen.count(&k) != 0) {
+                items += (items.empty() ? "" : ", ") + std::string(k.Leaf()) + ": " +
+                         k.write(c, precision);
+            }
+        },
+        [](const std::string&) {});
+    return "{" + items + "}";
+}
+
 void WriteSection(std::ostream& os,
                   const std::string& prefix,
                   const DaemonConfig& c,
@@ -1209,10 +1240,16 @@ void WriteSection(std::ostream& os,
             const bool any = std::any_of(chosen.begin(), chosen.end(), [&](const ConfigKey* k) {
                 return std::string_view(k->path).substr(0, sub.size()) == sub;
             });
-            if (any) {
-                os << indent << name << ":\n";
-                WriteSection(os, sub, c, chosen, precision);
+            if (!any) {
+                return;
             }
+            const std::string flow = prefix.empty() ? "" : FlowSection(sub, c, chosen, precision);
+            if (!flow.empty()) {
+                os << indent << name << ": " << flow << "\n";
+                return;
+            }
+            os << indent << name << ":\n";
+            WriteSection(os, sub, c, chosen, precision);
         });
 }
 

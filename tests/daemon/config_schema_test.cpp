@@ -5,6 +5,8 @@
 
 #include "config.hpp"
 
+#include "config_error.hpp"
+
 #include <gtest/gtest.h>
 
 #include <fstream>
@@ -178,14 +180,7 @@ log: {level: debug, sink: journal, warn_interval_s: 5, debug_images: true,
       debug_dir: /var/tmp/dbg}
 )";
 
-std::string ErrorOf(const std::string& text) {
-    try {
-        (void)ParseConfig(text, "test.yaml");
-    } catch (const ConfigError& e) {
-        return e.what();
-    }
-    return "";
-}
+const auto& ErrorOf = test::ConfigErrorOf;
 
 // `path: value` as nested block YAML ("a.b.c" → "a:\n  b:\n    c: value\n"): the value is on
 // the line numbered the path's depth.
@@ -248,7 +243,9 @@ TEST(ConfigSchema, EveryKeyRoundTripsThroughTheWriter) {
         ConfigYamlWriter one(varied);
         one.Add(k);
         const std::string single = one.Yaml();
-        EXPECT_EQ(std::count(single.begin(), single.end(), '\n'), Depth(k.path)) << single;
+        // A line a section, but a section of plain values inside another is one line.
+        EXPECT_LE(std::count(single.begin(), single.end(), '\n'), Depth(k.path)) << single;
+        EXPECT_NE(single.find(std::string(k.Leaf()) + ": "), std::string::npos) << single;
         DaemonConfig read;
         try {
             read = ParseConfig(single + kGeofence, "one");
@@ -280,22 +277,28 @@ TEST(ConfigSchema, TheWriterNestsSectionsOnceInTableOrder) {
     c.lidar.decoder.return_selection = m8::ReturnSelection::kReturn0;
     c.pt.track.latency_ns = 37'000'000;
     c.http.allowed_host_names = {"a.example"};
+    c.pt.poller.tcp.host = "10.0.0.3";
+    c.pt.poller.tcp.port = 1502;
     ConfigYamlWriter w(c);
     // Added out of order: the table decides; hatch.memory_budget_mib follows result in the
-    // table, yet hatch is opened once.
+    // table, yet hatch is opened once; a section of plain values inside another is one line,
+    // one with a list is not.
     w.Add(c.hatch.memory_budget_bytes)
         .Add(c.estimator.result.allow_inferred)
         .Add(c.hatch.cell_size_m)
         .Add(c.pt.track.latency_ns)
         .Add(c.lidar.mount_rpy_deg)
         .Add(c.lidar.decoder.return_selection)
-        .Add(c.http.allowed_host_names);
+        .Add(c.http.allowed_host_names)
+        .Add(c.pt.poller.tcp.port)
+        .Add(c.pt.poller.tcp.host);
     EXPECT_EQ(w.Yaml(10),
               "lidar:\n"
               "  returns: \"0\"\n"
               "  mount:\n"
               "    rpy_deg: [0, 89.7, 0.25]\n"
               "pt:\n"
+              "  tcp: {host: 10.0.0.3, port: 1502}\n"
               "  latency_ms: 37\n"
               "hatch:\n"
               "  cell_size_m: 0.1\n"

@@ -6,6 +6,8 @@
 
 #include "yaml_reader.hpp"
 
+#include "config_error.hpp"
+
 #include <gtest/gtest.h>
 
 #include <fstream>
@@ -22,14 +24,7 @@ geofence:
 )";
 
 // The error message for a config text, or "" when it loads.
-std::string ErrorOf(const std::string& text) {
-    try {
-        (void)ParseConfig(text, "test.yaml");
-    } catch (const ConfigError& e) {
-        return e.what();
-    }
-    return "";
-}
+const auto& ErrorOf = test::ConfigErrorOf;
 
 TEST(Config, TheDocumentedFileIsTheDefaults) {
     const std::string path = std::string(HATCH_TEST_DATA_DIR) + "/../../config/hatchd.yaml";
