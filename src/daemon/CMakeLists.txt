@@ -32,6 +32,7 @@ add_library(hatch_daemon_lib STATIC
     # the live graph (hatchd run / record): the loop's wiring, scan controller, recorder,
     # systemd notify
     live.cpp
+    status_json.cpp
     scan_controller.cpp
     record.cpp
     notify.cpp

@@ -10,6 +10,7 @@
 #include "record.hpp"
 #include "scan_controller.hpp"
 #include "scan_engine.hpp"
+#include "status_json.hpp"
 #include "version.hpp"
 #include "web_wiring.hpp"
 
@@ -39,25 +40,6 @@ int64_t SteadyNs() {
     return std::chrono::duration_cast<std::chrono::nanoseconds>(
                std::chrono::steady_clock::now().time_since_epoch())
         .count();
-}
-
-json RejectsJson(const m8::RejectCounters& r) {
-    json j = json::object();
-    for (std::size_t i = 0; i < r.by_reason.size(); ++i) {
-        if (r.by_reason[i] != 0) {
-            j[std::string(m8::RejectName(static_cast<m8::Reject>(i)))] = r.by_reason[i];
-        }
-    }
-    return j;
-}
-
-// Cycles by how their line search ran (track_window.hpp): full, track, track_fallback.
-json HoughWindowJson(const std::array<uint64_t, 3>& by_use) {
-    json j = json::object();
-    for (std::size_t i = 0; i < by_use.size(); ++i) {
-        j[std::string(HoughWindowUseName(static_cast<HoughWindowUse>(i)))] = by_use[i];
-    }
-    return j;
 }
 
 // The same warning at most once per interval; how many were held back is said next time.
@@ -788,132 +770,33 @@ json LiveDaemon::Impl::Status() const {
     const ScanEngineStatus& e = engine->status();
     json m8j;
     if (tcp) {
-        const m8::TcpClientStatus s = tcp->status();
-        m8j = {{"transport", LidarTransportName(LidarTransport::kTcp)},
-               {"endpoint", cfg.lidar.tcp.host + ":" + std::to_string(cfg.lidar.tcp.port)},
-               {"state", m8::LinkStateName(s.state)},
-               {"connected", s.state == m8::LinkState::kConnected},
-               {"connects", s.connects},
-               {"connect_failures", s.connect_failures},
-               {"disconnects", s.disconnects},
-               {"silence_timeouts", s.silence_timeouts},
-               {"bytes", s.bytes},
-               {"packets", s.packets},
-               {"packets_per_s", s.packets_per_s},
-               {"bytes_per_s", s.bytes_per_s},
-               {"framer_resyncs", s.framer.resyncs},
-               {"framer_rejects", RejectsJson(s.framer.rejects)},
-               {"last_error", s.last_error}};
+        m8j =
+            M8TcpJson(tcp->status(), cfg.lidar.tcp.host + ":" + std::to_string(cfg.lidar.tcp.port));
     } else {
-        const m8::UdpReceiverStatus s = udp->status();
-        m8j = {{"transport", LidarTransportName(LidarTransport::kUdp)},
-               {"port", udp_port},
-               // UDP has no connection: "connected" means packets within the last second.
-               {"connected", last_packet_ns != 0 && now - last_packet_ns < 1'000'000'000},
-               {"last_packet_age_s",
-                last_packet_ns == 0 ? -1.0 : static_cast<double>(now - last_packet_ns) * 1e-9},
-               {"datagrams", s.datagrams},
-               {"packets", s.packets},
-               {"packets_per_s", s.packets_per_s},
-               {"truncated", s.truncated},
-               {"kernel_drops", s.kernel_drops},
-               {"framer_rejects", RejectsJson(s.framer.rejects)},
-               {"last_error", s.last_error}};
+        m8j = M8UdpJson(udp->status(), udp_port, last_packet_ns == 0 ? -1 : now - last_packet_ns);
     }
-    m8j["decode_rejects"] = RejectsJson(e.decode_rejects);
-    m8j["loss"] = {{"gaps", e.loss.gaps},
-                   {"missing_packets", e.loss.missing_packets},
-                   {"time_jumps", e.loss.time_jumps},
-                   {"encoder_discontinuities", e.loss.encoder_discontinuities}};
-    m8j["clock"] = {{"jumps", e.clock.jumps}, {"drift_ppm", e.clock.drift_ppm}};
-    m8j["stream_gaps"] = e.stream_gaps;
+    AddM8ChainJson(m8j, e);
 
     const pt::PollerStats p = poller->Stats();
-    json exceptions = json::object();
-    for (std::size_t i = 0; i < p.exceptions.size(); ++i) {
-        if (p.exceptions[i] != 0) {
-            exceptions[i == 0 ? std::string("other") : std::to_string(i)] = p.exceptions[i];
-        }
-    }
     const double sample_age_s =
         p.last_sample_ns == 0 ? -1.0
                               : static_cast<double>(now - (p.last_sample_ns + offset_ns)) * 1e-9;
-    json ptj = {{"link", NameOf(pt::kLinkKindNames, cfg.pt.poller.link)},
-                {"state", pt::LinkStateName(p.state)},
-                {"connected", p.state != pt::LinkState::kDisconnected},
-                {"stale", p.state == pt::LinkState::kStale},
-                {"frozen", p.state == pt::LinkState::kFrozen},
-                {"polls", p.polls},
-                {"samples", p.samples},
-                {"last_sample_age_s", sample_age_s},
-                {"timeouts", p.timeouts},
-                {"exceptions", exceptions},
-                {"protocol_errors", p.protocol_errors},
-                {"link_errors", p.link_errors},
-                {"decode_errors", p.decode_errors},
-                {"reconnects", p.reconnects()},
-                {"connect_failures", p.connect_failures},
-                {"rtt_p50_ms", static_cast<double>(p.rtt_p50_ns) * 1e-6},
-                {"rtt_p99_ms", static_cast<double>(p.rtt_p99_ns) * 1e-6},
-                {"writes_ok", p.writes_ok},
-                {"writes_failed", p.writes_failed},
-                {"last_errno", p.last_errno}};
-    json track = json::object();
-    for (std::size_t i = 0; i < e.track.inserts.size(); ++i) {
-        track[std::string(pt::InsertStatusName(static_cast<pt::InsertStatus>(i)))] =
-            e.track.inserts[i];
-    }
-    ptj["track_inserts"] = track;
+    const json ptj =
+        PtJson(p, std::string(NameOf(pt::kLinkKindNames, cfg.pt.poller.link)), sample_age_s, e);
 
-    json platform = {{"source", PlatformSourceName(cfg.world.platform_source)}};
-    if (const PlatformTrack* p_track = engine->platform_track()) {
-        json inserts = json::object();
-        for (std::size_t i = 0; i < kPlatformInsertCount; ++i) {
-            inserts[std::string(PlatformInsertName(static_cast<PlatformInsert>(i)))] =
-                e.platform.inserts[i];
-        }
-        const Eigen::Vector3d xyz = p_track->last_xyz_m();
-        platform["xyz_m"] = p_track->has_reading() ? json{xyz.x(), xyz.y(), xyz.z()} : json();
-        platform["last_reading_age_s"] =
-            p_track->has_reading() ? static_cast<double>(now - p_track->last_t_ns()) * 1e-9 : -1.0;
-        platform["inserts"] = inserts;
-        platform["scans_stale"] = e.platform.scans_stale;
-        platform["scans_moving"] = e.platform.scans_moving;
-    } else {
-        const Eigen::Vector3d& xyz = cfg.world.platform_xyz_m;
-        platform["xyz_m"] = {xyz.x(), xyz.y(), xyz.z()};
-    }
+    const json platform = PlatformJson(cfg.world.platform_source, engine->platform_track(),
+                                       e.platform, cfg.world.platform_xyz_m, now);
 
-    json dropped = json::object();
-    for (const auto& [why, n] : e.firings_dropped_pt) {
-        dropped[why] = n;
-    }
-    json pipeline = {{"cycles", e.cycles},
-                     {"cycles_found", e.cycles_found},
-                     {"cycles_valid", e.cycles_valid},
-                     {"scans_not_evaluated", e.scans_not_evaluated},
-                     {"scans_with_loss", e.scans_with_loss},
-                     {"scans_discarded", e.scans_discarded},
-                     {"hough_window", HoughWindowJson(e.hough_window)},
-                     {"accumulating", engine->accumulating()},
-                     {"last_cycle_seq", last_seq},
-                     {"last_cycle_age_s",
-                      last_cycle_ns == 0 ? -1.0 : static_cast<double>(now - last_cycle_ns) * 1e-9},
-                     {"last_found", last_found},
-                     {"firings", e.firings},
-                     {"firings_between_scans", e.firings_between_scans},
-                     {"firings_dropped_pt", dropped},
-                     {"firings_dropped_overflow", e.firings_dropped_overflow},
-                     {"waiting_packets", e.waiting_packets},
-                     {"debug_images_written", debug_written},
-                     {"debug_images_failed", debug_failed}};
-    if (!last_reason.empty()) {
-        pipeline["last_reason"] = last_reason;
-    }
-    pipeline["last_valid"] = last_valid;
-    if (!last_valid && last_seq > 0) {
-        pipeline["last_result_reason"] = last_result_reason;
-    }
+    LastCycleStatus last;
+    last.seq = last_seq;
+    last.age_s = last_cycle_ns == 0 ? -1.0 : static_cast<double>(now - last_cycle_ns) * 1e-9;
+    last.found = last_found;
+    last.valid = last_valid;
+    last.reason = last_reason;
+    last.result_reason = last_result_reason;
+    last.debug_images_written = debug_written;
+    last.debug_images_failed = debug_failed;
+    const json pipeline = PipelineJson(e, engine->accumulating(), last);
     json out = {{"run_id", run_id},
                 {"version", hatch::daemon::Version()},
                 {"build", hatch::daemon::Build()},
