@@ -320,9 +320,10 @@ TEST(LiveFaults, PtDropExceptionsLateFrozenWrongAreCountedAndTheNextCycleIsGood)
                {"pt-wrong 5 10", [](const json& s) {
                     return s["pt"]["track_inserts"]["too_fast"].get<int>() >= 1;
                 }}});
-    // Frozen values while the PT moves: flagged, kept out of the track; then thawed.
+    // Frozen values while the PT moves: flagged, kept out of the track; then thawed. Frozen
+    // angles end no scan, so usually no cycle comes: three cycle periods (5.2 s) show that.
     ASSERT_TRUE(run.sim().Command("pt-freeze on").ok);
-    std::vector<json> frozen = run.More(1, std::chrono::seconds(30));
+    std::vector<json> frozen = run.More(1, std::chrono::seconds(16));
     ASSERT_TRUE(run.sim().Command("pt-freeze off").ok);
     for (const json& c : frozen) {
         if (c.value("found", false)) {
