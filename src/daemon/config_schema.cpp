@@ -214,11 +214,21 @@ struct Word : Plain {
     }
 };
 
+/// The factor a field holds its key's value in, as a type: clang 14 (the sanitizer and fuzz
+/// trees' compiler) takes no double as a template argument.
+struct SameUnit {
+    static constexpr double kFactor = 1.0;
+};
+struct DegreesToRadians {
+    static constexpr double kFactor = kDegToRad;
+};
+
 /// A number (or a list of numbers) the file gives in one unit and the field holds in another:
-/// field = value · Factor. The field goes through value and back even when the key is absent,
-/// as the reader always did.
-template <double Factor>
+/// field = value · Unit::kFactor. The field goes through value and back even when the key is
+/// absent, as the reader always did.
+template <class Unit>
 struct Scaled {
+    static constexpr double Factor = Unit::kFactor;
     static double ToKey(double f) { return f / Factor; }
     template <std::size_t N>
     static std::array<double, N> ToKey(const std::array<double, N>& f) {
@@ -259,9 +269,10 @@ struct Scaled {
     }
 };
 
-/// [min, max] into two fields (min < max), each field = value · Factor.
-template <double Factor = 1.0>
+/// [min, max] into two fields (min < max), each field = value · Unit::kFactor.
+template <class Unit = SameUnit>
 struct MinMax {
+    static constexpr double Factor = Unit::kFactor;
     static void Read(YamlSection& s, const ConfigKey& k, std::tuple<double&, double&> f) {
         double lo = std::get<0>(f) / Factor, hi = std::get<1>(f) / Factor;
         s.GetRange(k.Leaf(), lo, hi);
@@ -716,7 +727,7 @@ const std::vector<ConfigKey>& Table() {
             "-6.360003413290677, -3.1970013644268698, 0, 3.1970013644268698]",
             "the unit's own beam elevations in packet order (index 0 lowest); default: the "
             "vendor table (docs/m8-wire.md \"Geometry\")",
-            Scaled<kDegToRad>{}, HATCH_FIELD(c.lidar.points.vertical_angles_rad)),
+            Scaled<DegreesToRadians>{}, HATCH_FIELD(c.lidar.points.vertical_angles_rad)),
         Key("lidar.mount.xyz_m", "m", "[0.0, 0.0, 0.0]", "M8 measurement centre in T (t_TL)",
             Plain{}, HATCH_FIELD(c.lidar.mount_xyz_m)),
         Key("lidar.mount.rpy_deg", "deg", "[0.0, 90.0, 0.0]",
@@ -773,12 +784,13 @@ const std::vector<ConfigKey>& Table() {
             "at most this far past the newest sample, flagged", Millis{},
             HATCH_FIELD(c.pt.track.max_extrapolation_ns)),
         Key("pt.pan_max_speed_deg_s", "deg/s", "60.0",
-            "faster jumps between samples are rejected as impossible", Scaled<kDegToRad>{},
+            "faster jumps between samples are rejected as impossible", Scaled<DegreesToRadians>{},
             HATCH_FIELD(c.pt.track.pan_max_speed_rad_s)),
-        Key("pt.tilt_max_speed_deg_s", "deg/s", "60.0", "likewise for tilt", Scaled<kDegToRad>{},
-            HATCH_FIELD(c.pt.track.tilt_max_speed_rad_s)),
+        Key("pt.tilt_max_speed_deg_s", "deg/s", "60.0", "likewise for tilt",
+            Scaled<DegreesToRadians>{}, HATCH_FIELD(c.pt.track.tilt_max_speed_rad_s)),
         Key("pt.tilt_range_deg", "deg", "[-90.0, 90.0]", "tilt readings outside are rejected",
-            MinMax<kDegToRad>{}, HATCH_FIELDS(c.pt.track.tilt_min_rad, c.pt.track.tilt_max_rad)),
+            MinMax<DegreesToRadians>{},
+            HATCH_FIELDS(c.pt.track.tilt_min_rad, c.pt.track.tilt_max_rad)),
         Key("pt.tilt_axis_offset_m", "m", "[0.0, 0.0, 0.0]",
             "t_BT: tilt axis relative to the pan axis, in B", Plain{},
             HATCH_FIELD(c.pt.tilt_axis_offset_m)),
@@ -943,8 +955,8 @@ const std::vector<ConfigKey>& Table() {
         Key("hatch.acceptance.gate_floor_m", "m", "0.10", "the gate's floor", Plain{},
             HATCH_FIELD(c.estimator.acceptance.gate_floor_m)),
         Key("hatch.acceptance.gate_floor_theta_deg", "deg", "0.5",
-            "and turned from it by at most max(this, 4 σ_θ) + c / its length", Scaled<kDegToRad>{},
-            HATCH_FIELD(c.estimator.acceptance.gate_floor_theta_rad)),
+            "and turned from it by at most max(this, 4 σ_θ) + c / its length",
+            Scaled<DegreesToRadians>{}, HATCH_FIELD(c.estimator.acceptance.gate_floor_theta_rad)),
         Key("hatch.acceptance.check_tops", "", "true", "the wall-top check: a coaming is level",
             Plain{}, HATCH_FIELD(c.estimator.acceptance.check_tops)),
         Key("hatch.acceptance.top_tolerance_m", "m", "0.3",

@@ -49,12 +49,14 @@ hatch_add_fuzzer(json_server_fuzz
 hatch_add_fuzzer(config_fuzz
     SOURCES ${PROJECT_SOURCE_DIR}/tests/fuzz/config_fuzz.cpp
             ${PROJECT_SOURCE_DIR}/src/daemon/config.cpp
+            ${PROJECT_SOURCE_DIR}/src/daemon/config_schema.cpp
             ${PROJECT_SOURCE_DIR}/src/daemon/yaml_reader.cpp
             ${PROJECT_SOURCE_DIR}/src/yaml/strict_yaml.cpp
             ${PROJECT_SOURCE_DIR}/src/daemon/sweep_segmenter.cpp
     INCLUDES ${PROJECT_SOURCE_DIR}/src/daemon ${PROJECT_SOURCE_DIR}/src/yaml
     # What else config.cpp calls (the loss policy's Validate, in scan_engine.cpp) comes from the
-    # daemon's library; the fuzzed code is the four sources above.
+    # daemon's library; the fuzzed code is the five sources above (config_schema.cpp: the key
+    # table every key is read through).
     LIBS hatch::core hatch::m8 hatch::m8_net hatch::pt hatch::pt_modbus yaml-cpp hatch::daemon_lib)
 
 # systemd notify against a real AF_UNIX datagram socket (NOTIFY_SOCKET), and the unit checks
