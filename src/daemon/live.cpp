@@ -171,14 +171,10 @@ struct LiveDaemon::Impl : std::enable_shared_from_this<Impl> {
     uint64_t seq = 0;
     bool debug_next = false;  // `debug_images` asked while a scan was accumulating
     std::optional<CycleResult> last_result;
-    uint64_t last_seq = 0;
     int64_t started_ns = 0;
+    // The newest cycle as published (its age is worked out when status asks: last_cycle_ns).
+    LastCycleStatus last_cycle;
     int64_t last_cycle_ns = 0;
-    bool last_found = false;
-    std::string last_reason;
-    bool last_valid = false;  // the last cycle's answer for the PLC
-    std::string last_result_reason;
-    uint64_t debug_written = 0, debug_failed = 0;
     // Counters seen by the previous health check (warnings only on increases).
     uint64_t seen_dropped_pt = 0, seen_overflow = 0, seen_rejects = 0, seen_gaps = 0;
     uint64_t seen_pt_timeouts = 0, seen_pt_exceptions = 0, seen_connect_failures = 0;
@@ -443,7 +439,7 @@ uint16_t LiveDaemon::Impl::PlcStatusBits() const {
     set(m8_ok, plc::kM8Ok);
     set(pt_ok, plc::kPtOk);
     set(engine->accumulating() || st == ControllerState::kSweeping, plc::kScanActive);
-    set(last_valid, plc::kResultValid);
+    set(last_cycle.valid, plc::kResultValid);
     // Something a person must look at: a link down, or sweeps that fail.
     set(!m8_ok || !pt_ok || st == ControllerState::kBackoff, plc::kFault);
     set(controller->stopped(), plc::kStopped);
@@ -608,9 +604,9 @@ void LiveDaemon::Impl::OnCycle(const CycleResult& r, const CycleContext& c) {
         try {
             (void)WriteDebugImages(engine->pipeline(), r, cfg.log.debug_dir,
                                    "cycle_" + std::to_string(ctx.seq));
-            ++debug_written;
+            ++last_cycle.debug_images_written;
         } catch (const std::exception& e) {
-            ++debug_failed;
+            ++last_cycle.debug_images_failed;
             warn.Warn("debug_images", Now(), "debug images: {}", e.what());
         }
     }
@@ -618,12 +614,12 @@ void LiveDaemon::Impl::OnCycle(const CycleResult& r, const CycleContext& c) {
     // Beside seq: a PLC that sees seq go back to 1 with a new run_id knows hatchd restarted.
     cycle["run_id"] = run_id;
     last_result = r;
-    last_seq = ctx.seq;
+    last_cycle.seq = ctx.seq;
     last_cycle_ns = Now();
-    last_found = cycle.value("found", false);
-    last_reason = cycle.value("reason", std::string());
-    last_valid = ctx.result && ctx.result->valid;
-    last_result_reason = ctx.result ? ctx.result->reason : std::string("no answer");
+    last_cycle.found = cycle.value("found", false);
+    last_cycle.reason = cycle.value("reason", std::string());
+    last_cycle.valid = ctx.result && ctx.result->valid;
+    last_cycle.result_reason = ctx.result ? ctx.result->reason : std::string("no answer");
     // The PLC's registers first, from this very object: by the time the JSON line is on its
     // way the same answer is on Modbus.
     if (plc) {
@@ -635,14 +631,14 @@ void LiveDaemon::Impl::OnCycle(const CycleResult& r, const CycleContext& c) {
     }
     // The page after the PLC and the JSON socket: its view costs the loop a few ms.
     web->OnCycle(cycle, engine->pipeline(), r, ctx, Now());
-    const std::string answer =
-        last_valid ? std::string("answer valid") : "answer not valid: " + last_result_reason;
-    if (last_found) {
+    const std::string answer = last_cycle.valid ? std::string("answer valid")
+                                                : "answer not valid: " + last_cycle.result_reason;
+    if (last_cycle.found) {
         spdlog::info("cycle {}: found, size {:.2f} x {:.2f} m, t2 {:.3f} ms; {}", ctx.seq,
                      cycle["size_m"][0].get<double>(), cycle["size_m"][1].get<double>(),
                      cycle["t2_ms"].get<double>(), answer);
     } else {
-        spdlog::info("cycle {}: not found: {}; {}", ctx.seq, last_reason, answer);
+        spdlog::info("cycle {}: not found: {}; {}", ctx.seq, last_cycle.reason, answer);
     }
     if (opt.on_cycle) {
         opt.on_cycle(cycle);
@@ -665,17 +661,17 @@ ControlReply LiveDaemon::Impl::DebugImages() {
     }
     try {
         const auto files = WriteDebugImages(engine->pipeline(), *last_result, cfg.log.debug_dir,
-                                            "cycle_" + std::to_string(last_seq));
-        ++debug_written;
+                                            "cycle_" + std::to_string(last_cycle.seq));
+        ++last_cycle.debug_images_written;
         json names = json::array();
         for (const auto& f : files) {
             names.push_back(f.string());
         }
         ControlReply r;
-        r.data = {{"written", true}, {"seq", last_seq}, {"files", names}};
+        r.data = {{"written", true}, {"seq", last_cycle.seq}, {"files", names}};
         return r;
     } catch (const std::exception& e) {
-        ++debug_failed;
+        ++last_cycle.debug_images_failed;
         return {false, "failed", e.what(), json::object()};
     }
 }
@@ -758,9 +754,10 @@ std::string LiveDaemon::Impl::StatusLine() const {
         tcp ? m8::LinkStateName(tcp->status().state) : LidarTransportName(LidarTransport::kUdp);
     std::string line = fmt::format("m8 {}, pt {}, {} cycles", m8, pt::LinkStateName(p.state),
                                    engine->status().cycles);
-    if (last_seq > 0) {
-        line += last_found ? fmt::format(", last #{} found", last_seq)
-                           : fmt::format(", last #{} not found: {}", last_seq, last_reason);
+    if (last_cycle.seq > 0) {
+        line += last_cycle.found
+                    ? fmt::format(", last #{} found", last_cycle.seq)
+                    : fmt::format(", last #{} not found: {}", last_cycle.seq, last_cycle.reason);
     }
     return line;
 }
@@ -787,15 +784,8 @@ json LiveDaemon::Impl::Status() const {
     const json platform = PlatformJson(cfg.world.platform_source, engine->platform_track(),
                                        e.platform, cfg.world.platform_xyz_m, now);
 
-    LastCycleStatus last;
-    last.seq = last_seq;
+    LastCycleStatus last = last_cycle;
     last.age_s = last_cycle_ns == 0 ? -1.0 : static_cast<double>(now - last_cycle_ns) * 1e-9;
-    last.found = last_found;
-    last.valid = last_valid;
-    last.reason = last_reason;
-    last.result_reason = last_result_reason;
-    last.debug_images_written = debug_written;
-    last.debug_images_failed = debug_failed;
     const json pipeline = PipelineJson(e, engine->accumulating(), last);
     json out = {{"run_id", run_id},
                 {"version", hatch::daemon::Version()},
