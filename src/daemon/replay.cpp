@@ -185,6 +185,7 @@ class Stream {
             report_.notes.push_back("stream " + std::to_string(report_.totals.streams + 1) + ": " +
                                     traffic_);
         }
+        FinishPoll();
         engine_.Flush();
         report_.capture = replayer_.stats();
         report_.engine = engine_.status();
@@ -234,20 +235,75 @@ class Stream {
             ++report_.modbus_exceptions;
             return;
         }
-        // Each captured exchange is a poll of its own, assembled as the poller assembles its
-        // reads: the same decode, stamp (the midpoint, half the round trip as uncertainty),
-        // status flags and frozen check. Replay cannot know the commander's expected motion:
-        // without a moving bit the frozen check sees only the heartbeat.
-        assembler_.Begin();
-        assembler_.AddRead(TableOf(x.function_code), x.start_address, x.registers,
-                           x.request_time_ns, x.response_time_ns, true);
+        // A poll is the register map's read plan: one read, or several when pan and tilt sit in
+        // different tables or a signal lies too far from them. The poller makes one sample of
+        // them all, stamped from the read holding pan (and tilt when it can). So the captured
+        // reads of the plan are gathered the same way: a read at or before the previous one's
+        // place in the plan starts the next poll, and the plan's last read ends one. Should a
+        // read of the poll be missing from the capture, the poll ends with what it has (and
+        // gives no sample when that lacks pan or tilt). An exchange that is no read of the
+        // plan (another client's, or an older map's) is a poll of its own, stamped by itself.
+        const pt::Table table = TableOf(x.function_code);
+        const std::vector<pt::ReadGroup>& plan = map_.read_plan();
+        std::size_t k = plan.size();
+        for (std::size_t i = 0; i < plan.size(); ++i) {
+            if (plan[i].table == table && plan[i].start == x.start_address &&
+                plan[i].count == x.registers.size()) {
+                k = i;
+                break;
+            }
+        }
+        if (k == plan.size() || plan.size() == 1) {
+            FinishPoll();
+            assembler_.Begin();
+            assembler_.AddRead(table, x.start_address, x.registers, x.request_time_ns,
+                               x.response_time_ns, true);
+            poll_open_ = true;
+            FinishPoll();
+            return;
+        }
+        if (poll_open_ && k <= poll_last_) {
+            FinishPoll();
+        }
+        if (!poll_open_) {
+            assembler_.Begin();
+            poll_open_ = true;
+        }
+        assembler_.AddRead(table, x.start_address, x.registers, x.request_time_ns,
+                           x.response_time_ns, plan[k].essential);
+        poll_last_ = k;
+        if (k + 1 == plan.size() || !LaterRegisterRead(plan, k)) {
+            FinishPoll();
+        }
+    }
+
+    // Whether the plan holds a register read after read k: the capture holds no coil or
+    // discrete-input reads (FC01/02), so a poll whose tail is such reads ends at its last
+    // register read.
+    static bool LaterRegisterRead(const std::vector<pt::ReadGroup>& plan, std::size_t k) {
+        for (std::size_t i = k + 1; i < plan.size(); ++i) {
+            if (plan[i].table == pt::Table::kHolding || plan[i].table == pt::Table::kInput) {
+                return true;
+            }
+        }
+        return false;
+    }
+
+    // The poll gathered so far becomes a platform sample and a PT sample, as the poller's does.
+    void FinishPoll() {
+        if (!poll_open_) {
+            return;
+        }
+        poll_open_ = false;
         const pt::PtReading& reading = assembler_.reading();
-        // The platform registers may share this read or have their own (live: the same poll).
+        // The platform registers may share a read with pan and tilt or have their own.
         const std::optional<Eigen::Vector3d> platform =
             PlatformFromReading(reading, config_.world.platform_xyz_m.z());
         if (platform) {
             engine_.OnPlatformSample(reading.platform_t_ns, *platform);
         }
+        // Replay cannot know the commander's expected motion: without a moving bit the frozen
+        // check sees only the heartbeat.
         const std::optional<pt::PtSample> sample = assembler_.Finish(false);
         if (!sample) {
             if (!platform) {
@@ -263,6 +319,8 @@ class Stream {
     const pt::RegisterMap& map_;
     ReplayReport& report_;
     pt::SampleAssembler assembler_;
+    bool poll_open_ = false;     // reads of a poll gathered, its sample not made yet
+    std::size_t poll_last_ = 0;  // the plan's index of the poll's latest read
     int64_t latest_ns_ = INT64_MIN;
     bool closed_ = false;
     bool has_m8_ = false;

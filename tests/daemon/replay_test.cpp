@@ -601,6 +601,71 @@ TEST_F(ReplayFixture, EveryCaptureThatDoesNotContinueThePreviousIsAStreamOfItsOw
     EXPECT_NE(r.notes[0].find("truncated"), std::string::npos) << r.notes[0];
 }
 
+// A PT whose tilt is an input register while pan is a holding one: the poller reads both at
+// every poll and makes one sample of them, stamped from the pan read (the plan's first). The
+// capture holds the two reads as two exchanges, and replay gathers them into that one sample.
+// A poll whose tilt read is missing from the capture gives no sample, and is counted.
+TEST_F(ReplayFixture, APollOfTwoReadsIsOneSampleStampedFromItsFirstRead) {
+    const std::string yaml = std::string(kConfigYaml) + R"(
+pt:
+  registers:
+    signals:
+      pan_pos:  {table: holding, address: 0, type: int32, scale: 0.01, wrap_deg: [0.0, 360.0]}
+      tilt_pos: {table: input, address: 0, type: int32, scale: 0.01}
+)";
+    const DaemonConfig config = ParseConfig(yaml, "test");
+    const pt::RegisterMap map(config.pt.registers);
+    ASSERT_EQ(map.read_plan().size(), 2U);
+    const std::string path = (dir_ / "two_reads.pcapng").string();
+    CaptureFileWriter out = CaptureFileWriter::Create(path, {});
+    const Endpoint host{Ipv4(127, 0, 0, 1), 50000, {}};
+    const Endpoint m8{Ipv4(127, 0, 0, 2), 4141, {}};
+    const Endpoint pt_host{Ipv4(127, 0, 0, 1), 50001, {}};
+    const Endpoint pt_server{Ipv4(127, 0, 0, 3), 502, {}};
+    capture::TcpStreamWriter m8_tcp(out, host, m8);
+    capture::TcpStreamWriter pt_tcp(out, pt_host, pt_server);
+    capture::ModbusTcpWriter modbus(pt_tcp);
+    m8_tcp.Open(traffic_->front().t_ns - 1'000'000);
+    pt_tcp.Open(traffic_->front().t_ns - 1'000'000);
+    std::vector<test::Event> decoded;
+    uint64_t polls = 0, tilt_lost = 0;
+    for (const test::Event& e : *traffic_) {
+        if (e.is_packet) {
+            m8_tcp.Send(e.t_ns, e.bytes);
+            decoded.push_back(e);
+            continue;
+        }
+        std::array<uint16_t, 2> pan{}, tilt{};
+        map.EncodeValue(pt::Signal::kPanPos, e.sample.pan_rad / test::kDeg, pan);
+        map.EncodeValue(pt::Signal::kTiltPos, e.sample.tilt_rad / test::kDeg, tilt);
+        modbus.Read(e.t_ns - 100'000, e.t_ns + 100'000, 1, 3, 0, pan);
+        if (++polls % 50 == 0) {
+            ++tilt_lost;  // the capture lost this poll's second read
+            continue;
+        }
+        modbus.Read(e.t_ns + 150'000, e.t_ns + 350'000, 1, 4, 0, tilt);
+        pt::PtReading r;
+        (void)map.Decode(pt::Table::kHolding, 0, pan, r);
+        (void)map.Decode(pt::Table::kInput, 0, tilt, r);
+        test::Event d = e;
+        d.sample.pan_rad = r.pan_rad;
+        d.sample.tilt_rad = r.tilt_rad;
+        d.sample.uncertainty_ns = 100'000;  // half the pan read's round trip
+        decoded.push_back(d);
+    }
+    out.Flush();
+    ASSERT_GT(tilt_lost, 0U);
+    std::vector<nlohmann::json> replayed;
+    const ReplayReport report =
+        Replay(config, {path}, {}, [&](const nlohmann::json& j) { replayed.push_back(j); });
+    ASSERT_EQ(replayed.size(), 2U);
+    for (const auto& c : replayed) {
+        EXPECT_TRUE(c["found"]) << c.dump();
+    }
+    ExpectSameCycles(replayed, Direct(config, decoded));
+    EXPECT_EQ(report.modbus_not_decoded, tilt_lost);
+}
+
 // A file that is no capture is an error naming it and where reading stopped; --keep-going
 // (keep_going) skips it with the same words and plays the rest.
 TEST_F(ReplayFixture, AnUnreadableCaptureIsAnErrorNamingTheFileUnlessKeepGoing) {
