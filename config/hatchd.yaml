@@ -168,6 +168,8 @@ hatch:                      # the pipeline (paper §5); defaults are the paper's
                             # ridge) is refused, and a line that does top out there, parallel to
                             # its opposite wall, over min_expected_fraction of the span, is taken
     last_wall_fraction: 0.1 # ... or over this much, when the other three walls are level there
+    max_overrun_m: 1.0      # ... but not when both walls across it run on past it by more than
+                            # this: a coaming's walls end at its corners, so it is cargo inside
   memory_budget_mib: 64.0   # grids + images + accumulators; larger configs are refused
 
 result:                     # when the cycle's answer ("result") is valid for the PLC to act on

@@ -44,6 +44,10 @@ struct AcceptanceConfig {
     /// other (a coaming, a rail car's top chord, is level).
     bool check_tops = true;
     double top_tolerance_m = 0.3;
+    /// A line the wall-top check would take is refused when both walls across it run on past it
+    /// by more than this: a coaming's walls end at its corners (wall thickness and a cell past
+    /// the line), so the line lies inside the opening.
+    double max_overrun_m = 1.0;
 
     /// Throws std::invalid_argument naming the first impossible field.
     void Validate() const;

@@ -30,6 +30,25 @@ std::size_t SideOf(const LineCandidate& c) {
     return c.family == Family::kAlongY ? (negative ? 0U : 1U) : (negative ? 2U : 3U);
 }
 
+// How far the segment of `across` runs on past the line of `w`, away from the origin (m).
+double RunsOnPast(const LineCandidate& w, const LineCandidate& across) {
+    const Eigen::Vector2d n(std::cos(w.line.theta_rad), std::sin(w.line.theta_rad));
+    const double outward = w.line.rho_m < 0.0 ? -1.0 : 1.0;
+    return std::max(outward * (n.dot(across.segment_start_m) - w.line.rho_m),
+                    outward * (n.dot(across.segment_end_m) - w.line.rho_m));
+}
+
+// A coaming's walls end at its corners. When both walls across a line run on past it for more
+// than max_overrun_m, the line lies inside the opening: a ridge or a heap's edge of cargo that
+// tops out at the coaming's level, which Eq. (7)'s nearest-line rule would take for the wall
+// and so make the hatch metres too short.
+bool InsideAcross(const LineCandidate& w,
+                  const LineCandidate& a0,
+                  const LineCandidate& a1,
+                  const AcceptanceConfig& cfg) {
+    return RunsOnPast(w, a0) > cfg.max_overrun_m && RunsOnPast(w, a1) > cfg.max_overrun_m;
+}
+
 // A level frame: on each side the innermost line that tops out at one depth.
 struct Frame {
     std::array<int, 4> wall{-1, -1, -1, -1};
@@ -100,6 +119,8 @@ Frame BuildFrame(const HatchPipeline& pipeline,
         const std::size_t a0 = s < 2 ? 2 : 0, a1 = a0 + 1;
         const bool spanned = f.wall[a0] >= 0 && f.wall[a1] >= 0;
         double need = cfg.min_segment_m, lo = -1e300, hi = 1e300;
+        const LineCandidate* across0 = spanned ? &c[static_cast<std::size_t>(f.wall[a0])] : nullptr;
+        const LineCandidate* across1 = spanned ? &c[static_cast<std::size_t>(f.wall[a1])] : nullptr;
         if (spanned) {
             const double r0 = c[static_cast<std::size_t>(f.wall[a0])].line.rho_m;
             const double r1 = c[static_cast<std::size_t>(f.wall[a1])].line.rho_m;
@@ -122,7 +143,7 @@ Frame BuildFrame(const HatchPipeline& pipeline,
             }
             const Eigen::Vector2d mid = 0.5 * (w.segment_start_m + w.segment_end_m);
             const double along = w.family == Family::kAlongY ? mid.y() : mid.x();
-            if (along < lo || along > hi) {
+            if (along < lo || along > hi || (spanned && InsideAcross(w, *across0, *across1, cfg))) {
                 continue;
             }
             // Parallel to the opposite side is checked once the frame stands (below): two
@@ -182,7 +203,9 @@ Frame BuildFrame(const HatchPipeline& pipeline,
             const double along = w.family == Family::kAlongY ? mid.y() : mid.x();
             fits = w.segment_length_m >=
                        std::max(cfg.min_segment_m, fraction[s] * std::abs(r1 - r0)) &&
-                   along >= std::min(r0, r1) - 0.5 && along <= std::max(r0, r1) + 0.5;
+                   along >= std::min(r0, r1) - 0.5 && along <= std::max(r0, r1) + 0.5 &&
+                   !InsideAcross(w, c[static_cast<std::size_t>(f.wall[a0])],
+                                 c[static_cast<std::size_t>(f.wall[a1])], cfg);
         }
         fits = fits && parallel(s, w);
         if (!fits) {
@@ -237,6 +260,7 @@ void AcceptanceConfig::Validate() const {
     in(gate_floor_m, 0.01, 10.0, "gate_floor_m");
     in(gate_floor_theta_rad, 0.0001, 0.5, "gate_floor_theta_rad");
     in(top_tolerance_m, 0.05, 10.0, "top_tolerance_m");
+    in(max_overrun_m, 0.1, 100.0, "max_overrun_m");
 }
 
 ExpectedWalls ExpectedFromPrediction(const PredictedWalls& p, const AcceptanceConfig& config) {
@@ -593,8 +617,10 @@ WallTops CheckWallTops(const HatchPipeline& pipeline,
         if (!consistent(across0) || !consistent(across1)) {
             continue;
         }
-        const Line& a0 = candidates[*pick[across0]].line;
-        const Line& a1 = candidates[*pick[across1]].line;
+        const LineCandidate& across_c0 = candidates[*pick[across0]];
+        const LineCandidate& across_c1 = candidates[*pick[across1]];
+        const Line& a0 = across_c0.line;
+        const Line& a1 = across_c1.line;
         const double span = std::abs(a1.rho_m - a0.rho_m);
         const bool have_opposite = consistent(opposite);
         const double opp_theta = have_opposite ? candidates[*pick[opposite]].line.theta_rad : 0.0;
@@ -614,7 +640,8 @@ WallTops CheckWallTops(const HatchPipeline& pipeline,
                 }
                 const Eigen::Vector2d mid = 0.5 * (c.segment_start_m + c.segment_end_m);
                 const double along = fam == Family::kAlongY ? mid.y() : mid.x();
-                if (along < lo - 0.5 || along > hi + 0.5) {
+                if (along < lo - 0.5 || along > hi + 0.5 ||
+                    InsideAcross(c, across_c0, across_c1, config)) {
                     continue;
                 }
                 if (have_opposite) {

@@ -965,6 +965,9 @@ const std::vector<ConfigKey>& Table() {
         Key("hatch.acceptance.last_wall_fraction", "", "0.1",
             "... or over this much, when the other three walls are level there", Plain{},
             HATCH_FIELD(c.estimator.acceptance.last_wall_fraction)),
+        Key("hatch.acceptance.max_overrun_m", "m", "1.0",
+            "... but not when both walls across it run on past it by more than this", Plain{},
+            HATCH_FIELD(c.estimator.acceptance.max_overrun_m)),
         // ---------------------------------------------------------------- result
         Key("result.max_corner_sigma_m", "m", "0.05", "any corner's σ above this: not valid",
             Plain{}, HATCH_FIELD(c.estimator.result.max_corner_sigma_m)),

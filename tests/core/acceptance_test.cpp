@@ -117,6 +117,9 @@ TEST(Acceptance, ConfigIsValidated) {
     c.last_wall_fraction = c.min_expected_fraction + 0.05;
     EXPECT_THROW(c.Validate(), std::invalid_argument);
     c = {};
+    c.max_overrun_m = 0.0;
+    EXPECT_THROW(c.Validate(), std::invalid_argument);
+    c = {};
     EXPECT_NO_THROW(c.Validate());
 }
 

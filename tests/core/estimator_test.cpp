@@ -346,6 +346,39 @@ TEST_F(EstimatorTest, ALineInsideThatTopsOutBelowTheCoamingIsRefused) {
     EXPECT_TRUE(e.result.valid) << e.result.reason;
 }
 
+// A rail car's x_max end heaped over but for 1.0 m, and 5 m inside it a ridge of cargo whose
+// 0.8 m face tops out at the coaming's level: both pieces are long enough for the level frame's
+// x_max, and Eq. (7) takes the nearer. The side walls run on 5 m past the ridge but end at the
+// true end wall (max_overrun_m), so the ridge is refused and the hatch keeps its length.
+TEST_F(EstimatorTest, ALevelRidgeThatTheSideWallsRunPastIsNotTheEndWall) {
+    SyntheticHatch h = RailCar();
+    h.wall_extent_m[1] = 1.0;
+    std::vector<Eigen::Vector3f> pts = h.Points();
+    const double u = h.length_x_m / 2 - 5.0;
+    for (double z = h.coaming_top_m; z <= h.coaming_top_m + 1.5; z += 0.03) {
+        for (double v = -0.4; v <= 0.4; v += 0.03) {
+            pts.push_back(h.ToP(u, v, z));
+        }
+    }
+    auto scan = [&] {
+        pipeline_->Reset();
+        pipeline_->AddPoints(pts);
+        return estimator_->Estimate(*pipeline_, ScanEvidence{});
+    };
+    EstimatorConfig no_overrun;
+    no_overrun.acceptance.max_overrun_m = 100.0;
+    Make(RailCarPipeline(), no_overrun);
+    HatchEstimate e = scan();
+    ASSERT_TRUE(e.measurement.found) << e.measurement.reason;
+    EXPECT_NEAR(e.measurement.edges[1].line.rho_m, h.centre_m.x() + u, 0.1)
+        << "without the rule the ridge is x_max";
+    Make(RailCarPipeline());
+    e = scan();
+    ASSERT_TRUE(e.measurement.found) << e.measurement.reason;
+    EXPECT_EQ(e.measurement.edge_fits[1].acceptance, Acceptance::kOtherWalls);
+    EXPECT_LT(WorstCornerError(e.measurement.corners, h), 0.03);
+}
+
 TEST_F(EstimatorTest, AnAxisWithNeitherWallSeenIsNotValid) {
     Make();
     SyntheticHatch h = RailCar();

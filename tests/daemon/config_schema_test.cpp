@@ -128,7 +128,7 @@ hatch:
   acceptance: {enabled: false, min_expected_fraction: 0.25, min_segment_m: 0.7,
                min_confidence: 0.6, gate_sigmas: 3.5, gate_floor_m: 0.12,
                gate_floor_theta_deg: 0.75, check_tops: false, top_tolerance_m: 0.35,
-               last_wall_fraction: 0.15}
+               last_wall_fraction: 0.15, max_overrun_m: 1.5}
   memory_budget_mib: 128.5
 result: {max_corner_sigma_m: 0.06, max_carried_cycles: 4, max_size_jump_m: 0.4,
          allow_inferred: true}
