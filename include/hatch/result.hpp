@@ -225,4 +225,8 @@ struct CycleResult {
     std::string acceptance_note;
 };
 
+/// The depth the chosen walls top out at: the median of their measured tops
+/// (EdgeFit::top_depth_m; the mean of the middle two of an even count), when any was measured.
+std::optional<double> MedianWallTop(const CycleResult& r);
+
 }  // namespace hatch

@@ -340,18 +340,7 @@ HatchResult HatchEstimator::AnswerFromMeasurement(const CycleResult& m,
 // The depth the calibration's angles act over: the walls' tops as this scan measured them (the
 // median, HatchPipeline::WallTopDepth), else the geofence's deepest, which overstates it.
 double HatchEstimator::CoamingDepth(const CycleResult& m) const {
-    std::vector<double> tops;
-    for (const EdgeFit& f : m.edge_fits) {
-        if (f.top_depth_m && std::isfinite(*f.top_depth_m)) {
-            tops.push_back(*f.top_depth_m);
-        }
-    }
-    if (tops.empty()) {
-        return pipeline_config_.geofence.z_max_m;
-    }
-    std::sort(tops.begin(), tops.end());
-    const std::size_t n = tops.size();
-    return n % 2 == 1 ? tops[n / 2] : 0.5 * (tops[n / 2 - 1] + tops[n / 2]);
+    return MedianWallTop(m).value_or(pipeline_config_.geofence.z_max_m);
 }
 
 // Each corner's σ gets the calibration's part in quadrature; each wall's σ (for the safe

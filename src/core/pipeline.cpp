@@ -9,6 +9,7 @@
 #include <sstream>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 namespace hatch {
 
@@ -799,6 +800,21 @@ void HatchPipeline::SafeOutline(CycleResult& r) const {
     }
     r.corners_safe = *safe;
     r.safe_valid = true;
+}
+
+std::optional<double> MedianWallTop(const CycleResult& r) {
+    std::vector<double> tops;
+    for (const EdgeFit& f : r.edge_fits) {
+        if (f.top_depth_m && std::isfinite(*f.top_depth_m)) {
+            tops.push_back(*f.top_depth_m);
+        }
+    }
+    if (tops.empty()) {
+        return std::nullopt;
+    }
+    std::sort(tops.begin(), tops.end());
+    const std::size_t n = tops.size();
+    return n % 2 == 1 ? tops[n / 2] : 0.5 * (tops[n / 2 - 1] + tops[n / 2]);
 }
 
 }  // namespace hatch

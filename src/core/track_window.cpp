@@ -116,21 +116,6 @@ WindowedCycle FinishTier(const HatchPipeline& pipeline,
     return out;
 }
 
-// The median depth the chosen walls top out at, when measured.
-std::optional<double> FrameTop(const CycleResult& r) {
-    std::vector<double> tops;
-    for (const EdgeFit& f : r.edge_fits) {
-        if (f.top_depth_m && std::isfinite(*f.top_depth_m)) {
-            tops.push_back(*f.top_depth_m);
-        }
-    }
-    if (tops.empty()) {
-        return std::nullopt;
-    }
-    std::sort(tops.begin(), tops.end());
-    return tops[tops.size() / 2];
-}
-
 // The inside of a found outline as Hough boxes: each wall's lines parallel to it (within 1°),
 // from two cells inside it to the PT's side (Eq. (7)'s walls lie on both sides of the origin).
 HoughWindow InsideOf(const CycleResult& r, double cell_m) {
@@ -177,14 +162,14 @@ WindowedCycle FinishWithTrack(const HatchPipeline& pipeline,
         // faces, a level frame of four long walls, and Eq. (7) takes it for the hatch. The
         // coaming is then a level frame inside it in the shallow images, topping out lower
         // than the surround by more than the wall-top tolerance. Only then is it the answer.
-        const std::optional<double> outer_top = FrameTop(deep.result);
+        const std::optional<double> outer_top = MedianWallTop(deep.result);
         const double tol = acceptance->config.top_tolerance_m;
         if (!outer_top) {
             return deep;
         }
         const HoughWindow inside = InsideOf(deep.result, cell);
         CycleResult inner = Search(pipeline, &inside, prediction, &tight, WallTier::kShallow);
-        const std::optional<double> inner_top = inner.found ? FrameTop(inner) : std::nullopt;
+        const std::optional<double> inner_top = inner.found ? MedianWallTop(inner) : std::nullopt;
         if (!inner_top || !(*inner_top > *outer_top + tol)) {
             return deep;
         }

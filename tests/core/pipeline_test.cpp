@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numbers>
 #include <random>
 
@@ -356,6 +357,20 @@ TEST(PipelineConfig, ImpossibleParametersNameTheField) {
     c = {};
     EXPECT_NO_THROW(HatchPipeline{c});
     EXPECT_LE(HatchPipeline::MemoryFor(c), c.memory_budget_bytes);
+}
+
+// The walls' common top: the median of those measured (the calibration's depth, and the
+// surround-above-coaming decision both use it).
+TEST(MedianWallTop, IsTheMedianOfTheMeasuredTopsAndNothingWithoutOne) {
+    CycleResult r;
+    EXPECT_FALSE(MedianWallTop(r).has_value());
+    r.edge_fits[0].top_depth_m = 12.0;
+    r.edge_fits[1].top_depth_m = 10.0;
+    r.edge_fits[2].top_depth_m = std::numeric_limits<double>::quiet_NaN();  // not measured
+    r.edge_fits[3].top_depth_m = 11.0;
+    EXPECT_DOUBLE_EQ(*MedianWallTop(r), 11.0);
+    r.edge_fits[2].top_depth_m = 10.4;
+    EXPECT_DOUBLE_EQ(*MedianWallTop(r), 0.5 * (10.4 + 11.0));  // the middle two of four
 }
 
 }  // namespace
