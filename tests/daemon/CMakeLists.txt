@@ -12,15 +12,11 @@ hatch_add_test(json_server_test SOURCES json_server_test.cpp LIBS hatch::daemon_
 hatch_add_test(json_request_test SOURCES json_request_test.cpp LIBS hatch::daemon_lib)
 hatch_add_test(json_commands_test SOURCES json_commands_test.cpp LIBS hatch::daemon_lib)
 hatch_add_test(status_json_test SOURCES status_json_test.cpp LIBS hatch::daemon_lib)
-if(TARGET hatchctl)
-    add_dependencies(json_server_test hatchctl)
-endif()
+add_dependencies(json_server_test hatchctl)
 # Corners against truth through hatch-eval's matcher (truth_match.hpp), here and in every test
 # that includes live_harness.hpp.
-if(TARGET hatch::sim AND TARGET hatch::eval)
-    hatch_add_test(sim_replay_test SOURCES sim_replay_test.cpp
-        LIBS hatch::daemon_lib hatch::sim hatch::eval)
-endif()
+hatch_add_test(sim_replay_test SOURCES sim_replay_test.cpp
+    LIBS hatch::daemon_lib hatch::sim hatch::eval)
 
 # libFuzzer targets for the JSON socket (clang only): the pure request parser
 # (tests/fuzz/json_request_fuzz.cpp) and a real JsonServer over loopback
@@ -62,16 +58,14 @@ hatch_add_fuzzer(config_fuzz
 # systemd notify against a real AF_UNIX datagram socket (NOTIFY_SOCKET), and the unit checks
 # (systemd-analyze verify + security score; skipped when systemd-analyze is missing).
 hatch_add_test(notify_test SOURCES notify_test.cpp LIBS hatch::daemon_lib)
-if(TARGET hatchd)
-    add_dependencies(notify_test hatchd)  # HatchdRunSaysReadyPingsAndStopsOnSigterm
-    add_test(NAME check_unit
-        COMMAND ${PROJECT_SOURCE_DIR}/tools/check-unit.sh --hatchd $<TARGET_FILE:hatchd> 2.0)
-    set_tests_properties(check_unit PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 120)
-    # The .deb from this build dir: binaries, the unit as in systemd/, the conffile, Depends.
-    add_test(NAME check_package
-        COMMAND ${PROJECT_SOURCE_DIR}/tools/check-unit.sh --package ${PROJECT_BINARY_DIR})
-    set_tests_properties(check_package PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
-endif()
+add_dependencies(notify_test hatchd)  # HatchdRunSaysReadyPingsAndStopsOnSigterm
+add_test(NAME check_unit
+    COMMAND ${PROJECT_SOURCE_DIR}/tools/check-unit.sh --hatchd $<TARGET_FILE:hatchd> 2.0)
+set_tests_properties(check_unit PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 120)
+# The .deb from this build dir: binaries, the unit as in systemd/, the conffile, Depends.
+add_test(NAME check_package
+    COMMAND ${PROJECT_SOURCE_DIR}/tools/check-unit.sh --package ${PROJECT_BINARY_DIR})
+set_tests_properties(check_package PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
 if(HATCH_BUILD_BENCHMARKS)
     hatch_add_benchmark(notify_bench SOURCES notify_bench.cpp LIBS hatch::daemon_lib)
     # box_traffic.hpp checks its packets with gtest's EXPECT: gtest without its main.
@@ -80,25 +74,21 @@ if(HATCH_BUILD_BENCHMARKS)
 endif()
 
 # PT latency calibration on a generated bidirectional rail-car capture.
-if(TARGET hatch::sim AND TARGET hatch::eval)
-    hatch_add_test(calibrate_test SOURCES calibrate_test.cpp
-        LIBS hatch::daemon_lib hatch::sim hatch::eval)
-    target_compile_definitions(calibrate_test PRIVATE HATCH_SCENES_DIR="${PROJECT_SOURCE_DIR}/config/scenes")
-endif()
+hatch_add_test(calibrate_test SOURCES calibrate_test.cpp
+    LIBS hatch::daemon_lib hatch::sim hatch::eval)
+target_compile_definitions(calibrate_test PRIVATE HATCH_SCENES_DIR="${PROJECT_SOURCE_DIR}/config/scenes")
 hatch_add_test(track_json_test SOURCES track_json_test.cpp LIBS hatch::daemon_lib)
 hatch_add_test(scan_controller_test SOURCES scan_controller_test.cpp LIBS hatch::daemon_lib)
 # `hatchd record`'s file read back through replay's own reader; the debug images decoded with
 # libpng (the daemon's library links it privately, so the test names it itself).
 hatch_add_test(record_test SOURCES record_test.cpp LIBS hatch::daemon_lib)
 hatch_add_test(debug_images_test SOURCES debug_images_test.cpp LIBS hatch::daemon_lib PNG::PNG)
-if(TARGET hatch::sim AND TARGET hatch::eval)
-    # Real time on both sides: never beside another test on a 2-core machine.
-    hatch_add_test(live_test SOURCES live_test.cpp
-        LIBS hatch::daemon_lib hatch::sim hatch::eval spdlog::spdlog PROPERTIES RUN_SERIAL TRUE)
-    target_compile_definitions(live_test PRIVATE
-        HATCH_SCENES_DIR="${PROJECT_SOURCE_DIR}/config/scenes" HATCHD_BINARY="$<TARGET_FILE:hatchd>")
-    add_dependencies(live_test hatchd)
-endif()
+# Real time on both sides: never beside another test on a 2-core machine.
+hatch_add_test(live_test SOURCES live_test.cpp
+    LIBS hatch::daemon_lib hatch::sim hatch::eval spdlog::spdlog PROPERTIES RUN_SERIAL TRUE)
+target_compile_definitions(live_test PRIVATE
+    HATCH_SCENES_DIR="${PROJECT_SOURCE_DIR}/config/scenes" HATCHD_BINARY="$<TARGET_FILE:hatchd>")
+add_dependencies(live_test hatchd)
 
 # A short soak through the live path (the two-hour run is in docs/soak.md):
 # tools/soak.py runs hatch-sim --live and `hatchd run` for 100 s with a fault every 30 s and
@@ -106,7 +96,7 @@ endif()
 # reason, never wrong. Serial: it is a real-time run. PT gaps up to 300 ms are bridged, as in the
 # live tests: the test VM stalls threads for 50-100 ms at times (docs/soak.md).
 find_package(Python3 COMPONENTS Interpreter)
-if(Python3_Interpreter_FOUND AND TARGET hatch-sim)
+if(Python3_Interpreter_FOUND)
     add_test(NAME soak_short
              COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/tools/soak.py
                      --build-dir ${PROJECT_BINARY_DIR} --duration-s 100 --warmup-s 30
@@ -116,51 +106,41 @@ endif()
 
 # The binary's exit codes and signals as systemd sees them (config and usage errors 1, run-time
 # failures 2, SIGHUP never kills), and the unit's RestartPreventExitStatus matching them.
-if(TARGET hatchd)
-    hatch_add_test(hatchd_cli_test SOURCES hatchd_cli_test.cpp)
-    target_compile_definitions(hatchd_cli_test PRIVATE
-        HATCHD_BINARY="$<TARGET_FILE:hatchd>" HATCH_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-        HATCH_VERSION="${PROJECT_VERSION}")
-    add_dependencies(hatchd_cli_test hatchd)
-endif()
+hatch_add_test(hatchd_cli_test SOURCES hatchd_cli_test.cpp)
+target_compile_definitions(hatchd_cli_test PRIVATE
+    HATCHD_BINARY="$<TARGET_FILE:hatchd>" HATCH_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    HATCH_VERSION="${PROJECT_VERSION}")
+add_dependencies(hatchd_cli_test hatchd)
 
 # The PLC's Modbus/TCP register block against pymodbus (tests/daemon/plc_client.py) and mbpoll.
 hatch_add_test(plc_modbus_test SOURCES plc_modbus_test.cpp LIBS hatch::daemon_lib)
 target_compile_definitions(plc_modbus_test PRIVATE HATCH_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-if(TARGET hatch::sim AND TARGET hatch::eval)
-    # Real time against hatch-sim, like live_test: never beside another test.
-    hatch_add_test(plc_live_test SOURCES plc_live_test.cpp
-        LIBS hatch::daemon_lib hatch::sim hatch::eval PkgConfig::MODBUS PROPERTIES RUN_SERIAL TRUE)
-    target_compile_definitions(plc_live_test PRIVATE
-        HATCH_SCENES_DIR="${PROJECT_SOURCE_DIR}/config/scenes"
-        HATCH_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-endif()
+# Real time against hatch-sim, like live_test: never beside another test.
+hatch_add_test(plc_live_test SOURCES plc_live_test.cpp
+    LIBS hatch::daemon_lib hatch::sim hatch::eval PkgConfig::MODBUS PROPERTIES RUN_SERIAL TRUE)
+target_compile_definitions(plc_live_test PRIVATE
+    HATCH_SCENES_DIR="${PROJECT_SOURCE_DIR}/config/scenes"
+    HATCH_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 # docs/json-schema/ against real cycle objects (hatch-sim, then hatchd replay) and every reply a
 # real JsonServer gives.
-if(TARGET hatchd AND TARGET hatch-sim)
-    hatch_add_test(json_schema_test SOURCES json_schema_test.cpp LIBS hatch::daemon_lib)
-    target_compile_definitions(json_schema_test PRIVATE
-        HATCHD_BINARY="$<TARGET_FILE:hatchd>" HATCH_SIM_BINARY="$<TARGET_FILE:hatch-sim>"
-        HATCH_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-    add_dependencies(json_schema_test hatchd hatch-sim)
-endif()
+hatch_add_test(json_schema_test SOURCES json_schema_test.cpp LIBS hatch::daemon_lib)
+target_compile_definitions(json_schema_test PRIVATE
+    HATCHD_BINARY="$<TARGET_FILE:hatchd>" HATCH_SIM_BINARY="$<TARGET_FILE:hatch-sim>"
+    HATCH_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+add_dependencies(json_schema_test hatchd hatch-sim)
 
 # The package carries the PLC's contract: the JSON Schemas and the Modbus gateway example, where
 # docs/plc.md and tools/hatchctl/README.md say (an install into a scratch prefix, as CPack's).
-if(TARGET hatchd AND TARGET hatchctl)
-    add_test(NAME install_ships_the_plc_contract
-        COMMAND sh -c "d=$(mktemp -d) && cmake --install '${PROJECT_BINARY_DIR}' --prefix \"$d/usr\" >/dev/null && \
+add_test(NAME install_ships_the_plc_contract
+    COMMAND sh -c "d=$(mktemp -d) && cmake --install '${PROJECT_BINARY_DIR}' --prefix \"$d/usr\" >/dev/null && \
 for f in json-schema/request.schema.json json-schema/reply.schema.json json-schema/cycle.schema.json \
 plc.md json-protocol.md examples/plc-gateway.py; do test -f \"$d/usr/share/doc/hatchd/$f\" || { echo \"missing $f\"; rc=1; }; done; \
 test -x \"$d/usr/share/doc/hatchd/examples/plc-gateway.py\" || rc=1; rm -rf \"$d\"; exit \${rc:-0}")
-endif()
 
 # The page, /metrics and the recording ring wired into the service (web_wiring.cpp): a live run
 # against hatch-sim in real time, so never beside another test.
-if(TARGET hatch::sim AND TARGET hatch::eval)
-    hatch_add_test(web_wiring_test SOURCES web_wiring_test.cpp
-        LIBS hatch::daemon_lib hatch::sim hatch::eval PROPERTIES RUN_SERIAL TRUE)
-    target_compile_definitions(web_wiring_test PRIVATE
-        HATCH_SCENES_DIR="${PROJECT_SOURCE_DIR}/config/scenes")
-endif()
+hatch_add_test(web_wiring_test SOURCES web_wiring_test.cpp
+    LIBS hatch::daemon_lib hatch::sim hatch::eval PROPERTIES RUN_SERIAL TRUE)
+target_compile_definitions(web_wiring_test PRIVATE
+    HATCH_SCENES_DIR="${PROJECT_SOURCE_DIR}/config/scenes")

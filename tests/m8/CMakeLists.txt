@@ -22,6 +22,4 @@ hatch_add_fuzzer(m8_fuzz
     INCLUDES ${PROJECT_SOURCE_DIR}/drivers/m8/include
     LIBS hatch::core)
 
-if(TARGET m8_net_test)
-    target_compile_options(m8_net_test PRIVATE -Wno-null-dereference)  # Boost 1.74 Asio, see drivers/m8
-endif()
+target_compile_options(m8_net_test PRIVATE -Wno-null-dereference)  # Boost 1.74 Asio, see drivers/m8
