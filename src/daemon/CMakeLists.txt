@@ -29,10 +29,11 @@ add_library(hatch_daemon_lib STATIC
     # replay and calibrate (replays a bidirectional capture at trial latencies)
     replay.cpp
     calibrate.cpp
-    # the live graph (hatchd run / record): the loop's wiring, scan controller, recorder,
-    # systemd notify
+    # the live graph (hatchd run / record): the loop's wiring, its health warnings, scan
+    # controller, recorder, systemd notify
     live.cpp
     status_json.cpp
+    health_monitor.cpp
     scan_controller.cpp
     record.cpp
     notify.cpp

@@ -5,6 +5,7 @@
 #include "engine_config.hpp"
 #include "hatch/m8/net.hpp"
 #include "hatch/pt/poller.hpp"
+#include "health_monitor.hpp"
 #include "plc_modbus.hpp"
 #include "plc_registers.hpp"
 #include "record.hpp"
@@ -19,7 +20,6 @@
 #include <chrono>
 #include <cmath>
 #include <ctime>
-#include <map>
 #include <optional>
 #include <random>
 #include <vector>
@@ -41,52 +41,6 @@ int64_t SteadyNs() {
                std::chrono::steady_clock::now().time_since_epoch())
         .count();
 }
-
-// The same warning at most once per interval; how many were held back is said next time.
-class WarnLimiter {
-  public:
-    explicit WarnLimiter(double interval_s)
-        : interval_ns_(static_cast<int64_t>(interval_s * 1e9)) {}
-    template <typename... Args>
-    void Warn(const std::string& key, int64_t now_ns, fmt::format_string<Args...> f, Args&&... a) {
-        Log(spdlog::level::warn, key, now_ns, f, std::forward<Args>(a)...);
-    }
-    /// Info lines that a flapping peer could repeat many times a second (a sensor that accepts
-    /// and closes while it reboots): the same limit as warnings.
-    template <typename... Args>
-    void Info(const std::string& key, int64_t now_ns, fmt::format_string<Args...> f, Args&&... a) {
-        Log(spdlog::level::info, key, now_ns, f, std::forward<Args>(a)...);
-    }
-
-  private:
-    template <typename... Args>
-    void Log(spdlog::level::level_enum level,
-             const std::string& key,
-             int64_t now_ns,
-             fmt::format_string<Args...> f,
-             Args&&... a) {
-        Entry& e = entries_[key];
-        if (e.last_ns != INT64_MIN && now_ns - e.last_ns < interval_ns_) {
-            ++e.suppressed;
-            return;
-        }
-        const std::string text = fmt::format(f, std::forward<Args>(a)...);
-        if (e.suppressed > 0) {
-            spdlog::log(level, "{} (and {} more like it)", text, e.suppressed);
-        } else {
-            spdlog::log(level, "{}", text);
-        }
-        e.last_ns = now_ns;
-        e.suppressed = 0;
-    }
-
-    struct Entry {
-        int64_t last_ns = INT64_MIN;
-        uint64_t suppressed = 0;
-    };
-    int64_t interval_ns_;
-    std::map<std::string, Entry> entries_;
-};
 
 // A PLC tells a restart from a repeat by this: new at every start, never 0.
 uint32_t NewRunId() {
@@ -112,6 +66,7 @@ struct LiveDaemon::Impl : std::enable_shared_from_this<Impl> {
           offset_ns(RealtimeNs() - pt::MonotonicNowNs()),
           tick(io_),
           warn(config.log.warn_interval_s),
+          health(config.log.warn_interval_s),
           run_id(NewRunId()) {}
 
     int64_t Now() const { return pt::MonotonicNowNs() + offset_ns; }
@@ -125,7 +80,6 @@ struct LiveDaemon::Impl : std::enable_shared_from_this<Impl> {
     void OnPtSample(pt::PtSample s);
     void OnCycle(const CycleResult& r, const CycleContext& c);
     void Submit(std::optional<pt::PtCommand> command);
-    void CheckHealth(int64_t now);
     json Status() const;
     ControlReply DebugImages();
     ControlReply ScanCommand();
@@ -161,7 +115,9 @@ struct LiveDaemon::Impl : std::enable_shared_from_this<Impl> {
     // The page, /metrics and the recording ring (web_wiring.hpp): their state lives there.
     std::unique_ptr<WebWiring> web;
     asio::steady_timer tick;
+    // The event warnings' limit (a link lost, a queue full); the counters' are the monitor's.
     WarnLimiter warn;
+    HealthMonitor health;
     uint32_t run_id;
 
     bool running = false;
@@ -175,11 +131,6 @@ struct LiveDaemon::Impl : std::enable_shared_from_this<Impl> {
     // The newest cycle as published (its age is worked out when status asks: last_cycle_ns).
     LastCycleStatus last_cycle;
     int64_t last_cycle_ns = 0;
-    // Counters seen by the previous health check (warnings only on increases).
-    uint64_t seen_dropped_pt = 0, seen_overflow = 0, seen_rejects = 0, seen_gaps = 0;
-    uint64_t seen_pt_timeouts = 0, seen_pt_exceptions = 0, seen_connect_failures = 0;
-    pt::LinkState seen_pt_state = pt::LinkState::kDisconnected;
-    bool recorder_failure_logged = false;
 };
 
 void LiveDaemon::Impl::Build() {
@@ -525,7 +476,15 @@ void LiveDaemon::Impl::OnTick() {
     const int64_t now = Now();
     engine->OnTick(now);
     Submit(controller->OnTick(now));
-    CheckHealth(now);
+    std::optional<M8TcpHealth> m8_tcp;
+    if (tcp) {
+        m8_tcp = M8TcpHealth{tcp->status(), cfg.lidar.tcp.host, cfg.lidar.tcp.port};
+    }
+    const bool pt_state_changed = health.Check(now, engine->status(), m8_tcp, poller->Stats(),
+                                               recorder ? &recorder->stats() : nullptr);
+    if (pt_state_changed && opt.on_status) {
+        opt.on_status(StatusLine());  // the status line names the PT link's state
+    }
     // The heartbeat counts loop ticks: it stops when the loop does, not just the PLC thread.
     ++heartbeat;
     PublishPlc();
@@ -673,78 +632,6 @@ ControlReply LiveDaemon::Impl::DebugImages() {
     } catch (const std::exception& e) {
         ++last_cycle.debug_images_failed;
         return {false, "failed", e.what(), json::object()};
-    }
-}
-
-void LiveDaemon::Impl::CheckHealth(int64_t now) {
-    const ScanEngineStatus& e = engine->status();
-    uint64_t dropped_pt = 0;
-    for (const auto& [why, n] : e.firings_dropped_pt) {
-        dropped_pt += n;
-    }
-    if (dropped_pt > seen_dropped_pt) {
-        warn.Warn("engine.dropped_pt", now,
-                  "scan: {} firings dropped without a PT angle (total {})",
-                  dropped_pt - seen_dropped_pt, dropped_pt);
-    }
-    if (e.firings_dropped_overflow > seen_overflow) {
-        warn.Warn("engine.overflow", now,
-                  "scan: {} packets dropped waiting for PT samples (the PT link is late or dead)",
-                  e.firings_dropped_overflow - seen_overflow);
-    }
-    const uint64_t rejects = e.decode_rejects.TotalRejected();
-    if (rejects > seen_rejects) {
-        warn.Warn("m8.rejects", now, "m8: {} packets rejected by the decoder (total {}): {}",
-                  rejects - seen_rejects, rejects, RejectsJson(e.decode_rejects).dump());
-    }
-    if (e.loss.gaps > seen_gaps) {
-        warn.Warn("m8.loss", now, "m8: packet loss: {} gap(s), {} packets missing in all",
-                  e.loss.gaps - seen_gaps, e.loss.missing_packets);
-    }
-    if (tcp) {
-        const m8::TcpClientStatus t = tcp->status();
-        if (t.connect_failures > seen_connect_failures) {
-            warn.Warn("m8.connect", now,
-                      "m8: cannot connect to {}:{} ({} attempts failed, errno {})",
-                      cfg.lidar.tcp.host, cfg.lidar.tcp.port, t.connect_failures, t.last_error);
-        }
-        seen_connect_failures = t.connect_failures;
-    }
-    seen_dropped_pt = dropped_pt;
-    seen_overflow = e.firings_dropped_overflow;
-    seen_rejects = rejects;
-    seen_gaps = e.loss.gaps;
-
-    const pt::PollerStats p = poller->Stats();
-    uint64_t exceptions = 0;
-    for (const uint64_t n : p.exceptions) {
-        exceptions += n;
-    }
-    if (p.state != seen_pt_state) {
-        if (p.state == pt::LinkState::kConnected) {
-            spdlog::info("pt: {}", pt::LinkStateName(p.state));
-        } else {
-            warn.Warn("pt.state", now, "pt: link {} (errno {})", pt::LinkStateName(p.state),
-                      p.last_errno);
-        }
-        seen_pt_state = p.state;
-        if (opt.on_status) {
-            opt.on_status(StatusLine());
-        }
-    }
-    if (p.timeouts > seen_pt_timeouts) {
-        warn.Warn("pt.timeouts", now, "pt: {} timeouts (total {})", p.timeouts - seen_pt_timeouts,
-                  p.timeouts);
-    }
-    if (exceptions > seen_pt_exceptions) {
-        warn.Warn("pt.exceptions", now, "pt: {} Modbus exception replies (total {})",
-                  exceptions - seen_pt_exceptions, exceptions);
-    }
-    seen_pt_timeouts = p.timeouts;
-    seen_pt_exceptions = exceptions;
-    if (recorder && recorder->stats().failed && !recorder_failure_logged) {
-        recorder_failure_logged = true;
-        spdlog::error("record: {}; recording stopped, the daemon runs on", recorder->stats().error);
     }
 }
 
