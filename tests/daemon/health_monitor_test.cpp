@@ -75,7 +75,7 @@ TEST(HealthMonitor, QuietSourcesLogNothing) {
     LogCapture log;
     HealthMonitor monitor(kIntervalS);
     Sources s;
-    s.m8_tcp = M8TcpHealth{{}, "10.0.0.5", 4141};
+    s.m8_tcp = M8TcpHealth{{}, "127.0.0.1", 4141};
     s.recorder = RecorderStats{};
     EXPECT_FALSE(s.CheckWith(monitor, kT0));
     EXPECT_FALSE(s.CheckWith(monitor, kT0 + 60 * kS));
@@ -105,7 +105,7 @@ TEST(HealthMonitor, EachWarningSaysTheIncreaseSinceTheLastCheckAndTheTotal) {
     s.engine.decode_rejects.Add(m8::Reject::kGarbage, 100);  // bytes, not packets: not counted
     s.engine.loss.gaps = 1;
     s.engine.loss.missing_packets = 7;
-    s.m8_tcp = M8TcpHealth{{}, "10.0.0.5", 4141};
+    s.m8_tcp = M8TcpHealth{{}, "127.0.0.1", 4141};
     s.m8_tcp->status.connect_failures = 3;
     s.m8_tcp->status.last_error = 111;
     s.pt.timeouts = 2;
@@ -120,7 +120,7 @@ TEST(HealthMonitor, EachWarningSaysTheIncreaseSinceTheLastCheckAndTheTotal) {
                   "warning m8: 2 packets rejected by the decoder (total 2): "
                   "{\"bad_signature\":2,\"garbage_bytes\":100}",
                   "warning m8: packet loss: 1 gap(s), 7 packets missing in all",
-                  "warning m8: cannot connect to 10.0.0.5:4141 (3 attempts failed, errno 111)",
+                  "warning m8: cannot connect to 127.0.0.1:4141 (3 attempts failed, errno 111)",
                   "warning pt: 2 timeouts (total 2)",
                   "warning pt: 3 Modbus exception replies (total 3)",
               }));
@@ -143,7 +143,7 @@ TEST(HealthMonitor, EachWarningSaysTheIncreaseSinceTheLastCheckAndTheTotal) {
                   "warning m8: 1 packets rejected by the decoder (total 3): "
                   "{\"bad_signature\":2,\"garbage_bytes\":100,\"too_short\":1}",
                   "warning m8: packet loss: 2 gap(s), 12 packets missing in all",
-                  "warning m8: cannot connect to 10.0.0.5:4141 (4 attempts failed, errno 111)",
+                  "warning m8: cannot connect to 127.0.0.1:4141 (4 attempts failed, errno 111)",
                   "warning pt: 8 timeouts (total 10)",
                   "warning pt: 4 Modbus exception replies (total 7)",
               }));
@@ -237,15 +237,15 @@ TEST(HealthMonitor, ARecorderFailureIsLoggedOnce) {
 TEST(WarnLimiter, InfoLinesAreLimitedLikeWarnings) {
     LogCapture log;
     WarnLimiter limiter(kIntervalS);
-    limiter.Info("m8.connected", kT0, "m8: connected to {}:{}", "10.0.0.5", 4141);
-    limiter.Info("m8.connected", kT0 + 1 * kS, "m8: connected to {}:{}", "10.0.0.5", 4141);
-    limiter.Warn("m8.link", kT0 + 1 * kS, "m8: connection to {}:{} lost; reconnecting", "10.0.0.5",
+    limiter.Info("m8.connected", kT0, "m8: connected to {}:{}", "127.0.0.1", 4141);
+    limiter.Info("m8.connected", kT0 + 1 * kS, "m8: connected to {}:{}", "127.0.0.1", 4141);
+    limiter.Warn("m8.link", kT0 + 1 * kS, "m8: connection to {}:{} lost; reconnecting", "127.0.0.1",
                  4141);
-    limiter.Info("m8.connected", kT0 + 11 * kS, "m8: connected to {}:{}", "10.0.0.5", 4141);
+    limiter.Info("m8.connected", kT0 + 11 * kS, "m8: connected to {}:{}", "127.0.0.1", 4141);
     EXPECT_EQ(log.Take(), (Lines{
-                              "info m8: connected to 10.0.0.5:4141",
-                              "warning m8: connection to 10.0.0.5:4141 lost; reconnecting",
-                              "info m8: connected to 10.0.0.5:4141 (and 1 more like it)",
+                              "info m8: connected to 127.0.0.1:4141",
+                              "warning m8: connection to 127.0.0.1:4141 lost; reconnecting",
+                              "info m8: connected to 127.0.0.1:4141 (and 1 more like it)",
                           }));
 }
 
