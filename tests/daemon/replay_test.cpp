@@ -56,6 +56,20 @@ std::vector<uint16_t> Registers(const pt::RegisterMap& map, const pt::PtSample& 
 
 enum class Transport { kTcp, kUdp };
 
+// The crane PC's flows as tcpdump records them: the M8 stream (or its datagrams) and the PT's
+// Modbus/TCP. Addresses only label the flows inside the file; nothing is sent anywhere.
+const Endpoint kHost{Ipv4(127, 0, 0, 1), 50000, {}};
+const Endpoint kM8{Ipv4(127, 0, 0, 2), 4141, {}};
+struct Flows {
+    explicit Flows(CaptureFileWriter& out)
+        : m8_tcp(out, kHost, kM8),
+          pt_tcp(out, {Ipv4(127, 0, 0, 1), 50001, {}}, {Ipv4(127, 0, 0, 3), 502, {}}),
+          modbus(pt_tcp) {}
+    capture::TcpStreamWriter m8_tcp;
+    capture::TcpStreamWriter pt_tcp;
+    capture::ModbusTcpWriter modbus;
+};
+
 // Writes the traffic; returns the PT samples as replay will decode them (quantised angles).
 std::vector<test::Event> WriteCapture(const std::string& path,
                                       const std::vector<test::Event>& traffic,
@@ -65,14 +79,10 @@ std::vector<test::Event> WriteCapture(const std::string& path,
     capture::CaptureWriterConfig wc;
     wc.format = pcapng ? capture::FileFormat::kPcapng : capture::FileFormat::kPcapNano;
     CaptureFileWriter out = CaptureFileWriter::Create(path, wc);
-    // Addresses only label the flows inside the file; nothing is sent anywhere.
-    const Endpoint host{Ipv4(127, 0, 0, 1), 50000, {}};
-    const Endpoint m8{Ipv4(127, 0, 0, 2), 4141, {}};
-    const Endpoint pt_host{Ipv4(127, 0, 0, 1), 50001, {}};
-    const Endpoint pt_server{Ipv4(127, 0, 0, 3), 502, {}};
-    capture::TcpStreamWriter m8_tcp(out, host, m8);
-    capture::TcpStreamWriter pt_tcp(out, pt_host, pt_server);
-    capture::ModbusTcpWriter modbus(pt_tcp);
+    Flows flows(out);
+    capture::TcpStreamWriter& m8_tcp = flows.m8_tcp;
+    capture::TcpStreamWriter& pt_tcp = flows.pt_tcp;
+    capture::ModbusTcpWriter& modbus = flows.modbus;
     const int64_t t0 = traffic.front().t_ns - 1'000'000;
     if (transport == Transport::kTcp) {
         m8_tcp.Open(t0);
@@ -85,7 +95,7 @@ std::vector<test::Event> WriteCapture(const std::string& path,
             if (transport == Transport::kTcp) {
                 m8_tcp.Send(e.t_ns, e.bytes);
             } else {
-                capture::WriteUdp(out, e.t_ns, m8, host, e.bytes, ip_id++);
+                capture::WriteUdp(out, e.t_ns, kM8, kHost, e.bytes, ip_id++);
             }
             decoded.push_back(e);
         } else {
@@ -618,32 +628,26 @@ pt:
     ASSERT_EQ(map.read_plan().size(), 2U);
     const std::string path = (dir_ / "two_reads.pcapng").string();
     CaptureFileWriter out = CaptureFileWriter::Create(path, {});
-    const Endpoint host{Ipv4(127, 0, 0, 1), 50000, {}};
-    const Endpoint m8{Ipv4(127, 0, 0, 2), 4141, {}};
-    const Endpoint pt_host{Ipv4(127, 0, 0, 1), 50001, {}};
-    const Endpoint pt_server{Ipv4(127, 0, 0, 3), 502, {}};
-    capture::TcpStreamWriter m8_tcp(out, host, m8);
-    capture::TcpStreamWriter pt_tcp(out, pt_host, pt_server);
-    capture::ModbusTcpWriter modbus(pt_tcp);
-    m8_tcp.Open(traffic_->front().t_ns - 1'000'000);
-    pt_tcp.Open(traffic_->front().t_ns - 1'000'000);
+    Flows flows(out);
+    flows.m8_tcp.Open(traffic_->front().t_ns - 1'000'000);
+    flows.pt_tcp.Open(traffic_->front().t_ns - 1'000'000);
     std::vector<test::Event> decoded;
     uint64_t polls = 0, tilt_lost = 0;
     for (const test::Event& e : *traffic_) {
         if (e.is_packet) {
-            m8_tcp.Send(e.t_ns, e.bytes);
+            flows.m8_tcp.Send(e.t_ns, e.bytes);
             decoded.push_back(e);
             continue;
         }
         std::array<uint16_t, 2> pan{}, tilt{};
         map.EncodeValue(pt::Signal::kPanPos, e.sample.pan_rad / test::kDeg, pan);
         map.EncodeValue(pt::Signal::kTiltPos, e.sample.tilt_rad / test::kDeg, tilt);
-        modbus.Read(e.t_ns - 100'000, e.t_ns + 100'000, 1, 3, 0, pan);
+        flows.modbus.Read(e.t_ns - 100'000, e.t_ns + 100'000, 1, 3, 0, pan);
         if (++polls % 50 == 0) {
             ++tilt_lost;  // the capture lost this poll's second read
             continue;
         }
-        modbus.Read(e.t_ns + 150'000, e.t_ns + 350'000, 1, 4, 0, tilt);
+        flows.modbus.Read(e.t_ns + 150'000, e.t_ns + 350'000, 1, 4, 0, tilt);
         pt::PtReading r;
         (void)map.Decode(pt::Table::kHolding, 0, pan, r);
         (void)map.Decode(pt::Table::kInput, 0, tilt, r);
