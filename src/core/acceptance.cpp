@@ -239,6 +239,375 @@ Frame BuildFrame(const HatchPipeline& pipeline,
     return f;
 }
 
+// A line the wall-top check refuses: no longer accepted, and marked for its top.
+void Refuse(LineCandidate& c, WallTops& out) {
+    c.accepted = false;
+    c.acceptance = Acceptance::kNone;
+    c.top_mismatch = true;
+    ++out.refused;
+}
+
+// Every accepted line refused: nothing of this scan is known to be the coaming.
+void RefuseEveryWall(std::span<LineCandidate> candidates, WallTops& out) {
+    for (LineCandidate& c : candidates) {
+        if (c.accepted) {
+            Refuse(c, out);
+        }
+    }
+}
+
+void AddNote(WallTops& out, const char* text) {
+    out.note += (out.note.empty() ? "" : "; ") + std::string(text);
+}
+
+// Eq. (7)'s choice on each side, indexed by Side.
+using Picks = std::array<std::optional<std::size_t>, 4>;
+
+struct LevelFrames {
+    std::vector<Frame> full;     ///< three sides or more
+    std::vector<Frame> partial;  ///< two sides
+};
+
+// The level frames: one per group of the depths the longest lines of each side top out at,
+// the depths of a group within the tolerance of the next.
+LevelFrames FramesByDepth(const HatchPipeline& pipeline,
+                          std::span<LineCandidate> candidates,
+                          const AcceptanceConfig& config) {
+    // The longest lines of each side: a wall is among them, and measuring every cargo ripple's
+    // top would cost more than the rest of the scan's end.
+    constexpr std::size_t kPerSide = 12;
+    std::array<std::vector<std::size_t>, 4> by_side;
+    for (std::size_t i = 0; i < candidates.size(); ++i) {
+        const LineCandidate& c = candidates[i];
+        if (!c.duplicate && Finite(c) && c.line.rho_m != 0.0 &&
+            c.segment_length_m >= config.min_segment_m) {
+            by_side[SideOf(c)].push_back(i);
+        }
+    }
+    std::vector<std::size_t> pool;
+    std::vector<double> depths;
+    for (std::vector<std::size_t>& side : by_side) {
+        std::sort(side.begin(), side.end(), [&](std::size_t a, std::size_t b) {
+            return candidates[a].segment_length_m > candidates[b].segment_length_m;
+        });
+        side.resize(std::min(side.size(), kPerSide));
+        for (const std::size_t i : side) {
+            if (pipeline.MeasuredTop(candidates[i])) {
+                pool.push_back(i);
+                depths.push_back(*candidates[i].top_depth_m);
+            }
+        }
+    }
+    std::sort(depths.begin(), depths.end());
+    LevelFrames out;
+    for (std::size_t lo = 0; lo < depths.size();) {
+        std::size_t hi = lo;
+        while (hi + 1 < depths.size() && depths[hi + 1] - depths[hi] <= config.top_tolerance_m) {
+            ++hi;
+        }
+        Frame f = BuildFrame(pipeline, candidates, pool, 0.5 * (depths[lo] + depths[hi]), config);
+        if (f.sides >= 3) {
+            out.full.push_back(f);
+        } else if (f.sides == 2) {
+            out.partial.push_back(f);
+        }
+        lo = hi + 1;
+    }
+    return out;
+}
+
+// The innermost frame, when one is: no other lies inside it. More than one (frames that cross)
+// is ambiguous unless one has more sides.
+const Frame* Innermost(const std::vector<Frame>& frames, std::span<const LineCandidate> c) {
+    std::vector<const Frame*> inner;
+    for (const Frame& f : frames) {
+        bool has_inside = false;
+        for (const Frame& g : frames) {
+            has_inside = has_inside || (&g != &f && Inside(g, f, c));
+        }
+        if (!has_inside) {
+            inner.push_back(&f);
+        }
+    }
+    std::sort(inner.begin(), inner.end(),
+              [](const Frame* a, const Frame* b) { return a->sides > b->sides; });
+    const bool chosen = !inner.empty() && (inner.size() == 1 || inner[0]->sides > inner[1]->sides);
+    return chosen ? inner[0] : nullptr;
+}
+
+// Two sides of another level inside the frame, a few metres in: the coaming, hidden on the rest
+// of its sides, within a frame that is then a surround's.
+const Frame* CoamingInside(const Frame& best,
+                           const std::vector<Frame>& partial,
+                           std::span<const LineCandidate> candidates,
+                           double tol) {
+    for (const Frame& p : partial) {
+        if (!(std::abs(p.depth_m - best.depth_m) > tol && Inside(p, best, candidates))) {
+            continue;
+        }
+        bool near = true;
+        for (std::size_t s = 0; s < 4; ++s) {
+            if (p.wall[s] >= 0 && best.wall[s] >= 0) {
+                near =
+                    near &&
+                    std::abs(candidates[static_cast<std::size_t>(best.wall[s])].line.rho_m) -
+                            std::abs(candidates[static_cast<std::size_t>(p.wall[s])].line.rho_m) <=
+                        5.0;
+            }
+        }
+        if (near) {
+            return &p;
+        }
+    }
+    return nullptr;
+}
+
+// The walls of the innermost level frame are the coaming's: on each side its wall is accepted
+// and what else is accepted nearer the origin is refused; a side without a wall of it has none.
+void TakeFrame(const Frame& best,
+               std::span<LineCandidate> candidates,
+               const Picks& pick,
+               WallTops& out) {
+    char buf[200];
+    out.judged = true;
+    out.reference_m = best.depth_m;
+    for (std::size_t s = 0; s < 4; ++s) {
+        if (best.wall[s] < 0) {
+            // No wall of the coaming's frame here: whatever else is accepted on this side tops
+            // out elsewhere.
+            for (LineCandidate& c : candidates) {
+                if (c.accepted && SideOf(c) == s) {
+                    Refuse(c, out);
+                }
+            }
+            std::snprintf(buf, sizeof buf,
+                          "%s: no line tops out at the coaming's %.2f m (the innermost level "
+                          "frame)",
+                          SideName(static_cast<Side>(s)), best.depth_m);
+            AddNote(out, buf);
+            out.top_m[s].reset();
+            continue;
+        }
+        const auto w = static_cast<std::size_t>(best.wall[s]);
+        // Accepted lines nearer the origin than the frame's wall are not the coaming.
+        for (std::size_t i = 0; i < candidates.size(); ++i) {
+            LineCandidate& c = candidates[i];
+            if (i != w && c.accepted && SideOf(c) == s &&
+                std::abs(c.line.rho_m) < std::abs(candidates[w].line.rho_m)) {
+                Refuse(c, out);
+            }
+        }
+        if (!candidates[w].accepted) {
+            candidates[w].accepted = true;
+            candidates[w].acceptance = Acceptance::kOtherWalls;
+            ++out.accepted;
+        }
+        if (pick[s] && *pick[s] != w) {
+            std::snprintf(buf, sizeof buf,
+                          "%s: the line at rho %.2f m (topping out at %.2f m) is not the "
+                          "innermost level frame's; its wall at rho %.2f m is",
+                          SideName(static_cast<Side>(s)), candidates[*pick[s]].line.rho_m,
+                          out.top_m[s] ? *out.top_m[s] : 0.0, candidates[w].line.rho_m);
+            AddNote(out, buf);
+        }
+        out.top_m[s] = candidates[w].top_depth_m;
+    }
+}
+
+// The level frames decide when one stands out (CheckWallTops): returns false when they do not,
+// and the check goes on by the depth the chosen walls share.
+bool DecideByFrames(const HatchPipeline& pipeline,
+                    std::span<LineCandidate> candidates,
+                    const AcceptanceConfig& config,
+                    const Picks& pick,
+                    WallTops& out) {
+    const LevelFrames frames = FramesByDepth(pipeline, candidates, config);
+    const Frame* best = Innermost(frames.full, candidates);
+    if (best == nullptr || !(frames.full.size() > 1 || best->complete)) {
+        return false;
+    }
+    if (const Frame* p = CoamingInside(*best, frames.partial, candidates, config.top_tolerance_m)) {
+        // Nothing of this scan can be trusted to be the opening.
+        RefuseEveryWall(candidates, out);
+        out.judged = true;
+        char buf[200];
+        std::snprintf(buf, sizeof buf,
+                      "two walls topping out at %.2f m lie a few metres inside the frame at "
+                      "%.2f m: that may be a surround around a coaming hidden in part, so no "
+                      "wall of this scan is taken",
+                      p->depth_m, best->depth_m);
+        out.note = buf;
+        out.top_m = {};
+        return true;
+    }
+    TakeFrame(*best, candidates, pick, out);
+    return true;
+}
+
+// The depth most of Eq. (7)'s walls share: the mean of the largest group of their tops (each
+// within the tolerance of the next); `tied` when another group is as large.
+struct CommonTop {
+    double depth_m = 0.0;
+    bool tied = false;
+    double shallowest_m = 0.0, deepest_m = 0.0;  ///< of all the tops
+};
+
+CommonTop LargestGroup(std::vector<double> tops, double tol) {
+    std::sort(tops.begin(), tops.end());
+    std::size_t best_lo = 0, best_n = 0, second_n = 0;
+    for (std::size_t lo = 0; lo < tops.size();) {
+        std::size_t hi = lo;
+        while (hi + 1 < tops.size() && tops[hi + 1] - tops[hi] <= tol) {
+            ++hi;
+        }
+        const std::size_t n = hi - lo + 1;
+        if (n > best_n) {
+            second_n = best_n;
+            best_n = n;
+            best_lo = lo;
+        } else if (n > second_n) {
+            second_n = n;
+        }
+        lo = hi + 1;
+    }
+    CommonTop out;
+    double sum = 0.0;
+    for (std::size_t i = best_lo; i < best_lo + best_n; ++i) {
+        sum += tops[i];
+    }
+    out.depth_m = sum / static_cast<double>(best_n);
+    out.tied = best_n == second_n;
+    out.shallowest_m = tops.front();
+    out.deepest_m = tops.back();
+    return out;
+}
+
+// Eq. (7)'s choice on each side when it tops out at the common depth, else nothing.
+Picks LevelPicks(const Picks& pick, const WallTops& out, double tol) {
+    Picks level;
+    for (std::size_t s = 0; s < 4; ++s) {
+        if (pick[s] && out.top_m[s] && std::abs(*out.top_m[s] - out.reference_m) <= tol) {
+            level[s] = pick[s];
+        }
+    }
+    return level;
+}
+
+struct LevelLine {
+    std::size_t index = 0;
+    double top_m = 0.0;
+};
+
+// On side s, the nearest line (Eq. (7)) that the level walls across it and opposite it say can
+// be its wall: at least `fraction` of the span between the walls across it (and
+// min_segment_m), lying between them without both running on past it, parallel to the opposite
+// wall when that is level, and topping out at the common depth. Not Eq. (7)'s own choice.
+std::optional<LevelLine> NearestLevelLine(const HatchPipeline& pipeline,
+                                          std::span<LineCandidate> candidates,
+                                          const AcceptanceConfig& config,
+                                          const Picks& pick,
+                                          const Picks& level,
+                                          std::size_t s,
+                                          double reference_m,
+                                          double fraction) {
+    const Family fam = FamilyOf(s);
+    const bool negative = Negative(s);
+    const std::size_t across0 = s < 2 ? 2 : 0, across1 = across0 + 1;
+    const LineCandidate& a0 = candidates[*level[across0]];
+    const LineCandidate& a1 = candidates[*level[across1]];
+    const std::optional<std::size_t> opposite = level[s ^ 1U];
+    const double cell = pipeline.config().cell_size_m;
+    const double need =
+        std::max(config.min_segment_m, fraction * std::abs(a1.line.rho_m - a0.line.rho_m));
+    // Along this side's line, the span runs between the walls across it (their ρ is the along
+    // coordinate for near-axis-aligned walls, within the Hough window's δ).
+    const double lo = std::min(a0.line.rho_m, a1.line.rho_m);
+    const double hi = std::max(a0.line.rho_m, a1.line.rho_m);
+    std::optional<LevelLine> best;
+    for (std::size_t i = 0; i < candidates.size(); ++i) {
+        LineCandidate& c = candidates[i];
+        if (c.family != fam || (c.line.rho_m < 0.0) != negative || c.line.rho_m == 0.0 ||
+            c.duplicate || !Finite(c) || c.segment_length_m < need || (pick[s] && i == *pick[s])) {
+            continue;
+        }
+        const Eigen::Vector2d mid = 0.5 * (c.segment_start_m + c.segment_end_m);
+        const double along = fam == Family::kAlongY ? mid.y() : mid.x();
+        if (along < lo - 0.5 || along > hi + 0.5 || InsideAcross(c, a0, a1, config)) {
+            continue;
+        }
+        if (opposite) {
+            const double gate = config.gate_floor_theta_rad + cell / c.segment_length_m;
+            if (std::abs(std::remainder(c.line.theta_rad - candidates[*opposite].line.theta_rad,
+                                        2.0 * std::numbers::pi)) > gate) {
+                continue;
+            }
+        }
+        if (best && std::abs(c.line.rho_m) >= std::abs(candidates[best->index].line.rho_m)) {
+            continue;  // Eq. (7): the nearest of those that qualify
+        }
+        const std::optional<double> top = pipeline.MeasuredTop(c);
+        if (!top || std::abs(*top - reference_m) > config.top_tolerance_m) {
+            continue;
+        }
+        best = LevelLine{i, *top};
+    }
+    return best;
+}
+
+// Side s's choice does not top out at the common depth (or it has none): with both walls across
+// it level, that choice and every other accepted line of the side are refused, and the nearest
+// line at the common depth that the other walls allow is taken instead.
+void ReplaceByLevelLine(const HatchPipeline& pipeline,
+                        std::span<LineCandidate> candidates,
+                        const AcceptanceConfig& config,
+                        const Picks& pick,
+                        const Picks& level,
+                        std::size_t s,
+                        WallTops& out) {
+    const std::size_t across0 = s < 2 ? 2 : 0, across1 = across0 + 1;
+    if (!level[across0] || !level[across1]) {
+        return;
+    }
+    std::optional<LevelLine> found =
+        NearestLevelLine(pipeline, candidates, config, pick, level, s, out.reference_m,
+                         config.min_expected_fraction);
+    if (!found && level[s ^ 1U] && config.last_wall_fraction < config.min_expected_fraction) {
+        // The other three walls are level and agree: as in a level frame (BuildFrame), the
+        // last wall may be a shorter piece at their level, parallel to its opposite wall.
+        found = NearestLevelLine(pipeline, candidates, config, pick, level, s, out.reference_m,
+                                 config.last_wall_fraction);
+    }
+    if (pick[s] && out.top_m[s]) {
+        LineCandidate& refused = candidates[*pick[s]];
+        // Every long line of this side goes with it: the next one out would be Eq. (7)'s choice
+        // otherwise, and it did not top out at the coaming's depth either (the search above
+        // would have taken it).
+        for (std::size_t i = 0; i < candidates.size(); ++i) {
+            LineCandidate& c = candidates[i];
+            if (c.accepted && SideOf(c) == s && i != *pick[s]) {
+                Refuse(c, out);
+            }
+        }
+        Refuse(refused, out);
+        char buf[200];
+        std::snprintf(buf, sizeof buf,
+                      "%s: the nearest long line (rho %.2f m) tops out at %.2f m, %.2f m from "
+                      "the other walls' %.2f m: not the coaming",
+                      SideName(static_cast<Side>(s)), refused.line.rho_m, *out.top_m[s],
+                      *out.top_m[s] - out.reference_m, out.reference_m);
+        AddNote(out, buf);
+    }
+    if (found) {
+        LineCandidate& c = candidates[found->index];
+        c.accepted = true;
+        c.acceptance = Acceptance::kOtherWalls;
+        out.top_m[s] = found->top_m;
+        ++out.accepted;
+    } else if (pick[s]) {
+        out.top_m[s].reset();
+    }
+}
+
 }  // namespace
 
 void AcceptanceConfig::Validate() const {
@@ -382,12 +751,9 @@ WallTops CheckWallTops(const HatchPipeline& pipeline,
     if (!config.enabled || !config.check_tops) {
         return out;
     }
-    const double cell = pipeline.config().cell_size_m;
-    const double tol = config.top_tolerance_m;
     const NearestPair py = SelectNearest(candidates, Family::kAlongY);
     const NearestPair px = SelectNearest(candidates, Family::kAlongX);
-    const std::array<std::optional<std::size_t>, 4> pick = {py.negative, py.positive, px.negative,
-                                                            px.positive};
+    const Picks pick = {py.negative, py.positive, px.negative, px.positive};
     std::vector<double> tops;
     for (std::size_t s = 0; s < 4; ++s) {
         if (pick[s]) {
@@ -397,7 +763,6 @@ WallTops CheckWallTops(const HatchPipeline& pipeline,
             }
         }
     }
-    char buf[200];
     // The level frames: Eq. (7)'s nearest-line rule for the whole frame. Where cargo hides the
     // coaming in part, the nearest long line on a side may be a surround's face beyond it (the
     // surround above the coaming: §4.1 scenarios 3 and 4), or all four sides may be. But the
@@ -405,304 +770,33 @@ WallTops CheckWallTops(const HatchPipeline& pipeline,
     // So the lines are grouped by the depth they top out at, each group makes a frame, and the
     // innermost frame with three sides or more is the coaming's. A side it has no wall on is
     // not found: a line there at another depth belongs to another frame.
-    {
-        // The longest lines of each side: a wall is among them, and measuring every cargo
-        // ripple's top would cost more than the rest of the scan's end.
-        constexpr std::size_t kPerSide = 12;
-        std::array<std::vector<std::size_t>, 4> by_side;
-        for (std::size_t i = 0; i < candidates.size(); ++i) {
-            const LineCandidate& c = candidates[i];
-            if (!c.duplicate && Finite(c) && c.line.rho_m != 0.0 &&
-                c.segment_length_m >= config.min_segment_m) {
-                by_side[SideOf(c)].push_back(i);
-            }
-        }
-        std::vector<std::size_t> pool;
-        std::vector<double> depths;
-        for (std::vector<std::size_t>& side : by_side) {
-            std::sort(side.begin(), side.end(), [&](std::size_t a, std::size_t b) {
-                return candidates[a].segment_length_m > candidates[b].segment_length_m;
-            });
-            side.resize(std::min(side.size(), kPerSide));
-            for (const std::size_t i : side) {
-                if (pipeline.MeasuredTop(candidates[i])) {
-                    pool.push_back(i);
-                    depths.push_back(*candidates[i].top_depth_m);
-                }
-            }
-        }
-        std::sort(depths.begin(), depths.end());
-        std::vector<Frame> frames, partial;
-        for (std::size_t lo = 0; lo < depths.size();) {
-            std::size_t hi = lo;
-            while (hi + 1 < depths.size() && depths[hi + 1] - depths[hi] <= tol) {
-                ++hi;
-            }
-            Frame f =
-                BuildFrame(pipeline, candidates, pool, 0.5 * (depths[lo] + depths[hi]), config);
-            if (f.sides >= 3) {
-                frames.push_back(f);
-            } else if (f.sides == 2) {
-                partial.push_back(f);
-            }
-            lo = hi + 1;
-        }
-        // The innermost: no other frame lies inside it. More than one (frames that cross) is
-        // ambiguous unless one has more sides.
-        std::vector<const Frame*> inner;
-        for (const Frame& f : frames) {
-            bool has_inside = false;
-            for (const Frame& g : frames) {
-                has_inside = has_inside || (&g != &f && Inside(g, f, candidates));
-            }
-            if (!has_inside) {
-                inner.push_back(&f);
-            }
-        }
-        std::sort(inner.begin(), inner.end(),
-                  [](const Frame* a, const Frame* b) { return a->sides > b->sides; });
-        const bool chosen =
-            !inner.empty() && (inner.size() == 1 || inner[0]->sides > inner[1]->sides);
-        if (chosen && (frames.size() > 1 || inner[0]->complete)) {
-            const Frame& best = *inner[0];
-            // Two sides of another level inside it, a few metres in: the coaming, hidden on the
-            // rest of its sides, within a frame that is then a surround's. Nothing of this scan
-            // can be trusted to be the opening.
-            for (const Frame& p : partial) {
-                if (std::abs(p.depth_m - best.depth_m) > tol && Inside(p, best, candidates)) {
-                    bool near = true;
-                    for (std::size_t s = 0; s < 4; ++s) {
-                        if (p.wall[s] >= 0 && best.wall[s] >= 0) {
-                            near =
-                                near &&
-                                std::abs(
-                                    candidates[static_cast<std::size_t>(best.wall[s])].line.rho_m) -
-                                        std::abs(candidates[static_cast<std::size_t>(p.wall[s])]
-                                                     .line.rho_m) <=
-                                    5.0;
-                        }
-                    }
-                    if (!near) {
-                        continue;
-                    }
-                    for (LineCandidate& c : candidates) {
-                        if (c.accepted) {
-                            c.accepted = false;
-                            c.acceptance = Acceptance::kNone;
-                            c.top_mismatch = true;
-                            ++out.refused;
-                        }
-                    }
-                    out.judged = true;
-                    std::snprintf(buf, sizeof buf,
-                                  "two walls topping out at %.2f m lie a few metres inside the "
-                                  "frame at %.2f m: that may be a surround around a coaming "
-                                  "hidden in part, so no wall of this scan is taken",
-                                  p.depth_m, best.depth_m);
-                    out.note = buf;
-                    out.top_m = {};
-                    return out;
-                }
-            }
-            out.judged = true;
-            out.reference_m = best.depth_m;
-            for (std::size_t s = 0; s < 4; ++s) {
-                if (best.wall[s] < 0) {
-                    // No wall of the coaming's frame here: whatever else is accepted on this
-                    // side tops out elsewhere.
-                    for (LineCandidate& c : candidates) {
-                        if (c.accepted && SideOf(c) == s) {
-                            c.accepted = false;
-                            c.acceptance = Acceptance::kNone;
-                            c.top_mismatch = true;
-                            ++out.refused;
-                        }
-                    }
-                    std::snprintf(buf, sizeof buf,
-                                  "%s: no line tops out at the coaming's %.2f m (the innermost "
-                                  "level frame)",
-                                  SideName(static_cast<Side>(s)), best.depth_m);
-                    out.note += (out.note.empty() ? "" : "; ") + std::string(buf);
-                    out.top_m[s].reset();
-                    continue;
-                }
-                const auto w = static_cast<std::size_t>(best.wall[s]);
-                // Accepted lines nearer the origin than the frame's wall are not the coaming.
-                for (std::size_t i = 0; i < candidates.size(); ++i) {
-                    LineCandidate& c = candidates[i];
-                    if (i != w && c.accepted && SideOf(c) == s &&
-                        std::abs(c.line.rho_m) < std::abs(candidates[w].line.rho_m)) {
-                        c.accepted = false;
-                        c.acceptance = Acceptance::kNone;
-                        c.top_mismatch = true;
-                        ++out.refused;
-                    }
-                }
-                if (!candidates[w].accepted) {
-                    candidates[w].accepted = true;
-                    candidates[w].acceptance = Acceptance::kOtherWalls;
-                    ++out.accepted;
-                }
-                if (pick[s] && *pick[s] != w) {
-                    std::snprintf(buf, sizeof buf,
-                                  "%s: the line at rho %.2f m (topping out at %.2f m) is not the "
-                                  "innermost level frame's; its wall at rho %.2f m is",
-                                  SideName(static_cast<Side>(s)), candidates[*pick[s]].line.rho_m,
-                                  out.top_m[s] ? *out.top_m[s] : 0.0, candidates[w].line.rho_m);
-                    out.note += (out.note.empty() ? "" : "; ") + std::string(buf);
-                }
-                out.top_m[s] = candidates[w].top_depth_m;
-            }
-            return out;
-        }
+    if (DecideByFrames(pipeline, candidates, config, pick, out)) {
+        return out;
     }
     if (tops.size() < 3) {
         return out;  // too few walls to say which depth is the coaming's
     }
-    // The depths the walls top out at, in groups within the tolerance: the largest is the
-    // coaming's.
-    std::sort(tops.begin(), tops.end());
-    std::size_t best_lo = 0, best_n = 0, second_n = 0;
-    for (std::size_t lo = 0; lo < tops.size();) {
-        std::size_t hi = lo;
-        while (hi + 1 < tops.size() && tops[hi + 1] - tops[hi] <= tol) {
-            ++hi;
-        }
-        const std::size_t n = hi - lo + 1;
-        if (n > best_n) {
-            second_n = best_n;
-            best_n = n;
-            best_lo = lo;
-        } else if (n > second_n) {
-            second_n = n;
-        }
-        lo = hi + 1;
-    }
+    // Otherwise the depth most of Eq. (7)'s walls share is the coaming's.
+    const CommonTop common = LargestGroup(tops, config.top_tolerance_m);
     out.judged = true;
-    double sum = 0.0;
-    for (std::size_t i = best_lo; i < best_lo + best_n; ++i) {
-        sum += tops[i];
-    }
-    out.reference_m = sum / static_cast<double>(best_n);
-    if (best_n == second_n) {
+    out.reference_m = common.depth_m;
+    if (common.tied) {
         // Nothing here is known to be the coaming: no line of this scan counts as a wall (the
         // next ones out would be taken by Eq. (7) otherwise, and go to the track).
-        for (LineCandidate& c : candidates) {
-            if (c.accepted) {
-                c.accepted = false;
-                c.acceptance = Acceptance::kNone;
-                c.top_mismatch = true;
-                ++out.refused;
-            }
-        }
+        RefuseEveryWall(candidates, out);
+        char buf[200];
         std::snprintf(buf, sizeof buf,
                       "the walls top out at two depths (%.2f and %.2f m below the PT), two "
                       "walls each: which is the coaming is not clear",
-                      tops.front(), tops.back());
+                      common.shallowest_m, common.deepest_m);
         out.note = buf;
         return out;
     }
-    auto consistent = [&](std::size_t s) {
-        return pick[s] && out.top_m[s] && std::abs(*out.top_m[s] - out.reference_m) <= tol;
-    };
+    // Side by side, each judged with the tops as the sides before it left them.
     for (std::size_t s = 0; s < 4; ++s) {
-        if (consistent(s)) {
-            continue;
-        }
-        const Family fam = FamilyOf(s);
-        const bool negative = Negative(s);
-        // The walls across this one (the other family) bound its span.
-        const std::size_t across0 = s < 2 ? 2 : 0, across1 = across0 + 1;
-        const std::size_t opposite = s ^ 1U;
-        if (!consistent(across0) || !consistent(across1)) {
-            continue;
-        }
-        const LineCandidate& across_c0 = candidates[*pick[across0]];
-        const LineCandidate& across_c1 = candidates[*pick[across1]];
-        const Line& a0 = across_c0.line;
-        const Line& a1 = across_c1.line;
-        const double span = std::abs(a1.rho_m - a0.rho_m);
-        const bool have_opposite = consistent(opposite);
-        const double opp_theta = have_opposite ? candidates[*pick[opposite]].line.theta_rad : 0.0;
-        // Along this side's line, the span runs between the walls across it (their ρ is the
-        // along coordinate for near-axis-aligned walls, within the Hough window's δ).
-        const double lo = std::min(a0.rho_m, a1.rho_m), hi = std::max(a0.rho_m, a1.rho_m);
-        int best = -1;
-        std::optional<double> best_top;
-        auto search = [&](double fraction) {
-            const double need = std::max(config.min_segment_m, fraction * span);
-            for (std::size_t i = 0; i < candidates.size(); ++i) {
-                LineCandidate& c = candidates[i];
-                if (c.family != fam || (c.line.rho_m < 0.0) != negative || c.line.rho_m == 0.0 ||
-                    c.duplicate || !Finite(c) || c.segment_length_m < need ||
-                    (pick[s] && i == *pick[s])) {
-                    continue;
-                }
-                const Eigen::Vector2d mid = 0.5 * (c.segment_start_m + c.segment_end_m);
-                const double along = fam == Family::kAlongY ? mid.y() : mid.x();
-                if (along < lo - 0.5 || along > hi + 0.5 ||
-                    InsideAcross(c, across_c0, across_c1, config)) {
-                    continue;
-                }
-                if (have_opposite) {
-                    const double gate = config.gate_floor_theta_rad + cell / c.segment_length_m;
-                    if (std::abs(std::remainder(c.line.theta_rad - opp_theta,
-                                                2.0 * std::numbers::pi)) > gate) {
-                        continue;
-                    }
-                }
-                if (best >= 0 &&
-                    std::abs(c.line.rho_m) >=
-                        std::abs(candidates[static_cast<std::size_t>(best)].line.rho_m)) {
-                    continue;  // Eq. (7): the nearest of those that qualify
-                }
-                const std::optional<double> top = pipeline.MeasuredTop(c);
-                if (!top || std::abs(*top - out.reference_m) > tol) {
-                    continue;
-                }
-                best = static_cast<int>(i);
-                best_top = top;
-            }
-        };
-        search(config.min_expected_fraction);
-        if (best < 0 && have_opposite && config.last_wall_fraction < config.min_expected_fraction) {
-            // The other three walls are level and agree: as in a level frame (BuildFrame), the
-            // last wall may be a shorter piece at their level, parallel to its opposite wall.
-            search(config.last_wall_fraction);
-        }
-        if (pick[s] && out.top_m[s]) {
-            LineCandidate& refused = candidates[*pick[s]];
-            // Every long line of this side goes with it: the next one out would be Eq. (7)'s
-            // choice otherwise, and it did not top out at the coaming's depth either (the search
-            // above would have taken it).
-            for (std::size_t i = 0; i < candidates.size(); ++i) {
-                LineCandidate& c = candidates[i];
-                if (c.accepted && SideOf(c) == s && i != *pick[s]) {
-                    c.accepted = false;
-                    c.acceptance = Acceptance::kNone;
-                    c.top_mismatch = true;
-                    ++out.refused;
-                }
-            }
-            refused.accepted = false;
-            refused.acceptance = Acceptance::kNone;
-            refused.top_mismatch = true;
-            ++out.refused;
-            std::snprintf(buf, sizeof buf,
-                          "%s: the nearest long line (rho %.2f m) tops out at %.2f m, %.2f m from "
-                          "the other walls' %.2f m: not the coaming",
-                          SideName(static_cast<Side>(s)), refused.line.rho_m, *out.top_m[s],
-                          *out.top_m[s] - out.reference_m, out.reference_m);
-            out.note += (out.note.empty() ? "" : "; ") + std::string(buf);
-        }
-        if (best >= 0) {
-            LineCandidate& c = candidates[static_cast<std::size_t>(best)];
-            c.accepted = true;
-            c.acceptance = Acceptance::kOtherWalls;
-            out.top_m[s] = best_top;
-            ++out.accepted;
-        } else if (pick[s]) {
-            out.top_m[s].reset();
+        const Picks level = LevelPicks(pick, out, config.top_tolerance_m);
+        if (!level[s]) {
+            ReplaceByLevelLine(pipeline, candidates, config, pick, level, s, out);
         }
     }
     return out;
