@@ -42,6 +42,7 @@ add_library(hatch_daemon_lib STATIC
     json_commands.cpp
     json_request.cpp
     plc_registers.cpp
+    plc_control.cpp
     plc_modbus.cpp
     # the page, /metrics and the black-box ring (src/daemon/web) wired into run and replay
     web_wiring.cpp
