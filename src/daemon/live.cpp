@@ -6,6 +6,7 @@
 #include "hatch/m8/net.hpp"
 #include "hatch/pt/poller.hpp"
 #include "health_monitor.hpp"
+#include "plc_control.hpp"
 #include "plc_modbus.hpp"
 #include "plc_registers.hpp"
 #include "record.hpp"
@@ -326,38 +327,28 @@ ControlReply LiveDaemon::Impl::StopCommand() {
 
 void LiveDaemon::Impl::OnPlcCommand(const PlcCommand& c) {
     using plc::CommandResult;
-    CommandResult result = CommandResult::kOk;
     const uint16_t w = c.word;
-    if ((w & ~plc::kCommandBits) != 0 || ((w & plc::kCmdStop) != 0 && (w & plc::kCmdScan) != 0)) {
-        result = CommandResult::kBadCommand;
-    } else {
-        // The word is the PLC's whole wish: bit 2 is the inhibit it wants, whatever else is set.
-        controller->Inhibit((w & plc::kCmdInhibit) != 0);
-        if ((w & plc::kCmdStop) != 0) {
+    const PlcCommandPlan p = DecodePlcCommand(w);
+    CommandResult result = p.bad ? CommandResult::kBadCommand : CommandResult::kOk;
+    if (!p.bad) {
+        controller->Inhibit(p.inhibit);
+        if (p.stop) {
             (void)StopCommand();
-        } else {
-            if ((w & plc::kCmdAck) != 0) {
-                controller->Acknowledge(Now());
-            }
-            if ((w & plc::kCmdScan) != 0) {
-                std::optional<pt::PtCommand> command;
-                const ScanRequestReply r = controller->Request(Now(), command);
-                Submit(std::move(command));
-                if (!r.accepted) {
-                    result = r.code == "busy"      ? CommandResult::kBusy
-                             : r.code == "stopped" ? CommandResult::kStopped
-                                                   : CommandResult::kUnavailable;
-                }
-            }
         }
-        if ((w & plc::kCmdSaveRing) != 0) {
+        if (p.ack) {
+            controller->Acknowledge(Now());
+        }
+        if (p.scan) {
+            std::optional<pt::PtCommand> command;
+            const ScanRequestReply r = controller->Request(Now(), command);
+            Submit(std::move(command));
+            result = FirstFailure(result, ScanRequestResult(r.accepted, r.code));
+        }
+        if (p.save_ring) {
             // The PLC cannot name it: the time and the command's seq do (docs/plc.md).
             const ControlReply saved =
                 web->SaveRingAs(RingSaveName("plc", Now()) + "-" + std::to_string(c.seq), Now());
-            if (!saved.ok && result == CommandResult::kOk) {
-                result = saved.code == "unavailable" ? CommandResult::kUnavailable
-                                                     : CommandResult::kFailed;
-            }
+            result = FirstFailure(result, RingSaveResult(saved.ok, saved.code));
         }
     }
     spdlog::info("plc: command {:#06x} (seq {}): result {}", w, c.seq, static_cast<int>(result));
@@ -377,26 +368,17 @@ bool LiveDaemon::Impl::PtOk() const {
 }
 
 uint16_t LiveDaemon::Impl::PlcStatusBits() const {
-    const bool m8_ok = M8Ok();
-    const bool pt_ok = PtOk();
-    const ControllerState st = controller->state();
-    uint16_t bits = 0;
-    const auto set = [&bits](bool on, uint16_t bit) {
-        if (on) {
-            bits = static_cast<uint16_t>(bits | bit);
-        }
-    };
-    set(running, plc::kRunning);
-    set(m8_ok, plc::kM8Ok);
-    set(pt_ok, plc::kPtOk);
-    set(engine->accumulating() || st == ControllerState::kSweeping, plc::kScanActive);
-    set(last_cycle.valid, plc::kResultValid);
-    // Something a person must look at: a link down, or sweeps that fail.
-    set(!m8_ok || !pt_ok || st == ControllerState::kBackoff, plc::kFault);
-    set(controller->stopped(), plc::kStopped);
-    set(controller->inhibited(), plc::kInhibited);
-    set(cfg.plc.modbus.allow_control, plc::kControlAllowed);
-    return bits;
+    PlcStatusInputs in;
+    in.running = running;
+    in.m8_ok = M8Ok();
+    in.pt_ok = PtOk();
+    in.controller_state = controller->state();
+    in.engine_accumulating = engine->accumulating();
+    in.last_cycle_valid = last_cycle.valid;
+    in.stopped = controller->stopped();
+    in.inhibited = controller->inhibited();
+    in.allow_control = cfg.plc.modbus.allow_control;
+    return daemon::PlcStatusBits(in);
 }
 
 void LiveDaemon::Impl::PublishPlc() {
