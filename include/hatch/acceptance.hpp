@@ -94,7 +94,9 @@ struct WallTops {
 /// it is refused, and on its side, as on a side without any wall, the nearest line that does top
 /// out there, runs parallel to the opposite wall and covers at least min_expected_fraction of
 /// the span between the two walls across it is accepted (Acceptance::kOtherWalls). Walls that
-/// split into two groups of equal size are all refused: which is the coaming is not clear.
+/// split into two groups of equal size are all refused: which is the coaming is not clear. A
+/// line both walls across it run on past by more than max_overrun_m is never taken: it lies
+/// inside the opening.
 WallTops CheckWallTops(const HatchPipeline& pipeline,
                        std::span<LineCandidate> candidates,
                        const AcceptanceConfig& config);
