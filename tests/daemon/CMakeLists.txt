@@ -82,7 +82,7 @@ endif()
 hatch_add_test(calibrate_test SOURCES calibrate_test.cpp
     LIBS hatch::daemon_lib hatch::sim hatch::eval)
 target_compile_definitions(calibrate_test PRIVATE HATCH_SCENES_DIR="${PROJECT_SOURCE_DIR}/config/scenes")
-hatch_add_test(track_json_test SOURCES track_json_test.cpp LIBS hatch::daemon_lib)
+hatch_add_test(track_json_test SOURCES track_json_test.cpp LIBS hatch::daemon_lib hatch::eval)
 hatch_add_test(scan_controller_test SOURCES scan_controller_test.cpp LIBS hatch::daemon_lib)
 # `hatchd record`'s file read back through replay's own reader; the debug images decoded with
 # libpng (the daemon's library links it privately, so the test names it itself).

@@ -2,6 +2,8 @@
 // replay of the suite's ship-moving scene (tests/data/track/, hatch-sim → hatchd replay).
 #include "track_json.hpp"
 
+#include "truth_match.hpp"
+
 #include "hatch/edges.hpp"
 
 #include <gtest/gtest.h>
@@ -178,7 +180,8 @@ CycleResult CycleFromJson(const nlohmann::json& j) {
 
 struct TruthCycle {
     double scan_end = 0.0;
-    std::map<std::string, Eigen::Vector2d> corners;  // "x_min/y_min" → xy
+    nlohmann::json corners_json;                     // truth.json's corners_p, for hatch-eval
+    std::map<std::string, Eigen::Vector2d> corners;  // "x_min/y_min" → xy, for EdgeError
 };
 
 // Sample standard deviation (n − 1), by Welford's running update.
@@ -216,6 +219,7 @@ TEST(TrackSuite, ShipMovingRawAgainstTracked) {
     for (const nlohmann::json& c : truth_json["cycles"]) {
         TruthCycle t;
         t.scan_end = c["scan"]["end"].get<double>();
+        t.corners_json = c["corners_p"];
         for (const nlohmann::json& k : c["corners_p"]) {
             t.corners[k["edges"][0].get<std::string>() + "/" + k["edges"][1].get<std::string>()] = {
                 k["xy_m"][0].get<double>(), k["xy_m"][1].get<double>()};
@@ -246,10 +250,9 @@ TEST(TrackSuite, ShipMovingRawAgainstTracked) {
                 raw_err[static_cast<std::size_t>(s)].push_back(
                     EdgeError(raw.edges[static_cast<std::size_t>(s)].line, *t, s));
             }
-            for (const Corner& c : raw.corners) {
-                raw_corner.push_back(
-                    (c.p_m - t->corners.at(std::string(SideName(c.a)) + "/" + SideName(c.b)))
-                        .norm());
+            // Corners against truth by their edge pair, as hatch-eval matches them.
+            for (const test::TruthCornerError& e : test::CornerErrors(j, t->corners_json)) {
+                raw_corner.push_back(e.error_m);
             }
         }
         if (trk.valid && trk.corners_valid) {
@@ -258,10 +261,9 @@ TEST(TrackSuite, ShipMovingRawAgainstTracked) {
                 trk_err[static_cast<std::size_t>(s)].push_back(
                     EdgeError(trk.edges[static_cast<std::size_t>(s)].line, *t, s));
             }
-            for (const Corner& c : trk.corners) {
-                trk_corner.push_back(
-                    (c.p_m - t->corners.at(std::string(SideName(c.a)) + "/" + SideName(c.b)))
-                        .norm());
+            for (const test::TruthCornerError& e :
+                 test::CornerErrors(TrackToJson(trk), t->corners_json)) {
+                trk_corner.push_back(e.error_m);
             }
         }
         std::cout << "cycle " << cycles << ": raw " << (raw.found ? "found" : "not found")
