@@ -30,12 +30,12 @@ std::size_t SideOf(const LineCandidate& c) {
     return c.family == Family::kAlongY ? (negative ? 0U : 1U) : (negative ? 2U : 3U);
 }
 
-// How far the segment of `across` runs on past the line of `w`, away from the origin (m).
-double RunsOnPast(const LineCandidate& w, const LineCandidate& across) {
-    const Eigen::Vector2d n(std::cos(w.line.theta_rad), std::sin(w.line.theta_rad));
-    const double outward = w.line.rho_m < 0.0 ? -1.0 : 1.0;
-    return std::max(outward * (n.dot(across.segment_start_m) - w.line.rho_m),
-                    outward * (n.dot(across.segment_end_m) - w.line.rho_m));
+// How far the segment of `across` runs on past the line ρ = n·p of normal n, away from the
+// origin (m).
+double RunsOnPast(const Eigen::Vector2d& n, double rho_m, const LineCandidate& across) {
+    const double outward = rho_m < 0.0 ? -1.0 : 1.0;
+    return std::max(outward * (n.dot(across.segment_start_m) - rho_m),
+                    outward * (n.dot(across.segment_end_m) - rho_m));
 }
 
 // A coaming's walls end at its corners. When both walls across a line run on past it for more
@@ -46,7 +46,9 @@ bool InsideAcross(const LineCandidate& w,
                   const LineCandidate& a0,
                   const LineCandidate& a1,
                   const AcceptanceConfig& cfg) {
-    return RunsOnPast(w, a0) > cfg.max_overrun_m && RunsOnPast(w, a1) > cfg.max_overrun_m;
+    const Eigen::Vector2d n(std::cos(w.line.theta_rad), std::sin(w.line.theta_rad));
+    return RunsOnPast(n, w.line.rho_m, a0) > cfg.max_overrun_m &&
+           RunsOnPast(n, w.line.rho_m, a1) > cfg.max_overrun_m;
 }
 
 // A level frame: on each side the innermost line that tops out at one depth.
