@@ -5,6 +5,7 @@ target_sources(hatch_core PRIVATE
     edges.cpp
     estimator.cpp
     full_hatch.cpp
+    mount_fit.cpp
     hough.cpp
     pipeline.cpp
     rectangle.cpp

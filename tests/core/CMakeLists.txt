@@ -19,3 +19,4 @@ hatch_add_test(rectangle_test SOURCES rectangle_test.cpp LIBS hatch::core hatch:
 hatch_add_test(acceptance_test SOURCES acceptance_test.cpp LIBS hatch::core)
 hatch_add_test(estimator_test SOURCES estimator_test.cpp LIBS hatch::core hatch::eval)
 hatch_add_test(enum_table_test SOURCES enum_table_test.cpp LIBS hatch::core)
+hatch_add_test(mount_fit_test SOURCES mount_fit_test.cpp LIBS hatch::core)
