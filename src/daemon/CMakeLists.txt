@@ -26,9 +26,11 @@ add_library(hatch_daemon_lib STATIC
     cycle_json.cpp
     track_json.cpp
     debug_images.cpp
-    # replay and calibrate (replays a bidirectional capture at trial latencies)
+    # replay and calibrate (replays a bidirectional capture at trial latencies; the mount from
+    # sweeps over a level surface)
     replay.cpp
     calibrate.cpp
+    calibrate_mount.cpp
     # the live graph (hatchd run / record): the loop's wiring, its health warnings, scan
     # controller, recorder, systemd notify
     live.cpp

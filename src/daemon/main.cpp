@@ -1,5 +1,6 @@
 // hatchd: the command line of design.md ("Command line").
 #include "calibrate.hpp"
+#include "calibrate_mount.hpp"
 #include "config.hpp"
 #include "engine_config.hpp"
 #include "hatch/capture/capture_replay.hpp"
@@ -32,6 +33,7 @@
 #include <iostream>
 #include <map>
 #include <memory>
+#include <optional>
 #include <random>
 #include <stdexcept>
 #include <string>
@@ -429,9 +431,18 @@ int main(int argc, char** argv) {
     record->add_option("--config", config_path, "YAML config")->required();
     record->add_option("--out", out_path, "output pcapng")->required();
     auto* calibrate = app.add_subcommand(
-        "calibrate", "estimate the PT latency from captures with sweeps in both directions");
+        "calibrate",
+        "estimate the PT latency from captures with sweeps in both directions, or with --mount "
+        "the M8's mount angles from sweeps over a level surface");
     std::vector<std::string> calibrate_files;
     double start_latency_ms = -1.0;
+    bool calibrate_mount = false;
+    std::optional<double> mount_min_depth_m, mount_max_depth_m;
+    calibrate->add_flag("--mount", calibrate_mount,
+                        "fit lidar.mount.rpy_deg so that the surface the sweeps saw most is level");
+    calibrate->add_option("--min-depth-m", mount_min_depth_m,
+                          "--mount: the level surface lies below this depth (P z, metres)");
+    calibrate->add_option("--max-depth-m", mount_max_depth_m, "--mount: ... and above this one");
     calibrate->add_option("--config", config_path, "YAML config")->required();
     calibrate->add_option("captures", calibrate_files, "pcap or pcapng files")->required();
     calibrate->add_option("--start-latency-ms", start_latency_ms,
@@ -458,6 +469,12 @@ int main(int argc, char** argv) {
         }
         if (*replay) {
             return Replay(config_path, captures, rate, loop, serve, keep_going, debug_dir);
+        }
+        if (*calibrate && calibrate_mount) {
+            hatch::daemon::MountCalibrateOptions mo;
+            mo.fit.min_depth_m = mount_min_depth_m;
+            mo.fit.max_depth_m = mount_max_depth_m;
+            return hatch::daemon::RunCalibrateMountCommand(config_path, calibrate_files, mo);
         }
         if (*calibrate) {
             hatch::daemon::CalibrateOptions co;

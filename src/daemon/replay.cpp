@@ -105,7 +105,11 @@ class Stream {
               }),
           m8_([this](std::span<const uint8_t> p, int64_t t) { engine_.OnPacket(p, t); },
               [this](uint64_t bytes, int64_t t) { engine_.OnStreamGap(bytes, t); }),
-          replayer_(CaptureConfigFrom(config), Sinks()) {}
+          replayer_(CaptureConfigFrom(config), Sinks()) {
+        if (options.on_firing) {
+            engine_.SetFiringTap(options.on_firing);
+        }
+    }
 
     Stream(const Stream&) = delete;
     Stream& operator=(const Stream&) = delete;

@@ -73,6 +73,9 @@ struct ReplayOptions {
     /// next file is played. A capture cut short (tcpdump killed) is never an error: its note
     /// says so.
     bool keep_going = false;
+    /// Every stream's engine passes each firing of a scan with its PT angles here (see
+    /// ScanEngine::SetFiringTap). May be empty.
+    ScanEngine::FiringTap on_firing;
 };
 
 /// A capture that cannot be read, naming the file and, where there is one, the offset in it at

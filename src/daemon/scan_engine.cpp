@@ -244,6 +244,9 @@ void ScanEngine::Process(int64_t now_ns) {
 void ScanEngine::Ingest(const m8::DecodedPacket& packet,
                         std::size_t firing,
                         const pt::AngleQuery& q) {
+    if (firing_tap_) {
+        firing_tap_(packet, packet.firings[firing], q);
+    }
     // One T_P_L per firing (frames.md), then its points in float, kept inside the geofence.
     const TransformPL T_P_L = TransformPL::At(config_.mount, q.pan_rad, q.tilt_rad);
     const std::size_t n = projector_.FiringToP(packet, packet.firings[firing], T_P_L,

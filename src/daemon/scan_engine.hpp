@@ -140,6 +140,11 @@ class ScanEngine {
     void Flush();
 
     void SetPlatform(const TransformWP& T_W_P) { config_.T_W_P = T_W_P; }
+    /// Called with every firing of a scan that got its PT angle, before it is projected (for
+    /// `hatchd calibrate --mount`, which refits the mount from what the M8 measured). Empty: none.
+    using FiringTap = std::function<void(
+        const m8::DecodedPacket& packet, const m8::Firing& firing, const pt::AngleQuery& angles)>;
+    void SetFiringTap(FiringTap tap) { firing_tap_ = std::move(tap); }
     const ScanEngineStatus& status() const;
     const HatchPipeline& pipeline() const { return *pipeline_; }
     /// True while a scan is being accumulated: the pipeline no longer holds the last cycle.
@@ -159,6 +164,7 @@ class ScanEngine {
     ScanEngineConfig config_;
     CycleSink sink_;
     Clock cpu_clock_;
+    FiringTap firing_tap_;
     m8::DecodeStream m8_;
     m8::PointProjector projector_;
     pt::AngleTrack track_;
