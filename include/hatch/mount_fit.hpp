@@ -65,7 +65,7 @@ struct MountFitResult {
     bool z_fitted = false;  ///< false: δ_z not observable here, held at 0 (its σ unknown)
     Eigen::Matrix3d R_TL = Eigen::Matrix3d::Identity();  ///< the corrected mount
     Eigen::Vector3d rpy_deg = Eigen::Vector3d::Zero();   ///< R_TL as config rpy, near the given
-    double depth_m = 0.0;  ///< the surface's depth below the PT (P z), corrected mount
+    double depth_m = 0.0;       ///< the surface's depth below the PT (P z), corrected mount
     double rms_before_m = 0.0;  ///< inliers' depth scatter about their mean, config mount
     double rms_after_m = 0.0;   ///< ... corrected mount
     std::size_t points = 0;     ///< samples given

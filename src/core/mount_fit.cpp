@@ -190,7 +190,8 @@ Fit RunFit(std::span<const MountSample> samples,
         }
         const std::optional<Eigen::Vector4d> step = Step(ne, fit_z);
         if (!step) {
-            fit.reason = "the surface's points do not determine the tilt (singular normal equations)";
+            fit.reason =
+                "the surface's points do not determine the tilt (singular normal equations)";
             return fit;
         }
         fit.R_TL = Exp(step->head<3>()) * fit.R_TL;
@@ -202,9 +203,9 @@ Fit RunFit(std::span<const MountSample> samples,
         for (const std::size_t i : inliers) {
             residuals.push_back(Project(samples[i], mount, fit.R_TL).p_P.z() - depth);
         }
-        const double gate = std::max(config.min_gate_m,
-                                     std::min(config.window_m,
-                                              config.gate_sigmas * RobustSigma(residuals)));
+        const double gate =
+            std::max(config.min_gate_m,
+                     std::min(config.window_m, config.gate_sigmas * RobustSigma(residuals)));
         inliers.clear();
         for (const std::size_t i : candidates) {
             if (std::abs(Project(samples[i], mount, fit.R_TL).p_P.z() - depth) <= gate) {
@@ -303,7 +304,6 @@ void MountFitConfig::Validate() const {
     Require(blocks >= 2 && blocks <= 16, "blocks must be in [2, 16]");
 }
 
-
 Eigen::Vector3d RpyFromRotation(const Eigen::Matrix3d& R, const Eigen::Vector3d& near_rpy_deg) {
     // R = Rz(y)·Ry(p)·Rx(r): R(2,0) = −sin p, R(2,1) = cos p·sin r, R(2,2) = cos p·cos r,
     // R(1,0) = sin y·cos p, R(0,0) = cos y·cos p. The two triples are (r, p, y) and
@@ -326,8 +326,7 @@ Eigen::Vector3d RpyFromRotation(const Eigen::Matrix3d& R, const Eigen::Vector3d&
     // 30 m), so a corrected swipe mount reads [0, 90.25, 0.2], not [−2.7, 90.25, −2.5].
     {
         const double r = near_rpy_deg.x() * kDegToRad;
-        const Eigen::Matrix3d M =
-            R * Eigen::AngleAxisd(-r, Eigen::Vector3d::UnitX()).matrix();
+        const Eigen::Matrix3d M = R * Eigen::AngleAxisd(-r, Eigen::Vector3d::UnitX()).matrix();
         const double p = std::atan2(-M(2, 0), M(2, 2));
         const double y = std::atan2(-M(0, 1), M(1, 1));
         const Eigen::Matrix3d back = Eigen::AngleAxisd(y, Eigen::Vector3d::UnitZ()).matrix() *
@@ -346,8 +345,8 @@ Eigen::Vector3d RpyFromRotation(const Eigen::Matrix3d& R, const Eigen::Vector3d&
             // Pitch ±90°: only r − y (sin p = 1) or r + y (sin p = −1) is defined; keep the given
             // roll.
             const double r = near_rpy_deg.x() * kDegToRad;
-            const double y = sp > 0.0 ? r - std::atan2(R(0, 1), R(0, 2))
-                                      : std::atan2(-R(0, 1), -R(0, 2)) - r;
+            const double y =
+                sp > 0.0 ? r - std::atan2(R(0, 1), R(0, 2)) : std::atan2(-R(0, 1), -R(0, 2)) - r;
             candidates.emplace_back(r, p, y);
             continue;
         }
@@ -403,8 +402,8 @@ MountFitResult FitMountToLevelSurface(std::span<const MountSample> samples,
     for (const double z : depth) {
         ++count[std::min(bins - 1, static_cast<std::size_t>((z - z0) / config.bin_m))];
     }
-    const auto mode = static_cast<std::size_t>(
-        std::max_element(count.begin(), count.end()) - count.begin());
+    const auto mode =
+        static_cast<std::size_t>(std::max_element(count.begin(), count.end()) - count.begin());
     const double z_mode = z0 + (static_cast<double>(mode) + 0.5) * config.bin_m;
     std::vector<std::size_t> first;
     for (std::size_t k = 0; k < candidates.size(); ++k) {

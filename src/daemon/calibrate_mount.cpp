@@ -62,8 +62,8 @@ MountCalibrationResult CalibrateMount(const DaemonConfig& config,
     };
     const ReplayReport report = Replay(config, files, replay, [](const nlohmann::json&) {});
     result.cycles = report.cycles;
-    result.fit = FitMountToLevelSurface(samples, engine.mount, config.lidar.mount_rpy_deg,
-                                        options.fit);
+    result.fit =
+        FitMountToLevelSurface(samples, engine.mount, config.lidar.mount_rpy_deg, options.fit);
     if (result.fit.ok) {
         result.corner_shift_at_depth_m =
             result.fit.delta_rad.head<2>().norm() * std::abs(result.fit.depth_m);
@@ -133,8 +133,9 @@ int RunCalibrateMountCommand(const std::string& config_path,
             std::fprintf(stderr, " and %.3f ± %.3f° about T's z", f.delta_rad.z() * kRadToDeg,
                          f.sigma_rad.z() * kRadToDeg);
         } else {
-            std::fprintf(stderr, "; about T's z it is not measured here (the surface is too small "
-                                 "for its twist) and kept as configured");
+            std::fprintf(stderr,
+                         "; about T's z it is not measured here (the surface is too small "
+                         "for its twist) and kept as configured");
         }
         std::fprintf(stderr,
                      " from what the config says: %.3f m at the surface's depth\n"

@@ -37,9 +37,9 @@ struct MountCalibrateOptions {
 struct MountCalibrationResult {
     MountFitResult fit;
     Eigen::Vector3d config_rpy_deg = Eigen::Vector3d::Zero();  ///< what the config said
-    std::size_t firings = 0;          ///< firings of scans with a PT angle
-    std::size_t samples_dropped = 0;  ///< over max_samples
-    uint64_t cycles = 0;              ///< scans the replay cut
+    std::size_t firings = 0;                                   ///< firings of scans with a PT angle
+    std::size_t samples_dropped = 0;                           ///< over max_samples
+    uint64_t cycles = 0;                                       ///< scans the replay cut
     /// What the config's corners were off by at the surface's depth, from the tilt about the
     /// tilt axis and across it (|δ_xy| · depth), metres: what correcting the mount is worth there.
     double corner_shift_at_depth_m = 0.0;

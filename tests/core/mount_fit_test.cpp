@@ -74,7 +74,6 @@ std::vector<MountSample> Sweep(const Eigen::Matrix3d& R_TL_true,
 
 const Eigen::Vector3d kSwipeRpy(0.0, 90.0, 0.0);
 
-
 MountFitResult FitWithError(const Eigen::Vector3d& error_deg, double box_height_m = 0.0) {
     const PtMount config = PtMount::FromXyzRpy({0, 0, 0}, kSwipeRpy);
     const Eigen::Matrix3d R_true = Exp(error_deg * kDeg) * config.R_TL;
@@ -188,10 +187,9 @@ TEST(RpyFromRotation, ASwipeMountNearGimbalLockKeepsItsRoll) {
 }
 
 TEST(RpyFromRotation, RoundTripsThroughFramesRotation) {
-    for (const Eigen::Vector3d& rpy : {Eigen::Vector3d(10.0, -20.0, 30.0),
-                                       Eigen::Vector3d(-170.0, 45.0, 100.0),
-                                       Eigen::Vector3d(0.0, 90.0, 0.0),
-                                       Eigen::Vector3d(5.0, -90.0, 0.0)}) {
+    for (const Eigen::Vector3d& rpy :
+         {Eigen::Vector3d(10.0, -20.0, 30.0), Eigen::Vector3d(-170.0, 45.0, 100.0),
+          Eigen::Vector3d(0.0, 90.0, 0.0), Eigen::Vector3d(5.0, -90.0, 0.0)}) {
         const Eigen::Matrix3d R = PtMount::FromXyzRpy({0, 0, 0}, rpy).R_TL;
         const Eigen::Vector3d back = RpyFromRotation(R, rpy);
         EXPECT_LT((PtMount::FromXyzRpy({0, 0, 0}, back).R_TL - R).norm(), 1e-9) << rpy.transpose();
