@@ -82,6 +82,11 @@ endif()
 hatch_add_test(calibrate_test SOURCES calibrate_test.cpp
     LIBS hatch::daemon_lib hatch::sim hatch::eval)
 target_compile_definitions(calibrate_test PRIVATE HATCH_SCENES_DIR="${PROJECT_SOURCE_DIR}/config/scenes")
+# The mount from the level ground around generated rail cars whose config's mount is wrong.
+hatch_add_test(calibrate_mount_test SOURCES calibrate_mount_test.cpp
+    LIBS hatch::daemon_lib hatch::sim hatch::eval)
+target_compile_definitions(calibrate_mount_test PRIVATE
+    HATCH_SCENES_DIR="${PROJECT_SOURCE_DIR}/config/scenes")
 hatch_add_test(track_json_test SOURCES track_json_test.cpp LIBS hatch::daemon_lib hatch::eval)
 hatch_add_test(scan_controller_test SOURCES scan_controller_test.cpp LIBS hatch::daemon_lib)
 # `hatchd record`'s file read back through replay's own reader; the debug images decoded with
