@@ -28,8 +28,10 @@ lidar:
     xyz_m: [0.0, 0.0, 0.0]  # M8 measurement centre in T, metres
     rpy_deg: [0.0, 90.0, 0.0]  # R = Rz(yaw)·Ry(pitch)·Rx(roll); [0, 90, 0] = the swipe mount
     sigma_deg: 0.0          # how well rpy_deg is known (1 σ, each angle), from the survey: it
-                            # moves every corner by depth · angle, which no scan can see, so it
-                            # goes into each corner's σ (result.calibration_sigma_m); 0 = exact
+                            # moves every corner by depth · angle, which no scan of a hatch can
+                            # see, so it goes into each corner's σ (result.calibration_sigma_m);
+                            # 0 = exact. `hatchd calibrate --mount` measures rpy_deg on a level
+                            # surface and suggests a σ (docs/beyond-paper.md "Mount calibration")
 
 pt:
   link: tcp                 # tcp (Modbus/TCP) or rtu (Modbus RTU on a serial line)

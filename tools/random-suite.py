@@ -497,7 +497,27 @@ def probe_keys(hatchd, workdir):
         if rc == 0:
             supported.add(name)
     os.remove(path)
+    # `hatchd calibrate --mount` (the mount from a level surface) is a command, not a key.
+    help_text = subprocess.run([hatchd, "calibrate", "--help"], capture_output=True,
+                               text=True).stdout
+    if "--mount" in help_text:
+        supported.add("calibrate_mount")
     return frozenset(supported)
+
+
+def calibrated_config(hatchd_yaml, calibration):
+    """hatchd.yaml with the mount `hatchd calibrate --mount` measured: its rpy_deg and the σ it
+    suggests; unchanged when it gave no estimate (a commissioning would keep what it had)."""
+    if not calibration.get("ok"):
+        return hatchd_yaml
+    out = []
+    for line in hatchd_yaml.splitlines():
+        if line.startswith("    rpy_deg: "):
+            out.append("    rpy_deg: [%.4f, %.4f, %.4f]" % tuple(calibration["rpy_deg"]))
+            out.append("    sigma_deg: %.3f" % calibration["suggested_sigma_deg"])
+        elif not line.startswith("    sigma_deg: "):
+            out.append(line)
+    return "\n".join(out) + "\n"
 
 
 def run(args):
@@ -515,6 +535,7 @@ def run(args):
     supported = probe_keys(hatchd, args.out)
     t_start = time.monotonic()
     entries = write_scenes(args.count, args.seed, args.out, args.max_cycles, supported)
+    calibrate = "calibrate_mount" in supported
     failures, timings, manifest_scenes = [], [], []
     for k, (name, d, tags) in enumerate(entries, 1):
         t = {"scene": name}
@@ -535,10 +556,33 @@ def run(args):
                 failures.append("%s: hatch-sim: %s" % (name, why))
                 ok = False
         capture = os.path.join(d, "sim", "capture.pcapng")
+        methods = [("project", "hatchd.yaml"), ("paper", "paper.yaml"),
+                   ("exact", "exact.yaml"), ("stated", "stated.yaml")]
+        if ok and calibrate:
+            # The commissioning measures the mount on a level surface: every surface of a
+            # generated scene is level, so the scene's own capture serves.
+            calibration_json = os.path.join(d, "calibrate-mount.json")
+            good, t["calibrate_s"], why = run_step(
+                [hatchd, "calibrate", "--mount", "--config", os.path.join(d, "hatchd.yaml"),
+                 capture], os.path.join(d, "calibrate-mount.log"), args.timeout_s,
+                calibration_json)
+            try:
+                with open(calibration_json) as f:
+                    calibration = json.load(f)
+            except (OSError, ValueError) as e:
+                calibration, why = {}, why or "no JSON from calibrate --mount: %s" % e
+            if why and calibration.get("ok") is not False:
+                failures.append("%s: hatchd calibrate --mount: %s" % (name, why))
+                ok = False
+            else:
+                with open(os.path.join(d, "hatchd.yaml")) as f:
+                    text = calibrated_config(f.read(), calibration)
+                with open(os.path.join(d, "calibrated.yaml"), "w") as f:
+                    f.write(text)
+                methods.append(("calibrated", "calibrated.yaml"))
         if ok:
             t["capture_mb"] = round(os.path.getsize(capture) / 1e6, 1)
-            for method, cfg in (("project", "hatchd.yaml"), ("paper", "paper.yaml"),
-                                ("exact", "exact.yaml"), ("stated", "stated.yaml")):
+            for method, cfg in methods:
                 results = os.path.join(d, method + ".ndjson")
                 good, t[method + "_replay_s"], why = run_step(
                     [hatchd, "replay", "--config", os.path.join(d, cfg), capture],
@@ -557,6 +601,9 @@ def run(args):
                                                 "paper": os.path.join(name, "paper.ndjson"),
                                                 "exact": os.path.join(name, "exact.ndjson"),
                                                 "stated": os.path.join(name, "stated.ndjson")}})
+            if calibrate:
+                manifest_scenes[-1]["results"]["calibrated"] = os.path.join(name,
+                                                                            "calibrated.ndjson")
         timings.append(t)
         print("random-suite: %d/%d %s (%s, %s)%s" % (
             k, len(entries), name, tags["class"], ", ".join(tags["conditions"]),
@@ -570,7 +617,8 @@ def run(args):
                 "methods": [{"key": "project", "label": "hatchd"},
                             {"key": "paper", "label": "paper's method"},
                             {"key": "exact", "label": "hatchd, config without its errors"},
-                            {"key": "stated", "label": "hatchd, the config's σ stated"}],
+                            {"key": "stated", "label": "hatchd, the config's σ stated"}] +
+               ([{"key": "calibrated", "label": "hatchd, mount calibrated"}] if calibrate else []),
                 "scenes": manifest_scenes}
     manifest_path = os.path.join(args.out, "manifest.json")
     with open(manifest_path, "w") as f:
@@ -618,7 +666,7 @@ def how_it_was_made(args, supported, wall_s, timings, failures):
               "commissioned config less the mount and latency errors drawn for it (**hatchd, "
               "config without its errors**: what a perfect commissioning would give), and with "
               "it stating the σ its errors are drawn with (**hatchd, the config's σ stated**: "
-              "`lidar.mount.sigma_deg`, `pt.latency_sigma_ms`), evaluated "
+              "`lidar.mount.sigma_deg`, `pt.latency_sigma_ms`)%s, evaluated "
               "by `hatch-eval --suite`. Per-cycle figures: `%s/results.json`; scenes, tags and "
               "configs in `%s/`." % (
                   args.count, args.seed,
@@ -627,13 +675,20 @@ def how_it_was_made(args, supported, wall_s, timings, failures):
                   ", `track_cycles: false`" if "track_cycles" in supported else
                   "; this hatchd has no `track_cycles`, and without `result` each scan is judged "
                   "on its own measurement anyway",
+                  "; last, with the commissioned config's mount replaced by what `hatchd "
+                  "calibrate --mount` measured on the scene's own capture, whose surfaces are "
+                  "all level, with the σ it suggests (**hatchd, mount calibrated**; the latency "
+                  "error stays)" if "calibrate_mount" in supported else "",
                   args.out, args.out))
     md.append("")
     md.append("Time: %.0f s in all; hatch-sim %.0f s, replays %.0f s (hatchd), %.0f s (paper's "
-              "method), %.0f s (without the config's errors) and %.0f s (its σ stated), %.0f MB "
+              "method), %.0f s (without the config's errors) and %.0f s (its σ stated)%s, %.0f MB "
               "of captures written and deleted." % (
                   wall_s, total("sim_s"), total("project_replay_s"), total("paper_replay_s"),
-                  total("exact_replay_s"), total("stated_replay_s"), total("capture_mb")))
+                  total("exact_replay_s"), total("stated_replay_s"),
+                  ", %.0f s (calibrate --mount) and %.0f s (mount calibrated)" % (
+                      total("calibrate_s"), total("calibrated_replay_s"))
+                  if "calibrate_mount" in supported else "", total("capture_mb")))
     if failures:
         md += ["", "**Steps that failed** (the run exits 1):", ""] + ["- " + f for f in failures]
     return "\n".join(md) + "\n"
