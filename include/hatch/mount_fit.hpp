@@ -7,7 +7,8 @@
 //
 // The fit is Gauss–Newton on each point's depth through the whole L→P chain of frames.md
 // (p_P = Rz(α)·(Ry(β)·(R_TL·p_L + t_TL) + t_BT)), with R_TL' = exp([δ]×)·R_TL and one depth D
-// for the plane. Pure: no I/O.
+// for the plane (and, with MountFitConfig::fit_slope and sweeps from two pans, its slope). Pure:
+// no I/O.
 #pragma once
 
 #include "hatch/transform.hpp"
@@ -47,6 +48,12 @@ struct MountFitConfig {
     double min_extent_m = 3.0;
     /// δ_z is held at 0 when its σ would exceed this (a surface too small for its twist).
     double max_sigma_z_deg = 0.05;
+    /// The surface may slope (a quay's drainage): fit its slope (a, b) too. One pan cannot tell
+    /// a slope from the head's tilt; the samples must include sweeps from pans 180° apart, where
+    /// the head's tilt turns around with the pan and the surface's slope stays (the reversal).
+    bool fit_slope = false;
+    /// With fit_slope, no estimate when the tilts' σ would exceed this (one pan only).
+    double max_sigma_tilt_deg = 0.05;
     /// Spatial blocks along x and along y for the jackknife σ (an uneven patch of the surface
     /// shows as scatter between blocks, which the formal σ of correlated points does not).
     int blocks = 4;
@@ -62,7 +69,10 @@ struct MountFitResult {
     Eigen::Vector3d delta_rad = Eigen::Vector3d::Zero();
     /// 1 σ of each: the larger of the formal and the block jackknife σ.
     Eigen::Vector3d sigma_rad = Eigen::Vector3d::Zero();
-    bool z_fitted = false;  ///< false: δ_z not observable here, held at 0 (its σ unknown)
+    bool z_fitted = false;      ///< false: δ_z not observable here, held at 0 (its σ unknown)
+    bool slope_fitted = false;  ///< MountFitConfig::fit_slope
+    /// The surface's slope (depth per metre along P's x and y): 0 unless slope_fitted.
+    Eigen::Vector2d slope = Eigen::Vector2d::Zero();
     Eigen::Matrix3d R_TL = Eigen::Matrix3d::Identity();  ///< the corrected mount
     Eigen::Vector3d rpy_deg = Eigen::Vector3d::Zero();   ///< R_TL as config rpy, near the given
     double depth_m = 0.0;       ///< the surface's depth below the PT (P z), corrected mount

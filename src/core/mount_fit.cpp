@@ -2,6 +2,7 @@
 
 #include <Eigen/Cholesky>
 #include <Eigen/Geometry>
+#include <Eigen/LU>
 
 #include <algorithm>
 #include <array>
@@ -54,6 +55,13 @@ double RobustSigma(std::vector<double> residuals) {
     return 1.4826 * Percentile(std::move(residuals), 0.5);
 }
 
+// One pan sees a slope of the surface and a tilt of the head alike (a plane turned about the
+// sensor is a plane); a sweep from the pan 180° away turns the head's tilt around and leaves the
+// slope as it is.
+constexpr const char* kSlopeOrTilt =
+    "the surface's slope and the head's tilt cannot be told apart from one pan: sweep it again "
+    "from a pan 180° away, or assume the surface level";
+
 // One sample's place in P with the mount R_TL, and the gradient of its depth with respect to a
 // rotation δ in T applied before the mount: with u = R_TL·p_L,
 //   z = e_zᵀ·(Ry(β)·(u + t_TL) + t_BT)          (Rz(α) keeps z),
@@ -80,16 +88,36 @@ Projected Project(const MountSample& s, const PtMount& mount, const Eigen::Matri
     return out;
 }
 
-// Normal equations of the depth residual r = z − D in (δx, δy, δz, D), or (δx, δy, D) when δz is
-// held: row J = [∂z/∂δ, −1].
+// The parameters: δ about T's x, y, z, the surface's depth D under the PT, and its slopes a, b
+// (depth per metre along P's x and y): the surface is z = D + a·x + b·y.
+constexpr int kParams = 6;
+using Vector6 = Eigen::Matrix<double, kParams, 1>;
+using Matrix6 = Eigen::Matrix<double, kParams, kParams>;
+constexpr int kDeltaZ = 2, kDepth = 3, kSlopeX = 4, kSlopeY = 5;
+
+// Which parameters are fitted; the others are held (δz at 0 when its twist is not seen; a, b at 0
+// for a surface known to be level).
+struct Free {
+    bool z = true;
+    bool slope = false;
+    bool operator()(int k) const {
+        return k == kDeltaZ ? z : (k == kSlopeX || k == kSlopeY) ? slope : true;
+    }
+    int count() const { return 4 - (z ? 0 : 1) + (slope ? 2 : 0); }
+};
+
+// Normal equations of r = z − (D + a·x + b·y), row J = [∂z/∂δ, −1, −x, −y]. The slope's own
+// dependence on δ (a·∂x/∂δ) is left out of J: it is a hundredth of ∂z/∂δ for a 1 % slope, and the
+// solution, where the residuals vanish, is the same.
 struct Normal {
-    Eigen::Matrix4d A = Eigen::Matrix4d::Zero();
-    Eigen::Vector4d b = Eigen::Vector4d::Zero();
+    Matrix6 A = Matrix6::Zero();
+    Vector6 b = Vector6::Zero();
     double rss = 0.0;
     std::size_t n = 0;
 
-    void Add(const Eigen::Vector3d& dz, double r) {
-        const Eigen::Vector4d J(dz.x(), dz.y(), dz.z(), -1.0);
+    void Add(const Eigen::Vector3d& dz, const Eigen::Vector3d& p_P, double r) {
+        Vector6 J;
+        J << dz.x(), dz.y(), dz.z(), -1.0, -p_P.x(), -p_P.y();
         A.noalias() += J * J.transpose();
         b.noalias() += J * r;
         rss += r * r;
@@ -104,31 +132,44 @@ struct Normal {
     }
 };
 
-// The Gauss–Newton step −A⁻¹·b, in the free parameters only (δz held: its row and column out).
-std::optional<Eigen::Vector4d> Step(const Normal& ne, bool fit_z) {
-    Eigen::Vector4d step = Eigen::Vector4d::Zero();
-    if (fit_z) {
-        const Eigen::LDLT<Eigen::Matrix4d> ldlt(ne.A);
-        if (ldlt.info() != Eigen::Success || !ldlt.isPositive()) {
-            return std::nullopt;
+// The free parameters' sub-system, with `index` mapping its rows to kParams.
+struct Reduced {
+    Eigen::MatrixXd A;
+    Eigen::VectorXd b;
+    std::vector<int> index;
+};
+
+Reduced Reduce(const Normal& ne, const Free& free) {
+    Reduced r;
+    for (int k = 0; k < kParams; ++k) {
+        if (free(k)) {
+            r.index.push_back(k);
         }
-        step = -ldlt.solve(ne.b);
-    } else {
-        const std::array<int, 3> k = {0, 1, 3};
-        Eigen::Matrix3d A3;
-        Eigen::Vector3d b3;
-        for (int i = 0; i < 3; ++i) {
-            b3(i) = ne.b(k[static_cast<std::size_t>(i)]);
-            for (int j = 0; j < 3; ++j) {
-                A3(i, j) = ne.A(k[static_cast<std::size_t>(i)], k[static_cast<std::size_t>(j)]);
-            }
+    }
+    const auto m = static_cast<Eigen::Index>(r.index.size());
+    r.A.resize(m, m);
+    r.b.resize(m);
+    for (Eigen::Index i = 0; i < m; ++i) {
+        r.b(i) = ne.b(r.index[static_cast<std::size_t>(i)]);
+        for (Eigen::Index j = 0; j < m; ++j) {
+            r.A(i, j) =
+                ne.A(r.index[static_cast<std::size_t>(i)], r.index[static_cast<std::size_t>(j)]);
         }
-        const Eigen::LDLT<Eigen::Matrix3d> ldlt(A3);
-        if (ldlt.info() != Eigen::Success || !ldlt.isPositive()) {
-            return std::nullopt;
-        }
-        const Eigen::Vector3d s3 = -ldlt.solve(b3);
-        step = {s3(0), s3(1), 0.0, s3(2)};
+    }
+    return r;
+}
+
+// The Gauss–Newton step −A⁻¹·b in the free parameters (held ones stay 0).
+std::optional<Vector6> Step(const Normal& ne, const Free& free) {
+    const Reduced r = Reduce(ne, free);
+    const Eigen::LDLT<Eigen::MatrixXd> ldlt(r.A);
+    if (ldlt.info() != Eigen::Success || !ldlt.isPositive()) {
+        return std::nullopt;
+    }
+    const Eigen::VectorXd x = -ldlt.solve(r.b);
+    Vector6 step = Vector6::Zero();
+    for (std::size_t i = 0; i < r.index.size(); ++i) {
+        step(r.index[i]) = x(static_cast<Eigen::Index>(i));
     }
     if (!step.allFinite()) {
         return std::nullopt;
@@ -136,23 +177,28 @@ std::optional<Eigen::Vector4d> Step(const Normal& ne, bool fit_z) {
     return step;
 }
 
-// The formal covariance s²·A⁻¹ of the free parameters' first three (δ), zero where held.
-Eigen::Vector3d FormalSigma(const Normal& ne, bool fit_z) {
-    const int p = fit_z ? 4 : 3;
+// The formal σ, √(s²·(A⁻¹)_kk), of δ's three components; 0 where held, infinite where the system
+// is singular.
+Eigen::Vector3d FormalSigma(const Normal& ne, const Free& free) {
+    const int p = free.count();
+    const Eigen::Vector3d none = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
     if (ne.n <= static_cast<std::size_t>(p)) {
-        return Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
+        return none;
     }
     const double s2 = ne.rss / static_cast<double>(ne.n - static_cast<std::size_t>(p));
-    Eigen::Matrix4d A = ne.A;
-    if (!fit_z) {
-        // Holding δz: decouple it so the inverse of the rest is unaffected.
-        A.row(2).setZero();
-        A.col(2).setZero();
-        A(2, 2) = 1.0;
+    const Reduced r = Reduce(ne, free);
+    const Eigen::FullPivLU<Eigen::MatrixXd> lu(r.A);
+    if (!lu.isInvertible()) {
+        return none;
     }
-    const Eigen::Matrix4d cov = s2 * A.inverse();
-    Eigen::Vector3d sigma(std::sqrt(std::max(0.0, cov(0, 0))), std::sqrt(std::max(0.0, cov(1, 1))),
-                          fit_z ? std::sqrt(std::max(0.0, cov(2, 2))) : 0.0);
+    const Eigen::MatrixXd cov = s2 * lu.inverse();
+    Eigen::Vector3d sigma = Eigen::Vector3d::Zero();
+    for (std::size_t i = 0; i < r.index.size(); ++i) {
+        if (r.index[i] < 3) {
+            const auto k = static_cast<Eigen::Index>(i);
+            sigma(r.index[i]) = std::sqrt(std::max(0.0, cov(k, k)));
+        }
+    }
     return sigma;
 }
 
@@ -161,9 +207,14 @@ struct Fit {
     std::string reason;
     Eigen::Matrix3d R_TL;
     double depth_m = 0.0;
+    Eigen::Vector2d slope = Eigen::Vector2d::Zero();
     std::vector<std::size_t> inliers;  // indices into the candidates
     Normal normal;                     // at the solution
     int iterations = 0;
+
+    double Residual(const Eigen::Vector3d& p_P) const {
+        return p_P.z() - (depth_m + slope.x() * p_P.x() + slope.y() * p_P.y());
+    }
 };
 
 // Gauss–Newton from the config's mount, starting from the points of the first pass; each pass
@@ -173,42 +224,43 @@ Fit RunFit(std::span<const MountSample> samples,
            std::vector<std::size_t> inliers,
            const PtMount& mount,
            const MountFitConfig& config,
-           bool fit_z) {
+           const Free& free) {
     Fit fit;
     fit.R_TL = mount.R_TL;
-    double depth = 0.0;
     for (const std::size_t i : inliers) {
-        depth += Project(samples[i], mount, fit.R_TL).p_P.z();
+        fit.depth_m += Project(samples[i], mount, fit.R_TL).p_P.z();
     }
-    depth /= static_cast<double>(inliers.size());
+    fit.depth_m /= static_cast<double>(inliers.size());
     std::vector<double> residuals;
     for (int it = 0; it < config.iterations; ++it) {
         Normal ne;
         for (const std::size_t i : inliers) {
             const Projected pr = Project(samples[i], mount, fit.R_TL);
-            ne.Add(pr.dz_ddelta, pr.p_P.z() - depth);
+            ne.Add(pr.dz_ddelta, pr.p_P, fit.Residual(pr.p_P));
         }
-        const std::optional<Eigen::Vector4d> step = Step(ne, fit_z);
+        const std::optional<Vector6> step = Step(ne, free);
         if (!step) {
-            fit.reason =
-                "the surface's points do not determine the tilt (singular normal equations)";
+            fit.reason = free.slope ? kSlopeOrTilt
+                                    : "the surface's points do not determine the tilt (singular "
+                                      "normal equations)";
             return fit;
         }
         fit.R_TL = Exp(step->head<3>()) * fit.R_TL;
-        depth += (*step)(3);
+        fit.depth_m += (*step)(kDepth);
+        fit.slope += Eigen::Vector2d((*step)(kSlopeX), (*step)(kSlopeY));
         fit.iterations = it + 1;
         // Re-select: the corrected mount flattens the surface, so the gate tightens to its own
         // scatter and the points the tilt had pushed out of the window come back.
         residuals.clear();
         for (const std::size_t i : inliers) {
-            residuals.push_back(Project(samples[i], mount, fit.R_TL).p_P.z() - depth);
+            residuals.push_back(fit.Residual(Project(samples[i], mount, fit.R_TL).p_P));
         }
         const double gate =
             std::max(config.min_gate_m,
                      std::min(config.window_m, config.gate_sigmas * RobustSigma(residuals)));
         inliers.clear();
         for (const std::size_t i : candidates) {
-            if (std::abs(Project(samples[i], mount, fit.R_TL).p_P.z() - depth) <= gate) {
+            if (std::abs(fit.Residual(Project(samples[i], mount, fit.R_TL).p_P)) <= gate) {
                 inliers.push_back(i);
             }
         }
@@ -224,9 +276,8 @@ Fit RunFit(std::span<const MountSample> samples,
     }
     for (const std::size_t i : inliers) {
         const Projected pr = Project(samples[i], mount, fit.R_TL);
-        fit.normal.Add(pr.dz_ddelta, pr.p_P.z() - depth);
+        fit.normal.Add(pr.dz_ddelta, pr.p_P, fit.Residual(pr.p_P));
     }
-    fit.depth_m = depth;
     fit.inliers = std::move(inliers);
     fit.ok = true;
     return fit;
@@ -239,7 +290,7 @@ Eigen::Vector3d JackknifeSigma(std::span<const MountSample> samples,
                                const Fit& fit,
                                const PtMount& mount,
                                const MountFitConfig& config,
-                               bool fit_z,
+                               const Free& free,
                                const std::vector<double>& xs,
                                const std::vector<double>& ys) {
     const auto edges = [&](const std::vector<double>& v) {
@@ -257,7 +308,8 @@ Eigen::Vector3d JackknifeSigma(std::span<const MountSample> samples,
     std::vector<Normal> block(nb * nb);
     for (std::size_t k = 0; k < fit.inliers.size(); ++k) {
         const Projected pr = Project(samples[fit.inliers[k]], mount, fit.R_TL);
-        block[cell(ex, xs[k]) * nb + cell(ey, ys[k])].Add(pr.dz_ddelta, pr.p_P.z() - fit.depth_m);
+        block[cell(ex, xs[k]) * nb + cell(ey, ys[k])].Add(pr.dz_ddelta, pr.p_P,
+                                                          fit.Residual(pr.p_P));
     }
     std::vector<Eigen::Vector3d> deltas;
     for (const Normal& b : block) {
@@ -266,7 +318,7 @@ Eigen::Vector3d JackknifeSigma(std::span<const MountSample> samples,
         }
         Normal rest = fit.normal;
         rest -= b;
-        if (const std::optional<Eigen::Vector4d> step = Step(rest, fit_z)) {
+        if (const std::optional<Vector6> step = Step(rest, free)) {
             deltas.push_back(step->head<3>());
         }
     }
@@ -302,6 +354,8 @@ void MountFitConfig::Validate() const {
     Require(min_extent_m > 0.0 && std::isfinite(min_extent_m), "min_extent_m must be > 0");
     Require(max_sigma_z_deg > 0.0 && std::isfinite(max_sigma_z_deg), "max_sigma_z_deg must be > 0");
     Require(blocks >= 2 && blocks <= 16, "blocks must be in [2, 16]");
+    Require(max_sigma_tilt_deg > 0.0 && std::isfinite(max_sigma_tilt_deg),
+            "max_sigma_tilt_deg must be > 0");
 }
 
 Eigen::Vector3d RpyFromRotation(const Eigen::Matrix3d& R, const Eigen::Vector3d& near_rpy_deg) {
@@ -445,11 +499,12 @@ MountFitResult FitMountToLevelSurface(std::span<const MountSample> samples,
         return result;
     }
 
-    bool fit_z = true;
-    Fit fit = RunFit(samples, candidates, first, mount, config, fit_z);
-    if (fit.ok && FormalSigma(fit.normal, true).z() > config.max_sigma_z_deg * kDegToRad) {
-        fit_z = false;
-        fit = RunFit(samples, candidates, first, mount, config, fit_z);
+    Free free;
+    free.slope = config.fit_slope;
+    Fit fit = RunFit(samples, candidates, first, mount, config, free);
+    if (fit.ok && FormalSigma(fit.normal, free).z() > config.max_sigma_z_deg * kDegToRad) {
+        free.z = false;
+        fit = RunFit(samples, candidates, first, mount, config, free);
     }
     result.iterations = fit.iterations;
     if (!fit.ok) {
@@ -461,16 +516,22 @@ MountFitResult FitMountToLevelSurface(std::span<const MountSample> samples,
         return result;
     }
 
+    const Eigen::Vector3d formal = FormalSigma(fit.normal, free);
+    if (config.fit_slope && formal.head<2>().maxCoeff() > config.max_sigma_tilt_deg * kDegToRad) {
+        result.reason = kSlopeOrTilt;
+        return result;
+    }
     result.ok = true;
-    result.z_fitted = fit_z;
+    result.z_fitted = free.z;
+    result.slope_fitted = config.fit_slope;
+    result.slope = fit.slope;
     result.R_TL = fit.R_TL;
     result.delta_rad = Log(fit.R_TL * mount.R_TL.transpose());
     result.rpy_deg = RpyFromRotation(fit.R_TL, mount_rpy_deg);
     result.depth_m = fit.depth_m;
     result.inliers = fit.inliers.size();
-    result.sigma_rad = FormalSigma(fit.normal, fit_z)
-                           .cwiseMax(JackknifeSigma(samples, fit, mount, config, fit_z, xs, ys));
-    if (!fit_z) {
+    result.sigma_rad = formal.cwiseMax(JackknifeSigma(samples, fit, mount, config, free, xs, ys));
+    if (!free.z) {
         result.sigma_rad.z() = 0.0;
     }
     double mean = 0.0, mean2 = 0.0;

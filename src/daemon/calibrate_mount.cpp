@@ -103,6 +103,8 @@ nlohmann::json MountCalibrationToJson(const MountCalibrationResult& r) {
     j["sigma_T_deg"] = sigma;
     j["yaw_fitted"] = f.z_fitted;
     j["surface_depth_m"] = f.depth_m;
+    j["slope_fitted"] = f.slope_fitted;
+    j["surface_slope"] = nlohmann::json::array({f.slope.x(), f.slope.y()});
     j["surface_extent_m"] = nlohmann::json::array({f.extent_x_m, f.extent_y_m});
     j["rms_before_m"] = f.rms_before_m;
     j["rms_after_m"] = f.rms_after_m;
@@ -137,13 +139,21 @@ int RunCalibrateMountCommand(const std::string& config_path,
                          "; about T's z it is not measured here (the surface is too small "
                          "for its twist) and kept as configured");
         }
+        std::fprintf(stderr, " from what the config says: %.3f m at the surface's depth\n",
+                     r.corner_shift_at_depth_m);
+        if (f.slope_fitted) {
+            std::fprintf(stderr,
+                         "calibrate --mount: the surface slopes %.2f %% along x and %.2f %% along "
+                         "y (the sweeps from both pans tell it from the head's tilt)\n",
+                         100.0 * f.slope.x(), 100.0 * f.slope.y());
+        }
         std::fprintf(stderr,
-                     " from what the config says: %.3f m at the surface's depth\n"
                      "calibrate --mount: set lidar.mount.rpy_deg: [%.4f, %.4f, %.4f] and "
-                     "lidar.mount.sigma_deg: %.2f (if the surface is level; its slope, if any, is "
-                     "in these angles)\n",
-                     r.corner_shift_at_depth_m, f.rpy_deg.x(), f.rpy_deg.y(), f.rpy_deg.z(),
-                     r.suggested_sigma_deg);
+                     "lidar.mount.sigma_deg: %.2f%s\n",
+                     f.rpy_deg.x(), f.rpy_deg.y(), f.rpy_deg.z(), r.suggested_sigma_deg,
+                     f.slope_fitted ? ""
+                                    : " (if the surface is level: seen from one pan, a slope is "
+                                      "in these angles)");
     } else {
         std::fprintf(stderr, "calibrate --mount: no estimate: %s\n", f.reason.c_str());
     }

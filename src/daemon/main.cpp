@@ -443,6 +443,10 @@ int main(int argc, char** argv) {
     calibrate->add_option("--min-depth-m", mount_min_depth_m,
                           "--mount: the level surface lies below this depth (P z, metres)");
     calibrate->add_option("--max-depth-m", mount_max_depth_m, "--mount: ... and above this one");
+    bool mount_sloped = false;
+    calibrate->add_flag("--sloped-surface", mount_sloped,
+                        "--mount: the surface may slope; fit its slope too (needs sweeps from "
+                        "pans 180° apart)");
     calibrate->add_option("--config", config_path, "YAML config")->required();
     calibrate->add_option("captures", calibrate_files, "pcap or pcapng files")->required();
     calibrate->add_option("--start-latency-ms", start_latency_ms,
@@ -474,6 +478,7 @@ int main(int argc, char** argv) {
             hatch::daemon::MountCalibrateOptions mo;
             mo.fit.min_depth_m = mount_min_depth_m;
             mo.fit.max_depth_m = mount_max_depth_m;
+            mo.fit.fit_slope = mount_sloped;
             return hatch::daemon::RunCalibrateMountCommand(config_path, calibrate_files, mo);
         }
         if (*calibrate) {

@@ -20,16 +20,21 @@ Eigen::Matrix3d Exp(const Eigen::Vector3d& d) {
                             : Eigen::AngleAxisd(d.norm(), d.normalized()).matrix();
 }
 
+struct Ground {
+    double depth_m = 25.0;
+    double half_x = 20.0, half_y = 12.0;
+    double box_height_m = 0.0;
+    Eigen::Vector2d slope = Eigen::Vector2d::Zero();  // depth per metre along x, y
+    double pan_deg = 0.0;
+};
+
 // What a swipe sweep sees of a scene: the M8's eight beams (the vendor's elevations), every
-// degree of its spin, every degree of tilt over ±40°, cast with the TRUE mount against level
-// ground at `depth_m` over |x| ≤ half_x, |y| ≤ half_y, and a box (a rail car's walls, off the
-// surface) standing `box_height_m` above it over |x| ≤ 6, |y| ≤ 1.5 when that is > 0. The samples
-// carry what the M8 measured: the point in L (range noise σ 0.02 m) and the PT angles.
-std::vector<MountSample> Sweep(const Eigen::Matrix3d& R_TL_true,
-                               double depth_m,
-                               double half_x,
-                               double half_y,
-                               double box_height_m = 0.0) {
+// degree of its spin, every degree of tilt over ±40° at one pan, cast with the TRUE mount against
+// ground at `depth_m` (plus its slope) over |x| ≤ half_x, |y| ≤ half_y, and a box (a rail car's
+// walls, off the surface) standing `box_height_m` above it over |x| ≤ 6, |y| ≤ 1.5 when that is
+// > 0. The samples carry what the M8 measured: the point in L (range noise σ 0.02 m) and the PT
+// angles.
+std::vector<MountSample> Sweep(const Eigen::Matrix3d& R_TL_true, const Ground& g) {
     const std::array<double, 8> elevation_deg = {-18.249, -15.424, -12.491, -9.465,
                                                  -6.360,  -3.197,  0.0,     3.197};
     std::mt19937 rng(7);
@@ -37,7 +42,9 @@ std::vector<MountSample> Sweep(const Eigen::Matrix3d& R_TL_true,
     std::vector<MountSample> out;
     for (int t = -40; t <= 40; ++t) {
         const double beta = t * kDeg;
-        const Eigen::Matrix3d R_PT = Eigen::AngleAxisd(beta, Eigen::Vector3d::UnitY()).matrix();
+        const Eigen::Matrix3d R_PT =
+            Eigen::AngleAxisd(g.pan_deg * kDeg, Eigen::Vector3d::UnitZ()).matrix() *
+            Eigen::AngleAxisd(beta, Eigen::Vector3d::UnitY()).matrix();
         for (int h = 0; h < 360; ++h) {
             for (const double v_deg : elevation_deg) {
                 const double v = v_deg * kDeg, hr = h * kDeg;
@@ -47,29 +54,47 @@ std::vector<MountSample> Sweep(const Eigen::Matrix3d& R_TL_true,
                 if (d_P.z() <= 0.05) {
                     continue;
                 }
-                double range = depth_m / d_P.z();
+                // The ground z = D + a·x + b·y along the ray t·d_P.
+                const double across = d_P.z() - g.slope.x() * d_P.x() - g.slope.y() * d_P.y();
+                if (across <= 0.05) {
+                    continue;
+                }
+                double range = g.depth_m / across;
                 Eigen::Vector3d p = range * d_P;
-                if (box_height_m > 0.0) {
-                    const double top = depth_m - box_height_m;
+                if (g.box_height_m > 0.0) {
+                    const double top = g.depth_m - g.box_height_m;
                     const Eigen::Vector3d q = top / d_P.z() * d_P;
                     if (std::abs(q.x()) <= 6.0 && std::abs(q.y()) <= 1.5) {
                         range = top / d_P.z();
                         p = q;
                     }
                 }
-                if (std::abs(p.x()) > half_x || std::abs(p.y()) > half_y) {
+                if (std::abs(p.x()) > g.half_x || std::abs(p.y()) > g.half_y) {
                     continue;
                 }
                 range += noise(rng);
                 MountSample s;
                 s.p_L = (range * d_L).cast<float>();
-                s.pan_rad = 0.0F;
+                s.pan_rad = static_cast<float>(g.pan_deg * kDeg);
                 s.tilt_rad = static_cast<float>(beta);
                 out.push_back(s);
             }
         }
     }
     return out;
+}
+
+std::vector<MountSample> Sweep(const Eigen::Matrix3d& R_TL_true,
+                               double depth_m,
+                               double half_x,
+                               double half_y,
+                               double box_height_m = 0.0) {
+    Ground g;
+    g.depth_m = depth_m;
+    g.half_x = half_x;
+    g.half_y = half_y;
+    g.box_height_m = box_height_m;
+    return Sweep(R_TL_true, g);
 }
 
 const Eigen::Vector3d kSwipeRpy(0.0, 90.0, 0.0);
@@ -144,6 +169,49 @@ TEST(MountFit, TooFewPointsGiveNoEstimate) {
     const MountFitResult r = FitMountToLevelSurface(samples, config, kSwipeRpy);
     EXPECT_FALSE(r.ok);
     EXPECT_NE(r.reason.find("needed"), std::string::npos) << r.reason;
+}
+
+// Ground sloping 1 % along x and 0.5 % along y (a quay's drainage) under a head 0.2° off about
+// the tilt axis and 0.1° about T's x and z. At pan 180° the head's tilt turns around with it and
+// the ground's slope does not (the reversal): with the slope fitted from sweeps at both pans the
+// head's error comes back and the slope with it. From one pan the two cannot be told apart, and
+// the fit says so.
+TEST(MountFit, TheReversalTellsASlopingSurfaceFromTheHeadsTilt) {
+    const PtMount config = PtMount::FromXyzRpy({0, 0, 0}, kSwipeRpy);
+    const Eigen::Vector3d error_deg(0.1, 0.2, 0.1);
+    const Eigen::Matrix3d R_true = Exp(error_deg * kDeg) * config.R_TL;
+    Ground g;
+    g.slope = {0.01, 0.005};
+    std::vector<MountSample> samples = Sweep(R_true, g);
+    const std::size_t one_pan = samples.size();
+    g.pan_deg = 180.0;
+    const std::vector<MountSample> turned = Sweep(R_true, g);
+    samples.insert(samples.end(), turned.begin(), turned.end());
+
+    // Assumed level from one pan, the slope is taken for a tilt of the head (0.57° about the tilt
+    // axis); from both pans it averages out, as the reversal makes it.
+    const std::span<const MountSample> first(samples.data(), one_pan);
+    const MountFitResult level_one = FitMountToLevelSurface(first, config, kSwipeRpy);
+    ASSERT_TRUE(level_one.ok) << level_one.reason;
+    EXPECT_GT(std::abs(level_one.delta_rad.y() / kDeg - 0.2), 0.4);
+    const MountFitResult level_both = FitMountToLevelSurface(samples, config, kSwipeRpy);
+    ASSERT_TRUE(level_both.ok) << level_both.reason;
+    EXPECT_NEAR(level_both.delta_rad.y() / kDeg, 0.2, 0.02);
+
+    MountFitConfig sloped;
+    sloped.fit_slope = true;
+    const MountFitResult r = FitMountToLevelSurface(samples, config, kSwipeRpy, sloped);
+    ASSERT_TRUE(r.ok) << r.reason;
+    EXPECT_TRUE(r.slope_fitted);
+    EXPECT_NEAR(r.delta_rad.x() / kDeg, 0.1, 0.01);
+    EXPECT_NEAR(r.delta_rad.y() / kDeg, 0.2, 0.01);
+    EXPECT_NEAR(r.slope.x(), 0.01, 2e-4);
+    EXPECT_NEAR(r.slope.y(), 0.005, 2e-4);
+    EXPECT_LT(std::abs(r.delta_rad.y() / kDeg - 0.2), 4.0 * r.sigma_rad.y() / kDeg + 0.002);
+
+    const MountFitResult one = FitMountToLevelSurface(first, config, kSwipeRpy, sloped);
+    EXPECT_FALSE(one.ok);
+    EXPECT_NE(one.reason.find("180"), std::string::npos) << one.reason;
 }
 
 TEST(MountFit, ConfigIsValidated) {

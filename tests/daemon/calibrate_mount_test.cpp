@@ -110,6 +110,37 @@ TEST(CalibrateMount, SweepsBothWaysCancelAWrongLatency) {
     EXPECT_LT(AngleToTruth(r.fit, scene), 0.02);
 }
 
+// The reversal's plumbing: two captures of the same ground, one from pan 0° and one from pan 180°,
+// fitted with the surface's slope free. The ground is level, so the slope found is 0 and the
+// mount the true one.
+TEST(CalibrateMount, TwoPansFitTheSlopeAndTheMount) {
+    const hatch::test::TestDir dir("hatchd_calibrate_mount_");
+    sim::Scene scene = Scene("railcar-s1-empty.yaml");
+    scene.cycles.count = 1;
+    scene.config_error.mount_rpy_deg = {0.0, 0.25, 0.0};
+    (void)sim::WriteSimulation(scene, dir.dir / "pan0", {});
+    scene.pt.fixed_deg = 180.0;
+    (void)sim::WriteSimulation(scene, dir.dir / "pan180", {});
+    const DaemonConfig config = LoadConfig(dir.File("pan0/hatchd.yaml"));
+    MountCalibrateOptions options;
+    options.fit.fit_slope = true;
+    const std::vector<std::string> both = {dir.File("pan0/capture.pcapng"),
+                                           dir.File("pan180/capture.pcapng")};
+    const MountCalibrationResult r = CalibrateMount(config, both, options);
+    ASSERT_TRUE(r.fit.ok) << r.fit.reason;
+    EXPECT_EQ(r.cycles, 2U);
+    EXPECT_TRUE(r.fit.slope_fitted);
+    EXPECT_LT(r.fit.slope.norm(), 2e-4);
+    EXPECT_NEAR(r.fit.delta_rad.y() / kDeg, -0.25, 0.01);
+    EXPECT_LT(AngleToTruth(r.fit, scene), 0.02);
+    // From one pan the slope and the tilt are one unknown: no estimate, and the reason says what
+    // to do.
+    const MountCalibrationResult one =
+        CalibrateMount(config, {dir.File("pan0/capture.pcapng")}, options);
+    EXPECT_FALSE(one.fit.ok);
+    EXPECT_NE(one.fit.reason.find("180"), std::string::npos) << one.fit.reason;
+}
+
 // No surface where the user says the reference is: no estimate, the reason says how many points
 // were there, and the command exits 2.
 TEST(CalibrateMount, NoSurfaceInTheDepthRangeGivesNoEstimate) {
