@@ -33,21 +33,21 @@ def open_limits(yaml_text):
                   count=1, flags=re.M)
 
 
-def replay(build, config, capture):
+def replay(build, config, capture, out_path):
+    """The cycle objects of one replay, also written to out_path for hatch-eval."""
     out = run([os.path.join(build, "src/daemon/hatchd"), "replay", "--config", config, capture])
+    with open(out_path, "w") as f:
+        f.write(out.stdout)
     return [json.loads(line) for line in out.stdout.splitlines() if line.strip()]
 
 
-def corners_by_pair(cycle, key="corners_p", edges_key="corner_edges"):
-    if cycle.get(key) is None or not cycle.get("found", True):
-        return None
-    return dict(zip(cycle[edges_key], cycle[key]))
-
-
-def shift(a, b):
-    if a is None or b is None:
-        return None
-    return max(((a[k][0] - b[k][0]) ** 2 + (a[k][1] - b[k][1]) ** 2) ** 0.5 for k in a if k in b)
+def shift(build, results, reference):
+    """The first cycle's largest corner shift against the reference run's first cycle, by edge
+    pair (hatch-eval --reference, the one matcher); None unless both have all four corners."""
+    out = run([os.path.join(build, "tools/hatch-eval/hatch-eval"), "--reference", reference,
+               results])
+    cycles = json.loads(out.stdout)["files"][0]["cycles"]
+    return cycles[0]["max_shift_m"] if cycles else None
 
 
 def scene_text_with(path, extra):
@@ -83,12 +83,12 @@ def main():
         cfg = os.path.join(d, "open.yaml")
         open(cfg, "w").write(open_limits(open(os.path.join(d, "hatchd.yaml")).read()))
         cap = os.path.join(d, "capture.pcapng")
-        base = replay(args.build, cfg, cap)
+        ref = os.path.join(d, "baseline.ndjson")
+        base = replay(args.build, cfg, cap, ref)
         if not base or not base[0].get("found"):
             print(f"{name}: the baseline cycle is not found; skipped", file=sys.stderr)
             continue
         b0 = base[0]
-        ref = corners_by_pair(b0)
         start = b0["scan"]["start"]
         truth = json.load(open(os.path.join(d, "truth.json")))
         pt = truth["scene"]["pt"]
@@ -111,8 +111,9 @@ def main():
                 run(["tshark", "-r", cap, "-w", cut, "-Y",
                      f"not (tcp.srcport==4141 && frame.time_epoch >= {lo:.6f} && "
                      f"frame.time_epoch <= {hi:.6f})"])
-                cycles = replay(args.build, cfg, cut)
-                s = shift(corners_by_pair(cycles[0]), ref) if cycles else None
+                cut_results = os.path.join(d, "cut.ndjson")
+                cycles = replay(args.build, cfg, cut, cut_results)
+                s = shift(args.build, cut_results, ref) if cycles else None
                 n += 1
                 if cycles:
                     lost_any = lost_any or cycles[0]["loss"]["firings_lost"] > 0
@@ -126,7 +127,7 @@ def main():
             print(f"{name}: hole {h:5.1f} deg at {n} positions: worst corner shift "
                   f"{worst:.4f} m (at {worst_at} deg)")
         frows = []
-        uref = None  # the same scene over UDP without loss: the random runs' baseline
+        uref = os.path.join(d, "udp-baseline.ndjson")  # over UDP without loss: the baseline
         for p in [0.0] + args.fractions:
             du = os.path.join(d, f"udp{p}")
             os.makedirs(du, exist_ok=True)
@@ -135,12 +136,10 @@ def main():
             run([sim, st, "--out", du, "--udp"])
             cu = os.path.join(du, "open.yaml")
             open(cu, "w").write(open_limits(open(os.path.join(du, "hatchd.yaml")).read()))
-            cycles = replay(args.build, cu, os.path.join(du, "capture.pcapng"))
+            got = uref if p == 0.0 else os.path.join(du, "results.ndjson")
+            cycles = replay(args.build, cu, os.path.join(du, "capture.pcapng"), got)
             os.remove(os.path.join(du, "capture.pcapng"))
-            got = corners_by_pair(cycles[0]) if cycles else None
-            if p == 0.0:
-                uref = got
-            s = shift(got, uref)
+            s = shift(args.build, got, uref) if cycles else None
             frac = cycles[0]["loss"]["fraction"] if cycles else None
             hole = cycles[0]["loss"]["largest_hole"]["deg"] if cycles else None
             frows.append({"p": p, "fraction": frac, "largest_hole_deg": hole, "shift_m": s})

@@ -171,5 +171,39 @@ TEST(EvalCornersTest, AWallNotSeenLeavesItsTwoCornersUnmatched) {
     EXPECT_FALSE(partial[3].has_value());
 }
 
+// A run against another run of the same scene, cycle by cycle: the reference's corners in its
+// order, each against its namesake. Cycle 0 moved x_max by 0.03 m (two corners 0.03 m off, the
+// others 0); cycle 1 lost its corners (not found); cycle 2 exists only in the reference.
+TEST(EvalCornersTest, ARunAgainstAReferenceRunCycleByCycle) {
+    const auto cycle = [](bool found, std::vector<KeyedCorner> corners) {
+        ResultCycle c;
+        c.found = found;
+        c.corners = std::move(corners);
+        return c;
+    };
+    const std::vector<ResultCycle> reference = {cycle(true, Rectangle(0, 10, 0, 5)),
+                                                cycle(true, Rectangle(0, 10, 0, 5)),
+                                                cycle(true, Rectangle(0, 10, 0, 5))};
+    std::vector<KeyedCorner> moved = Rectangle(0, 10.03, 0, 5);
+    std::swap(moved[0], moved[2]);  // another order, the same corners
+    const std::vector<ResultCycle> run = {cycle(true, moved), cycle(false, {})};
+    const std::vector<CycleShift> s = CornerShifts(run, reference);
+    ASSERT_EQ(s.size(), 3U);
+    ASSERT_TRUE(s[0].found && s[0].reference_found);
+    ASSERT_TRUE(s[0].max_shift_m.has_value());
+    EXPECT_NEAR(*s[0].max_shift_m, 0.03, kTol);
+    ASSERT_EQ(s[0].corners.size(), 4U);
+    EXPECT_EQ(CornerName(s[0].corners[0].first), "x_min/y_min");  // the reference's order
+    EXPECT_NEAR(s[0].corners[0].second.value_or(-1), 0.0, kTol);
+    EXPECT_NEAR(s[0].corners[1].second.value_or(-1), 0.03, kTol);  // x_max/y_min
+    EXPECT_FALSE(s[1].found);
+    EXPECT_TRUE(s[1].reference_found);
+    EXPECT_FALSE(s[1].max_shift_m.has_value());
+    EXPECT_FALSE(s[1].corners.at(0).second.has_value());
+    EXPECT_EQ(s[2].index, 2U);
+    EXPECT_FALSE(s[2].found);
+    EXPECT_FALSE(s[2].max_shift_m.has_value());
+}
+
 }  // namespace
 }  // namespace hatch::eval

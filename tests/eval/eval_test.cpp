@@ -1,6 +1,7 @@
 // hatch-eval on hand-made truth and results with known answers. Every expected
 // number below is computed by hand in the comment next to it, not by the code under test.
 #include <gtest/gtest.h>
+#include <sys/wait.h>
 
 #include <cmath>
 #include <cstdio>
@@ -695,6 +696,37 @@ TEST(EvalTest, CommandOnAGeneratedPair) {
     EXPECT_NE(std::system(bad.c_str()), 0);
     EXPECT_NE(ReadFile(dir / "err.txt").find("bad.ndjson:2:"), std::string::npos)
         << ReadFile(dir / "err.txt");
+}
+
+// `--reference`: a run against another run of the same scene, cycle by cycle, as
+// tools/measure-loss.py reads it. The second run moved corner 2 (x_max/y_max, the truth's third)
+// by 0.1 m in cycle 0 and did not find cycle 1.
+TEST(EvalTest, CommandComparesARunWithAReferenceRun) {
+    const TempDir dir;
+    Write(dir / "ref.ndjson", Ndjson({FoundResult(1, 0, Box{}), FoundResult(2, 1, Box{})}));
+    json r = FoundResult(1, 0, Box{});
+    r["corners_p"][2] = {5.06, 3.08};
+    Write(dir / "run.ndjson", Ndjson({r, NotFoundResult(2, 1, "no wall")}));
+    const std::string cmd = std::string(HATCH_EVAL_EXE) + " --reference " + (dir / "ref.ndjson") +
+                            " " + (dir / "run.ndjson") + " > " + (dir / "out.json");
+    ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
+    const json j = json::parse(ReadFile(dir / "out.json"));
+    EXPECT_EQ(j["type"], "corner_shifts");
+    ASSERT_EQ(j["files"].size(), 1U);
+    const json& c = j["files"][0]["cycles"];
+    ASSERT_EQ(c.size(), 2U);
+    EXPECT_TRUE(c[0]["found"].get<bool>());
+    EXPECT_NEAR(c[0]["max_shift_m"].get<double>(), 0.1, kTol);
+    EXPECT_NEAR(c[0]["corners"]["x_max/y_max"].get<double>(), 0.1, kTol);
+    EXPECT_NEAR(c[0]["corners"]["x_min/y_min"].get<double>(), 0.0, kTol);
+    EXPECT_FALSE(c[1]["found"].get<bool>());
+    EXPECT_TRUE(c[1]["reference_found"].get<bool>());
+    EXPECT_TRUE(c[1]["max_shift_m"].is_null());
+    // --reference with --truth is a usage error.
+    const std::string both = std::string(HATCH_EVAL_EXE) + " --reference " + (dir / "ref.ndjson") +
+                             " --truth " + (dir / "ref.ndjson") + " " + (dir / "run.ndjson") +
+                             " > /dev/null 2>&1";
+    EXPECT_EQ(WEXITSTATUS(std::system(both.c_str())), 2);
 }
 
 // ---- The PLC's answer (`result`, docs/cycle-object.md) and the randomized suite ----

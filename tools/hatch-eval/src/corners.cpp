@@ -1,6 +1,7 @@
 // The edge-pair contract: a corner is the pair of edges that meet there (frames.md "Corners"),
 // so every comparison of corners, in hatch-eval, in the tests and in the scripts that read
 // hatch-eval's JSON, goes through the one matcher here.
+#include <algorithm>
 #include <cmath>
 
 #include "hatch/eval/eval.hpp"
@@ -78,6 +79,35 @@ std::vector<std::optional<double>> CornerErrors(
             const KeyedCorner& f = found[*match[i]];
             out[i] = std::hypot(f.xy_m[0] - truth[i].xy_m[0], f.xy_m[1] - truth[i].xy_m[1]);
         }
+    }
+    return out;
+}
+
+std::vector<CycleShift> CornerShifts(const std::vector<ResultCycle>& results,
+                                     const std::vector<ResultCycle>& reference) {
+    std::vector<CycleShift> out;
+    for (std::size_t i = 0; i < std::max(results.size(), reference.size()); ++i) {
+        CycleShift s;
+        s.index = i;
+        const ResultCycle* here = i < results.size() ? &results[i] : nullptr;
+        const ResultCycle* ref = i < reference.size() ? &reference[i] : nullptr;
+        s.found = here && here->found && !here->corners.empty();
+        s.reference_found = ref && ref->found && !ref->corners.empty();
+        if (s.reference_found) {
+            const std::vector<std::optional<double>> e =
+                CornerErrors(ref->corners, s.found ? here->corners : std::vector<KeyedCorner>{});
+            double worst = 0.0;
+            bool all = true;
+            for (std::size_t k = 0; k < e.size(); ++k) {
+                s.corners.emplace_back(ref->corners[k].key, e[k]);
+                all = all && e[k].has_value();
+                worst = std::max(worst, e[k].value_or(0.0));
+            }
+            if (all) {
+                s.max_shift_m = worst;
+            }
+        }
+        out.push_back(std::move(s));
     }
     return out;
 }

@@ -9,6 +9,7 @@
 #include <sstream>
 
 #include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
 
 #include "hatch/eval/eval.hpp"
 #include "hatch/eval/suite.hpp"
@@ -40,6 +41,49 @@ std::string Stem(const std::string& path) {
     return dot == std::string::npos || dot == 0 ? base : base.substr(0, dot);
 }
 
+std::vector<hatch::eval::ResultCycle> ReadResults(const std::string& path) {
+    std::ifstream in(path);
+    if (!in) {
+        throw hatch::eval::InputError(path + ": cannot open");
+    }
+    return hatch::eval::ParseResults(in, path);
+}
+
+// --reference: one JSON object, {"type": "corner_shifts", "reference": path, "files": [{"file",
+// "cycles": [{"index", "found", "reference_found", "max_shift_m", "corners": {name: m}}]}]};
+// null where a corner or a cycle has no counterpart.
+int CompareWithReference(const std::string& reference_path,
+                         const std::vector<std::string>& results,
+                         const std::string& json_path) {
+    const std::vector<hatch::eval::ResultCycle> reference = ReadResults(reference_path);
+    nlohmann::json files = nlohmann::json::array();
+    for (const std::string& path : results) {
+        nlohmann::json cycles = nlohmann::json::array();
+        for (const hatch::eval::CycleShift& s :
+             hatch::eval::CornerShifts(ReadResults(path), reference)) {
+            nlohmann::json corners = nlohmann::json::object();
+            for (const auto& [key, shift] : s.corners) {
+                corners[hatch::eval::CornerName(key)] =
+                    shift ? nlohmann::json(*shift) : nlohmann::json(nullptr);
+            }
+            cycles.push_back({{"index", s.index},
+                              {"found", s.found},
+                              {"reference_found", s.reference_found},
+                              {"max_shift_m", s.max_shift_m ? nlohmann::json(*s.max_shift_m)
+                                                            : nlohmann::json(nullptr)},
+                              {"corners", corners}});
+        }
+        files.push_back({{"file", path}, {"cycles", cycles}});
+    }
+    const nlohmann::json out = {
+        {"type", "corner_shifts"}, {"reference", reference_path}, {"files", files}};
+    std::cout << out.dump() << "\n";
+    if (!json_path.empty()) {
+        WriteAll(json_path, out.dump(2) + "\n");
+    }
+    return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -58,6 +102,10 @@ int main(int argc, char** argv) {
         ->allow_extra_args(false);
     app.add_option("--markdown", markdown_path, "also write the Markdown report here");
     app.add_option("--json", json_path, "write the JSON report (with per-cycle details) here");
+    std::string reference_path;
+    app.add_option("--reference", reference_path,
+                   "instead of truth: each results file's cycles against this run's, cycle by "
+                   "cycle, corners by edge pair (JSON on stdout)");
     app.add_option("--stationary-tolerance-m", cfg.stationary_tolerance_m,
                    "a truth edge within this of its stretch's start has not moved (PSTD)")
         ->check(CLI::NonNegativeNumber);
@@ -91,6 +139,18 @@ int main(int argc, char** argv) {
             return 1;
         }
         return 0;
+    }
+    if (!reference_path.empty()) {
+        if (!truths.empty() || results.empty()) {
+            std::cerr << "hatch-eval: --reference takes results files and no --truth\n";
+            return 2;
+        }
+        try {
+            return CompareWithReference(reference_path, results, json_path);
+        } catch (const std::exception& e) {
+            std::cerr << "hatch-eval: " << e.what() << "\n";
+            return 1;
+        }
     }
     if (truths.empty() || results.empty()) {
         std::cerr << "hatch-eval: give --truth and results files, or --suite\n";

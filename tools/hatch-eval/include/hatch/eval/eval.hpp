@@ -164,6 +164,24 @@ std::vector<KeyedCorner> ParseCorners(const nlohmann::json& object, const std::s
 std::vector<TruthCorner> ParseTruthCorners(const nlohmann::json& corners_p,
                                            const std::string& source);
 
+/// One cycle against the cycle of the same position in another run of the same scene (a capture
+/// with loss against the same capture without): the measurement's corners by edge pair.
+struct CycleShift {
+    std::size_t index = 0;         ///< position among the cycles of both runs
+    bool found = false;            ///< this run's cycle found, with corners
+    bool reference_found = false;  ///< the reference run's
+    /// For each reference corner, in its order: its name and the distance to its namesake here;
+    /// empty where this cycle has none.
+    std::vector<std::pair<CornerKey, std::optional<double>>> corners;
+    /// The largest of those; empty unless every reference corner has its namesake here.
+    std::optional<double> max_shift_m;
+};
+
+/// Cycle i of `results` against cycle i of `reference`, for every i either has (a cycle only one
+/// run has is there, not found on the other side).
+std::vector<CycleShift> CornerShifts(const std::vector<ResultCycle>& results,
+                                     const std::vector<ResultCycle>& reference);
+
 struct EvalConfig {
     /// A truth edge counts as not moved while its ρ stays within this of the stretch's first
     /// cycle and θ within `stationary_tolerance_deg` (the sim's per-cycle drift moves a slanted
