@@ -7,6 +7,7 @@
 
 #include <boost/asio/io_context.hpp>
 
+#include <algorithm>
 #include <cctype>
 #include <cerrno>
 #include <cmath>
@@ -15,6 +16,7 @@
 #include <fstream>
 #include <numbers>
 #include <sstream>
+#include <vector>
 
 namespace hatch::daemon {
 
@@ -357,13 +359,58 @@ DaemonConfig ParseConfig(const std::string& yaml_text, const std::string& source
     return c;
 }
 
+namespace {
+
+// Each line of the described YAML that sets a key of the table gets its unit, its range and its
+// doc line as a comment, from the table itself: check-config's output then explains itself, and
+// can never say other than what the reader checks. The emitter writes two spaces per level, one
+// key per line, in the table's order.
+std::string AnnotateKeys(const std::string& yaml) {
+    std::istringstream in(yaml);
+    std::ostringstream out;
+    std::vector<std::string> stack;
+    std::string line;
+    while (std::getline(in, line)) {
+        const std::size_t indent = line.find_first_not_of(' ');
+        const std::size_t colon = line.find(':');
+        const bool key_line = indent != std::string::npos && colon != std::string::npos &&
+                              line[indent] != '-' && line[indent] != '#' && indent % 2 == 0;
+        if (!key_line) {
+            out << line << "\n";
+            continue;
+        }
+        stack.resize(std::min(stack.size(), indent / 2));
+        stack.push_back(line.substr(indent, colon - indent));
+        std::string path;
+        for (const std::string& part : stack) {
+            path += (path.empty() ? "" : ".") + part;
+        }
+        const ConfigKey* key = colon + 1 < line.size() ? FindConfigKey(path) : nullptr;
+        out << line;
+        if (key) {
+            out << "  # ";
+            if (*key->unit) {
+                out << "[" << key->unit << "] ";
+            }
+            out << key->doc;
+            if (const std::string range = key->range.Text(); !range.empty()) {
+                out << "; " << range;
+            }
+        }
+        out << "\n";
+    }
+    return out.str();
+}
+
+}  // namespace
+
 std::string DescribeConfig(const DaemonConfig& c) {
     const YAML::Node r = DescribeConfigKeys(c);
     YAML::Emitter out;
     out << r;
     std::ostringstream os;
     os.precision(4);
-    os << out.c_str() << "\n# the pipeline needs "
+    os << AnnotateKeys(out.c_str()) << "# the pipeline needs "
        << static_cast<double>(HatchPipeline::MemoryFor(c.hatch)) / (1 << 20)
        << " MiB for this geofence and cell size\n";
     return os.str();

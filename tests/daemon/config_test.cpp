@@ -1,5 +1,6 @@
 #include "config.hpp"
 #include "../core/enum_table_check.hpp"
+#include "config_schema.hpp"
 #include "notify.hpp"
 #include "plc_registers.hpp"
 #include "scan_controller.hpp"
@@ -33,6 +34,22 @@ TEST(Config, TheDocumentedFileIsTheDefaults) {
     // Every resolved value of the documented file equals the built-in default.
     std::string a = DescribeConfig(doc), b = DescribeConfig(def);
     EXPECT_EQ(a, b);
+}
+
+// check-config's output explains each key from the key table: its unit, its doc line and its
+// range, as YAML comments the reader skips.
+TEST(Config, TheResolvedValuesCarryTheTablesUnitDocAndRange) {
+    const std::string d = DescribeConfig(ParseConfig(kMinimal, "minimal"));
+    const ConfigKey* sigma = FindConfigKey("lidar.mount.sigma_deg");
+    ASSERT_NE(sigma, nullptr);
+    const std::string line =
+        std::string("    sigma_deg: 0  # [deg] ") + sigma->doc + "; " + sigma->range.Text() + "\n";
+    EXPECT_NE(d.find(line), std::string::npos) << d;
+    const ConfigKey* link = FindConfigKey("pt.link");
+    ASSERT_NE(link, nullptr);
+    EXPECT_NE(d.find(std::string("  link: tcp  # ") + link->doc + "\n"), std::string::npos);
+    // A section header is no key: no comment.
+    EXPECT_NE(d.find("\n  mount:\n"), std::string::npos);
 }
 
 TEST(Config, ResolvedValuesRoundTrip) {
