@@ -567,13 +567,17 @@ void ReplaceByLevelLine(const HatchPipeline& pipeline,
                         std::size_t s,
                         WallTops& out) {
     const std::size_t across0 = s < 2 ? 2 : 0, across1 = across0 + 1;
-    if (!level[across0] || !level[across1]) {
-        return;
+    // Without both walls across it level there is no span to look for the side's wall in; its
+    // choice is still refused, for it does not top out at the coaming's depth: kept, a surround's
+    // face metres beyond the coaming would be the answer.
+    const bool can_replace = level[across0] && level[across1];
+    std::optional<LevelLine> found;
+    if (can_replace) {
+        found = NearestLevelLine(pipeline, candidates, config, pick, level, s, out.reference_m,
+                                 config.min_expected_fraction);
     }
-    std::optional<LevelLine> found =
-        NearestLevelLine(pipeline, candidates, config, pick, level, s, out.reference_m,
-                         config.min_expected_fraction);
-    if (!found && level[s ^ 1U] && config.last_wall_fraction < config.min_expected_fraction) {
+    if (can_replace && !found && level[s ^ 1U] &&
+        config.last_wall_fraction < config.min_expected_fraction) {
         // The other three walls are level and agree: as in a level frame (BuildFrame), the
         // last wall may be a shorter piece at their level, parallel to its opposite wall.
         found = NearestLevelLine(pipeline, candidates, config, pick, level, s, out.reference_m,

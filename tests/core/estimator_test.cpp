@@ -211,6 +211,45 @@ TEST_F(EstimatorTest, ASurroundFaceBeyondAPartlyHiddenWallIsRefusedByItsTop) {
     EXPECT_NEAR(*e.measurement.edge_fits[0].top_depth_m, h.coaming_top_m, 0.06);
 }
 
+// Cargo hides x_max whole; the surround's face 2 m beyond it stands a metre above the coaming
+// top; and y_max tops out 0.5 m below the coaming (its top plate gone), so no side across x_max
+// is level to give a span to look for x_max's wall in. The surround's face is still no wall of
+// this coaming: it tops out a metre from the common depth. Kept, it made the hatch 2 m longer,
+// valid (seed 9's r9-0127 did this in its shallow images, 1.86 m wrong). Refused, and y_max with
+// it, the scan finds no hatch.
+TEST_F(EstimatorTest, AChoiceFarFromTheCommonTopIsRefusedEvenWithoutASpanToReplaceIt) {
+    SyntheticHatch h;  // the paper's hatch, coaming top at 25 m
+    h.centre_m = {4.12, 2.21};
+    h.walls[1] = false;  // x_max under cargo
+    std::vector<Eigen::Vector3f> all = h.Points();
+    // y_max's top plate gone: its face and the coaming top beside it start 0.5 m down.
+    std::vector<Eigen::Vector3f> pts;
+    for (const Eigen::Vector3f& p : all) {
+        const double v = static_cast<double>(p.y()) - h.centre_m.y();
+        const bool y_max_top =
+            v > h.width_y_m / 2 - 0.01 && static_cast<double>(p.z()) < h.coaming_top_m + 0.5;
+        if (!y_max_top) {
+            pts.push_back(p);
+        }
+    }
+    const double u = h.length_x_m / 2 + 2.0;
+    for (double z = h.coaming_top_m - 1.0; z <= h.outer_m; z += 0.03) {
+        for (double v = -h.width_y_m / 2 - 2.0; v <= h.width_y_m / 2 + 2.0; v += 0.03) {
+            pts.push_back(h.ToP(u, v, z));
+        }
+    }
+    Make(PipelineConfig{});
+    pipeline_->Reset();
+    pipeline_->AddPoints(pts);
+    const HatchEstimate e = estimator_->Estimate(*pipeline_, ScanEvidence{});
+    if (e.measurement.found) {
+        EXPECT_LT(WorstCornerError(e.measurement.corners, h), 0.10) << e.measurement.reason;
+    }
+    EXPECT_FALSE(e.result.valid && WorstCornerError(e.result.corners, h) > 0.10);
+    EXPECT_NE(e.measurement.reason.find("x_max: the nearest long line"), std::string::npos)
+        << e.measurement.reason;
+}
+
 // All four sides' long lines are a surround's face 1.5 m outside the coaming and a metre above
 // it, and cargo leaves the coaming itself seen in broken pieces: the nearest long lines make a
 // complete frame, which is the surround's. The coaming's pieces still make a frame at its own
