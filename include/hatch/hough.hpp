@@ -46,7 +46,7 @@ class HoughAccumulator {
     /// votes, descending; at most max_peaks. With `windows` non-empty only peaks inside one of
     /// them are kept (ρ bin and the middle θ bin of the peak's plateau; the maxima test still
     /// sees every neighbour), so a strong line elsewhere can neither be chosen nor crowd a wall
-    /// out of max_peaks.
+    /// out of max_peaks. Uses the accumulator's own buffer: not for concurrent calls.
     std::vector<HoughPeak> FindPeaks(uint32_t nms_theta_bins,
                                      uint32_t nms_rho_bins,
                                      std::size_t max_peaks,
@@ -82,6 +82,10 @@ class HoughAccumulator {
     std::vector<float> cos_, sin_;
     std::vector<uint16_t> votes_;       // [θ][ρ]
     std::vector<uint32_t> candidates_;  // cell indices that reached candidate_votes
+    // FindPeaks' candidates as one bit per cell; all zero between calls (FindPeaks clears what
+    // it set), so a call neither allocates nor clears it. Not for concurrent FindPeaks calls on
+    // one accumulator (the pipeline is single-threaded, design.md).
+    mutable std::vector<uint64_t> in_order_;
     uint64_t total_votes_ = 0;
 };
 

@@ -32,6 +32,7 @@ HoughAccumulator::HoughAccumulator(const HoughConfig& config) : config_(config) 
     votes_.assign(static_cast<std::size_t>(n_theta_) * n_rho_, 0);
     config_.candidate_votes = std::max<uint32_t>(1U, config_.candidate_votes);
     candidates_.reserve(4096);
+    in_order_.assign((votes_.size() + 63U) / 64U, 0);
 }
 
 std::size_t HoughAccumulator::BytesFor(const HoughConfig& config) {
@@ -41,6 +42,7 @@ std::size_t HoughAccumulator::BytesFor(const HoughConfig& config) {
 
 std::size_t HoughAccumulator::memory_bytes() const {
     return votes_.capacity() * sizeof(uint16_t) + candidates_.capacity() * sizeof(uint32_t) +
+           in_order_.capacity() * sizeof(uint64_t) +
            (cos_.capacity() + sin_.capacity()) * sizeof(float);
 }
 
@@ -68,6 +70,83 @@ void HoughAccumulator::Vote(float x_m, float y_m) {
     total_votes_ += n_theta_;
 }
 
+// Inlined into FindPeaks' sweep: a call per candidate (thousands per family) was a visible part
+// of its cost.
+[[gnu::always_inline]] inline void HoughAccumulator::ConsiderPeak(
+    uint32_t k,
+    uint32_t r,
+    uint32_t nms_theta_bins,
+    uint32_t nms_rho_bins,
+    std::span<const HoughCellWindow> windows,
+    std::vector<HoughPeak>& peaks) const {
+    // The box test comes first, before any vote is read. ρ is the cell's own; θ is the middle of
+    // the peak's plateau (below: a short wall's plateau spans many θ bins and its lowest cell,
+    // the one that wins here, may lie outside the box). That middle lies between k and
+    // k + (n_theta - 1 - k) / 2 whatever the plateau is, so a cell whose range misses every box
+    // it lies in by ρ is never kept, and its neighbours need not be read.
+    if (!windows.empty()) {
+        const uint32_t mid_max = k + (n_theta_ - 1U - k) / 2U;
+        if (std::none_of(windows.begin(), windows.end(), [&](const HoughCellWindow& w) {
+                return r >= w.rho_lo && r <= w.rho_hi && k <= w.theta_hi && mid_max >= w.theta_lo;
+            })) {
+            return;
+        }
+    }
+    const uint16_t* votes = votes_.data();
+    const uint16_t v = votes[static_cast<std::size_t>(k) * n_rho_ + r];
+    const uint32_t k0 = k >= nms_theta_bins ? k - nms_theta_bins : 0U;
+    const uint32_t k1 = std::min(n_theta_ - 1U, k + nms_theta_bins);
+    const uint32_t r0 = r >= nms_rho_bins ? r - nms_rho_bins : 0U;
+    const uint32_t r1 = std::min(n_rho_ - 1U, r + nms_rho_bins);
+    // Strictly more votes beats the cell, and on a plateau the lowest cell index wins: the cell
+    // is a maximum when every neighbour of lower index holds fewer votes and every one of
+    // higher index no more. So only two maxima are needed, of the neighbours before the cell
+    // and after it, which take no branch per neighbour.
+    uint16_t before = 0, after = 0;
+    // The cell's own row first: its ρ neighbours share its cache line and reject most cells,
+    // so the rows above and below are read only for the few that survive.
+    const uint16_t* own = votes + static_cast<std::size_t>(k) * n_rho_;
+    for (uint32_t rr = r0; rr < r; ++rr) {
+        before = std::max(before, own[rr]);
+    }
+    for (uint32_t rr = r + 1U; rr <= r1; ++rr) {
+        after = std::max(after, own[rr]);
+    }
+    if (before >= v || after > v) {
+        return;
+    }
+    for (uint32_t kk = k0; kk < k; ++kk) {
+        const uint16_t* row = votes + static_cast<std::size_t>(kk) * n_rho_;
+        for (uint32_t rr = r0; rr <= r1; ++rr) {
+            before = std::max(before, row[rr]);
+        }
+    }
+    for (uint32_t kk = k + 1U; kk <= k1; ++kk) {
+        const uint16_t* row = votes + static_cast<std::size_t>(kk) * n_rho_;
+        for (uint32_t rr = r0; rr <= r1; ++rr) {
+            after = std::max(after, row[rr]);
+        }
+    }
+    if (before >= v || after > v) {
+        return;
+    }
+    // Lines shorter than ρ-step / θ-step collect the same votes over several θ bins in one ρ
+    // row; the lowest of them won above, the middle of the plateau is the estimate.
+    uint32_t k_hi = k;
+    while (k_hi + 1U < n_theta_ && votes[static_cast<std::size_t>(k_hi + 1U) * n_rho_ + r] == v) {
+        ++k_hi;
+    }
+    const uint32_t k_mid = k + (k_hi - k) / 2U;
+    if (!windows.empty() &&
+        std::none_of(windows.begin(), windows.end(), [&](const HoughCellWindow& w) {
+            return k_mid >= w.theta_lo && k_mid <= w.theta_hi && r >= w.rho_lo && r <= w.rho_hi;
+        })) {
+        return;
+    }
+    const double theta = Theta(k) + 0.5 * (k_hi - k) * config_.theta_step_rad;
+    peaks.push_back({k, r, theta, Rho(r), v});
+}
+
 std::vector<HoughPeak> HoughAccumulator::FindPeaks(uint32_t nms_theta_bins,
                                                    uint32_t nms_rho_bins,
                                                    std::size_t max_peaks,
@@ -77,7 +156,10 @@ std::vector<HoughPeak> HoughAccumulator::FindPeaks(uint32_t nms_theta_bins,
     // test then reads the rows around the last one's, and at scan end, with the accumulator
     // out of cache after the scan's points, that is a sweep the prefetcher follows rather than
     // thousands of scattered misses. The result does not depend on the order (sorted below).
-    std::vector<uint64_t> in_order((votes_.size() + 63U) / 64U, 0);
+    // The bits live in a buffer of the accumulator's own, cleared word by word as the sweep
+    // reads them, so no call allocates or clears it.
+    std::vector<uint64_t>& in_order = in_order_;
+    in_order.resize((votes_.size() + 63U) / 64U, 0);
     for (const uint32_t cell : candidates_) {
         in_order[cell / 64U] |= uint64_t{1} << (cell % 64U);
     }
@@ -85,7 +167,9 @@ std::vector<HoughPeak> HoughAccumulator::FindPeaks(uint32_t nms_theta_bins,
     // each cell index (a division per candidate is a visible part of this loop).
     uint32_t k = 0, row_start = 0;
     for (std::size_t word = 0; word < in_order.size(); ++word) {
-        for (uint64_t bits = in_order[word]; bits != 0; bits &= bits - 1U) {
+        const uint64_t word_bits = in_order[word];
+        in_order[word] = 0;
+        for (uint64_t bits = word_bits; bits != 0; bits &= bits - 1U) {
             const auto cell =
                 static_cast<uint32_t>(word * 64U + static_cast<unsigned>(std::countr_zero(bits)));
             while (cell - row_start >= n_rho_) {
@@ -95,71 +179,21 @@ std::vector<HoughPeak> HoughAccumulator::FindPeaks(uint32_t nms_theta_bins,
             ConsiderPeak(k, cell - row_start, nms_theta_bins, nms_rho_bins, windows, peaks);
         }
     }
-    std::sort(peaks.begin(), peaks.end(), [](const HoughPeak& a, const HoughPeak& b) {
+    // Only the strongest max_peaks are kept: the order is total (no two peaks share a cell), so
+    // sorting just those gives the same list as sorting all of them.
+    const auto stronger = [](const HoughPeak& a, const HoughPeak& b) {
         return a.votes != b.votes ? a.votes > b.votes
                                   : (a.theta_index != b.theta_index ? a.theta_index < b.theta_index
                                                                     : a.rho_index < b.rho_index);
-    });
+    };
     if (peaks.size() > max_peaks) {
+        std::partial_sort(peaks.begin(), peaks.begin() + static_cast<std::ptrdiff_t>(max_peaks),
+                          peaks.end(), stronger);
         peaks.resize(max_peaks);
+    } else {
+        std::sort(peaks.begin(), peaks.end(), stronger);
     }
     return peaks;
-}
-
-void HoughAccumulator::ConsiderPeak(uint32_t k,
-                                    uint32_t r,
-                                    uint32_t nms_theta_bins,
-                                    uint32_t nms_rho_bins,
-                                    std::span<const HoughCellWindow> windows,
-                                    std::vector<HoughPeak>& peaks) const {
-    const std::size_t cell = static_cast<std::size_t>(k) * n_rho_ + r;
-    // ρ first (cheap); θ below, on the plateau's middle: a short wall's plateau spans many θ
-    // bins and its lowest cell, the one that wins here, may lie outside the box.
-    if (!windows.empty() &&
-        std::none_of(windows.begin(), windows.end(),
-                     [&](const HoughCellWindow& w) { return r >= w.rho_lo && r <= w.rho_hi; })) {
-        return;
-    }
-    const uint16_t v = votes_[cell];
-    const uint32_t k0 = k >= nms_theta_bins ? k - nms_theta_bins : 0U;
-    const uint32_t k1 = std::min(n_theta_ - 1U, k + nms_theta_bins);
-    const uint32_t r0 = r >= nms_rho_bins ? r - nms_rho_bins : 0U;
-    const uint32_t r1 = std::min(n_rho_ - 1U, r + nms_rho_bins);
-    // Strictly more votes beats us; on a plateau the lowest cell index wins.
-    const auto beaten_in_row = [&](uint32_t kk) {
-        const uint16_t* row = &votes_[static_cast<std::size_t>(kk) * n_rho_];
-        for (uint32_t rr = r0; rr <= r1; ++rr) {
-            const std::size_t other = static_cast<std::size_t>(kk) * n_rho_ + rr;
-            if (row[rr] > v || (row[rr] == v && other < cell)) {
-                return true;
-            }
-        }
-        return false;
-    };
-    // The cell's own row first: its ρ neighbours share its cache line and reject most cells,
-    // so the rows above and below are read only for the few that survive.
-    bool is_max = !beaten_in_row(k);
-    for (uint32_t kk = k0; kk <= k1 && is_max; ++kk) {
-        is_max = kk == k || !beaten_in_row(kk);
-    }
-    if (is_max) {
-        // Lines shorter than ρ-step / θ-step collect the same votes over several θ bins in
-        // one ρ row; the lowest of them won above, the middle of the plateau is the estimate.
-        uint32_t k_hi = k;
-        while (k_hi + 1U < n_theta_ &&
-               votes_[static_cast<std::size_t>(k_hi + 1U) * n_rho_ + r] == v) {
-            ++k_hi;
-        }
-        const uint32_t k_mid = k + (k_hi - k) / 2U;
-        if (!windows.empty() &&
-            std::none_of(windows.begin(), windows.end(), [&](const HoughCellWindow& w) {
-                return k_mid >= w.theta_lo && k_mid <= w.theta_hi && r >= w.rho_lo && r <= w.rho_hi;
-            })) {
-            return;
-        }
-        const double theta = Theta(k) + 0.5 * (k_hi - k) * config_.theta_step_rad;
-        peaks.push_back({k, r, theta, Rho(r), v});
-    }
 }
 
 void HoughAccumulator::Clear() {
