@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <bit>
 #include <cmath>
+#include <cstdio>
 #include <numbers>
 #include <sstream>
 #include <stdexcept>
@@ -632,14 +633,17 @@ bool HatchPipeline::SelectEdges(CycleResult& r, std::array<std::size_t, 4>& chos
                 longest = std::max(longest, c.segment_length_m);
             }
         }
-        std::ostringstream os;
-        os.precision(3);
-        os << "no edge found for " << SideName(s) << " (" << (along_y ? "PM^y" : "PM^x") << ": "
-           << n << " candidate line(s) on that side, longest segment " << longest << " m, "
-           << "minimum " << (along_y ? config_.min_edge_length_y_m : config_.min_edge_length_x_m)
-           << " m)";
+        // snprintf, not a stream: the stream's code is cold at scan end and cost 15-20 µs of a
+        // first cycle whose search inside the outline finds nothing (snprintf's, 7-10 µs). %.3g
+        // is what a stream of precision 3 writes for a double.
+        char buf[256];
+        std::snprintf(buf, sizeof buf,
+                      "no edge found for %s (%s: %zu candidate line(s) on that side, longest "
+                      "segment %.3g m, minimum %.3g m)",
+                      SideName(s), along_y ? "PM^y" : "PM^x", n, longest,
+                      along_y ? config_.min_edge_length_y_m : config_.min_edge_length_x_m);
         r.reason_code = NotFound::kMissingEdge;
-        r.reason = os.str();
+        r.reason = buf;
         return false;
     }
     return true;
