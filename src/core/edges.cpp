@@ -69,11 +69,20 @@ LineCandidate TraceLine(const BitImage& across_major,
         hits += s1 - s0 + 1U;
     };
 
+    // ⌊af⌋ of the first step. The next piece's is this one's ± 1 whenever |daf| < 1/2: af(i) is
+    // monotone in i (rounding preserves order), moves by less than one cell per step, and the
+    // piece ends where ⌊af⌋ changes. Taking it so, rather than as ⌊af(j + 1)⌋, leaves the
+    // pieces independent of each other: each piece's division no longer waits for the end of
+    // the piece before, a chain of dependent floating-point steps that bounded this loop.
+    double lo_d = std::floor(af0 + 0U * daf);
+    const bool next_piece_known = std::abs(daf) < 0.5;
+    const double piece_step = daf > 0.0 ? 1.0 : -1.0;
     uint32_t i = 0;
     while (i < steps) {
         // The piece of steps over which ⌊af⌋ stays the same (≥ 1/|daf| ≈ 11 steps for δ = 5°).
-        const double af = af0 + i * daf;
-        const double lo_d = std::floor(af);
+        if (!next_piece_known) {
+            lo_d = std::floor(af0 + i * daf);
+        }
         uint32_t j = steps - 1U;
         if (daf > 1e-12) {
             j = static_cast<uint32_t>(std::clamp(std::ceil((lo_d + 1.0 - af0) / daf) - 1.0,
@@ -105,6 +114,7 @@ LineCandidate TraceLine(const BitImage& across_major,
             }
         }
         i = j + 1U;
+        lo_d += piece_step;
     }
     close();
 
