@@ -329,7 +329,7 @@ void EdgeRefiner::CollectFacePixels(const Walk& walk,
     auto prefetch = [&](uint32_t i) {
         const StepBand& sb = steps_[i - walk.i0];
         const uint64_t take = take_of(sb);
-        if (!weighted || std::has_single_bit(take) || take == 0) {
+        if (!weighted || (take & (take - 1U)) == 0) {  // none, or a lone pixel
             return;
         }
         for (uint64_t m = take; m != 0; m &= m - 1U) {
@@ -353,9 +353,12 @@ void EdgeRefiner::CollectFacePixels(const Walk& walk,
         // Each step weighs one in the fit (the steps, not the pixels, are the observations);
         // a step spread over several pixels shares that weight by their pillars' occupancy.
         // A lone pixel needs no weight, which saves most of the reads of G.
-        std::array<double, 2 * kRefineMaxBand + 1> weight{};
+        // Only the entries of take's bits are written and read: the array is not cleared (a
+        // 264-byte fill per step was a quarter of this loop).
+        std::array<double, 2 * kRefineMaxBand + 1> weight;
         double total = 0.0;
-        const bool lone = std::has_single_bit(take);
+        // Not std::has_single_bit: without POPCNT in the baseline that is a library call.
+        const bool lone = (take & (take - 1U)) == 0;
         for (uint64_t m = take; m != 0; m &= m - 1U) {
             const auto b = static_cast<std::size_t>(std::countr_zero(m));
             weight[b] = lone ? 1.0 : weight_of(kc + static_cast<int>(b) - band, i);
