@@ -42,8 +42,13 @@ class PillarBitGrid {
     uint32_t CellsSet(std::size_t pillar) const { return CountBits(Pillar(pillar), wpp_); }
     /// The occupied cell nearest z_min (the pillar's top), or UINT32_MAX for an empty pillar.
     uint32_t TopCell(std::size_t pillar) const;
-    /// Asks the memory system for pillar p's first words ahead of a read (a hint only).
-    void Prefetch(std::size_t pillar) const { __builtin_prefetch(Pillar(pillar)); }
+    /// Asks the memory system for pillar p ahead of a read (a hint only). Its last word too:
+    /// the pillars are not aligned to cache lines, and one of several words often spans two.
+    void Prefetch(std::size_t pillar) const {
+        const uint64_t* words = Pillar(pillar);
+        __builtin_prefetch(words);
+        __builtin_prefetch(words + (wpp_ - 1U));
+    }
     void ClearPillar(std::size_t pillar);
     void ClearAll();
 
