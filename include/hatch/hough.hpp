@@ -68,14 +68,6 @@ class HoughAccumulator {
     static std::size_t BytesFor(const HoughConfig& config);
 
   private:
-    /// FindPeaks' test of one candidate cell (θ bin k, ρ bin r); a peak is appended to `peaks`.
-    void ConsiderPeak(uint32_t k,
-                      uint32_t r,
-                      uint32_t nms_theta_bins,
-                      uint32_t nms_rho_bins,
-                      std::span<const HoughCellWindow> windows,
-                      std::vector<HoughPeak>& peaks) const;
-
     HoughConfig config_;
     double theta0_ = 0.0;
     uint32_t n_theta_ = 0, n_rho_ = 0;

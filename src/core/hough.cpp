@@ -1,9 +1,11 @@
 #include "hatch/hough.hpp"
 
 #include <algorithm>
+#include <array>
 #include <bit>
 #include <cmath>
 #include <limits>
+#include <utility>
 
 namespace hatch {
 
@@ -70,83 +72,6 @@ void HoughAccumulator::Vote(float x_m, float y_m) {
     total_votes_ += n_theta_;
 }
 
-// Inlined into FindPeaks' sweep: a call per candidate (thousands per family) was a visible part
-// of its cost.
-[[gnu::always_inline]] inline void HoughAccumulator::ConsiderPeak(
-    uint32_t k,
-    uint32_t r,
-    uint32_t nms_theta_bins,
-    uint32_t nms_rho_bins,
-    std::span<const HoughCellWindow> windows,
-    std::vector<HoughPeak>& peaks) const {
-    // The box test comes first, before any vote is read. ρ is the cell's own; θ is the middle of
-    // the peak's plateau (below: a short wall's plateau spans many θ bins and its lowest cell,
-    // the one that wins here, may lie outside the box). That middle lies between k and
-    // k + (n_theta - 1 - k) / 2 whatever the plateau is, so a cell whose range misses every box
-    // it lies in by ρ is never kept, and its neighbours need not be read.
-    if (!windows.empty()) {
-        const uint32_t mid_max = k + (n_theta_ - 1U - k) / 2U;
-        if (std::none_of(windows.begin(), windows.end(), [&](const HoughCellWindow& w) {
-                return r >= w.rho_lo && r <= w.rho_hi && k <= w.theta_hi && mid_max >= w.theta_lo;
-            })) {
-            return;
-        }
-    }
-    const uint16_t* votes = votes_.data();
-    const uint16_t v = votes[static_cast<std::size_t>(k) * n_rho_ + r];
-    const uint32_t k0 = k >= nms_theta_bins ? k - nms_theta_bins : 0U;
-    const uint32_t k1 = std::min(n_theta_ - 1U, k + nms_theta_bins);
-    const uint32_t r0 = r >= nms_rho_bins ? r - nms_rho_bins : 0U;
-    const uint32_t r1 = std::min(n_rho_ - 1U, r + nms_rho_bins);
-    // Strictly more votes beats the cell, and on a plateau the lowest cell index wins: the cell
-    // is a maximum when every neighbour of lower index holds fewer votes and every one of
-    // higher index no more. So only two maxima are needed, of the neighbours before the cell
-    // and after it, which take no branch per neighbour.
-    uint16_t before = 0, after = 0;
-    // The cell's own row first: its ρ neighbours share its cache line and reject most cells,
-    // so the rows above and below are read only for the few that survive.
-    const uint16_t* own = votes + static_cast<std::size_t>(k) * n_rho_;
-    for (uint32_t rr = r0; rr < r; ++rr) {
-        before = std::max(before, own[rr]);
-    }
-    for (uint32_t rr = r + 1U; rr <= r1; ++rr) {
-        after = std::max(after, own[rr]);
-    }
-    if (before >= v || after > v) {
-        return;
-    }
-    for (uint32_t kk = k0; kk < k; ++kk) {
-        const uint16_t* row = votes + static_cast<std::size_t>(kk) * n_rho_;
-        for (uint32_t rr = r0; rr <= r1; ++rr) {
-            before = std::max(before, row[rr]);
-        }
-    }
-    for (uint32_t kk = k + 1U; kk <= k1; ++kk) {
-        const uint16_t* row = votes + static_cast<std::size_t>(kk) * n_rho_;
-        for (uint32_t rr = r0; rr <= r1; ++rr) {
-            after = std::max(after, row[rr]);
-        }
-    }
-    if (before >= v || after > v) {
-        return;
-    }
-    // Lines shorter than ρ-step / θ-step collect the same votes over several θ bins in one ρ
-    // row; the lowest of them won above, the middle of the plateau is the estimate.
-    uint32_t k_hi = k;
-    while (k_hi + 1U < n_theta_ && votes[static_cast<std::size_t>(k_hi + 1U) * n_rho_ + r] == v) {
-        ++k_hi;
-    }
-    const uint32_t k_mid = k + (k_hi - k) / 2U;
-    if (!windows.empty() &&
-        std::none_of(windows.begin(), windows.end(), [&](const HoughCellWindow& w) {
-            return k_mid >= w.theta_lo && k_mid <= w.theta_hi && r >= w.rho_lo && r <= w.rho_hi;
-        })) {
-        return;
-    }
-    const double theta = Theta(k) + 0.5 * (k_hi - k) * config_.theta_step_rad;
-    peaks.push_back({k, r, theta, Rho(r), v});
-}
-
 std::vector<HoughPeak> HoughAccumulator::FindPeaks(uint32_t nms_theta_bins,
                                                    uint32_t nms_rho_bins,
                                                    std::size_t max_peaks,
@@ -163,20 +88,104 @@ std::vector<HoughPeak> HoughAccumulator::FindPeaks(uint32_t nms_theta_bins,
     for (const uint32_t cell : candidates_) {
         in_order[cell / 64U] |= uint64_t{1} << (cell % 64U);
     }
-    // The cells come in increasing order, so the θ row is followed rather than divided out of
-    // each cell index (a division per candidate is a visible part of this loop).
+    const uint16_t* votes = votes_.data();
+    const auto row_of = [&](uint32_t kk) { return votes + static_cast<std::size_t>(kk) * n_rho_; };
+    const auto rho_span = [&](uint32_t r) {
+        return std::pair<uint32_t, uint32_t>(r >= nms_rho_bins ? r - nms_rho_bins : 0U,
+                                             std::min(n_rho_ - 1U, r + nms_rho_bins));
+    };
+    const auto in_a_box = [&](uint32_t kk, uint32_t r, uint32_t k_last) {
+        return std::any_of(windows.begin(), windows.end(), [&](const HoughCellWindow& w) {
+            return r >= w.rho_lo && r <= w.rho_hi && kk <= w.theta_hi && k_last >= w.theta_lo;
+        });
+    };
+    // Strictly more votes beats a cell, and on a plateau the lowest cell index wins: a cell is a
+    // maximum when every neighbour of lower index holds fewer votes and every one of higher
+    // index no more. The cells of each word of the bits are tested in passes, each over the
+    // cells the last one left standing: the cell's own row (its ρ neighbours share its cache
+    // line), then the rows above and below, then the plateau and the boxes. Whether a cell
+    // passes is unpredictable, and a branch per cell on it cost more than the test: each pass
+    // writes every cell at the end of the list and advances the end past those that pass.
+    std::array<uint64_t, 64> standing{};  // (θ bin << 32) | ρ bin
     uint32_t k = 0, row_start = 0;
     for (std::size_t word = 0; word < in_order.size(); ++word) {
         const uint64_t word_bits = in_order[word];
+        if (word_bits == 0) {
+            continue;
+        }
         in_order[word] = 0;
+        std::size_t n = 0;
         for (uint64_t bits = word_bits; bits != 0; bits &= bits - 1U) {
             const auto cell =
                 static_cast<uint32_t>(word * 64U + static_cast<unsigned>(std::countr_zero(bits)));
+            // The cells come in increasing order, so the θ row is followed rather than divided
+            // out of each cell index.
             while (cell - row_start >= n_rho_) {
                 ++k;
                 row_start += n_rho_;
             }
-            ConsiderPeak(k, cell - row_start, nms_theta_bins, nms_rho_bins, windows, peaks);
+            const uint32_t r = cell - row_start;
+            // The box test comes first, before any vote is read. ρ is the cell's own; θ is the
+            // middle of the peak's plateau (below: a short wall's plateau spans many θ bins and
+            // its lowest cell, the one that wins, may lie outside the box). That middle lies
+            // between k and k + (n_theta - 1 - k) / 2 whatever the plateau is, so a cell whose
+            // range misses every box it lies in by ρ is never kept.
+            if (!windows.empty() && !in_a_box(k, r, k + (n_theta_ - 1U - k) / 2U)) {
+                continue;
+            }
+            const uint16_t* own = row_of(k);
+            const uint16_t v = own[r];
+            const auto [r0, r1] = rho_span(r);
+            uint16_t before = 0, after = 0;
+            for (uint32_t rr = r0; rr < r; ++rr) {
+                before = std::max(before, own[rr]);
+            }
+            for (uint32_t rr = r + 1U; rr <= r1; ++rr) {
+                after = std::max(after, own[rr]);
+            }
+            standing[n] = (uint64_t{k} << 32U) | r;
+            n += static_cast<std::size_t>((before < v) & (after <= v));
+        }
+        std::size_t n_max = 0;
+        for (std::size_t i = 0; i < n; ++i) {
+            const auto kk = static_cast<uint32_t>(standing[i] >> 32U);
+            const auto r = static_cast<uint32_t>(standing[i]);
+            const uint16_t v = row_of(kk)[r];
+            const uint32_t k0 = kk >= nms_theta_bins ? kk - nms_theta_bins : 0U;
+            const uint32_t k1 = std::min(n_theta_ - 1U, kk + nms_theta_bins);
+            const auto [r0, r1] = rho_span(r);
+            uint16_t before = 0, after = 0;
+            for (uint32_t ka = k0; ka < kk; ++ka) {
+                const uint16_t* row = row_of(ka);
+                for (uint32_t rr = r0; rr <= r1; ++rr) {
+                    before = std::max(before, row[rr]);
+                }
+            }
+            for (uint32_t ka = kk + 1U; ka <= k1; ++ka) {
+                const uint16_t* row = row_of(ka);
+                for (uint32_t rr = r0; rr <= r1; ++rr) {
+                    after = std::max(after, row[rr]);
+                }
+            }
+            standing[n_max] = standing[i];
+            n_max += static_cast<std::size_t>((before < v) & (after <= v));
+        }
+        for (std::size_t i = 0; i < n_max; ++i) {
+            const auto kk = static_cast<uint32_t>(standing[i] >> 32U);
+            const auto r = static_cast<uint32_t>(standing[i]);
+            const uint16_t v = row_of(kk)[r];
+            // Lines shorter than ρ-step / θ-step collect the same votes over several θ bins in
+            // one ρ row; the lowest of them won above, the middle of the plateau is the estimate.
+            uint32_t k_hi = kk;
+            while (k_hi + 1U < n_theta_ && row_of(k_hi + 1U)[r] == v) {
+                ++k_hi;
+            }
+            const uint32_t k_mid = kk + (k_hi - kk) / 2U;
+            if (!windows.empty() && !in_a_box(k_mid, r, k_mid)) {
+                continue;
+            }
+            const double theta = Theta(kk) + 0.5 * (k_hi - kk) * config_.theta_step_rad;
+            peaks.push_back({kk, r, theta, Rho(r), v});
         }
     }
     // Only the strongest max_peaks are kept: the order is total (no two peaks share a cell), so
