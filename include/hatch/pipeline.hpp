@@ -144,7 +144,9 @@ class HatchPipeline {
                                          WallTier tier = WallTier::kDeep) const;
     /// Eq. (7) among the accepted candidates, each chosen edge refined (in the images of its
     /// candidate's tier), the rectangle fit, corners, size bounds and the safe outline.
-    CycleResult EdgesFromLines(std::vector<LineCandidate> candidates) const;
+    /// `explain` false: a side without an edge gets its reason_code but no reason text, for a
+    /// caller that drops a result not found (formatting it is the slow part of such a result).
+    CycleResult EdgesFromLines(std::vector<LineCandidate> candidates, bool explain = true) const;
     /// Whether the shallow pair is rasterised (shallow_wall_depth_m > 0).
     bool has_shallow_tier() const { return tiers_[1].threshold_cells > 0; }
 
@@ -193,7 +195,7 @@ class HatchPipeline {
     const TierImages& Tier(WallTier t) const { return tiers_[static_cast<std::size_t>(t)]; }
 
     // The steps of EdgesFromLines.
-    bool SelectEdges(CycleResult& r, std::array<std::size_t, 4>& chosen) const;
+    bool SelectEdges(CycleResult& r, std::array<std::size_t, 4>& chosen, bool explain) const;
     void RefineEdges(CycleResult& r, const std::array<std::size_t, 4>& chosen) const;
     void FitRectangleToEdges(CycleResult& r) const;
     bool OutlineFromEdges(CycleResult& r) const;

@@ -491,7 +491,8 @@ std::vector<LineCandidate> HatchPipeline::FindLines(const HoughWindow* window,
     return candidates;
 }
 
-CycleResult HatchPipeline::EdgesFromLines(std::vector<LineCandidate> candidates) const {
+CycleResult HatchPipeline::EdgesFromLines(std::vector<LineCandidate> candidates,
+                                          bool explain) const {
     CycleResult r;
     r.counters = counters_;
     if (counters_.voxels_set == 0) {
@@ -509,7 +510,7 @@ CycleResult HatchPipeline::EdgesFromLines(std::vector<LineCandidate> candidates)
         (along_x ? r.counters.accepted_x : r.counters.accepted_y) += c.accepted ? 1U : 0U;
     }
     std::array<std::size_t, 4> chosen{};
-    if (!SelectEdges(r, chosen)) {
+    if (!SelectEdges(r, chosen, explain)) {
         return r;
     }
     RefineEdges(r, chosen);
@@ -603,7 +604,9 @@ std::optional<double> HatchPipeline::MeasuredTop(LineCandidate& c) const {
 }
 
 // Eq. (7): the nearest accepted line on each side of the origin.
-bool HatchPipeline::SelectEdges(CycleResult& r, std::array<std::size_t, 4>& chosen) const {
+bool HatchPipeline::SelectEdges(CycleResult& r,
+                                std::array<std::size_t, 4>& chosen,
+                                bool explain) const {
     const NearestPair px = SelectNearest(r.candidates, Family::kAlongX);
     const NearestPair py = SelectNearest(r.candidates, Family::kAlongY);
     const std::array<std::optional<std::size_t>, 4> pick = {py.negative, py.positive, px.negative,
@@ -622,6 +625,10 @@ bool HatchPipeline::SelectEdges(CycleResult& r, std::array<std::size_t, 4>& chos
         if (r.edges[static_cast<std::size_t>(s)].valid) {
             continue;
         }
+        r.reason_code = NotFound::kMissingEdge;
+        if (!explain) {
+            return false;
+        }
         const bool along_y = s == Side::kXMin || s == Side::kXMax;
         const Family fam = along_y ? Family::kAlongY : Family::kAlongX;
         const bool negative = s == Side::kXMin || s == Side::kYMin;
@@ -633,16 +640,14 @@ bool HatchPipeline::SelectEdges(CycleResult& r, std::array<std::size_t, 4>& chos
                 longest = std::max(longest, c.segment_length_m);
             }
         }
-        // snprintf, not a stream: the stream's code is cold at scan end and cost 15-20 µs of a
-        // first cycle whose search inside the outline finds nothing (snprintf's, 7-10 µs). %.3g
-        // is what a stream of precision 3 writes for a double.
+        // snprintf, not a stream: the stream's code is cold at scan end and took 15-20 µs
+        // where snprintf takes 7-10. %.3g is what a stream of precision 3 writes for a double.
         char buf[256];
         std::snprintf(buf, sizeof buf,
                       "no edge found for %s (%s: %zu candidate line(s) on that side, longest "
                       "segment %.3g m, minimum %.3g m)",
                       SideName(s), along_y ? "PM^y" : "PM^x", n, longest,
                       along_y ? config_.min_edge_length_y_m : config_.min_edge_length_x_m);
-        r.reason_code = NotFound::kMissingEdge;
         r.reason = buf;
         return false;
     }

@@ -41,12 +41,13 @@ std::optional<HoughWindow> WindowFromPrediction(const PredictedWalls& p,
 namespace {
 
 // One search: lines (inside the window when given), short walls accepted where expected, then
-// Eq. (7) and the rest of the edge step.
+// Eq. (7) and the rest of the edge step. `explain` as HatchPipeline::EdgesFromLines.
 CycleResult Search(const HatchPipeline& pipeline,
                    const HoughWindow* window,
                    const std::optional<PredictedWalls>& prediction,
                    const ExpectedAcceptance* acceptance,
-                   WallTier tier) {
+                   WallTier tier,
+                   bool explain = true) {
     std::vector<LineCandidate> lines = pipeline.FindLines(window, tier);
     // The paper's Eq. (7) lines (kNearest) stay the paper's rule: nothing is accepted beyond it.
     const bool extend = acceptance != nullptr && acceptance->config.enabled &&
@@ -66,7 +67,7 @@ CycleResult Search(const HatchPipeline& pipeline,
         }
         tops = CheckWallTops(pipeline, lines, acceptance->config);
     }
-    CycleResult r = pipeline.EdgesFromLines(std::move(lines));
+    CycleResult r = pipeline.EdgesFromLines(std::move(lines), explain);
     r.acceptance_note = tops.note;
     if (!r.found && !tops.note.empty()) {
         r.reason += "; " + tops.note;
@@ -168,7 +169,9 @@ WindowedCycle FinishWithTrack(const HatchPipeline& pipeline,
             return deep;
         }
         const HoughWindow inside = InsideOf(deep.result, cell);
-        CycleResult inner = Search(pipeline, &inside, prediction, &tight, WallTier::kShallow);
+        // Only a found inner outline is used: why one is not found is never said.
+        CycleResult inner =
+            Search(pipeline, &inside, prediction, &tight, WallTier::kShallow, false);
         const std::optional<double> inner_top = inner.found ? MedianWallTop(inner) : std::nullopt;
         if (!inner_top || !(*inner_top > *outer_top + tol)) {
             return deep;
