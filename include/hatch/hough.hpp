@@ -46,7 +46,7 @@ class HoughAccumulator {
     /// votes, descending; at most max_peaks. With `windows` non-empty only peaks inside one of
     /// them are kept (ρ bin and the middle θ bin of the peak's plateau; the maxima test still
     /// sees every neighbour), so a strong line elsewhere can neither be chosen nor crowd a wall
-    /// out of max_peaks.
+    /// out of max_peaks. Uses the accumulator's own buffer: not for concurrent calls.
     std::vector<HoughPeak> FindPeaks(uint32_t nms_theta_bins,
                                      uint32_t nms_rho_bins,
                                      std::size_t max_peaks,
@@ -68,20 +68,16 @@ class HoughAccumulator {
     static std::size_t BytesFor(const HoughConfig& config);
 
   private:
-    /// FindPeaks' test of one candidate cell (θ bin k, ρ bin r); a peak is appended to `peaks`.
-    void ConsiderPeak(uint32_t k,
-                      uint32_t r,
-                      uint32_t nms_theta_bins,
-                      uint32_t nms_rho_bins,
-                      std::span<const HoughCellWindow> windows,
-                      std::vector<HoughPeak>& peaks) const;
-
     HoughConfig config_;
     double theta0_ = 0.0;
     uint32_t n_theta_ = 0, n_rho_ = 0;
     std::vector<float> cos_, sin_;
     std::vector<uint16_t> votes_;       // [θ][ρ]
     std::vector<uint32_t> candidates_;  // cell indices that reached candidate_votes
+    // FindPeaks' candidates as one bit per cell; all zero between calls (FindPeaks clears what
+    // it set), so a call neither allocates nor clears it. Not for concurrent FindPeaks calls on
+    // one accumulator (the pipeline is single-threaded, design.md).
+    mutable std::vector<uint64_t> in_order_;
     uint64_t total_votes_ = 0;
 };
 
