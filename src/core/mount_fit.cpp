@@ -71,12 +71,31 @@ struct Projected {
     Eigen::Vector3d dz_ddelta;
 };
 
-Projected Project(const MountSample& s, const PtMount& mount, const Eigen::Matrix3d& R_TL) {
-    const double ca = std::cos(static_cast<double>(s.pan_rad));
-    const double sa = std::sin(static_cast<double>(s.pan_rad));
-    const double cb = std::cos(static_cast<double>(s.tilt_rad));
-    const double sb = std::sin(static_cast<double>(s.tilt_rad));
-    const Eigen::Vector3d u = R_TL * s.p_L.cast<double>();
+// The samples with their PT angles' sines and cosines, taken once: every Gauss–Newton pass
+// projects every sample again, and only the mount changes between passes.
+struct PosedSamples {
+    struct Trig {
+        double ca, sa, cb, sb;
+    };
+    std::span<const MountSample> samples;
+    std::vector<Trig> trig;
+
+    explicit PosedSamples(std::span<const MountSample> s) : samples(s) {
+        trig.reserve(s.size());
+        for (const MountSample& m : s) {
+            const auto pan = static_cast<double>(m.pan_rad);
+            const auto tilt = static_cast<double>(m.tilt_rad);
+            trig.push_back({std::cos(pan), std::sin(pan), std::cos(tilt), std::sin(tilt)});
+        }
+    }
+};
+
+Projected Project(const PosedSamples& posed,
+                  std::size_t i,
+                  const PtMount& mount,
+                  const Eigen::Matrix3d& R_TL) {
+    const auto [ca, sa, cb, sb] = posed.trig[i];
+    const Eigen::Vector3d u = R_TL * posed.samples[i].p_L.cast<double>();
     const Eigen::Vector3d q = u + mount.t_TL_m;
     // Ry(β)·q + t_BT, then Rz(α).
     const Eigen::Vector3d b(cb * q.x() + sb * q.z() + mount.t_BT_m.x(), q.y() + mount.t_BT_m.y(),
@@ -219,7 +238,7 @@ struct Fit {
 
 // Gauss–Newton from the config's mount, starting from the points of the first pass; each pass
 // re-selects the surface's points by their residual under the mount so far.
-Fit RunFit(std::span<const MountSample> samples,
+Fit RunFit(const PosedSamples& samples,
            const std::vector<std::size_t>& candidates,
            std::vector<std::size_t> inliers,
            const PtMount& mount,
@@ -228,14 +247,14 @@ Fit RunFit(std::span<const MountSample> samples,
     Fit fit;
     fit.R_TL = mount.R_TL;
     for (const std::size_t i : inliers) {
-        fit.depth_m += Project(samples[i], mount, fit.R_TL).p_P.z();
+        fit.depth_m += Project(samples, i, mount, fit.R_TL).p_P.z();
     }
     fit.depth_m /= static_cast<double>(inliers.size());
-    std::vector<double> residuals;
+    std::vector<double> residuals, all;
     for (int it = 0; it < config.iterations; ++it) {
         Normal ne;
         for (const std::size_t i : inliers) {
-            const Projected pr = Project(samples[i], mount, fit.R_TL);
+            const Projected pr = Project(samples, i, mount, fit.R_TL);
             ne.Add(pr.dz_ddelta, pr.p_P, fit.Residual(pr.p_P));
         }
         const std::optional<Vector6> step = Step(ne, free);
@@ -250,18 +269,26 @@ Fit RunFit(std::span<const MountSample> samples,
         fit.slope += Eigen::Vector2d((*step)(kSlopeX), (*step)(kSlopeY));
         fit.iterations = it + 1;
         // Re-select: the corrected mount flattens the surface, so the gate tightens to its own
-        // scatter and the points the tilt had pushed out of the window come back.
+        // scatter and the points the tilt had pushed out of the window come back. One pass over
+        // the candidates gives every residual; the inliers (a subset, in the same order) give
+        // the scatter.
+        all.clear();
         residuals.clear();
-        for (const std::size_t i : inliers) {
-            residuals.push_back(fit.Residual(Project(samples[i], mount, fit.R_TL).p_P));
+        std::size_t next = 0;
+        for (const std::size_t i : candidates) {
+            all.push_back(fit.Residual(Project(samples, i, mount, fit.R_TL).p_P));
+            if (next < inliers.size() && inliers[next] == i) {
+                residuals.push_back(all.back());
+                ++next;
+            }
         }
         const double gate =
             std::max(config.min_gate_m,
                      std::min(config.window_m, config.gate_sigmas * RobustSigma(residuals)));
         inliers.clear();
-        for (const std::size_t i : candidates) {
-            if (std::abs(fit.Residual(Project(samples[i], mount, fit.R_TL).p_P)) <= gate) {
-                inliers.push_back(i);
+        for (std::size_t k = 0; k < candidates.size(); ++k) {
+            if (std::abs(all[k]) <= gate) {
+                inliers.push_back(candidates[k]);
             }
         }
         if (inliers.size() < config.min_points) {
@@ -275,7 +302,7 @@ Fit RunFit(std::span<const MountSample> samples,
         }
     }
     for (const std::size_t i : inliers) {
-        const Projected pr = Project(samples[i], mount, fit.R_TL);
+        const Projected pr = Project(samples, i, mount, fit.R_TL);
         fit.normal.Add(pr.dz_ddelta, pr.p_P, fit.Residual(pr.p_P));
     }
     fit.inliers = std::move(inliers);
@@ -286,7 +313,7 @@ Fit RunFit(std::span<const MountSample> samples,
 // Delete-one-block jackknife of the step from the solution: the data without block k, linearised
 // at the solution, would move δ by Δ_k; the scatter of the Δ_k is δ's σ from the surface's
 // unevenness between blocks (blocks × blocks cells over the inliers' x-y percentile spans).
-Eigen::Vector3d JackknifeSigma(std::span<const MountSample> samples,
+Eigen::Vector3d JackknifeSigma(const PosedSamples& samples,
                                const Fit& fit,
                                const PtMount& mount,
                                const MountFitConfig& config,
@@ -307,7 +334,7 @@ Eigen::Vector3d JackknifeSigma(std::span<const MountSample> samples,
     const auto nb = static_cast<std::size_t>(config.blocks);
     std::vector<Normal> block(nb * nb);
     for (std::size_t k = 0; k < fit.inliers.size(); ++k) {
-        const Projected pr = Project(samples[fit.inliers[k]], mount, fit.R_TL);
+        const Projected pr = Project(samples, fit.inliers[k], mount, fit.R_TL);
         block[cell(ex, xs[k]) * nb + cell(ey, ys[k])].Add(pr.dz_ddelta, pr.p_P,
                                                           fit.Residual(pr.p_P));
     }
@@ -426,6 +453,7 @@ MountFitResult FitMountToLevelSurface(std::span<const MountSample> samples,
                                       const Eigen::Vector3d& mount_rpy_deg,
                                       const MountFitConfig& config) {
     config.Validate();
+    const PosedSamples posed(samples);
     MountFitResult result;
     result.points = samples.size();
     result.R_TL = mount.R_TL;
@@ -435,7 +463,7 @@ MountFitResult FitMountToLevelSurface(std::span<const MountSample> samples,
     std::vector<std::size_t> candidates;
     std::vector<double> depth;
     for (std::size_t i = 0; i < samples.size(); ++i) {
-        const double z = Project(samples[i], mount, mount.R_TL).p_P.z();
+        const double z = Project(posed, i, mount, mount.R_TL).p_P.z();
         if (!std::isfinite(z) || (config.min_depth_m && z < *config.min_depth_m) ||
             (config.max_depth_m && z > *config.max_depth_m)) {
             continue;
@@ -478,7 +506,7 @@ MountFitResult FitMountToLevelSurface(std::span<const MountSample> samples,
         xs.clear();
         ys.clear();
         for (const std::size_t i : pts) {
-            const Eigen::Vector3d p = Project(samples[i], mount, R_TL).p_P;
+            const Eigen::Vector3d p = Project(posed, i, mount, R_TL).p_P;
             xs.push_back(p.x());
             ys.push_back(p.y());
         }
@@ -501,10 +529,10 @@ MountFitResult FitMountToLevelSurface(std::span<const MountSample> samples,
 
     Free free;
     free.slope = config.fit_slope;
-    Fit fit = RunFit(samples, candidates, first, mount, config, free);
+    Fit fit = RunFit(posed, candidates, first, mount, config, free);
     if (fit.ok && FormalSigma(fit.normal, free).z() > config.max_sigma_z_deg * kDegToRad) {
         free.z = false;
-        fit = RunFit(samples, candidates, first, mount, config, free);
+        fit = RunFit(posed, candidates, first, mount, config, free);
     }
     result.iterations = fit.iterations;
     if (!fit.ok) {
@@ -530,13 +558,13 @@ MountFitResult FitMountToLevelSurface(std::span<const MountSample> samples,
     result.rpy_deg = RpyFromRotation(fit.R_TL, mount_rpy_deg);
     result.depth_m = fit.depth_m;
     result.inliers = fit.inliers.size();
-    result.sigma_rad = formal.cwiseMax(JackknifeSigma(samples, fit, mount, config, free, xs, ys));
+    result.sigma_rad = formal.cwiseMax(JackknifeSigma(posed, fit, mount, config, free, xs, ys));
     if (!free.z) {
         result.sigma_rad.z() = 0.0;
     }
     double mean = 0.0, mean2 = 0.0;
     for (const std::size_t i : fit.inliers) {
-        const double z = Project(samples[i], mount, mount.R_TL).p_P.z();
+        const double z = Project(posed, i, mount, mount.R_TL).p_P.z();
         mean += z;
         mean2 += z * z;
     }
