@@ -14,11 +14,7 @@ include_guard(GLOBAL)
 include(GNUInstallDirs)
 
 # hatchd and hatchctl install themselves (src/daemon, tools/hatchctl); the other tools do not.
-foreach(_tool hatch-sim hatch-eval)
-    if(TARGET ${_tool})
-        install(TARGETS ${_tool} RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
-    endif()
-endforeach()
+install(TARGETS hatch-sim hatch-eval RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 
 # The units and the config depend on the prefix chosen at *install* time (cmake --install
 # --prefix, or CPack's /usr), so they are written by install code, not at configure time.

@@ -9,22 +9,10 @@ namespace hatch::daemon {
 namespace {
 constexpr double kRadToDeg = 180.0 / std::numbers::pi;
 
-nlohmann::json Xy(const Eigen::Vector2d& p) {
-    return nlohmann::json::array({p.x(), p.y()});
-}
-
 // An uncertainty that was not estimated (edge_method nearest) is null, never a made-up zero.
 nlohmann::json Sigma(const EdgeFit& f, double value) {
     return f.status == RefineStatus::kNotRun ? nlohmann::json(nullptr) : nlohmann::json(value);
 }
-nlohmann::json Corners(const std::array<Corner, 4>& corners, const TransformWP* T_W_P) {
-    nlohmann::json out = nlohmann::json::array();
-    for (const Corner& k : corners) {
-        out.push_back(Xy(T_W_P != nullptr ? T_W_P->Apply2(k.p_m) : k.p_m));
-    }
-    return out;
-}
-
 }  // namespace
 
 nlohmann::json ResultToJson(const HatchResult& r, const TransformWP* T_W_P) {
@@ -41,8 +29,8 @@ nlohmann::json ResultToJson(const HatchResult& r, const TransformWP* T_W_P) {
         j["walls_seen"] = 0;
         return j;
     }
-    j["corners_p"] = Corners(r.corners, nullptr);
-    j["corners_w"] = T_W_P != nullptr ? Corners(r.corners, T_W_P) : nlohmann::json(nullptr);
+    j["corners_p"] = CornersJson(r.corners, nullptr);
+    j["corners_w"] = T_W_P != nullptr ? CornersJson(r.corners, T_W_P) : nlohmann::json(nullptr);
     nlohmann::json names = nlohmann::json::array();
     for (const Corner& k : r.corners) {
         names.push_back(std::string(SideName(k.a)) + "/" + SideName(k.b));
@@ -57,11 +45,12 @@ nlohmann::json ResultToJson(const HatchResult& r, const TransformWP* T_W_P) {
     // The calibration's part of it (lidar.mount.sigma_deg, pt.latency_sigma_ms), at depth_m.
     j["calibration_sigma_m"] = r.calibration_sigma_m;
     j["depth_m"] = r.depth_m;
-    j["corners_safe_p"] = r.safe_valid ? Corners(r.corners_safe, nullptr) : nlohmann::json(nullptr);
-    j["corners_safe_w"] =
-        r.safe_valid && T_W_P != nullptr ? Corners(r.corners_safe, T_W_P) : nlohmann::json(nullptr);
-    j["size_m"] = Xy(r.size_m);
-    j["size_sigma_m"] = Xy(r.size_sigma_m);
+    j["corners_safe_p"] =
+        r.safe_valid ? CornersJson(r.corners_safe, nullptr) : nlohmann::json(nullptr);
+    j["corners_safe_w"] = r.safe_valid && T_W_P != nullptr ? CornersJson(r.corners_safe, T_W_P)
+                                                           : nlohmann::json(nullptr);
+    j["size_m"] = XyJson(r.size_m);
+    j["size_sigma_m"] = XyJson(r.size_sigma_m);
     j["yaw_deg"] = r.yaw_rad * kRadToDeg;
     nlohmann::json walls = nlohmann::json::object();
     for (Side s : {Side::kXMin, Side::kXMax, Side::kYMin, Side::kYMax}) {
@@ -160,14 +149,14 @@ nlohmann::json CycleToJson(const CycleResult& r, const CycleContext& c) {
         nlohmann::json cp = nlohmann::json::array(), cw = nlohmann::json::array(),
                        names = nlohmann::json::array();
         for (const Corner& k : r.corners) {
-            cp.push_back(Xy(k.p_m));
-            cw.push_back(Xy(c.T_W_P.Apply2(k.p_m)));
+            cp.push_back(XyJson(k.p_m));
+            cw.push_back(XyJson(c.T_W_P.Apply2(k.p_m)));
             names.push_back(std::string(SideName(k.a)) + "/" + SideName(k.b));
         }
         j["corners_p"] = cp;
         j["corners_w"] = cw;
         j["corner_edges"] = names;
-        j["size_m"] = Xy(r.size_m);
+        j["size_m"] = XyJson(r.size_m);
     } else {
         j["corners_p"] = nullptr;
         j["corners_w"] = nullptr;
@@ -178,8 +167,8 @@ nlohmann::json CycleToJson(const CycleResult& r, const CycleContext& c) {
     if (found && r.safe_valid) {
         nlohmann::json sp = nlohmann::json::array(), sw = nlohmann::json::array();
         for (const Corner& k : r.corners_safe) {
-            sp.push_back(Xy(k.p_m));
-            sw.push_back(Xy(c.T_W_P.Apply2(k.p_m)));
+            sp.push_back(XyJson(k.p_m));
+            sw.push_back(XyJson(c.T_W_P.Apply2(k.p_m)));
         }
         j["corners_safe_p"] = sp;
         j["corners_safe_w"] = sw;

@@ -36,17 +36,9 @@ web::RecordFlows RecordFlowsFrom(const DaemonConfig& c) {
 }
 
 Recorder::Recorder(const DaemonConfig& c, const std::string& path)
-    : path_(path), writer_(capture::CaptureFileWriter::Create(path)) {
-    const web::RecordFlows f = RecordFlowsFrom(c);
-    m8_udp_ = f.m8_udp;
-    pt_tcp_ = f.pt_tcp;
-    unit_id_ = f.unit_id;
-    const uint32_t host = capture::Ipv4(192, 0, 2, 1);
-    host_m8_ = {host, m8_udp_ ? f.m8_udp_port : uint16_t{0}, {0x02, 0, 0, 0, 0, 1}};
-    sensor_ = {f.sensor_addr, f.sensor_port, {0x02, 0, 0, 0, 0, 2}};
-    host_pt_ = {host, 40999, {0x02, 0, 0, 0, 0, 1}};
-    pt_server_ = {f.pt_addr, f.pt_port, {0x02, 0, 0, 0, 0, 3}};
-}
+    : path_(path),
+      writer_(capture::CaptureFileWriter::Create(path)),
+      flows_(writer_, RecordFlowsFrom(c)) {}
 
 Recorder::~Recorder() {
     try {
@@ -73,28 +65,14 @@ void Recorder::Guard(Fn&& fn) {
 void Recorder::M8Packet(int64_t t_ns, std::span<const uint8_t> packet) {
     Guard([&] {
         ++stats_.m8_packets;
-        if (m8_udp_) {
-            capture::WriteUdp(writer_, t_ns, sensor_, host_m8_, packet, ip_id_++);
-            return;
-        }
-        if (!m8_tcp_) {
-            host_m8_.port = next_client_port_++;
-            m8_tcp_ = std::make_unique<capture::TcpStreamWriter>(writer_, host_m8_, sensor_);
-            m8_tcp_->Open(t_ns);
-            ++stats_.m8_streams;
-        }
-        m8_tcp_->Send(t_ns, packet);
+        flows_.M8Packet(t_ns, packet);
+        stats_.m8_streams = flows_.m8_streams();
     });
     stats_.frames = writer_.frames_written();
 }
 
 void Recorder::M8Disconnected(int64_t t_ns) {
-    Guard([&] {
-        if (m8_tcp_) {
-            m8_tcp_->Close(t_ns);
-            m8_tcp_.reset();
-        }
-    });
+    Guard([&] { flows_.M8Disconnected(t_ns); });
 }
 
 void Recorder::PtRead(pt::Table table,
@@ -102,32 +80,12 @@ void Recorder::PtRead(pt::Table table,
                       std::span<const uint16_t> words,
                       int64_t request_ns,
                       int64_t response_ns) {
-    if (table != pt::Table::kHolding && table != pt::Table::kInput) {
+    if (!web::RecordFlowWriter::Records(table)) {
         return;
     }
-    const uint8_t fc = table == pt::Table::kInput ? 4 : 3;
     Guard([&] {
         ++stats_.pt_reads;
-        if (pt_tcp_) {
-            if (!modbus_) {
-                pt_tcp_stream_ =
-                    std::make_unique<capture::TcpStreamWriter>(writer_, host_pt_, pt_server_);
-                pt_tcp_stream_->Open(request_ns);
-                modbus_ = std::make_unique<capture::ModbusTcpWriter>(*pt_tcp_stream_);
-            }
-            modbus_->Read(request_ns, response_ns, unit_id_, fc, start, words);
-            return;
-        }
-        capture::ModbusExchange x;
-        x.source = capture::ModbusExchange::Source::kSerialRecord;
-        x.unit_id = unit_id_;
-        x.function_code = fc;
-        x.start_address = start;
-        x.quantity = static_cast<uint16_t>(words.size());
-        x.registers.assign(words.begin(), words.end());
-        x.request_time_ns = request_ns;
-        x.response_time_ns = response_ns;
-        if (!writer_.WritePtRecord(x)) {
+        if (!flows_.PtRead(table, start, words, request_ns, response_ns)) {
             throw std::runtime_error("cannot write a PT record block");
         }
     });
@@ -139,13 +97,7 @@ void Recorder::Flush() {
 
 void Recorder::Close(int64_t t_ns) {
     Guard([&] {
-        if (m8_tcp_) {
-            m8_tcp_->Close(t_ns);
-            m8_tcp_.reset();
-        }
-        if (pt_tcp_stream_) {
-            pt_tcp_stream_->Close(t_ns);
-        }
+        flows_.Close(t_ns);
         writer_.Close();  // close(2) too can report what a flush did not
     });
     stats_.frames = writer_.frames_written();

@@ -13,10 +13,9 @@
 #include "config.hpp"
 #include "hatch/capture/capture_writer.hpp"
 #include "hatch/pt/register_map.hpp"
-#include "web/record_ring.hpp"
+#include "web/record_flows.hpp"
 
 #include <cstdint>
-#include <memory>
 #include <span>
 #include <string>
 #include <vector>
@@ -69,16 +68,8 @@ class Recorder {
     void Guard(Fn&& fn);
 
     std::string path_;
-    bool m8_udp_ = false;
-    bool pt_tcp_ = false;
-    uint8_t unit_id_ = 1;
-    capture::Endpoint host_m8_, sensor_, host_pt_, pt_server_;
     capture::CaptureFileWriter writer_;
-    std::unique_ptr<capture::TcpStreamWriter> m8_tcp_;
-    std::unique_ptr<capture::TcpStreamWriter> pt_tcp_stream_;
-    std::unique_ptr<capture::ModbusTcpWriter> modbus_;
-    uint16_t ip_id_ = 1;
-    uint16_t next_client_port_ = 40000;
+    web::RecordFlowWriter flows_;  // writes into writer_, declared before it is destroyed
     bool closed_ = false;
     RecorderStats stats_;
 };

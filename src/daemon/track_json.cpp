@@ -9,19 +9,19 @@ namespace {
 constexpr double kRadToDeg = 180.0 / std::numbers::pi;
 constexpr std::array<Side, 4> kSides = {Side::kXMin, Side::kXMax, Side::kYMin, Side::kYMax};
 
-nlohmann::json Xy(const Eigen::Vector2d& p) {
+}  // namespace
+
+nlohmann::json XyJson(const Eigen::Vector2d& p) {
     return nlohmann::json::array({p.x(), p.y()});
 }
 
-nlohmann::json Corners(const std::array<Corner, 4>& corners, const TransformWP* T_W_P) {
+nlohmann::json CornersJson(const std::array<Corner, 4>& corners, const TransformWP* T_W_P) {
     nlohmann::json out = nlohmann::json::array();
     for (const Corner& c : corners) {
-        out.push_back(Xy(T_W_P != nullptr ? T_W_P->Apply2(c.p_m) : c.p_m));
+        out.push_back(XyJson(T_W_P != nullptr ? T_W_P->Apply2(c.p_m) : c.p_m));
     }
     return out;
 }
-
-}  // namespace
 
 nlohmann::json TrackToJson(const TrackedHatch& t, const TransformWP* T_W_P) {
     nlohmann::json j;
@@ -35,13 +35,13 @@ nlohmann::json TrackToJson(const TrackedHatch& t, const TransformWP* T_W_P) {
     }
     j["track_id"] = t.track_id;
     j["track_cycles"] = t.track_cycles;
-    j["centre_m"] = Xy(t.centre_m);
+    j["centre_m"] = XyJson(t.centre_m);
     j["yaw_deg"] = t.yaw_rad * kRadToDeg;
-    j["size_m"] = Xy(t.size_m);
+    j["size_m"] = XyJson(t.size_m);
     if (t.corners_valid) {
-        j["corners_p"] = Corners(t.corners, nullptr);
+        j["corners_p"] = CornersJson(t.corners, nullptr);
         if (T_W_P != nullptr) {
-            j["corners_w"] = Corners(t.corners, T_W_P);
+            j["corners_w"] = CornersJson(t.corners, T_W_P);
         }
         nlohmann::json names = nlohmann::json::array();
         for (const Corner& c : t.corners) {
@@ -51,7 +51,7 @@ nlohmann::json TrackToJson(const TrackedHatch& t, const TransformWP* T_W_P) {
     } else {
         j["corners_p"] = nullptr;
     }
-    j["velocity_m_s"] = Xy(t.velocity_m_s);
+    j["velocity_m_s"] = XyJson(t.velocity_m_s);
     nlohmann::json edge_sigma = nlohmann::json::object();
     nlohmann::json edges = nlohmann::json::object();
     for (const Side s : kSides) {
@@ -73,10 +73,10 @@ nlohmann::json TrackToJson(const TrackedHatch& t, const TransformWP* T_W_P) {
         }
         edges[SideName(s)] = je;
     }
-    j["sigma"] = {{"centre_m", Xy(t.centre_sigma_m)},
+    j["sigma"] = {{"centre_m", XyJson(t.centre_sigma_m)},
                   {"yaw_deg", t.yaw_sigma_rad * kRadToDeg},
-                  {"size_m", Xy(t.size_sigma_m)},
-                  {"velocity_m_s", Xy(t.velocity_sigma_m_s)},
+                  {"size_m", XyJson(t.size_sigma_m)},
+                  {"velocity_m_s", XyJson(t.velocity_sigma_m_s)},
                   {"edges_m", edge_sigma}};
     j["confidence"] = t.confidence;
     j["edges_observed"] = t.edges_observed;
@@ -91,8 +91,8 @@ nlohmann::json FullHatchToJson(const FullHatchFit& f) {
     if (!f.reason.empty()) {
         j["reason"] = f.reason;
     }
-    j["size_m"] = f.found ? Xy(f.size_m) : nlohmann::json(nullptr);
-    j["corners_p"] = f.found ? Corners(f.corners, nullptr) : nlohmann::json(nullptr);
+    j["size_m"] = f.found ? XyJson(f.size_m) : nlohmann::json(nullptr);
+    j["corners_p"] = f.found ? CornersJson(f.corners, nullptr) : nlohmann::json(nullptr);
     if (f.found) {
         // Each corner's two walls, as the cycle's "corner_edges" (frames.md: corners by identity).
         nlohmann::json names = nlohmann::json::array();

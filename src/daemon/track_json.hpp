@@ -12,6 +12,11 @@
 
 namespace hatch::daemon {
 
+/// A point in the plane as the cycle object writes it: [x, y] in metres.
+nlohmann::json XyJson(const Eigen::Vector2d& p);
+/// Four corners as [[x, y], ...] in P, or in W when T_W_P is given.
+nlohmann::json CornersJson(const std::array<Corner, 4>& corners, const TransformWP* T_W_P);
+
 /// {"valid", "status", "note", "track_id", "track_cycles", "centre_m", "yaw_deg", "size_m",
 ///  "corners_p", "corners_w" (when T_W_P is given), "corner_edges", "velocity_m_s",
 ///  "sigma": {"centre_m", "yaw_deg", "size_m", "velocity_m_s", "edges_m": {side: σ}},

@@ -123,6 +123,8 @@ target_compile_definitions(hatchd_cli_test PRIVATE
 add_dependencies(hatchd_cli_test hatchd)
 
 # The PLC's Modbus/TCP register block against pymodbus (tests/daemon/plc_client.py) and mbpoll.
+hatch_add_test(plc_registers_test SOURCES plc_registers_test.cpp LIBS hatch::daemon_lib)
+target_compile_definitions(plc_registers_test PRIVATE HATCH_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 hatch_add_test(plc_modbus_test SOURCES plc_modbus_test.cpp LIBS hatch::daemon_lib)
 target_compile_definitions(plc_modbus_test PRIVATE HATCH_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 # Real time against hatch-sim, like live_test: never beside another test.

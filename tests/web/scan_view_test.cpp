@@ -3,6 +3,7 @@
 #include "scan_view.hpp"
 
 #include "../core/synthetic_hatch.hpp"
+#include "../core/truth_corners.hpp"
 
 #include <gtest/gtest.h>
 #include <png.h>
@@ -154,11 +155,10 @@ TEST(ScanViewTest, LinesAnswerAndTrackAreTheEstimatorsWithTheirSides) {
     for (std::size_t i = 0; i < 4; ++i) {
         EXPECT_EQ(a["corners_p"][i][0].get<double>(), r.corners[i].p_m.x());
         EXPECT_EQ(a["corners_p"][i][1].get<double>(), r.corners[i].p_m.y());
-        const std::string edges = a["corner_edges"][i];
-        const int su = edges.rfind("x_min", 0) == 0 ? -1 : 1;
-        const int sv = edges.find("y_min") != std::string::npos ? -1 : 1;
-        EXPECT_LT((r.corners[i].p_m - h.Corner(su, sv)).norm(), 0.05) << edges;
+        EXPECT_EQ(a["corner_edges"][i],
+                  std::string(SideName(r.corners[i].a)) + "/" + SideName(r.corners[i].b));
     }
+    EXPECT_LT(test::WorstCornerError(r.corners, h), 0.05);  // by edge pair, as hatch-eval
     EXPECT_EQ(a["corners_safe_p"].size(), 4U);
     EXPECT_EQ(a["walls"]["x_min"]["state"], "seen");
     // Chosen edges sit on the walls: x_min at x = 4.1 − 11.875, y_max at y = 2.2 + 7.65.

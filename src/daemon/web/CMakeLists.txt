@@ -7,6 +7,7 @@ target_sources(hatch_web PRIVATE
     metrics.cpp
     png_encode.cpp
     scan_view.cpp
+    record_flows.cpp
     record_ring.cpp
     cycle_history.cpp
 )

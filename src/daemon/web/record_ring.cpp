@@ -120,7 +120,9 @@ void RecordRingConfig::Validate() const {
 }
 
 RecordRing::RecordRing(const RecordRingConfig& config, const RecordFlows& flows)
-    : cfg_(config), flows_(flows), section_(capture::CaptureFileWriter::InMemory()) {
+    : cfg_(config),
+      section_(capture::CaptureFileWriter::InMemory()),
+      flow_writer_(section_, flows) {
     cfg_.Validate();
     ring_dir_ = (fs::path(cfg_.dir) / "ring").string();
     saved_dir_ = (fs::path(cfg_.dir) / "saved").string();
@@ -133,13 +135,6 @@ RecordRing::RecordRing(const RecordRingConfig& config, const RecordFlows& flows)
     // Twenty segments a window at the least, so the age bound is kept to a twentieth.
     segment_span_ns_ = std::max<int64_t>(max_age_ns_ / 20, 1'000'000'000);
     section_header_bytes_ = section_.bytes().size();
-
-    // The flows as `hatchd record` lays them out.
-    const uint32_t host = capture::Ipv4(192, 0, 2, 1);
-    host_m8_ = {host, flows_.m8_udp ? flows_.m8_udp_port : uint16_t{0}, {0x02, 0, 0, 0, 0, 1}};
-    sensor_ = {flows_.sensor_addr, flows_.sensor_port, {0x02, 0, 0, 0, 0, 2}};
-    host_pt_ = {host, 40999, {0x02, 0, 0, 0, 0, 1}};
-    pt_server_ = {flows_.pt_addr, flows_.pt_port, {0x02, 0, 0, 0, 0, 3}};
     Adopt();
 }
 
@@ -204,25 +199,14 @@ void RecordRing::M8Packet(int64_t t_ns, std::span<const uint8_t> packet) {
         return;
     }
     ++stats_.m8_packets;
-    if (flows_.m8_udp) {
-        capture::WriteUdp(section_, t_ns, sensor_, host_m8_, packet, ip_id_++);
-    } else {
-        if (!m8_tcp_) {
-            host_m8_.port = next_client_port_++;
-            m8_tcp_ = std::make_unique<capture::TcpStreamWriter>(section_, host_m8_, sensor_);
-            m8_tcp_->Open(t_ns);
-        }
-        m8_tcp_->Send(t_ns, packet);
-    }
+    flow_writer_.M8Packet(t_ns, packet);
     NoteTime(t_ns);
 }
 
 void RecordRing::M8Disconnected(int64_t t_ns) {
-    if (closed_ || !m8_tcp_) {
+    if (closed_ || !flow_writer_.M8Disconnected(t_ns)) {
         return;
     }
-    m8_tcp_->Close(t_ns);
-    m8_tcp_.reset();
     NoteTime(t_ns);
 }
 
@@ -231,30 +215,12 @@ void RecordRing::PtRead(pt::Table table,
                         std::span<const uint16_t> words,
                         int64_t request_ns,
                         int64_t response_ns) {
-    if (closed_ || (table != pt::Table::kHolding && table != pt::Table::kInput)) {
+    if (closed_ || !RecordFlowWriter::Records(table)) {
         return;
     }
     ++stats_.pt_reads;
-    const uint8_t fc = table == pt::Table::kInput ? 4 : 3;
-    if (flows_.pt_tcp) {
-        if (!modbus_) {
-            pt_tcp_ = std::make_unique<capture::TcpStreamWriter>(section_, host_pt_, pt_server_);
-            pt_tcp_->Open(request_ns);
-            modbus_ = std::make_unique<capture::ModbusTcpWriter>(*pt_tcp_);
-        }
-        modbus_->Read(request_ns, response_ns, flows_.unit_id, fc, start, words);
-    } else {
-        capture::ModbusExchange x;
-        x.source = capture::ModbusExchange::Source::kSerialRecord;
-        x.unit_id = flows_.unit_id;
-        x.function_code = fc;
-        x.start_address = start;
-        x.quantity = static_cast<uint16_t>(words.size());
-        x.registers.assign(words.begin(), words.end());
-        x.request_time_ns = request_ns;
-        x.response_time_ns = response_ns;
-        (void)section_.WritePtRecord(x);
-    }
+    // The section is in memory: a pcapng writer there takes every block.
+    (void)flow_writer_.PtRead(table, start, words, request_ns, response_ns);
     NoteTime(response_ns);
 }
 
@@ -396,13 +362,7 @@ void RecordRing::Close(int64_t t_ns) {
     if (closed_) {
         return;
     }
-    if (m8_tcp_) {
-        m8_tcp_->Close(t_ns);
-        m8_tcp_.reset();
-    }
-    if (pt_tcp_) {
-        pt_tcp_->Close(t_ns);
-    }
+    flow_writer_.Close(t_ns);
     Drain();
     CloseSegment();
     closed_ = true;

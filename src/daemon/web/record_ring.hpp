@@ -21,6 +21,7 @@
 #include "hatch/capture/capture_writer.hpp"
 #include "hatch/enum_table.hpp"
 #include "hatch/pt/register_map.hpp"
+#include "record_flows.hpp"
 
 #include <nlohmann/json.hpp>
 
@@ -48,19 +49,6 @@ struct RecordRingConfig {
     double trigger_min_interval_s = 300.0;  ///< triggers closer than this are counted, not saved
 
     void Validate() const;  ///< throws std::invalid_argument naming `record.ring.<key>`
-};
-
-/// How the capture's flows look, as `hatchd record` lays them out (record.cpp): addresses only
-/// label the flows inside the file; replay selects them by port.
-struct RecordFlows {
-    bool m8_udp = false;
-    uint32_t sensor_addr = capture::Ipv4(192, 0, 2, 2);
-    uint16_t sensor_port = 4141;  ///< TCP: lidar.tcp.port; UDP: the sensor's source port
-    uint16_t m8_udp_port = 0;     ///< UDP: lidar.udp.port (the host's)
-    bool pt_tcp = true;           ///< false: serial PT, reads as pt_record custom blocks
-    uint32_t pt_addr = capture::Ipv4(192, 0, 2, 3);
-    uint16_t pt_port = 502;
-    uint8_t unit_id = 1;
 };
 
 enum class RingTrigger : uint8_t { kNotFound = 0, kFault = 1 };
@@ -155,18 +143,13 @@ class RecordRing {
     void Fail(const std::string& what);
 
     RecordRingConfig cfg_;
-    RecordFlows flows_;
     std::string ring_dir_, saved_dir_;
     uint64_t max_bytes_ = 0, segment_bytes_ = 0, saved_max_bytes_ = 0;
     int64_t max_age_ns_ = 0, segment_span_ns_ = 0;
 
     capture::CaptureFileWriter section_;  // the flows write here; drained into the segment
     std::size_t section_header_bytes_ = 0;
-    capture::Endpoint host_m8_, sensor_, host_pt_, pt_server_;
-    std::unique_ptr<capture::TcpStreamWriter> m8_tcp_, pt_tcp_;
-    std::unique_ptr<capture::ModbusTcpWriter> modbus_;
-    uint16_t ip_id_ = 1;
-    uint16_t next_client_port_ = 40000;
+    RecordFlowWriter flow_writer_;  // writes into section_, declared after it
     bool closed_ = false;
 
     std::deque<Segment> segments_;  // closed, oldest first
