@@ -10,6 +10,9 @@ target_compile_definitions(sim_output_test PRIVATE HATCH_SIM_BIN="$<TARGET_FILE:
 add_dependencies(sim_output_test hatch-sim)
 hatch_add_benchmark(sim_bench SOURCES sim_bench.cpp LIBS hatch::sim)
 hatch_add_test(sim_capture_sink_test SOURCES capture_sink_test.cpp LIBS hatch::sim)
+# live_parts.hpp is private to hatch-sim: its test reads the source folder's header.
+hatch_add_test(sim_live_parts_test SOURCES live_parts_test.cpp LIBS hatch::sim hatch::m8)
+target_include_directories(sim_live_parts_test PRIVATE ${PROJECT_SOURCE_DIR}/tools/hatch-sim/src)
 hatch_add_test(sim_live_test SOURCES live_test.cpp LIBS hatch::sim hatch::m8 PkgConfig::MODBUS)
 target_compile_definitions(sim_live_test PRIVATE HATCH_SIM_BIN="$<TARGET_FILE:hatch-sim>"
                                                  HATCHD_BIN="$<TARGET_FILE:hatchd>")

@@ -7,6 +7,7 @@ target_compile_definitions(http_server_test PRIVATE
 hatch_add_test(cycle_history_test SOURCES cycle_history_test.cpp LIBS hatch::web)
 hatch_add_test(metrics_test SOURCES metrics_test.cpp LIBS hatch::web)
 hatch_add_test(scan_view_test SOURCES scan_view_test.cpp LIBS hatch::web hatch::eval PNG::PNG)
+hatch_add_test(png_encode_test SOURCES png_encode_test.cpp LIBS hatch::web PNG::PNG)
 hatch_add_test(record_flows_test SOURCES record_flows_test.cpp LIBS hatch::web)
 # Writes a few hundred MB of captures into the temporary folder, and mounts a tmpfs as root.
 hatch_add_test(record_ring_test SOURCES record_ring_test.cpp
