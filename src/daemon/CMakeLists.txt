@@ -9,9 +9,8 @@ add_library(hatch_daemon_config STATIC
 add_library(hatch::daemon_config ALIAS hatch_daemon_config)
 target_include_directories(hatch_daemon_config PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(hatch_daemon_config
-    PUBLIC hatch::core hatch::m8 hatch::m8_net hatch::pt hatch::capture hatch::web
-           nlohmann_json::nlohmann_json yaml-cpp Boost::headers
-    PRIVATE hatch::yaml)
+    PUBLIC hatch::core hatch::m8 hatch::m8_net hatch::pt hatch::capture hatch::web hatch::yaml
+           nlohmann_json::nlohmann_json yaml-cpp Boost::headers)
 hatch_set_target_defaults(hatch_daemon_config)
 
 # The daemon's own logic, as a library so the tests (and the replay tool) reuse it; `hatchd` is

@@ -72,8 +72,11 @@ bool IsHostName(const std::string& text) {
 }
 
 YamlSection::YamlSection(YAML::Node node, std::string path, std::string source)
-    : node_(std::move(node)), path_(std::move(path)), source_(std::move(source)) {
-    if (node_ && !node_.IsNull() && !node_.IsMap()) {
+    : node_(std::move(node)),
+      path_(std::move(path)),
+      source_(std::move(source)),
+      keys_(node_, yaml::MapKeys::Empty::kAbsent) {
+    if (!keys_.IsMapOrNone()) {
         throw ConfigError(source_ + ": " + path_ + Line(node_) + ": expected a mapping of keys");
     }
 }
@@ -83,15 +86,7 @@ bool YamlSection::Has(const char* key) const {
 }
 
 YAML::Node YamlSection::Take(const char* key) {
-    read_.insert(key);
-    if (!node_ || !node_.IsMap()) {
-        return YAML::Node(YAML::NodeType::Undefined);
-    }
-    YAML::Node n = node_[key];
-    if (!n.IsDefined() || n.IsNull()) {
-        return YAML::Node(YAML::NodeType::Undefined);
-    }
-    return n;
+    return keys_.Take(key);
 }
 
 YamlSection YamlSection::Child(const char* key) {
@@ -311,15 +306,9 @@ void YamlSection::GetMillis(const char* key, int64_t& out_ns) {
 }
 
 void YamlSection::Finish() const {
-    if (!node_ || !node_.IsMap()) {
-        return;
-    }
-    for (const auto& kv : node_) {
-        const std::string k = kv.first.Scalar();
-        if (read_.count(k) == 0) {
-            throw ConfigError(source_ + ": unknown key '" + (path_.empty() ? "" : path_ + ".") + k +
-                              "'" + Line(kv.first));
-        }
+    if (const std::optional<YAML::Node> k = keys_.FirstUnread()) {
+        throw ConfigError(source_ + ": unknown key '" + (path_.empty() ? "" : path_ + ".") +
+                          k->Scalar() + "'" + Line(*k));
     }
 }
 

@@ -6,6 +6,7 @@
 #pragma once
 
 #include "hatch/enum_table.hpp"
+#include "strict_yaml.hpp"
 
 #include <yaml-cpp/yaml.h>
 
@@ -14,9 +15,7 @@
 #include <array>
 #include <cstddef>
 #include <cstdint>
-#include <initializer_list>
 #include <optional>
-#include <set>
 #include <span>
 #include <stdexcept>
 #include <string>
@@ -91,24 +90,6 @@ class YamlSection {
     void GetBounded(const char* key, int& out, int lo, int hi);
     /// A number in [lo, hi].
     void GetBounded(const char* key, double& out, double lo, double hi);
-    /// One of a fixed set of words.
-    template <class E>
-    void GetEnum(const char* key, E& out, std::initializer_list<std::pair<const char*, E>> words) {
-        const YAML::Node n = Take(key);
-        if (!n) {
-            return;
-        }
-        const std::string s = Scalar(key, n);
-        std::string list;
-        for (const auto& [w, v] : words) {
-            if (s == w) {
-                out = v;
-                return;
-            }
-            list += list.empty() ? w : std::string(", ") + w;
-        }
-        Fail(key, n, "expected one of " + list + ", got '" + s + "'");
-    }
     /// A text that must be one of `words` (listed in their order when it is none of them).
     void GetWord(const char* key, std::string& out, std::span<const char* const> words);
     /// One of an enum's words (its table, hatch/enum_table.hpp), listed in table order when the
@@ -146,7 +127,7 @@ class YamlSection {
     YAML::Node node_;
     std::string path_;
     std::string source_;
-    std::set<std::string> read_;
+    yaml::MapKeys keys_;  // an empty value is an absent one: the key keeps its default
 };
 
 }  // namespace hatch::daemon

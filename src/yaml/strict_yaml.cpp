@@ -164,4 +164,28 @@ bool Bool(const YAML::Node& n) {
     throw ValueError("expected true or false, got '" + s + "'");
 }
 
+YAML::Node MapKeys::Take(const std::string& key) {
+    read_.insert(key);
+    if (!node_ || !node_.IsMap()) {
+        return YAML::Node(YAML::NodeType::Undefined);
+    }
+    YAML::Node n = node_[key];
+    if (!n.IsDefined() || (empty_ == Empty::kAbsent && n.IsNull())) {
+        return YAML::Node(YAML::NodeType::Undefined);
+    }
+    return n;
+}
+
+std::optional<YAML::Node> MapKeys::FirstUnread() const {
+    if (!node_ || !node_.IsMap()) {
+        return std::nullopt;
+    }
+    for (const auto& kv : node_) {
+        if (read_.count(kv.first.Scalar()) == 0) {
+            return kv.first;
+        }
+    }
+    return std::nullopt;
+}
+
 }  // namespace hatch::yaml

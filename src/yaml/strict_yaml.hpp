@@ -12,8 +12,11 @@
 #include <yaml-cpp/yaml.h>
 
 #include <cstdint>
+#include <optional>
+#include <set>
 #include <stdexcept>
 #include <string>
+#include <utility>
 
 namespace hatch::yaml {
 
@@ -62,5 +65,29 @@ std::uint64_t Unsigned64(const YAML::Node& n);
 /// Exactly `true` or `false`, written plain: YAML 1.1's yes/no/on/off/y/n and other spellings
 /// are not booleans here.
 bool Bool(const YAML::Node& n);
+
+/// One mapping read key by key, the walk both readers share: every key asked for is marked, so
+/// that what is left is the keys nobody reads (a misspelt key, or one of another version), which
+/// both refuse. What an empty value means is the reader's: the config takes its default, a scene
+/// refuses it.
+class MapKeys {
+  public:
+    enum class Empty : uint8_t { kAbsent, kValue };
+    /// `node` may be undefined or null: an absent or empty section, every key absent.
+    MapKeys(YAML::Node node, Empty empty) : node_(std::move(node)), empty_(empty) {}
+
+    /// False for a node that is neither a mapping nor empty: the reader says what it expected.
+    bool IsMapOrNone() const { return !node_ || node_.IsNull() || node_.IsMap(); }
+    /// The value of `key`, marked read; undefined when absent (or empty, under Empty::kAbsent).
+    YAML::Node Take(const std::string& key);
+    /// The first key of the mapping that no Take asked for: its key node (for its line).
+    std::optional<YAML::Node> FirstUnread() const;
+    const YAML::Node& node() const { return node_; }
+
+  private:
+    YAML::Node node_;
+    Empty empty_;
+    std::set<std::string> read_;
+};
 
 }  // namespace hatch::yaml

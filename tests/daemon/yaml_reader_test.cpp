@@ -34,6 +34,8 @@ std::string ErrorOf(const std::function<void()>& f) {
 }
 
 enum class Transport { kTcp, kUdp };
+constexpr auto kTransportWords =
+    std::to_array<EnumName<Transport>>({{Transport::kTcp, "tcp"}, {Transport::kUdp, "udp"}});
 
 TEST(YamlReader, ScalarsAreReadWithTheirTypes) {
     YamlSection s = Root(
@@ -157,7 +159,7 @@ TEST(YamlReader, AbsentAndNullKeysLeaveTheDefault) {
     s.GetMillis("empty", ns);
     s.GetSeconds("missing", ns);
     s.GetRange("tilde", lo, hi);
-    s.GetEnum("empty", t, {{"tcp", Transport::kTcp}, {"udp", Transport::kUdp}});
+    s.GetEnum("empty", t, kTransportWords);
     s.Get("missing", v);
     s.Get("tilde", a);
     s.GetHostNames("empty", names, 4);
@@ -308,7 +310,7 @@ TEST(YamlReader, QuotedValuesAreTextAndIntegersDecimalOrHex) {
     EXPECT_EQ(ErrorOf([&] { s.Get("enabled", enabled); }),
               "test.yaml: s.enabled (line 4): expected true or false, got the quoted text 'true'");
     s.Get("name", name);
-    s.GetEnum("mode", t, {{"tcp", Transport::kTcp}, {"udp", Transport::kUdp}});
+    s.GetEnum("mode", t, kTransportWords);
     s.Get("id", id);
     EXPECT_EQ(ErrorOf([&] { s.Get("n", n); }),
               "test.yaml: s.n (line 8): expected an integer, got '010': a leading zero is octal "
@@ -372,8 +374,7 @@ TEST(YamlReader, RangesNeedMinBelowMax) {
 }
 
 TEST(YamlReader, EnumsAcceptOnlyTheirWords) {
-    const std::initializer_list<std::pair<const char*, Transport>> words = {
-        {"tcp", Transport::kTcp}, {"udp", Transport::kUdp}};
+    const auto& words = kTransportWords;
     YamlSection s = Root(
         "lidar:\n"
         "  transport: udp\n"

@@ -187,5 +187,44 @@ TEST(StrictYaml, DuplicateKeysAreFoundInEveryMappingWithBothLines) {
     EXPECT_EQ(duplicate_of(""), "");
 }
 
+TEST(MapKeys, TheKeysNobodyTookAreLeftInDocumentOrderWithTheirLines) {
+    const YAML::Node doc = YAML::Load("port: 1\nhots: a\nempty:\nhost: b\nextra: 2\n");
+    MapKeys config(doc, MapKeys::Empty::kAbsent);
+    EXPECT_EQ(config.Take("port").as<int>(), 1);
+    EXPECT_FALSE(config.Take("empty")) << "the config's reader takes an empty value as absent";
+    EXPECT_FALSE(config.Take("missing"));
+    EXPECT_EQ(config.Take("host").Scalar(), "b");
+    std::optional<YAML::Node> left = config.FirstUnread();
+    ASSERT_TRUE(left.has_value());
+    EXPECT_EQ(left->Scalar(), "hots");  // the misspelt key, before `extra`
+    EXPECT_EQ(LineOf(*left), 2);
+    (void)config.Take("hots");
+    left = config.FirstUnread();
+    ASSERT_TRUE(left.has_value());
+    EXPECT_EQ(left->Scalar(), "extra");
+    (void)config.Take("extra");
+    EXPECT_FALSE(config.FirstUnread().has_value());
+
+    // A scene's reader gets the empty value as it is, for the value's rule to refuse.
+    MapKeys scene(doc, MapKeys::Empty::kValue);
+    const YAML::Node empty = scene.Take("empty");
+    ASSERT_TRUE(empty.IsDefined());
+    EXPECT_TRUE(empty.IsNull());
+    EXPECT_THROW((void)Number(empty), ValueError);
+}
+
+TEST(MapKeys, AnAbsentOrEmptySectionHasNoKeysAndAListIsNoMap) {
+    for (const YAML::Node& n : {YAML::Node(), YAML::Load("~"), YAML::Load("a: ")["a"]}) {
+        MapKeys keys(n, MapKeys::Empty::kValue);
+        EXPECT_TRUE(keys.IsMapOrNone());
+        EXPECT_FALSE(keys.Take("port"));
+        EXPECT_FALSE(keys.FirstUnread().has_value());
+    }
+    MapKeys list(YAML::Load("[1, 2]"), MapKeys::Empty::kAbsent);
+    EXPECT_FALSE(list.IsMapOrNone());
+    EXPECT_FALSE(list.Take("port"));
+    EXPECT_FALSE(list.FirstUnread().has_value());
+}
+
 }  // namespace
 }  // namespace hatch::yaml

@@ -1,8 +1,9 @@
-// Scene YAML → Scene (config/scenes/README.md). The only place of hatch-sim that knows YAML.
-// Every map is checked for unknown keys and the document for keys written twice; every value is
-// converted by the rules hatchd's config is read by (src/yaml/strict_yaml.hpp), so a scene and a
-// config agree on what a number, an integer or a boolean is. The line of every value is kept so
-// that a validation error can point at it (design.md "Config").
+// Scene YAML → Scene (config/scenes/README.md), hatch-sim's one reader of YAML. It reads with
+// the layer hatchd's config is read by (src/yaml/strict_yaml.hpp): the same walk of each map
+// (yaml::MapKeys: a key nobody reads is refused), the same duplicate-key check and the same
+// value rules, so a scene and a config agree on what a number, an integer or a boolean is. A
+// key given with no value is refused here, where the config takes its default. The line of
+// every value is kept so that a validation error can point at it.
 #include <cstddef>
 #include <filesystem>
 #include <fstream>
@@ -39,9 +40,12 @@ using yaml::LineOf;
 class MapReader {
   public:
     MapReader(const YAML::Node& node, std::string path, const std::string& source, LineMap& lines)
-        : node_(node), path_(std::move(path)), source_(source), lines_(lines) {
-        if (node_ && !node_.IsNull() && !node_.IsMap()) {
-            Fail(source_, path_.empty() ? "<root>" : path_, LineOf(node_), "expected a map");
+        : keys_(node, yaml::MapKeys::Empty::kValue),
+          path_(std::move(path)),
+          source_(source),
+          lines_(lines) {
+        if (!keys_.IsMapOrNone()) {
+            Fail(source_, path_.empty() ? "<root>" : path_, LineOf(node), "expected a map");
         }
     }
 
@@ -121,24 +125,15 @@ class MapReader {
     LineMap& lines() { return lines_; }
 
     void Finish() const {
-        if (!node_ || !node_.IsMap()) {
-            return;
-        }
-        for (auto it = node_.begin(); it != node_.end(); ++it) {
-            const std::string key = it->first.Scalar();
-            if (used_.count(key) == 0) {
-                Fail(source_, Path(key), LineOf(it->first), "unknown key");
-            }
+        if (const std::optional<YAML::Node> k = keys_.FirstUnread()) {
+            Fail(source_, Path(k->Scalar()), LineOf(*k), "unknown key");
         }
     }
 
   private:
+    // A key given with no value is returned as it is (null), for the value's rule to refuse.
     YAML::Node Take(const char* key) {
-        used_.insert(key);
-        if (!node_ || !node_.IsMap()) {
-            return YAML::Node(YAML::NodeType::Undefined);
-        }
-        YAML::Node n = node_[key];
+        YAML::Node n = keys_.Take(key);
         if (n) {
             lines_[Path(key)] = LineOf(n);
         }
@@ -166,11 +161,10 @@ class MapReader {
         return v;
     }
 
-    YAML::Node node_;
+    yaml::MapKeys keys_;
     std::string path_;
     const std::string& source_;
     LineMap& lines_;
-    std::set<std::string> used_;
 };
 
 MapReader Child(MapReader& parent, const char* key) {
