@@ -1024,6 +1024,42 @@ TEST(EvalSuiteTest, MarkdownJudgesTheTargetsAndNamesTheCycles) {
         0.12, kTol);
 }
 
+TEST(EvalSuiteTest, TheCornersErrorsAreWeighedAgainstTheirSigma) {
+    // Cycle 0: the answer's x_max 0.2 m out; its corners' σ 0.01, 0.02, 0.03, 0.04 m (Answer)
+    // give errors over σ 0, 10, 6.67, 0. Cycle 1: 0.05 m off along y: 5, 2.5, 1.67, 1.25.
+    json truth = {{"cycles", {VisibleTruthCycle(0, Box{}), VisibleTruthCycle(1, Box{})}}};
+    const TruthDataset t = ParseTruth(truth.dump(), "s/truth.json");
+    json r0 = FoundResult(1, 0, Box{});
+    Box out;
+    out.x1 = 5.2;
+    r0["result"] = Answer(true, out);
+    json r1 = FoundResult(2, 1, Box{});
+    Box shifted;
+    shifted.y0 = -2.95;
+    shifted.y1 = 3.05;
+    r1["result"] = Answer(true, shifted);
+    std::istringstream in(Ndjson({r0, r1}));
+    std::vector<SuiteScene> scenes(1);
+    scenes[0].name = "s";
+    scenes[0].carrier_class = "ship";
+    scenes[0].methods["project"] = Evaluate(t, ParseResults(in, "r.ndjson"), {}, "x");
+    const SuiteReport r = EvaluateSuite(scenes, {{"project", "hatchd"}});
+    const SuiteMethodStats& m = Group(r, "all", "all scenes").methods.at("project");
+    ASSERT_EQ(m.corner_z.count, 8U);
+    EXPECT_NEAR(*m.corner_z.mean, (10.0 + 0.2 / 0.03 + 5.0 + 2.5 + 0.05 / 0.03 + 1.25) / 8.0, 1e-9);
+    EXPECT_NEAR(*m.corner_z.p, 10.0, 1e-9);  // p99: rank 8 of 8
+    EXPECT_NEAR(*m.corner_z.max, 10.0, 1e-9);
+    EXPECT_EQ(m.corners_over_3_sigma, 3U);  // 10, 6.67 and 5
+    const std::string md = SuiteMarkdown(r, "t");
+    EXPECT_NE(md.find("| hatchd | 8 | 3.39 / 10.00 / 10.00 | 3 (37.5 %) |"), std::string::npos)
+        << md;
+    const json j = SuiteJson(r, "t", json::object(), scenes);
+    EXPECT_EQ(j["groups"][0]["methods"]["project"]["corner_error_over_sigma"]["over_3"], 3);
+    // Answers without a σ (the measurement alone) count no corner here.
+    const SuiteReport none = EvaluateSuite(TwoScenes(), kMethods);
+    EXPECT_EQ(Group(none, "all", "all scenes").methods.at("project").corner_z.count, 0U);
+}
+
 TEST(EvalSuiteTest, CommandReadsAManifestAndNamesWhatIsMissing) {
     const TempDir dir;
     std::filesystem::create_directories(dir / "s1");

@@ -77,7 +77,12 @@ const std::vector<std::pair<std::string, CyclePredicate>>& Views() {
     return views;
 }
 
-void Add(SuiteMethodStats& m, const CycleEval& c, double limit_m, std::vector<double>& errors) {
+// A cycle's figures into a group's: `errors` and `z` collect its valid answer's corners.
+void Add(SuiteMethodStats& m,
+         const CycleEval& c,
+         double limit_m,
+         std::vector<double>& errors,
+         std::vector<double>& z) {
     ++m.cycles;
     m.in_view += c.all_walls_visible ? 1U : 0U;
     m.valid_in_view += c.all_walls_visible && c.valid ? 1U : 0U;
@@ -86,10 +91,18 @@ void Add(SuiteMethodStats& m, const CycleEval& c, double limit_m, std::vector<do
     }
     ++m.valid;
     bool wrong = false;
-    for (const auto& e : c.result_corner_error_m) {
-        if (e) {
-            errors.push_back(*e);
-            wrong = wrong || *e > limit_m;
+    for (std::size_t i = 0; i < c.result_corner_error_m.size(); ++i) {
+        const std::optional<double>& e = c.result_corner_error_m[i];
+        if (!e) {
+            continue;
+        }
+        errors.push_back(*e);
+        wrong = wrong || *e > limit_m;
+        const std::optional<double> sigma =
+            i < c.result_corner_sigma_m.size() ? c.result_corner_sigma_m[i] : std::nullopt;
+        if (sigma && *sigma > 0.0) {
+            z.push_back(*e / *sigma);
+            m.corners_over_3_sigma += *e > 3.0 * *sigma ? 1U : 0U;
         }
     }
     m.wrong += wrong ? 1U : 0U;
@@ -107,7 +120,7 @@ SuiteGroup Pool(const std::vector<SuiteScene>& scenes,
     std::set<const SuiteScene*> seen;
     for (const SuiteMethod& method : methods) {
         SuiteMethodStats& m = g.methods[method.key];
-        std::vector<double> errors;
+        std::vector<double> errors, z;
         for (const SuiteScene& s : scenes) {
             const auto it = s.methods.find(method.key);
             if (it == s.methods.end()) {
@@ -115,7 +128,7 @@ SuiteGroup Pool(const std::vector<SuiteScene>& scenes,
             }
             for (const CycleEval& c : it->second.cycles) {
                 if (take(s, c)) {
-                    Add(m, c, targets.wrong_limit_m, errors);
+                    Add(m, c, targets.wrong_limit_m, errors, z);
                     seen.insert(&s);
                 }
             }
@@ -125,6 +138,7 @@ SuiteGroup Pool(const std::vector<SuiteScene>& scenes,
                 static_cast<double>(m.valid_in_view) / static_cast<double>(m.in_view);
         }
         m.corner_error_m = Summarise(errors, 0.95);
+        m.corner_z = Summarise(z, 0.99);
     }
     g.scenes = seen.size();
     return g;

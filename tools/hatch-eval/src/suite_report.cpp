@@ -95,6 +95,28 @@ std::string TargetsMarkdown(const SuiteReport& r, const SuiteGroup& all) {
     return md + valid + "\n" + p95 + "\n" + max + "\n" + wrong + "\n\n";
 }
 
+// Whether each method's σ covers its errors: the corner σ goes to the PLC with the corners, and
+// a σ that is too small is as wrong as a corner.
+std::string SigmaMarkdown(const SuiteReport& r, const SuiteGroup& all) {
+    std::string md =
+        "## The corners' σ\n\nEach corner of a valid answer that states its σ "
+        "(`result.corner_sigma_m`): its error against truth over that σ. A σ that covers "
+        "the error keeps this under 3.\n\n| method | corners | error / σ: mean / p99 / max | "
+        "over 3 σ |\n|---|---|---|---|\n";
+    for (const SuiteMethod& method : r.methods) {
+        const SuiteMethodStats& m = all.methods.at(method.key);
+        const Summary& z = m.corner_z;
+        const std::optional<double> share =
+            z.count > 0 ? std::optional<double>(static_cast<double>(m.corners_over_3_sigma) /
+                                                static_cast<double>(z.count))
+                        : std::nullopt;
+        md += "| " + method.label + " | " + Count(z.count) + " | " + Fixed(z.mean, 2) + " / " +
+              Fixed(z.p, 2) + " / " + Fixed(z.max, 2) + " | " + Count(m.corners_over_3_sigma) +
+              " (" + Percent(share) + ") |\n";
+    }
+    return md + "\n";
+}
+
 std::string GroupTable(const SuiteReport& r, const std::string& kind, const std::string& heading) {
     std::string md = "| " + heading + " | scenes | cycles | four walls in view |";
     std::string rule = "|---|---|---|---|";
@@ -136,7 +158,13 @@ json StatsJson(const SuiteMethodStats& m) {
             {"wrong", m.wrong},
             {"valid_fraction", Opt(m.valid_fraction)},
             {"corner_error_m",
-             {{"count", c.count}, {"mean", Opt(c.mean)}, {"p95", Opt(c.p)}, {"max", Opt(c.max)}}}};
+             {{"count", c.count}, {"mean", Opt(c.mean)}, {"p95", Opt(c.p)}, {"max", Opt(c.max)}}},
+            {"corner_error_over_sigma",
+             {{"count", m.corner_z.count},
+              {"mean", Opt(m.corner_z.mean)},
+              {"p99", Opt(m.corner_z.p)},
+              {"max", Opt(m.corner_z.max)},
+              {"over_3", m.corners_over_3_sigma}}}};
 }
 
 json CaseJson(const SuiteCase& k) {
@@ -207,6 +235,7 @@ std::string SuiteMarkdown(const SuiteReport& r, const std::string& title, std::s
         "corners matched to truth by their edge pair; \"wrong\" counts valid answers with a " +
         "corner more than " + Fixed(r.targets.wrong_limit_m, 2) + " m from truth.\n\n";
     md += TargetsMarkdown(r, all);
+    md += SigmaMarkdown(r, all);
     md += "## Overall and per carrier class\n\n" + GroupTable(r, "all", "scenes") +
           GroupTable(r, "class", "class");
     md +=

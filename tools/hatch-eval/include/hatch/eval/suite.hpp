@@ -54,6 +54,10 @@ struct SuiteMethodStats {
     std::size_t wrong = 0;                 ///< valid answers with a corner beyond wrong_limit_m
     std::optional<double> valid_fraction;  ///< valid_in_view / in_view
     Summary corner_error_m;                ///< every corner of every valid answer (p: p95)
+    /// |error| / σ of every corner of a valid answer that states its σ (p: p99): whether the
+    /// σ the PLC is given covers the error. Above 3 it does not.
+    Summary corner_z;
+    std::size_t corners_over_3_sigma = 0;
 };
 
 /// A set of cycles the report pools: everything, a class, a condition, a view of the walls.
