@@ -110,14 +110,16 @@ TEST(CalibrateMount, SweepsBothWaysCancelAWrongLatency) {
     EXPECT_LT(AngleToTruth(r.fit, scene), 0.02);
 }
 
-// The reversal's plumbing: two captures of the same ground, one from pan 0° and one from pan 180°,
-// fitted with the surface's slope free. The ground is level, so the slope found is 0 and the
-// mount the true one.
+// The reversal on hatch-sim's ground: two captures of ground that drains 1 % along x and 0.5 %
+// against y (0.57° and 0.29°, more than the head's error), one from pan 0° and one from pan 180°,
+// fitted with the surface's slope free: the slope and the true mount come back. Taken for level
+// from one pan, the slope goes into the mount.
 TEST(CalibrateMount, TwoPansFitTheSlopeAndTheMount) {
     const hatch::test::TestDir dir("hatchd_calibrate_mount_");
     sim::Scene scene = Scene("railcar-s1-empty.yaml");
     scene.cycles.count = 1;
     scene.config_error.mount_rpy_deg = {0.0, 0.25, 0.0};
+    scene.surround.depth_slope_xy = {0.01, -0.005};
     (void)sim::WriteSimulation(scene, dir.dir / "pan0", {});
     scene.pt.fixed_deg = 180.0;
     (void)sim::WriteSimulation(scene, dir.dir / "pan180", {});
@@ -130,9 +132,12 @@ TEST(CalibrateMount, TwoPansFitTheSlopeAndTheMount) {
     ASSERT_TRUE(r.fit.ok) << r.fit.reason;
     EXPECT_EQ(r.cycles, 2U);
     EXPECT_TRUE(r.fit.slope_fitted);
-    EXPECT_LT(r.fit.slope.norm(), 2e-4);
-    EXPECT_NEAR(r.fit.delta_rad.y() / kDeg, -0.25, 0.01);
+    EXPECT_NEAR(r.fit.slope.x(), 0.01, 2e-4);
+    EXPECT_NEAR(r.fit.slope.y(), -0.005, 2e-4);
     EXPECT_LT(AngleToTruth(r.fit, scene), 0.02);
+    const MountCalibrationResult level = CalibrateMount(config, {both[0]});
+    ASSERT_TRUE(level.fit.ok) << level.fit.reason;
+    EXPECT_GT(AngleToTruth(level.fit, scene), 0.4) << "the slope, 0.64°, taken for the head's";
     // From one pan the slope and the tilt are one unknown: no estimate, and the reason says what
     // to do.
     const MountCalibrationResult one =

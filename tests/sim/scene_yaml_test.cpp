@@ -59,6 +59,7 @@ Fields Flatten(const Scene& s) {
 
     f["surround.depth_m"] = Exact(s.surround.depth_m);
     f["surround.gap_m"] = Exact(s.surround.gap_m);
+    PutVec(f, "surround.depth_slope_xy", s.surround.depth_slope_xy);
 
     const CargoConfig& c = s.cargo;
     f["cargo.level_depth_m"] = Exact(c.level_depth_m);
@@ -208,6 +209,8 @@ TEST(SimSceneYamlTest, EachKeyLandsInItsOwnFieldAsWritten) {
         {"hatch: {floor_depth_m: 50}", {{"hatch.floor_depth_m", 50.0}}},
         {"surround: {depth_m: 33}", {{"surround.depth_m", 33.0}}},
         {"surround: {gap_m: 1.5}", {{"surround.gap_m", 1.5}}},
+        {"surround: {depth_slope_xy: [0.01, -0.02]}",
+         {{"surround.depth_slope_xy[0]", 0.01}, {"surround.depth_slope_xy[1]", -0.02}}},
         {"cargo: {level_depth_m: 35}", {{"cargo.level_depth_m", 35.0}}},
         {"cargo: {cell_m: 0.2}", {{"cargo.cell_m", 0.2}}},
         {"cargo: {piles: [{centre_xy_m: [1, -2], peak_depth_m: 30, repose_deg: 25}]}",
@@ -352,6 +355,7 @@ hatch:
 surround:
   depth_m: 6.5
   gap_m: 1.25
+  depth_slope_xy: [0.0125, -0.0075]
 cargo:
   level_depth_m: 11.5
   cell_m: 0.25
@@ -439,6 +443,8 @@ config_error:
         {"hatch.floor_depth_m", Exact(12.5)},
         {"surround.depth_m", Exact(6.5)},
         {"surround.gap_m", Exact(1.25)},
+        {"surround.depth_slope_xy[0]", Exact(0.0125)},
+        {"surround.depth_slope_xy[1]", Exact(-0.0075)},
         {"cargo.level_depth_m", Exact(11.5)},
         {"cargo.cell_m", Exact(0.25)},
         {"cargo.piles.size", "2"},

@@ -69,6 +69,26 @@ TEST(SimWorldTest, CoamingTopInnerFaceAndDeck) {
     EXPECT_NEAR(h.distance_m, yface.norm(), 1e-9);
 }
 
+// A quay draining 2 % along x and 1 % against y: the surround at (x, y) lies 22 + 0.02 x − 0.01 y
+// down, hit where the beam meets that plane, with the incidence of its tilted normal.
+TEST(SimWorldTest, ASlopedSurroundIsHitOnItsPlane) {
+    Scene s = BoxScene();
+    s.surround.depth_slope_xy = {0.02, -0.01};
+    const World w(s);
+    for (const Eigen::Vector2d& xy :
+         {Eigen::Vector2d(15.0, 0.0), Eigen::Vector2d(-14.0, 8.0), Eigen::Vector2d(3.0, -9.0)}) {
+        const Eigen::Vector3d on(xy.x(), xy.y(), 22.0 + 0.02 * xy.x() - 0.01 * xy.y());
+        const RayHit h = CastTo(w, on);
+        EXPECT_EQ(h.surface, Surface::kSurround) << xy.transpose();
+        EXPECT_NEAR(h.distance_m, on.norm(), 1e-9) << xy.transpose();
+        const Eigen::Vector3d n = Eigen::Vector3d(-0.02, 0.01, 1.0).normalized();
+        EXPECT_NEAR(h.cos_incidence, std::abs(on.normalized().dot(n)), 1e-12);
+    }
+    // The level scene's surround is where it was: depth_m under every point.
+    const World level(BoxScene());
+    EXPECT_NEAR(CastTo(level, {15.0, 0.0, 22.0}).distance_m, std::hypot(15.0, 22.0), 1e-9);
+}
+
 TEST(SimWorldTest, MissesReturnNothing) {
     const World w(BoxScene());
     EXPECT_EQ(CastTo(w, {0, 0, -1}).surface, Surface::kNone);       // straight up

@@ -55,6 +55,8 @@ void ValidateHatch(const Scene& s) {
     const SurroundConfig& o = s.surround;
     Above("surround.depth_m", o.depth_m, 0.5, 400.0);
     Range("surround.gap_m", o.gap_m, 0.0, 100.0);
+    Range("surround.depth_slope_xy[0]", o.depth_slope_xy.x(), -0.05, 0.05);
+    Range("surround.depth_slope_xy[1]", o.depth_slope_xy.y(), -0.05, 0.05);
     // §4.1 allows h_o above or below h_e, but an outer surface that adjoins the coaming and lies
     // above its top would bury the edge the crane must clear.
     Require(o.gap_m > 0.0 || o.depth_m >= h.depth_m, "surround.gap_m",

@@ -208,6 +208,7 @@ void ReadHatch(MapReader r, HatchConfig& h) {
 void ReadSurround(MapReader r, SurroundConfig& o) {
     r.Num("depth_m", o.depth_m);
     r.Num("gap_m", o.gap_m);
+    r.Vec("depth_slope_xy", o.depth_slope_xy);
     r.Finish();
 }
 

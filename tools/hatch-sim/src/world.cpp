@@ -304,9 +304,10 @@ World::World(const Scene& scene) : hatch_(scene.hatch) {
     const SurroundConfig& o = scene.surround;
     if (o.gap_m > 0.0) {
         slabs_.push_back({l2 + t, w2 + t, hatch_.deck_depth_m, Surface::kDeck});
-        slabs_.push_back({l2 + t + o.gap_m, w2 + t + o.gap_m, o.depth_m, Surface::kSurround});
+        slabs_.push_back(
+            {l2 + t + o.gap_m, w2 + t + o.gap_m, o.depth_m, Surface::kSurround, o.depth_slope_xy});
     } else {
-        slabs_.push_back({l2 + t, w2 + t, o.depth_m, Surface::kSurround});
+        slabs_.push_back({l2 + t, w2 + t, o.depth_m, Surface::kSurround, o.depth_slope_xy});
     }
     floor_depth_m_ = hatch_.floor_depth_m;
     const CargoConfig cargo = scene.cargo;
@@ -369,13 +370,18 @@ RayHit World::CastInHatch(const Eigen::Vector3d& o,
         }
     }
     for (const HoledSlab& s : slabs_) {
-        const double tz = (s.depth - o.z()) / d.z();
+        // The plane z = depth + slope · (x, y): a level one gives tz = (depth − o_z) / d_z.
+        const double down = d.z() - s.slope.x() * d.x() - s.slope.y() * d.y();
+        if (!(down > 1e-12)) {
+            continue;  // along or away from a sloped plane: it never meets it going down
+        }
+        const double tz = (s.depth + s.slope.x() * o.x() + s.slope.y() * o.y() - o.z()) / down;
         if (tz < 0.0 || tz >= best) {
             continue;
         }
         const double px = o.x() + d.x() * tz, py = o.y() + d.y() * tz;
         if (std::abs(px) >= s.half_x || std::abs(py) >= s.half_y) {
-            take(tz, s.surface, d.z());
+            take(tz, s.surface, down / std::sqrt(1.0 + s.slope.squaredNorm()));
             continue;
         }
         // Down the hole: the beam meets the hole's side face where it leaves the rectangle.

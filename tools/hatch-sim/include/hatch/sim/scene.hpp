@@ -39,6 +39,9 @@ struct HatchConfig {
 struct SurroundConfig {
     double depth_m = 29.5;  ///< h_o, deeper (scenarios 1, 2) or shallower (3, 4) than h_e
     double gap_m = 0.0;     ///< from the coaming's outer face to where the outer surface begins
+    /// How much deeper the outer surface lies per metre along H x and y from the hatch centre (a
+    /// quay's drainage: 0.01 is 1 %); depth_m is its depth below the centre. Level by default.
+    Eigen::Vector2d depth_slope_xy{0.0, 0.0};
 };
 
 /// A conical pile at the angle of repose; its centre is in H (it moves with the hatch).

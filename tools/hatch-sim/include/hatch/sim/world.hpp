@@ -137,6 +137,7 @@ class World {
     struct HoledSlab {
         double half_x, half_y, depth;
         Surface surface;
+        Eigen::Vector2d slope{0.0, 0.0};  // depth grows by slope · (x, y) in H
     };
 
     HatchConfig hatch_;
