@@ -100,9 +100,9 @@ std::string TargetsMarkdown(const SuiteReport& r, const SuiteGroup& all) {
 std::string SigmaMarkdown(const SuiteReport& r, const SuiteGroup& all) {
     std::string md =
         "## The corners' σ\n\nEach corner of a valid answer that states its σ "
-        "(`result.corner_sigma_m`): its error against truth over that σ. A σ that covers "
-        "the error keeps this under 3.\n\n| method | corners | error / σ: mean / p99 / max | "
-        "over 3 σ |\n|---|---|---|---|\n";
+        "(the `corner_sigma_m` of the cycle's `result`): its error against truth over that σ. A σ "
+        "that covers the error keeps this under 3.\n\n| method | corners | error / σ: mean / "
+        "p99 / max | over 3 σ |\n|---|---|---|---|\n";
     for (const SuiteMethod& method : r.methods) {
         const SuiteMethodStats& m = all.methods.at(method.key);
         const Summary& z = m.corner_z;
