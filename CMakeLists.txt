@@ -37,7 +37,7 @@ pkg_check_modules(MODBUS REQUIRED IMPORTED_TARGET libmodbus>=3.1.6)
 pkg_check_modules(SYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
 
 # ---------------------------------------------------------------- the rooms
-# Dependencies point one way: core <- drivers <- daemon <- tools (design.md).
+# Dependencies point one way: core <- drivers <- daemon <- tools (README.md "Layout").
 add_subdirectory(src/core)
 # Beside the core and independent of it: the YAML rules the daemon and hatch-sim share.
 add_subdirectory(src/yaml)

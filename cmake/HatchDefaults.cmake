@@ -1,4 +1,4 @@
-# One place for the compile options every hatchd target shares (style-anchors.md).
+# One place for the compile options every hatchd target shares.
 include_guard(GLOBAL)
 
 option(HATCH_WERROR "Treat compiler warnings as errors" ON)

@@ -1,6 +1,6 @@
 // Hatch edge extraction at scan end (paper §5.3): trace each Hough peak along its image, keep
 // lines with a long enough segment, take the nearest on each side of the origin (Eq. (7)), and
-// intersect them into corners ordered per frames.md.
+// intersect them into corners ordered per docs/frames.md "Corners".
 #pragma once
 
 #include "hatch/bit_image.hpp"
@@ -51,8 +51,8 @@ NearestPair SelectNearest(std::span<const LineCandidate> candidates, Family fami
 /// Intersection of two lines in (ρ, θ) form; nullopt when they are (nearly) parallel.
 std::optional<Eigen::Vector2d> Intersect(const Line& a, const Line& b);
 
-/// Corners from the four edges, ordered per frames.md: c0 nearest the P origin, then increasing
-/// atan2 about the hatch centre. nullopt when two edges do not meet.
+/// Corners from the four edges, ordered per docs/frames.md "Corners": c0 nearest the P origin,
+/// then increasing atan2 about the hatch centre. nullopt when two edges do not meet.
 std::optional<std::array<Corner, 4>> CornersFromEdges(const std::array<Edge, 4>& edges);
 
 /// The outline with every edge (indexed by Side) moved `inward_m[side]` towards the hatch's

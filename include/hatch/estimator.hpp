@@ -124,7 +124,7 @@ struct HatchResult {
     std::string reason;  ///< why not valid: every failed check, "; "-separated
     ResultSource source = ResultSource::kNone;
     bool has_corners = false;
-    std::array<Corner, 4> corners;           ///< c0..c3 (frames.md)
+    std::array<Corner, 4> corners;           ///< c0..c3 (docs/frames.md "Corners")
     std::array<double, 4> corner_sigma_m{};  ///< with the calibration's part (below)
     /// The part of each corner's σ the calibration alone gives (CalibrationSigma), at `depth_m`.
     std::array<double, 4> calibration_sigma_m{};

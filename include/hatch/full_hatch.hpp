@@ -94,7 +94,7 @@ struct FullHatchFit {
     bool found = false;
     std::string reason;                  ///< when not found: which axis and why
     std::array<FullHatchWall, 4> walls;  ///< indexed by Side
-    std::array<Corner, 4> corners;       ///< c0..c3 (frames.md) when found
+    std::array<Corner, 4> corners;       ///< c0..c3 (docs/frames.md "Corners") when found
     Eigen::Vector2d size_m = Eigen::Vector2d::Zero();
     uint32_t walls_observed = 0;
     bool differs_from_cycle = false;  ///< a wall other than the cycle's own edge (or none there)

@@ -1,4 +1,4 @@
-// The geofence of the paper's Eq. (1), in P, with depth z positive downwards (frames.md).
+// The geofence of the paper's Eq. (1), in P, depth z positive downwards (docs/frames.md "Frames").
 #pragma once
 
 #include <Eigen/Core>

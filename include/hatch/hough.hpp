@@ -76,7 +76,7 @@ class HoughAccumulator {
     std::vector<uint32_t> candidates_;  // cell indices that reached candidate_votes
     // FindPeaks' candidates as one bit per cell; all zero between calls (FindPeaks clears what
     // it set), so a call neither allocates nor clears it. Not for concurrent FindPeaks calls on
-    // one accumulator (the pipeline is single-threaded, design.md).
+    // one accumulator (the pipeline is single-threaded: it runs on the daemon's one loop thread).
     mutable std::vector<uint64_t> in_order_;
     uint64_t total_votes_ = 0;
 };

@@ -5,7 +5,7 @@
 // the error tilts it in P. About T's x it tilts the surface across the sweep; about T's z it
 // twists it with the tilt angle (a saddle z ≈ D + δ_z·x·y/D), which a wide surface shows too.
 //
-// The fit is Gauss–Newton on each point's depth through the whole L→P chain of frames.md
+// The fit is Gauss–Newton on each point's depth through the whole L→P chain of docs/frames.md
 // (p_P = Rz(α)·(Ry(β)·(R_TL·p_L + t_TL) + t_BT)), with R_TL' = exp([δ]×)·R_TL and one depth D
 // for the plane (and, with MountFitConfig::fit_slope and sweeps from two pans, its slope). Pure:
 // no I/O.
@@ -92,9 +92,9 @@ MountFitResult FitMountToLevelSurface(std::span<const MountSample> samples,
                                       const Eigen::Vector3d& mount_rpy_deg,
                                       const MountFitConfig& config = {});
 
-/// Roll, pitch, yaw (degrees) of R = Rz(yaw)·Ry(pitch)·Rx(roll) (frames.md). Each rotation has two
-/// such triples (and a line of them at pitch ±90°); this gives the one nearest `near_rpy_deg`,
-/// so a corrected mount reads like the configured one.
+/// Roll, pitch, yaw (degrees) of R = Rz(yaw)·Ry(pitch)·Rx(roll) (docs/frames.md). Each rotation
+/// has two such triples (and a line of them at pitch ±90°); this gives the one nearest
+/// `near_rpy_deg`, so a corrected mount reads like the configured one.
 Eigen::Vector3d RpyFromRotation(const Eigen::Matrix3d& R, const Eigen::Vector3d& near_rpy_deg);
 
 }  // namespace hatch

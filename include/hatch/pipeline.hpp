@@ -126,7 +126,7 @@ class HatchPipeline {
     /// Scan end: lines → edges (Eq. (7), then refined, then one rectangle) → corners and safe
     /// corners. The grids, images and accumulators stay readable until the next Reset(). Uses
     /// the refiner's buffer: not for concurrent calls on one pipeline (the pipeline is
-    /// single-threaded, design.md).
+    /// single-threaded: it runs on the daemon's one loop thread).
     CycleResult Finish() const { return Finish(nullptr); }
     /// The same, with the line search restricted to `window` (nullptr: the whole accumulator).
     /// Only peaks inside a wall's box are checked, so lines elsewhere (cargo, the grab, the

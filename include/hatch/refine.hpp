@@ -70,8 +70,8 @@ class EdgeRefiner {
     /// `across_major` is the image as TraceLine takes it (pixel (across, walk)); `chosen` the
     /// candidate Eq. (7) picked (its line and its segment's ends); `inward` +1 when the hatch
     /// interior (the P origin, Assumption 2) lies towards larger ρ, −1 otherwise. Of several
-    /// faces in the band the one nearest the interior is kept: frames.md's edge is the inner top
-    /// edge of the coaming, the opening the crane must clear. Never throws; reads only inside
+    /// faces in the band the one nearest the interior is kept: the edge is the inner top edge of
+    /// the coaming, the opening the crane must clear (docs/frames.md "Edges"). Never throws; reads
     /// the image.
     /// `occupancy` (optional: G, unblurred, with the image's pixel grid) weights each pixel by
     /// the occupied cells of its pillar: a binary pixel only says a face touched that cell, the

@@ -13,8 +13,8 @@
 
 namespace hatch {
 
-/// Edges by side (frames.md): x_min/x_max are lines of near-constant x (from PM^y, θ ≈ 0),
-/// y_min/y_max lines of near-constant y (from PM^x, θ ≈ 90°).
+/// Edges by side (docs/frames.md "Edges"): x_min/x_max are lines of near-constant x (from PM^y,
+/// θ ≈ 0), y_min/y_max lines of near-constant y (from PM^x, θ ≈ 90°).
 enum class Side : uint8_t { kXMin = 0, kXMax = 1, kYMin = 2, kYMax = 3 };
 inline constexpr auto kSideNames = std::to_array<EnumName<Side>>({
     {Side::kXMin, "x_min"},
@@ -162,7 +162,7 @@ struct EdgeFit {
 
 struct Corner {
     Eigen::Vector2d p_m = Eigen::Vector2d::Zero();
-    Side a = Side::kXMin;  ///< the two edges that meet here: its identity (frames.md)
+    Side a = Side::kXMin;  ///< the two edges that meet: its identity (docs/frames.md "Corners")
     Side b = Side::kYMin;
 };
 
@@ -198,7 +198,7 @@ struct CycleResult {
     std::string reason;                ///< human-readable, names the side when one is missing
     std::array<Edge, 4> edges;         ///< indexed by Side
     std::array<EdgeFit, 4> edge_fits;  ///< indexed by Side, for the valid edges
-    std::array<Corner, 4> corners;     ///< c0..c3 (frames.md): the estimate
+    std::array<Corner, 4> corners;     ///< c0..c3 (docs/frames.md "Corners"): the estimate
     EdgeMethod edge_method = EdgeMethod::kNearest;
     /// The images the edges were traced in: kShallow when the deep pair gave no hatch and the
     /// shallow pair did (FinishWithTrack).

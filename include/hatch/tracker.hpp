@@ -5,7 +5,7 @@
 //
 // State x = [c_x, c_y, v_x, v_y, ψ, L, W]: the centre (m) and its velocity (m/s) with a
 // constant-velocity model (the ship drifts, the rail car creeps), the yaw ψ (rad) and the size
-// L × W (m) as slow random walks (nearly constant). Measurement of each edge (frames.md: ρ, θ):
+// L × W (m) as slow random walks (nearly constant). Each edge measures (docs/frames.md "Edges"):
 //   x_min / x_max: θ = ψ,        ρ = c_x cos ψ + c_y sin ψ ∓ L/2
 //   y_min / y_max: θ = ψ + π/2,  ρ = −c_x sin ψ + c_y cos ψ ∓ W/2
 // A wall that this cycle did not see (missing, or gated out) is carried from the track and is
@@ -161,7 +161,7 @@ struct TrackedHatch {
     /// says something else is there.
     bool rejected = false;
     bool corners_valid = false;
-    std::array<Corner, 4> corners;  ///< c0..c3 (frames.md), from the tracked edges
+    std::array<Corner, 4> corners;  ///< c0..c3 (docs/frames.md "Corners"), from the tracked edges
     /// σ of each corner (√ trace of its 2 × 2 covariance, from the state's covariance).
     std::array<double, 4> corner_sigma_m{};
     double confidence = 0.0;                     ///< in [0, 1]

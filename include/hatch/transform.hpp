@@ -1,4 +1,5 @@
-// L→P transform of frames.md: p_P = Rz(α)·(Ry(β)·(R_TL·p_L + t_TL) + t_BT).
+// L→P transform of docs/frames.md "From a firing to a point in P, and to W":
+// p_P = Rz(α)·(Ry(β)·(R_TL·p_L + t_TL) + t_BT).
 #pragma once
 
 #include <Eigen/Core>
@@ -6,7 +7,7 @@
 
 namespace hatch {
 
-/// Rotation from roll-pitch-yaw in radians, applied as R = Rz(yaw)·Ry(pitch)·Rx(roll) (frames.md).
+/// Rotation from roll-pitch-yaw in radians, applied as R = Rz(yaw)·Ry(pitch)·Rx(roll).
 Eigen::Matrix3d RotationFromRpy(double roll_rad, double pitch_rad, double yaw_rad);
 
 /// The fixed part of the PT geometry: how the M8 sits on the tilt platform and where the tilt
@@ -28,7 +29,7 @@ class TransformPL {
   public:
     TransformPL() = default;
 
-    /// Composes Rz(α)·Ry(β)·R_TL and Rz(α)·(Ry(β)·t_TL + t_BT) (frames.md, "Transform").
+    /// Composes Rz(α)·Ry(β)·R_TL and Rz(α)·(Ry(β)·t_TL + t_BT).
     static TransformPL At(const PtMount& mount, double pan_rad, double tilt_rad);
 
     Eigen::Vector3f Apply(const Eigen::Vector3f& p_L) const { return R_PL_ * p_L + t_PL_; }

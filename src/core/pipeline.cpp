@@ -737,8 +737,8 @@ void HatchPipeline::FitRectangleToEdges(CycleResult& r) const {
     }
 }
 
-// Corners (frames.md order), size, and the size bounds (Assumption 5 above, the configured
-// minimum below).
+// Corners (in the order of docs/frames.md "Corners"), size, and the size bounds (Assumption 5
+// above, the configured minimum below).
 bool HatchPipeline::OutlineFromEdges(CycleResult& r) const {
     const auto corners = CornersFromEdges(r.edges);
     if (!corners) {

@@ -251,7 +251,7 @@ uint32_t EdgeRefiner::ReadBand(const BitImage& across_major,
 
 // Step 3: faces are runs of offsets each supported on ≥ min_face_fraction of the steps. Keep the
 // one nearest the interior (largest offsets when inward = +1: across grows with ρ since
-// denom > 0): frames.md's edge is the inner top edge of the coaming.
+// denom > 0): the edge is the inner top edge of the coaming (docs/frames.md "Edges").
 bool EdgeRefiner::ChooseFace(const std::array<uint32_t, 2 * kRefineMaxBand + 1>& profile,
                              uint32_t steps_with_pixels,
                              int band,
