@@ -1,5 +1,5 @@
 // Byte-order helpers: fields are read with memcpy and an explicit order, never by casting a
-// pointer (style-anchors.md). Private to the capture room.
+// pointer (no alignment or aliasing trap, any host's byte order). Private to the capture room.
 #pragma once
 
 #include <cstdint>

@@ -16,7 +16,7 @@ namespace {
 
 constexpr uint8_t kProtoTcp = 6;
 constexpr uint8_t kProtoUdp = 17;
-constexpr uint8_t kM8Signature[4] = {0x75, 0xBD, 0x7E, 0x97};  // m8-protocol.md §2.1
+constexpr uint8_t kM8Signature[4] = {0x75, 0xBD, 0x7E, 0x97};  // docs/m8-wire.md "Header"
 
 struct FlowHash {
     size_t operator()(const FlowEnds& e) const {

@@ -153,7 +153,7 @@ DecodeStatus DecodeIpv4(std::span<const uint8_t> network, Ipv4Packet& packet) {
     size_t total = LoadBe16(h + 2);
     packet.total_length_zero = false;
     if (total == 0) {
-        // TSO/GRO super-frames captured on the host carry IP length 0 (driver-anchors.md §0).
+        // TSO/GRO super-frames captured on the host carry IP length 0 (split only after the tap).
         packet.total_length_zero = true;
         total = network.size();
     }

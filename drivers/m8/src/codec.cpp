@@ -9,7 +9,7 @@ namespace hatch::m8 {
 
 namespace {
 
-// The packet layouts of m8-protocol.md §2.2 and §2.3 as data. Offsets are
+// The packet layouts of docs/m8-wire.md "Type 0x00" and "Type 0x04" as data. Offsets are
 // absolute for packet fields and relative to the firing start for firing fields.
 struct Layout {
     std::size_t packet_bytes;
@@ -23,8 +23,8 @@ struct Layout {
 
 constexpr Layout kLayout00{kType00Bytes, 20, 132, 4, 100, kReturns, 6630};
 constexpr Layout kLayout04{kType04Bytes, 24, 44, 4, 36, 1, 20};
-constexpr std::size_t kBodyVersionOffset00 = 6628;  // u16 API version (§2.2)
-constexpr std::size_t kReturnIdOffset04 = 22;       // u8 return_id (§2.3)
+constexpr std::size_t kBodyVersionOffset00 = 6628;  // u16 API version ("Type 0x00")
+constexpr std::size_t kReturnIdOffset04 = 22;       // u8 return_id ("Type 0x04")
 
 // A size field above this is never a packet (type 0x01 with ~87k points); rejecting it bounds
 // what a framer may skip on the word of an unchecked field.
@@ -37,7 +37,7 @@ static_assert(kLayout00.first_firing + kFiringsPerPacket * kLayout00.firing_stri
 static_assert(kLayout04.first_firing + kFiringsPerPacket * kLayout04.firing_stride == kType04Bytes);
 static_assert(kLayout00.intensity + kReturns * kLasers + kLasers == kLayout00.firing_stride);
 
-// §2.2: body versions 1–3 carry the fraction in 10 ns ticks; 0, 4, 5… in plain ns.
+// "Type 0x00": body versions 1–3 carry the fraction in 10 ns ticks; 0, 4, 5… in plain ns.
 int64_t NanosecondsFromField(uint32_t field, uint8_t type, uint16_t body_version) {
     const bool ticks = type == kTypeM8Full && body_version >= 1 && body_version <= 3;
     return ticks ? static_cast<int64_t>(field) * 10 : static_cast<int64_t>(field);
@@ -103,7 +103,7 @@ bool ReadHeader(std::span<const uint8_t> bytes, Header& out) {
 }
 
 Reject CheckHeader(const Header& h) {
-    // §6 order: signature → size → version → type.
+    // The order of docs/m8-wire.md "Header": signature → size → version → type.
     if (h.signature != kSignature) {
         return Reject::kBadSignature;
     }
@@ -120,10 +120,10 @@ Reject CheckHeader(const Header& h) {
             break;
         case kTypeM1:
             size_ok = h.size == 624 || h.size == 1024;
-            break;  // §2.4
+            break;  // type 0x06: another sensor's
         case kTypePointList:
             size_ok = h.size >= 36 && (h.size - 36) % 12 == 0;
-            break;  // §2.5
+            break;  // type 0x01: not an M8's
         default:
             break;
     }
@@ -160,7 +160,7 @@ Reject DecodePacket(std::span<const uint8_t> bytes,
     if (!ReadHeader(bytes, h)) {
         return Reject::kTooShort;
     }
-    // Size step of §6, split in three: the field is sane, it fits the type, the buffer holds
+    // Size step of the check order, in three: the field is sane, it fits the type, the buffer holds
     // exactly that many bytes (a short buffer is never read past its end).
     Reject r = CheckHeader(h);
     if (r == Reject::kBadSize || r == Reject::kSizeTypeMismatch) {
@@ -186,12 +186,12 @@ Reject DecodePacket(std::span<const uint8_t> bytes,
     if (h.type == kTypeM8Full) {
         out.body_version = LoadBe16(p + kBodyVersionOffset00);
         out.return_id = 0;
-        // §2.2: 10 µm from API version 5 on, 10 mm before.
+        // "Type 0x00": 10 µm from API version 5 on, 10 mm before.
         out.distance_unit_m = out.body_version >= 5 ? 1e-5 : 1e-2;
     } else {
         out.body_version = 0;
         out.return_id = p[kReturnIdOffset04];
-        out.distance_unit_m = 1e-5;  // §2.3: always 10 µm
+        out.distance_unit_m = 1e-5;  // "Type 0x04": always 10 µm
     }
     const int64_t ns = NanosecondsFromField(h.nanoseconds, h.type, out.body_version);
     if (ns >= kNsPerSecond) {
@@ -211,7 +211,7 @@ Reject DecodePacket(std::span<const uint8_t> bytes,
     if (r != Reject::kNone) {
         return r;
     }
-    // §5: the stamp belongs to the last firing; the header copy is read (QC ≥ 2020).
+    // "Timing": the stamp belongs to the last firing; the header copy is read, as the vendor's.
     out.stamp_ns = static_cast<int64_t>(h.seconds) * kNsPerSecond + ns;
     const auto spacing = static_cast<int64_t>(std::llround(config.firing_period_ns));
     out.firing_spacing_ns = spacing;
@@ -242,8 +242,8 @@ Reject PacketDecoder::Decode(std::span<const uint8_t> bytes, DecodedPacket& out)
     if (r != Reject::kNone) {
         return r;
     }
-    // §5: t_j = t_prev + (t_cur − t_prev)·(j + 1)/50 when the interval is plausible; a loss or
-    // a clock jump (§6: stamps may jump) falls back to the nominal spacing DecodePacket used.
+    // "Timing": t_j = t_prev + (t_cur − t_prev)·(j + 1)/50 when the interval is plausible; a
+    // loss or a clock jump falls back to the nominal spacing DecodePacket used.
     if (have_prev_) {
         const int64_t delta = out.stamp_ns - prev_stamp_ns_;
         const double nominal = config_.firing_period_ns * kFiringsPerPacket;

@@ -38,7 +38,7 @@ std::size_t EncodePacket(const PacketSpec& spec, std::span<uint8_t> out) {
     uint8_t* p = out.data();
     std::fill(p, p + size, uint8_t{0});
     if (spec.type == kTypeM8Full) {
-        // §2.2 quirk: body versions 1–3 count the fraction in 10 ns ticks.
+        // The quirk (docs/m8-wire.md "Type 0x00"): body versions 1–3 count 10 ns ticks.
         const bool ticks = spec.body_version >= 1 && spec.body_version <= 3;
         const uint32_t ns_field = ticks ? spec.stamp_nanoseconds / 10 : spec.stamp_nanoseconds;
         WriteHeader(spec, static_cast<uint32_t>(size), ns_field, p);

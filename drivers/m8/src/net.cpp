@@ -183,7 +183,7 @@ void TcpClient::OnConnected() {
     }
     ++status_.connects;
     backoff_ms_ = config_.backoff_initial_ms;
-    // A new connection starts at a packet boundary (§1): drop any partial packet of the last.
+    // A new connection starts at a packet boundary: drop any partial packet of the last.
     framer_.Reset();
     status_.last_rx_host_ns = HostMonotonicNs();
     SetState(LinkState::kConnected);

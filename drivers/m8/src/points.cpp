@@ -38,7 +38,7 @@ PointProjector::PointProjector(const PointConfig& config) : config_(config) {
         cos_vf_[l] = static_cast<float>(cos_v_[l]);
         sin_vf_[l] = static_cast<float>(sin_v_[l]);
     }
-    // §3.1 table, one entry per encoder count.
+    // The angle of docs/m8-wire.md "Geometry" tabled, one entry per encoder count.
     const auto n = static_cast<std::size_t>(kEncoderCounts);
     cos_h_.resize(n);
     sin_h_.resize(n);
@@ -81,8 +81,8 @@ void PointProjector::Select(const DecodedPacket& packet,
         }
         return;
     }
-    // §4 "all": return 0 and 1 only when nonzero and not equal to return 2 (exact raw values),
-    // then return 2 when nonzero. Returns a packet does not carry are not candidates.
+    // "all" (docs/m8-wire.md "Geometry"): return 0 and 1 when nonzero and not equal to return 2
+    // (exact raw values), then return 2 when nonzero. Returns a packet lacks are no candidates.
     for (std::size_t l = 0; l < kLasers; ++l) {
         const uint32_t r2 = firing.distance_raw[2][l];
         for (std::size_t r = 0; r < 2; ++r) {

@@ -40,7 +40,7 @@ uint64_t LossTracker::Observe(const DecodedPacket& packet) {
     const auto& first = packet.firings.front();
     const auto& last = packet.firings.back();
     // In-packet encoder trend (counts per firing); its sign is the spin direction, which the
-    // sensor does not fix (§3.1).
+    // sensor does not fix (docs/m8-wire.md "Geometry").
     const double step = EncoderDelta(first.position, last.position) / double{kFiringsPerPacket - 1};
     uint64_t missing = 0;
     if (have_prev_) {
@@ -58,8 +58,8 @@ uint64_t LossTracker::Observe(const DecodedPacket& packet) {
             }
         }
         // Encoder continuity: the step from the previous packet's last firing to this one's
-        // first should follow the trend. A reduced FOV (§6) also breaks it once a turn, which
-        // is why the stamps, not the encoder, decide the loss count.
+        // first should follow the trend. A reduced FOV (docs/m8-wire.md "Geometry") also breaks
+        // it once a turn, which is why the stamps, not the encoder, decide the loss count.
         const double expected = 0.5 * (step + prev_step_counts_);
         const int d = EncoderDelta(prev_last_position_, first.position);
         if (std::abs(static_cast<double>(d) - expected) > config_.encoder_tolerance_counts) {

@@ -1,5 +1,5 @@
 // From a capture file to the M8 byte stream, M8 datagrams and PT exchanges (capture task items
-// 1-4; design.md "Captures" and "Replay is the same graph with other sources"). Single-threaded,
+// 1-4; what replay reads: README.md "Commands", `hatchd replay`). Single-threaded,
 // no I/O of its own beyond the reader; every frame is decoded within its bounds and every
 // rejection is counted by reason in CaptureStats.
 #pragma once

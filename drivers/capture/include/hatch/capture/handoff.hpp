@@ -1,4 +1,4 @@
-// The hand-off structs between the capture reader and its consumers (design.md, "Captures";
+// The hand-off structs between the capture reader and its consumers (drivers/capture/README.md;
 // capture task items 2-4). They are plain data so the daemon can wire the M8 framer
 // (drivers/m8) and the PT register map (drivers/pt) to them without this room depending on
 // either.
@@ -21,7 +21,7 @@ struct FlowEnds {
 };
 
 /// One event of a reassembled M8 TCP byte stream, in stream order. The framer resyncs on the
-/// packet signature after kOpen with mid_stream, and after every kHole (m8-protocol.md §1).
+/// signature after kOpen with mid_stream, and after every kHole (docs/m8-wire.md "Transport").
 struct StreamEvent {
     enum class Kind : uint8_t {
         kOpen,   ///< a new stream (a SYN seen, or the first segment of a capture that starts late)
@@ -47,9 +47,9 @@ struct Datagram {
     std::span<const uint8_t> payload;  ///< valid during the callback
 };
 
-/// A Modbus exchange for the PT register map (pt-modbus.md): what the request asked, what the
-/// response said, and when each was captured. FC03/FC04 carry the response's register words;
-/// FC16 carries the written words (a command to the PT).
+/// A Modbus exchange for the PT register map (drivers/pt/README.md "Register map"): what the
+/// request asked, what the response said, and when each was captured. FC03/FC04 carry the
+/// response's register words; FC16 carries the written words (a command to the PT).
 struct ModbusExchange {
     enum class Source : uint8_t {
         kModbusTcp,     ///< matched request/response pair from a captured Modbus/TCP flow
@@ -66,7 +66,7 @@ struct ModbusExchange {
     int64_t response_time_ns = 0;
 
     bool IsException() const { return exception_code != 0; }
-    /// A sample's time is the midpoint of request and response (frames.md, "Time"), computed
+    /// A sample's time is the midpoint of request and response (docs/frames.md "Time"), computed
     /// without overflow.
     int64_t SampleTimeNs() const {
         return request_time_ns + (response_time_ns - request_time_ns) / 2;

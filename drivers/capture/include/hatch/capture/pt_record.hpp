@@ -1,5 +1,5 @@
 // `record`'s form for PT samples that never crossed a network (a serial/RTU PT): one pcapng
-// Custom Block per sample (design.md, "Captures"; layout in drivers/capture/README.md).
+// Custom Block per sample (layout in drivers/capture/README.md "PT sample blocks").
 #pragma once
 
 #include <cstdint>

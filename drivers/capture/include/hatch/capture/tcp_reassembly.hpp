@@ -1,6 +1,6 @@
 // TCP byte-stream reassembly of one direction of one connection (capture task item 2): what
 // the receiving application would have read, plus explicit holes where the capture lost bytes,
-// so the M8 framer resyncs on the packet signature after them (m8-protocol.md §1).
+// so the M8 framer resyncs on the packet signature after them (docs/m8-wire.md "Transport").
 #pragma once
 
 #include <cstdint>

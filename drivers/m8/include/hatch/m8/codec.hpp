@@ -1,5 +1,5 @@
-// Quanergy M8 packet codec: the wire format of m8-protocol.md §2, validated in the order of §6,
-// decoded into a caller-owned DecodedPacket without allocating. Pure: no I/O, no logging.
+// Quanergy M8 packet codec: the wire format of docs/m8-wire.md, validated in the order its
+// "Header" gives, decoded into a caller-owned DecodedPacket without allocating. Pure.
 #pragma once
 
 #include "hatch/enum_table.hpp"
@@ -12,11 +12,11 @@
 
 namespace hatch::m8 {
 
-// ---------------------------------------------------------------- wire constants (§2, §3, §4)
+// ---------------------------------------------------------------- wire constants (docs/m8-wire.md)
 inline constexpr uint32_t kSignature = 0x75BD7E97u;
 inline constexpr std::size_t kHeaderBytes = 20;
-inline constexpr std::size_t kType00Bytes = 6632;  ///< §2.2, MAN table 4
-inline constexpr std::size_t kType04Bytes = 2224;  ///< §2.3, MAN table 6
+inline constexpr std::size_t kType00Bytes = 6632;  ///< "Type 0x00"; the user guide's table 4
+inline constexpr std::size_t kType04Bytes = 2224;  ///< "Type 0x04"; the user guide's table 6
 inline constexpr std::size_t kMaxPacketBytes = kType00Bytes;
 inline constexpr uint8_t kTypeM8Full = 0x00;
 inline constexpr uint8_t kTypePointList = 0x01;
@@ -25,24 +25,24 @@ inline constexpr uint8_t kTypeM1 = 0x06;
 inline constexpr int kFiringsPerPacket = 50;
 inline constexpr int kLasers = 8;
 inline constexpr int kReturns = 3;
-inline constexpr int kEncoderCounts = 10400;      ///< §3.1
-inline constexpr double kFiringRateHz = 53828.0;  ///< §4
+inline constexpr int kEncoderCounts = 10400;      ///< "Geometry"
+inline constexpr double kFiringRateHz = 53828.0;  ///< "Timing"
 inline constexpr uint16_t kStatusBitVersionMismatch = 1u << 0;
 inline constexpr uint16_t kStatusBitWatchdog = 1u << 1;
 
-/// Default vertical angles of §3.2, laser index 0 (lowest) to 7 (highest), radians.
+/// Default vertical angles of "Geometry", laser index 0 (lowest) to 7 (highest), radians.
 inline constexpr std::array<double, kLasers> kDefaultVerticalAnglesRad = {
     -0.318505, -0.2692, -0.218009, -0.165195, -0.111003, -0.0557982, 0.0, 0.0557982};
 
 /// Why a packet (or a stretch of stream bytes) was not turned into firings. Every rejection on
-/// the data path is one of these, counted (design.md: "every rejection is counted with a reason").
+/// the data path is one of these and counted, so `status` can say what was lost and why.
 enum class Reject : uint8_t {
     kNone = 0,               ///< accepted
     kTooShort,               ///< fewer bytes than a header
     kBadSignature,           ///< first 4 bytes are not 75 BD 7E 97
     kBadSize,                ///< size field < 20 or above any known packet size
     kLengthMismatch,         ///< buffer length differs from the size field (short, long, truncated)
-    kSizeTypeMismatch,       ///< size field is not the fixed size of the packet's type (§6)
+    kSizeTypeMismatch,       ///< size field is not the fixed size of the packet's type ("Header")
     kBadVersion,             ///< header version is not exactly 0.1.0
     kUnsupportedType,        ///< a known Quanergy type this driver does not decode (0x01, 0x06)
     kUnknownType,            ///< any other type byte
@@ -51,7 +51,7 @@ enum class Reject : uint8_t {
     kBadNanoseconds,         ///< the fractional stamp is not below one second
     kBadPosition,            ///< an encoder position ≥ 10400
     kBadReturnId,            ///< type 0x04 return_id above 2
-    kReturnIdMismatch,  ///< type 0x04 return_id differs from an explicit return selection (§4)
+    kReturnIdMismatch,  ///< type 0x04 return_id is not the explicit return selection ("Type 0x04")
     kGarbage,           ///< framer: a byte skipped while hunting for a signature
     kTruncatedByGap,    ///< framer: a partial packet cut short by a gap or a reset
     kCutShort,          ///< framer: a packet holding a valid header inside it, i.e. cut short
@@ -94,7 +94,7 @@ struct RejectCounters {
     uint64_t TotalRejected() const;
 };
 
-/// Which returns become points (§4). Numeric selection keeps one return; kAll keeps every
+/// Which returns become points ("Geometry"). Numeric selection keeps one return; kAll keeps every
 /// distinct nonzero return with the vendor's duplicate rule.
 enum class ReturnSelection : uint8_t { kReturn0 = 0, kReturn1 = 1, kReturn2 = 2, kAll = 3 };
 /// The words of the config key lidar.returns.
@@ -105,16 +105,16 @@ inline constexpr auto kReturnSelectionNames = std::to_array<EnumName<ReturnSelec
     {ReturnSelection::kAll, "all"},
 });
 
-/// Decoder configuration. Defaults follow the vendor client (§3.3, §4, §5).
+/// Decoder configuration. Defaults follow the vendor client ("Geometry", "Timing").
 struct DecoderConfig {
     /// Return kept by the point stage; for type 0x04 a numeric selection must equal the
-    /// packet's return_id (§4), else the packet is rejected with kReturnIdMismatch.
+    /// packet's return_id ("Type 0x04"), else the packet is rejected with kReturnIdMismatch.
     ReturnSelection return_selection = ReturnSelection::kReturn0;
-    /// Nominal firing period (§4: 53 828 Hz), used to space firings when the previous packet's
-    /// stamp is unknown or not plausible.
+    /// Nominal firing period ("Timing": 53 828 Hz), used to space firings when the previous
+    /// packet's stamp is unknown or not plausible.
     double firing_period_ns = 1e9 / kFiringRateHz;
     /// The measured spacing (t_cur − t_prev)/50 is used only within this relative tolerance of
-    /// the nominal period; outside it (loss, clock jump) the nominal period is used (§6 "clamp").
+    /// the nominal period; outside it (loss, a clock jump: "Timing") the nominal period is used.
     double spacing_tolerance = 0.2;
 };
 
@@ -134,8 +134,8 @@ struct DecodedPacket {
     uint8_t return_id = 0;      ///< type 0x04 only
     uint16_t body_version = 0;  ///< type 0x00 only (0 for 0x04)
     uint16_t status = 0;
-    double distance_unit_m = 1e-5;  ///< 10 µm, or 10 mm for type 0x00 body version < 5 (§2.2)
-    int64_t stamp_ns = 0;           ///< packet stamp = time of the last firing (§5)
+    double distance_unit_m = 1e-5;  ///< 10 µm, or 10 mm for type 0x00 body versions < 5
+    int64_t stamp_ns = 0;           ///< packet stamp = time of the last firing ("Timing")
     int64_t firing_spacing_ns = 0;  ///< spacing used between this packet's firings
     std::array<Firing, kFiringsPerPacket> firings{};
 
@@ -158,7 +158,7 @@ struct Header {
 /// Reads the header of `bytes` (needs ≥ 20 bytes; returns false otherwise).
 bool ReadHeader(std::span<const uint8_t> bytes, Header& out);
 
-/// Header checks a stream framer can make before the body has arrived (§6 order: signature,
+/// Header checks a stream framer can make before the body has arrived ("Header" order: signature,
 /// size, version, type). kNone means `h.size` is the exact size of a packet of `h.type`; types
 /// 0x01 and 0x06 pass here with kUnsupportedType so a framer can skip them whole.
 Reject CheckHeader(const Header& h);
@@ -171,7 +171,7 @@ Reject DecodePacket(std::span<const uint8_t> bytes,
                     DecodedPacket& out);
 
 /// Stateful decoder: DecodePacket plus per-firing spacing from the previous packet's stamp
-/// (§5: t_j = t_prev + (t_cur − t_prev)·(j + 1)/50, used when plausible), and counters.
+/// ("Timing": t_j = t_prev + (t_cur − t_prev)·(j + 1)/50, used when plausible), and counters.
 class PacketDecoder {
   public:
     /// @throw std::invalid_argument when a config field is out of range (names the field).
@@ -215,7 +215,7 @@ inline void StoreBe32(uint8_t* p, uint32_t v) {
     p[3] = static_cast<uint8_t>(v);
 }
 
-/// Horizontal angle of an encoder count (§3.1): h = 2π·((p + 5200) mod 10400)/10400 − π.
+/// Horizontal angle of an encoder count ("Geometry"): h = 2π·((p + 5200) mod 10400)/10400 − π.
 double HorizontalAngleRad(uint16_t position);
 
 }  // namespace hatch::m8

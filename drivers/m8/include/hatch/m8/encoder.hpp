@@ -1,4 +1,4 @@
-// M8 packet writer: the mirror of the codec (m8-protocol.md §2), shared with the simulator and
+// M8 packet writer: the mirror of the codec (docs/m8-wire.md), shared with the simulator and
 // the tests. Pure: writes into a caller-provided buffer.
 #pragma once
 
@@ -16,11 +16,11 @@ struct FiringSpec {
     uint16_t position = 0;
     std::array<std::array<uint32_t, kLasers>, kReturns> distance_raw{};
     std::array<std::array<uint8_t, kLasers>, kReturns> intensity{};
-    std::array<uint8_t, kLasers> laser_status{};  ///< type 0x00 only; "always 0" (§2.2)
+    std::array<uint8_t, kLasers> laser_status{};  ///< type 0x00 only; "always 0" ("Type 0x00")
 };
 
 /// Everything a packet carries. The stamp is given in plain nanoseconds; the writer puts it in
-/// 10 ns ticks for type 0x00 body versions 1–3 (§2.2 quirk), identically in header and body (§5).
+/// 10 ns ticks for type 0x00 body versions 1–3 (the quirk), identically in header and body.
 struct PacketSpec {
     uint8_t type = kTypeM8Full;  ///< kTypeM8Full or kTypeM8Reduced
     uint32_t stamp_seconds = 0;

@@ -1,7 +1,7 @@
 // Packet framing for the M8 byte stream (TCP :4141, or a reassembled capture) and for UDP
-// datagrams (m8-protocol.md §1, §6). The stream framer finds packets by signature and a size
-// that must match the type, resyncs after garbage or a gap, never buffers more than one packet
-// and never trusts a size field it has not checked. Pure: bytes in, packet spans out.
+// datagrams (docs/m8-wire.md "Transport" and "Header"). The stream framer finds packets by
+// signature and a size that must match the type, resyncs after garbage or a gap, never buffers
+// more than one packet and never trusts a size field it has not checked. Pure.
 #pragma once
 
 #include <array>

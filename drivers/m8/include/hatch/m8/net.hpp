@@ -1,5 +1,5 @@
-// Live M8 transports on Boost.Asio (design.md "The flow"): a TCP client for sensor:4141
-// (m8-protocol.md §1) that reconnects by itself, and a UDP receiver for forwarded or
+// Live M8 transports on Boost.Asio, for the daemon's one loop: a TCP client for sensor:4141
+// (docs/m8-wire.md "Transport") that reconnects by itself, and a UDP receiver for forwarded or
 // UDP-capable feeds. Both frame the bytes (framer.hpp) and hand out whole packets with their
 // host receive time; decoding stays with the caller. No logging: problems are returned or
 // counted in the status structs. Everything runs on the caller's io_context thread.
@@ -23,7 +23,7 @@
 
 namespace hatch::m8 {
 
-/// Host monotonic time in ns (the clock every firing is stamped on, frames.md "Time").
+/// Host monotonic time in ns (the clock every firing is stamped on, docs/frames.md "Time").
 int64_t HostMonotonicNs();
 
 /// Called for each framed packet; the span is valid only during the call.
@@ -42,7 +42,7 @@ struct RateMeter {
 
 struct TcpClientConfig {
     std::string host = "127.0.0.1";  ///< the sensor's address or name
-    uint16_t port = 4141;            ///< §1: the sensor serves its stream on 4141
+    uint16_t port = 4141;            ///< the sensor serves its stream on 4141
     int connect_timeout_ms = 2000;   ///< resolve + connect must finish within this
     int silence_timeout_ms = 1000;   ///< no byte for this long: drop and reconnect (~1000 pkt/s)
     int backoff_initial_ms = 100;    ///< first wait before reconnecting
@@ -205,14 +205,14 @@ class UdpReceiver : public std::enable_shared_from_this<UdpReceiver> {
 
 struct DeviceInfoFetchConfig {
     std::string host = "127.0.0.1";
-    uint16_t port = 7780;                    ///< §6: the sensor's HTTP port
+    uint16_t port = 7780;                    ///< the sensor's HTTP port
     int timeout_ms = 3000;                   ///< whole exchange: resolve, connect, request, reply
     std::size_t max_reply_bytes = 1u << 20;  ///< a longer reply is refused, not buffered
 };
 
 using DeviceInfoHandler = std::function<void(DeviceInfoResult result)>;
 
-/// GET /PSIA/System/deviceInfo (HTTP/1.0, Connection: close), read to EOF, parse (§6). The
+/// GET /PSIA/System/deviceInfo (HTTP/1.0, Connection: close), read to EOF, parse. The
 /// handler runs exactly once on the io_context thread, with ok = false and the reason on any
 /// failure (never throws on the network path).
 void FetchDeviceInfo(boost::asio::io_context& io,

@@ -1,4 +1,4 @@
-// Firing → points (m8-protocol.md §3.3, §4): return selection, range gate, L-frame Cartesian
+// Firing → points (docs/m8-wire.md "Geometry"): return selection, range gate, L-frame Cartesian
 // coordinates from precomputed angle tables (no trigonometry per point), and P-frame points
 // through one hatch::TransformPL per firing plus the geofence of the paper's Eq. (1). Pure.
 #pragma once
@@ -19,10 +19,10 @@ namespace hatch::m8 {
 
 /// Point-stage configuration (config `lidar`: return selection, range limits, vertical angles).
 struct PointConfig {
-    ReturnSelection return_selection = ReturnSelection::kReturn0;  ///< §4; vendor default 0
-    double min_range_m = 0.0;    ///< inclusive (§3.3 DistanceFilter)
+    ReturnSelection return_selection = ReturnSelection::kReturn0;  ///< vendor default 0
+    double min_range_m = 0.0;    ///< inclusive (as the vendor's distance filter)
     double max_range_m = 500.0;  ///< inclusive
-    /// Per-laser elevation, packet order (index 0 lowest); the §3.2 table unless overridden
+    /// Per-laser elevation, packet order (index 0 lowest); the "Geometry" table unless overridden
     /// by the unit's own calibration.
     std::array<double, kLasers> vertical_angles_rad = kDefaultVerticalAnglesRad;
 };
@@ -30,9 +30,9 @@ struct PointConfig {
 /// Where every candidate return went. A candidate is one return slot the selection looks at.
 struct PointCounters {
     uint64_t emitted = 0;       ///< written to the output
-    uint64_t invalid = 0;       ///< raw distance 0 (§3.3)
+    uint64_t invalid = 0;       ///< raw distance 0 ("Geometry")
     uint64_t out_of_range = 0;  ///< outside [min_range_m, max_range_m]
-    uint64_t duplicate = 0;     ///< "all" mode: equal to return 2, dropped (§4)
+    uint64_t duplicate = 0;     ///< "all" mode: equal to return 2, dropped ("Geometry")
     uint64_t out_of_fence = 0;  ///< P stage: outside the geofence
     uint64_t no_room = 0;       ///< output span too small (a caller bug; never written past)
 
@@ -58,7 +58,7 @@ class PointProjector {
     explicit PointProjector(const PointConfig& config = {});
 
     /// L-frame points of one firing of `packet`: x = d·cos v·cos h, y = d·cos v·sin h,
-    /// z = d·sin v (§3.3), in double. Returns the number written to `out`.
+    /// z = d·sin v ("Geometry"), in double. Returns the number written to `out`.
     std::size_t FiringToL(const DecodedPacket& packet,
                           const Firing& firing,
                           std::span<LPoint> out,
@@ -72,7 +72,7 @@ class PointProjector {
                           std::span<Eigen::Vector3f> out,
                           PointCounters& counters) const;
 
-    /// The tabled horizontal angle's cosine and sine for an encoder count (§3.1).
+    /// The tabled horizontal angle's cosine and sine for an encoder count ("Geometry").
     double CosH(uint16_t position) const { return cos_h_[TableIndex(position)]; }
     double SinH(uint16_t position) const { return sin_h_[TableIndex(position)]; }
     const PointConfig& config() const { return config_; }

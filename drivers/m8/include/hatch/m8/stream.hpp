@@ -1,6 +1,6 @@
 // The M8 receive chain in one object: decoding → loss tracking → sensor→host clock, for live
-// links, replay and `hatchd decode` alike (design.md: "Replay is the same graph with other
-// sources"). The scan engine owns one; decode runs one and stops before the PT track. Framing
+// links, replay and `hatchd decode` alike, so replay decodes exactly as a live run would. The
+// scan engine owns one; decode runs one and stops before the PT track. Framing
 // is not in it: it stays where the bytes arrive (TcpClient and UdpReceiver live, one framer per
 // captured TCP stream in replay and decode), since a capture may carry several connections at
 // once while the chain's loss and clock state belong to the one sensor.

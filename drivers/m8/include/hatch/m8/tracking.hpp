@@ -1,7 +1,7 @@
 // Loss and clock tracking for the M8 stream. The packets carry no sequence number
-// (driver-anchors.md §0), so loss is inferred from the packet stamps and encoder continuity;
-// the sensor clock (GPS or since boot, m8-protocol.md §5) is mapped to the host's monotonic
-// clock with an offset and drift estimate (frames.md "Time"). Pure: times are passed in.
+// (docs/m8-wire.md "Timing"), so loss is inferred from the packet stamps and encoder continuity;
+// the sensor clock (GPS or since boot) is mapped to the host's monotonic clock with an offset
+// and drift estimate (docs/frames.md "Time"). Pure: times are passed in.
 #pragma once
 
 #include <array>
@@ -15,7 +15,7 @@ namespace hatch::m8 {
 // ---------------------------------------------------------------- loss
 
 struct LossConfig {
-    /// Nominal packet period: 50 firings at 53 828 Hz (§4), 928.9 µs.
+    /// Nominal packet period: 50 firings at 53 828 Hz (docs/m8-wire.md "Timing"), 928.9 µs.
     double packet_period_ns = kFiringsPerPacket * 1e9 / kFiringRateHz;
     /// A stamp step above gap_factor periods means round(step/period) − 1 packets were lost.
     double gap_factor = 1.5;
