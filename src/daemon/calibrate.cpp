@@ -63,9 +63,9 @@ std::optional<double> Number(const nlohmann::json& j, const char* key) {
     return it->get<double>();
 }
 
-/// Swipe: a latency error displaces the cloud along P x (the tilt moves the footprint along x,
-/// frames.md "sign check"), so the x edges' ρ carry it. Circular: it turns the cloud about P z,
-/// so every edge's θ carries it (y edges' θ less 90°).
+/// Swipe: a latency error displaces the cloud along P x (the tilt moves the footprint along x:
+/// the sign check of docs/frames.md), so the x edges' ρ carry it. Circular: it turns the cloud
+/// about P z, so every edge's θ carries it (y edges' θ less 90°).
 CycleMeasure MeasureCycle(const nlohmann::json& c, Measure measure) {
     CycleMeasure m;
     const nlohmann::json& scan = c.value("scan", nlohmann::json::object());
@@ -801,7 +801,7 @@ nlohmann::json CalibrationToJson(const CalibrationResult& r) {
                         {"elapsed_s", r.elapsed_s}};
     if (r.ok) {
         j["latency_ms"] = r.latency_ms;
-        // frames.md "Time": the stamps the estimate applies to.
+        // docs/frames.md "Time": the stamps the estimate applies to.
         j["latency_reference"] = "exchange_midpoint";
         j["sigma_ms"] = r.sigma_ms;
         j["sample_point_half_range_ms"] = r.sample_point_half_range_ms;

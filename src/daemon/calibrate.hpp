@@ -7,7 +7,7 @@
 // crossing is the latency.
 //
 // What the estimate is relative to: hatchd stamps a PT sample at the midpoint of its Modbus
-// request and response (frames.md "Time"), and the estimate is the latency that, applied to
+// request and response (docs/frames.md "Time"), and the estimate is the latency that, applied to
 // those stamps, puts the walls right: the value pt.latency_ms needs. A PT that reads its angle
 // as the request arrives, or as it sends the reply, has its own (datasheet) latency half a round
 // trip below or above that; the round trips seen in the captures bound the difference.

@@ -1,4 +1,4 @@
-// hatchd's configuration: one struct per section of the YAML file (design.md "Config"), each
+// hatchd's configuration: one struct per section of the YAML file (config/hatchd.yaml), each
 // made of the modules' own config structs, so every module gets only its fields.
 #pragma once
 

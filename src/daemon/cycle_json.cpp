@@ -176,7 +176,7 @@ nlohmann::json CycleToJson(const CycleResult& r, const CycleContext& c) {
         j["corners_safe_p"] = nullptr;
         j["corners_safe_w"] = nullptr;
     }
-    // W needs the platform position (design.md "world"): from Modbus it may be unknown for this
+    // W needs the platform position (`world.platform`): from Modbus it may be unknown for this
     // scan (never read, or stale), and then no W coordinate is given at all, never a guessed one.
     const bool w_known = !c.platform || c.platform->known;
     nlohmann::json platform = {

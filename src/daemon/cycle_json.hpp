@@ -1,4 +1,4 @@
-// The cycle object of design.md ("JSON over TCP"): what the socket, `replay` on stdout and the
+// The cycle object (docs/cycle-object.md): what the socket, `replay` on stdout and the
 // history all carry. One function builds it from the pipeline's result and the cycle's context.
 #pragma once
 

@@ -1,4 +1,4 @@
-// The JSON socket's commands (design.md "JSON over TCP"), apart from the connections they come
+// The JSON socket's commands (tools/hatchctl/README.md), apart from the connections they come
 // on. json_server.cpp owns the sockets, the queues, the timeouts, the pools and the token gate;
 // this file decides what a request answers, from the cycles published so far and the daemon's
 // handlers. It holds no socket, so every command is tested without one (json_commands_test).

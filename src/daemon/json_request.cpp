@@ -55,7 +55,7 @@ ParsedRequest ParseRequest(std::string_view text, bool allowed, double max_reque
     };
     json req = json::parse(text.begin(), text.end(), depth_guard, false);
     // The id is taken before the other checks so that even a refused request is answered with
-    // it (design.md "JSON over TCP": the reply echoes "id").
+    // it (the reply echoes "id": tools/hatchctl/README.md "The protocol").
     json id;
     if (!too_deep && req.is_object()) {
         const auto it = req.find("id");

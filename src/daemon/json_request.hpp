@@ -1,5 +1,5 @@
-// One request line of the JSON socket, parsed and validated without any I/O (design.md "JSON
-// over TCP"). The server
+// One request line of the JSON socket, parsed and validated without any I/O
+// (tools/hatchctl/README.md "The protocol"). The server
 // (json_server.cpp) hands every complete line here and either dispatches the request or sends
 // the error reply this returns; keeping it pure lets the fuzzer drive it a million times a
 // minute. Nothing here throws on the content of a line.

@@ -1,11 +1,11 @@
-// The JSON socket for the PLC gateway (design.md "JSON over TCP",
-// "Security"): newline-delimited JSON on TCP, one object a line, UTF-8.
+// The JSON socket for the PLC gateway (tools/hatchctl/README.md "The protocol", "Limits and
+// why"): newline-delimited JSON on TCP, one object a line, UTF-8.
 //
-// Everything runs on the caller's io_context thread (design.md "The flow": one loop runs the
-// data path and the server) and nothing here ever blocks it: reads and writes are asynchronous,
-// every client has a bounded queue, and a client that falls too far behind is dropped rather
-// than waited for. Errors on the wire are replies, never exceptions; the connection survives
-// every one of them except a queue overflow.
+// Everything runs on the caller's io_context thread (one loop runs the data path and the
+// server) and nothing here ever blocks it: reads and writes are asynchronous, every client has
+// a bounded queue, and a client that falls too far behind is dropped rather than waited for, so
+// that no client can stall the data path. Errors on the wire are replies, never exceptions; the
+// connection survives every one of them except a queue overflow.
 //
 // Capacity (unattended years on a PLC network): connections that never send a request are
 // closed after server.first_request_timeout_s, silent ones after server.idle_timeout_s (a

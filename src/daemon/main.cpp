@@ -1,4 +1,4 @@
-// hatchd: the command line of design.md ("Command line").
+// hatchd: the command line (README.md "Commands").
 #include "calibrate.hpp"
 #include "calibrate_mount.hpp"
 #include "config.hpp"

@@ -5,7 +5,7 @@
 // pings stop, and knows a stop is on purpose from STOPPING=1. This class is the daemon's side of
 // that protocol, over libsystemd's sd_notify and sd_watchdog_enabled.
 //
-// Use from the loop thread (design.md "The flow": one io_context runs the data path):
+// Use from the loop thread (the one io_context thread that runs the data path):
 //
 //     hatch::daemon::Notifier notify;                    // reads the environment once
 //     ...config loaded, JSON socket listening, sources started...

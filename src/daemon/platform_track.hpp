@@ -1,5 +1,5 @@
-// The platform position polled from Modbus registers (design.md "world": platform position
-// source `modbus`). The PT poller reads the
+// The platform position polled from Modbus registers (`world.platform.source: modbus`, README.md
+// "Deployment"). The PT poller reads the
 // platform_x/y/z signals of the register map with every poll; the engine keeps the recent
 // readings here and asks, at the end of each scan, where the platform was and whether it held
 // still while the scan ran. Pure: no I/O, no clock; times are engine ns (host UNIX live, capture
@@ -27,8 +27,8 @@ struct PlatformTrackConfig {
     int64_t max_age_ns = 1'000'000'000;
     /// The platform's travel between the scan's start and end (max − min per axis, the largest
     /// axis): beyond this, the points of the scan do not share one P frame and the cycle is
-    /// reported not found (frames.md: P is the platform frame; the paper scans from a
-    /// stationary crane, §3).
+    /// reported not found (docs/frames.md "Frames": P stands still within a cycle; the paper
+    /// scans from a stationary crane, §3).
     double max_motion_m = 0.05;
     /// A reading implying a faster move than this from the previous one is refused (a wrong
     /// register value, not a crane).

@@ -1,12 +1,12 @@
 // hatchd's Modbus/TCP server for the crane's PLC (docs/plc.md): the register map of
 // plc_registers.hpp, served with libmodbus on a thread of its own.
 //
-// libmodbus blocks and a context is not thread-safe (pt-modbus.md §2), while the data path has
-// one loop (design.md "The flow"). So the daemon's loop never calls libmodbus: it hands a whole
-// register image across (Publish: a mutex-protected copy), and the server thread hands control
-// writes back (the callback, which posts into the loop). The server thread copies the newest
-// image into its mapping between requests, never during one, so a request reading the whole
-// result block sees one cycle's values, never half of two.
+// libmodbus blocks and a context is not thread-safe (drivers/pt/README.md "Rules the code
+// keeps"), while the data path has one loop. So the daemon's loop never calls libmodbus: it
+// hands a whole register image across (Publish: a mutex-protected copy), and the server thread
+// hands control writes back (the callback, which posts into the loop). The server thread copies
+// the newest image into its mapping between requests, never during one, so a request reading
+// the whole result block sees one cycle's values, never half of two.
 //
 // The thread reads requests itself (non-blocking, framed by their MBAP length) and gives only
 // complete frames to modbus_reply: a client that sends half a frame, or nothing, cannot hold

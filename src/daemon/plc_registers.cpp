@@ -18,7 +18,7 @@ namespace {
 
 constexpr float kMissingFloat = std::numeric_limits<float>::quiet_NaN();
 
-// The fixed slots of the map, by the corner's two edges (docs/frames.md names).
+// The fixed slots of the map, by the corner's two edges (names of docs/frames.md "Edges").
 constexpr std::array<std::array<const char*, 2>, 4> kCornerSlots = {{
     {SideName(Side::kXMin), SideName(Side::kYMin)},
     {SideName(Side::kXMax), SideName(Side::kYMin)},

@@ -1,4 +1,4 @@
-// `hatchd record` (design.md "Captures"): what replay needs to reproduce a live run, as a pcapng
+// `hatchd record` (README.md "Commands"): what replay needs to reproduce a live run, as a pcapng
 // file replay reads like any tcpdump capture. The M8 packets go in as the TCP stream (or UDP
 // datagrams) they arrived in, at their receive times; the PT reads as Modbus/TCP exchanges with
 // the very request/response times the poller measured (TCP PT), or as pt_record custom blocks

@@ -1,4 +1,4 @@
-// The scan controller (design.md "The flow": in live mode it *drives* the PT): sweeps the scan
+// The scan controller (in live mode hatchd *drives* the PT, not only reads it): sweeps the scan
 // axis from `scan.from_deg` to `scan.to_deg` at `scan.speed_deg_s`, continuously (`trigger:
 // auto`, with `pause_s` between sweeps) or when a JSON `scan` asks (`trigger: command`). It
 // decides; pt::Commander builds the register writes; the poller sends them. No I/O and no clock

@@ -135,7 +135,7 @@ void ScanEngine::OnStreamGap(uint64_t bytes, int64_t host_ns) {
 void ScanEngine::OnPtSample(const pt::PtSample& sample) {
     const pt::InsertStatus st = track_.Insert(sample);
     if (st == pt::InsertStatus::kAccepted || st == pt::InsertStatus::kAcceptedResync) {
-        // The segmenter sees the angle at the time it was true (frames.md: t − L).
+        // The segmenter sees the angle at the time it was true (docs/frames.md "Time": t − L).
         (void)segmenter_.OnSample(sample.t_ns - config_.track.latency_ns,
                                   sample.pan_rad * kRadToDeg, sample.tilt_rad * kRadToDeg);
     }
@@ -247,7 +247,7 @@ void ScanEngine::Ingest(const m8::DecodedPacket& packet,
     if (firing_tap_) {
         firing_tap_(packet, packet.firings[firing], q);
     }
-    // One T_P_L per firing (frames.md), then its points in float, kept inside the geofence.
+    // One T_P_L per firing (docs/frames.md), then its points in float, kept inside the geofence.
     const TransformPL T_P_L = TransformPL::At(config_.mount, q.pan_rad, q.tilt_rad);
     const std::size_t n = projector_.FiringToP(packet, packet.firings[firing], T_P_L,
                                                config_.hatch.geofence, points_, scan_points_);

@@ -1,4 +1,4 @@
-// The data path shared by live and replay (design.md "The flow"): framed M8 packets → the M8
+// The data path shared by live and replay (one graph, other sources): framed M8 packets → the M8
 // receive chain (m8::DecodeStream: decode, loss, sensor-to-host time; `hatchd decode` runs the
 // same chain and stops there) → wait for the PT angle track → T_P_L per firing → geofence →
 // pipeline, with the sweep segmenter cutting scans from the PT samples. Sources (sockets, the
@@ -127,7 +127,7 @@ class ScanEngine {
     void OnStreamGap(uint64_t bytes, int64_t host_ns);
     /// One PT sample (host time of its request/response midpoint; latency is the track's job).
     void OnPtSample(const pt::PtSample& sample);
-    /// One platform position read from Modbus (engine time of the read; design.md "world").
+    /// One platform position read from Modbus (engine time of the read; `world.platform`).
     /// Ignored unless the config's platform source is modbus.
     void OnPlatformSample(int64_t t_ns, const Eigen::Vector3d& xyz_m);
     /// The platform readings (modbus source), else null.

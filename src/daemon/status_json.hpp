@@ -1,4 +1,4 @@
-// The live daemon's `status` reply, part by part (design.md "JSON over TCP", docs/json-schema/
+// The live daemon's `status` reply, part by part (tools/hatchctl/README.md, docs/json-schema/
 // reply.schema.json): each source's status struct turned into the JSON the PLC gateway,
 // hatchctl and the page read. Pure functions of the structs and of ages worked out by the
 // caller, so each part is tested against a struct filled by hand (status_json_test.cpp), and

@@ -1,5 +1,5 @@
-// Cuts scans out of the PT angle stream (design.md: "the sweep segmenter decides where a scan
-// begins and ends from the PT angles ... in live and replay alike"). A scan is one monotonic
+// Cuts scans out of the PT angle stream: where a scan begins and ends is decided from the PT
+// angles alone, so live and replay cut the same scans. A scan is one monotonic
 // sweep of the scan axis (tilt for swipe, pan for circular) of at least a minimum extent.
 //
 // Scan boundaries are sample times: a scan opens at the sample that confirms the motion and

@@ -94,7 +94,7 @@ nlohmann::json FullHatchToJson(const FullHatchFit& f) {
     j["size_m"] = f.found ? XyJson(f.size_m) : nlohmann::json(nullptr);
     j["corners_p"] = f.found ? CornersJson(f.corners, nullptr) : nlohmann::json(nullptr);
     if (f.found) {
-        // Each corner's two walls, as the cycle's "corner_edges" (frames.md: corners by identity).
+        // Each corner's two walls, as the cycle's "corner_edges" (docs/frames.md "Corners").
         nlohmann::json names = nlohmann::json::array();
         for (const Corner& c : f.corners) {
             names.push_back(std::string(SideName(c.a)) + "/" + SideName(c.b));

@@ -1,4 +1,4 @@
-// Strict YAML reading for the one config file (design.md "Config"): every key a section reads
+// Strict YAML reading for the one config file (config/hatchd.yaml): every key a section reads
 // is marked; a key nobody read is an error; a wrong type or an impossible value is an error that
 // names the key path and its line. What each value must look like (a number, an integer, a
 // boolean, text) and the duplicate-key walk are src/yaml/strict_yaml.hpp's rules, the ones

@@ -3,7 +3,7 @@
 // pipeline.
 //
 // Every raster is a small grey PNG (base64), rows top first, x to the right and y downwards: the
-// hatch as seen from above, P's z pointing into the screen (frames.md).
+// hatch as seen from above, P's z pointing into the screen (docs/frames.md "Frames").
 //   top       the occupancy grid G seen from above: each pixel the shallowest occupied cell of
 //             the k × k pillars it covers (0 empty; 1 the geofence's top, 255 its bottom)
 //   side_x    G seen along y: occupied cells over x (columns) and depth (rows, shallow on top),
