@@ -1,4 +1,4 @@
-// hatchctl: the JSON socket from a shell (design.md "Command line" and "JSON over TCP").
+// hatchctl: the JSON socket from a shell (tools/hatchctl/README.md).
 //
 //   hatchctl [--host H --port P] [--token T] COMMAND [ARGS]
 //

@@ -1,4 +1,4 @@
-// The edge-pair contract: a corner is the pair of edges that meet there (frames.md "Corners"),
+// The edge-pair contract: a corner is the pair of edges that meet there (docs/frames.md "Corners"),
 // so every comparison of corners, in hatch-eval, in the tests and in the scripts that read
 // hatch-eval's JSON, goes through the one matcher here.
 #include <algorithm>

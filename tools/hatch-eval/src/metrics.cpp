@@ -139,7 +139,7 @@ CycleEval EvaluateCycle(const TruthCycle& t, const ResultCycle* r, double overla
         e.valid_reason = e.reason;
         return e;
     }
-    // The scan's own corners by their edge pair, never by index (frames.md "Corners"), matched
+    // The scan's own corners by their edge pair, never by index (docs/frames.md "Corners"), matched
     // once: its errors, and the answer's when the cycle has no `result`.
     const std::vector<std::optional<double>> measured =
         r->found ? CornerErrors(t.corners, r->corners) : e.corner_error_m;

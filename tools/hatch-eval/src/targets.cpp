@@ -35,7 +35,7 @@ std::string CycleName(const CycleEval& c) {
     return c.matched ? n + " (seq " + std::to_string(c.seq) + ")" : n + " (no result)";
 }
 
-/// x edges are lines of PM^y, y edges of PM^x (frames.md "Grid, pillars, images"); the debug
+/// x edges are lines of PM^y, y edges of PM^x (docs/frames.md "The grid and the images"); the debug
 /// image of the cycle is named by its seq (hatchd replay --debug-dir).
 std::string ImageHint(const CycleEval& c, std::size_t side) {
     if (!c.matched) {

@@ -133,7 +133,7 @@ void CaptureSink::OnFiring(const SimFiring& f) {
         opened_ = true;
     }
     WriteUntil(f.host_time_ns - hold_ns_);
-    // §2.2: 10 µm from body version 5 (and always for type 0x04), 10 mm below.
+    // docs/m8-wire.md "Type 0x00": 10 µm from body version 5 (always for 0x04), 10 mm below.
     const bool fine = spec_.type != m8::kTypeM8Full || spec_.body_version >= 5;
     const double unit = fine ? 1e-5 : 1e-2;
     m8::FiringSpec& fs = spec_.firings[in_packet_];
@@ -149,7 +149,7 @@ void CaptureSink::OnFiring(const SimFiring& f) {
         return;
     }
     in_packet_ = 0;
-    // §5: the packet stamp is its last firing's time, identical in header and body.
+    // docs/m8-wire.md "Timing": the packet stamp is its last firing's time, in header and body.
     const int64_t s = f.sensor_stamp_ns;
     spec_.stamp_seconds = static_cast<uint32_t>(s / 1'000'000'000);
     spec_.stamp_nanoseconds = static_cast<uint32_t>(s % 1'000'000'000);

@@ -3,7 +3,7 @@
 // simulator; the PT simulator runs its own libmodbus thread. Each chunk (every chunk_ms) the loop
 // advances the simulator to "now" and sends every packet whose last firing's time has come.
 //
-// Clocks (frames.md "Time"), mapped once, at construction, by one offset:
+// Clocks (docs/frames.md "Time"), mapped once, at construction, by one offset:
 //   host UNIX ns = CLOCK_MONOTONIC ns + offset_ns_.
 // The simulator's host_time_ns is UNIX ns (its timeline starts at the UNIX time of construction);
 // PtSimServer's kinematics run on CLOCK_MONOTONIC, so the pose of a firing at host time t is the
@@ -169,7 +169,7 @@ struct LiveServer::Impl : public SimSink {
     Impl(Scene scene, LiveConfig config);
     ~Impl() override;
 
-    // SimSink: the physics delivers firings in time order; 50 make a packet (§5).
+    // SimSink: the physics gives firings in time order; 50 a packet (docs/m8-wire.md "Timing").
     void OnFiring(const SimFiring& f) override;
 
     void Run();
@@ -249,7 +249,7 @@ LiveServer::Impl::Impl(Scene scene, LiveConfig config)
     spec_.type = static_cast<std::uint8_t>(scene_.sensor.packet_type);
     spec_.body_version = static_cast<std::uint16_t>(scene_.sensor.body_version);
     spec_.return_id = static_cast<std::uint8_t>(scene_.sensor.return_id);
-    // m8-protocol.md §2.2: 10 µm from body version 5 (and always for type 0x04), 10 mm below.
+    // docs/m8-wire.md "Type 0x00": 10 µm from body version 5 (always for 0x04), 10 mm below.
     distance_unit_m_ = (spec_.type != m8::kTypeM8Full || spec_.body_version >= 5) ? 1e-5 : 1e-2;
 
     // The PT starts at the scene's initial pose and moves only as its registers are written.
@@ -391,7 +391,7 @@ void LiveServer::Impl::OnFiring(const SimFiring& f) {
                 std::llround(static_cast<double>(since) * scene_.sensor.drift_ppm * 1e-6);
     }
     stamp = std::max<std::int64_t>(stamp, 0);
-    // §5: the packet stamp is its last firing's time, identical in header and body.
+    // docs/m8-wire.md "Timing": the packet stamp is its last firing's time, in header and body.
     spec_.stamp_seconds = static_cast<std::uint32_t>(stamp / 1'000'000'000);
     spec_.stamp_nanoseconds = static_cast<std::uint32_t>(stamp % 1'000'000'000);
     const std::size_t n = m8::EncodePacket(spec_, packet_buf_);
@@ -518,7 +518,7 @@ void LiveServer::Impl::DropClient(std::size_t i) {
 }
 
 void LiveServer::Impl::ReadClient(M8Client& c) {
-    // The client sends nothing on the data socket (§1); read to notice EOF, discard the rest.
+    // The client only reads (docs/m8-wire.md "Transport"): read to notice EOF, discard the rest.
     std::array<std::uint8_t, 512> sink{};
     for (;;) {
         const ssize_t r = ::recv(c.fd, sink.data(), sink.size(), MSG_DONTWAIT);

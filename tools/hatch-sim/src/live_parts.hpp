@@ -55,8 +55,8 @@ class LatenessHistogram {
     std::int64_t max_ns_ = 0;
 };
 
-/// The deviceInfo XML body (m8-protocol.md §6): model "M8" and the scene's laser elevations as
-/// the per-unit calibration table (§3.2), so hatchd uses exactly the angles the beams were cast
+/// The deviceInfo XML body (docs/m8-wire.md "deviceInfo"): model "M8" and the scene's laser
+/// elevations as the per-unit table, so hatchd uses exactly the angles the beams were cast
 /// with.
 std::string DeviceInfoXml(const Scene& scene);
 /// The whole HTTP/1.0 reply to one request (200 with the XML for GET /PSIA/System/deviceInfo,

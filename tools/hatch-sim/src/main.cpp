@@ -1,5 +1,5 @@
 // hatch-sim SCENE.yaml --out DIR [--pcap] [--udp] [--points-csv] | --check | --live [...]
-// (design.md; README "--live"). Thin: parse the command line, load the scene, hand over to
+// (tools/hatch-sim/README.md). Thin: parse the command line, load the scene, hand over to
 // WriteSimulation or to a LiveServer, report.
 #include <poll.h>
 #include <signal.h>

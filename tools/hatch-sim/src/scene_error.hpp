@@ -1,5 +1,5 @@
 // Private: a validation error that remembers which YAML key it is about, so the loader can add
-// that key's line to the message (design.md "Config": errors name the key and the line).
+// that key's line to the message (errors name the key and the line, as hatchd's config does).
 #pragma once
 
 #include <stdexcept>

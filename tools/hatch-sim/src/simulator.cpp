@@ -1,5 +1,5 @@
 // The physics stage's time loop: PT script → pose per firing → T_P_L → 8 beams cast in
-// the hatch frame → returns filled as m8-protocol.md §4 describes → sink, in time order.
+// the hatch frame → returns filled as docs/m8-wire.md "Geometry" says → sink, in time order.
 #include "hatch/sim/simulator.hpp"
 
 #include "hatch/sim/visibility.hpp"
@@ -207,7 +207,7 @@ bool Simulator::Advance(std::int64_t until_ns, SimSink& sink) {
             return true;
         }
         if (t_sample <= t_fire && t_sample <= t_cycle) {
-            // The reported angle is the true one of `latency_s` earlier (frames.md "Time").
+            // The reported angle is the true one of `latency_s` earlier (docs/frames.md "Time").
             const PtPose pose = TruePoseAt(ts - SecondsToNs(scene_.pt.latency_s));
             sink.OnPtSample({ts, pose.pan_rad * kRadToDeg, pose.tilt_rad * kRadToDeg});
             ++next_sample_;
@@ -238,7 +238,7 @@ void Simulator::MakeFiring(std::uint64_t k, SimFiring& f) {
         f.sensor_stamp_ns =
             elapsed + std::llround(static_cast<double>(elapsed) * m.drift_ppm * 1e-6);
     }
-    // The motor turns at spin_rate_hz whatever the firing rate (m8-protocol.md §4).
+    // The motor turns at spin_rate_hz whatever the firing rate (docs/m8-wire.md "Timing").
     const double counts = m.start_position + kEncoderCounts * m.spin_rate_hz *
                                                  (static_cast<double>(k) / m.firing_rate_hz);
     const int pos = static_cast<int>(std::fmod(std::floor(counts), kEncoderCounts));
@@ -251,7 +251,7 @@ void Simulator::MakeFiring(std::uint64_t k, SimFiring& f) {
     }
     world_.SetGrabVisible(GrabVisibleAt(f.host_time_ns));
 
-    // frames.md: p_P = T_P_L(α, β)·p_L, then into the hatch frame where the steel is axis-aligned.
+    // p_P = T_P_L(α, β)·p_L (docs/frames.md), then into the hatch frame: the steel axis-aligned.
     const TransformPL T = TransformPL::At(mount_, f.pose.pan_rad, f.pose.tilt_rad);
     const Eigen::Matrix3d M = world_.R_HP() * T.R_PL().cast<double>();
     const Eigen::Vector3d o_H = world_.ToHatch(T.t_PL().cast<double>());
@@ -287,7 +287,7 @@ void Simulator::MakeFiring(std::uint64_t k, SimFiring& f) {
         }
         const auto i_dust = static_cast<std::uint8_t>(m.dust_intensity);
 
-        // m8-protocol.md §4: return 0 strongest, 1 first, 2 last; one echo fills all three.
+        // docs/m8-wire.md "Geometry": return 0 strongest, 1 first, 2 last; one echo fills all 3.
         auto set = [&](int r, double d, std::uint8_t i) {
             f.distance_m[static_cast<std::size_t>(r)][l] = static_cast<float>(d);
             f.intensity[static_cast<std::size_t>(r)][l] = i;

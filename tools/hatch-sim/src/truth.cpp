@@ -1,4 +1,4 @@
-// Per-cycle truth and truth.json (frames.md "Edges and corners").
+// Per-cycle truth and truth.json (docs/frames.md "Edges" and "Corners").
 #include "hatch/sim/truth.hpp"
 
 #include <algorithm>
@@ -50,7 +50,7 @@ CycleTruth ComputeHatchTruth(const HatchConfig& hatch, const HatchPose& pose) {
     const Eigen::Vector2d ex(std::cos(psi), std::sin(psi));   // hatch x axis in P
     const Eigen::Vector2d ey(-std::sin(psi), std::cos(psi));  // hatch y axis in P
     // Each edge's normal is a hatch axis, so θ = ψ (x edges) or ψ + π/2 (y edges) and
-    // ρ = n·centre ∓ half size (frames.md: ρ = x cos θ + y sin θ, signed).
+    // ρ = n·centre ∓ half size (docs/frames.md "Edges": ρ = x cos θ + y sin θ, signed).
     t.edges[0] = {EdgeName::kXMin, ex.dot(c) - l2, psi, hatch.width_m};
     t.edges[1] = {EdgeName::kXMax, ex.dot(c) + l2, psi, hatch.width_m};
     t.edges[2] = {EdgeName::kYMin, ey.dot(c) - w2, psi + kPi / 2, hatch.length_m};

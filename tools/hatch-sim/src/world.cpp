@@ -294,7 +294,7 @@ World::World(const Scene& scene) : hatch_(scene.hatch) {
     const double l2 = hatch_.length_m / 2, w2 = hatch_.width_m / 2, t = hatch_.wall_thickness_m;
     const double ze = hatch_.depth_m, zb = hatch_.depth_m + hatch_.wall_depth_m;
     // The four plates: inner faces on the opening, top faces at h_e (the coaming's inner top edge
-    // is the truth outline, frames.md "Edges and corners"). The x plates also cover the corners.
+    // is the truth outline, docs/frames.md "Edges"). The x plates also cover the corners.
     walls_ = {
         {{-l2 - t, -w2 - t, ze}, {-l2, w2 + t, zb}},  // x_min
         {{l2, -w2 - t, ze}, {l2 + t, w2 + t, zb}},    // x_max

@@ -1,4 +1,4 @@
-// pt-sim: the PT simulator as a process (default register map, pt-modbus.md §1), for manual
+// pt-sim: the PT simulator as a process (the default map of drivers/pt/README.md), for manual
 // checks with mbpoll and for end-to-end tests. Runs until SIGINT or SIGTERM.
 #include <csignal>
 #include <cstdio>

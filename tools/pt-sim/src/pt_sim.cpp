@@ -1,4 +1,4 @@
-// PT simulator (pt-modbus.md §2 "Server/simulator for tests").
+// PT simulator (tools/pt-sim/README.md; the map: drivers/pt/README.md "Register map").
 #include "hatch/pt/pt_sim.hpp"
 
 #include <modbus.h>

@@ -2,7 +2,7 @@
 // hatch-eval: hatchd results against hatch-sim truth, measured like the paper (§6.3 metrics,
 // Table 1 layout) plus what the paper could not measure without ground truth.
 //
-// Edge and corner identity follow frames.md "Edges and corners": edges are named by side, a
+// Edge and corner identity follow docs/frames.md "Edges", "Corners": edges are named by side, a
 // corner is the pair of edges that meet there (never its index c0..c3, which may flip).
 
 #include <array>
@@ -24,7 +24,7 @@ class InputError : public std::runtime_error {
     using std::runtime_error::runtime_error;
 };
 
-/// Sides in the order used by every array here (frames.md "Edges and corners").
+/// Sides in the order used by every array here (docs/frames.md "Edges").
 enum class Side : std::size_t { kXMin = 0, kXMax = 1, kYMin = 2, kYMax = 3 };
 inline constexpr std::size_t kSides = 4;
 inline constexpr std::array<const char*, kSides> kSideNames = {"x_min", "x_max", "y_min", "y_max"};
@@ -56,7 +56,7 @@ std::string CornerName(CornerKey key);
 
 /// The edge-pair matcher, the one rule every comparison of corners follows: for each truth
 /// corner, the index in `found` of the corner with the same edge pair; empty where `found` has
-/// none. Never by index or by position: c0 may change between cycles (frames.md "Corners").
+/// none. Never by index or by position: c0 may change between cycles (docs/frames.md "Corners").
 std::vector<std::optional<std::size_t>> MatchCorners(const std::vector<TruthCorner>& truth,
                                                      const std::vector<KeyedCorner>& found);
 /// For each truth corner, the Euclidean distance in P to its match in `found` (m); empty where

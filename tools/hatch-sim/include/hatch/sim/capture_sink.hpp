@@ -41,7 +41,7 @@ struct CaptureLossStats {
 };
 
 /// Encodes firings into M8 packets (50 a packet, stamped with the last firing's sensor time,
-/// m8-protocol.md §5) and PT samples into Modbus/TCP exchanges of the default register map.
+/// docs/m8-wire.md "Timing") and PT samples into Modbus/TCP exchanges of the default register map.
 class CaptureSink : public SimSink {
   public:
     /// Throws std::runtime_error naming the path when the file cannot be created.

@@ -1,7 +1,7 @@
 // hatch-sim --live: the scene served on loopback in real
 // time, so hatchd runs against it as against the crane: a simulated M8 (TCP server on 4141 or
-// UDP datagrams, m8-protocol.md §1), its deviceInfo HTTP endpoint (§6) and the PT simulator
-// (Modbus/TCP or RTU on a pty, pt-modbus.md) that moves only as written to its target and speed
+// UDP datagrams, docs/m8-wire.md), its deviceInfo HTTP endpoint and the PT simulator (Modbus/TCP
+// or RTU on a pty, drivers/pt/README.md) that moves only as written to its target and speed
 // registers. Every beam is cast with the pose the PT simulator really had at that firing.
 //
 // Real time only, on purpose: hatchd stamps firings on its own clock and maps sensor time to host
@@ -22,18 +22,18 @@
 namespace hatch::sim {
 
 struct LiveConfig {
-    // M8 (m8-protocol.md §1). Everything binds to loopback only.
+    // M8 (docs/m8-wire.md "Transport"). Everything binds to loopback only.
     int m8_port = 4141;   ///< TCP server port; 0: ephemeral (see LiveServer::m8_port)
     bool m8_udp = false;  ///< send datagrams to m8_udp_host:m8_udp_port instead
     std::string m8_udp_host = "127.0.0.1";  ///< must be a loopback address
     int m8_udp_port = 4141;
     int max_m8_clients = 8;  ///< further connections are accepted and closed at once
-    /// Unsent bytes kept per client before it is dropped as too slow. RET's Mark8Connection
-    /// says "the quanergy server buffers up to 300 kB of data" (m8-protocol.md §1).
+    /// Unsent bytes kept per client before it is dropped as too slow: the sensor is said to
+    /// buffer about 300 kB for a client (docs/m8-wire.md "Transport").
     std::size_t client_buffer_bytes = 300 * 1024;
-    // deviceInfo (m8-protocol.md §6: GET /PSIA/System/deviceInfo on 7780).
+    // deviceInfo (docs/m8-wire.md "deviceInfo": GET /PSIA/System/deviceInfo on 7780).
     int device_info_port = 7780;  ///< 0: ephemeral; -1: not served
-    // PT (pt-modbus.md §1, §2).
+    // PT (drivers/pt/README.md "Register map"; tools/pt-sim/README.md).
     int pt_port = 1502;       ///< Modbus/TCP port; 0: ephemeral (unused with pt_rtu_pty)
     bool pt_rtu_pty = false;  ///< Modbus RTU on a pty instead; see LiveServer::pt_rtu_path
     int pt_rtu_baud = 115200;

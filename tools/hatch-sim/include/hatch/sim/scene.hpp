@@ -19,7 +19,7 @@ namespace hatch::sim {
 inline constexpr double kRadToDeg = 180.0 / std::numbers::pi;
 inline constexpr double kDegToRad = std::numbers::pi / 180.0;
 inline constexpr int kEncoderCounts =
-    10400;  ///< encoder counts per revolution (m8-protocol.md §3.1)
+    10400;  ///< encoder counts per revolution (docs/m8-wire.md "Geometry")
 
 /// The hatch: the opening the crane must clear, in its own frame H (origin at the centre of the
 /// opening, x along the length). H is P rotated by `yaw_deg` about z and shifted by the centre.
@@ -68,9 +68,9 @@ enum class ClockSource { kGps, kFreeRunning };
 inline constexpr auto kClockSourceNames = std::to_array<EnumName<ClockSource>>(
     {{ClockSource::kGps, "gps"}, {ClockSource::kFreeRunning, "free_running"}});
 
-/// The Quanergy M8 (m8-protocol.md §3–§5).
+/// The Quanergy M8 (docs/m8-wire.md "Geometry", "Timing").
 struct SensorConfig {
-    /// Beam elevations, laser 0 (lowest) to 7: the vendor radians of m8-protocol.md §3.2.
+    /// Beam elevations, laser 0 (lowest) to 7: the vendor radians of docs/m8-wire.md "Geometry".
     std::array<double, 8> vertical_angles_deg = {-0.318505 * kRadToDeg,
                                                  -0.2692 * kRadToDeg,
                                                  -0.218009 * kRadToDeg,
@@ -79,7 +79,7 @@ struct SensorConfig {
                                                  -0.0557982 * kRadToDeg,
                                                  0.0,
                                                  0.0557982 * kRadToDeg};
-    double firing_rate_hz = 53828.0;   ///< independent of the spin rate (§4)
+    double firing_rate_hz = 53828.0;   ///< independent of the spin rate (docs/m8-wire.md)
     double spin_rate_hz = 20.0;        ///< the paper's frame rate f (§6.1)
     int start_position = 0;            ///< encoder count at sim time 0
     int packet_type = 0x00;            ///< 0x00 (3 returns) or 0x04 (one return), for the encoder
@@ -103,7 +103,7 @@ inline constexpr auto kScanPatternNames = std::to_array<EnumName<ScanPattern>>(
 
 /// Where within a Modbus exchange the PT reads the angle it reports: when the request arrives,
 /// halfway, or as it sends the reply. hatchd stamps a sample at the exchange's midpoint
-/// (frames.md "Time"), so anything but the midpoint shifts the apparent latency by ±delay/2.
+/// (docs/frames.md "Time"), so anything but the midpoint shifts the apparent latency by ±delay/2.
 enum class SamplePoint { kRequest, kMidpoint, kReply };
 inline constexpr auto kSamplePointNames = std::to_array<EnumName<SamplePoint>>({
     {SamplePoint::kRequest, "request"},
@@ -111,7 +111,7 @@ inline constexpr auto kSamplePointNames = std::to_array<EnumName<SamplePoint>>({
     {SamplePoint::kReply, "reply"},
 });
 
-/// The pan-tilt unit and its scripted sweep (paper §6.1; frames.md "Transform").
+/// The pan-tilt unit and its scripted sweep (paper §6.1; the chain of docs/frames.md).
 struct PtConfig {
     Eigen::Vector3d mount_xyz_m = Eigen::Vector3d::Zero();         ///< t_TL
     Eigen::Vector3d mount_rpy_deg{0.0, 90.0, 0.0};                 ///< R_TL, the swipe mount

@@ -28,10 +28,10 @@ struct PtPose {
     double tilt_rad = 0.0;
 };
 
-/// One M8 firing: 8 lasers × 3 returns, as m8-protocol.md §4 says a real unit fills them:
+/// One M8 firing: 8 lasers × 3 returns, filled as docs/m8-wire.md "Geometry" says (inferred):
 /// one echo → the same value in all three; dust in front → return 1 (first) = dust, return 2
 /// (last) = surface, return 0 (strongest) = the brighter. An encoder builds packets of 50 of these
-/// and stamps each packet with its last firing's sensor_stamp_ns (§5).
+/// and stamps each packet with its last firing's sensor_stamp_ns (docs/m8-wire.md "Timing").
 struct SimFiring {
     std::uint64_t index = 0;           ///< firing number since sim start
     std::int64_t host_time_ns = 0;     ///< true time, host (capture) clock, UNIX ns
@@ -71,7 +71,7 @@ struct SimStats {
     std::uint64_t cycles = 0;
 };
 
-/// Unit direction of laser `v_rad` at encoder `position` in L (m8-protocol.md §3.1, §3.3).
+/// Unit direction of laser `v_rad` at encoder `position` in L (docs/m8-wire.md "Geometry").
 Eigen::Vector3d BeamDirectionL(int position, double v_rad);
 /// h(p) = 2π·((p + 5200) mod 10400)/10400 − π.
 double EncoderAngleRad(int position);

@@ -1,6 +1,6 @@
 // Ground truth per cycle ("Outputs"): the inner top edge of the coaming as four edges
-// (ρ, θ) and four corners c0..c3 in P, named and ordered exactly as frames.md "Edges and corners"
-// says, plus the scene itself, written as truth.json.
+// (ρ, θ) and four corners c0..c3 in P, named and ordered exactly as docs/frames.md "Edges" and
+// "Corners" say, plus the scene itself, written as truth.json.
 #pragma once
 
 #include <array>
@@ -19,7 +19,7 @@
 namespace hatch::sim {
 
 enum class EdgeName { kXMin, kXMax, kYMin, kYMax };
-/// The same words as hatchd's sides (frames.md), kept in a table of the simulator's own: the
+/// The same words as hatchd's sides (docs/frames.md), kept in a table of the simulator's own: the
 /// truth never takes its words from the pipeline it is the check of.
 inline constexpr auto kEdgeNameNames = std::to_array<EnumName<EdgeName>>({
     {EdgeName::kXMin, "x_min"},
@@ -31,7 +31,7 @@ constexpr const char* EdgeNameString(EdgeName e) {
     return NameOf(kEdgeNameNames, e, "x_min");
 }
 
-/// A line ρ = x cos θ + y sin θ in P; θ near 0 for x edges, near π/2 for y edges (frames.md).
+/// A line ρ = x cos θ + y sin θ in P; θ near 0 for x edges, near π/2 for y edges (docs/frames.md).
 struct EdgeTruth {
     EdgeName name = EdgeName::kXMin;
     double rho_m = 0.0;
@@ -78,7 +78,7 @@ struct CycleTruth {
 /// Edges and corners of the opening for one hatch pose (timing left zero).
 CycleTruth ComputeHatchTruth(const HatchConfig& hatch, const HatchPose& pose);
 
-/// frames.md ordering: c0 nearest the P origin, then increasing atan2 about `centre`.
+/// docs/frames.md "Corners": c0 nearest the P origin, then increasing atan2 about `centre`.
 std::array<CornerTruth, 4> OrderCorners(const std::array<CornerTruth, 4>& corners,
                                         const Eigen::Vector2d& centre);
 

@@ -1,5 +1,5 @@
 // The scene's geometry and the ray caster ("Ray casting"). Everything is solved in the
-// hatch frame H (frames.md P, rotated by the hatch yaw and shifted to the opening's centre), where
+// hatch frame H (docs/frames.md's P, turned by the hatch yaw, moved to the opening's centre), where
 // the steel is axis-aligned: the wall plates are boxes, deck and outer surface are half-spaces with
 // a rectangular hole, the floor is a plane and the cargo a piecewise-linear height field walked
 // with a two-level grid DDA. The nearest hit wins, so occlusion is real.
