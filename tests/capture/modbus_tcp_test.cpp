@@ -33,7 +33,7 @@ TEST(ModbusMatcher, ReadHoldingRegistersPairedWithItsRequest) {
     EXPECT_EQ(e.registers, (std::vector<uint16_t>{0x1234, 0xABCD}));
     EXPECT_EQ(e.request_time_ns, 1'000);
     EXPECT_EQ(e.response_time_ns, 3'001);
-    EXPECT_EQ(e.SampleTimeNs(), 2'000);  // midpoint (frames.md), rounded toward the request
+    EXPECT_EQ(e.SampleTimeNs(), 2'000);  // midpoint (docs/frames.md), rounded toward the request
     EXPECT_FALSE(e.IsException());
     EXPECT_EQ(t.m.pending(), 0u);
 }

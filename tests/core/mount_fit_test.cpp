@@ -134,7 +134,7 @@ TEST(MountFit, RecoversErrorsAboutTheSpinAxisAndTheVerticalBesideABox) {
     EXPECT_NEAR(r.delta_rad.y() / kDeg, 0.1, 0.01);
     EXPECT_NEAR(r.delta_rad.z() / kDeg, 0.15, 0.03);
     EXPECT_NEAR(r.depth_m, 25.0, 0.01);
-    // The corrected mount is the true one, and its rpy give it back through frames.md's chain.
+    // The corrected mount is the true one, and its rpy give it back through docs/frames.md's chain.
     const Eigen::Matrix3d R_true =
         Exp(error_deg * kDeg) * PtMount::FromXyzRpy({0, 0, 0}, kSwipeRpy).R_TL;
     EXPECT_LT((r.R_TL - R_true).norm(), 0.001);

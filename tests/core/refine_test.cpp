@@ -143,7 +143,7 @@ TEST(RefineTest, SigmaRhoCoversTheErrorOverManySeeds) {
 
 // A hand-made image: two faces three cells apart in the band, the Hough line on the outer one
 // (the stronger, as a plate's outer face can be when the inner is partly hidden). The inner face
-// (towards the interior) is kept: it is the opening the crane must clear (frames.md).
+// (towards the interior) is kept: it is the opening the crane must clear (docs/frames.md "Edges").
 TEST(RefineTest, TwoFacesInTheBandKeepsTheOneTowardsTheInterior) {
     const uint32_t across = 40, steps = 200;
     BitImage img(across, steps);

@@ -27,8 +27,8 @@ TEST(TransformPL, IdentityAtZeroAnglesWithIdentityMount) {
     EXPECT_FLOAT_EQ(p.z(), 3.0F);
 }
 
-// frames.md sign check: with the default swipe mount (rpy [0, 90, 0]) the spin axis lies along x
-// at tilt 0, so the scan plane is the y-z plane; a positive tilt moves the footprint towards +x,
+// The sign check of docs/frames.md: with the default swipe mount (rpy [0, 90, 0]) the spin axis
+// lies along x at tilt 0, so the scan plane is y-z; a positive tilt moves the footprint to +x,
 // meeting depth D at x = D·tan β.
 TEST(TransformPL, SwipeMountFootprintMovesTowardsPlusXWithTilt) {
     const PtMount mount = PtMount::FromXyzRpy({0, 0, 0}, {0, 90, 0});

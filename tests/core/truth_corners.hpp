@@ -1,6 +1,6 @@
 // The core's corners against the analytic hatch's own, through hatch-eval's edge-pair matcher
 // (tools/hatch-eval), so that the core tests compare corners by the same rule as hatch-eval and
-// the scripts: a corner is the pair of edges that meet there, never its index (frames.md).
+// the scripts: a corner is the pair of edges that meet, never its index (docs/frames.md "Corners").
 #pragma once
 
 #include "hatch/eval/eval.hpp"

@@ -49,7 +49,7 @@ double EffectiveLatencyMs(const sim::Scene& scene) {
 }
 
 /// hatch-sim's PT (pt.sample_point) reads its angle at the request, halfway or at the reply, and
-/// hatchd stamps the sample at the midpoint of request and response (frames.md "Time"): the
+/// hatchd stamps the sample at the midpoint of request and response (docs/frames.md "Time"): the
 /// angle was true at read − L = stamp − (L + offset), offset = +d/2 when the PT reads as the
 /// request arrives (the stamp is d/2 after the read), −d/2 when it reads as it replies. With
 /// delays uniform in [2, 5] ms the mean d is 3.5 ms.
@@ -129,7 +129,7 @@ TEST_F(CalibrateBidirectional, RecoversTheSimulatedLatencyFromAWrongStart) {
     EXPECT_LT(std::abs(r.latency_ms - truth_ms), 5.0);
     EXPECT_LT(std::abs(r.latency_ms - EffectiveLatencyMs(*scene_)), 3.0 * r.sigma_ms);
     // A lagging track at 0 ms puts forward scans behind backward ones along x (the footprint
-    // moves +x on a forward tilt sweep, frames.md): the shift at the start is clearly negative,
+    // moves +x on a forward tilt sweep, docs/frames.md): the shift at the start is well negative,
     // and at the estimate it is gone to within the scatter.
     EXPECT_LT(r.shift_at_start, -0.05);
     EXPECT_GT(r.slope_per_ms, 0.0);  // more latency, less lag

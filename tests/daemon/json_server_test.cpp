@@ -1,4 +1,4 @@
-// The JSON socket (design.md "JSON over TCP"): its limits, malformed input and the control
+// The JSON socket (tools/hatchctl/README.md): its limits, malformed input and the control
 // token, over loopback with ephemeral ports. The server runs on its own
 // io_context thread; the tests talk to it through blocking POSIX sockets and synchronise on
 // its replies (every wait has a generous timeout, none is a sleep).

@@ -39,7 +39,7 @@ using capture::Ipv4;
 using capture::ModbusExchange;
 using capture::StreamEvent;
 
-constexpr std::size_t kPacketBytes = 6632;  // one M8 packet (m8-protocol.md)
+constexpr std::size_t kPacketBytes = 6632;  // one M8 packet (docs/m8-wire.md "Type 0x00")
 
 // A folder of the test's own (test_dir.hpp).
 struct TestDir : ::hatch::test::TestDir {
@@ -189,7 +189,7 @@ TEST(RecordFlows, UdpM8IsFromTheSensorsOwnPortAndSerialPtHasNoTcpFlow) {
     c.pt.poller.link = pt::LinkKind::kRtu;
     const web::RecordFlows f = RecordFlowsFrom(c);
     EXPECT_TRUE(f.m8_udp);
-    EXPECT_EQ(f.sensor_port, 4141);  // the M8 sends from 4141 (m8-protocol.md), not from 2368
+    EXPECT_EQ(f.sensor_port, 4141);  // the M8 sends from 4141 (docs/m8-wire.md), not from 2368
     EXPECT_EQ(f.m8_udp_port, 2368);
     EXPECT_FALSE(f.pt_tcp);
 }

@@ -1,8 +1,8 @@
 // A cycle object's corners against a truth cycle (truth.json, hatch-sim --truth-out), through
 // hatch-eval's reader and edge-pair matcher (tools/hatch-eval), so that the daemon tests compare
 // corners by the one rule hatch-eval and the scripts use: a corner is the pair of edges that meet
-// there, never its index (frames.md). This file only turns the library's answer into what a gtest
-// assertion wants.
+// there, never its index (docs/frames.md "Corners"). This file only turns the library's answer
+// into what a gtest assertion wants.
 #pragma once
 
 #include "hatch/eval/eval.hpp"

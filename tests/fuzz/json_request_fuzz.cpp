@@ -1,5 +1,5 @@
 // libFuzzer target for the JSON socket's request parsing (JSON request
-// parsing and dispatch; design.md "JSON over TCP"). Every line of the input is parsed as a
+// parsing and dispatch; tools/hatchctl/README.md). Every line of the input is parsed as a
 // request (input format below). Checked on every line:
 //   - nothing throws and nothing is read outside the line (ASan/UBSan watch);
 //   - a request that parses has an object, a string "cmd" equal to the one returned and a

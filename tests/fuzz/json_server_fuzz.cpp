@@ -47,7 +47,7 @@ constexpr auto kDeadline = std::chrono::seconds(10);
     __builtin_trap();
 }
 
-/// Replies the server owes for `stream` (design.md "JSON over TCP" and its limits): one per
+/// Replies the server owes for `stream` (tools/hatchctl/README.md, its limits): one per
 /// newline-terminated line that is over the limit or not blank.
 struct Expected {
     std::size_t replies = 0;

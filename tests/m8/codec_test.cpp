@@ -1,5 +1,5 @@
-// Codec tests: the worked example of m8-protocol.md §7 byte for byte, the angle tables, the
-// validation order of §6, the distance unit and 10 ns quirk of §2.2, the per-firing times of §5,
+// Codec tests (docs/m8-wire.md): a packet worked out by hand byte for byte, the angle tables, the
+// check order, the distance unit and the 10 ns quirk of type 0x00, the per-firing times,
 // and the malformed corpus in tests/data/m8/malformed/.
 #include "hatch/m8/codec.hpp"
 
@@ -34,8 +34,8 @@ std::vector<uint8_t> Hex(const std::string& text) {
     return out;
 }
 
-// The §7 packet as the doc prints it: header, firing 0, the trailer; the 49 other firings
-// ("arbitrary") left zero, which the encoder also writes for a default FiringSpec.
+// The hand-made packet, byte by byte: header, firing 0, the trailer; the 49 other firings
+// (free to be anything) left zero, which the encoder also writes for a default FiringSpec.
 std::vector<uint8_t> WorkedExampleFromHex() {
     std::vector<uint8_t> p(kType00Bytes, 0);
     const auto head =
@@ -74,7 +74,7 @@ TEST(M8Codec, WorkedExampleDecodes) {
     EXPECT_EQ(d.body_version, 5);
     EXPECT_EQ(d.status, 0);
     EXPECT_DOUBLE_EQ(d.distance_unit_m, 1e-5);
-    // §7: packet stamp 1 700 000 000 123 456 µs, belonging to the last firing.
+    // Packet stamp 1 700 000 000 123 456 µs, belonging to the last firing.
     EXPECT_EQ(d.stamp_ns, 1'700'000'000'123'456'000LL);
     EXPECT_EQ(d.firings[49].sensor_time_ns, d.stamp_ns);
     EXPECT_EQ(d.firings[0].position, 1300);
@@ -119,7 +119,7 @@ TEST(M8Codec, ValidationOrderFollowsSection6) {
     auto base = testing::Encode(testing::RandomSpec(rng, kTypeM8Full, 5, 0));
     DecodedPacket d;
     ASSERT_EQ(DecodePacket(base, {}, d), Reject::kNone);
-    // Several faults at once: the earliest check in §6 order names the reason.
+    // Several faults at once: the earliest check in the order names the reason.
     auto p = base;
     p[0] = 0;     // signature
     p[16] = 1;    // version
@@ -131,7 +131,7 @@ TEST(M8Codec, ValidationOrderFollowsSection6) {
     EXPECT_EQ(DecodePacket(p, {}, d), Reject::kStatusVersionMismatch);
     p[6631] = 2;
     EXPECT_EQ(DecodePacket(p, {}, d), Reject::kStatusWatchdog);
-    p[6631] = 4;  // other status bits are ignored (§6)
+    p[6631] = 4;  // other status bits are ignored
     EXPECT_EQ(DecodePacket(p, {}, d), Reject::kNone);
     // Size before version: a type-00 header claiming 2224 bytes.
     p = base;
@@ -153,7 +153,7 @@ TEST(M8Codec, DistanceUnitAndTickQuirkByBodyVersion) {
         auto spec = testing::RandomSpec(rng, kTypeM8Full, v, 0);
         spec.stamp_nanoseconds = 987'654'320;
         auto bytes = testing::Encode(spec);
-        // The wire field: 10 ns ticks for versions 1-3 (§2.2), plain ns otherwise.
+        // The wire field: 10 ns ticks for versions 1-3 ("Type 0x00"), plain ns otherwise.
         const uint32_t field = LoadBe32(bytes.data() + 12);
         EXPECT_EQ(field, (v >= 1 && v <= 3) ? 98'765'432u : 987'654'320u) << "version " << v;
         EXPECT_EQ(LoadBe32(bytes.data() + 6624), field);
@@ -214,7 +214,7 @@ TEST(M8Codec, FiringTimesNominalThenMeasured) {
     PacketDecoder dec;
     DecodedPacket d;
     ASSERT_EQ(dec.Decode(testing::Encode(spec), d), Reject::kNone);
-    // First packet: nominal spacing 1e9/53828 ≈ 18578 ns back from the stamp (§5).
+    // First packet: nominal spacing 1e9/53828 ≈ 18578 ns back from the stamp ("Timing").
     EXPECT_EQ(d.firing_spacing_ns, 18578);
     EXPECT_EQ(d.firings[49].sensor_time_ns, 100'000'000'000LL);
     EXPECT_EQ(d.firings[0].sensor_time_ns, 100'000'000'000LL - 49 * 18578);

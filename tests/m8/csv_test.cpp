@@ -1,4 +1,4 @@
-// `hatchd decode` rows: the §7 worked example as CSV text.
+// `hatchd decode` rows: codec_test's hand-made packet as CSV text.
 #include "hatch/m8/csv.hpp"
 
 #include <gtest/gtest.h>
@@ -23,7 +23,7 @@ TEST(M8Csv, WorkedExampleRows) {
     std::ostringstream want;
     want << t0 - 1'699'999'990'000'000'000LL << ','
          << t0
-         // z = 5·sin(−0.318505) = −1.5657355: §7 prints −1.565735, fixed-6 rounding gives …36
+         // z = 5·sin(−0.318505) = −1.5657355: fixed-6 rounding gives …36 (not −1.565735)
          << ",1300,0,0,5.00000,100,3.357713,3.357713,-1.565736\n"
          << t0 - 1'699'999'990'000'000'000LL << ',' << t0
          << ",1300,6,0,10.00000,200,7.071068,7.071068,0.000000\n"

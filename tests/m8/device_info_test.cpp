@@ -1,4 +1,4 @@
-// deviceInfo parsing (m8-protocol.md §6, §3.2 per-unit calibration).
+// deviceInfo parsing (docs/m8-wire.md "deviceInfo", with a unit's own vertical angles).
 #include "hatch/m8/device_info.hpp"
 
 #include <gtest/gtest.h>

@@ -88,7 +88,7 @@ TEST(M8Encoder, HeaderAndBodyStampsIdentical) {
     std::mt19937 rng(1);
     const auto spec = testing::RandomSpec(rng, kTypeM8Full, 2, 0);
     const auto b = testing::Encode(spec);
-    // §5: a simulator writes identical header and body stamps.
+    // A simulator writes identical header and body stamps (docs/m8-wire.md "Type 0x00").
     EXPECT_TRUE(std::equal(b.begin() + 8, b.begin() + 16, b.begin() + 6620));
     EXPECT_EQ(LoadBe16(b.data() + 6628), 2);
 }

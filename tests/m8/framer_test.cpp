@@ -1,5 +1,5 @@
 // Stream and datagram framer tests: whole packets, arbitrary splits, garbage, false headers,
-// size lies, unsupported types, gaps, resets (m8-protocol.md §1, §6).
+// size lies, unsupported types, gaps, resets (docs/m8-wire.md "Transport", "Header").
 #include "hatch/m8/framer.hpp"
 
 #include <gtest/gtest.h>
@@ -153,7 +153,7 @@ TEST(M8Framer, FalseHeadersAndSizeLiesResync) {
 TEST(M8Framer, UnsupportedTypeSkippedWhole) {
     std::mt19937 rng(5);
     const auto pk = MakePackets(rng, 2);
-    Bytes m1(1024, 0x11);  // a type-06 three-return packet (§2.4), not decoded here
+    Bytes m1(1024, 0x11);  // a type-06 three-return packet (an M1's), not decoded here
     std::copy(pk[0].begin(), pk[0].begin() + 20, m1.begin());
     StoreBe32(m1.data() + 4, 1024);
     m1[19] = kTypeM1;

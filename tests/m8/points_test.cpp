@@ -1,4 +1,4 @@
-// Point stage tests: the §7 tabled x, y, z (to 1e-6), the "all" duplicate rule of §4, the range
+// Point stage tests: the hand-made packet's x, y, z (to 1e-6), the "all" duplicate rule, the range
 // gate, L → P through TransformPL and the geofence, and a caller buffer that is too small.
 #include "hatch/m8/points.hpp"
 

@@ -11,7 +11,7 @@ namespace {
 
 constexpr double kPeriodNs = 50 * 1e9 / 53828.0;  // 928.9 µs
 
-// Packet i of a steady 10 Hz stream (1.932 counts per firing, §4) starting at stamp0.
+// Packet i of a steady 10 Hz stream (1.932 counts per firing) starting at stamp0.
 DecodedPacket StreamPacket(int64_t i, int64_t stamp0_ns = 1'000'000'000'000LL) {
     DecodedPacket d;
     d.type = kTypeM8Full;

@@ -223,7 +223,7 @@ struct Master {
             modbus_free(ctx);
         }
     }
-    /// Writes a tilt target and speed (default map, pt-modbus.md §1) in one FC16 each.
+    /// Writes a tilt target and speed (default map, drivers/pt/README.md) in one FC16 each.
     bool MoveTilt(double target_deg, double speed_deg_s) {
         const pt::RegisterMap map(pt::DefaultRegisterMapConfig());
         std::array<std::uint16_t, 2> w{};

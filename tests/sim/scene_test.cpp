@@ -1,4 +1,4 @@
-// Scene YAML and validation (design.md "Config": unknown keys, wrong types and
+// Scene YAML and validation (as for hatchd's config: unknown keys, wrong types and
 // out-of-range values are errors that name the key and the line).
 #include <filesystem>
 #include <stdexcept>
@@ -26,9 +26,9 @@ TEST(SimSceneTest, DefaultsAreValid) {
     EXPECT_NO_THROW(Validate(Scene{}));
     const Scene s = ParseSceneYaml("", "empty.yaml");  // empty input: every default
     EXPECT_DOUBLE_EQ(s.hatch.length_m, 23.75);
-    EXPECT_DOUBLE_EQ(s.pt.mount_rpy_deg.y(), 90.0);  // the swipe mount of frames.md
+    EXPECT_DOUBLE_EQ(s.pt.mount_rpy_deg.y(), 90.0);  // the swipe mount of docs/frames.md
     EXPECT_DOUBLE_EQ(s.sensor.firing_rate_hz, 53828.0);
-    EXPECT_NEAR(s.sensor.vertical_angles_deg[0], -18.249, 1e-3);  // m8-protocol.md §3.2
+    EXPECT_NEAR(s.sensor.vertical_angles_deg[0], -18.249, 1e-3);  // docs/m8-wire.md "Geometry"
     EXPECT_NEAR(s.sensor.vertical_angles_deg[7], 3.197, 1e-3);
 }
 

@@ -1,6 +1,6 @@
 // The physics stage end to end: points converted back to P with the true pose
-// lie on the scene's surfaces, misses are 0, occlusion holds, returns follow m8-protocol.md §4,
-// clocks and PT samples follow frames.md "Time", and the same seed gives the same output.
+// lie on the scene's surfaces, misses are 0, occlusion holds, returns follow docs/m8-wire.md,
+// clocks and PT samples follow docs/frames.md "Time", and the same seed gives the same output.
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -390,7 +390,7 @@ TEST(SimulatorTest, FiringTimingEncoderAndClocks) {
     RecordingSink sink;
     sim.Run(sink);
     ASSERT_GT(sink.firings.size(), 1000U);
-    // 53 828 firings/s → 18 578 ns apart (±1 ns of rounding); §4.
+    // 53 828 firings/s → 18 578 ns apart (±1 ns of rounding).
     for (std::size_t k = 1; k < 1000; ++k) {
         const std::int64_t dt = sink.firings[k].host_time_ns - sink.firings[k - 1].host_time_ns;
         ASSERT_GE(dt, 18577);
@@ -442,8 +442,8 @@ TEST(SimulatorTest, PtSamplesCarryTheLatencyAndThePollRate) {
     EXPECT_NEAR(mid.pose.tilt_rad * kRadToDeg, -55.0 + 55.0 * (t_mid - scan_start_s), 1e-6);
 }
 
-// frames.md sign check: with the swipe mount the scan plane meets depth D at x = D·tan β, so the
-// level-beam (v = 0, laser 6) points on flat cargo satisfy x/z = tan β.
+// The sign check of docs/frames.md: with the swipe mount the scan plane meets depth D at
+// x = D·tan β, so the level-beam (v = 0, laser 6) points on flat cargo satisfy x/z = tan β.
 TEST(SimulatorTest, SwipeMountSignCheck) {
     Scene scene = RailCar();
     scene.hatch.yaw_deg = 0.0;
@@ -788,14 +788,14 @@ TEST(SimulatorTest, InvalidSceneThrowsAtConstruction) {
 }
 
 TEST(SimulatorTest, EncoderAngleMatchesTheProtocolTable) {
-    // m8-protocol.md §7 "More angle checks".
+    // docs/m8-wire.md "Worked checks".
     EXPECT_NEAR(EncoderAngleRad(0), 0.0, 1e-12);
     EXPECT_NEAR(EncoderAngleRad(1), 0.00060415, 1e-8);
     EXPECT_NEAR(EncoderAngleRad(2600), 1.5707963, 1e-7);
     EXPECT_NEAR(EncoderAngleRad(5199), 3.1409885, 1e-7);
     EXPECT_NEAR(EncoderAngleRad(5200), -3.1415927, 1e-7);
     EXPECT_NEAR(EncoderAngleRad(7800), -1.5707963, 1e-7);
-    const Eigen::Vector3d d = BeamDirectionL(1300, -0.318505) * 5.0;  // §7 laser 0
+    const Eigen::Vector3d d = BeamDirectionL(1300, -0.318505) * 5.0;  // codec_test's laser 0
     EXPECT_NEAR(d.x(), 3.357713, 1e-6);
     EXPECT_NEAR(d.y(), 3.357713, 1e-6);
     EXPECT_NEAR(d.z(), -1.565735, 1e-6);

@@ -1,4 +1,4 @@
-// Truth corners and edges (frames.md "Edges and corners"), hand-computed, and truth.json.
+// Truth corners and edges (docs/frames.md "Edges", "Corners"), hand-computed, and truth.json.
 #include <cmath>
 #include <cstddef>
 #include <filesystem>

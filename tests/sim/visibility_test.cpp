@@ -1,5 +1,5 @@
 // Wall visibility for truth.json against geometry worked out by hand: a fan reduced to one
-// plane (frames.md: at tilt β it meets depth D at x = D·tan β), a cone of cargo over a known
+// plane (docs/frames.md: at tilt β it meets depth D at x = D·tan β), a cone of cargo over a known
 // stretch of a wall, cargo over every wall, a heap in the line of sight.
 #include "hatch/sim/visibility.hpp"
 
@@ -80,7 +80,7 @@ TEST(SimVisibilityTest, TheSweepEndsWhereItsPlaneMeetsTheTopEdge) {
 
 TEST(SimVisibilityTest, TheBeamsTheSweepCarriesOverAWallAreCounted) {
     // Beams 1° apart, elevations −7° … 0°. In the x–z plane a beam of elevation e at tilt β
-    // points φ = β + e from the vertical (frames.md's sign check), and the middle of x_max's top
+    // points φ = β + e from the vertical (docs/frames.md sign check), and the middle of x_max's top
     // face (x = 10.1 m, 10 m down; the opening is 0.8 m wide, so y barely matters) is at
     // φ = 45.28°: a sweep to 47.8° carries the beams e ≥ −2.5° over it (three), one to 49.8°
     // e ≥ −4.5° (five), one to 44.8° none.

@@ -20,9 +20,9 @@ lidar:
   min_range_m: 0.0          # returns outside [min, max] are dropped (inclusive)
   max_range_m: 500.0
   # The unit's own beam elevations in packet order (index 0 lowest), degrees. Default: the
-  # vendor table (m8-protocol.md §3.2), −0.318505 … +0.0557982 rad, i.e. about:
+  # vendor table (docs/m8-wire.md), −0.318505 … +0.0557982 rad, i.e. about:
   # vertical_angles_deg: [-18.249, -15.424, -12.491, -9.465, -6.360, -3.197, 0.0, 3.197]
-  mount:                    # how the M8 sits on the tilt platform: R_TL, t_TL (frames.md)
+  mount:                    # how the M8 sits on the tilt platform: R_TL, t_TL (docs/frames.md)
     xyz_m: [0.0, 0.0, 0.0]  # M8 measurement centre in T, metres
     rpy_deg: [0.0, 90.0, 0.0]  # R = Rz(yaw)·Ry(pitch)·Rx(roll); [0, 90, 0] = the swipe mount
 
@@ -46,7 +46,7 @@ pt:
   reconnect_max_ms: 500
   stale_after_ms: 200       # no sample for this long: the PT link is stale, firings wait then drop
   frozen_polls: 10          # angles unchanged for this many polls while moving: frozen
-  latency_ms: 0.0           # L: the reported angle was true L before the sample time (frames.md)
+  latency_ms: 0.0           # L: the angle was true L before the sample time (docs/frames.md)
   max_gap_ms: 100           # never interpolate across a longer gap between samples
   max_extrapolation_ms: 30  # at most this far past the newest sample, flagged
   pan_max_speed_deg_s: 60.0   # faster jumps between samples are rejected as impossible
