@@ -333,10 +333,7 @@ PtMount DaemonConfig::Mount() const {
 }
 
 TransformWP DaemonConfig::PlatformTransform() const {
-    TransformWP t;
-    t.yaw_rad = world.yaw_deg * kDegToRad;
-    t.t_WP_m = world.platform_xyz_m;
-    return t;
+    return PlatformPose{world.platform_xyz_m, world.yaw_deg}.Transform();
 }
 
 DaemonConfig ParseConfig(const std::string& yaml_text, const std::string& source_name) {

@@ -2,10 +2,18 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numbers>
 #include <sstream>
 #include <stdexcept>
 
 namespace hatch::daemon {
+
+TransformWP PlatformPose::Transform() const {
+    TransformWP t;
+    t.yaw_rad = yaw_deg * (std::numbers::pi / 180.0);
+    t.t_WP_m = xyz_m;
+    return t;
+}
 
 std::optional<Eigen::Vector3d> PlatformFromReading(const pt::PtReading& reading,
                                                    double default_z_m) {

@@ -8,6 +8,7 @@
 
 #include "hatch/enum_table.hpp"
 #include "hatch/pt/register_map.hpp"
+#include "hatch/transform.hpp"
 
 #include <Eigen/Core>
 
@@ -76,6 +77,17 @@ struct PlatformAtScan {
     double motion_m = 0.0;  ///< the largest per-axis travel over the scan's readings
     bool moved = false;     ///< motion_m > max_motion_m
     std::string reason;     ///< why not known, or how it moved (for the cycle's reason)
+};
+
+/// Where the platform stands in W for world.platform.source static and json: the loaded
+/// world.platform.xyz_m and world.yaw_deg at start, then (json) what set_platform last set.
+/// Run-time state, held apart from the config, which stays as it was loaded.
+struct PlatformPose {
+    Eigen::Vector3d xyz_m = Eigen::Vector3d::Zero();
+    double yaw_deg = 0.0;  ///< ψ_W
+
+    /// T_W_P as the engine takes it.
+    TransformWP Transform() const;
 };
 
 /// The platform position in a PT reading: x and y must be there; z comes from the reading when
