@@ -670,13 +670,8 @@ json LiveDaemon::Impl::Status() const {
     }
     web->AddStatus(out);
     if (recorder) {
-        const RecorderStats& r = recorder->stats();
-        json& rec = out["record"];  // beside the ring's part, when there is a ring
-        rec["path"] = recorder->path();
-        rec["m8_packets"] = r.m8_packets;
-        rec["pt_reads"] = r.pt_reads;
-        rec["failed"] = r.failed;
-        rec["error"] = r.error;
+        // Beside the ring's part, when there is a ring.
+        out["record"].update(RecorderJson(recorder->path(), recorder->stats()));
     }
     return out;
 }

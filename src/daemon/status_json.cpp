@@ -132,6 +132,14 @@ json PlatformJson(PlatformSource source,
     return platform;
 }
 
+json RecorderJson(const std::string& path, const RecorderStats& r) {
+    return {{"path", path},
+            {"m8_packets", r.m8_packets},
+            {"pt_reads", r.pt_reads},
+            {"failed", r.failed},
+            {"error", r.error}};
+}
+
 json PipelineJson(const ScanEngineStatus& e, bool accumulating, const LastCycleStatus& last) {
     json dropped = json::object();
     for (const auto& [why, n] : e.firings_dropped_pt) {

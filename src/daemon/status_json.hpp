@@ -16,6 +16,7 @@
 #include "hatch/m8/net.hpp"
 #include "hatch/pt/poller.hpp"
 #include "platform_track.hpp"
+#include "record.hpp"
 #include "scan_engine.hpp"
 
 namespace hatch::daemon {
@@ -51,6 +52,10 @@ nlohmann::json PlatformJson(PlatformSource source,
                             const PlatformTrackStats& stats,
                             const Eigen::Vector3d& configured_xyz_m,
                             int64_t now_ns);
+
+/// `hatchd record`'s capture: where it goes, what it holds, and whether writing it failed (the
+/// caller merges it into "record", beside the ring's part).
+nlohmann::json RecorderJson(const std::string& path, const RecorderStats& r);
 
 /// The pipeline's part: the engine's cycle and firing counters, and the newest cycle as the
 /// daemon published it.

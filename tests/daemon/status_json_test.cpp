@@ -135,5 +135,29 @@ TEST(StatusJson, PipelineGivesTheLastCycleAndItsReasonsOnlyWhenTheyApply) {
     EXPECT_FALSE(j.contains("last_result_reason"));
 }
 
+TEST(StatusJson, RecorderGivesItsPathCountsAndFailureAndMergesBesideTheRing) {
+    RecorderStats r;
+    r.m8_packets = 1200;
+    r.m8_streams = 2;  // not in status: the log line at the end says it
+    r.pt_reads = 340;
+    r.frames = 1542;
+    EXPECT_EQ(RecorderJson("/var/tmp/a.pcapng", r), json({{"path", "/var/tmp/a.pcapng"},
+                                                          {"m8_packets", 1200},
+                                                          {"pt_reads", 340},
+                                                          {"failed", false},
+                                                          {"error", ""}}));
+    r.failed = true;
+    r.error = "/var/tmp/a.pcapng: No space left on device";
+    json status = {{"record", {{"ring", {{"enabled", true}}}}}};
+    status["record"].update(RecorderJson("/var/tmp/a.pcapng", r));
+    EXPECT_EQ(status["record"]["ring"], json({{"enabled", true}}));
+    EXPECT_EQ(status["record"]["failed"], true);
+    EXPECT_EQ(status["record"]["error"], "/var/tmp/a.pcapng: No space left on device");
+    // Without a ring there is no "record" yet: the recorder's part is all of it.
+    json bare = json::object();
+    bare["record"].update(RecorderJson("/var/tmp/a.pcapng", r));
+    EXPECT_EQ(bare["record"].size(), 5U);
+}
+
 }  // namespace
 }  // namespace hatch::daemon
