@@ -31,9 +31,10 @@ add_library(hatch_daemon_lib STATIC
     replay.cpp
     calibrate.cpp
     calibrate_mount.cpp
-    # the live graph (hatchd run / record): the loop's wiring, its health warnings, scan
-    # controller, recorder, systemd notify
+    # the live graph (hatchd run / record): the loop's wiring, its control commands, its health
+    # warnings, scan controller, recorder, systemd notify
     live.cpp
+    control_handlers.cpp
     status_json.cpp
     health_monitor.cpp
     scan_controller.cpp

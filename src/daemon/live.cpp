@@ -1,7 +1,7 @@
 #include "live.hpp"
 
+#include "control_handlers.hpp"
 #include "cycle_json.hpp"
-#include "debug_images.hpp"
 #include "engine_config.hpp"
 #include "hatch/m8/net.hpp"
 #include "hatch/pt/poller.hpp"
@@ -53,10 +53,6 @@ uint32_t NewRunId() {
     return id;
 }
 
-ControlReply Refused(const ScanRequestReply& r) {
-    return ControlReply{false, r.code, r.message, json::object()};
-}
-
 }  // namespace
 
 struct LiveDaemon::Impl : std::enable_shared_from_this<Impl> {
@@ -82,10 +78,6 @@ struct LiveDaemon::Impl : std::enable_shared_from_this<Impl> {
     void OnCycle(const CycleResult& r, const CycleContext& c);
     void Submit(std::optional<pt::PtCommand> command);
     json Status() const;
-    ControlReply DebugImages();
-    ControlReply ScanCommand();
-    ControlReply StopCommand();
-    ControlReply ControllerReply() const;
     void OnPlcCommand(const PlcCommand& c);
     void PublishPlc();
     uint16_t PlcStatusBits() const;
@@ -94,7 +86,7 @@ struct LiveDaemon::Impl : std::enable_shared_from_this<Impl> {
     std::string StatusLine() const;
 
     asio::io_context& io;
-    DaemonConfig cfg;
+    const DaemonConfig cfg;  // as loaded: what commands change lives in `control`
     LiveOptions opt;
     int64_t offset_ns;  // UNIX − CLOCK_MONOTONIC, fixed at start
     // world.platform.source modbus; both fixed at Build, read by the poller thread.
@@ -115,6 +107,8 @@ struct LiveDaemon::Impl : std::enable_shared_from_this<Impl> {
     std::unique_ptr<Recorder> recorder;
     // The page, /metrics and the recording ring (web_wiring.hpp): their state lives there.
     std::unique_ptr<WebWiring> web;
+    // What the control commands do (JSON, page, PLC), and the platform pose they set.
+    std::unique_ptr<ControlHandlers> control;
     asio::steady_timer tick;
     // The event warnings' limit (a link lost, a queue full); the counters' are the monitor's.
     WarnLimiter warn;
@@ -126,8 +120,6 @@ struct LiveDaemon::Impl : std::enable_shared_from_this<Impl> {
     bool gap_pending = false;  // the next M8 packet starts a new connection
     int64_t last_packet_ns = 0;
     uint64_t seq = 0;
-    bool debug_next = false;  // `debug_images` asked while a scan was accumulating
-    std::optional<CycleResult> last_result;
     int64_t started_ns = 0;
     // The newest cycle as published (its age is worked out when status asks: last_cycle_ns).
     LastCycleStatus last_cycle;
@@ -136,7 +128,6 @@ struct LiveDaemon::Impl : std::enable_shared_from_this<Impl> {
 
 void LiveDaemon::Impl::Build() {
     platform_from_modbus = cfg.world.platform_source == PlatformSource::kModbus;
-    platform_default_z_m = cfg.world.platform_xyz_m.z();
     engine = std::make_unique<ScanEngine>(
         EngineConfigFrom(cfg),
         [this](const CycleResult& r, const CycleContext& c) { OnCycle(r, c); }, SteadyNs);
@@ -147,6 +138,14 @@ void LiveDaemon::Impl::Build() {
     }
     web = std::make_unique<WebWiring>(io, cfg, WebMode::kRun);
     web->SetClock([this] { return Now(); });
+    control = std::make_unique<ControlHandlers>(
+        cfg, *engine, *controller, *web, warn,
+        ControlHooks{[this] { return Now(); },
+                     [this](std::optional<pt::PtCommand> c) { Submit(std::move(c)); },
+                     [this] { PublishPlc(); }});
+
+    // set_platform is refused with a modbus source: this z is the loaded one for the whole run.
+    platform_default_z_m = control->platform().xyz_m.z();
 
     // The poller thread only posts: everything else happens on the loop (design.md).
     std::weak_ptr<bool> alive_w = alive;
@@ -212,55 +211,20 @@ void LiveDaemon::Impl::Build() {
     if (cfg.server.enabled) {
         server = std::make_unique<JsonServer>(io, cfg.server);
         server->SetStatusProvider([this] { return Status(); });
-        server->SetScanHandler([this](const json&) { return ScanCommand(); });
-        server->SetPlatformHandler([this](const PlatformUpdate& u) {
-            if (cfg.world.platform_source != PlatformSource::kJson) {
-                return ControlReply{false, "unavailable",
-                                    "world.platform.source is not 'json': the platform position "
-                                    "is not set over the socket",
-                                    json::object()};
-            }
-            cfg.world.platform_xyz_m.x() = u.x_m;
-            cfg.world.platform_xyz_m.y() = u.y_m;
-            if (u.z_m) {
-                cfg.world.platform_xyz_m.z() = *u.z_m;
-            }
-            if (u.yaw_deg) {
-                cfg.world.yaw_deg = *u.yaw_deg;
-            }
-            engine->SetPlatform(cfg.PlatformTransform());
-            ControlReply ok;
-            ok.data = {{"platform_xyz_m",
-                        {cfg.world.platform_xyz_m.x(), cfg.world.platform_xyz_m.y(),
-                         cfg.world.platform_xyz_m.z()}},
-                       {"yaw_deg", cfg.world.yaw_deg}};
-            return ok;
-        });
-        // Writes files on the host: a control command (token-gated when a token is set).
+        // The control commands (control_handlers.hpp): each needs the token when one is set.
+        server->SetScanHandler([this](const json&) { return control->Scan(); });
+        server->SetPlatformHandler(
+            [this](const PlatformUpdate& u) { return control->SetPlatform(u); });
         server->SetCommandHandler(
-            "debug_images", [this](const json&) { return DebugImages(); }, true);
-        // Motion control, token-gated: the same controller calls the PLC's command word makes.
+            "debug_images", [this](const json&) { return control->DebugImages(); }, true);
         server->SetCommandHandler(
-            "stop", [this](const json&) { return StopCommand(); }, true);
+            "stop", [this](const json&) { return control->Stop(); }, true);
         server->SetCommandHandler(
-            "inhibit",
-            [this](const json&) {
-                controller->Inhibit(true);
-                PublishPlc();
-                return ControllerReply();
-            },
-            true);
+            "inhibit", [this](const json&) { return control->Inhibit(); }, true);
         server->SetCommandHandler(
-            "resume",
-            [this](const json&) {
-                controller->Resume(Now());
-                PublishPlc();
-                return ControllerReply();
-            },
-            true);
-        // Writes files on the host, like debug_images: token-gated.
+            "resume", [this](const json&) { return control->Resume(); }, true);
         server->SetCommandHandler(
-            "save_ring", [this](const json& r) { return web->SaveRing(r, Now()); }, true);
+            "save_ring", [this](const json& r) { return control->SaveRing(r); }, true);
         server->SetLogHandler(
             [this](const std::string& line) { warn.Warn("json.auth", Now(), "{}", line); });
     }
@@ -273,8 +237,8 @@ void LiveDaemon::Impl::Build() {
         }
         return s;
     });
-    web->SetCommand("scan", [this](const json&) { return ScanCommand(); });
-    web->SetCommand("stop", [this](const json&) { return StopCommand(); });
+    web->SetCommand("scan", [this](const json&) { return control->Scan(); });
+    web->SetCommand("stop", [this](const json&) { return control->Stop(); });
 
     if (cfg.plc.modbus.enabled) {
         // The PLC thread only posts: the command runs on the loop like a JSON one.
@@ -290,69 +254,8 @@ void LiveDaemon::Impl::Build() {
     }
 }
 
-ControlReply LiveDaemon::Impl::ControllerReply() const {
-    ControlReply ok;
-    ok.data = {{"state", ControllerStateName(controller->state())},
-               {"stopped", controller->stopped()},
-               {"inhibited", controller->inhibited()}};
-    return ok;
-}
-
-ControlReply LiveDaemon::Impl::ScanCommand() {
-    std::optional<pt::PtCommand> command;
-    const ScanRequestReply r = controller->Request(Now(), command);
-    Submit(std::move(command));
-    if (!r.accepted) {
-        return Refused(r);
-    }
-    ControlReply ok;
-    ok.data = {{"accepted", true}, {"expected_duration_s", r.expected_duration_s}};
-    return ok;
-}
-
-ControlReply LiveDaemon::Impl::StopCommand() {
-    std::optional<pt::PtCommand> command;
-    const ScanRequestReply r = controller->Stop(Now(), command);
-    const bool parking = command.has_value();
-    Submit(std::move(command));
-    PublishPlc();
-    if (!r.accepted) {
-        return Refused(r);
-    }
-    spdlog::info("scan: stopped by command{}", parking ? "; parking the PT" : "");
-    ControlReply ok = ControllerReply();
-    ok.data["parking"] = parking;
-    return ok;
-}
-
 void LiveDaemon::Impl::OnPlcCommand(const PlcCommand& c) {
-    using plc::CommandResult;
-    const uint16_t w = c.word;
-    const PlcCommandPlan p = DecodePlcCommand(w);
-    CommandResult result = p.bad ? CommandResult::kBadCommand : CommandResult::kOk;
-    if (!p.bad) {
-        controller->Inhibit(p.inhibit);
-        if (p.stop) {
-            (void)StopCommand();
-        }
-        if (p.ack) {
-            controller->Acknowledge(Now());
-        }
-        if (p.scan) {
-            std::optional<pt::PtCommand> command;
-            const ScanRequestReply r = controller->Request(Now(), command);
-            Submit(std::move(command));
-            result = FirstFailure(result, ScanRequestResult(r.accepted, r.code));
-        }
-        if (p.save_ring) {
-            // The PLC cannot name it: the time and the command's seq do (docs/plc.md).
-            const ControlReply saved =
-                web->SaveRingAs(RingSaveName("plc", Now()) + "-" + std::to_string(c.seq), Now());
-            result = FirstFailure(result, RingSaveResult(saved.ok, saved.code));
-        }
-    }
-    spdlog::info("plc: command {:#06x} (seq {}): result {}", w, c.seq, static_cast<int>(result));
-    plc::EncodeCommandDone(c.seq, result, plc_image);
+    plc::EncodeCommandDone(c.seq, control->OnPlcCommand(c), plc_image);
     PublishPlc();
 }
 
@@ -539,22 +442,10 @@ void LiveDaemon::Impl::Submit(std::optional<pt::PtCommand> command) {
 void LiveDaemon::Impl::OnCycle(const CycleResult& r, const CycleContext& c) {
     CycleContext ctx = c;
     ctx.seq = ++seq;
-    const bool want_images = cfg.log.debug_images || debug_next;
-    if (want_images && !cfg.log.debug_dir.empty()) {
-        debug_next = false;
-        try {
-            (void)WriteDebugImages(engine->pipeline(), r, cfg.log.debug_dir,
-                                   "cycle_" + std::to_string(ctx.seq));
-            ++last_cycle.debug_images_written;
-        } catch (const std::exception& e) {
-            ++last_cycle.debug_images_failed;
-            warn.Warn("debug_images", Now(), "debug images: {}", e.what());
-        }
-    }
+    control->OnCycle(r, ctx.seq);
     json cycle = CycleToJson(r, ctx);
     // Beside seq: a PLC that sees seq go back to 1 with a new run_id knows hatchd restarted.
     cycle["run_id"] = run_id;
-    last_result = r;
     last_cycle.seq = ctx.seq;
     last_cycle_ns = Now();
     last_cycle.found = cycle.value("found", false);
@@ -586,34 +477,6 @@ void LiveDaemon::Impl::OnCycle(const CycleResult& r, const CycleContext& c) {
     }
     if (opt.on_status) {
         opt.on_status(StatusLine());
-    }
-}
-
-ControlReply LiveDaemon::Impl::DebugImages() {
-    if (cfg.log.debug_dir.empty()) {
-        return {false, "unavailable", "log.debug_dir is not set", json::object()};
-    }
-    if (!last_result || engine->accumulating()) {
-        // The pipeline holds only the scan in progress: write the next cycle's images instead.
-        debug_next = true;
-        ControlReply r;
-        r.data = {{"written", false}, {"armed", true}, {"dir", cfg.log.debug_dir}};
-        return r;
-    }
-    try {
-        const auto files = WriteDebugImages(engine->pipeline(), *last_result, cfg.log.debug_dir,
-                                            "cycle_" + std::to_string(last_cycle.seq));
-        ++last_cycle.debug_images_written;
-        json names = json::array();
-        for (const auto& f : files) {
-            names.push_back(f.string());
-        }
-        ControlReply r;
-        r.data = {{"written", true}, {"seq", last_cycle.seq}, {"files", names}};
-        return r;
-    } catch (const std::exception& e) {
-        ++last_cycle.debug_images_failed;
-        return {false, "failed", e.what(), json::object()};
     }
 }
 
@@ -651,10 +514,12 @@ json LiveDaemon::Impl::Status() const {
         PtJson(p, std::string(NameOf(pt::kLinkKindNames, cfg.pt.poller.link)), sample_age_s, e);
 
     const json platform = PlatformJson(cfg.world.platform_source, engine->platform_track(),
-                                       e.platform, cfg.world.platform_xyz_m, now);
+                                       e.platform, control->platform().xyz_m, now);
 
     LastCycleStatus last = last_cycle;
     last.age_s = last_cycle_ns == 0 ? -1.0 : static_cast<double>(now - last_cycle_ns) * 1e-9;
+    last.debug_images_written = control->debug_images_written();
+    last.debug_images_failed = control->debug_images_failed();
     const json pipeline = PipelineJson(e, engine->accumulating(), last);
     json out = {{"run_id", run_id},
                 {"version", hatch::daemon::Version()},

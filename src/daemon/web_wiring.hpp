@@ -55,8 +55,9 @@ class WebWiring {
 
     /// Opens the page's socket (config.http.enabled) and, in kRun, the ring
     /// (config.record.ring.enabled). `config` must outlive this object: the page shows it as it
-    /// is when asked. @throw std::invalid_argument naming the key, std::runtime_error naming the
-    /// address or the folder that failed: nothing has started then.
+    /// was loaded (what commands change at run time, the platform's pose, is in `status`).
+    /// @throw std::invalid_argument naming the key, std::runtime_error naming the address or the
+    /// folder that failed: nothing has started then.
     WebWiring(boost::asio::io_context& io, const DaemonConfig& config, WebMode mode);
     ~WebWiring();
     WebWiring(const WebWiring&) = delete;

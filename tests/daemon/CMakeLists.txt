@@ -13,6 +13,7 @@ hatch_add_test(json_request_test SOURCES json_request_test.cpp LIBS hatch::daemo
 hatch_add_test(json_commands_test SOURCES json_commands_test.cpp LIBS hatch::daemon_lib)
 hatch_add_test(status_json_test SOURCES status_json_test.cpp LIBS hatch::daemon_lib)
 hatch_add_test(plc_control_test SOURCES plc_control_test.cpp LIBS hatch::daemon_lib)
+hatch_add_test(control_handlers_test SOURCES control_handlers_test.cpp LIBS hatch::daemon_lib)
 # health_monitor.hpp logs through spdlog, which the daemon's library links privately; the test
 # also installs its own logger.
 hatch_add_test(health_monitor_test SOURCES health_monitor_test.cpp
