@@ -110,11 +110,11 @@ json PtJson(const pt::PollerStats& p,
 json PlatformJson(PlatformSource source,
                   const PlatformTrack* track,
                   const PlatformTrackStats& stats,
-                  const Eigen::Vector3d& configured_xyz_m,
+                  const Eigen::Vector3d& held_xyz_m,
                   int64_t now_ns) {
     json platform = {{"source", PlatformSourceName(source)}};
     if (track == nullptr) {
-        const Eigen::Vector3d& xyz = configured_xyz_m;
+        const Eigen::Vector3d& xyz = held_xyz_m;
         platform["xyz_m"] = {xyz.x(), xyz.y(), xyz.z()};
         return platform;
     }

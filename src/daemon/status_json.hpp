@@ -45,12 +45,13 @@ nlohmann::json PtJson(const pt::PollerStats& p,
                       double last_sample_age_s,
                       const ScanEngineStatus& engine);
 
-/// Where the platform is: the configured position, or (world.platform.source modbus) the
-/// newest reading, its age at `now_ns` and the engine's insert counters.
+/// Where the platform is: the pose's position as the daemon holds it (static: as loaded; json:
+/// as set_platform last set it), or (world.platform.source modbus) the newest reading, its age
+/// at `now_ns` and the engine's insert counters.
 nlohmann::json PlatformJson(PlatformSource source,
                             const PlatformTrack* track,
                             const PlatformTrackStats& stats,
-                            const Eigen::Vector3d& configured_xyz_m,
+                            const Eigen::Vector3d& held_xyz_m,
                             int64_t now_ns);
 
 /// `hatchd record`'s capture: where it goes, what it holds, and whether writing it failed (the
