@@ -90,9 +90,12 @@ class Stream {
            const OnCycle& on_cycle)
         : config_(config),
           options_(options),
-          map_(map),
           report_(report),
-          assembler_(map, config.pt.poller.frozen_polls),
+          polls_(map,
+                 config.pt.poller.frozen_polls,
+                 [this](const pt::PtReading& reading, const std::optional<pt::PtSample>& sample) {
+                     OnPoll(reading, sample);
+                 }),
           engine_(
               EngineConfigFrom(config),
               [this, on_cycle](const CycleResult& r, const CycleContext& c) {
@@ -189,7 +192,7 @@ class Stream {
             report_.notes.push_back("stream " + std::to_string(report_.totals.streams + 1) + ": " +
                                     traffic_);
         }
-        FinishPoll();
+        polls_.Flush();
         engine_.Flush();
         report_.capture = replayer_.stats();
         report_.engine = engine_.status();
@@ -239,76 +242,19 @@ class Stream {
             ++report_.modbus_exceptions;
             return;
         }
-        // A poll is the register map's read plan: one read, or several when pan and tilt sit in
-        // different tables or a signal lies too far from them. The poller makes one sample of
-        // them all, stamped from the read holding pan (and tilt when it can). So the captured
-        // reads of the plan are gathered the same way: a read at or before the previous one's
-        // place in the plan starts the next poll, and the plan's last read ends one. Should a
-        // read of the poll be missing from the capture, the poll ends with what it has (and
-        // gives no sample when that lacks pan or tilt). An exchange that is no read of the
-        // plan (another client's, or an older map's) is a poll of its own, stamped by itself.
-        const pt::Table table = TableOf(x.function_code);
-        const std::vector<pt::ReadGroup>& plan = map_.read_plan();
-        std::size_t k = plan.size();
-        for (std::size_t i = 0; i < plan.size(); ++i) {
-            if (plan[i].table == table && plan[i].start == x.start_address &&
-                plan[i].count == x.registers.size()) {
-                k = i;
-                break;
-            }
-        }
-        if (k == plan.size() || plan.size() == 1) {
-            FinishPoll();
-            assembler_.Begin();
-            assembler_.AddRead(table, x.start_address, x.registers, x.request_time_ns,
-                               x.response_time_ns, true);
-            poll_open_ = true;
-            FinishPoll();
-            return;
-        }
-        if (poll_open_ && k <= poll_last_) {
-            FinishPoll();
-        }
-        if (!poll_open_) {
-            assembler_.Begin();
-            poll_open_ = true;
-        }
-        assembler_.AddRead(table, x.start_address, x.registers, x.request_time_ns,
-                           x.response_time_ns, plan[k].essential);
-        poll_last_ = k;
-        if (k + 1 == plan.size() || !LaterRegisterRead(plan, k)) {
-            FinishPoll();
-        }
+        polls_.AddRead(TableOf(x.function_code), x.start_address, x.registers, x.request_time_ns,
+                       x.response_time_ns);
     }
 
-    // Whether the plan holds a register read after read k: the capture holds no coil or
-    // discrete-input reads (FC01/02), so a poll whose tail is such reads ends at its last
-    // register read.
-    static bool LaterRegisterRead(const std::vector<pt::ReadGroup>& plan, std::size_t k) {
-        for (std::size_t i = k + 1; i < plan.size(); ++i) {
-            if (plan[i].table == pt::Table::kHolding || plan[i].table == pt::Table::kInput) {
-                return true;
-            }
-        }
-        return false;
-    }
-
-    // The poll gathered so far becomes a platform sample and a PT sample, as the poller's does.
-    void FinishPoll() {
-        if (!poll_open_) {
-            return;
-        }
-        poll_open_ = false;
-        const pt::PtReading& reading = assembler_.reading();
+    // A poll of the captured reads becomes a platform sample and a PT sample, as the poller's
+    // does.
+    void OnPoll(const pt::PtReading& reading, const std::optional<pt::PtSample>& sample) {
         // The platform registers may share a read with pan and tilt or have their own.
         const std::optional<Eigen::Vector3d> platform =
             PlatformFromReading(reading, config_.world.platform_xyz_m.z());
         if (platform) {
             engine_.OnPlatformSample(reading.platform_t_ns, *platform);
         }
-        // Replay cannot know the commander's expected motion: without a moving bit the frozen
-        // check sees only the heartbeat.
-        const std::optional<pt::PtSample> sample = assembler_.Finish(false);
         if (!sample) {
             if (!platform) {
                 ++report_.modbus_not_decoded;
@@ -320,11 +266,8 @@ class Stream {
 
     const DaemonConfig& config_;
     const ReplayOptions& options_;
-    const pt::RegisterMap& map_;
     ReplayReport& report_;
-    pt::SampleAssembler assembler_;
-    bool poll_open_ = false;     // reads of a poll gathered, its sample not made yet
-    std::size_t poll_last_ = 0;  // the plan's index of the poll's latest read
+    pt::RecordedPolls polls_;  // its polls go to the engine
     int64_t latest_ns_ = INT64_MIN;
     bool closed_ = false;
     bool has_m8_ = false;

@@ -1,12 +1,15 @@
 // Frozen-value detection: unchanged raw angles while moving, a stopped heartbeat, and what does
 // not count (at rest, changing values). Sample assembly: a poll's reads → the sample, its stamp
-// and flags worked out by hand from the registers and the request/response times.
+// and flags worked out by hand from the registers and the request/response times. Recorded
+// polls: hand-made sequences of read responses, as a capture holds them, → the polls and
+// samples the poller made of them.
 #include "hatch/pt/sample_checks.hpp"
 
 #include <gtest/gtest.h>
 
 #include <array>
 #include <numbers>
+#include <tuple>
 #include <vector>
 
 namespace hatch::pt {
@@ -186,6 +189,103 @@ TEST(SampleAssembler, ANonFiniteValueMakesNoSampleAndIsNotSeenByTheFrozenCheck) 
     s = poll(0x3F80);
     ASSERT_TRUE(s.has_value());
     EXPECT_NE(s->flags & kFlagFrozen, 0u);
+}
+
+// What RecordedPolls hands on, one entry per poll: which of pan and tilt its reading holds, its
+// sample's stamp (-1: no sample) and its platform stamp.
+struct PollLog {
+    using Poll = std::tuple<std::uint32_t, std::int64_t, std::int64_t>;
+    std::vector<Poll> polls;
+    RecordedPolls::OnPoll Sink() {
+        return [this](const PtReading& r, const std::optional<PtSample>& s) {
+            polls.emplace_back(r.present & (kHasPan | kHasTilt), s ? s->t_ns : -1, r.platform_t_ns);
+        };
+    }
+};
+
+constexpr std::uint32_t kPanTilt = kHasPan | kHasTilt;
+
+TEST(RecordedPolls, WithAOneReadPlanEveryReadIsASampleOfItsOwn) {
+    const RegisterMap map(DefaultRegisterMapConfig());
+    ASSERT_EQ(map.read_plan().size(), 1U);
+    PollLog log;
+    RecordedPolls polls(map, 10, log.Sink());
+    polls.AddRead(Table::kHolding, 0, Block(100, 200, 0), 1000, 3000);
+    polls.AddRead(Table::kHolding, 0, Block(101, 200, 0), 11'000, 12'000);
+    EXPECT_EQ(log.polls, (std::vector<PollLog::Poll>{{kPanTilt, 2000, 0}, {kPanTilt, 11'500, 0}}));
+    polls.Flush();  // nothing is open
+    EXPECT_EQ(log.polls.size(), 2U);
+}
+
+// Pan, tilt and the status word at holding 0-4, the platform at holding 40-41: too far to share
+// the read, so each poll is two reads, the second ending it.
+TEST(RecordedPolls, TheReadsOfOnePollAreOneSampleWithThePlatformFromItsOwnRead) {
+    RegisterMapConfig c = DefaultRegisterMapConfig();
+    AddSignal(c, Signal::kPlatformX, 40, ValueType::kInt16, 0.01);
+    AddSignal(c, Signal::kPlatformY, 41, ValueType::kInt16, 0.01);
+    const RegisterMap map(c);
+    ASSERT_EQ(map.read_plan().size(), 2U);
+    ASSERT_EQ(map.read_plan()[1].start, 40U);
+    PollLog log;
+    std::vector<double> platform_x;
+    RecordedPolls polls(map, 10, [&](const PtReading& r, const std::optional<PtSample>& s) {
+        log.Sink()(r, s);
+        platform_x.push_back(r.platform_m[0]);
+    });
+    const std::array<std::uint16_t, 2> platform = {250, 125};
+    polls.AddRead(Table::kHolding, 0, Block(100, 200, 0), 1000, 3000);
+    EXPECT_TRUE(log.polls.empty());  // the poll waits for its platform read
+    polls.AddRead(Table::kHolding, 40, platform, 5000, 7000);
+    // The next poll's platform read was lost: its pan read ends it when the one after begins.
+    polls.AddRead(Table::kHolding, 0, Block(100, 200, 0), 11'000, 13'000);
+    polls.AddRead(Table::kHolding, 0, Block(100, 200, 0), 21'000, 23'000);
+    polls.AddRead(Table::kHolding, 40, platform, 25'000, 27'000);
+    EXPECT_EQ(log.polls,
+              (std::vector<PollLog::Poll>{
+                  {kPanTilt, 2000, 6000}, {kPanTilt, 12'000, 0}, {kPanTilt, 22'000, 26'000}}));
+    EXPECT_EQ(platform_x, (std::vector<double>{2.5, 0.0, 2.5}));
+}
+
+// Tilt in the input table, the fault bit a coil: a poll is the pan read, the tilt read and a
+// coil read no capture of Modbus/TCP registers holds, so the tilt read ends it.
+TEST(RecordedPolls, APollEndsAtItsLastRegisterReadAndALostReadCostsItsSample) {
+    RegisterMapConfig c = DefaultRegisterMapConfig();
+    c[Signal::kTiltPos].table = Table::kInput;
+    c[Signal::kTiltPos].address = 0;
+    c[Signal::kFault].table = Table::kCoil;
+    c[Signal::kFault].address = 0;
+    c[Signal::kFault].bit = -1;
+    const RegisterMap map(c);
+    ASSERT_EQ(map.read_plan().size(), 3U);
+    ASSERT_EQ(map.read_plan()[1].table, Table::kInput);
+    ASSERT_EQ(map.read_plan()[2].table, Table::kCoil);
+    PollLog log;
+    RecordedPolls polls(map, 10, log.Sink());
+    const std::array<std::uint16_t, 5> block = Block(1000, -500, 0x1);  // 10°, −5°, moving
+    const std::span<const std::uint16_t> pan = std::span(block).first(2);
+    const std::span<const std::uint16_t> tilt = std::span(block).subspan(2, 2);
+    ASSERT_EQ(map.read_plan()[0].count, 5U);  // pan with the status word at 4
+    polls.AddRead(Table::kHolding, 0, block, 1000, 3000);
+    polls.AddRead(Table::kInput, 0, tilt, 4000, 6000);
+    ASSERT_EQ(log.polls.size(), 1U);
+    // This poll's tilt read was lost: the next pan read ends it, without a sample.
+    polls.AddRead(Table::kHolding, 0, block, 11'000, 13'000);
+    polls.AddRead(Table::kHolding, 0, block, 21'000, 23'000);
+    polls.AddRead(Table::kInput, 0, tilt, 24'000, 26'000);
+    // Another client's read of pan alone is no read of the plan: it ends the open poll and is
+    // a poll of its own, stamped by itself (without tilt, no sample either).
+    polls.AddRead(Table::kHolding, 0, block, 31'000, 33'000);
+    polls.AddRead(Table::kHolding, 0, pan, 41'000, 43'000);
+    // The end of the recording ends the poll it cut.
+    polls.AddRead(Table::kHolding, 0, block, 51'000, 53'000);
+    polls.Flush();
+    polls.Flush();
+    EXPECT_EQ(log.polls, (std::vector<PollLog::Poll>{{kPanTilt, 2000, 0},
+                                                     {kHasPan, -1, 0},
+                                                     {kPanTilt, 22'000, 0},
+                                                     {kHasPan, -1, 0},
+                                                     {kHasPan, -1, 0},
+                                                     {kHasPan, -1, 0}}));
 }
 
 }  // namespace

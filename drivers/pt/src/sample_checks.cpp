@@ -1,5 +1,7 @@
-// Frozen-value detection and sample assembly (pt-modbus.md §4).
+// Frozen-value detection, sample assembly and recorded polls (pt-modbus.md §4).
 #include "hatch/pt/sample_checks.hpp"
+
+#include <vector>
 
 namespace hatch::pt {
 
@@ -53,6 +55,64 @@ std::optional<PtSample> SampleAssembler::Finish(bool motion_expected) {
         sample->flags |= kFlagFrozen;
     }
     return sample;
+}
+
+void RecordedPolls::AddRead(Table table,
+                            std::uint16_t start,
+                            std::span<const std::uint16_t> regs,
+                            std::int64_t request_ns,
+                            std::int64_t response_ns) {
+    const std::vector<ReadGroup>& plan = map_->read_plan();
+    std::size_t k = plan.size();
+    for (std::size_t i = 0; i < plan.size(); ++i) {
+        if (plan[i].table == table && plan[i].start == start && plan[i].count == regs.size()) {
+            k = i;
+            break;
+        }
+    }
+    if (k == plan.size() || plan.size() == 1) {
+        Flush();
+        assembler_.Begin();
+        assembler_.AddRead(table, start, regs, request_ns, response_ns, true);
+        open_ = true;
+        Flush();
+        return;
+    }
+    if (open_ && k <= last_) {
+        Flush();
+    }
+    if (!open_) {
+        assembler_.Begin();
+        open_ = true;
+    }
+    assembler_.AddRead(table, start, regs, request_ns, response_ns, plan[k].essential);
+    last_ = k;
+    if (!LaterRegisterRead(k)) {
+        Flush();
+    }
+}
+
+void RecordedPolls::Flush() {
+    if (!open_) {
+        return;
+    }
+    open_ = false;
+    // A recording does not hold what the commander expected: without a moving bit the frozen
+    // check sees only the heartbeat.
+    const std::optional<PtSample> sample = assembler_.Finish(false);
+    if (on_poll_) {
+        on_poll_(assembler_.reading(), sample);
+    }
+}
+
+bool RecordedPolls::LaterRegisterRead(std::size_t k) const {
+    const std::vector<ReadGroup>& plan = map_->read_plan();
+    for (std::size_t i = k + 1; i < plan.size(); ++i) {
+        if (plan[i].table == Table::kHolding || plan[i].table == Table::kInput) {
+            return true;
+        }
+    }
+    return false;
 }
 
 }  // namespace hatch::pt

@@ -1,11 +1,15 @@
-// Sample checks that need the reading history, and the assembly of a poll's reads into its
-// sample, kept pure so that live (the poller) and replay (the capture path) make and flag the
-// same samples the same way (design.md "Replay is the same graph").
+// Sample checks that need the reading history, the assembly of a poll's reads into its sample,
+// and the grouping of recorded reads back into polls, kept pure so that live (the poller) and
+// replay (the capture path) make and flag the same samples the same way (design.md "Replay is
+// the same graph").
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
+#include <functional>
 #include <optional>
 #include <span>
+#include <utility>
 
 #include "hatch/pt/angle_track.hpp"
 #include "hatch/pt/register_map.hpp"
@@ -40,9 +44,9 @@ class FrozenDetector {
 /// One poll's read responses → the PtSample made of them: the registers decoded through the
 /// map, the sample stamped at the request/response midpoint of the read that holds pan and tilt
 /// with half its round trip as uncertainty, the status bits as flags, and the frozen check
-/// (pt-modbus.md §4). The poller runs one per link; replay runs one per stream, each captured
-/// exchange a poll of its own. The round-trip check (kFlagSlowRtt) stays with the poller: it
-/// judges the link, not the reading.
+/// (pt-modbus.md §4). The poller runs one per link; replay runs one per stream, inside a
+/// RecordedPolls. The round-trip check (kFlagSlowRtt) stays with the poller: it judges the link,
+/// not the reading.
 class SampleAssembler {
   public:
     /// `map` must outlive the assembler.
@@ -83,6 +87,46 @@ class SampleAssembler {
     bool non_finite_ = false;
     std::int64_t t_ns_ = 0;
     std::int64_t uncertainty_ns_ = 0;
+};
+
+/// Read responses as a recording holds them (a capture of the Modbus/TCP link, one exchange at a
+/// time), gathered back into the polls the poller made of them, each poll then a sample as the
+/// poller's is. A poll is the map's read plan: one read, or several when pan and tilt sit in
+/// different tables or a signal lies too far from them. A read at or before the previous one's
+/// place in the plan starts the next poll, and the plan's last register read ends one (a
+/// recording holds no coil or discrete-input reads). A poll whose read the recording lost ends
+/// with what it has, and makes no sample when that lacks pan or tilt. A read that is none of the
+/// plan's (another client's, an older map's) is a poll of its own, stamped by itself.
+class RecordedPolls {
+  public:
+    /// A finished poll: its decoded values (the platform position rides with them, stamped from
+    /// its own read) and its sample, empty as SampleAssembler::Finish says. Valid during the call.
+    using OnPoll = std::function<void(const PtReading& reading, const std::optional<PtSample>&)>;
+
+    /// `map` must outlive this.
+    RecordedPolls(const RegisterMap& map, std::uint32_t frozen_polls, OnPoll on_poll)
+        : map_(&map), assembler_(map, frozen_polls), on_poll_(std::move(on_poll)) {}
+
+    /// One recorded read response of holding or input registers: `regs` from `start`, requested
+    /// at `request_ns` and answered at `response_ns`. Calls on_poll for every poll it ends
+    /// (none, one, or two when a read outside the plan follows an unfinished poll).
+    void AddRead(Table table,
+                 std::uint16_t start,
+                 std::span<const std::uint16_t> regs,
+                 std::int64_t request_ns,
+                 std::int64_t response_ns);
+    /// The end of the recording: the poll gathered so far, if any, goes to on_poll.
+    void Flush();
+
+  private:
+    /// Whether the plan holds a holding or input read after read k.
+    bool LaterRegisterRead(std::size_t k) const;
+
+    const RegisterMap* map_;
+    SampleAssembler assembler_;
+    OnPoll on_poll_;
+    bool open_ = false;     // reads of a poll gathered, its sample not made yet
+    std::size_t last_ = 0;  // the plan's index of the open poll's latest read
 };
 
 }  // namespace hatch::pt
