@@ -3,6 +3,9 @@
 
 #include <gtest/gtest.h>
 
+#include <utility>
+#include <vector>
+
 #include "hatch/capture/packet_decode.hpp"
 
 namespace hatch::capture {
@@ -29,11 +32,13 @@ struct Harness {
     std::vector<size_t> hole_at;
     int opens = 0, closes = 0;
     bool mid_stream = false, reset = false;
+    std::vector<std::pair<StreamEvent::Kind, uint32_t>> seqs;  // each event's kind and seq
     TcpStreamReassembler::Sink sink;
 
     explicit Harness(const TcpReassemblyConfig& cfg = {}) : r(cfg, 3, FlowEnds{}, &stats) {
         sink = [this](const StreamEvent& ev) {
             EXPECT_EQ(ev.stream_id, 3u);
+            seqs.emplace_back(ev.kind, ev.seq);
             switch (ev.kind) {
                 case StreamEvent::Kind::kOpen:
                     ++opens;
@@ -92,6 +97,32 @@ TEST(TcpReassembly, MidStreamStartBeginsAtTheFirstSegment) {
     Harness idle;
     idle.r.Add(0, 5, kAck, {}, idle.sink);
     EXPECT_EQ(idle.opens, 0);
+}
+
+// Every event says where in the sequence space it lies: what a later part of the same recording
+// is recognised by (its sequence numbers going on from there).
+TEST(TcpReassembly, EveryEventCarriesTheSequenceNumberOfItsFirstByte) {
+    using Kind = StreamEvent::Kind;
+    TcpReassemblyConfig cfg;
+    cfg.max_held_bytes = 1500;
+    Harness h(cfg);
+    const auto d = Data(5000);
+    h.r.Add(0, 100, kSyn, {}, h.sink);  // the first byte is 101
+    h.Seg(1, 100, d, 0, 1000);
+    h.Seg(2, 100, d, 2000, 3000);  // held: 1000..2000 missing
+    h.Seg(3, 100, d, 3000, 4000);  // over the bound: the hole is given up
+    h.Seg(4, 100, d, 4000, 5000, kFin | kAck);
+    EXPECT_EQ(h.seqs, (std::vector<std::pair<Kind, uint32_t>>{{Kind::kOpen, 101},
+                                                              {Kind::kData, 101},
+                                                              {Kind::kHole, 1101},
+                                                              {Kind::kData, 2101},
+                                                              {Kind::kData, 3101},
+                                                              {Kind::kData, 4101},
+                                                              {Kind::kClose, 5101}}));
+    Harness late;
+    late.Seg(0, 7, d, 1000, 2000);  // no handshake: the stream begins at this segment
+    EXPECT_EQ(late.seqs,
+              (std::vector<std::pair<Kind, uint32_t>>{{Kind::kOpen, 1008}, {Kind::kData, 1008}}));
 }
 
 TEST(TcpReassembly, RetransmissionsDroppedOverlapsTrimmedReorderingRepaired) {

@@ -26,6 +26,7 @@ StreamEvent TcpStreamReassembler::Event(StreamEvent::Kind kind, int64_t time_ns)
     ev.kind = kind;
     ev.stream_id = stream_id_;
     ev.time_ns = time_ns;
+    ev.seq = next_seq_;
     ev.ends = ends_;
     return ev;
 }
@@ -75,10 +76,10 @@ void TcpStreamReassembler::Deliver(int64_t time_ns,
     }
     if (bytes.empty())
         return;
-    next_seq_ += static_cast<uint32_t>(bytes.size());
-    stats_->bytes_delivered += bytes.size();
     StreamEvent ev = Event(StreamEvent::Kind::kData, time_ns);
     ev.bytes = bytes;
+    next_seq_ += static_cast<uint32_t>(bytes.size());
+    stats_->bytes_delivered += bytes.size();
     if (sink)
         sink(ev);
 }
@@ -164,14 +165,14 @@ void TcpStreamReassembler::Add(int64_t time_ns,
             }
         }
         if (state_ == State::kIdle) {
-            Open(time_ns, false, sink);
             next_seq_ = seq + 1;
+            Open(time_ns, false, sink);
         }
     } else if (state_ == State::kIdle) {
         if (rst || payload.empty())
             return;  // nothing to start a stream from
-        Open(time_ns, true, sink);
         next_seq_ = seq;
+        Open(time_ns, true, sink);
     }
 
     const uint32_t data_seq = syn ? seq + 1 : seq;

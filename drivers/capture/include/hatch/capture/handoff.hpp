@@ -38,6 +38,10 @@ struct StreamEvent {
     bool reset = false;              ///< kClose only: ended by RST (or a new SYN)
     bool end_of_capture = false;     ///< kClose only: no FIN/RST; the capture (or flow) ended
     FlowEnds ends;
+    /// The TCP sequence number of the event's first byte: kOpen the stream's first, kData
+    /// bytes[0], kHole the first one lost, kClose the one after the last (where a later part of
+    /// the same recording goes on).
+    uint32_t seq = 0;
 };
 
 /// One UDP datagram (after IPv4 reassembly) on the M8 port, handed over whole.
