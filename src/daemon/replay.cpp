@@ -63,17 +63,55 @@ pt::Table TableOf(uint8_t function_code) {
     return function_code == 4 ? pt::Table::kInput : pt::Table::kHolding;
 }
 
-// The time of a capture's first record, or nullopt when it has none (empty, unreadable).
-std::optional<int64_t> FirstRecordTime(const std::string& path) {
+// Where a capture's M8 traffic begins, as the capture reader selects and reassembles it: the
+// flow of its first TCP segment or datagram, and for TCP whether the connection opens in the
+// file and the sequence number of its first byte.
+struct M8Start {
+    bool udp = false;
+    capture::FlowEnds ends;
+    bool handshake = false;
+    uint32_t seq = 0;
+};
+
+// How a capture begins: what tells whether it continues the file before it.
+struct FileStart {
+    std::optional<int64_t> time_ns;  // of its first record; nullopt: empty or unreadable
+    std::optional<M8Start> m8;       // nullopt: no M8 traffic among its first kPeekRecords
+};
+
+// A part of a recording has M8 traffic within its first records (the sensor sends thousands of
+// segments a second); one that has none so early shows no flow to compare.
+constexpr int kPeekRecords = 2000;
+
+FileStart PeekStart(const std::string& path, const capture::CaptureReplayConfig& config) {
+    FileStart start;
     try {
         capture::CaptureFileReader reader = capture::CaptureFileReader::Open(path);
+        capture::CaptureSinks sinks;
+        sinks.on_m8_stream = [&](const capture::StreamEvent& ev) {
+            if (!start.m8 && ev.kind == capture::StreamEvent::Kind::kOpen) {
+                start.m8 = M8Start{false, ev.ends, !ev.mid_stream, ev.seq};
+            }
+        };
+        sinks.on_m8_datagram = [&](const capture::Datagram& d) {
+            if (!start.m8) {
+                start.m8 = M8Start{true, d.ends, false, 0};
+            }
+        };
+        capture::CaptureReplayer replayer(config, std::move(sinks));
         capture::CaptureRecord r;
-        if (reader.Next(r) == capture::ReadStatus::kRecord) {
-            return r.time_ns;
+        for (int n = 0;
+             !start.m8 && n < kPeekRecords && reader.Next(r) == capture::ReadStatus::kRecord; ++n) {
+            if (!start.time_ns) {
+                start.time_ns = r.time_ns;
+            }
+            if (r.kind == capture::CaptureRecord::Kind::kFrame) {
+                replayer.ProcessFrame(r.time_ns, r.link_type, r.data, r.original_length);
+            }
         }
     } catch (const std::exception&) {  // Play names the problem
     }
-    return std::nullopt;
+    return start;
 }
 
 // One stream: a capture, or the consecutive parts of one recording, through one engine. The
@@ -119,6 +157,38 @@ class Stream {
 
     /// The newest record time seen so far (INT64_MIN before any).
     int64_t latest_ns() const { return latest_ns_; }
+
+    /// Whether a capture that begins as `start` is the next part of this stream's recording:
+    /// it begins at most kContinuationGapNs after this stream's last record, and its M8 traffic
+    /// goes on where this stream's left off. For TCP that is a connection open at the end of
+    /// this stream, without a handshake, its sequence number at most `max_seq_jump` from where
+    /// the stream got to (the bytes a capture can lose, or repeat, at a boundary); for UDP the
+    /// same addresses and ports as this stream's last datagram. When either has no M8 traffic
+    /// to compare, the time alone decides.
+    bool Continues(const FileStart& start, uint32_t max_seq_jump) const {
+        if (!start.time_ns || latest_ns_ == INT64_MIN || *start.time_ns < latest_ns_ ||
+            *start.time_ns - latest_ns_ > kContinuationGapNs) {
+            return false;
+        }
+        if (!start.m8 || (!had_m8_tcp_ && !last_datagram_)) {
+            return true;
+        }
+        const M8Start& m8 = *start.m8;
+        if (m8.udp) {
+            return last_datagram_ && *last_datagram_ == m8.ends;
+        }
+        if (m8.handshake) {
+            return false;  // a new connection: another recording, or the sensor reconnected
+        }
+        for (const auto& [id, flow] : m8_tcp_) {
+            if (flow.ends == m8.ends) {
+                const auto jump = static_cast<int32_t>(m8.seq - flow.next_seq);
+                return jump >= -static_cast<int64_t>(max_seq_jump) &&
+                       jump <= static_cast<int64_t>(max_seq_jump);
+            }
+        }
+        return false;
+    }
 
     /// Plays one file. Throws ReplayInputError when it cannot be read (the stream stays usable).
     void Play(const std::string& path, bool continues) {
@@ -223,14 +293,36 @@ class Stream {
         capture::CaptureSinks sinks;
         sinks.on_m8_stream = [this](const capture::StreamEvent& ev) {
             See(ev.time_ns);
+            Follow(ev);
             m8_.OnStream(ev);
         };
         sinks.on_m8_datagram = [this](const capture::Datagram& d) {
             See(d.time_ns);
+            last_datagram_ = d.ends;
             m8_.OnDatagram(d);
         };
         sinks.on_modbus = [this](const capture::ModbusExchange& x) { OnModbus(x); };
         return sinks;
+    }
+
+    // Where each open M8 connection's stream has got to, for Continues.
+    void Follow(const capture::StreamEvent& ev) {
+        using Kind = capture::StreamEvent::Kind;
+        had_m8_tcp_ = true;
+        switch (ev.kind) {
+            case Kind::kOpen:
+                m8_tcp_[ev.stream_id] = {ev.ends, ev.seq};
+                break;
+            case Kind::kData:
+                m8_tcp_[ev.stream_id] = {ev.ends, ev.seq + static_cast<uint32_t>(ev.bytes.size())};
+                break;
+            case Kind::kHole:
+                m8_tcp_[ev.stream_id] = {ev.ends, ev.seq + static_cast<uint32_t>(ev.missing_bytes)};
+                break;
+            case Kind::kClose:
+                m8_tcp_.erase(ev.stream_id);
+                break;
+        }
     }
 
     void OnModbus(const capture::ModbusExchange& x) {
@@ -269,6 +361,13 @@ class Stream {
     ReplayReport& report_;
     pt::RecordedPolls polls_;  // its polls go to the engine
     int64_t latest_ns_ = INT64_MIN;
+    struct M8Flow {
+        capture::FlowEnds ends;
+        uint32_t next_seq = 0;  // the sequence number of the stream's next byte
+    };
+    std::map<uint32_t, M8Flow> m8_tcp_;  // the open M8 connections, by stream id
+    bool had_m8_tcp_ = false;            // any M8 connection, open or closed since
+    std::optional<capture::FlowEnds> last_datagram_;
     bool closed_ = false;
     bool has_m8_ = false;
     bool played_ = false;  // a file of this stream was read without error
@@ -286,6 +385,10 @@ ReplayReport Replay(const DaemonConfig& config,
                     const std::function<void(const nlohmann::json&)>& emit) {
     ReplayReport report;
     const pt::RegisterMap map(config.pt.registers);
+    const capture::CaptureReplayConfig capture_config = CaptureConfigFrom(config);
+    // What the reassembler holds waiting for a late segment is what a boundary may skip or
+    // repeat: about half a second of the sensor's stream.
+    const uint32_t max_seq_jump = capture_config.tcp.max_held_bytes;
     uint64_t seq = 0;
     const Stream::OnCycle on_cycle = [&](const ScanEngine& engine, const CycleResult& r,
                                          const CycleContext& c) {
@@ -321,10 +424,8 @@ ReplayReport Replay(const DaemonConfig& config,
             }
         };
         for (const std::string& f : files) {
-            const std::optional<int64_t> first = FirstRecordTime(f);
-            const bool continues = stream && first && stream->latest_ns() != INT64_MIN &&
-                                   *first >= stream->latest_ns() &&
-                                   *first - stream->latest_ns() <= kContinuationGapNs;
+            const bool continues =
+                stream && stream->Continues(PeekStart(f, capture_config), max_seq_jump);
             if (!continues) {
                 close();
                 stream = std::make_unique<Stream>(config, options, map, report, on_cycle);

@@ -97,9 +97,13 @@ class ReplayInputError : public std::runtime_error {
 };
 
 /// Two files are one recording (consecutive parts: the ring's segments, a capture split with
-/// tcpdump -C) when the second's first record follows the first's last within this: their
-/// streams, tracks and clocks then go on across the boundary as in one file. Any other file
-/// starts a stream of its own (a new engine: its scan, track and clocks start over).
+/// tcpdump -C or -G) when the second's first record follows the first's last within this, and
+/// its M8 traffic is the same flow going on: the same TCP connection (addresses and ports)
+/// without a handshake, its sequence numbers going on where the first's left off (give or take
+/// what the reassembler would hold for a late segment), or datagrams between the same addresses
+/// and ports. Their streams, tracks and clocks then go on across the boundary as in one file.
+/// Any other file starts a stream of its own (a new engine: its scan, track and clocks start
+/// over). A file or stream without M8 traffic to compare is judged by the time alone.
 inline constexpr int64_t kContinuationGapNs = 2'000'000'000;
 
 /// What the engines of one replay counted, summed over its streams.

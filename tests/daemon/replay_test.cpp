@@ -26,6 +26,7 @@
 #include <fstream>
 #include <iterator>
 #include <optional>
+#include <span>
 #include <sstream>
 
 namespace hatch::daemon {
@@ -60,47 +61,54 @@ enum class Transport { kTcp, kUdp };
 // Modbus/TCP. Addresses only label the flows inside the file; nothing is sent anywhere.
 const Endpoint kHost{Ipv4(127, 0, 0, 1), 50000, {}};
 const Endpoint kM8{Ipv4(127, 0, 0, 2), 4141, {}};
+const Endpoint kPtClient{Ipv4(127, 0, 0, 1), 50001, {}};
+const Endpoint kPt{Ipv4(127, 0, 0, 3), 502, {}};
+
+// The sequence numbers a capture's two connections ended at (TcpStreamWriter's next ones): where
+// the next part of the same recording goes on.
+struct FlowSeqs {
+    capture::TcpWriterConfig m8, pt;
+};
+
 struct Flows {
-    explicit Flows(CaptureFileWriter& out)
-        : m8_tcp(out, kHost, kM8),
-          pt_tcp(out, {Ipv4(127, 0, 0, 1), 50001, {}}, {Ipv4(127, 0, 0, 3), 502, {}}),
+    explicit Flows(CaptureFileWriter& out, const FlowSeqs& seqs = {}, const Endpoint& host = kHost)
+        : m8_tcp(out, host, kM8, {}, seqs.m8),
+          pt_tcp(out, kPtClient, kPt, {}, seqs.pt),
           modbus(pt_tcp) {}
+    FlowSeqs Next() const {
+        FlowSeqs next;
+        next.m8.server_isn = m8_tcp.server_next_seq() - 1;
+        next.m8.client_isn = m8_tcp.client_next_seq() - 1;
+        next.pt.server_isn = pt_tcp.server_next_seq() - 1;
+        next.pt.client_isn = pt_tcp.client_next_seq() - 1;
+        return next;
+    }
     capture::TcpStreamWriter m8_tcp;
     capture::TcpStreamWriter pt_tcp;
     capture::ModbusTcpWriter modbus;
 };
 
-// Writes the traffic; returns the PT samples as replay will decode them (quantised angles).
-std::vector<test::Event> WriteCapture(const std::string& path,
-                                      const std::vector<test::Event>& traffic,
+// Writes the traffic into `flows`; returns the PT samples as replay will decode them (quantised
+// angles). `udp_to`: the host's end of the M8 datagrams.
+std::vector<test::Event> WriteTraffic(CaptureFileWriter& out,
+                                      Flows& flows,
+                                      std::span<const test::Event> traffic,
                                       const pt::RegisterMap& map,
-                                      bool pcapng,
-                                      Transport transport) {
-    capture::CaptureWriterConfig wc;
-    wc.format = pcapng ? capture::FileFormat::kPcapng : capture::FileFormat::kPcapNano;
-    CaptureFileWriter out = CaptureFileWriter::Create(path, wc);
-    Flows flows(out);
-    capture::TcpStreamWriter& m8_tcp = flows.m8_tcp;
-    capture::TcpStreamWriter& pt_tcp = flows.pt_tcp;
-    capture::ModbusTcpWriter& modbus = flows.modbus;
-    const int64_t t0 = traffic.front().t_ns - 1'000'000;
-    if (transport == Transport::kTcp) {
-        m8_tcp.Open(t0);
-    }
-    pt_tcp.Open(t0);
+                                      Transport transport,
+                                      const Endpoint& udp_to = kHost) {
     std::vector<test::Event> decoded;
     uint16_t ip_id = 1;
     for (const test::Event& e : traffic) {
         if (e.is_packet) {
             if (transport == Transport::kTcp) {
-                m8_tcp.Send(e.t_ns, e.bytes);
+                flows.m8_tcp.Send(e.t_ns, e.bytes);
             } else {
-                capture::WriteUdp(out, e.t_ns, kM8, kHost, e.bytes, ip_id++);
+                capture::WriteUdp(out, e.t_ns, kM8, udp_to, e.bytes, ip_id++);
             }
             decoded.push_back(e);
         } else {
             const auto regs = Registers(map, e.sample);
-            modbus.Read(e.t_ns - 100'000, e.t_ns + 100'000, 1, 3, 0, regs);
+            flows.modbus.Read(e.t_ns - 100'000, e.t_ns + 100'000, 1, 3, 0, regs);
             pt::PtReading r;
             (void)map.Decode(pt::Table::kHolding, 0, regs, r);
             test::Event d = e;
@@ -110,6 +118,26 @@ std::vector<test::Event> WriteCapture(const std::string& path,
             decoded.push_back(d);
         }
     }
+    return decoded;
+}
+
+// Writes the traffic as one capture, its connections opening in it; returns the PT samples as
+// replay will decode them.
+std::vector<test::Event> WriteCapture(const std::string& path,
+                                      const std::vector<test::Event>& traffic,
+                                      const pt::RegisterMap& map,
+                                      bool pcapng,
+                                      Transport transport) {
+    capture::CaptureWriterConfig wc;
+    wc.format = pcapng ? capture::FileFormat::kPcapng : capture::FileFormat::kPcapNano;
+    CaptureFileWriter out = CaptureFileWriter::Create(path, wc);
+    Flows flows(out);
+    const int64_t t0 = traffic.front().t_ns - 1'000'000;
+    if (transport == Transport::kTcp) {
+        flows.m8_tcp.Open(t0);
+    }
+    flows.pt_tcp.Open(t0);
+    std::vector<test::Event> decoded = WriteTraffic(out, flows, traffic, map, transport);
     out.Flush();
     return decoded;
 }
@@ -130,6 +158,51 @@ struct ReplayFixture : ::testing::Test {
         config_ = ParseConfig(kConfigYaml, "test");
     }
     void TearDown() override { fs::remove_all(dir_); }
+
+    // How the second file of a recording cut in two begins.
+    struct SecondPart {
+        bool handshake = false;           // its M8 connection opens afresh
+        uint32_t lost_bytes = 0;          // M8 bytes the capture lost at the boundary
+        uint16_t host_port = kHost.port;  // the host's end of the M8 flow
+    };
+
+    // The traffic in two files cut at its middle, as tcpdump -C cuts a recording: the first
+    // opens the connections, the second goes on with them mid-stream, as `second` says, from
+    // the first's last record time on. Both replayed in order.
+    ReplayReport ReplayTwoParts(Transport transport,
+                                const SecondPart& second,
+                                std::vector<nlohmann::json>& cycles) {
+        const pt::RegisterMap map(config_.pt.registers);
+        const std::span<const test::Event> all(*traffic_);
+        const std::size_t mid = all.size() / 2;
+        const std::string first = (dir_ / "part1.pcapng").string(),
+                          next = (dir_ / "part2.pcapng").string();
+        FlowSeqs seqs;
+        {
+            CaptureFileWriter out = CaptureFileWriter::Create(first, {});
+            Flows flows(out);
+            const int64_t t0 = all.front().t_ns - 1'000'000;
+            if (transport == Transport::kTcp) {
+                flows.m8_tcp.Open(t0);
+            }
+            flows.pt_tcp.Open(t0);
+            (void)WriteTraffic(out, flows, all.first(mid), map, transport);
+            out.Flush();
+            seqs = flows.Next();
+        }
+        seqs.m8.server_isn += second.lost_bytes;
+        Endpoint host = kHost;
+        host.port = second.host_port;
+        CaptureFileWriter out = CaptureFileWriter::Create(next, {});
+        Flows flows(out, seqs, host);
+        if (second.handshake) {
+            flows.m8_tcp.Open(all[mid - 1].t_ns);
+        }
+        (void)WriteTraffic(out, flows, all.subspan(mid), map, transport, host);
+        out.Flush();
+        return Replay(config_, {first, next}, {},
+                      [&](const nlohmann::json& j) { cycles.push_back(j); });
+    }
 
     std::vector<nlohmann::json> ReplayFile(const std::string& path) {
         std::vector<nlohmann::json> cycles;
@@ -609,6 +682,55 @@ TEST_F(ReplayFixture, EveryCaptureThatDoesNotContinueThePreviousIsAStreamOfItsOw
     EXPECT_EQ(after_cut[1]["corners_p"], once[0]["corners_p"]);
     EXPECT_EQ(after_cut[2]["corners_p"], once[1]["corners_p"]);
     EXPECT_NE(r.notes[0].find("truncated"), std::string::npos) << r.notes[0];
+}
+
+// The next file of a rotation (tcpdump -C or -G, the ring's segments) goes on with the same M8
+// flow where the file before left it: one stream, as the whole recording replays, over TCP and
+// UDP alike, and a few segments the capture lost at the boundary are a hole in it.
+TEST_F(ReplayFixture, TheNextPartOfARecordingGoesOnWithItsStream) {
+    const pt::RegisterMap map(config_.pt.registers);
+    for (const Transport transport : {Transport::kTcp, Transport::kUdp}) {
+        const std::string path = (dir_ / "whole.pcapng").string();
+        (void)WriteCapture(path, *traffic_, map, true, transport);
+        const auto whole = ReplayFile(path);
+        ASSERT_EQ(whole.size(), 2U);
+        std::vector<nlohmann::json> parts;
+        const ReplayReport r = ReplayTwoParts(transport, {}, parts);
+        EXPECT_EQ(r.totals.streams, 1U);
+        ASSERT_EQ(r.notes.size(), 2U);
+        EXPECT_NE(r.notes[1].find("continues the previous file"), std::string::npos) << r.notes[1];
+        ExpectSameCycles(parts, whole);
+        EXPECT_EQ(r.totals.stream_gaps, 0U);
+    }
+    std::vector<nlohmann::json> cycles;
+    const uint32_t lost = 3 * 1448;  // three segments
+    const ReplayReport r = ReplayTwoParts(Transport::kTcp, {.lost_bytes = lost}, cycles);
+    EXPECT_EQ(r.totals.streams, 1U);
+    EXPECT_EQ(r.totals.stream_gaps, 1U);
+    EXPECT_EQ(r.totals.stream_gap_bytes, lost);
+}
+
+// A file that begins within two seconds of the last one's end but whose M8 traffic is another
+// flow is another recording: a new connection (its handshake), the same connection far from
+// where the last file left it, another port of the host, over TCP or UDP. A stream of its own.
+TEST_F(ReplayFixture, AnotherRecordingRightAfterTheLastIsAStreamOfItsOwn) {
+    const struct {
+        Transport transport;
+        SecondPart second;
+        const char* what;
+    } cases[] = {
+        {Transport::kTcp, {.handshake = true}, "a new connection"},
+        {Transport::kTcp, {.lost_bytes = 1U << 30}, "sequence numbers 1 GiB on"},
+        {Transport::kTcp, {.host_port = 50002}, "another host port"},
+        {Transport::kUdp, {.host_port = 50002}, "datagrams to another port"},
+    };
+    for (const auto& c : cases) {
+        std::vector<nlohmann::json> cycles;
+        const ReplayReport r = ReplayTwoParts(c.transport, c.second, cycles);
+        EXPECT_EQ(r.totals.streams, 2U) << c.what;
+        ASSERT_EQ(r.notes.size(), 2U) << c.what;  // one line a file
+        EXPECT_EQ(r.notes[1].find("continues"), std::string::npos) << c.what << ": " << r.notes[1];
+    }
 }
 
 // A PT whose tilt is an input register while pan is a holding one: the poller reads both at
