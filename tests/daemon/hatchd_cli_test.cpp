@@ -1,7 +1,9 @@
 // The hatchd binary's exit codes and signals, as systemd sees them: every start-up failure
 // caused by the config or the command line exits 1 (which the unit's RestartPreventExitStatus
 // names, so a broken config fails once instead of restart-looping), run-time failures exit 2,
-// SIGHUP never kills it. Each run is a child stopped by its PID.
+// SIGHUP never kills it; `replay` of files that are no capture exits 2 naming them unless told
+// to keep going, and a `--loop` with nothing to play stops. Each run is a child stopped by its
+// PID.
 #include <fcntl.h>
 #include <netinet/in.h>
 #include <signal.h>
@@ -14,11 +16,13 @@
 
 #include <cctype>
 #include <chrono>
+#include <cstdint>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <future>
 #include <optional>
+#include <random>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -244,6 +248,103 @@ TEST_F(HatchdCli, SighupIsLoggedAndNeverKills) {
     const auto code = Wait(15s);
     ASSERT_TRUE(code.has_value()) << Log();
     EXPECT_EQ(*code, 0) << Log();
+}
+
+// Little-endian bytes of `v`, `n` of them.
+std::string Le(uint32_t v, int n) {
+    std::string out;
+    for (int i = 0; i < n; ++i) {
+        out += static_cast<char>((v >> (8 * i)) & 0xFFU);
+    }
+    return out;
+}
+
+// A classic pcap file header (microseconds, Ethernet) with `magic`.
+std::string PcapHeader(uint32_t magic = 0xA1B2C3D4U) {
+    return Le(magic, 4) + Le(2, 2) + Le(4, 2) + Le(0, 4) + Le(0, 4) + Le(65535, 4) + Le(1, 4);
+}
+
+// One record: an ARP frame (no M8, no Modbus) at 1.7e9 s; `caplen` as written in its header.
+std::string PcapArpRecord(uint32_t caplen = 42) {
+    const std::string frame = std::string(12, '\x02') + "\x08\x06" + std::string(28, '\0');
+    return Le(1'700'000'000U, 4) + Le(0, 4) + Le(caplen, 4) + Le(42, 4) + frame;
+}
+
+class HatchdReplay : public HatchdCli {
+  protected:
+    void SetUp() override {
+        HatchdCli::SetUp();
+        config_ = WriteConfig("").string();
+        good_ = (dir_ / "good.pcap").string();
+        std::ofstream(good_, std::ios::binary) << PcapHeader() << PcapArpRecord();
+    }
+    // What replay says of the good file when it plays it.
+    std::string GoodNote() const { return good_ + ": capture read to its end, 1 record(s)"; }
+
+    std::string config_;
+    std::string good_;
+};
+
+// Each input that is no capture: exit 2 with the file (and the byte where reading stopped) in
+// the message, the good capture after it never played; with --keep-going a warning with the same
+// words, then the good capture is played and the exit is 0.
+TEST_F(HatchdReplay, AFileThatIsNoCaptureExitsTwoNamingItUnlessKeepGoing) {
+    std::mt19937 random(19);
+    std::string noise(4096, '\0');
+    for (char& c : noise) {
+        c = static_cast<char>(random() & 0xFFU);
+    }
+    const fs::path dir = dir_ / "a-directory";
+    fs::create_directories(dir);
+    const struct {
+        std::string name, bytes, words;
+    } cases[] = {
+        {"random.pcap", noise, "not a pcap or pcapng capture, or corrupt (at byte 0)"},
+        // A whole file header and a record, but the magic of neither pcap nor pcapng.
+        {"magic.pcap", PcapHeader(0xA1B2C3D5U) + PcapArpRecord(),
+         "not a pcap or pcapng capture, or corrupt (at byte 0)"},
+        {"empty.pcap", "",
+         "not a pcap or pcapng capture (it ends inside the file header) (at byte 0)"},
+        // A good header, then a record longer than any frame: the next one cannot be found.
+        {"record.pcap", PcapHeader() + PcapArpRecord(0xFFFFFFF0U),
+         "not a pcap or pcapng capture, or corrupt (at byte 24)"},
+        {"", "", "is a directory, not a capture file"},
+    };
+    for (const auto& c : cases) {
+        const std::string bad = c.name.empty() ? dir.string() : (dir_ / c.name).string();
+        if (!c.name.empty()) {
+            std::ofstream(bad, std::ios::binary) << c.bytes;
+        }
+        EXPECT_EQ(Run({"replay", "--config", config_, bad, good_}), 2) << bad << "\n" << Log();
+        EXPECT_NE(Log().find(bad + ": " + c.words), std::string::npos) << Log();
+        EXPECT_EQ(Log().find(GoodNote()), std::string::npos) << Log();
+
+        EXPECT_EQ(Run({"replay", "--config", config_, "--keep-going", bad, good_}), 0)
+            << bad << "\n"
+            << Log();
+        EXPECT_NE(Log().find(" warning replay: skipped (--keep-going): " + bad + ": " + c.words),
+                  std::string::npos)
+            << Log();
+        EXPECT_NE(Log().find(GoodNote()), std::string::npos) << Log();
+    }
+}
+
+// --loop over a capture without M8 traffic would play nothing forever: it stops at once with
+// exit 2 and says why, as the library does (replay_test's ACaptureWithoutM8TrafficSaysSo).
+TEST_F(HatchdReplay, LoopOverACaptureWithoutM8TrafficExitsTwoInsteadOfSpinning) {
+    Spawn({"replay", "--config", config_, "--loop", good_});
+    const std::optional<int> code = Wait(10s);
+    ASSERT_TRUE(code.has_value()) << "still running\n" << Log();
+    EXPECT_EQ(*code, 2) << Log();
+    EXPECT_NE(Log().find("replay --loop: no M8 traffic: no TCP stream from port"),
+              std::string::npos)
+        << Log();
+    EXPECT_NE(Log().find("in any of the 1 capture(s): looping would replay nothing forever"),
+              std::string::npos)
+        << Log();
+    // Without --loop the same capture is played once and is no error.
+    EXPECT_EQ(Run({"replay", "--config", config_, good_}), 0) << Log();
+    EXPECT_NE(Log().find(GoodNote()), std::string::npos) << Log();
 }
 
 // The unit must not restart what exit 1 means (a config or command line that cannot work) and
