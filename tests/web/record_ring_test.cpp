@@ -357,13 +357,18 @@ RecordFlows FlowsOf(const DaemonConfig& c) {
     return f;
 }
 
-std::vector<json> ReplayCycles(const DaemonConfig& config, const std::string& path) {
+std::vector<json> ReplayCycles(const DaemonConfig& config,
+                               const std::vector<std::string>& files,
+                               ReplayReport* report = nullptr) {
     std::vector<json> cycles;
-    (void)Replay(config, {path}, {}, [&](const json& j) {
+    const ReplayReport r = Replay(config, files, {}, [&](const json& j) {
         json c = j;
         c.erase("t2_ms");  // the CPU's time, not the data's
         cycles.push_back(c);
     });
+    if (report != nullptr) {
+        *report = r;
+    }
     return cycles;
 }
 
@@ -439,9 +444,9 @@ TEST_F(RingReplay, ASavedRingReplaysToTheRecordersCyclesBitForBit) {
     const RingSaveResult saved = ring.Save("whole-run", 0);
     ASSERT_TRUE(saved.ok) << saved.error;
     ASSERT_GT(saved.files.size(), 5U);  // many segment boundaries, each crossed by both streams
-    const std::vector<json> reference = ReplayCycles(*config_, (dir_ / "record.pcapng").string());
+    const std::vector<json> reference = ReplayCycles(*config_, {(dir_ / "record.pcapng").string()});
     const std::vector<json> from_ring =
-        ReplayCycles(*config_, Concatenate(saved.files, dir_ / "saved.pcapng"));
+        ReplayCycles(*config_, {Concatenate(saved.files, dir_ / "saved.pcapng")});
     ASSERT_GE(reference.size(), 3U);
     ASSERT_EQ(from_ring.size(), reference.size());
     int found = 0;
@@ -451,6 +456,12 @@ TEST_F(RingReplay, ASavedRingReplaysToTheRecordersCyclesBitForBit) {
         EXPECT_EQ(from_ring[i], reference[i]) << "cycle " << i;
     }
     EXPECT_GE(found, 3);
+    // The segments as separate files, in order: each goes on with the streams of the one
+    // before, so replay plays them as one recording, to the same cycles.
+    ReplayReport report;
+    const std::vector<json> from_files = ReplayCycles(*config_, saved.files, &report);
+    EXPECT_EQ(report.totals.streams, 1U);
+    EXPECT_EQ(from_files, from_ring);
 }
 
 TEST_F(RingReplay, ARingThatLetTheStartGoReplaysTheScansItHoldsBitForBit) {
@@ -463,9 +474,9 @@ TEST_F(RingReplay, ARingThatLetTheStartGoReplaysTheScansItHoldsBitForBit) {
     EXPECT_GT(ring.stats().segments_deleted, 0U);
     const RingSaveResult saved = ring.Save("tail", 0);
     ASSERT_TRUE(saved.ok) << saved.error;
-    const std::vector<json> reference = ReplayCycles(*config_, (dir_ / "record.pcapng").string());
+    const std::vector<json> reference = ReplayCycles(*config_, {(dir_ / "record.pcapng").string()});
     const std::vector<json> tail =
-        ReplayCycles(*config_, Concatenate(saved.files, dir_ / "tail.pcapng"));
+        ReplayCycles(*config_, {Concatenate(saved.files, dir_ / "tail.pcapng")});
     ASSERT_FALSE(tail.empty());
     ASSERT_LT(tail.size(), reference.size());
     // A scan the ring holds from its start is measured as live measured it: the same corners
