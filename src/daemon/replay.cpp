@@ -63,17 +63,55 @@ pt::Table TableOf(uint8_t function_code) {
     return function_code == 4 ? pt::Table::kInput : pt::Table::kHolding;
 }
 
-// The time of a capture's first record, or nullopt when it has none (empty, unreadable).
-std::optional<int64_t> FirstRecordTime(const std::string& path) {
+// Where a capture's M8 traffic begins, as the capture reader selects and reassembles it: the
+// flow of its first TCP segment or datagram, and for TCP whether the connection opens in the
+// file and the sequence number of its first byte.
+struct M8Start {
+    bool udp = false;
+    capture::FlowEnds ends;
+    bool handshake = false;
+    uint32_t seq = 0;
+};
+
+// How a capture begins: what tells whether it continues the file before it.
+struct FileStart {
+    std::optional<int64_t> time_ns;  // of its first record; nullopt: empty or unreadable
+    std::optional<M8Start> m8;       // nullopt: no M8 traffic among its first kPeekRecords
+};
+
+// A part of a recording has M8 traffic within its first records (the sensor sends thousands of
+// segments a second); one that has none so early shows no flow to compare.
+constexpr int kPeekRecords = 2000;
+
+FileStart PeekStart(const std::string& path, const capture::CaptureReplayConfig& config) {
+    FileStart start;
     try {
         capture::CaptureFileReader reader = capture::CaptureFileReader::Open(path);
+        capture::CaptureSinks sinks;
+        sinks.on_m8_stream = [&](const capture::StreamEvent& ev) {
+            if (!start.m8 && ev.kind == capture::StreamEvent::Kind::kOpen) {
+                start.m8 = M8Start{false, ev.ends, !ev.mid_stream, ev.seq};
+            }
+        };
+        sinks.on_m8_datagram = [&](const capture::Datagram& d) {
+            if (!start.m8) {
+                start.m8 = M8Start{true, d.ends, false, 0};
+            }
+        };
+        capture::CaptureReplayer replayer(config, std::move(sinks));
         capture::CaptureRecord r;
-        if (reader.Next(r) == capture::ReadStatus::kRecord) {
-            return r.time_ns;
+        for (int n = 0;
+             !start.m8 && n < kPeekRecords && reader.Next(r) == capture::ReadStatus::kRecord; ++n) {
+            if (!start.time_ns) {
+                start.time_ns = r.time_ns;
+            }
+            if (r.kind == capture::CaptureRecord::Kind::kFrame) {
+                replayer.ProcessFrame(r.time_ns, r.link_type, r.data, r.original_length);
+            }
         }
     } catch (const std::exception&) {  // Play names the problem
     }
-    return std::nullopt;
+    return start;
 }
 
 // One stream: a capture, or the consecutive parts of one recording, through one engine. The
@@ -90,9 +128,12 @@ class Stream {
            const OnCycle& on_cycle)
         : config_(config),
           options_(options),
-          map_(map),
           report_(report),
-          assembler_(map, config.pt.poller.frozen_polls),
+          polls_(map,
+                 config.pt.poller.frozen_polls,
+                 [this](const pt::PtReading& reading, const std::optional<pt::PtSample>& sample) {
+                     OnPoll(reading, sample);
+                 }),
           engine_(
               EngineConfigFrom(config),
               [this, on_cycle](const CycleResult& r, const CycleContext& c) {
@@ -116,6 +157,38 @@ class Stream {
 
     /// The newest record time seen so far (INT64_MIN before any).
     int64_t latest_ns() const { return latest_ns_; }
+
+    /// Whether a capture that begins as `start` is the next part of this stream's recording:
+    /// it begins at most kContinuationGapNs after this stream's last record, and its M8 traffic
+    /// goes on where this stream's left off. For TCP that is a connection open at the end of
+    /// this stream, without a handshake, its sequence number at most `max_seq_jump` from where
+    /// the stream got to (the bytes a capture can lose, or repeat, at a boundary); for UDP the
+    /// same addresses and ports as this stream's last datagram. When either has no M8 traffic
+    /// to compare, the time alone decides.
+    bool Continues(const FileStart& start, uint32_t max_seq_jump) const {
+        if (!start.time_ns || latest_ns_ == INT64_MIN || *start.time_ns < latest_ns_ ||
+            *start.time_ns - latest_ns_ > kContinuationGapNs) {
+            return false;
+        }
+        if (!start.m8 || (!had_m8_tcp_ && !last_datagram_)) {
+            return true;
+        }
+        const M8Start& m8 = *start.m8;
+        if (m8.udp) {
+            return last_datagram_ && *last_datagram_ == m8.ends;
+        }
+        if (m8.handshake) {
+            return false;  // a new connection: another recording, or the sensor reconnected
+        }
+        for (const auto& [id, flow] : m8_tcp_) {
+            if (flow.ends == m8.ends) {
+                const auto jump = static_cast<int32_t>(m8.seq - flow.next_seq);
+                return jump >= -static_cast<int64_t>(max_seq_jump) &&
+                       jump <= static_cast<int64_t>(max_seq_jump);
+            }
+        }
+        return false;
+    }
 
     /// Plays one file. Throws ReplayInputError when it cannot be read (the stream stays usable).
     void Play(const std::string& path, bool continues) {
@@ -189,7 +262,7 @@ class Stream {
             report_.notes.push_back("stream " + std::to_string(report_.totals.streams + 1) + ": " +
                                     traffic_);
         }
-        FinishPoll();
+        polls_.Flush();
         engine_.Flush();
         report_.capture = replayer_.stats();
         report_.engine = engine_.status();
@@ -220,14 +293,36 @@ class Stream {
         capture::CaptureSinks sinks;
         sinks.on_m8_stream = [this](const capture::StreamEvent& ev) {
             See(ev.time_ns);
+            Follow(ev);
             m8_.OnStream(ev);
         };
         sinks.on_m8_datagram = [this](const capture::Datagram& d) {
             See(d.time_ns);
+            last_datagram_ = d.ends;
             m8_.OnDatagram(d);
         };
         sinks.on_modbus = [this](const capture::ModbusExchange& x) { OnModbus(x); };
         return sinks;
+    }
+
+    // Where each open M8 connection's stream has got to, for Continues.
+    void Follow(const capture::StreamEvent& ev) {
+        using Kind = capture::StreamEvent::Kind;
+        had_m8_tcp_ = true;
+        switch (ev.kind) {
+            case Kind::kOpen:
+                m8_tcp_[ev.stream_id] = {ev.ends, ev.seq};
+                break;
+            case Kind::kData:
+                m8_tcp_[ev.stream_id] = {ev.ends, ev.seq + static_cast<uint32_t>(ev.bytes.size())};
+                break;
+            case Kind::kHole:
+                m8_tcp_[ev.stream_id] = {ev.ends, ev.seq + static_cast<uint32_t>(ev.missing_bytes)};
+                break;
+            case Kind::kClose:
+                m8_tcp_.erase(ev.stream_id);
+                break;
+        }
     }
 
     void OnModbus(const capture::ModbusExchange& x) {
@@ -239,76 +334,19 @@ class Stream {
             ++report_.modbus_exceptions;
             return;
         }
-        // A poll is the register map's read plan: one read, or several when pan and tilt sit in
-        // different tables or a signal lies too far from them. The poller makes one sample of
-        // them all, stamped from the read holding pan (and tilt when it can). So the captured
-        // reads of the plan are gathered the same way: a read at or before the previous one's
-        // place in the plan starts the next poll, and the plan's last read ends one. Should a
-        // read of the poll be missing from the capture, the poll ends with what it has (and
-        // gives no sample when that lacks pan or tilt). An exchange that is no read of the
-        // plan (another client's, or an older map's) is a poll of its own, stamped by itself.
-        const pt::Table table = TableOf(x.function_code);
-        const std::vector<pt::ReadGroup>& plan = map_.read_plan();
-        std::size_t k = plan.size();
-        for (std::size_t i = 0; i < plan.size(); ++i) {
-            if (plan[i].table == table && plan[i].start == x.start_address &&
-                plan[i].count == x.registers.size()) {
-                k = i;
-                break;
-            }
-        }
-        if (k == plan.size() || plan.size() == 1) {
-            FinishPoll();
-            assembler_.Begin();
-            assembler_.AddRead(table, x.start_address, x.registers, x.request_time_ns,
-                               x.response_time_ns, true);
-            poll_open_ = true;
-            FinishPoll();
-            return;
-        }
-        if (poll_open_ && k <= poll_last_) {
-            FinishPoll();
-        }
-        if (!poll_open_) {
-            assembler_.Begin();
-            poll_open_ = true;
-        }
-        assembler_.AddRead(table, x.start_address, x.registers, x.request_time_ns,
-                           x.response_time_ns, plan[k].essential);
-        poll_last_ = k;
-        if (k + 1 == plan.size() || !LaterRegisterRead(plan, k)) {
-            FinishPoll();
-        }
+        polls_.AddRead(TableOf(x.function_code), x.start_address, x.registers, x.request_time_ns,
+                       x.response_time_ns);
     }
 
-    // Whether the plan holds a register read after read k: the capture holds no coil or
-    // discrete-input reads (FC01/02), so a poll whose tail is such reads ends at its last
-    // register read.
-    static bool LaterRegisterRead(const std::vector<pt::ReadGroup>& plan, std::size_t k) {
-        for (std::size_t i = k + 1; i < plan.size(); ++i) {
-            if (plan[i].table == pt::Table::kHolding || plan[i].table == pt::Table::kInput) {
-                return true;
-            }
-        }
-        return false;
-    }
-
-    // The poll gathered so far becomes a platform sample and a PT sample, as the poller's does.
-    void FinishPoll() {
-        if (!poll_open_) {
-            return;
-        }
-        poll_open_ = false;
-        const pt::PtReading& reading = assembler_.reading();
+    // A poll of the captured reads becomes a platform sample and a PT sample, as the poller's
+    // does.
+    void OnPoll(const pt::PtReading& reading, const std::optional<pt::PtSample>& sample) {
         // The platform registers may share a read with pan and tilt or have their own.
         const std::optional<Eigen::Vector3d> platform =
             PlatformFromReading(reading, config_.world.platform_xyz_m.z());
         if (platform) {
             engine_.OnPlatformSample(reading.platform_t_ns, *platform);
         }
-        // Replay cannot know the commander's expected motion: without a moving bit the frozen
-        // check sees only the heartbeat.
-        const std::optional<pt::PtSample> sample = assembler_.Finish(false);
         if (!sample) {
             if (!platform) {
                 ++report_.modbus_not_decoded;
@@ -320,12 +358,16 @@ class Stream {
 
     const DaemonConfig& config_;
     const ReplayOptions& options_;
-    const pt::RegisterMap& map_;
     ReplayReport& report_;
-    pt::SampleAssembler assembler_;
-    bool poll_open_ = false;     // reads of a poll gathered, its sample not made yet
-    std::size_t poll_last_ = 0;  // the plan's index of the poll's latest read
+    pt::RecordedPolls polls_;  // its polls go to the engine
     int64_t latest_ns_ = INT64_MIN;
+    struct M8Flow {
+        capture::FlowEnds ends;
+        uint32_t next_seq = 0;  // the sequence number of the stream's next byte
+    };
+    std::map<uint32_t, M8Flow> m8_tcp_;  // the open M8 connections, by stream id
+    bool had_m8_tcp_ = false;            // any M8 connection, open or closed since
+    std::optional<capture::FlowEnds> last_datagram_;
     bool closed_ = false;
     bool has_m8_ = false;
     bool played_ = false;  // a file of this stream was read without error
@@ -343,6 +385,10 @@ ReplayReport Replay(const DaemonConfig& config,
                     const std::function<void(const nlohmann::json&)>& emit) {
     ReplayReport report;
     const pt::RegisterMap map(config.pt.registers);
+    const capture::CaptureReplayConfig capture_config = CaptureConfigFrom(config);
+    // What the reassembler holds waiting for a late segment is what a boundary may skip or
+    // repeat: about half a second of the sensor's stream.
+    const uint32_t max_seq_jump = capture_config.tcp.max_held_bytes;
     uint64_t seq = 0;
     const Stream::OnCycle on_cycle = [&](const ScanEngine& engine, const CycleResult& r,
                                          const CycleContext& c) {
@@ -378,10 +424,8 @@ ReplayReport Replay(const DaemonConfig& config,
             }
         };
         for (const std::string& f : files) {
-            const std::optional<int64_t> first = FirstRecordTime(f);
-            const bool continues = stream && first && stream->latest_ns() != INT64_MIN &&
-                                   *first >= stream->latest_ns() &&
-                                   *first - stream->latest_ns() <= kContinuationGapNs;
+            const bool continues =
+                stream && stream->Continues(PeekStart(f, capture_config), max_seq_jump);
             if (!continues) {
                 close();
                 stream = std::make_unique<Stream>(config, options, map, report, on_cycle);
