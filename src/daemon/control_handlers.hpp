@@ -1,4 +1,4 @@
-// What the live daemon's control commands do (design.md "JSON over TCP", docs/plc.md "Control
+// What the live daemon's control commands do (tools/hatchctl/README.md, docs/plc.md "Control
 // block"): scan, stop, inhibit, resume, set_platform, debug_images and save_ring from the JSON
 // socket and the page, and the PLC's command word. The class is given the parts it drives (the
 // scan controller, the engine, the page's wiring, the warning limiter) and three hooks into the

@@ -147,7 +147,8 @@ void LiveDaemon::Impl::Build() {
     // set_platform is refused with a modbus source: this z is the loaded one for the whole run.
     platform_default_z_m = control->platform().xyz_m.z();
 
-    // The poller thread only posts: everything else happens on the loop (design.md).
+    // The poller thread only posts: everything else happens on the loop (one thread runs the data
+    // path).
     std::weak_ptr<bool> alive_w = alive;
     poller = std::make_unique<pt::Poller>(
         pt::RegisterMap(cfg.pt.registers), cfg.pt.poller,

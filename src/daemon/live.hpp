@@ -1,4 +1,4 @@
-// `hatchd run` (design.md "The flow"): the live graph on one Asio io_context. The M8 TCP client
+// `hatchd run` (README.md "Commands"): the live graph on one Asio io_context. The M8 TCP client
 // (or UDP receiver) hands framed packets to the ScanEngine; the PT poller thread posts its
 // samples into the loop; a tick timer finishes scans whose data stopped and drives the scan
 // controller; every cycle goes to the JSON server, the log and (with `record`) the capture.
@@ -52,7 +52,8 @@ class LiveDaemon {
     /// Prompt (at most one PT response timeout). Idempotent. Call on the loop thread.
     void Stop();
 
-    /// The `status` object of design.md (without the server's "clients" part).
+    /// The `status` reply (tools/hatchctl/README.md, docs/json-schema/) (without the server's
+    /// "clients" part).
     nlohmann::json Status() const;
     /// The bound JSON port (useful with server.port 0); 0 when the server is disabled.
     uint16_t json_port() const;

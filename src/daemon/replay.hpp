@@ -1,4 +1,4 @@
-// Replay (design.md "Replay is the same graph with other sources"): the capture reader yields
+// Replay (README.md "Commands"; the live graph with other sources): the capture reader yields
 // the M8 stream (or datagrams) and the Modbus/TCP exchanges with their capture times; they go
 // through the same ScanEngine as live traffic. No threads; as fast as possible, or paced.
 #pragma once
@@ -136,9 +136,9 @@ struct ReplayReport {
 };
 
 /// Plays `files` in order, each through an engine of its own unless it continues the previous
-/// one (kContinuationGapNs); every cycle goes to `emit` as the JSON object of design.md (seq
-/// counts on across files and loops). Throws ReplayInputError for a capture that cannot be read
-/// (see ReplayOptions::keep_going), and for a --loop over captures without any M8 traffic
+/// one (kContinuationGapNs); every cycle goes to `emit` as the cycle object of docs/cycle-object.md
+/// (seq counts on across files and loops). Throws ReplayInputError for a capture that cannot be
+/// read (see ReplayOptions::keep_going), and for a --loop over captures without any M8 traffic
 /// (which would play nothing forever); bad packets inside a readable capture are counted and
 /// reported, never thrown.
 ReplayReport Replay(const DaemonConfig& config,

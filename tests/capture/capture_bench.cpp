@@ -1,4 +1,4 @@
-// Read + reassemble throughput on an M8-like TCP capture (capture task item 7): one 12 s crane
+// Read + reassemble throughput on an M8-like TCP capture: one 12 s crane
 // cycle at ~1077 packets/s (~90 MB), generated in memory once. Target: >= 1 GB/s of capture.
 #include <benchmark/benchmark.h>
 

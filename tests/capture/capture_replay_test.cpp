@@ -1,4 +1,4 @@
-// End-to-end capture reading (capture task item 6): writer → file image → reader → reassembly →
+// End-to-end capture reading: writer → file image → reader → reassembly →
 // sinks, for every scenario the task lists. Streams are M8-shaped bytes from a fixed seed, so
 // each test knows exactly which bytes must come out.
 #include "hatch/capture/capture_replay.hpp"

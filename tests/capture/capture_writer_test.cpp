@@ -1,4 +1,4 @@
-// The writer (capture task item 5): the TCP connection model, segmentation, fragmentation, and
+// The writer: the TCP connection model, segmentation, fragmentation, and
 // tshark's verdict on what it writes (no malformed packets, no checksum errors).
 #include "hatch/capture/capture_writer.hpp"
 

@@ -1,4 +1,4 @@
-// pcap / pcapng reading (capture task item 1), checked against hand-built files and libpcap.
+// pcap / pcapng reading, checked against hand-built files and libpcap.
 #include "hatch/capture/file_reader.hpp"
 
 #include <gtest/gtest.h>

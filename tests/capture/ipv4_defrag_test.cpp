@@ -1,4 +1,4 @@
-// IPv4 fragment reassembly (capture task item 1): order, duplicates, overlaps, timeouts, bounds.
+// IPv4 fragment reassembly: order, duplicates, overlaps, timeouts, bounds.
 #include "hatch/capture/ipv4_defrag.hpp"
 
 #include <gtest/gtest.h>

@@ -1,4 +1,4 @@
-// MBAP framing and request/response matching (capture task item 4).
+// MBAP framing and request/response matching.
 #include "hatch/capture/modbus_tcp.hpp"
 
 #include <gtest/gtest.h>

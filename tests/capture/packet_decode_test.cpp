@@ -1,4 +1,4 @@
-// Link, IPv4, TCP and UDP decoding (capture task item 1) against hand-computed headers.
+// Link, IPv4, TCP and UDP decoding against hand-computed headers.
 #include "hatch/capture/packet_decode.hpp"
 
 #include <gtest/gtest.h>

@@ -1,4 +1,4 @@
-// TCP stream reassembly of one direction (capture task item 2).
+// TCP stream reassembly of one direction.
 #include "hatch/capture/tcp_reassembly.hpp"
 
 #include <gtest/gtest.h>

@@ -1,4 +1,4 @@
-// libFuzzer target for the capture reader and everything behind it (capture task item 7): the
+// libFuzzer target for the capture reader and everything behind it: the
 // reader never crashes and never reads outside its input (ASan/UBSan watch).
 //
 // Input: first byte even → the rest is a capture file image; odd → the rest is a sequence of

@@ -1,5 +1,6 @@
 // Angle track: interpolation against an analytic trajectory, wrap, gap refusal, extrapolation
-// horizon, Wait/Ok/Never, physics rejections (frames.md "Time"; pt-modbus.md §4).
+// horizon, Wait/Ok/Never, physics rejections (docs/frames.md "Time"; drivers/pt/README.md
+// "Timestamps and sample checks").
 #include "hatch/pt/angle_track.hpp"
 
 #include "../core/enum_table_check.hpp"

@@ -132,8 +132,9 @@ inline std::string PtyProblem() {
     return std::string("posix_openpt: ") + std::strerror(e);
 }
 
-/// A linked pty pair from socat (pt-modbus.md §5): two paths in a fresh temp dir. Start()
-/// returns false with error() saying why (a missing /dev/pts named as such).
+/// A linked pty pair from socat (drivers/pt/README.md "Testing without hardware"): two paths in a
+/// fresh temp dir. Start() returns false with error() saying why (a missing /dev/pts named as
+/// such).
 class PtyPair {
   public:
     bool Start() {

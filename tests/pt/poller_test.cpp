@@ -2,11 +2,12 @@
 // pymodbus 3.0.0 (TCP and RTU), sweeping at 8 deg/s; faults: late replies, exceptions, a killed
 // and restarted server, dropped connections, frozen values, impossible jumps.
 //
-// Accuracy budget (stated, pt-modbus.md §4): a sample's value was taken by the server at some
-// instant inside its request/response window, so against the truth at the midpoint it is off by
-// at most |ω|·(RTT/2) plus the 0.01 deg register resolution (±0.005 deg rounding). Between two
-// samples the linear interpolation adds the chord error a·h²/8 (≤ 0.003 deg at 60 deg/s², 20 ms).
-// We allow |ω|·(uncertainty + 0.5 ms) + 0.006 deg per sample and + 0.004 deg between samples.
+// Accuracy budget (stated, drivers/pt/README.md "Accuracy budget (what the tests assert)"): a
+// sample's value was taken by the server at some instant inside its request/response window, so
+// against the truth at the midpoint it is off by at most |ω|·(RTT/2) plus the 0.01 deg register
+// resolution (±0.005 deg rounding). Between two samples the linear interpolation adds the chord
+// error a·h²/8 (≤ 0.003 deg at 60 deg/s², 20 ms). We allow |ω|·(uncertainty + 0.5 ms) + 0.006 deg
+// per sample and + 0.004 deg between samples.
 #include "hatch/pt/poller.hpp"
 
 #include "../core/enum_table_check.hpp"
@@ -557,9 +558,9 @@ class RtuLate : public ::testing::Test {
 
 TEST_F(RtuLate, LateReplyIsFlushedNotReadAsTheNextAnswer) {
     // RTU frames have no transaction id: without the wait-and-flush a late reply would be read
-    // as the next poll's answer, one poll stale with a fresh stamp (pt-modbus.md §2).
-    // 60 + 12 ms: after the 50 ms timeout, well before the end of the 50 ms wait (the margin
-    // keeps the test honest on a loaded machine; later replies are the next test's case).
+    // as the next poll's answer, one poll stale with a fresh stamp (drivers/pt/README.md "Rules the
+    // code keeps"). 60 + 12 ms: after the 50 ms timeout, well before the end of the 50 ms wait (the
+    // margin keeps the test honest on a loaded machine; later replies are the next test's case).
     sim_->InjectLateReplies(2, 60 * kMs);
     const auto samples = col_.Take(60, milliseconds(6000));
     ASSERT_EQ(samples.size(), 60u);
@@ -573,9 +574,9 @@ TEST_F(RtuLate, LateReplyIsFlushedNotReadAsTheNextAnswer) {
 
 TEST_F(RtuLate, VeryLateReplyCascadeIsBrokenByTheTooFastReplyGuard) {
     // A reply later than timeout + wait lands in the next transaction; from then on every read
-    // would get the previous request's reply, already waiting, at once (pt-modbus.md §2). The
-    // guard spots that reply by its impossible round trip, drops it and flushes.
-    // Reply 1 comes at ~122 ms: after the 50 ms timeout and 50 ms wait, inside request 2's
+    // would get the previous request's reply, already waiting, at once (drivers/pt/README.md "Rules
+    // the code keeps"). The guard spots that reply by its impossible round trip, drops it and
+    // flushes. Reply 1 comes at ~122 ms: after the 50 ms timeout and 50 ms wait, inside request 2's
     // window; the peer then answers every later request while the poller waits for the next.
     sim_->InjectLateReplies(1, 110 * kMs);
     const auto samples = col_.Take(50, milliseconds(6000));
@@ -616,7 +617,8 @@ TEST(PollerRtu, Rs485ModeOnAPtyFailsToConnectAndIsCounted) {
     ASSERT_TRUE(pty.Start()) << pty.error();
     Collector col;
     PollerConfig pc = RtuConfig(pty.a());
-    pc.rtu.rs485 = true;  // TIOCSRS485 is ENOTTY on a pty (pt-modbus.md §5)
+    pc.rtu.rs485 =
+        true;  // TIOCSRS485 is ENOTTY on a pty (drivers/pt/README.md "Testing without hardware")
     Poller poller(RegisterMap(DefaultRegisterMapConfig()), pc, col.Callback());
     poller.Start();
     ASSERT_TRUE(

@@ -1,5 +1,6 @@
-// PT simulator: answers an independent client (mbpoll, pt-modbus.md §3) with the register map,
-// follows written targets with the trapezoidal motion model, and injects exceptions.
+// PT simulator: answers an independent client (mbpoll, drivers/pt/README.md "Testing without
+// hardware") with the register map, follows written targets with the trapezoidal motion model, and
+// injects exceptions.
 #include "hatch/pt/pt_sim.hpp"
 
 #include <gtest/gtest.h>

@@ -1,6 +1,6 @@
 #!/usr/bin/python3
 """A PT emulator on pymodbus 3.0.0 (Debian python3-pymodbus): a Modbus peer the project did not
-write, for the poller tests (pt-modbus.md section 3). Run with /usr/bin/python3.
+write, for the poller tests (drivers/pt/README.md "Testing without hardware"). Run with /usr/bin/python3.
 
 Register layout (PDU addresses, the project's default map): holding 0-1 pan int32 in 0.01 deg
 ABCD, wrapped into [0, 360); 2-3 tilt int32 0.01 deg; 4 status (bit 0 moving). The values are
@@ -38,7 +38,7 @@ class LiveBlock(ModbusSequentialDataBlock):
     """Holding registers whose pan/tilt words follow the analytic trajectory."""
 
     def __init__(self, args, t0_ns):
-        # Block at 1 with zero_mode left off: PDU address a is values[a] (pt-modbus.md section 3).
+        # Block at 1 with zero_mode left off: PDU address a is values[a] (drivers/pt/README.md "Testing without hardware").
         super().__init__(1, [0] * 32)
         self.args = args
         self.t0_ns = t0_ns

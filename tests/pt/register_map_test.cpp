@@ -1,5 +1,6 @@
 // Register map: the 123456.0 float vectors in all four orders, int32 in both word orders,
-// round trips, config errors, read planning (pt-modbus.md §1, §2).
+// round trips, config errors, read planning (drivers/pt/README.md "Register map", "Rules the code
+// keeps").
 #include "hatch/pt/register_map.hpp"
 
 #include "../core/enum_table_check.hpp"
@@ -26,7 +27,7 @@ struct OrderVector {
     std::uint16_t w1;
 };
 
-// 123456.0f = 0x47F12000 (pt-modbus.md §2, the textbook layouts).
+// 123456.0f = 0x47F12000 (drivers/pt/README.md "Rules the code keeps", the textbook layouts).
 constexpr std::array<OrderVector, 4> kFloatVectors = {{
     {"ABCD", Order::kBig, Order::kBig, 0x47F1, 0x2000},
     {"CDAB", Order::kLittle, Order::kBig, 0x2000, 0x47F1},
@@ -68,7 +69,7 @@ TEST(RegisterMapSwaps, Float123456AllFourOrdersEncode) {
 
 TEST(RegisterMapSwaps, Int32BothWordOrders) {
     // -123456789 = 0xF8A432EB; high word first (Oriental Motor AZ) and low word first
-    // (Inovance), pt-modbus.md §1.
+    // (Inovance), drivers/pt/README.md "Register map".
     RegisterMapConfig c = DefaultRegisterMapConfig();
     c[Signal::kTiltPos].scale = 1.0;
     const std::array<std::uint16_t, 2> big = {0xF8A4, 0x32EB};

@@ -1,4 +1,4 @@
-// Angle track (frames.md "Time"; pt-modbus.md §4).
+// Angle track (docs/frames.md "Time"; drivers/pt/README.md "Timestamps and sample checks").
 #include "hatch/pt/angle_track.hpp"
 
 #include <cmath>
@@ -86,7 +86,8 @@ double AngleTrack::PanDelta(double from, double to) const {
     const double d = to - from;
     if (!config_.pan_wrap)
         return d;
-    // Shortest signed difference across the wrap (pt-modbus.md §4 "unwrap pan").
+    // Shortest signed difference across the wrap (drivers/pt/README.md "Timestamps and sample
+    // checks").
     return std::remainder(d, config_.pan_wrap_period_rad);
 }
 

@@ -1,4 +1,4 @@
-// PT commander (pt-modbus.md §1: 32-bit targets in one FC16 write).
+// PT commander (drivers/pt/README.md "Register map": 32-bit targets in one FC16 write).
 #include "hatch/pt/commander.hpp"
 
 #include <algorithm>

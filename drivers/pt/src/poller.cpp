@@ -1,4 +1,4 @@
-// PT poller (pt-modbus.md §2 "Timeouts", "Late responses", "Recovery"; §4 "Timestamping").
+// PT poller (drivers/pt/README.md "Rules the code keeps", "Timestamps and sample checks").
 #include "hatch/pt/poller.hpp"
 
 #include <modbus.h>
@@ -157,7 +157,8 @@ Poller::Poller(RegisterMap map,
                                    std::move(on_command));
     impl_->rtt_ring.assign(impl_->cfg.rtt_window, 0);
     if (impl_->cfg.link == LinkKind::kRtu) {
-        // t3.5 (pt-modbus.md §4): 3.5 characters, fixed at 1.75 ms above 19200 baud.
+        // t3.5 (drivers/pt/README.md "Rules the code keeps"): 3.5 characters, fixed at 1.75 ms
+        // above 19200 baud.
         const RtuLinkConfig& r = impl_->cfg.rtu;
         const int bits = 1 + r.data_bits + (r.parity == 'N' ? 0 : 1) + r.stop_bits;
         impl_->char_ns = bits * 1e9 / r.baud;
@@ -223,8 +224,8 @@ PollerStats Poller::Stats() const {
 }
 
 void Poller::Impl::WaitUntil(std::int64_t deadline_ns) {
-    // Absolute-time sleep (pt-modbus.md §4: pacing with clock_nanosleep TIMER_ABSTIME), in
-    // slices so a Stop is seen promptly.
+    // Absolute-time sleep (drivers/pt/README.md "Rules the code keeps": pacing with clock_nanosleep
+    // TIMER_ABSTIME), in slices so a Stop is seen promptly.
     while (!stop) {
         const std::int64_t now = MonotonicNowNs();
         if (now >= deadline_ns)
@@ -261,7 +262,7 @@ bool Poller::Impl::Connect() {
         modbus_set_slave(ctx, cfg.unit_id);
         modbus_set_response_timeout(ctx, sec, usec);
         modbus_set_byte_timeout(ctx, 0, 0);  // the response timeout covers the whole reply
-        // Error recovery stays at the default NONE: LINK mode loops forever (pt-modbus.md §2).
+        // Error recovery stays at the default NONE: LINK mode loops forever (drivers/pt/README.md).
         ok = modbus_connect(ctx) == 0;
         err = errno;
         if (ok && cfg.link == LinkKind::kRtu) {
@@ -269,7 +270,7 @@ bool Poller::Impl::Connect() {
                 err = errno;
                 ok = false;
             } else {
-                modbus_flush(ctx);  // leftovers from an earlier session (pt-modbus.md §2)
+                modbus_flush(ctx);  // leftovers from an earlier session (drivers/pt/README.md)
             }
         }
     }
@@ -297,7 +298,8 @@ void Poller::Impl::RecordRtt(std::int64_t rtt_ns) {
     rtt_ring[rtt_next % rtt_ring.size()] = rtt_ns;
     ++rtt_next;
     const std::size_t n = std::min(rtt_next, rtt_ring.size());
-    // The running median for the slow-RTT flag, refreshed every 32 polls (pt-modbus.md §4.3).
+    // The running median for the slow-RTT flag, refreshed every 32 polls (drivers/pt/README.md
+    // "Timestamps and sample checks").
     if (rtt_next <= 8 || rtt_next % 32 == 0) {
         std::vector<std::int64_t> tmp(rtt_ring.begin(),
                                       rtt_ring.begin() + static_cast<std::ptrdiff_t>(n));
@@ -336,8 +338,8 @@ void Poller::Impl::HandleError(int err) {
         stats.state = LinkState::kDisconnected;
         return;
     }
-    // A late reply would poison the next transaction (pt-modbus.md §2 "Late responses poison
-    // the next transaction"): let it arrive, then drop it.
+    // A late reply would poison the next transaction (drivers/pt/README.md "Rules the code
+    // keeps"): let it arrive, then drop it.
     DrainLateReplies();
 }
 
@@ -473,7 +475,8 @@ void Poller::Impl::PollOnce() {
         if (on_exchange && (g.table == Table::kHolding || g.table == Table::kInput)) {
             on_exchange(ReadExchange{g.table, g.start, block, t0, t1});
         }
-        // Stamp: the request/response midpoint; uncertainty half the RTT (pt-modbus.md §4).
+        // Stamp: the request/response midpoint; uncertainty half the RTT (drivers/pt/README.md
+        // "Timestamps and sample checks").
         assembler.AddRead(g.table, g.start, block, t0, t1, g.essential);
         if (g.essential) {
             rtt = t1 - t0;
@@ -482,7 +485,8 @@ void Poller::Impl::PollOnce() {
     consecutive_timeouts = 0;
     consecutive_protocol_errors = 0;
     // Frozen: the device serves a cached value while it says (or we expect) it moves
-    // (pt-modbus.md §4 "Stale-data detection"); the assembler flags it, as replay's does.
+    // (drivers/pt/README.md "Timestamps and sample checks"); the assembler flags it, as replay's
+    // does.
     std::optional<PtSample> sample = assembler.Finish(motion_expected);
     if (!sample) {
         std::lock_guard<std::mutex> lock(stats_mutex);
@@ -519,7 +523,8 @@ void Poller::Impl::Run() {
     while (!stop) {
         if (!connected) {
             if (!Connect()) {
-                // Exponential backoff (pt-modbus.md §2 "Recovery"), never the library's own.
+                // Exponential backoff (drivers/pt/README.md "Rules the code keeps"), never the
+                // library's own.
                 WaitUntil(MonotonicNowNs() + backoff_ns);
                 backoff_ns = std::min(backoff_ns * 2, cfg.reconnect_max_ns);
                 continue;

@@ -1,4 +1,5 @@
-// Register map codec and read planner (pt-modbus.md §1, §2 "Float helpers").
+// Register map codec and read planner (drivers/pt/README.md "Register map", "Rules the code
+// keeps").
 #include "hatch/pt/register_map.hpp"
 
 #include <algorithm>
@@ -45,7 +46,8 @@ Span SpanOf(const SignalSpec& spec) {
 }  // namespace
 
 bool OrdersFromLayout(std::string_view layout, Order& word_order, Order& byte_order) {
-    // pt-modbus.md §1: ABCD = big/big, CDAB = little words, BADC = little bytes, DCBA = both.
+    // drivers/pt/README.md "Register map": ABCD = big/big, CDAB = little words, BADC = little
+    // bytes, DCBA = both.
     const bool abcd = layout == "ABCD";
     const bool cdab = layout == "CDAB";
     const bool badc = layout == "BADC";
@@ -223,7 +225,7 @@ void RegisterMap::Validate() const {
     }
 
     // Pan and tilt must come from one read when they share a table, or the sample mixes two
-    // instants (pt-modbus.md §1 "one contiguous read group").
+    // instants (drivers/pt/README.md "Register map": one read for pan, tilt and status).
     const SignalSpec& pan = config_[Signal::kPanPos];
     const SignalSpec& tilt = config_[Signal::kTiltPos];
     if (pan.table == tilt.table) {

@@ -1,4 +1,5 @@
-// Frozen-value detection, sample assembly and recorded polls (pt-modbus.md §4).
+// Frozen-value detection, sample assembly and recorded polls (drivers/pt/README.md "Timestamps and
+// sample checks").
 #include "hatch/pt/sample_checks.hpp"
 
 #include <vector>

@@ -1,7 +1,7 @@
-// From a capture file to the M8 byte stream, M8 datagrams and PT exchanges (capture task items
-// 1-4; what replay reads: README.md "Commands", `hatchd replay`). Single-threaded,
-// no I/O of its own beyond the reader; every frame is decoded within its bounds and every
-// rejection is counted by reason in CaptureStats.
+// From a capture file to the M8 byte stream, M8 datagrams and PT exchanges
+// (what replay reads: README.md "Commands", `hatchd replay`). Single-threaded, no I/O of its own
+// beyond the reader; every frame is decoded within its bounds and every rejection is counted by
+// reason in CaptureStats.
 #pragma once
 
 #include <cstdint>

@@ -1,4 +1,4 @@
-// Capture writing for the simulator and `record` (capture task item 5): pcapng (default) or
+// Capture writing for the simulator and `record`: pcapng (default) or
 // classic pcap files, frames built from Ethernet (or another link type), IPv4, TCP and UDP
 // headers with correct checksums, a TCP connection model, UDP with IPv4 fragmentation, Modbus/TCP
 // exchanges, and PT sample custom blocks (README.md).

@@ -1,4 +1,4 @@
-// pcap and pcapng reader (capture task item 1; the formats: drivers/capture/README.md).
+// pcap and pcapng reader (the formats: drivers/capture/README.md).
 //
 // Why our own block parser rather than libpcap: libpcap 1.10's pcapng reader refuses a file whose
 // interfaces have different link types (dumpcap writes such files when it records `any` plus a

@@ -1,5 +1,5 @@
-// The hand-off structs between the capture reader and its consumers (drivers/capture/README.md;
-// capture task items 2-4). They are plain data so the daemon can wire the M8 framer
+// The hand-off structs between the capture reader and its consumers (drivers/capture/README.md).
+// They are plain data so the daemon can wire the M8 framer
 // (drivers/m8) and the PT register map (drivers/pt) to them without this room depending on
 // either.
 #pragma once

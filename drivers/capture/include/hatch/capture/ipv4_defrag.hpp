@@ -1,5 +1,5 @@
-// IPv4 fragment reassembly (RFC 791 §3.2, RFC 815 hole tracking) with bounded memory
-// (capture task item 1): a fixed number of datagrams in progress, a byte budget, a timeout.
+// IPv4 fragment reassembly (RFC 791 §3.2, RFC 815 hole tracking) with bounded memory:
+// a fixed number of datagrams in progress, a byte budget, a timeout.
 #pragma once
 
 #include <cstdint>

@@ -1,4 +1,4 @@
-// Modbus/TCP in captures (capture task item 4): MBAP framing of each direction's reassembled
+// Modbus/TCP in captures: MBAP framing of each direction's reassembled
 // byte stream, and request/response matching by transaction id and unit id (Modbus Messaging
 // on TCP/IP Implementation Guide v1.0b, §3.1.3; Modbus Application Protocol v1.1b3 §6).
 #pragma once

@@ -1,4 +1,4 @@
-// Link-layer, IPv4, TCP and UDP header decoding of one captured frame (capture task item 1).
+// Link-layer, IPv4, TCP and UDP header decoding of one captured frame.
 // Pure functions: no state, no allocation, every read bounded by the span they are given.
 #pragma once
 

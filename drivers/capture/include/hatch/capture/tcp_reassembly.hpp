@@ -1,4 +1,4 @@
-// TCP byte-stream reassembly of one direction of one connection (capture task item 2): what
+// TCP byte-stream reassembly of one direction of one connection: what
 // the receiving application would have read, plus explicit holes where the capture lost bytes,
 // so the M8 framer resyncs on the packet signature after them (docs/m8-wire.md "Transport").
 #pragma once

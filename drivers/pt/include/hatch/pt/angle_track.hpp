@@ -1,6 +1,6 @@
-// Angle track: host time → (pan, tilt) from timed PT samples (frames.md "Time"; pt-modbus.md §4
-// "Interpolation per LiDAR point time" and "Stale-data detection"). Pure; fixed-size ring
-// allocated at construction; Insert and Query never throw and never allocate.
+// Angle track: host time → (pan, tilt) from timed PT samples (docs/frames.md "Time";
+// drivers/pt/README.md "Timestamps and sample checks"). Pure; fixed-size ring allocated at
+// construction; Insert and Query never throw and never allocate.
 #pragma once
 
 #include <array>
@@ -47,7 +47,7 @@ std::optional<PtSample> SampleFromReading(const PtReading& reading,
 
 struct AngleTrackConfig {
     std::size_t capacity = 1024;  ///< samples kept (20 s at 50 Hz)
-    std::int64_t latency_ns = 0;  ///< L: a sample's angle was true at (t − L) (frames.md)
+    std::int64_t latency_ns = 0;  ///< L: a sample's angle was true at t − L (docs/frames.md "Time")
     std::int64_t max_gap_ns = 100'000'000;           ///< never interpolate across a longer gap
     std::int64_t max_extrapolation_ns = 30'000'000;  ///< horizon beyond the newest sample
     /// How long after (t + L) a query may answer Wait before it gives up (extrapolates within the

@@ -1,5 +1,5 @@
 // A small thread-safe bounded FIFO: commands into the poller thread, samples out of it
-// (design.md "The flow": the poller posts samples; commands go to it through a queue).
+// (the poller thread posts samples to the loop; commands reach it through a queue).
 #pragma once
 
 #include <chrono>

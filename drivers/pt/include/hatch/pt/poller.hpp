@@ -1,6 +1,7 @@
 // The PT poller: one thread that owns the libmodbus context, reads the register map at a fixed
 // rate, stamps each sample on CLOCK_MONOTONIC, recovers from timeouts and link loss by itself,
-// and sends queued writes between polls (pt-modbus.md §2, §4; design.md "The flow").
+// and sends queued writes between polls (drivers/pt/README.md "Rules the code keeps", "Timestamps
+// and sample checks").
 #pragma once
 
 #include <array>
@@ -55,9 +56,9 @@ struct PollerConfig {
     std::int64_t slow_rtt_floor_ns = 2'000'000;  ///< ... and above this floor
     /// RTU: a reply faster than this fraction of the wire time of request + response was
     /// already waiting in the buffer, so it answers an earlier request (the one-poll-behind
-    /// cascade of pt-modbus.md §2): it is dropped and the line drained. A real line can never
-    /// beat its wire time; the margin covers baud-rate tolerance. Set 0 on a pty whose peer
-    /// does not emulate wire time.
+    /// cascade of drivers/pt/README.md "Rules the code keeps"): it is dropped and the line drained.
+    /// A real line can never beat its wire time; the margin covers baud-rate tolerance. Set 0 on a
+    /// pty whose peer does not emulate wire time.
     double rtu_min_rtt_fraction = 0.95;
     std::size_t command_queue_capacity = 16;
     std::size_t rtt_window = 1024;  ///< RTTs kept for the percentiles
@@ -74,7 +75,7 @@ constexpr std::string_view LinkStateName(LinkState s) {
     return NameOf(kLinkStateNames, s);
 }
 
-/// Counters for `status` (design.md "Contracts").
+/// Counters for `status` (tools/hatchctl/README.md, docs/json-schema/).
 struct PollerStats {
     LinkState state = LinkState::kDisconnected;
     std::uint64_t polls = 0;

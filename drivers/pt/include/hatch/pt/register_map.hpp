@@ -1,5 +1,5 @@
 // Configurable PT register map: per-signal layout, decode/encode with explicit word and byte
-// swaps, and the read plan (pt-modbus.md §1 "Recommendation: a configurable register map").
+// swaps, and the read plan (drivers/pt/README.md "Register map").
 // Pure: no I/O. Construction validates and throws std::invalid_argument naming the signal; the
 // data path (Decode, Encode) returns a status and never throws.
 #pragma once
@@ -17,8 +17,8 @@
 
 namespace hatch::pt {
 
-/// Modbus data table (pt-modbus.md §1: holding FC03/06/16, input FC04, coil FC01/05/15,
-/// discrete FC02).
+/// Modbus data table (drivers/pt/README.md "Register map": holding FC03/06/16, input FC04, coil
+/// FC01/05/15, discrete FC02).
 enum class Table : std::uint8_t { kHolding, kInput, kCoil, kDiscrete };
 inline constexpr auto kTableNames = std::to_array<EnumName<Table>>({
     {Table::kHolding, "holding"},
@@ -38,7 +38,8 @@ inline constexpr auto kValueTypeNames = std::to_array<EnumName<ValueType>>({
 });
 
 /// Word order (which register holds the high word) and byte order (within each register).
-/// ABCD = big/big, CDAB = word little, BADC = byte little, DCBA = little/little (pt-modbus.md §1).
+/// ABCD = big/big, CDAB = word little, BADC = byte little, DCBA = little/little
+/// (drivers/pt/README.md "Register map").
 enum class Order : std::uint8_t { kBig, kLittle };
 inline constexpr auto kOrderNames =
     std::to_array<EnumName<Order>>({{Order::kBig, "big"}, {Order::kLittle, "little"}});
@@ -93,8 +94,9 @@ constexpr std::string_view ValueTypeName(ValueType t) {
     return NameOf(kValueTypeNames, t);
 }
 
-/// Config names → enums, for the daemon's YAML loader (names as in pt-modbus.md §1's schema:
-/// `pan_pos`, `holding`, `int32`, `big`; layouts `ABCD`, `CDAB`, `BADC`, `DCBA`).
+/// Config names → enums, for the daemon's YAML loader (names as in drivers/pt/README.md "Register
+/// map" and pt.registers.signals in config/hatchd.yaml: `pan_pos`, `holding`, `int32`, `big`;
+/// layouts `ABCD`, `CDAB`, `BADC`, `DCBA`).
 constexpr std::optional<Signal> SignalFromName(std::string_view name) {
     return ValueOf(kSignalNames, name);
 }
@@ -115,8 +117,8 @@ bool IsBitSignal(Signal s);
 bool IsPlatformSignal(Signal s);
 
 /// Layout of one signal. Engineering value = sign · (scale · raw + offset), sign = −1 when
-/// `invert` (frames.md: `angle_deg = scale · raw + offset`); then wrapped into
-/// [wrap_min_deg, wrap_max_deg) when `wrap`.
+/// `invert` (docs/frames.md "From a firing to a point in P, and to W": `angle_deg = scale · raw +
+/// offset`); then wrapped into [wrap_min_deg, wrap_max_deg) when `wrap`.
 struct SignalSpec {
     bool enabled = false;
     Table table = Table::kHolding;
@@ -149,8 +151,8 @@ struct RegisterMapConfig {
     const SignalSpec& operator[](Signal s) const { return signals[static_cast<std::size_t>(s)]; }
 };
 
-/// The layout of pt-modbus.md §1's verified emulator: holding 0–1 pan int32 0.01 deg ABCD, 2–3
-/// tilt, 4 status (bit 0 moving, bit 1 in position, bit 2 fault), 10–11 pan target, 12–13 tilt
+/// The default layout (drivers/pt/README.md "Register map"): holding 0–1 pan int32 0.01 deg ABCD,
+/// 2–3 tilt, 4 status (bit 0 moving, bit 1 in position, bit 2 fault), 10–11 pan target, 12–13 tilt
 /// target, 14 pan speed, 15 tilt speed (uint16, 0.01 deg/s). Pan wraps into [0, 360).
 RegisterMapConfig DefaultRegisterMapConfig();
 
@@ -179,7 +181,7 @@ enum ReadingField : std::uint32_t {
 inline constexpr std::uint32_t kHasPlatform = kHasPlatformX | kHasPlatformY | kHasPlatformZ;
 
 /// Decoded engineering values of one or more read responses (radians inside the code,
-/// frames.md). Fields are valid when their bit is set in `present`.
+/// docs/frames.md "Units"). Fields are valid when their bit is set in `present`.
 struct PtReading {
     std::uint32_t present = 0;
     double pan_rad = 0.0;
@@ -230,7 +232,7 @@ struct RegisterWrite {
     std::vector<std::uint16_t> words;
 };
 
-/// Explicit swaps (never libmodbus' float helpers, pt-modbus.md §2).
+/// Explicit swaps (never libmodbus' float helpers, drivers/pt/README.md "Rules the code keeps").
 std::array<std::uint16_t, 2> WordsFromU32(std::uint32_t v, Order word_order, Order byte_order);
 std::uint32_t U32FromWords(std::uint16_t w0, std::uint16_t w1, Order word_order, Order byte_order);
 std::uint16_t SwapBytesIf(std::uint16_t w, Order byte_order);
@@ -288,7 +290,7 @@ class RegisterMap {
 };
 
 /// Merges writes to consecutive addresses into one FC16 request each (a 32-bit target and its
-/// speed go out together, pt-modbus.md §1 "must go out as one FC16 write").
+/// speed go out together, drivers/pt/README.md "Register map": one FC16 write).
 std::vector<RegisterWrite> MergeWrites(std::vector<RegisterWrite> writes);
 
 }  // namespace hatch::pt

@@ -1,7 +1,7 @@
 // Sample checks that need the reading history, the assembly of a poll's reads into its sample,
 // and the grouping of recorded reads back into polls, kept pure so that live (the poller) and
-// replay (the capture path) make and flag the same samples the same way (design.md "Replay is
-// the same graph").
+// replay (the capture path) make and flag the same samples the same way (replay runs the live
+// graph with other sources).
 #pragma once
 
 #include <cstddef>
@@ -16,9 +16,10 @@
 
 namespace hatch::pt {
 
-/// Frozen values (pt-modbus.md §4 "Stale-data detection"): the raw pan and tilt registers
-/// unchanged for `polls` readings in a row while the device says it moves (its moving bit, or,
-/// without one, `motion_expected` from the commander), or a mapped heartbeat unchanged as long.
+/// Frozen values (drivers/pt/README.md "Timestamps and sample checks"): the raw pan and tilt
+/// registers unchanged for `polls` readings in a row while the device says it moves (its moving
+/// bit, or, without one, `motion_expected` from the commander), or a mapped heartbeat unchanged as
+/// long.
 class FrozenDetector {
   public:
     explicit FrozenDetector(std::uint32_t polls = 10) : polls_(polls == 0 ? 1 : polls) {}
@@ -44,9 +45,9 @@ class FrozenDetector {
 /// One poll's read responses → the PtSample made of them: the registers decoded through the
 /// map, the sample stamped at the request/response midpoint of the read that holds pan and tilt
 /// with half its round trip as uncertainty, the status bits as flags, and the frozen check
-/// (pt-modbus.md §4). The poller runs one per link; replay runs one per stream, inside a
-/// RecordedPolls. The round-trip check (kFlagSlowRtt) stays with the poller: it judges the link,
-/// not the reading.
+/// (drivers/pt/README.md "Timestamps and sample checks"). The poller runs one per link; replay runs
+/// one per stream, inside a RecordedPolls. The round-trip check (kFlagSlowRtt) stays with the
+/// poller: it judges the link, not the reading.
 class SampleAssembler {
   public:
     /// `map` must outlive the assembler.
