@@ -1,5 +1,7 @@
 #include "engine_config.hpp"
 
+#include "platform_track.hpp"
+
 #include <algorithm>
 #include <numbers>
 
@@ -32,6 +34,23 @@ ScanEngineConfig EngineConfigFrom(const DaemonConfig& c) {
     e.estimator.tracker.min_size_m = Eigen::Vector2d(std::max(c.hatch.min_length_x_m, 0.1),
                                                      std::max(c.hatch.min_width_y_m, 0.1));
     return e;
+}
+
+PollFed FeedPoll(ScanEngine& engine,
+                 const DaemonConfig& config,
+                 const pt::PtReading& reading,
+                 const std::optional<pt::PtSample>& sample) {
+    PollFed fed;
+    if (const std::optional<Eigen::Vector3d> platform =
+            PlatformFromReading(reading, config.world.platform_xyz_m.z())) {
+        engine.OnPlatformSample(reading.platform_t_ns, *platform);
+        fed.platform = true;
+    }
+    if (sample) {
+        engine.OnPtSample(*sample);
+        fed.sample = true;
+    }
+    return fed;
 }
 
 }  // namespace hatch::daemon

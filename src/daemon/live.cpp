@@ -74,7 +74,7 @@ struct LiveDaemon::Impl : std::enable_shared_from_this<Impl> {
     void OnTick();
     void OnPacket(std::span<const uint8_t> p, int64_t host_rx_monotonic_ns);
     void OnM8Link(m8::LinkState s);
-    void OnPtSample(pt::PtSample s);
+    void OnPoll(pt::PtSample s, pt::PtReading reading);
     void OnCycle(const CycleResult& r, const CycleContext& c);
     void Submit(std::optional<pt::PtCommand> command);
     json Status() const;
@@ -90,8 +90,6 @@ struct LiveDaemon::Impl : std::enable_shared_from_this<Impl> {
     LiveOptions opt;
     int64_t offset_ns;  // UNIX − CLOCK_MONOTONIC, fixed at start
     // world.platform.source modbus; both fixed at Build, read by the poller thread.
-    bool platform_from_modbus = false;
-    double platform_default_z_m = 0.0;
     std::shared_ptr<bool> alive = std::make_shared<bool>(true);
 
     std::unique_ptr<ScanEngine> engine;
@@ -127,7 +125,6 @@ struct LiveDaemon::Impl : std::enable_shared_from_this<Impl> {
 };
 
 void LiveDaemon::Impl::Build() {
-    platform_from_modbus = cfg.world.platform_source == PlatformSource::kModbus;
     engine = std::make_unique<ScanEngine>(
         EngineConfigFrom(cfg),
         [this](const CycleResult& r, const CycleContext& c) { OnCycle(r, c); }, SteadyNs);
@@ -144,28 +141,15 @@ void LiveDaemon::Impl::Build() {
                      [this](std::optional<pt::PtCommand> c) { Submit(std::move(c)); },
                      [this] { PublishPlc(); }});
 
-    // set_platform is refused with a modbus source: this z is the loaded one for the whole run.
-    platform_default_z_m = control->platform().xyz_m.z();
-
     // The poller thread only posts: everything else happens on the loop (one thread runs the data
     // path).
     std::weak_ptr<bool> alive_w = alive;
     poller = std::make_unique<pt::Poller>(
         pt::RegisterMap(cfg.pt.registers), cfg.pt.poller,
         [this, alive_w](const pt::PtSample& s, const pt::PtReading& reading) {
-            // The platform position read with this poll (world.platform.source modbus), stamped
-            // as replay stamps its exchange.
-            std::optional<Eigen::Vector3d> platform;
-            if (platform_from_modbus && reading.platform_t_ns != 0) {
-                platform = PlatformFromReading(reading, platform_default_z_m);
-            }
-            const int64_t platform_t_ns = reading.platform_t_ns;
-            asio::post(io, [this, alive_w, s, platform, platform_t_ns] {
+            asio::post(io, [this, alive_w, s, reading] {
                 if (auto a = alive_w.lock(); a && *a) {
-                    OnPtSample(s);
-                    if (platform) {
-                        engine->OnPlatformSample(platform_t_ns + offset_ns, *platform);
-                    }
+                    OnPoll(s, reading);
                 }
             });
         },
@@ -427,9 +411,14 @@ void LiveDaemon::Impl::OnM8Link(m8::LinkState s) {
     }
 }
 
-void LiveDaemon::Impl::OnPtSample(pt::PtSample s) {
+void LiveDaemon::Impl::OnPoll(pt::PtSample s, pt::PtReading reading) {
+    // The poller's CLOCK_MONOTONIC stamps as the daemon's clock, which a recording holds: then
+    // into the engine as replay hands a recorded poll over.
     s.t_ns += offset_ns;
-    engine->OnPtSample(s);
+    if (reading.platform_t_ns != 0) {
+        reading.platform_t_ns += offset_ns;
+    }
+    (void)FeedPoll(*engine, cfg, reading, s);
     Submit(controller->OnSample(s));
 }
 

@@ -342,18 +342,10 @@ class Stream {
     // does.
     void OnPoll(const pt::PtReading& reading, const std::optional<pt::PtSample>& sample) {
         // The platform registers may share a read with pan and tilt or have their own.
-        const std::optional<Eigen::Vector3d> platform =
-            PlatformFromReading(reading, config_.world.platform_xyz_m.z());
-        if (platform) {
-            engine_.OnPlatformSample(reading.platform_t_ns, *platform);
+        const PollFed fed = FeedPoll(engine_, config_, reading, sample);
+        if (!fed.platform && !fed.sample) {
+            ++report_.modbus_not_decoded;
         }
-        if (!sample) {
-            if (!platform) {
-                ++report_.modbus_not_decoded;
-            }
-            return;
-        }
-        engine_.OnPtSample(*sample);
     }
 
     const DaemonConfig& config_;

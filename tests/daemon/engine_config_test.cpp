@@ -51,5 +51,43 @@ TEST(EngineConfig, TheCalibrationsSigmasBecomeAnglesForTheAnswer) {
     EXPECT_NEAR(e.estimator.result.scan_angle_sigma_rad, 0.02 * 0.0174532925, 1e-9);
 }
 
+// One poll into the engine: the platform's position (kept only with a modbus source, z the
+// config's when the poll has none) before the PT sample; what it gave is said either way.
+TEST(EngineConfig, APollGivesTheEngineItsPlatformPositionAndThenItsSample) {
+    DaemonConfig c;
+    c.world.platform_source = PlatformSource::kModbus;
+    c.world.platform_xyz_m = {0.0, 0.0, 7.5};
+    ScanEngine engine(EngineConfigFrom(c), [](const CycleResult&, const CycleContext&) {});
+    pt::PtReading reading;
+    reading.present = pt::kHasPan | pt::kHasTilt | pt::kHasPlatformX | pt::kHasPlatformY;
+    reading.platform_m = {12.0, -3.0, 0.0};
+    reading.platform_t_ns = 1'700'000'000'000'000'000;
+    pt::PtSample sample;
+    sample.t_ns = reading.platform_t_ns + 1'000;
+    const PollFed fed = FeedPoll(engine, c, reading, sample);
+    EXPECT_TRUE(fed.platform);
+    EXPECT_TRUE(fed.sample);
+    const PlatformTrack* track = engine.platform_track();
+    ASSERT_NE(track, nullptr);
+    ASSERT_TRUE(track->has_reading());
+    EXPECT_EQ(track->last_t_ns(), reading.platform_t_ns);
+    EXPECT_EQ(track->last_xyz_m(), Eigen::Vector3d(12.0, -3.0, 7.5));
+    EXPECT_EQ(engine.status().track.accepted(), 1U);
+
+    // A poll without its sample still gives the position; one without either gives nothing.
+    reading.platform_t_ns += 20'000'000;
+    EXPECT_TRUE(FeedPoll(engine, c, reading, std::nullopt).platform);
+    EXPECT_EQ(track->last_t_ns(), reading.platform_t_ns);
+    EXPECT_EQ(engine.status().track.accepted(), 1U);
+    const PollFed none = FeedPoll(engine, c, pt::PtReading{}, std::nullopt);
+    EXPECT_FALSE(none.platform || none.sample);
+
+    // A static platform: the engine keeps no track, the poll still says what it held.
+    DaemonConfig fixed;
+    ScanEngine other(EngineConfigFrom(fixed), [](const CycleResult&, const CycleContext&) {});
+    EXPECT_TRUE(FeedPoll(other, fixed, reading, std::nullopt).platform);
+    EXPECT_EQ(other.platform_track(), nullptr);
+}
+
 }  // namespace
 }  // namespace hatch::daemon
