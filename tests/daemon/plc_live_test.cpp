@@ -10,6 +10,7 @@
 #include "json_schema.hpp"
 #include "live_harness.hpp"
 #include "plc_registers.hpp"
+#include "shell.hpp"
 
 #include <modbus.h>
 #include <unistd.h>
@@ -28,6 +29,7 @@
 namespace hatch::daemon {
 namespace {
 
+using ::hatch::test::HavePymodbus;
 using nlohmann::json;
 using test::JsonClient;
 using test::LiveRun;
@@ -38,21 +40,7 @@ const std::string kToken = "s3cret";
 const std::string kSource = HATCH_SOURCE_DIR;
 
 std::pair<std::string, int> Shell(const std::string& cmd) {
-    FILE* f = ::popen((cmd + " 2>&1").c_str(), "r");
-    if (f == nullptr) {
-        return {"", -1};
-    }
-    std::string out;
-    char buf[4096];
-    while (std::fgets(buf, sizeof buf, f) != nullptr) {
-        out += buf;
-    }
-    const int status = ::pclose(f);
-    return {out, WIFEXITED(status) ? WEXITSTATUS(status) : -1};
-}
-
-bool HavePymodbus() {
-    return Shell("/usr/bin/python3 -c 'import pymodbus.client'").second == 0;
+    return ::hatch::test::Shell(cmd, ::hatch::test::Stderr::kMerged);
 }
 
 json Python(const std::string& args) {

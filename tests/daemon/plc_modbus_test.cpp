@@ -6,6 +6,7 @@
 #include "plc_registers.hpp"
 
 #include "plc_sample_cycle.hpp"
+#include "shell.hpp"
 
 #include <arpa/inet.h>
 #include <netinet/in.h>
@@ -33,24 +34,11 @@ namespace p = plc;
 
 const std::string kClient = std::string(HATCH_SOURCE_DIR) + "/tests/daemon/plc_client.py";
 
-// stdout of a shell command, and its exit status.
 std::pair<std::string, int> Shell(const std::string& cmd) {
-    FILE* f = ::popen((cmd + " 2>/dev/null").c_str(), "r");
-    if (f == nullptr) {
-        return {"", -1};
-    }
-    std::string out;
-    char buf[4096];
-    while (std::fgets(buf, sizeof buf, f) != nullptr) {
-        out += buf;
-    }
-    const int status = ::pclose(f);
-    return {out, WIFEXITED(status) ? WEXITSTATUS(status) : -1};
+    return ::hatch::test::Shell(cmd, ::hatch::test::Stderr::kDropped);
 }
+using ::hatch::test::HavePymodbus;
 
-bool HavePymodbus() {
-    return Shell("/usr/bin/python3 -c 'import pymodbus.client'").second == 0;
-}
 bool HaveMbpoll() {
     return Shell("command -v mbpoll").second == 0;
 }
