@@ -31,11 +31,7 @@ nlohmann::json ResultToJson(const HatchResult& r, const TransformWP* T_W_P) {
     }
     j["corners_p"] = CornersJson(r.corners, nullptr);
     j["corners_w"] = T_W_P != nullptr ? CornersJson(r.corners, T_W_P) : nlohmann::json(nullptr);
-    nlohmann::json names = nlohmann::json::array();
-    for (const Corner& k : r.corners) {
-        names.push_back(std::string(SideName(k.a)) + "/" + SideName(k.b));
-    }
-    j["corner_edges"] = names;
+    j["corner_edges"] = CornerEdgesJson(r.corners);
     // 0 means not estimated (the paper's Eq. (7) lines without tracking): null, never zero.
     nlohmann::json sig = nlohmann::json::array();
     for (const double v : r.corner_sigma_m) {
@@ -146,16 +142,9 @@ nlohmann::json CycleToJson(const CycleResult& r, const CycleContext& c) {
     }
     j["edges"] = edges;
     if (found) {
-        nlohmann::json cp = nlohmann::json::array(), cw = nlohmann::json::array(),
-                       names = nlohmann::json::array();
-        for (const Corner& k : r.corners) {
-            cp.push_back(XyJson(k.p_m));
-            cw.push_back(XyJson(c.T_W_P.Apply2(k.p_m)));
-            names.push_back(std::string(SideName(k.a)) + "/" + SideName(k.b));
-        }
-        j["corners_p"] = cp;
-        j["corners_w"] = cw;
-        j["corner_edges"] = names;
+        j["corners_p"] = CornersJson(r.corners, nullptr);
+        j["corners_w"] = CornersJson(r.corners, &c.T_W_P);
+        j["corner_edges"] = CornerEdgesJson(r.corners);
         j["size_m"] = XyJson(r.size_m);
     } else {
         j["corners_p"] = nullptr;
@@ -165,13 +154,8 @@ nlohmann::json CycleToJson(const CycleResult& r, const CycleContext& c) {
     // The safe outline: the estimate shrunk by the stated margin plus k·σ per edge,
     // corner i joining the same edges as corners_p[i]. Null when there is none to give.
     if (found && r.safe_valid) {
-        nlohmann::json sp = nlohmann::json::array(), sw = nlohmann::json::array();
-        for (const Corner& k : r.corners_safe) {
-            sp.push_back(XyJson(k.p_m));
-            sw.push_back(XyJson(c.T_W_P.Apply2(k.p_m)));
-        }
-        j["corners_safe_p"] = sp;
-        j["corners_safe_w"] = sw;
+        j["corners_safe_p"] = CornersJson(r.corners_safe, nullptr);
+        j["corners_safe_w"] = CornersJson(r.corners_safe, &c.T_W_P);
     } else {
         j["corners_safe_p"] = nullptr;
         j["corners_safe_w"] = nullptr;

@@ -23,6 +23,14 @@ nlohmann::json CornersJson(const std::array<Corner, 4>& corners, const Transform
     return out;
 }
 
+nlohmann::json CornerEdgesJson(const std::array<Corner, 4>& corners) {
+    nlohmann::json out = nlohmann::json::array();
+    for (const Corner& c : corners) {
+        out.push_back(std::string(SideName(c.a)) + "/" + SideName(c.b));
+    }
+    return out;
+}
+
 nlohmann::json TrackToJson(const TrackedHatch& t, const TransformWP* T_W_P) {
     nlohmann::json j;
     j["valid"] = t.valid;
@@ -43,11 +51,7 @@ nlohmann::json TrackToJson(const TrackedHatch& t, const TransformWP* T_W_P) {
         if (T_W_P != nullptr) {
             j["corners_w"] = CornersJson(t.corners, T_W_P);
         }
-        nlohmann::json names = nlohmann::json::array();
-        for (const Corner& c : t.corners) {
-            names.push_back(std::string(SideName(c.a)) + "/" + SideName(c.b));
-        }
-        j["corner_edges"] = names;
+        j["corner_edges"] = CornerEdgesJson(t.corners);
     } else {
         j["corners_p"] = nullptr;
     }
@@ -94,12 +98,7 @@ nlohmann::json FullHatchToJson(const FullHatchFit& f) {
     j["size_m"] = f.found ? XyJson(f.size_m) : nlohmann::json(nullptr);
     j["corners_p"] = f.found ? CornersJson(f.corners, nullptr) : nlohmann::json(nullptr);
     if (f.found) {
-        // Each corner's two walls, as the cycle's "corner_edges" (docs/frames.md "Corners").
-        nlohmann::json names = nlohmann::json::array();
-        for (const Corner& c : f.corners) {
-            names.push_back(std::string(SideName(c.a)) + "/" + SideName(c.b));
-        }
-        j["corner_edges"] = names;
+        j["corner_edges"] = CornerEdgesJson(f.corners);  // as the cycle's "corner_edges"
     }
     j["walls_observed"] = f.walls_observed;
     j["differs_from_cycle"] = f.differs_from_cycle;

@@ -16,6 +16,8 @@ namespace hatch::daemon {
 nlohmann::json XyJson(const Eigen::Vector2d& p);
 /// Four corners as [[x, y], ...] in P, or in W when T_W_P is given.
 nlohmann::json CornersJson(const std::array<Corner, 4>& corners, const TransformWP* T_W_P);
+/// Each corner's two edges, ["x_min/y_min", ...] in the corners' order (docs/frames.md "Corners").
+nlohmann::json CornerEdgesJson(const std::array<Corner, 4>& corners);
 
 /// {"valid", "status", "note", "track_id", "track_cycles", "centre_m", "yaw_deg", "size_m",
 ///  "corners_p", "corners_w" (when T_W_P is given), "corner_edges", "velocity_m_s",
