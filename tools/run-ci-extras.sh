@@ -1,10 +1,13 @@
 #!/usr/bin/env bash
 # CI's reliability steps after the normal run (docs/reliability.md "Fuzzing" and "Sanitizers"):
-#   tools/run-ci-extras.sh [fuzz|asan|tsan|all]      (default all)
+#   tools/run-ci-extras.sh [fuzz|asan|tsan|realtime|all]      (default all)
 # fuzz: every libFuzzer target for HATCH_FUZZ_SECONDS (60) on its seed corpus;
 # asan: the whole suite under ASan + UBSan; tsan: the threaded tests under TSan;
-# all: both sanitizer trees and their tests, then the fuzzers (from the ASan tree) beside the
-# real-time tests under each sanitizer (see below).
+# realtime: the normal (Release) tree's real-time tests (ctest label `realtime`), which .ci/run
+# leaves out of its tools/run-tests.sh; any that fails is run once more, alone;
+# all: the real-time tests beside the ASan tree's build and tests, then the TSan tree and its
+# tests, then the fuzzers (from the ASan tree) beside the real-time tests under each sanitizer
+# (see below).
 # Each part prints its wall time; the run fails when any part fails (every part still runs).
 # docs/reliability.md "CI" has what each part costs on the 2-core machine.
 set -euo pipefail
@@ -12,9 +15,9 @@ cd "$(dirname "$0")/.."
 
 PART=${1:-all}
 case "$PART" in
-    fuzz | asan | tsan | all) ;;
+    fuzz | asan | tsan | realtime | all) ;;
     *)
-        echo "usage: tools/run-ci-extras.sh [fuzz|asan|tsan|all]" >&2
+        echo "usage: tools/run-ci-extras.sh [fuzz|asan|tsan|realtime|all]" >&2
         exit 2
         ;;
 esac
@@ -22,9 +25,15 @@ FUZZ_SECONDS=${HATCH_FUZZ_SECONDS:-60}
 
 rc=0
 times=()
-# record NAME STATUS SECONDS: one line of the summary; a non-zero status fails the run.
+realtime_failed=0
+# record NAME STATUS SECONDS: one line of the summary; a non-zero status fails the run, but for
+# the real-time tests' first attempt: those that failed then are run again alone
+# (realtime-again), whose status counts.
 record() {
-    if [ "$2" -eq 0 ]; then
+    if [ "$2" -ne 0 ] && [ "$1" = realtime ]; then
+        times+=("$(printf '%-7s %5d s  failed: run again alone' "$1" "$3")")
+        realtime_failed=1
+    elif [ "$2" -eq 0 ]; then
         times+=("$(printf '%-7s %5d s  ok' "$1" "$3")")
     else
         times+=("$(printf '%-7s %5d s  FAILED' "$1" "$3")")
@@ -83,6 +92,21 @@ step_beside() {
 }
 
 asan_dir=${HATCH_ASAN_BUILD_DIR:-build-asan}
+release_dir=${HATCH_BUILD_DIR:-build}
+
+# The Release tree's real-time tests: live runs against hatch-sim in real time, which assert
+# rates, gaps and cycles found. Bound by the wall clock (about 375 s, a third of a core), so CI
+# runs them beside the ASan tree's build, which gets only what they leave of the two cores (nice
+# 19). Where one fails, it is run once more with nothing beside it and must pass then: the
+# verdict on a real-time assertion is the one taken on an otherwise idle machine.
+realtime_tests() {
+    ctest --test-dir "$release_dir" --output-on-failure --timeout 600 -L realtime
+}
+realtime_again() {
+    echo "run-ci-extras: a real-time test failed beside the ASan tree; once more, alone:"
+    ctest --test-dir "$release_dir" --output-on-failure --timeout 600 --rerun-failed
+}
+
 if [ "$PART" = all ]; then
     # The ASan tree is clang's (run-sanitizers.sh) and builds the fuzz targets with everything
     # else, so the fuzzers need no build of their own. Both sanitizer trees are built and their
@@ -90,7 +114,11 @@ if [ "$PART" = all ]; then
     # run side by side. None of the three asserts timing (the real-time tests are race-only under
     # a sanitizer: no report, no crash, no hang), and each is bound by the wall clock, not by
     # work, so together they take about the time of the longest instead of the sum.
-    step asan env HATCH_ASAN_PHASE=main tools/run-sanitizers.sh asan
+    step_beside realtime realtime_tests -- \
+        asan nice -n 19 env HATCH_ASAN_PHASE=main tools/run-sanitizers.sh asan
+    if [ "$realtime_failed" = 1 ]; then
+        step realtime-again realtime_again
+    fi
     step tsan env HATCH_TSAN_PHASE=main tools/run-sanitizers.sh tsan
     fuzz=(tools/run-fuzz.sh "$FUZZ_SECONDS")
     if [ -x "$asan_dir/tests/m8/m8_fuzz" ]; then
@@ -102,6 +130,12 @@ if [ "$PART" = all ]; then
 fi
 if [ "$PART" = asan ]; then
     step asan tools/run-sanitizers.sh asan
+fi
+if [ "$PART" = realtime ]; then
+    step realtime realtime_tests
+    if [ "$realtime_failed" = 1 ]; then
+        step realtime-again realtime_again
+    fi
 fi
 if [ "$PART" = fuzz ]; then
     step fuzz tools/run-fuzz.sh "$FUZZ_SECONDS"

@@ -64,8 +64,17 @@ SKIP_SLOW='^LiveFaults\.PtDrop|^SimLive\.PtFaults$|^SimulatorTest\.EverySampleSc
 # - web_browser_<scene> (70 s): Chromium driving the page against two scenes;
 #   web_browser_replay_serve runs the same server code, and the Server.* cases its every route;
 # - web_prometheus (36 s): Prometheus scraping /metrics, which Server.* and WebWiringLive read;
-# - check_package (14 s), plot_results_test (3 s): cpack and a Python plot, no code of ours.
+# - check_package (14 s), plot_results_test (3 s): cpack and a Python plot, no code of ours;
+# - CalibrateMount.{SweepsBoth...,TwoPans...,NoSurface...} (108 s of the four's 134 s): each
+#   simulates a rail car and replays it through `hatchd calibrate mount`, as
+#   CalibrateMount.GivesTheTrueMountBack... does under ASan; the fit's own cases (the slope, the
+#   reversal, too little surface) are mount_fit_test's;
+# - RingReplay.ARingThatLetTheStartGo... (about half of the two's 72 s): the ring's segments
+#   replayed as one stream, as RingReplay.ASavedRing... does; a stream joined mid-way is
+#   ReplayFixture's (the next part of a recording) and the reassembler's own tests'.
 SKIP_ASAN='^ReplayedCycles\.|^web_browser_(ship|railcar)|^web_prometheus$|^check_package$|^plot_results_test$'
+SKIP_ASAN+='|^CalibrateMount\.(SweepsBothWaysCancelAWrongLatency|TwoPansFitTheSlopeAndTheMount|NoSurfaceInTheDepthRangeGivesNoEstimate)$'
+SKIP_ASAN+='|^RingReplay\.ARingThatLetTheStartGoReplaysTheScansItHoldsBitForBit$'
 if [ "${HATCH_SANITIZER_FULL:-0}" = 1 ]; then
     SKIP_SLOW='^$'
     SKIP_ASAN='^$'

@@ -94,9 +94,11 @@ hatch_add_test(scan_controller_test SOURCES scan_controller_test.cpp LIBS hatch:
 # libpng (the daemon's library links it privately, so the test names it itself).
 hatch_add_test(record_test SOURCES record_test.cpp LIBS hatch::daemon_lib)
 hatch_add_test(debug_images_test SOURCES debug_images_test.cpp LIBS hatch::daemon_lib PNG::PNG)
-# Real time on both sides: never beside another test on a 2-core machine.
+# Real time on both sides: never beside another test on a 2-core machine. Label `realtime`: CI
+# runs these beside the ASan build at nice 19, which gets only what they leave (run-ci-extras.sh).
 hatch_add_test(live_test SOURCES live_test.cpp
-    LIBS hatch::daemon_lib hatch::sim hatch::eval spdlog::spdlog PROPERTIES RUN_SERIAL TRUE)
+    LIBS hatch::daemon_lib hatch::sim hatch::eval spdlog::spdlog
+    PROPERTIES RUN_SERIAL TRUE LABELS realtime)
 target_compile_definitions(live_test PRIVATE
     HATCH_SCENES_DIR="${PROJECT_SOURCE_DIR}/config/scenes" HATCHD_BINARY="$<TARGET_FILE:hatchd>")
 add_dependencies(live_test hatchd)
@@ -112,7 +114,7 @@ if(Python3_Interpreter_FOUND)
              COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/tools/soak.py
                      --build-dir ${PROJECT_BINARY_DIR} --duration-s 100 --warmup-s 30
                      --fault-every-s 30 --pt-max-gap-ms 300 --max-incomplete 1 --check)
-    set_tests_properties(soak_short PROPERTIES RUN_SERIAL TRUE TIMEOUT 400 LABELS soak)
+    set_tests_properties(soak_short PROPERTIES RUN_SERIAL TRUE TIMEOUT 400 LABELS "soak;realtime")
 endif()
 
 # The binary's exit codes and signals as systemd sees them (config and usage errors 1, run-time
@@ -130,7 +132,8 @@ hatch_add_test(plc_modbus_test SOURCES plc_modbus_test.cpp LIBS hatch::daemon_li
 target_compile_definitions(plc_modbus_test PRIVATE HATCH_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 # Real time against hatch-sim, like live_test: never beside another test.
 hatch_add_test(plc_live_test SOURCES plc_live_test.cpp
-    LIBS hatch::daemon_lib hatch::sim hatch::eval PkgConfig::MODBUS PROPERTIES RUN_SERIAL TRUE)
+    LIBS hatch::daemon_lib hatch::sim hatch::eval PkgConfig::MODBUS
+    PROPERTIES RUN_SERIAL TRUE LABELS realtime)
 target_compile_definitions(plc_live_test PRIVATE
     HATCH_SCENES_DIR="${PROJECT_SOURCE_DIR}/config/scenes"
     HATCH_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
@@ -154,6 +157,6 @@ test -x \"$d/usr/share/doc/hatchd/examples/plc-gateway.py\" || rc=1; rm -rf \"$d
 # The page, /metrics and the recording ring wired into the service (web_wiring.cpp): a live run
 # against hatch-sim in real time, so never beside another test.
 hatch_add_test(web_wiring_test SOURCES web_wiring_test.cpp
-    LIBS hatch::daemon_lib hatch::sim hatch::eval PROPERTIES RUN_SERIAL TRUE)
+    LIBS hatch::daemon_lib hatch::sim hatch::eval PROPERTIES RUN_SERIAL TRUE LABELS realtime)
 target_compile_definitions(web_wiring_test PRIVATE
     HATCH_SCENES_DIR="${PROJECT_SOURCE_DIR}/config/scenes")
