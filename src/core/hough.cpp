@@ -94,9 +94,28 @@ std::vector<HoughPeak> HoughAccumulator::FindPeaks(uint32_t nms_theta_bins,
         return std::pair<uint32_t, uint32_t>(r >= nms_rho_bins ? r - nms_rho_bins : 0U,
                                              std::min(n_rho_ - 1U, r + nms_rho_bins));
     };
-    const auto in_a_box = [&](uint32_t kk, uint32_t r, uint32_t k_last) {
+    const auto in_a_box = [&](uint32_t kk, uint32_t r) {
         return std::any_of(windows.begin(), windows.end(), [&](const HoughCellWindow& w) {
-            return r >= w.rho_lo && r <= w.rho_hi && kk <= w.theta_hi && k_last >= w.theta_lo;
+            return r >= w.rho_lo && r <= w.rho_hi && kk >= w.theta_lo && kk <= w.theta_hi;
+        });
+    };
+    // Whether the peak a cell at (kk, r) would make can lie in a box, before the maxima test:
+    // the peak's ρ is the cell's own and its θ the middle of its plateau (below), k_mid =
+    // kk + (k_hi − kk) / 2 ≥ kk. So kk ≤ θ_hi; and where kk < θ_lo, k_mid ≥ θ_lo needs the
+    // plateau to reach k_hi ≥ 2·θ_lo − kk, so that cell must hold the same votes. That is one
+    // read where the maxima test reads 21 (±3 θ bins × ±1 ρ cell, the defaults), and an inside
+    // check's boxes reach from the walls to the PT, so most of its candidates lie below their
+    // θ range. A necessary condition only: the boxes are tested again on the plateau's middle.
+    const auto may_end_in_a_box = [&](uint32_t kk, uint32_t r) {
+        return std::any_of(windows.begin(), windows.end(), [&](const HoughCellWindow& w) {
+            if (r < w.rho_lo || r > w.rho_hi || kk > w.theta_hi) {
+                return false;
+            }
+            if (kk >= w.theta_lo) {
+                return true;
+            }
+            const uint32_t reach = 2U * w.theta_lo - kk;
+            return reach < n_theta_ && row_of(reach)[r] == row_of(kk)[r];
         });
     };
     // Strictly more votes beats a cell, and on a plateau the lowest cell index wins: a cell is a
@@ -125,12 +144,10 @@ std::vector<HoughPeak> HoughAccumulator::FindPeaks(uint32_t nms_theta_bins,
                 row_start += n_rho_;
             }
             const uint32_t r = cell - row_start;
-            // The box test comes first, before any vote is read. ρ is the cell's own; θ is the
-            // middle of the peak's plateau (below: a short wall's plateau spans many θ bins and
-            // its lowest cell, the one that wins, may lie outside the box). That middle lies
-            // between k and k + (n_theta - 1 - k) / 2 whatever the plateau is, so a cell whose
-            // range misses every box it lies in by ρ is never kept.
-            if (!windows.empty() && !in_a_box(k, r, k + (n_theta_ - 1U - k) / 2U)) {
+            // The box test comes first. ρ is the cell's own; θ is the middle of the peak's
+            // plateau (below: a short wall's plateau spans many θ bins and its lowest cell, the
+            // one that wins, may lie outside the box).
+            if (!windows.empty() && !may_end_in_a_box(k, r)) {
                 continue;
             }
             const uint16_t* own = row_of(k);
@@ -181,7 +198,7 @@ std::vector<HoughPeak> HoughAccumulator::FindPeaks(uint32_t nms_theta_bins,
                 ++k_hi;
             }
             const uint32_t k_mid = kk + (k_hi - kk) / 2U;
-            if (!windows.empty() && !in_a_box(k_mid, r, k_mid)) {
+            if (!windows.empty() && !in_a_box(k_mid, r)) {
                 continue;
             }
             const double theta = Theta(kk) + 0.5 * (k_hi - kk) * config_.theta_step_rad;

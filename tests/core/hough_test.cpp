@@ -2,8 +2,11 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
+#include <random>
+#include <vector>
 
 namespace hatch {
 namespace {
@@ -106,6 +109,87 @@ TEST(Hough, AWindowKeepsOnlyThePeaksInsideIt) {
     // A box holding neither line gives no peaks.
     const HoughCellWindow empty{mid - 5, mid + 5, r_of(0.0) - 6, r_of(0.0) + 6};
     EXPECT_TRUE(h.FindPeaks(3, 1, 8, {&empty, 1}).empty());
+}
+
+// A short line collects the same votes over many θ bins: its peak is the plateau's lowest cell,
+// at the plateau's middle in θ. A box is judged on that middle, so it keeps the peak when the
+// lowest cell lies below its θ range, and not when the middle does.
+TEST(Hough, AWindowJudgesAShortLineByTheMiddleOfItsPlateau) {
+    HoughConfig c = AlongX();
+    c.candidate_votes = 5;
+    HoughAccumulator h(c);
+    for (int i = 0; i < 8; ++i) {  // 0.4 m along y = 1.0: the same 8 votes over many θ bins
+        h.Vote(static_cast<float>(0.05 * i), 1.0F);
+    }
+    const auto all = h.FindPeaks(3, 1, 10);
+    ASSERT_EQ(all.size(), 1U);
+    const uint32_t lo = all[0].theta_index;
+    const auto k_mid = static_cast<uint32_t>(
+        std::lround((all[0].theta_rad - h.Theta(0)) / c.theta_step_rad - 1e-9));
+    ASSERT_GT(k_mid, lo + 4U) << "the plateau spans many bins";
+    const uint32_t r = all[0].rho_index;
+    const HoughCellWindow holds_middle{k_mid, k_mid + 2, r, r};
+    const auto in = h.FindPeaks(3, 1, 10, {&holds_middle, 1});
+    ASSERT_EQ(in.size(), 1U);
+    EXPECT_EQ(in[0].theta_index, lo);
+    const HoughCellWindow past_middle{k_mid + 1, k_mid + 3, r, r};
+    EXPECT_TRUE(h.FindPeaks(3, 1, 10, {&past_middle, 1}).empty());
+}
+
+// Windowed peaks are exactly the unwindowed ones whose cell (ρ bin, plateau middle in θ) lies in
+// a box, over many short and long lines and boxes (the quick test before a cell's maxima test
+// must never drop one of them).
+TEST(Hough, WindowedPeaksAreTheWholeSearchsPeaksInsideTheBoxes) {
+    HoughConfig c = AlongX();
+    c.candidate_votes = 4;
+    HoughAccumulator h(c);
+    std::mt19937 rng(20261225);
+    std::uniform_real_distribution<double> u(0.0, 1.0);
+    for (int line = 0; line < 40; ++line) {
+        const double theta = c.theta_center_rad + (u(rng) - 0.5) * 0.15;
+        const double rho = -8.0 + 16.0 * u(rng);
+        const double length = 0.3 + 6.0 * u(rng) * u(rng);
+        const double x0 = -8.0 + 10.0 * u(rng);
+        for (double s = 0.0; s < length; s += 0.05) {
+            const double x = x0 + s;
+            const double y = (rho - x * std::cos(theta)) / std::sin(theta);
+            h.Vote(static_cast<float>(x), static_cast<float>(y));
+        }
+    }
+    const auto all = h.FindPeaks(3, 1, 100000);
+    ASSERT_GT(all.size(), 40U);
+    const auto middle = [&](const HoughPeak& p) {
+        return static_cast<uint32_t>(
+            std::lround((p.theta_rad - h.Theta(0)) / c.theta_step_rad - 1e-9));
+    };
+    std::size_t kept_by_some_box = 0;
+    for (int trial = 0; trial < 60; ++trial) {
+        std::array<HoughCellWindow, 2> boxes{};
+        for (HoughCellWindow& b : boxes) {
+            const auto t0 = static_cast<uint32_t>(u(rng) * h.theta_bins());
+            const auto r0 = static_cast<uint32_t>(u(rng) * h.rho_bins());
+            b = {t0, std::min(h.theta_bins() - 1, t0 + static_cast<uint32_t>(u(rng) * 30)), r0,
+                 std::min(h.rho_bins() - 1, r0 + static_cast<uint32_t>(u(rng) * 200))};
+        }
+        std::vector<std::pair<uint32_t, uint32_t>> expected, got;
+        for (const HoughPeak& p : all) {
+            const uint32_t k = middle(p);
+            if (std::any_of(boxes.begin(), boxes.end(), [&](const HoughCellWindow& b) {
+                    return p.rho_index >= b.rho_lo && p.rho_index <= b.rho_hi && k >= b.theta_lo &&
+                           k <= b.theta_hi;
+                })) {
+                expected.emplace_back(p.theta_index, p.rho_index);
+            }
+        }
+        for (const HoughPeak& p : h.FindPeaks(3, 1, 100000, boxes)) {
+            got.emplace_back(p.theta_index, p.rho_index);
+        }
+        std::sort(expected.begin(), expected.end());
+        std::sort(got.begin(), got.end());
+        EXPECT_EQ(got, expected) << "trial " << trial;
+        kept_by_some_box += expected.size();
+    }
+    EXPECT_GT(kept_by_some_box, 20U) << "the boxes held peaks";
 }
 
 }  // namespace
