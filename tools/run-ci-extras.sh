@@ -100,11 +100,13 @@ release_dir=${HATCH_BUILD_DIR:-build}
 # 19). Where one fails, it is run once more with nothing beside it and must pass then: the
 # verdict on a real-time assertion is the one taken on an otherwise idle machine.
 realtime_tests() {
-    ctest --test-dir "$release_dir" --output-on-failure --timeout 600 -L realtime
+    # No test with the label (a tree not built, a label lost) is a failure, not a pass.
+    ctest --test-dir "$release_dir" --output-on-failure --timeout 600 --no-tests=error -L realtime
 }
 realtime_again() {
     echo "run-ci-extras: a real-time test failed beside the ASan tree; once more, alone:"
-    ctest --test-dir "$release_dir" --output-on-failure --timeout 600 --rerun-failed
+    ctest --test-dir "$release_dir" --output-on-failure --timeout 600 --no-tests=error \
+        --rerun-failed
 }
 
 if [ "$PART" = all ]; then
