@@ -99,28 +99,32 @@ release_dir=${HATCH_BUILD_DIR:-build}
 # runs them beside the ASan tree's build, which gets only what they leave of the two cores (nice
 # 19). Where one fails, it is run once more with nothing beside it and must pass then: the
 # verdict on a real-time assertion is the one taken on an otherwise idle machine.
-realtime_tests() {
-    # No test with the label (a tree not built, a label lost) is a failure, not a pass.
-    ctest --test-dir "$release_dir" --output-on-failure --timeout 600 --no-tests=error -L realtime
+# No test with the label (a tree not built, a label lost) is a failure, not a pass.
+realtime_ctest() {
+    ctest --test-dir "$release_dir" --output-on-failure --timeout 600 --no-tests=error "$@"
 }
-realtime_again() {
-    echo "run-ci-extras: a real-time test failed beside the ASan tree; once more, alone:"
-    ctest --test-dir "$release_dir" --output-on-failure --timeout 600 --no-tests=error \
-        --rerun-failed
+realtime_tests() {
+    realtime_ctest -L realtime
+}
+# After the first attempt: those that failed, once more and alone; that verdict counts.
+realtime_again_if_failed() {
+    if [ "$realtime_failed" = 1 ]; then
+        echo "run-ci-extras: a real-time test failed beside the ASan tree; once more, alone:"
+        step realtime-again realtime_ctest --rerun-failed
+    fi
 }
 
 if [ "$PART" = all ]; then
     # The ASan tree is clang's (run-sanitizers.sh) and builds the fuzz targets with everything
-    # else, so the fuzzers need no build of their own. Both sanitizer trees are built and their
-    # other tests run first; then the fuzzers and the real-time tests under ASan and under TSan
-    # run side by side. None of the three asserts timing (the real-time tests are race-only under
+    # else, so the fuzzers need no build of their own. The Release tree's real-time tests run
+    # beside the ASan tree's build and tests (above); then the TSan tree is built and its other
+    # tests run; then the fuzzers and the real-time tests under ASan and under TSan run side by
+    # side. None of the three asserts timing (the real-time tests are race-only under
     # a sanitizer: no report, no crash, no hang), and each is bound by the wall clock, not by
     # work, so together they take about the time of the longest instead of the sum.
     step_beside realtime realtime_tests -- \
         asan nice -n 19 env HATCH_ASAN_PHASE=main tools/run-sanitizers.sh asan
-    if [ "$realtime_failed" = 1 ]; then
-        step realtime-again realtime_again
-    fi
+    realtime_again_if_failed
     step tsan env HATCH_TSAN_PHASE=main tools/run-sanitizers.sh tsan
     fuzz=(tools/run-fuzz.sh "$FUZZ_SECONDS")
     if [ -x "$asan_dir/tests/m8/m8_fuzz" ]; then
@@ -135,9 +139,7 @@ if [ "$PART" = asan ]; then
 fi
 if [ "$PART" = realtime ]; then
     step realtime realtime_tests
-    if [ "$realtime_failed" = 1 ]; then
-        step realtime-again realtime_again
-    fi
+    realtime_again_if_failed
 fi
 if [ "$PART" = fuzz ]; then
     step fuzz tools/run-fuzz.sh "$FUZZ_SECONDS"
