@@ -151,9 +151,11 @@ class HatchPipeline {
     bool has_shallow_tier() const { return tiers_[1].threshold_cells > 0; }
 
     /// How deep a candidate wall's top lies (m below the PT): over the steps of its segment with
-    /// a pixel on the line, the shallowest occupied cell of that pixel's pillar in G, the
-    /// median. A hatch's coaming (a rail car's top chord) is level, so its four walls top out
-    /// at one depth; a surround's face or a cargo ridge does not. nullopt without a pixel.
+    /// a pixel on the line, the shallowest occupied cell in G of that pixel's pillar and of the
+    /// two beyond it, away from the PT (the wall's top face: a face crossed by one or two
+    /// firings per scanline does not hold its own top), the median. A hatch's coaming (a rail
+    /// car's top chord) is level, so its four walls top out at one depth; a surround's face or
+    /// a cargo ridge does not. nullopt without a pixel.
     std::optional<double> WallTopDepth(const LineCandidate& c) const;
     /// The same, measured once per candidate (kept in it).
     std::optional<double> MeasuredTop(LineCandidate& c) const;

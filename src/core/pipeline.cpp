@@ -523,6 +523,12 @@ CycleResult HatchPipeline::EdgesFromLines(std::vector<LineCandidate> candidates,
     return r;
 }
 
+namespace {
+// How far beyond a wall's line its top is also read (cells): the pair of pixels around the line
+// and two more outwards reach a top face 0.1 m past the face's pixel whatever the grid's phase.
+constexpr std::size_t kTopFaceCells = 2;
+}  // namespace
+
 std::optional<double> HatchPipeline::WallTopDepth(const LineCandidate& c) const {
     const double cell = config_.cell_size_m;
     const bool along_x = c.family == Family::kAlongX;  // PM^x: walk m (x), across n (y)
@@ -549,10 +555,13 @@ std::optional<double> HatchPipeline::WallTopDepth(const LineCandidate& c) const 
     // A median needs no more than ~32 of the segment's steps: every k-th, evenly spread (at most
     // 63 steps, so 64 slots hold them all).
     const int64_t stride = std::max<int64_t>(1, (last - first + 1) / 32);
+    // Outward (away from the PT, Assumption 2): the side of the line the wall's top face lies on.
+    // With denom > 0 the across coordinate grows with ρ.
+    const int64_t outward = c.line.rho_m < 0.0 ? -1 : 1;
     // The steps' pillars are gathered and asked for first, then read: at scan end each is a
     // cache miss, and read one after the other they would cost one memory latency each.
     struct StepPillars {
-        std::array<std::size_t, 2> pillar;
+        std::array<std::size_t, 2 + kTopFaceCells> pillar;
         uint32_t n;
     };
     std::array<StepPillars, 64> steps{};
@@ -573,6 +582,26 @@ std::optional<double> HatchPipeline::WallTopDepth(const LineCandidate& c) const 
                 sp.pillar[sp.n] = g_.PillarIndex(m, n);
                 g_.Prefetch(sp.pillar[sp.n++]);
             }
+        }
+        if (sp.n == 0) {
+            continue;  // no wall at this step: what lies beyond the line is not its top
+        }
+        // The wall's top face, just beyond the line. At a ship's depth the beams cross a face
+        // under a metre tall with one or two firings each (0.13° apart at 20 Hz: 7 cm at 30 m,
+        // the whole face 0.6 m above full cargo spans about as much), so the face's own pillars
+        // top out wherever those firings fell, up to a few tenths below the top; the top face is
+        // hit by several firings of every scanline that crosses it and holds the top itself. Its
+        // pillars are G's (a horizontal face has runs of one cell: no pixel of the image).
+        const int64_t beyond = outward > 0 ? a0 + 2 : a0 - 1;
+        for (int64_t k = 0; k < static_cast<int64_t>(kTopFaceCells); ++k) {
+            const int64_t a = beyond + outward * k;
+            if (a < 0 || a >= across_n) {
+                continue;
+            }
+            const auto m = static_cast<uint32_t>(along_x ? w : a);
+            const auto n = static_cast<uint32_t>(along_x ? a : w);
+            sp.pillar[sp.n] = g_.PillarIndex(m, n);
+            g_.Prefetch(sp.pillar[sp.n++]);
         }
     }
     std::array<uint32_t, 48> tops{};

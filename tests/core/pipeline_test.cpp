@@ -359,6 +359,49 @@ TEST(PipelineConfig, ImpossibleParametersNameTheField) {
     EXPECT_LE(HatchPipeline::MemoryFor(c), c.memory_budget_bytes);
 }
 
+// At a ship's depth the beams cross a wall's inner face with one or two firings each, so the
+// face's own pillars top out where those firings fell, often tenths of a metre below the top;
+// the top face beyond it holds the top. Here every wall's face lacks its top 0.25 m (the top
+// face is whole): each wall must still top out at the coaming, within a cell.
+TEST_F(PipelineTest, AWallTopsOutAtItsTopFaceWhenTheFaceLacksItsTop) {
+    SyntheticHatch h;
+    h.cargo_m = h.coaming_top_m + 1.0;
+    h.coaming_width_m = 0.25;
+    const double hl = h.length_x_m / 2, hw = h.width_y_m / 2;
+    std::vector<Eigen::Vector3f> pts;
+    for (const Eigen::Vector3f& q : h.Points()) {
+        const double u = static_cast<double>(q.x()) - h.centre_m.x();
+        const double v = static_cast<double>(q.y()) - h.centre_m.y();
+        const double z = static_cast<double>(q.z());
+        const bool on_face = std::abs(std::abs(u) - hl) < 0.02 || std::abs(std::abs(v) - hw) < 0.02;
+        if (on_face && z < h.coaming_top_m + 0.25) {
+            continue;
+        }
+        pts.push_back(q);
+    }
+    HatchPipeline p(config_);
+    p.Reset();
+    p.AddPoints(pts);
+    (void)p.Finish();
+    std::vector<LineCandidate> lines = p.FindLines(nullptr, WallTier::kDeep);
+    const std::array<double, 4> truth_rho = {h.centre_m.x() - hl, h.centre_m.x() + hl,
+                                             h.centre_m.y() - hw, h.centre_m.y() + hw};
+    for (std::size_t s = 0; s < 4; ++s) {
+        const Family fam = s < 2 ? Family::kAlongY : Family::kAlongX;
+        LineCandidate* wall = nullptr;
+        for (LineCandidate& c : lines) {
+            if (c.family == fam && std::abs(c.line.rho_m - truth_rho[s]) < 2 * kCell &&
+                (wall == nullptr || c.segment_length_m > wall->segment_length_m)) {
+                wall = &c;
+            }
+        }
+        ASSERT_NE(wall, nullptr) << SideName(static_cast<Side>(s));
+        const std::optional<double> top = p.WallTopDepth(*wall);
+        ASSERT_TRUE(top.has_value()) << SideName(static_cast<Side>(s));
+        EXPECT_NEAR(*top, h.coaming_top_m, kCell) << SideName(static_cast<Side>(s));
+    }
+}
+
 // The walls' common top: the median of those measured (the calibration's depth, and the
 // surround-above-coaming decision both use it).
 TEST(MedianWallTop, IsTheMedianOfTheMeasuredTopsAndNothingWithoutOne) {
