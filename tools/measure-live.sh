@@ -3,15 +3,20 @@
 # loopback (M8 over TCP, PT over Modbus/TCP), `hatchd run` drives the sweeps, a subscriber
 # collects every cycle; hatchd's CPU time, RSS and open fds are sampled from /proc by its PID.
 # Usage: tools/measure-live.sh [SECONDS=60] [SCENE=config/scenes/demo.yaml]
+# HATCHD_CPUS / SIM_CPUS (taskset lists, e.g. 1 and 0) pin hatchd and hatch-sim to cores, as a
+# crane PC's unit would with CPUAffinity= (docs/deployment.md "The core hatchd runs on").
 set -euo pipefail
 cd "$(dirname "$0")/.."
 SECS=${1:-60}
 SCENE=${2:-config/scenes/demo.yaml}
 BUILD_DIR=${HATCH_BUILD_DIR:-build}
 OUT=$(mktemp -d /tmp/hatch-measure-live.XXXXXX)
+SIM_PIN=() HATCHD_PIN=()
+[[ -n "${SIM_CPUS:-}" ]] && SIM_PIN=(taskset -c "$SIM_CPUS")
+[[ -n "${HATCHD_CPUS:-}" ]] && HATCHD_PIN=(taskset -c "$HATCHD_CPUS")
 trap 'kill "${HATCHD_PID:-}" "${SIM_PID:-}" 2>/dev/null || true; rm -rf "$OUT"' EXIT
 
-"$BUILD_DIR/tools/hatch-sim/hatch-sim" "$SCENE" --live --m8-port 0 --pt-port 0 \
+"${SIM_PIN[@]}" "$BUILD_DIR/tools/hatch-sim/hatch-sim" "$SCENE" --live --m8-port 0 --pt-port 0 \
     --device-info-port -1 --config-out "$OUT/hatchd.yaml" --truth-out "$OUT/truth.json" \
     >"$OUT/sim.out" 2>"$OUT/sim.err" &
 SIM_PID=$!
@@ -24,7 +29,7 @@ p = sys.argv[1]; s = open(p).read()
 s = re.sub(r"(?m)^server:\n(  .*\n)*", "", s) + "server:\n  port: 0\n"
 open(p, "w").write(s)
 PY
-"$BUILD_DIR/src/daemon/hatchd" run --config "$OUT/hatchd.yaml" >"$OUT/hatchd.out" 2>"$OUT/hatchd.err" &
+"${HATCHD_PIN[@]}" "$BUILD_DIR/src/daemon/hatchd" run --config "$OUT/hatchd.yaml" >"$OUT/hatchd.out" 2>"$OUT/hatchd.err" &
 HATCHD_PID=$!
 for _ in $(seq 100); do grep -q 'JSON ' "$OUT/hatchd.err" 2>/dev/null && break; sleep 0.1; done
 PORT=$(grep -o 'JSON [0-9.]*:[0-9]*' "$OUT/hatchd.err" | head -1 | sed 's/.*://')
