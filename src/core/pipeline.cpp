@@ -572,17 +572,21 @@ std::optional<double> HatchPipeline::WallTopDepth(const LineCandidate& c) const 
         const auto a0 = static_cast<int64_t>(std::floor((across - across_o) / cell - 0.5));
         StepPillars& sp = steps[n_steps++];
         sp.n = 0;
-        for (int64_t a = a0; a <= a0 + 1; ++a) {  // the two pixels whose centres bracket the line
+        // Pixel (across a, walk w)'s pillar, asked for and kept; `wall_pixel`: only when the
+        // image has that pixel.
+        auto take = [&](int64_t a, bool wall_pixel) {
             if (a < 0 || a >= across_n) {
-                continue;
+                return;
             }
             const auto m = static_cast<uint32_t>(along_x ? w : a);
             const auto n = static_cast<uint32_t>(along_x ? a : w);
-            if (image.Test(m, n)) {
+            if (!wall_pixel || image.Test(m, n)) {
                 sp.pillar[sp.n] = g_.PillarIndex(m, n);
                 g_.Prefetch(sp.pillar[sp.n++]);
             }
-        }
+        };
+        take(a0, true);  // the two pixels whose centres bracket the line
+        take(a0 + 1, true);
         if (sp.n == 0) {
             continue;  // no wall at this step: what lies beyond the line is not its top
         }
@@ -594,14 +598,7 @@ std::optional<double> HatchPipeline::WallTopDepth(const LineCandidate& c) const 
         // pillars are G's (a horizontal face has runs of one cell: no pixel of the image).
         const int64_t beyond = outward > 0 ? a0 + 2 : a0 - 1;
         for (int64_t k = 0; k < static_cast<int64_t>(kTopFaceCells); ++k) {
-            const int64_t a = beyond + outward * k;
-            if (a < 0 || a >= across_n) {
-                continue;
-            }
-            const auto m = static_cast<uint32_t>(along_x ? w : a);
-            const auto n = static_cast<uint32_t>(along_x ? a : w);
-            sp.pillar[sp.n] = g_.PillarIndex(m, n);
-            g_.Prefetch(sp.pillar[sp.n++]);
+            take(beyond + outward * k, false);
         }
     }
     std::array<uint32_t, 48> tops{};
