@@ -168,7 +168,9 @@ hatch:                      # the pipeline (paper §5); defaults are the paper's
     check_tops: true        # the wall-top check: a coaming is level, so a chosen wall topping out
     top_tolerance_m: 0.3    # more than this from the other walls (a surround's face, a cargo
                             # ridge) is refused, and a line that does top out there, parallel to
-                            # its opposite wall, over min_expected_fraction of the span, is taken
+                            # its opposite wall (within gate_floor_theta_deg + 2 b_b c (1/L1 +
+                            # 1/L2), L the two segments), over min_expected_fraction of the span,
+                            # is taken
     last_wall_fraction: 0.1 # ... or over this much, when the other three walls are level there
     max_overrun_m: 1.0      # ... but not when both walls across it run on past it by more than
                             # this: a coaming's walls end at its corners, so it is cargo inside

@@ -92,8 +92,10 @@ struct WallTops {
 /// four walls Eq. (7) would choose are measured (HatchPipeline::WallTopDepth) and the depth most
 /// of them share is the reference; a chosen wall topping out more than top_tolerance_m away from
 /// it is refused, and on its side, as on a side without any wall, the nearest line that does top
-/// out there, runs parallel to the opposite wall and covers at least min_expected_fraction of
-/// the span between the two walls across it is accepted (Acceptance::kOtherWalls). Walls that
+/// out there, runs parallel to the opposite wall (within gate_floor_theta_rad + 2·b_b·c·(1/L₁ +
+/// 1/L₂) for segments L₁, L₂: a short piece's Hough θ is that loose) and covers at least
+/// min_expected_fraction of the span between the two walls across it is accepted
+/// (Acceptance::kOtherWalls). Walls that
 /// split into two groups of equal size are all refused: which is the coaming is not clear. A
 /// line both walls across it run on past by more than max_overrun_m is never taken: it lies
 /// inside the opening.

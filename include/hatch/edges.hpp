@@ -55,6 +55,11 @@ std::optional<Eigen::Vector2d> Intersect(const Line& a, const Line& b);
 /// then increasing atan2 about the hatch centre. nullopt when two edges do not meet.
 std::optional<std::array<Corner, 4>> CornersFromEdges(const std::array<Edge, 4>& edges);
 
+/// The outline's size along x and y: the mean length of its two sides along each axis (x_min to
+/// x_max, y_min to y_max), by the corners' edge pairs. Not the box around the corners, which a
+/// hatch turned by ψ overfills by length · sin ψ across (0.9 m on a 17 m rail car at 3°).
+Eigen::Vector2d OutlineSize(const std::array<Corner, 4>& corners);
+
 /// The outline with every edge (indexed by Side) moved `inward_m[side]` towards the hatch's
 /// interior (x_min, y_min to larger ρ; x_max, y_max to smaller), its corners listed in the order
 /// of `order` (the same edge pair at each index). nullopt when the shrunk outline vanishes.

@@ -51,6 +51,24 @@ bool InsideAcross(const LineCandidate& w,
            RunsOnPast(n, w.line.rho_m, a1) > cfg.max_overrun_m;
 }
 
+// Whether two Hough lines of one frame run parallel, as opposite walls of a coaming do. A
+// peak's θ is known only to about 2·b_b·c / the length of its segment: Eq. (6)'s blur leaves a
+// wall's pixels in a band 1 + 2·b_b cells wide, and every line that turns less than that over
+// the segment crosses all of the band and ties for the peak. A short piece of a heaped wall
+// leaves peaks over several degrees (seed 12's 1.2-1.8 m ends: up to 10° apart). The doubts of
+// both lines add; the floor is what a real coaming departs from a rectangle.
+bool Parallel(const LineCandidate& a,
+              const LineCandidate& b,
+              const PipelineConfig& pc,
+              const AcceptanceConfig& cfg) {
+    const double band_cells = std::max(1, 2 * pc.blur_cells);
+    const double gate =
+        cfg.gate_floor_theta_rad +
+        band_cells * pc.cell_size_m * (1.0 / a.segment_length_m + 1.0 / b.segment_length_m);
+    return std::abs(std::remainder(a.line.theta_rad - b.line.theta_rad, 2.0 * std::numbers::pi)) <=
+           gate;
+}
+
 // A level frame: on each side the innermost line that tops out at one depth.
 struct Frame {
     std::array<int, 4> wall{-1, -1, -1, -1};
@@ -101,7 +119,6 @@ Frame BuildFrame(const HatchPipeline& pipeline,
     for (std::size_t s = 0; s < 4; ++s) {
         f.wall[s] = members[s].empty() ? -1 : static_cast<int>(members[s].front());
     }
-    const double cell = pipeline.config().cell_size_m;
     // The fraction of the span each side's wall must cover: min_expected_fraction, or
     // last_wall_fraction for a side chosen as the frame's last (below).
     std::array<double, 4> fraction;
@@ -109,13 +126,7 @@ Frame BuildFrame(const HatchPipeline& pipeline,
     // Within the gate of the opposite side's direction (Eq. (7)'s walls are parallel).
     auto parallel = [&](std::size_t s, const LineCandidate& w) {
         const int opp = f.wall[s ^ 1U];
-        if (opp < 0) {
-            return true;
-        }
-        const double gate = cfg.gate_floor_theta_rad + cell / w.segment_length_m;
-        return std::abs(std::remainder(
-                   w.line.theta_rad - c[static_cast<std::size_t>(opp)].line.theta_rad,
-                   2.0 * std::numbers::pi)) <= gate;
+        return opp < 0 || Parallel(w, c[static_cast<std::size_t>(opp)], pipeline.config(), cfg);
     };
     auto choose = [&](std::size_t s, bool last) {
         const std::size_t a0 = s < 2 ? 2 : 0, a1 = a0 + 1;
@@ -228,12 +239,9 @@ Frame BuildFrame(const HatchPipeline& pipeline,
     if (!corners) {
         return f;
     }
-    Eigen::Vector2d lo_c = corners->front().p_m, hi_c = lo_c;
-    for (const Corner& k : *corners) {
-        lo_c = lo_c.cwiseMin(k.p_m);
-        hi_c = hi_c.cwiseMax(k.p_m);
-    }
-    const Eigen::Vector2d size = hi_c - lo_c;
+    // The size bounds as OutlineFromEdges applies them (the box around the corners of a car
+    // turned 3.4° is 1 m wider than the car: seed 12's scene 16 lost its only frame to that).
+    const Eigen::Vector2d size = OutlineSize(*corners);
     const PipelineConfig& pc = pipeline.config();
     f.complete = size.x() >= pc.min_length_x_m && size.y() >= pc.min_width_y_m &&
                  size.x() <= pc.max_length_x_m && size.y() <= pc.max_width_y_m;
@@ -518,7 +526,6 @@ std::optional<LevelLine> NearestLevelLine(const HatchPipeline& pipeline,
     const LineCandidate& a0 = candidates[*level[across0]];
     const LineCandidate& a1 = candidates[*level[across1]];
     const std::optional<std::size_t> opposite = level[s ^ 1U];
-    const double cell = pipeline.config().cell_size_m;
     const double need =
         std::max(config.min_segment_m, fraction * std::abs(a1.line.rho_m - a0.line.rho_m));
     // Along this side's line, the span runs between the walls across it (their ρ is the along
@@ -537,12 +544,8 @@ std::optional<LevelLine> NearestLevelLine(const HatchPipeline& pipeline,
         if (along < lo - 0.5 || along > hi + 0.5 || InsideAcross(c, a0, a1, config)) {
             continue;
         }
-        if (opposite) {
-            const double gate = config.gate_floor_theta_rad + cell / c.segment_length_m;
-            if (std::abs(std::remainder(c.line.theta_rad - candidates[*opposite].line.theta_rad,
-                                        2.0 * std::numbers::pi)) > gate) {
-                continue;
-            }
+        if (opposite && !Parallel(c, candidates[*opposite], pipeline.config(), config)) {
+            continue;
         }
         if (best && std::abs(c.line.rho_m) >= std::abs(candidates[best->index].line.rho_m)) {
             continue;  // Eq. (7): the nearest of those that qualify

@@ -230,6 +230,21 @@ std::optional<std::array<Corner, 4>> CornersFromEdges(const std::array<Edge, 4>&
     return corners;
 }
 
+Eigen::Vector2d OutlineSize(const std::array<Corner, 4>& corners) {
+    auto at = [&](Side a, Side b) {
+        for (const Corner& c : corners) {
+            if (c.a == a && c.b == b) {
+                return c.p_m;
+            }
+        }
+        return Eigen::Vector2d(0, 0);
+    };
+    const Eigen::Vector2d c00 = at(Side::kXMin, Side::kYMin), c10 = at(Side::kXMax, Side::kYMin);
+    const Eigen::Vector2d c11 = at(Side::kXMax, Side::kYMax), c01 = at(Side::kXMin, Side::kYMax);
+    return {0.5 * ((c10 - c00).norm() + (c11 - c01).norm()),
+            0.5 * ((c01 - c00).norm() + (c11 - c10).norm())};
+}
+
 std::optional<std::array<Corner, 4>> ShrunkOutline(const std::array<Line, 4>& lines,
                                                    const std::array<double, 4>& inward_m,
                                                    const std::array<Corner, 4>& order) {

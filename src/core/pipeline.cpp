@@ -773,21 +773,7 @@ bool HatchPipeline::OutlineFromEdges(CycleResult& r) const {
         return false;
     }
     r.corners = *corners;
-    // Size along x and y: the mean length of the two opposite sides of the quadrilateral.
-    auto corner_at = [&](Side a, Side b) {
-        for (const Corner& c : r.corners) {
-            if (c.a == a && c.b == b) {
-                return c.p_m;
-            }
-        }
-        return Eigen::Vector2d(0, 0);
-    };
-    const Eigen::Vector2d c00 = corner_at(Side::kXMin, Side::kYMin);
-    const Eigen::Vector2d c10 = corner_at(Side::kXMax, Side::kYMin);
-    const Eigen::Vector2d c11 = corner_at(Side::kXMax, Side::kYMax);
-    const Eigen::Vector2d c01 = corner_at(Side::kXMin, Side::kYMax);
-    r.size_m = {0.5 * ((c10 - c00).norm() + (c11 - c01).norm()),
-                0.5 * ((c01 - c00).norm() + (c11 - c10).norm())};
+    r.size_m = OutlineSize(r.corners);
     if (r.rectangle_fitted) {
         std::array<WallEvidence, 4> walls;
         for (std::size_t s = 0; s < 4; ++s) {

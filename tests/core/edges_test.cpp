@@ -221,5 +221,32 @@ TEST(CornersFromEdges, SwappedSidesAreDegenerate) {
     EXPECT_FALSE(CornersFromEdges(Box(10, -5, -3, 8)));
 }
 
+// A 17 × 3 m outline turned by 3.4° (seed 12's scene 16): the box around its corners is
+// 17·cos + 3·sin = 17.15 m by 17·sin + 3·cos = 4.00 m; its sides are 17 and 3 m.
+TEST(OutlineSize, IsTheSidesNotTheBoxAroundTheCorners) {
+    const double psi = 3.4 * std::numbers::pi / 180.0;
+    const Eigen::Vector2d centre(-1.3, 0.4);
+    std::array<Edge, 4> edges;
+    auto wall = [&](Side s, double theta, double offset) {
+        const double rho = centre.x() * std::cos(theta) + centre.y() * std::sin(theta) + offset;
+        edges[static_cast<std::size_t>(s)] = {true, {rho, theta}, 0U, 0.0};
+    };
+    wall(Side::kXMin, psi, -8.5);
+    wall(Side::kXMax, psi, 8.5);
+    wall(Side::kYMin, psi + std::numbers::pi / 2, -1.5);
+    wall(Side::kYMax, psi + std::numbers::pi / 2, 1.5);
+    const auto c = CornersFromEdges(edges);
+    ASSERT_TRUE(c);
+    const Eigen::Vector2d size = OutlineSize(*c);
+    EXPECT_NEAR(size.x(), 17.0, 1e-9);
+    EXPECT_NEAR(size.y(), 3.0, 1e-9);
+    Eigen::Vector2d lo = (*c)[0].p_m, hi = lo;
+    for (const Corner& k : *c) {
+        lo = lo.cwiseMin(k.p_m);
+        hi = hi.cwiseMax(k.p_m);
+    }
+    EXPECT_NEAR((hi - lo).y(), 17.0 * std::sin(psi) + 3.0 * std::cos(psi), 1e-9);
+}
+
 }  // namespace
 }  // namespace hatch

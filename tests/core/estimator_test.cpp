@@ -101,7 +101,11 @@ TEST_F(EstimatorTest, EveryFullScanGivesAValidAnswerNearTruth) {
 }
 
 TEST_F(EstimatorTest, AShortEndWallIsAcceptedWhereTheTrackExpectsIt) {
-    Make();
+    // The wall-top check would take the 1.0 m piece from the other three walls as well
+    // (AFirstCycleAcceptsAShortWallWhereTheOtherThreeExpectIt); off, only the track can.
+    EstimatorConfig ec;
+    ec.acceptance.check_tops = false;
+    Make(RailCarPipeline(), ec);
     SyntheticHatch h = RailCar();
     ASSERT_TRUE(Scan(h, 0.0).result.valid);
     ASSERT_TRUE(Scan(h, 30.0).result.valid);
@@ -174,6 +178,46 @@ TEST_F(EstimatorTest, AFirstCycleAcceptsAShortWallWhereTheOtherThreeExpectIt) {
     EXPECT_EQ(e.measurement.edge_fits[1].acceptance, Acceptance::kExpected);
     EXPECT_TRUE(e.result.valid) << e.result.reason;
     EXPECT_LT(WorstCornerError(e.result.corners, h), 0.03);
+}
+
+// A rail car with both ends heaped over but for 0.9-1.3 m of their 2.9 m, the pieces at one
+// corner each, its walls 0.7 m above the cargo (seed 12's scenes 16 and 18, first cycles). A
+// piece that short leaves Hough peaks over several degrees: every line that stays in the band
+// of pixels (1 + 2·b_b cells wide) crosses all of it and ties. Two such pieces must be judged
+// parallel within both their doubts, or the level frame drops one and the first cycle has
+// only three walls (5 of these 6 scans with the gate of c / one length; the scan turned 3.4°
+// fails, too, with the frame's size bound on the box around its corners).
+TEST_F(EstimatorTest, TwoShortEndsAreParallelWithinTheDoubtOfBothPiecesDirections) {
+    // The size bound a commissioning engineer sets for 2.9 m cars. The frame is held to it by
+    // its sides: the box around its corners at 3.4° is 3.73 m wide (scene 16 lost its frame so).
+    PipelineConfig pc = RailCarPipeline();
+    pc.max_width_y_m = 3.6;
+    uint32_t seed = 0;
+    for (const double yaw_deg : {-2.3, 1.2, 3.4}) {
+        for (const double piece_m : {0.9, 1.2}) {
+            SyntheticHatch h = RailCar();
+            h.yaw_rad = yaw_deg * std::numbers::pi / 180.0;
+            h.noise_m = 0.02;
+            h.cargo_m = h.coaming_top_m + 0.7;
+            h.outer_m = h.coaming_top_m + 0.2;  // no face outside the ends to stand in for them
+            h.wall_extent_m[0] = piece_m;
+            h.wall_extent_m[1] = 1.3;
+            h.wall_piece_at_m[0] = -(h.width_y_m - piece_m) / 2 + 0.05;
+            h.wall_piece_at_m[1] = (h.width_y_m - 1.3) / 2 - 0.05;
+            Make(pc);
+            pipeline_->Reset();
+            pipeline_->AddPoints(h.Points(++seed));
+            const HatchEstimate e = estimator_->Estimate(*pipeline_, ScanEvidence{});
+            const std::string at =
+                "yaw " + std::to_string(yaw_deg) + "°, x_min piece " + std::to_string(piece_m);
+            ASSERT_TRUE(e.measurement.found) << at << ": " << e.measurement.reason;
+            for (std::size_t s = 0; s < 2; ++s) {
+                EXPECT_EQ(e.measurement.edge_fits[s].acceptance, Acceptance::kOtherWalls) << at;
+            }
+            EXPECT_TRUE(e.result.valid) << at << ": " << e.result.reason;
+            EXPECT_LT(WorstCornerError(e.result.corners, h), 0.03) << at;
+        }
+    }
 }
 
 // A ship hatch whose surround stands above the coaming top (hatch covers, a quay: §4.1

@@ -26,6 +26,7 @@ struct SyntheticHatch {
     double noise_m = 0.0;                        // uniform ±noise on every coordinate
     bool walls[4] = {true, true, true, true};    // x_min, x_max, y_min, y_max
     double wall_extent_m[4] = {-1, -1, -1, -1};  // >0: only this much of that wall is present
+    double wall_piece_at_m[4] = {0, 0, 0, 0};    // ... centred this far along it from its middle
 
     // Hatch-local (u along length, v along width) → P.
     Eigen::Vector3f ToP(double u, double v, double z) const {
@@ -47,18 +48,22 @@ struct SyntheticHatch {
         // Inner wall faces, from the coaming top down to the cargo.
         for (double z = coaming_top_m; z <= cargo_m; z += d) {
             for (double u = -hl; u <= hl; u += d) {
-                if (walls[2] && (wall_extent_m[2] < 0 || std::abs(u) < wall_extent_m[2] / 2)) {
+                if (walls[2] && (wall_extent_m[2] < 0 ||
+                                 std::abs(u - wall_piece_at_m[2]) < wall_extent_m[2] / 2)) {
                     add(u, -hw, z);
                 }
-                if (walls[3] && (wall_extent_m[3] < 0 || std::abs(u) < wall_extent_m[3] / 2)) {
+                if (walls[3] && (wall_extent_m[3] < 0 ||
+                                 std::abs(u - wall_piece_at_m[3]) < wall_extent_m[3] / 2)) {
                     add(u, hw, z);
                 }
             }
             for (double v = -hw; v <= hw; v += d) {
-                if (walls[0] && (wall_extent_m[0] < 0 || std::abs(v) < wall_extent_m[0] / 2)) {
+                if (walls[0] && (wall_extent_m[0] < 0 ||
+                                 std::abs(v - wall_piece_at_m[0]) < wall_extent_m[0] / 2)) {
                     add(-hl, v, z);
                 }
-                if (walls[1] && (wall_extent_m[1] < 0 || std::abs(v) < wall_extent_m[1] / 2)) {
+                if (walls[1] && (wall_extent_m[1] < 0 ||
+                                 std::abs(v - wall_piece_at_m[1]) < wall_extent_m[1] / 2)) {
                     add(hl, v, z);
                 }
             }
