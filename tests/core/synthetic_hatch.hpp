@@ -45,25 +45,26 @@ struct SyntheticHatch {
         std::vector<Eigen::Vector3f> pts;
         const double hl = length_x_m / 2, hw = width_y_m / 2, d = spacing_m;
         auto add = [&](double u, double v, double z) { pts.push_back(ToP(u, v, z)); };
-        // Inner wall faces, from the coaming top down to the cargo.
+        // Inner wall faces, from the coaming top down to the cargo; wall i (x_min, x_max, y_min,
+        // y_max) is present at `along` from its middle.
+        auto shown = [&](int i, double along) {
+            return walls[i] && (wall_extent_m[i] < 0 ||
+                                std::abs(along - wall_piece_at_m[i]) < wall_extent_m[i] / 2);
+        };
         for (double z = coaming_top_m; z <= cargo_m; z += d) {
             for (double u = -hl; u <= hl; u += d) {
-                if (walls[2] && (wall_extent_m[2] < 0 ||
-                                 std::abs(u - wall_piece_at_m[2]) < wall_extent_m[2] / 2)) {
+                if (shown(2, u)) {
                     add(u, -hw, z);
                 }
-                if (walls[3] && (wall_extent_m[3] < 0 ||
-                                 std::abs(u - wall_piece_at_m[3]) < wall_extent_m[3] / 2)) {
+                if (shown(3, u)) {
                     add(u, hw, z);
                 }
             }
             for (double v = -hw; v <= hw; v += d) {
-                if (walls[0] && (wall_extent_m[0] < 0 ||
-                                 std::abs(v - wall_piece_at_m[0]) < wall_extent_m[0] / 2)) {
+                if (shown(0, v)) {
                     add(-hl, v, z);
                 }
-                if (walls[1] && (wall_extent_m[1] < 0 ||
-                                 std::abs(v - wall_piece_at_m[1]) < wall_extent_m[1] / 2)) {
+                if (shown(1, v)) {
                     add(hl, v, z);
                 }
             }
